@@ -1,0 +1,119 @@
+// Robot description: robot.yaml (limits, frames, gains, sim world) + the URDF it names,
+// parsed and validated into plain structs. No Eigen and no Simbody here, so both the Eigen
+// side (controllers) and the Simbody side (model engine, simulator) can include it.
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace torquelab {
+
+/// Bad robot.yaml or URDF: the message names the file, the item and what was expected.
+class RobotConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Rigid transform parent → child: position (m) and unit quaternion (w, x, y, z).
+struct Pose {
+  std::array<double, 3> xyz{0, 0, 0};
+  std::array<double, 4> quat_wxyz{1, 0, 0, 0};
+};
+
+/// One URDF link. Inertia is about the COM, expressed in the link frame
+/// (ixx, iyy, izz, ixy, ixz, iyz), with the URDF inertial rotation already applied.
+struct LinkSpec {
+  std::string name;
+  bool has_inertial = false;
+  double mass = 0;                                 // kg
+  std::array<double, 3> com{0, 0, 0};              // m, in the link frame
+  std::array<double, 6> inertia{0, 0, 0, 0, 0, 0}; // kg·m², about the COM, link axes
+};
+
+/// One URDF joint on the base → tip chain (revolute or fixed; a locked revolute is fixed
+/// at `locked_value`).
+struct JointSpec {
+  enum class Type { Revolute, Fixed };
+  std::string name;
+  Type type = Type::Fixed;
+  std::string parent, child;
+  Pose origin;                                     // parent link frame → joint frame at q = 0
+  std::array<double, 3> axis{0, 0, 1};             // unit, joint frame
+  bool locked = false;
+  double locked_value = 0;                         // rad
+  double damping = 0;                              // N·m·s/rad (URDF <dynamics damping>)
+};
+
+/// Per actuated joint limits (robot.yaml), base to tip.
+struct JointLimits {
+  std::string name;
+  double position_min = 0, position_max = 0;       // rad, hard limits
+  double velocity = 0;                             // rad/s, |q̇| limit
+  double torque = 0;                               // N·m, |τ| limit
+};
+
+struct TableConfig {
+  bool enabled = false;
+  double height = 0;                               // m, surface z in the base frame
+  double stiffness = 1e8;                          // Pa
+  double dissipation = 1.0;                        // s/m
+  double static_friction = 0.5, dynamic_friction = 0.4;
+  double transition_velocity = 0.01;               // m/s
+};
+
+struct SimConfig {
+  double joint_damping = 0.5;                      // N·m·s/rad
+  double coulomb_friction = 0;                     // N·m
+  double friction_velocity = 0.05;                 // rad/s
+  double stop_stiffness = 2e4;                     // N·m/rad
+  double stop_dissipation = 1.0;                   // s/rad
+  double tip_radius = 0.01;                        // m
+  TableConfig table;
+  double ft_noise = 0;                             // N (torques: 0.1 × this, N·m)
+  std::array<double, 6> ft_bias{0, 0, 0, 0, 0, 0};
+  double encoder_resolution = 0;                   // rad per count, 0 = exact
+  unsigned seed = 1;
+};
+
+struct RobotConfig {
+  std::string name;
+  std::filesystem::path config_file;               // the robot.yaml
+  std::filesystem::path urdf_file;                 // resolved against the yaml's folder
+  std::string base_frame, tip_frame, sensor_frame, tool_frame;  // sensor/tool "" = no F/T sensor
+  std::array<double, 3> gravity{0, 0, -9.81};      // m/s², base frame
+  std::vector<JointLimits> joints;                 // actuated joints, base to tip
+  std::vector<std::pair<std::string, double>> locked_joints;  // URDF revolute joints fixed at a value
+  double soft_limit_margin = 0.05;                 // rad
+  double torque_rate_limit = 1000;                 // N·m/s
+  std::vector<double> home;                        // rad
+  std::vector<double> stiffness, damping;          // default joint gains
+  std::vector<int> task_axes{0, 1, 2, 3, 4, 5};    // rows of [v; ω] that form the task space
+  SimConfig sim;
+
+  bool has_ft_sensor() const { return !sensor_frame.empty(); }
+  int num_joints() const { return static_cast<int>(joints.size()); }
+};
+
+/// The kinematic chain base_frame → every link, in URDF order restricted to the links
+/// reachable from base_frame. `chain` lists the joints from base_frame to tip_frame.
+struct RobotDescription {
+  RobotConfig config;
+  std::string root_link;                           // == config.base_frame
+  std::vector<LinkSpec> links;                     // every link of the URDF tree below root
+  std::vector<JointSpec> joints;                   // every joint below root, parents before children
+  std::vector<int> actuated;                       // indices into joints of the actuated joints, base to tip
+
+  const LinkSpec* find_link(const std::string& name) const;
+  const JointSpec* joint_to(const std::string& child_link) const;
+};
+
+/// Loads and validates robot.yaml and its URDF. Throws RobotConfigError naming the file,
+/// the item and the expectation: missing/malformed file, unknown frame, non-positive mass,
+/// inertia not positive definite (or violating the triangle inequality), a joint count or
+/// name that does not match the URDF, non-revolute movable joints, bad limits.
+RobotDescription load_robot(const std::filesystem::path& robot_yaml);
+
+}  // namespace torquelab

@@ -1,0 +1,71 @@
+// The two device kinds a HAL backend supplies (DESIGN §4). The HAL loop (hal/loop.*) talks
+// only to these interfaces, so the loop, limits, watchdog and LCM side are written once for
+// the simulated and the CAN backend.
+//
+// Cycle protocol, called by the HAL loop each cycle from one thread:
+//   backend.read()             acquire this cycle's samples (sim: from the plant; CAN: the
+//                              TPDOs answered to the last SYNC)
+//   drive.read(), sensor.read() return those samples (no I/O)
+//   drive.write_torque(τ)      stage the torque (no I/O)
+//   backend.write()            apply the staged torques (sim: advance the plant one step;
+//                              CAN: send the RPDOs before the next SYNC)
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace torquelab::hal {
+
+enum class DriveState : int8_t { Disabled = 0, Enabled = 1, Fault = 2, QuickStop = 3 };
+
+struct JointSample {
+  double position = 0;   // rad
+  double velocity = 0;   // rad/s
+  double torque = 0;     // N·m, measured joint torque
+};
+
+class Drive {
+ public:
+  virtual ~Drive() = default;
+  virtual const std::string& name() const = 0;
+  virtual DriveState state() const = 0;
+  virtual int32_t fault_code() const = 0;          // 0 = none (CiA 402: 0x603F)
+  virtual void enable() = 0;                       // request; state() follows when the drive is on
+  virtual void disable() = 0;                      // torque off
+  virtual void quick_stop() = 0;                   // drive brakes itself (CiA 402 quick stop)
+  virtual JointSample read() const = 0;            // this cycle's sample
+  virtual void write_torque(double torque) = 0;    // N·m, staged for backend.write()
+};
+
+enum class FtStatus : int8_t { Ok = 0, Saturated = 1, Fault = 2, Absent = 3 };
+
+struct WrenchSample {
+  std::array<double, 3> force{0, 0, 0};            // N, sensor frame, bias removed
+  std::array<double, 3> torque{0, 0, 0};           // N·m
+  FtStatus status = FtStatus::Ok;
+};
+
+class ForceTorqueSensor {
+ public:
+  virtual ~ForceTorqueSensor() = default;
+  virtual const std::string& frame() const = 0;
+  virtual WrenchSample read() const = 0;           // this cycle's sample
+  virtual void tare() = 0;                         // bias := current reading
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  virtual std::string name() const = 0;            // "sim" | "can"
+  virtual std::vector<Drive*> drives() = 0;        // robot.yaml joint order
+  virtual ForceTorqueSensor* ft_sensor() = 0;      // nullptr when the robot has none
+  virtual void read() = 0;
+  virtual void write() = 0;
+  /// Whether hold is done by the HAL as damping + gravity compensation torques (sim) or by
+  /// the drives' own quick stop (hardware).
+  virtual bool hold_by_torque() const = 0;
+};
+
+}  // namespace torquelab::hal

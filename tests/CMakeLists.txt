@@ -1,0 +1,23 @@
+# GoogleTest suites, one folder per source folder. Every test runs under ctest with a
+# TORQUELAB_SOURCE_DIR environment variable (robots/, tests/data) and its own LCM port.
+include(GoogleTest)
+
+# torquelab_test(NAME src... LIBS lib...): one gtest executable, registered test by test.
+function(torquelab_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "LIBS" ${ARGN})
+  add_executable(${name} ${T_UNPARSED_ARGUMENTS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main Threads::Threads)
+  target_compile_definitions(${name} PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT})
+endfunction()
+
+foreach(dir lcmtypes model sim hal supervisor plugins controllers tools)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

@@ -1,0 +1,19 @@
+// Subcommands of the `torquelab` CLI. Each returns the process exit code:
+// 0 ok, 1 refused/failed at run time, 2 bad usage or bad input.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace torquelab::cli {
+
+using Args = std::vector<std::string>;
+
+int cmd_model(const Args& args);
+
+/// Bad command-line input: message names the option and what was expected (exit code 2).
+struct UsageError {
+  std::string message;
+};
+
+}  // namespace torquelab::cli

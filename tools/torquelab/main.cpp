@@ -1,0 +1,50 @@
+// torquelab: the one command-line tool a person types.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "torquelab/commands.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(const torquelab::cli::Args&);
+  const char* help;
+};
+
+const Command kCommands[] = {
+    {"model", torquelab::cli::cmd_model,
+     "model --robot robots/iiwa14/robot.yaml --q q1,...,qn [--qd ...] [--tip FRAME] [--json]"},
+};
+
+void usage(FILE* out) {
+  std::fprintf(out, "usage: torquelab <command> [options]\ncommands:\n");
+  for (const auto& c : kCommands) std::fprintf(out, "  %s\n", c.help);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+    usage(argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string name = argv[1];
+  for (const auto& c : kCommands) {
+    if (name != c.name) continue;
+    try {
+      return c.run(torquelab::cli::Args(argv + 2, argv + argc));
+    } catch (const torquelab::cli::UsageError& e) {
+      std::fprintf(stderr, "torquelab %s: %s\nusage: torquelab %s\n", c.name, e.message.c_str(), c.help);
+      return 2;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "torquelab %s: %s\n", c.name, e.what());
+      return 2;
+    }
+  }
+  std::fprintf(stderr, "torquelab: unknown command '%s'\n", name.c_str());
+  usage(stderr);
+  return 2;
+}
