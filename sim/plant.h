@@ -1,9 +1,22 @@
 // The simulated arm: a Simbody plant built from the robot's URDF, with joint damping, joint
-// stops, optional smooth Coulomb friction, the tool welded through the wrist F/T sensor and a
-// table (half-space) with compliant contact. Plain arrays in and out: no Simbody and no Eigen
-// in this header (the implementation is a Simbody-only translation unit, -UNDEBUG, C++17).
+// stops, optional smooth Coulomb friction, joint brakes, the tool welded through the wrist
+// F/T sensor and a table (half-space) with compliant contact. Plain arrays in and out: no
+// Simbody and no Eigen in this header (the implementation is a Simbody-only translation
+// unit, -UNDEBUG, C++17).
 //
-// Fixed-step lock-step integration: step() advances exactly dt with the torque last set.
+// Plant forces (all from robot.yaml `sim:` unless switched off in PlantOptions):
+//   τ_damping  = −sim.joint_damping · q̇                     every actuated joint
+//   τ_friction = −sim.coulomb_friction · tanh(q̇ / sim.friction_velocity)   smooth Coulomb
+//                (stable at a fixed step h while h·F_c/(v_f·I_joint) stays below ~2)
+//   τ_stop     = Simbody MobilityLinearStop at the hard limits (stop_stiffness, stop_dissipation)
+//   table      = Hunt–Crossley compliant contact (CompliantContactSubsystem) between the
+//                half-space z < sim.table.height (base frame) and a sphere of radius
+//                sim.tip_radius centred at tip_frame; friction with transition velocity
+//                sim.table.transition_velocity (≥ 0.01 m/s enforced: below that the
+//                regularised friction chatters at 1 ms fixed steps).
+//
+// Fixed-step lock-step integration (RK3 by default): step() advances exactly dt with the
+// torque last set. Time is k·dt after k steps (no accumulated rounding).
 // Not thread-safe (one plant per thread; Simbody systems must not be shared).
 #pragma once
 
@@ -16,18 +29,25 @@
 
 namespace torquelab::sim {
 
+enum class Integrator {
+  RungeKutta3,       // 3 force evaluations per step; default (≈2× faster than Merson)
+  RungeKuttaMerson,  // 5 evaluations, 4th order, used at a fixed step (error estimate ignored)
+};
+
 struct PlantOptions {
-  double dt = 1e-3;              // s, fixed step
-  bool damping = true;           // URDF / sim.joint_damping viscous damping
+  double dt = 1e-3;              // s, fixed step, > 0
+  Integrator integrator = Integrator::RungeKutta3;
+  bool damping = true;           // sim.joint_damping viscous damping (if > 0)
   bool friction = true;          // sim.coulomb_friction (if > 0)
   bool joint_stops = true;
   bool table = true;             // sim.table.enabled && this
-  bool sensor_noise = true;      // sim.ft_noise / ft_bias (if > 0)
-  bool encoder_quantisation = true;
+  bool sensor_noise = true;      // sim.ft_noise / ft_bias (if non-zero)
+  bool encoder_quantisation = true;  // sim.encoder_resolution (if > 0)
 };
 
 /// One F/T reading: the wrench the tool exerts on the flange, in the sensor frame, at its
-/// origin, bias (tare) removed. Includes tool weight and inertia like a real sensor.
+/// origin, bias (tare) removed. Includes tool weight and inertia like a real sensor:
+/// f = F_contact + m·g_vec − m·a_com (base-frame vectors, then re-expressed).
 struct WrenchReading {
   std::array<double, 3> force{0, 0, 0};   // N
   std::array<double, 3> torque{0, 0, 0};  // N·m
@@ -35,6 +55,9 @@ struct WrenchReading {
 
 class Plant {
  public:
+  /// Throws RobotConfigError naming the value for settings the plant cannot simulate
+  /// (dt ≤ 0, transition velocity < 0.01 m/s, a massless tool, a tip on the base, ...).
+  /// Starts at rest at the config's home pose (zeros if it has none), brakes released.
   Plant(const RobotDescription& robot, const PlantOptions& options = {});
   ~Plant();
   Plant(const Plant&) = delete;
@@ -42,29 +65,44 @@ class Plant {
 
   int num_joints() const;
   double dt() const;
-  double time() const;                               // s since start / last reset
+  double time() const;                               // s since construction / last reset
   bool has_ft_sensor() const;
+  const std::string& sensor_frame() const;           // "" when the robot has none
 
-  /// Puts the arm at (q, q̇) at rest time t = 0 (re-initialises the integrator).
+  /// Puts the arm at (q, q̇) at time t = 0, torques zero, brakes kept as they are
+  /// (a braked joint gets q̇ = 0). Re-initialises the integrator.
   void reset(const double* q, const double* qd);
-  /// Torque applied from now on (held until the next call), N·m per joint.
+  /// Torque applied from now on (held until the next call), N·m per joint. Throws
+  /// std::invalid_argument naming the joint for a non-finite value.
   void set_torque(const double* tau);
-  /// Advances the plant by dt.
+  /// Engages (true) or releases the brake of each joint: an engaged brake locks the joint
+  /// rigidly where it is (q̇ = 0). Changing a brake re-initialises the integrator (~50 µs).
+  void set_brakes(const bool* engaged);
+  /// Advances the plant by dt. Throws std::runtime_error if the integrator fails.
   void step();
 
-  /// Joint state as an encoder would report it (quantised when configured).
+  /// Joint state as an encoder would report it: q quantised to sim.encoder_resolution when
+  /// configured, q̇ exact (drives report a filtered velocity).
   void joint_state(double* q, double* qd) const;
   /// Exact (unquantised) joint state, for tests.
   void true_joint_state(double* q, double* qd) const;
-  WrenchReading ft() const;                          // with noise/bias when configured
-  void tare();                                       // zero the sensor at its current reading
+  /// Torque last set (what the plant receives), N·m.
+  void applied_torque(double* tau) const;
+  /// F/T reading at the current time with the torque currently set, with noise/bias when
+  /// configured. The noise sample changes once per step (repeated reads agree). Zero when
+  /// the robot has no sensor.
+  WrenchReading ft() const;
+  /// Zero the sensor at its current noise-free reading (a real tare averages samples).
+  void tare();
 
   // ---- for tests and diagnostics ----
   double kinetic_energy() const;                     // J
-  double potential_energy() const;                   // J, gravity only
+  double potential_energy() const;                   // J, gravity only (zero at base origin)
   std::array<double, 3> tip_position() const;        // m, base frame (config tip_frame)
   std::array<double, 3> contact_force() const;       // N, force of the table on the tool, base frame
+  bool in_contact() const;
   std::array<double, 9> sensor_rotation() const;     // R_base_sensor, row-major
+  std::array<double, 3> sensor_position() const;     // m, base frame
 
  private:
   struct Impl;

@@ -1,0 +1,69 @@
+// The simulated HAL backend (DESIGN §4): drives and a wrist F/T sensor over a Plant, behind
+// the same hal::Backend interface as the CAN backend. Plain C++ (no Simbody, no Eigen).
+//
+// Drives emulate what drive firmware does on the real arm:
+//   Disabled (start-up) ──enable()──▶ Enabled ──quick_stop()──▶ QuickStop ──enable()──▶ Enabled
+//        ▲────────────────disable() from any state (also clears a Fault)─────────┘
+//   Enabled + non-finite torque staged ──▶ Fault (kFaultNonFiniteTorque); enable() is
+//   refused in Fault until disable(). A plant failure faults every drive (kFaultPlant).
+//   Only in Enabled does the staged torque reach the plant, saturated at the joint's torque
+//   limit and rate-limited to robot.yaml torque_rate_limit (when drive_limits is on); in any
+//   other state the joint's brake is engaged (the joint is locked where it is) and the
+//   torque is zero — like a real arm whose brakes hold it while the drives are off.
+//   JointSample::torque = the torque the plant received in the last write().
+//
+// Cycle (hal/devices.h): read() samples the plant; write() applies the staged torques and
+// advances the plant by one dt. Not thread-safe: call from the HAL loop's thread.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hal/devices.h"
+#include "model/robot.h"
+#include "sim/plant.h"
+
+namespace torquelab::sim {
+
+struct SimBackendOptions {
+  PlantOptions plant;
+  bool drive_limits = true;   // firmware-like torque saturation and rate limit in the drives
+};
+
+class SimDrive;
+class SimFtSensor;
+
+class SimBackend : public hal::Backend {
+ public:
+  static constexpr int32_t kFaultNonFiniteTorque = 0xFF01;  // manufacturer-specific (CiA 402)
+  static constexpr int32_t kFaultPlant = 0xFF02;            // the simulation failed
+
+  explicit SimBackend(const RobotDescription& robot, const SimBackendOptions& options = {});
+  ~SimBackend() override;
+
+  std::string name() const override { return "sim"; }
+  std::vector<hal::Drive*> drives() override;
+  hal::ForceTorqueSensor* ft_sensor() override;   // nullptr when the robot has none
+  void read() override;
+  void write() override;
+  bool hold_by_torque() const override { return true; }
+
+  /// The plant, for tools and tests (reset to a pose, energies, contact force).
+  Plant& plant() { return plant_; }
+  const Plant& plant() const { return plant_; }
+  /// Text of the last plant failure ("" if none).
+  const std::string& last_error() const { return last_error_; }
+
+ private:
+  Plant plant_;
+  SimBackendOptions options_;
+  std::vector<std::unique_ptr<SimDrive>> drives_;
+  std::unique_ptr<SimFtSensor> sensor_;
+  std::vector<double> q_, qd_, tau_;
+  std::unique_ptr<bool[]> brakes_;
+  std::string last_error_;
+};
+
+}  // namespace torquelab::sim
