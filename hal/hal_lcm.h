@@ -1,0 +1,78 @@
+// The HAL's LCM side, kept thin: subscribe to <P>_JOINT_COMMAND and <P>_HAL_REQUEST, decode
+// each buffer (channels::decode: a short, truncated or foreign-fingerprint buffer is dropped
+// and counted, never trusted), hand the decoded message to a Sink; publish state, wrench and
+// status. No safety decision is taken here.
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+
+#include <cstdint>
+#include <string>
+
+#include "hal/timing.h"
+#include "torquelab/hal_request_t.hpp"
+#include "torquelab/hal_status_t.hpp"
+#include "torquelab/joint_command_t.hpp"
+#include "torquelab/joint_state_t.hpp"
+#include "torquelab/wrench_t.hpp"
+
+namespace torquelab::hal {
+
+class HalLcm {
+ public:
+  class Sink {
+   public:
+    virtual ~Sink() = default;
+    virtual void on_command(const joint_command_t& command) = 0;
+    virtual void on_request(const hal_request_t& request) = 0;
+    virtual void on_malformed(const std::string& /*what*/) {}
+  };
+
+  /// Throws std::runtime_error when the LCM instance is not good (bad URL, no multicast route).
+  HalLcm(lcm::LCM& lcm, const std::string& prefix, Sink& sink);
+  ~HalLcm();
+  HalLcm(const HalLcm&) = delete;
+  HalLcm& operator=(const HalLcm&) = delete;
+
+  /// Handles every message already pending, returns how many.
+  int drain();
+  /// Handles messages until `deadline_ns` (monotonic) or until `stop()` returns true (checked
+  /// after every batch of messages and every wake-up).
+  template <typename Stop>
+  void wait_until(int64_t deadline_ns, Stop stop);
+
+  void publish(const joint_state_t& m) { lcm_.publish(state_channel_, &m); }
+  void publish(const wrench_t& m) { lcm_.publish(ft_channel_, &m); }
+  void publish(const hal_status_t& m) { lcm_.publish(status_channel_, &m); }
+
+  int64_t malformed() const { return malformed_command_ + malformed_request_; }
+  int64_t malformed_command() const { return malformed_command_; }
+  int64_t malformed_request() const { return malformed_request_; }
+  const std::string& last_error() const { return last_error_; }
+
+ private:
+  void on_command_raw(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_request_raw(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  bool wait_fd(int64_t timeout_ns);
+
+  lcm::LCM& lcm_;
+  Sink& sink_;
+  std::string state_channel_, ft_channel_, status_channel_;
+  lcm::Subscription* command_sub_ = nullptr;
+  lcm::Subscription* request_sub_ = nullptr;
+  int64_t malformed_command_ = 0, malformed_request_ = 0;
+  std::string last_error_;
+};
+
+template <typename Stop>
+void HalLcm::wait_until(int64_t deadline_ns, Stop stop) {
+  for (;;) {
+    drain();
+    if (stop()) return;
+    const int64_t left = deadline_ns - monotonic_ns();
+    if (left <= 0) return;
+    wait_fd(left);
+  }
+}
+
+}  // namespace torquelab::hal

@@ -1,0 +1,288 @@
+#include "hal/loop.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "model/model.h"
+
+namespace torquelab::hal {
+
+/// g(q) from the Eigen model (only evaluated while holding by torque).
+struct HalLoop::ModelGravity : GravitySource {
+  explicit ModelGravity(const RobotDescription& robot) : model(robot), data(model.make_data()) {
+    q.setZero(model.num_joints());
+    qd.setZero(model.num_joints());
+  }
+  void gravity(std::span<const double> qin, std::span<double> g) override {
+    for (int i = 0; i < model.num_joints(); ++i) q[i] = qin[i];
+    model.compute(q, qd, data);
+    for (int i = 0; i < model.num_joints(); ++i) g[i] = data.g[i];
+  }
+  Model model;
+  ModelData data;
+  VectorN q, qd;
+};
+
+namespace {
+int8_t drive_code(DriveState s) { return static_cast<int8_t>(s); }  // DriveState == DRIVE_* values
+}  // namespace
+
+HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm, LoopOptions options)
+    : backend_(backend),
+      drives_(backend.drives()),
+      ft_(backend.ft_sensor()),
+      robot_name_(robot.config.name),
+      opt_(std::move(options)),
+      period_ns_(static_cast<int64_t>(std::llround(1e9 / opt_.rate))),
+      gravity_(backend.hold_by_torque() ? std::make_unique<ModelGravity>(robot) : nullptr),
+      core_(SafetyConfig::from_robot(robot.config, 1.0 / opt_.rate, opt_.watchdog_timeout,
+                                     backend.hold_by_torque(), opt_.mode == TimingMode::Lockstep),
+            gravity_.get()),
+      lcm_(lcm, opt_.prefix, *this),
+      n_(robot.config.num_joints()),
+      period_win_(4096),
+      jitter_win_(4096),
+      latency_win_(4096) {
+  if (static_cast<int>(drives_.size()) != n_)
+    throw std::invalid_argument("backend '" + backend.name() + "' has " + std::to_string(drives_.size()) +
+                                " drives, robot '" + robot_name_ + "' has " + std::to_string(n_) + " joints");
+  samples_.resize(n_);
+  drive_states_.resize(n_, DriveState::Disabled);
+  tau_.assign(n_, 0.0);
+  applied_.assign(n_, 0.0);
+  state_msg_.num_joints = n_;
+  for (auto* v : {&state_msg_.position, &state_msg_.velocity, &state_msg_.torque_measured,
+                  &state_msg_.torque_applied})
+    v->assign(n_, 0.0);
+  ft_msg_.frame = ft_ ? ft_->frame() : "";
+  status_.backend = backend.name();
+  status_.robot = robot_name_;
+  status_.num_joints = n_;
+  status_.drive_state.assign(n_, 0);
+  status_.drive_fault.assign(n_, 0);
+  if (opt_.realtime_setup) rt_warnings_ = setup_realtime().warnings;
+  for (Drive* d : drives_) d->disable();  // start-up guard: drives come up disabled
+}
+
+HalLoop::~HalLoop() = default;
+
+void HalLoop::sample() {
+  backend_.read();
+  for (int i = 0; i < n_; ++i) {
+    samples_[i] = drives_[i]->read();
+    drive_states_[i] = drives_[i]->state();
+  }
+  if (ft_) {
+    wrench_ = ft_->read();
+  } else {
+    wrench_ = WrenchSample{};
+    wrench_.status = FtStatus::Absent;
+  }
+}
+
+void HalLoop::publish_state(int64_t now_ns) {
+  const int64_t utime = opt_.mode == TimingMode::Lockstep
+                            ? steps_ * period_ns_ / 1000
+                            : (now_ns - start_ns_) / 1000;
+  state_msg_.utime = utime;
+  state_msg_.seq = steps_;
+  for (int i = 0; i < n_; ++i) {
+    state_msg_.position[i] = samples_[i].position;
+    state_msg_.velocity[i] = samples_[i].velocity;
+    state_msg_.torque_measured[i] = samples_[i].torque;
+    state_msg_.torque_applied[i] = applied_[i];
+  }
+  state_msg_.hal_state = static_cast<int8_t>(core_.state());
+  ft_msg_.utime = utime;
+  ft_msg_.seq = steps_;
+  for (int k = 0; k < 3; ++k) {
+    ft_msg_.force[k] = wrench_.force[k];
+    ft_msg_.torque[k] = wrench_.torque[k];
+  }
+  ft_msg_.status = static_cast<int8_t>(wrench_.status);
+  core_.on_state_published(steps_);
+  publish_ns_[steps_ & 255] = now_ns;
+  lcm_.publish(state_msg_);
+  lcm_.publish(ft_msg_);
+}
+
+void HalLoop::apply_mode(DriveMode mode) {
+  if (mode_applied_ && mode == mode_) return;
+  for (Drive* d : drives_) {
+    switch (mode) {
+      case DriveMode::Off: d->disable(); break;
+      case DriveMode::Torque: d->enable(); break;
+      case DriveMode::QuickStop: d->quick_stop(); break;
+    }
+  }
+  mode_ = mode;
+  mode_applied_ = true;
+}
+
+void HalLoop::decide(int64_t now_ns, bool write) {
+  const DriveMode mode = core_.cycle(samples_, drive_states_, static_cast<double>(now_ns) * 1e-9, tau_);
+  apply_mode(mode);
+  if (!write) return;
+  for (int i = 0; i < n_; ++i) drives_[i]->write_torque(tau_[i]);
+  backend_.write();
+  applied_ = tau_;
+  ++steps_;
+}
+
+void HalLoop::on_command(const joint_command_t& m) {
+  const int64_t now = monotonic_ns();
+  if (m.state_seq >= 0 && m.state_seq <= steps_ && steps_ - m.state_seq < 256)
+    latency_win_.add(static_cast<double>(now - publish_ns_[m.state_seq & 255]) * 1e-3);
+  CommandView v{m.state_seq, m.lease, m.num_joints, std::span<const double>(m.torque)};
+  const Rejection r = core_.on_command(v, static_cast<double>(now) * 1e-9);
+  if (r != Rejection::None) {
+    last_error_ = core_.last_error();
+  } else if (m.state_seq == steps_) {
+    answered_ = true;
+  }
+}
+
+void HalLoop::on_request(const hal_request_t& m) {
+  RequestView v{m.request_id, m.kind, m.requester, m.lease};
+  RequestResult r = core_.on_request(v, monotonic_s());
+  if (r.ok && m.kind == hal_request_t::TARE) {
+    if (ft_) {
+      ft_->tare();
+      r.message = "F/T sensor tared";
+    } else {
+      r = {false, "tare refused: robot '" + robot_name_ + "' has no F/T sensor"};
+    }
+  }
+  if (!r.ok) last_error_ = r.message;
+  request_id_ = m.request_id;
+  request_ok_ = r.ok;
+  request_message_ = r.message;
+  maybe_publish_status(monotonic_ns(), true);
+}
+
+void HalLoop::on_malformed(const std::string& what) { last_error_ = what; }
+
+void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
+  if (!force && now_ns < next_status_ns_) return;
+  const auto& c = core_.counters();
+  hal_status_t& s = status_;
+  s.utime = (now_ns - start_ns_) / 1000;
+  s.state = static_cast<int8_t>(core_.state());
+  s.state_reason = core_.state_reason();
+  s.lease = core_.lease();
+  s.lease_holder = core_.lease_holder();
+  for (int i = 0; i < n_; ++i) {
+    s.drive_state[i] = drive_code(drives_[i]->state());
+    s.drive_fault[i] = drives_[i]->fault_code();
+  }
+  s.ft_status = static_cast<int8_t>(wrench_.status);
+  s.cycles = steps_;
+  s.commands_accepted = c.commands_accepted;
+  s.rejected_foreign_lease = c.rejected_foreign_lease;
+  s.rejected_joint_count = c.rejected_joint_count;
+  s.rejected_non_finite = c.rejected_non_finite;
+  s.rejected_stale = c.rejected_stale;
+  s.rejected_not_enabled = c.rejected_not_enabled;
+  s.malformed_messages = lcm_.malformed();
+  s.watchdog_trips = c.watchdog_trips;
+  s.limit_trips = c.limit_trips;
+  s.torque_saturations = c.torque_saturations;
+  s.rate_limited = c.rate_limited;
+  s.overruns = timing_.overruns;
+  if (!force) {  // statistics cover one status period; a request-triggered status leaves them
+    s.period_p50_us = period_win_.percentile(0.5);
+    s.period_p99_us = period_win_.percentile(0.99);
+    s.period_max_us = period_win_.max();
+    s.jitter_p99_us = jitter_win_.percentile(0.99);
+    s.cmd_latency_p50_us = latency_win_.percentile(0.5);
+    s.cmd_latency_p99_us = latency_win_.percentile(0.99);
+    s.cmd_latency_max_us = latency_win_.max();
+    period_win_.clear();
+    jitter_win_.clear();
+    latency_win_.clear();
+    next_status_ns_ = now_ns + static_cast<int64_t>(1e9 / opt_.status_rate);
+  }
+  s.limit_joint = core_.limit_joint();
+  s.last_error = last_error_;
+  s.request_id = request_id_;
+  s.request_ok = request_ok_;
+  s.request_message = request_message_;
+  lcm_.publish(s);
+}
+
+void HalLoop::run_one_cycle() {
+  if (start_ns_ == 0) start_ns_ = monotonic_ns();
+  sample();
+  publish_state(monotonic_ns());
+  lcm_.drain();
+  const int64_t now = monotonic_ns();
+  decide(now, true);
+  maybe_publish_status(now, false);
+}
+
+void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
+  sample();
+  const int64_t t_pub = monotonic_ns();
+  publish_state(t_pub);
+  answered_ = false;
+  lcm_.drain();  // a command answering this seq may already be queued (re-published state)
+  if (core_.state() == HalState::Enabled) {
+    auto done = [&] { return answered_ || core_.state() != HalState::Enabled || stop.load(); };
+    if (!done())
+      lcm_.wait_until(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);
+    if (stop.load()) return;
+    decide(monotonic_ns(), true);  // no answer in time: the core's watchdog trips → HOLD step
+  } else {
+    lcm_.wait_until(t_pub + period_ns_, [&] { return stop.load(); });
+    // DISABLED: time frozen, state re-published next round; otherwise step under hold.
+    decide(monotonic_ns(), core_.state() != HalState::Disabled);
+  }
+  maybe_publish_status(monotonic_ns(), false);
+}
+
+void HalLoop::run(const std::atomic<bool>& stop) {
+  start_ns_ = monotonic_ns();
+  next_status_ns_ = start_ns_;
+  auto more = [&] { return !stop.load() && (opt_.max_steps < 0 || steps_ < opt_.max_steps); };
+  if (opt_.mode == TimingMode::Lockstep) {
+    while (more()) cycle_lockstep(stop);
+  } else {
+    Pacer pacer(period_ns_);
+    pacer.start();
+    while (more()) {
+      const Pacer::Wake w = pacer.wait();
+      const double late_us = static_cast<double>(w.wake_ns - w.deadline_ns) * 1e-3;
+      jitter_win_.add(std::abs(late_us));
+      timing_.lateness_us.add(late_us);
+      if (last_wake_ns_ != 0) {
+        const double period_us = static_cast<double>(w.wake_ns - last_wake_ns_) * 1e-3;
+        period_win_.add(period_us);
+        timing_.period_us.add(period_us);
+      }
+      last_wake_ns_ = w.wake_ns;
+      if (w.overrun) ++timing_.overruns;
+      timing_.skipped_slots = pacer.skipped_slots();
+      sample();
+      publish_state(w.wake_ns);
+      lcm_.drain();
+      const int64_t now = monotonic_ns();
+      decide(now, true);
+      maybe_publish_status(now, false);
+    }
+  }
+  shutdown();
+  maybe_publish_status(monotonic_ns(), true);
+}
+
+void HalLoop::shutdown() {
+  for (Drive* d : drives_) {
+    d->write_torque(0.0);
+    d->disable();
+  }
+  backend_.write();  // push the disable (CAN: RPDOs; sim: one torque-free step)
+  mode_ = DriveMode::Off;
+  mode_applied_ = true;
+}
+
+}  // namespace torquelab::hal

@@ -1,0 +1,131 @@
+// The backend-agnostic HAL loop (DESIGN §2, §4): one cycle is
+//   backend.read → publish <P>_JOINT_STATE + <P>_FT → handle pending LCM (requests, commands:
+//   the newest valid command wins) → SafetyCore decides the torque → drive.write_torque →
+//   backend.write.
+// <P>_HAL_STATUS goes out at `status_rate` and right after every request (so a requester
+// sees its answer — request id echo, lease — without waiting for the next period).
+//
+// Timing modes:
+//  realtime  cycles paced by Pacer (absolute deadlines); the command applied in cycle k is
+//            the newest accepted before cycle k's drain (normally the answer to state k−1).
+//  lockstep  the plant steps exactly once per accepted command answering the state just
+//            published (command.state_seq == state.seq; any other seq is rejected as stale):
+//            deterministic and as fast as the client answers. Watchdog in lockstep: while
+//            ENABLED, no accepted answer within watchdog_timeout of wall-clock time after the
+//            state was published → HOLD (watchdog_trips +1). While DISABLED the plant does not
+//            move (time is frozen); the current state is re-published at the real-time pace
+//            with the same seq so clients can see it and answer it after ENABLE. In HOLD, ESTOP
+//            and FAULT the plant steps under the hold torque at the real-time pace.
+//
+// joint_state_t.utime: lockstep: steps × period (simulated time); realtime: monotonic time
+// since the loop started. joint_state_t.torque_applied is the torque applied over the step
+// that led to that state; hal_state is the state when it was published.
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hal/devices.h"
+#include "hal/hal_lcm.h"
+#include "hal/safety.h"
+#include "hal/timing.h"
+
+namespace torquelab {
+struct RobotDescription;
+}
+
+namespace torquelab::hal {
+
+enum class TimingMode { Realtime, Lockstep };
+
+struct LoopOptions {
+  std::string prefix = "ARM";
+  TimingMode mode = TimingMode::Realtime;
+  double rate = 1000;               // Hz, cycle rate (lockstep: the real-time pace when not stepping)
+  double watchdog_timeout = 0.02;   // s
+  double status_rate = 20;          // Hz, 10–50
+  bool realtime_setup = false;      // try SCHED_FIFO / mlockall / timer slack (warn on failure)
+  int64_t max_steps = -1;           // stop after this many plant steps; -1 = until stop
+};
+
+/// Timing over the whole run (benchmarks, the exit summary).
+struct RunTiming {
+  Histogram period_us{20000};
+  Histogram lateness_us{20000};     // wake − deadline
+  int64_t overruns = 0;
+  int64_t skipped_slots = 0;
+};
+
+class HalLoop : private HalLcm::Sink {
+ public:
+  /// Pre: backend.drives().size() == robot joint count (throws std::invalid_argument otherwise).
+  HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm, LoopOptions options);
+  ~HalLoop() override;
+
+  /// Runs until `stop` becomes true or max_steps is reached, then disables the drives.
+  void run(const std::atomic<bool>& stop);
+  /// One realtime-mode cycle without pacing (tests driving the loop by hand).
+  void run_one_cycle();
+  /// Drives off, zero torque written.
+  void shutdown();
+
+  const SafetyCore& core() const { return core_; }
+  const RunTiming& timing() const { return timing_; }
+  const std::vector<std::string>& realtime_warnings() const { return rt_warnings_; }
+  int64_t steps() const { return steps_; }
+  const hal_status_t& last_status() const { return status_; }
+
+ private:
+  void on_command(const joint_command_t& m) override;
+  void on_request(const hal_request_t& m) override;
+  void on_malformed(const std::string& what) override;
+
+  void sample();
+  void publish_state(int64_t now_ns);
+  void decide(int64_t now_ns, bool write);
+  void apply_mode(DriveMode mode);
+  void maybe_publish_status(int64_t now_ns, bool force);
+  void cycle_lockstep(const std::atomic<bool>& stop);
+
+  Backend& backend_;
+  std::vector<Drive*> drives_;
+  ForceTorqueSensor* ft_;
+  std::string robot_name_;
+  LoopOptions opt_;
+  int64_t period_ns_;
+  struct ModelGravity;
+  std::unique_ptr<ModelGravity> gravity_;
+  SafetyCore core_;
+  HalLcm lcm_;
+  int n_;
+
+  std::vector<JointSample> samples_;
+  std::vector<DriveState> drive_states_;
+  WrenchSample wrench_;
+  std::vector<double> tau_, applied_;
+  DriveMode mode_ = DriveMode::Off;
+  bool mode_applied_ = false;
+  int64_t steps_ = 0;
+  int64_t start_ns_ = 0;
+  bool answered_ = false;            // lockstep: the current state has an accepted answer
+  std::array<int64_t, 256> publish_ns_{};  // publish time by seq & 255 (command latency)
+
+  joint_state_t state_msg_;
+  wrench_t ft_msg_;
+  hal_status_t status_;
+  int64_t next_status_ns_ = 0;
+  int64_t request_id_ = 0;
+  bool request_ok_ = false;
+  std::string request_message_, last_error_;
+
+  Window period_win_, jitter_win_, latency_win_;
+  int64_t last_wake_ns_ = 0;
+  RunTiming timing_;
+  std::vector<std::string> rt_warnings_;
+};
+
+}  // namespace torquelab::hal

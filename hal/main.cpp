@@ -1,0 +1,174 @@
+// torquelab-hal: the process that owns the robot (DESIGN §2).
+//   torquelab-hal --backend sim --robot robots/iiwa14/robot.yaml [--mode realtime|lockstep]
+//                 [--rate HZ] [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS]
+//                 [--status-rate HZ] [--no-rt]
+// Exit: 0 after SIGINT/SIGTERM (drives disabled), 2 bad usage / bad robot config /
+// backend not available, 1 runtime failure (e.g. LCM could not start).
+#include <csignal>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include "hal/loop.h"
+#include "model/robot.h"
+
+#ifdef TORQUELAB_HAL_HAVE_SIM
+#include "sim/sim_backend.h"
+#endif
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true); }
+
+struct Usage : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+const char* kHelp =
+    "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep]\n"
+    "                     [--rate HZ] [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS]\n"
+    "                     [--status-rate HZ] [--no-rt]\n"
+    "  --backend      sim (Simbody plant, default) or can (not built in this version)\n"
+    "  --mode         realtime (clock-paced, default) or lockstep (one step per command)\n"
+    "  --rate         cycle rate, Hz (default 1000, 1..10000)\n"
+    "  --prefix       channel prefix (default ARM): <P>_JOINT_STATE, <P>_FT, <P>_HAL_STATUS,\n"
+    "                 <P>_JOINT_COMMAND, <P>_HAL_REQUEST\n"
+    "  --lcm-url      LCM URL (default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)\n"
+    "  --watchdog-ms  no valid command for this long while enabled -> hold (default 20)\n"
+    "  --status-rate  <P>_HAL_STATUS rate, Hz (default 20, 10..50)\n"
+    "  --no-rt        do not try SCHED_FIFO / mlockall / timer slack\n";
+
+double number(const std::string& opt, const std::string& text, double lo, double hi) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(v))
+    throw Usage("--" + opt + ": '" + text + "' is not a number");
+  if (v < lo || v > hi)
+    throw Usage("--" + opt + ": " + text + " is out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return v;
+}
+
+struct Cli {
+  std::string backend = "sim", robot, mode = "realtime", prefix = "ARM", lcm_url;
+  double rate = 1000, watchdog_ms = 20, status_rate = 20;
+  bool rt = true;
+};
+
+Cli parse(int argc, char** argv) {
+  Cli c;
+  std::map<std::string, std::string> v;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kHelp;
+      std::exit(0);
+    }
+    if (a == "--no-rt") {
+      c.rt = false;
+      continue;
+    }
+    static const char* with_value[] = {"backend", "robot", "mode", "rate", "prefix", "lcm-url", "watchdog-ms",
+                                       "status-rate"};
+    bool known = false;
+    for (const char* name : with_value) {
+      if (a == std::string("--") + name) {
+        if (i + 1 >= argc) throw Usage("option " + a + " needs a value");
+        v[name] = argv[++i];
+        known = true;
+      }
+    }
+    if (!known) throw Usage("unknown argument '" + a + "'");
+  }
+  if (v.count("backend")) c.backend = v["backend"];
+  if (c.backend != "sim" && c.backend != "can")
+    throw Usage("--backend: '" + c.backend + "' is not a backend (expected sim or can)");
+  if (!v.count("robot")) throw Usage("missing required option --robot ROBOT.yaml");
+  c.robot = v["robot"];
+  if (v.count("mode")) c.mode = v["mode"];
+  if (c.mode != "realtime" && c.mode != "lockstep")
+    throw Usage("--mode: '" + c.mode + "' is not a mode (expected realtime or lockstep)");
+  if (v.count("rate")) c.rate = number("rate", v["rate"], 1, 10000);
+  if (v.count("watchdog-ms")) c.watchdog_ms = number("watchdog-ms", v["watchdog-ms"], 1, 10000);
+  if (v.count("status-rate")) c.status_rate = number("status-rate", v["status-rate"], 10, 50);
+  if (v.count("prefix")) c.prefix = v["prefix"];
+  if (c.prefix.empty() || c.prefix.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_") !=
+                              std::string::npos)
+    throw Usage("--prefix: '" + c.prefix + "' must be letters, digits or '_'");
+  if (v.count("lcm-url")) c.lcm_url = v["lcm-url"];
+  return c;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace torquelab;
+  Cli cli;
+  RobotDescription robot;
+  try {
+    cli = parse(argc, argv);
+    if (cli.backend == "can") throw Usage("CAN backend not built in this version (use --backend sim)");
+    robot = load_robot(cli.robot);
+  } catch (const Usage& e) {
+    std::cerr << "torquelab-hal: " << e.what() << "\n" << (std::strstr(e.what(), "CAN") ? "" : kHelp);
+    return 2;
+  } catch (const RobotConfigError& e) {
+    std::cerr << "torquelab-hal: --robot: " << e.what() << "\n";
+    return 2;
+  }
+
+  std::unique_ptr<hal::Backend> backend;
+#ifdef TORQUELAB_HAL_HAVE_SIM
+  try {
+    sim::SimBackendOptions so;
+    so.plant.dt = 1.0 / cli.rate;  // one plant step per HAL cycle
+    backend = std::make_unique<sim::SimBackend>(robot, so);
+  } catch (const std::exception& e) {
+    std::cerr << "torquelab-hal: sim backend: " << e.what() << "\n";
+    return 1;
+  }
+#else
+  std::cerr << "torquelab-hal: sim backend not built in this version\n";
+  return 2;
+#endif
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  try {
+    lcm::LCM lcm(cli.lcm_url);
+    hal::LoopOptions opt;
+    opt.prefix = cli.prefix;
+    opt.mode = cli.mode == "lockstep" ? hal::TimingMode::Lockstep : hal::TimingMode::Realtime;
+    opt.rate = cli.rate;
+    opt.watchdog_timeout = cli.watchdog_ms * 1e-3;
+    opt.status_rate = cli.status_rate;
+    opt.realtime_setup = cli.rt && opt.mode == hal::TimingMode::Realtime;
+    hal::HalLoop loop(*backend, robot, lcm, opt);
+    for (const auto& w : loop.realtime_warnings()) std::cerr << "torquelab-hal: warning: " << w << "\n";
+    std::cerr << "torquelab-hal: robot '" << robot.config.name << "' (" << robot.config.num_joints()
+              << " joints), backend " << backend->name() << ", " << cli.mode << " " << cli.rate << " Hz, prefix "
+              << cli.prefix << ", drives disabled; waiting for " << cli.prefix << "_HAL_REQUEST\n";
+    loop.run(g_stop);
+    const auto& t = loop.timing();
+    std::cerr << "torquelab-hal: stopped after " << loop.steps() << " cycles; drives disabled";
+    if (opt.mode == hal::TimingMode::Realtime)
+      std::cerr << "; period p50 " << t.period_us.percentile(0.5) << " us, p99 " << t.period_us.percentile(0.99)
+                << " us, max " << t.period_us.max() << " us, overruns " << t.overruns;
+    std::cerr << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << "torquelab-hal: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
