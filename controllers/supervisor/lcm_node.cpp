@@ -1,0 +1,375 @@
+#include "controllers/supervisor/lcm_node.h"
+
+#include <poll.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <lcm/lcm-cpp.hpp>
+#include <optional>
+#include <stdexcept>
+#include <thread>
+
+#include "lcmtypes/channels.h"
+#include "torquelab/hal_request_t.hpp"
+#include "torquelab/hal_status_t.hpp"
+#include "torquelab/joint_command_t.hpp"
+#include "torquelab/joint_state_t.hpp"
+#include "torquelab/setpoint_t.hpp"
+#include "torquelab/supervisor_request_t.hpp"
+#include "torquelab/supervisor_status_t.hpp"
+#include "torquelab/wrench_t.hpp"
+
+namespace torquelab::supervisor {
+namespace {
+using Clock = std::chrono::steady_clock;
+
+int64_t wall_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+void make_lcm(std::optional<lcm::LCM>& l, const std::string& url) {
+  l.emplace(url);
+  if (!l->good()) throw std::runtime_error("cannot initialise LCM at '" + (url.empty() ? "default" : url) + "'");
+}
+
+}  // namespace
+
+struct Node::Impl {
+  Impl(Supervisor& c, NodeOptions o) : core(c), opt(std::move(o)) {}
+  Supervisor& core;
+  NodeOptions opt;
+  std::string requester;
+
+  // shared between the two threads
+  std::atomic<bool> commanding{false};
+  std::atomic<int64_t> lease{0};
+  std::atomic<int64_t> last_state_ns{0};   // steady clock of the newest state received, 0 = never
+  std::atomic<int64_t> published{0};
+  SampleWindow latency_us;
+
+  // ---- control thread ----
+  std::optional<lcm::LCM> ctl;
+  joint_state_t state_msg;
+  wrench_t ft_msg;
+  WrenchReading ft;
+  bool have_state = false, have_ft = false;
+  Clock::time_point state_received;
+  joint_command_t cmd_msg;
+  std::vector<uint8_t> cmd_buf;
+  std::string cmd_channel;
+  bool commanded_last = false;
+
+  void on_state(const lcm::ReceiveBuffer* rb, const std::string&) {
+    if (state_msg.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
+    have_state = true;
+    state_received = Clock::now();
+  }
+  void on_ft(const lcm::ReceiveBuffer* rb, const std::string&) {
+    if (ft_msg.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
+    have_ft = true;
+  }
+
+  void control_loop(const std::atomic<bool>& stop) {
+    const int n = core.num_joints();
+    cmd_msg.num_joints = n;
+    cmd_msg.torque.assign(n, 0.0);
+    cmd_buf.resize(cmd_msg.getEncodedSize());
+    cmd_channel = channels::joint_command(opt.prefix);
+    state_msg.position.reserve(kMaxJoints);  // decode re-uses capacity: no allocation per cycle
+    state_msg.velocity.reserve(kMaxJoints);
+    state_msg.torque_measured.reserve(kMaxJoints);
+    state_msg.torque_applied.reserve(kMaxJoints);
+    ft_msg.frame.reserve(64);
+    ctl->subscribe(channels::joint_state(opt.prefix), &Impl::on_state, this);
+    ctl->subscribe(channels::ft(opt.prefix), &Impl::on_ft, this);
+    pollfd pfd{ctl->getFileno(), POLLIN, 0};
+    while (!stop.load()) {
+      if (::poll(&pfd, 1, 50) <= 0) continue;
+      while (ctl->handleTimeout(0) > 0) {  // drain: act on the newest state only
+      }
+      if (!have_state) continue;
+      have_state = false;
+      last_state_ns.store(state_received.time_since_epoch().count());
+      const WrenchReading* ftp = nullptr;
+      if (have_ft) {
+        for (int i = 0; i < 3; ++i) ft.wrench[i] = ft_msg.force[i], ft.wrench[3 + i] = ft_msg.torque[i];
+        ft.status = static_cast<WrenchReading::Status>(ft_msg.status);
+        ft.seq = ft_msg.seq;
+        ftp = &ft;
+      }
+      const int sn = state_msg.num_joints;
+      const bool full = static_cast<int>(state_msg.torque_applied.size()) == sn &&
+                        static_cast<int>(state_msg.torque_measured.size()) == sn;
+      JointStateView v{state_msg.utime, state_msg.seq, sn, state_msg.position.data(), state_msg.velocity.data(),
+                       full ? state_msg.torque_measured.data() : nullptr, full ? state_msg.torque_applied.data() : nullptr};
+      const bool commanding_now = commanding.load();
+      const CycleResult r = core.cycle(v, ftp, !commanded_last);
+      commanded_last = false;
+      if (r != CycleResult::kOk || !commanding_now) continue;
+      const VectorN& tau = core.torque();
+      cmd_msg.utime = wall_us();
+      cmd_msg.state_seq = state_msg.seq;
+      cmd_msg.lease = lease.load();
+      for (int i = 0; i < n; ++i) cmd_msg.torque[i] = tau[i];
+      cmd_msg.encode(cmd_buf.data(), 0, static_cast<int>(cmd_buf.size()));
+      ctl->publish(cmd_channel, cmd_buf.data(), static_cast<unsigned>(cmd_buf.size()));
+      commanded_last = true;
+      published.fetch_add(1, std::memory_order_relaxed);
+      latency_us.push(std::chrono::duration<double, std::micro>(Clock::now() - state_received).count());
+    }
+  }
+
+  // ---- service thread ----
+  std::optional<lcm::LCM> svc;
+  std::deque<supervisor_request_t> requests;
+  std::deque<setpoint_t> setpoints;
+  std::optional<hal_status_t> hal;
+  int64_t hal_seq = 0;   // +1 per HAL status received
+  int64_t next_hal_id = 0;
+  int64_t reply_id = 0;
+  bool reply_ok = true;
+  std::string reply_msg;
+  bool stale = false;
+  std::string note;      // node-side reason (stale state, lease lost), shown as fallback reason
+
+  void on_request(const lcm::ReceiveBuffer*, const std::string&, const supervisor_request_t* m) {
+    requests.push_back(*m);
+  }
+  void on_setpoint(const lcm::ReceiveBuffer*, const std::string&, const setpoint_t* m) { setpoints.push_back(*m); }
+  void on_hal(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m) {
+    hal = *m;
+    ++hal_seq;
+    // The HAL restarted or gave the lease to someone else: our commands would be rejected.
+    if (commanding.load() && (m->lease != lease.load() || m->lease_holder != requester)) {
+      commanding.store(false);
+      note = "HAL lease lost (holder now '" + m->lease_holder + "'): stopped commanding; enable again";
+      core.fallback(note);
+    }
+    if (commanding.load() && (m->state == hal_status_t::STATE_ESTOP || m->state == hal_status_t::STATE_FAULT)) {
+      commanding.store(false);
+      note = "HAL in " + std::string(m->state == hal_status_t::STATE_ESTOP ? "e-stop" : "fault") + " (" +
+             m->state_reason + "): stopped commanding";
+      core.fallback(note);
+    }
+  }
+
+  /// Sends a HAL request and waits (handling LCM) for its echo. nullopt = no echo in time.
+  std::optional<std::pair<bool, std::string>> hal_call(int8_t kind, int64_t lease_arg = 0) {
+    hal_request_t r;
+    r.utime = wall_us();
+    r.request_id = ++next_hal_id;
+    r.kind = kind;
+    r.requester = requester;
+    r.lease = lease_arg;
+    svc->publish(channels::hal_request(opt.prefix), &r);
+    const Clock::time_point t0 = Clock::now();
+    while (since(t0) < opt.hal_reply_timeout) {
+      svc->handleTimeout(10);
+      if (hal && hal->request_id == r.request_id) return std::make_pair(bool(hal->request_ok), hal->request_message);
+    }
+    return std::nullopt;
+  }
+
+  Reply enable() {
+    const bool mine = hal && hal->lease != 0 && hal->lease_holder == requester && hal->lease == lease.load();
+    if (!mine) {
+      auto a = hal_call(hal_request_t::ACQUIRE);
+      if (!a) return {false, "no answer from the HAL on " + channels::hal_request(opt.prefix) + " (is torquelab-hal running?)"};
+      if (!a->first) return {false, "HAL refused the lease: " + a->second};
+      if (!hal || hal->lease == 0) return {false, "HAL granted no lease"};
+      lease.store(hal->lease);
+    }
+    // Take over in hold at the current pose, and start commanding before ENABLE so the HAL's
+    // watchdog never sees a gap (commands before enable are rejected, not applied).
+    Reply h = core.switch_to("hold", 0);
+    if (!h.ok) return {false, "cannot start hold: " + h.message};
+    commanding.store(true);
+    auto e = hal_call(hal_request_t::ENABLE);
+    if (!e || !e->first) {
+      commanding.store(false);
+      return {false, e ? "HAL refused enable: " + e->second : "no answer from the HAL to enable"};
+    }
+    note.clear();
+    return {true, "enabled: commanding under lease " + std::to_string(lease.load()) +
+                      " with hold; switch to a controller to move"};
+  }
+
+  Reply forward(int8_t kind, const char* what, bool stop_commanding) {
+    if (stop_commanding) commanding.store(false);
+    auto r = hal_call(kind, kind == hal_request_t::RELEASE ? lease.load() : 0);
+    if (!r) return {false, std::string("no answer from the HAL to ") + what};
+    return {r->first, std::string("HAL ") + what + ": " + r->second};
+  }
+
+  Reply handle(const supervisor_request_t& r) {
+    const double blend = r.blend_time;
+    switch (r.kind) {
+      case supervisor_request_t::LOAD: return core.load(r.path);
+      case supervisor_request_t::UNLOAD: return core.unload(r.controller);
+      case supervisor_request_t::RELOAD: return core.reload(r.controller, blend);
+      case supervisor_request_t::SWITCH: return core.switch_to(r.controller, blend);
+      case supervisor_request_t::SET_PARAM: return core.set_param(r.controller, r.param_name, r.param_value);
+      case supervisor_request_t::ENABLE:
+        if (stale) return {false, "no joint state from the HAL (stale): cannot enable"};
+        return enable();
+      case supervisor_request_t::DISABLE: {
+        Reply d = forward(hal_request_t::DISABLE, "disable", true);
+        if (lease.load() != 0) forward(hal_request_t::RELEASE, "release", true);
+        lease.store(0);
+        return d;
+      }
+      case supervisor_request_t::ESTOP: return forward(hal_request_t::ESTOP, "e-stop", true);
+      case supervisor_request_t::RESET: return forward(hal_request_t::RESET, "reset", true);
+    }
+    return {false, "unknown request kind " + std::to_string(r.kind)};
+  }
+
+  void reply(int64_t id, const Reply& r) {
+    reply_id = id;
+    reply_ok = r.ok;
+    reply_msg = r.message;
+    std::fprintf(stderr, "torquelab-supervisor: request %lld %s: %s\n", static_cast<long long>(id),
+                 r.ok ? "ok" : "refused", r.message.c_str());
+    publish_status();
+  }
+
+  void publish_status() {
+    const Status st = core.status();
+    supervisor_status_t m;
+    m.utime = wall_us();
+    m.robot = core.robot().config.name;
+    m.commanding = commanding.load();
+    m.lease = lease.load();
+    m.active = st.active;
+    m.blending_to = st.blending_to;
+    m.blend_progress = st.blend_progress;
+    m.fallback_reason = !note.empty() && st.fallback_reason.empty() ? note : st.fallback_reason;
+    m.state_stale = stale;
+    for (const PluginStatus& p : st.plugins) {
+      plugin_info_t pi;
+      pi.name = p.name;
+      pi.version = p.version;
+      pi.load_generation = p.generation;
+      pi.path = p.path;
+      pi.needs = p.needs;
+      for (const ParamStatus& ps : p.params) {
+        param_info_t q;
+        q.name = ps.spec.name;
+        q.value = ps.value;
+        q.default_value = ps.spec.default_value;
+        q.min_value = ps.spec.min_value;
+        q.max_value = ps.spec.max_value;
+        q.unit = ps.spec.unit;
+        q.description = ps.spec.description;
+        pi.params.push_back(q);
+      }
+      pi.num_params = static_cast<int32_t>(pi.params.size());
+      m.plugins.push_back(pi);
+    }
+    m.num_plugins = static_cast<int32_t>(m.plugins.size());
+    m.cycles = st.cycles;
+    m.overruns = st.overruns;
+    m.compute_p50_us = st.compute_us.p50;
+    m.compute_p99_us = st.compute_us.p99;
+    m.compute_max_us = st.compute_us.max;
+    m.max_torque_step = st.max_torque_step;
+    const Summary lat = latency_us.take();
+    m.latency_p50_us = lat.p50;
+    m.latency_p99_us = lat.p99;
+    m.latency_max_us = lat.max;
+    m.fallbacks = st.fallbacks;
+    m.commands_published = published.load();
+    m.request_id = reply_id;
+    m.request_ok = reply_ok;
+    m.request_message = reply_msg;
+    svc->publish(channels::supervisor_status(opt.prefix), &m);
+  }
+
+  void check_stale() {
+    const int64_t ns = last_state_ns.load();
+    if (ns == 0) return;
+    const double age = std::chrono::duration<double>(Clock::now().time_since_epoch() - Clock::duration(ns)).count();
+    if (age > opt.stale_timeout && !stale) {
+      stale = true;
+      const bool was = commanding.exchange(false);
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "stale state: no joint state for %.0f ms%s", age * 1e3,
+                    was ? "; stopped commanding, enable again when the HAL is back" : "");
+      note = buf;
+      core.fallback(note);
+      std::fprintf(stderr, "torquelab-supervisor: %s\n", buf);
+    } else if (age <= opt.stale_timeout && stale) {
+      stale = false;
+    }
+  }
+
+  void service_loop(const std::atomic<bool>& stop) {
+    svc->subscribe(channels::supervisor_request(opt.prefix), &Impl::on_request, this);
+    svc->subscribe(channels::setpoint(opt.prefix), &Impl::on_setpoint, this);
+    svc->subscribe(channels::hal_status(opt.prefix), &Impl::on_hal, this);
+    const double status_period = 1.0 / opt.status_rate;
+    Clock::time_point last_status = Clock::now();
+    while (!stop.load()) {
+      svc->handleTimeout(5);
+      check_stale();
+      while (!requests.empty()) {
+        const supervisor_request_t r = requests.front();
+        requests.pop_front();
+        reply(r.request_id, handle(r));
+      }
+      while (!setpoints.empty()) {
+        const setpoint_t sp = setpoints.front();
+        setpoints.pop_front();
+        Setpoint g;
+        g.kind = static_cast<Setpoint::Kind>(sp.kind);
+        g.duration = sp.duration;
+        g.num_values = static_cast<int>(sp.values.size());
+        g.force_mask = static_cast<uint8_t>(sp.force_mask);
+        Reply rr;
+        if (sp.kind < setpoint_t::JOINT || sp.kind > setpoint_t::POSTURE) {
+          rr = {false, "unknown set-point kind " + std::to_string(sp.kind)};
+        } else if (g.num_values > Setpoint::kMaxValues) {
+          rr = {false, "set-point has " + std::to_string(g.num_values) + " values, at most 16"};
+        } else {
+          for (int i = 0; i < g.num_values; ++i) g.values[i] = sp.values[i];
+          rr = core.set_goal(g);
+        }
+        reply(sp.request_id, rr);
+      }
+      if (since(last_status) >= status_period) {
+        last_status = Clock::now();
+        publish_status();
+      }
+    }
+    if (lease.load() != 0 && hal && hal->lease == lease.load()) {  // let another supervisor take over
+      commanding.store(false);
+      hal_request_t r;
+      r.utime = wall_us();
+      r.request_id = ++next_hal_id;
+      r.kind = hal_request_t::RELEASE;
+      r.requester = requester;
+      r.lease = lease.load();
+      svc->publish(channels::hal_request(opt.prefix), &r);
+    }
+  }
+};
+
+Node::Node(Supervisor& core, NodeOptions options) : impl_(new Impl(core, std::move(options))) {
+  impl_->requester = "supervisor:" + std::to_string(::getpid());
+  impl_->next_hal_id = static_cast<int64_t>(::getpid()) << 24;
+}
+Node::~Node() { delete impl_; }
+
+void Node::run(const std::atomic<bool>& stop) {
+  make_lcm(impl_->ctl, impl_->opt.lcm_url);
+  make_lcm(impl_->svc, impl_->opt.lcm_url);
+  std::thread control([&] { impl_->control_loop(stop); });
+  impl_->service_loop(stop);
+  control.join();
+}
+
+}  // namespace torquelab::supervisor

@@ -1,0 +1,98 @@
+// torquelab-supervisor --robot robots/iiwa14/robot.yaml [--plugins DIR]... [--prefix ARM]
+//                      [--lcm-url URL] [--blend-ms N] [--deadline-us N] [--max-overruns N]
+//                      [--stale-ms N]
+// Loads every plugin library (*.so) in the plugin directories (default: the build's plugins/),
+// then runs the control cycle on <P>_JOINT_STATE until SIGINT/SIGTERM.
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "controllers/supervisor/lcm_node.h"
+
+#ifndef TORQUELAB_PLUGIN_DIR
+#define TORQUELAB_PLUGIN_DIR ""
+#endif
+
+namespace {
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+
+int usage(const char* msg) {
+  std::fprintf(stderr,
+               "torquelab-supervisor: %s\nusage: torquelab-supervisor --robot robots/iiwa14/robot.yaml "
+               "[--plugins DIR]... [--prefix ARM] [--lcm-url URL] [--blend-ms N] [--deadline-us N] "
+               "[--max-overruns N] [--stale-ms N]\n",
+               msg);
+  return 2;
+}
+
+double number(const std::string& opt, const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end || !(v >= 0)) throw std::invalid_argument("--" + opt + ": '" + text + "' is not a number >= 0");
+  return v;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  namespace fs = std::filesystem;
+  using namespace torquelab;
+  std::string robot_file;
+  std::vector<fs::path> plugin_dirs;
+  supervisor::Options opt;
+  supervisor::NodeOptions node_opt;
+  try {
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--help" || a == "-h") return usage("help"), 0;
+      if (a.rfind("--", 0) != 0 || i + 1 >= argc) return usage(("unexpected argument '" + a + "'").c_str());
+      const std::string v = argv[++i], name = a.substr(2);
+      if (name == "robot") robot_file = v;
+      else if (name == "plugins") plugin_dirs.push_back(v);
+      else if (name == "prefix") node_opt.prefix = v;
+      else if (name == "lcm-url") node_opt.lcm_url = v;
+      else if (name == "blend-ms") opt.default_blend_time = number(name, v) * 1e-3;
+      else if (name == "deadline-us") opt.deadline = number(name, v) * 1e-6;
+      else if (name == "max-overruns") opt.max_overruns = static_cast<int>(number(name, v));
+      else if (name == "stale-ms") node_opt.stale_timeout = number(name, v) * 1e-3;
+      else return usage(("unknown option " + a).c_str());
+    }
+  } catch (const std::exception& e) {
+    return usage(e.what());
+  }
+  if (robot_file.empty()) return usage("missing --robot");
+  if (plugin_dirs.empty() && *TORQUELAB_PLUGIN_DIR) plugin_dirs.push_back(TORQUELAB_PLUGIN_DIR);
+
+  try {
+    const RobotDescription robot = load_robot(robot_file);
+    supervisor::Supervisor core(robot, opt);
+    for (const fs::path& dir : plugin_dirs) {
+      std::error_code ec;
+      if (!fs::is_directory(dir, ec)) {
+        std::fprintf(stderr, "torquelab-supervisor: plugin directory '%s' does not exist\n", dir.c_str());
+        continue;
+      }
+      std::set<fs::path> files;
+      for (const auto& e : fs::directory_iterator(dir))
+        if (e.is_regular_file() && e.path().extension() == ".so") files.insert(e.path());
+      for (const fs::path& f : files) {
+        const supervisor::Reply r = core.load(f);
+        std::fprintf(stderr, "torquelab-supervisor: %s\n", r.message.c_str());
+      }
+    }
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    std::fprintf(stderr, "torquelab-supervisor: robot %s, %d joints, prefix %s, active hold\n",
+                 robot.config.name.c_str(), robot.config.num_joints(), node_opt.prefix.c_str());
+    supervisor::Node node(core, node_opt);
+    node.run(g_stop);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "torquelab-supervisor: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,575 @@
+#include "controllers/supervisor/supervisor.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <thread>
+
+namespace torquelab::supervisor {
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+/// Smooth cross-fade weight 3u² − 2u³ (zero slope at both ends).
+double fade(double u) {
+  u = std::clamp(u, 0.0, 1.0);
+  return u * u * (3 - 2 * u);
+}
+
+std::string needs_text(uint32_t needs) {
+  std::string s;
+  if (needs & kNeedFtSensor) s += "ft_sensor";
+  if (needs & kNeedRedundant) s += s.empty() ? "redundant" : ",redundant";
+  return s;
+}
+
+}  // namespace
+
+Supervisor::Supervisor(const RobotDescription& robot, Options options)
+    : robot_(robot), opt_(std::move(options)), n_(robot.config.num_joints()) {
+  if (opt_.private_dir.empty())
+    opt_.private_dir = fs::temp_directory_path() / ("torquelab-plugins-" + std::to_string(::getpid()));
+  const double rate = opt_.torque_rate_limit >= 0 ? opt_.torque_rate_limit : robot_.config.torque_rate_limit;
+  rate_step_ = rate * opt_.period;
+  tau_limit_.resize(n_);
+  for (int i = 0; i < n_; ++i) tau_limit_[i] = robot_.config.joints[i].torque;
+  model_ = std::make_unique<Model>(robot_);
+  loader_ = std::make_unique<PluginLoader>(opt_.private_dir);
+  if (robot_.config.has_ft_sensor()) {
+    // The sensor sits rigidly beyond the last joint: X_tip_sensor is the same at any q.
+    const VectorN q0 = VectorN::Zero(n_);
+    tip_to_sensor_ = model_->frame_pose(q0, robot_.config.tip_frame).inverse() *
+                     model_->frame_pose(q0, robot_.config.sensor_frame);
+  }
+  data_ = model_->make_data();
+  snap_data_ = data_;
+  for (VectorN* v : {&tau_meas_, &q_, &qd_, &tau_, &tau_prev_, &tau_a_, &tau_b_, &snap_tau_meas_}) v->setZero(n_);
+  out_a_.tau.setZero(n_);
+  out_b_.tau.setZero(n_);
+  in_.model = &data_;
+  in_.torque_measured = &tau_meas_;
+  in_.ft = &no_ft_;
+  in_.dt = opt_.period;
+
+  hold_ = std::make_shared<Slot>();
+  hold_->loaded.controller = std::make_unique<HoldController>();
+  hold_->loaded.info = hold_->loaded.controller->info();
+  hold_->loaded.controller->configure(context());
+  for (const auto& p : hold_->loaded.info.params) hold_->params.push_back(p.default_value);
+  hold_->path = "builtin";
+  slots_["hold"] = hold_;
+  active_ = hold_.get();
+  publish_slots();
+}
+
+Supervisor::~Supervisor() {
+  // Controllers before their libraries: Slot member order does it; clear explicitly anyway.
+  active_ = incoming_ = nullptr;
+  retired_.clear();
+  slots_.clear();
+  hold_.reset();
+  std::error_code ec;
+  fs::remove(opt_.private_dir, ec);  // only if empty (copies are unlinked after loading)
+}
+
+ControllerContext Supervisor::context() const {
+  ControllerContext ctx{robot_, *model_};
+  ctx.num_joints = n_;
+  ctx.task_dim = model_->task_dim();
+  ctx.period = opt_.period;
+  ctx.has_ft_sensor = robot_.config.has_ft_sensor();
+  ctx.tip_to_sensor = tip_to_sensor_;
+  return ctx;
+}
+
+// ============================ control thread ============================
+
+void Supervisor::publish_slots() {
+  // Order matters to in_use(): active first, then incoming (readers load incoming first).
+  active_pub_.store(active_);
+  incoming_pub_.store(incoming_);
+}
+
+bool Supervisor::run(Slot* slot, ControlOutput& out, Message& why) {
+  in_.params = slot->params;
+  try {
+    slot->ctrl()->update(in_, out);
+  } catch (const std::exception& e) {
+    why.set("exception from %s: %s", slot->name().c_str(), e.what());
+    return false;
+  } catch (...) {
+    why.set("non-standard exception from %s", slot->name().c_str());
+    return false;
+  }
+  if (out.tau.size() != n_) {
+    why.set("%s returned %d torques, expected %d", slot->name().c_str(), static_cast<int>(out.tau.size()), n_);
+    out.tau.setZero(n_);
+    return false;
+  }
+  for (int i = 0; i < n_; ++i)
+    if (!std::isfinite(out.tau[i])) {
+      why.set("non-finite torque from %s (joint %d: %g)", slot->name().c_str(), i + 1, out.tau[i]);
+      return false;
+    }
+  return true;
+}
+
+void Supervisor::fall_back(const char* what, const char* name, const char* detail) {
+  for (Slot* s : {incoming_, active_})
+    if (s && s != hold_.get()) {
+      try {
+        s->ctrl()->stop();
+      } catch (...) {  // it has lost control already; the fallback reason names the fault
+      }
+    }
+  in_.params = hold_->params;
+  hold_->ctrl()->start(in_);
+  active_ = hold_.get();
+  incoming_ = nullptr;
+  blend_progress_.store(0);
+  publish_slots();
+  const int64_t k = reason_count_.load(std::memory_order_relaxed);
+  reasons_[k % kReasons].set("%s%s%s", what, name, detail);
+  reason_count_.store(k + 1, std::memory_order_release);
+  fallbacks_.fetch_add(1);
+  consecutive_overruns_ = 0;
+}
+
+void Supervisor::apply_command() {
+  if (mail_.load(std::memory_order_acquire) != kPosted) return;
+  Command& c = *mail_cmd_;
+  c.ok = true;
+  switch (c.kind) {
+    case Command::kSwitch:
+      if (incoming_) {
+        c.ok = false;
+        c.message.set("a switch to %s is in progress", incoming_->name().c_str());
+      } else if (c.target == active_) {
+        c.message.set("%s is already active", active_->name().c_str());
+      } else {
+        if (c.target == hold_.get()) {  // hold starts here, at this cycle's pose
+          in_.params = hold_->params;
+          hold_->ctrl()->start(in_);
+        }
+        if (c.blend_time <= 0) {
+          Slot* old = active_;
+          active_ = c.target;
+          try {
+            old->ctrl()->stop();
+          } catch (...) {  // no longer in control; its output is not used
+          }
+        } else {
+          incoming_ = c.target;
+          blend_time_ = c.blend_time;
+          blend_elapsed_ = 0;
+        }
+        publish_slots();
+      }
+      break;
+    case Command::kSetParam:
+      c.target->params[c.param_index] = c.param_value;
+      break;
+    case Command::kGoal: {
+      Slot* s = incoming_ ? incoming_ : active_;
+      c.target = s;
+      in_.params = s->params;
+      try {
+        c.ok = s->ctrl()->set_goal(c.setpoint, in_, c.message);
+      } catch (const std::exception& e) {
+        c.ok = false;
+        c.message.set("set_goal of %s threw: %s", s->name().c_str(), e.what());
+        fall_back("exception from set_goal of ", s->name().c_str(), "");
+      }
+      break;
+    }
+  }
+  mail_.store(kDone, std::memory_order_release);
+}
+
+void Supervisor::serve_snapshot() {
+  if (snap_.load(std::memory_order_acquire) != 1) return;
+  snap_data_ = data_;
+  snap_tau_meas_ = tau_meas_;
+  snap_ft_ = *in_.ft;
+  snap_in_ = in_;
+  snap_in_.model = &snap_data_;
+  snap_in_.torque_measured = &snap_tau_meas_;
+  snap_in_.ft = &snap_ft_;
+  snap_.store(2, std::memory_order_release);
+}
+
+CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, bool reseed) {
+  const Clock::time_point t_start = Clock::now();
+  if (s.num_joints != n_ || !s.position || !s.velocity) return CycleResult::kBadState;
+  for (int i = 0; i < n_; ++i) {
+    q_[i] = s.position[i];
+    qd_[i] = s.velocity[i];
+    tau_meas_[i] = s.torque_measured ? s.torque_measured[i] : 0.0;
+    if (!std::isfinite(q_[i]) || !std::isfinite(qd_[i])) return CycleResult::kBadState;
+  }
+  model_->compute(q_, qd_, data_);
+  const double t = static_cast<double>(s.utime) * 1e-6;
+  double dt = first_cycle_ ? opt_.period : t - static_cast<double>(last_utime_) * 1e-6;
+  if (!(dt > 0) || dt > 100 * opt_.period) dt = opt_.period;
+  last_utime_ = s.utime;
+  in_.t = t;
+  in_.dt = dt;
+  in_.ft = ft ? ft : &no_ft_;
+
+  if (first_cycle_) {
+    in_.params = hold_->params;
+    hold_->ctrl()->start(in_);
+  }
+  if (first_cycle_ || reseed) {
+    // Continue from what the HAL applies, so the first command is no step either.
+    bool have = s.torque_applied != nullptr;
+    for (int i = 0; have && i < n_; ++i) have = std::isfinite(s.torque_applied[i]);
+    if (have)
+      for (int i = 0; i < n_; ++i) tau_prev_[i] = s.torque_applied[i];
+    else
+      tau_prev_ = data_.g;
+  }
+  first_cycle_ = false;
+
+  if (consecutive_overruns_ >= opt_.max_overruns && (active_ != hold_.get() || incoming_)) {
+    Message m;
+    m.set("overrun: %d consecutive cycles over the %.0f us deadline in ", consecutive_overruns_,
+          opt_.deadline * 1e6);
+    fall_back(m.text, (incoming_ ? incoming_ : active_)->name().c_str(), "");
+  }
+  int pending = 2;
+  if (pending_fallback_.compare_exchange_strong(pending, 3, std::memory_order_acquire)) {
+    fall_back(pending_reason_.text, "", "");
+    pending_fallback_.store(0, std::memory_order_release);
+  }
+  apply_command();
+  serve_snapshot();
+
+  // Active controller, and during a blend the incoming one; any fault → hold, this cycle.
+  bool fell = false;
+  if (!run(active_, out_a_, fault_)) {
+    fall_back("", fault_.text, "");
+    fell = true;
+  } else if (incoming_) {
+    if (!run(incoming_, out_b_, fault_)) {
+      fall_back("", fault_.text, "");
+      fell = true;
+    } else {
+      blend_elapsed_ += dt;
+      const double u = blend_elapsed_ / blend_time_;
+      const double w = fade(u);
+      out_a_.tau = (1 - w) * out_a_.tau + w * out_b_.tau;
+      blend_progress_.store(std::min(u, 1.0));
+      if (u >= 1) {
+        Slot* old = active_;
+        try {
+          old->ctrl()->stop();
+        } catch (...) {  // no longer in control; its output is not used
+        }
+        active_ = incoming_;
+        incoming_ = nullptr;
+        blend_progress_.store(0);
+        publish_slots();
+      }
+    }
+  }
+  if (fell && !run(hold_.get(), out_a_, fault_)) return CycleResult::kBadState;  // only on a bad model
+
+  // Safety shell: torque-rate limit against the previous command, then saturation.
+  for (int i = 0; i < n_; ++i) {
+    const double step = std::clamp(out_a_.tau[i] - tau_prev_[i], -rate_step_, rate_step_);
+    tau_[i] = std::clamp(tau_prev_[i] + step, -tau_limit_[i], tau_limit_[i]);
+  }
+  if (!reseed) {
+    const double step = (tau_ - tau_prev_).cwiseAbs().maxCoeff();
+    double seen = max_step_.load(std::memory_order_relaxed);
+    while (step > seen && !max_step_.compare_exchange_weak(seen, step)) {
+    }
+  }
+  tau_prev_ = tau_;
+  cycles_.fetch_add(1, std::memory_order_relaxed);
+
+  const double compute = seconds_since(t_start);
+  compute_us_.push(compute * 1e6);
+  if (compute > opt_.deadline) {
+    overruns_.fetch_add(1, std::memory_order_relaxed);
+    ++consecutive_overruns_;
+  } else {
+    consecutive_overruns_ = 0;
+  }
+  return CycleResult::kOk;
+}
+
+// ============================ service thread ============================
+
+Reply Supervisor::post(Command& cmd) {
+  mail_cmd_ = &cmd;
+  mail_.store(kPosted, std::memory_order_release);
+  const Clock::time_point t0 = Clock::now();
+  for (;;) {
+    if (mail_.load(std::memory_order_acquire) == kDone) break;
+    if (seconds_since(t0) > opt_.request_timeout) {
+      int expected = kPosted;
+      if (mail_.compare_exchange_strong(expected, kIdle))
+        return {false, "no control cycle ran within " + std::to_string(opt_.request_timeout) +
+                           " s (is the joint state arriving?)"};
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  mail_.store(kIdle);
+  return {cmd.ok, cmd.message.text};
+}
+
+bool Supervisor::take_snapshot(Message& why) {
+  snap_.store(1, std::memory_order_release);
+  const Clock::time_point t0 = Clock::now();
+  while (snap_.load(std::memory_order_acquire) != 2) {
+    if (seconds_since(t0) > opt_.request_timeout) {
+      int expected = 1;
+      if (snap_.compare_exchange_strong(expected, 0)) {
+        why.set("no joint state within %.1f s: cannot start a controller at the measured pose",
+                opt_.request_timeout);
+        return false;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  return true;
+}
+
+std::shared_ptr<Supervisor::Slot> Supervisor::find(const std::string& name) const {
+  auto it = slots_.find(name);
+  return it == slots_.end() ? nullptr : it->second;
+}
+
+bool Supervisor::in_use(const Slot* s) const {
+  const Slot* inc = incoming_pub_.load();  // incoming first: see publish_slots()
+  const Slot* act = active_pub_.load();
+  return s == inc || s == act;
+}
+
+std::string Supervisor::needs_unmet(const Slot& s) const {
+  const uint32_t needs = s.loaded.info.needs;
+  if ((needs & kNeedFtSensor) && !robot_.config.has_ft_sensor())
+    return s.name() + " needs a wrist F/T sensor, robot '" + robot_.config.name + "' has none (robot.yaml sensor_frame)";
+  if ((needs & kNeedRedundant) && !(n_ > model_->task_dim()))
+    return s.name() + " needs a redundant arm (n > m), robot '" + robot_.config.name + "' has n = " +
+           std::to_string(n_) + ", m = " + std::to_string(model_->task_dim());
+  return "";
+}
+
+Reply Supervisor::load(const fs::path& file) {
+  LoadedController loaded;
+  try {
+    loaded = loader_->load(file, context());
+  } catch (const PluginLoadError& e) {
+    return {false, e.what()};
+  }
+  const std::string name = loaded.info.name;
+  if (find(name))
+    return {false, "plugin '" + file.string() + "': a controller named '" + name +
+                       "' is already loaded (from " + find(name)->path + "); use reload " + name};
+  auto slot = std::make_shared<Slot>();
+  slot->loaded = std::move(loaded);
+  slot->path = fs::absolute(file).string();
+  for (const auto& p : slot->loaded.info.params) slot->params.push_back(p.default_value);
+  slots_[name] = slot;
+  return {true, "loaded " + name + " " + slot->loaded.info.version + " from " + slot->path};
+}
+
+Reply Supervisor::unload(const std::string& name) {
+  auto slot = find(name);
+  if (!slot) return {false, "no controller named '" + name + "' is loaded"};
+  if (slot == hold_) return {false, "hold is built in and cannot be unloaded"};
+  if (in_use(slot.get())) return {false, name + " is in control: switch away first"};
+  slots_.erase(name);
+  retired_.push_back(slot);
+  collect_garbage();
+  return {true, "unloaded " + name};
+}
+
+Reply Supervisor::start_and_switch(const std::shared_ptr<Slot>& slot, double blend_time) {
+  if (blend_time < 0) blend_time = opt_.default_blend_time;
+  if (!std::isfinite(blend_time) || blend_time > 60)
+    return {false, "blend time " + std::to_string(blend_time) + " s: expected 0..60 s"};
+  if (const Slot* inc = incoming_pub_.load())
+    return {false, "a switch to " + inc->name() + " is in progress"};
+  if (slot.get() == active_pub_.load()) return {true, slot->name() + " is already active"};
+  if (slot != hold_) {  // off the control path, at the newest state (hold starts in-cycle)
+    Message why;
+    if (!take_snapshot(why)) return {false, why.text};
+    snap_in_.params = slot->params;
+    try {
+      slot->ctrl()->start(snap_in_);
+    } catch (const std::exception& e) {
+      snap_.store(0);
+      return {false, "start() of " + slot->name() + " threw: " + e.what()};
+    }
+    snap_.store(0);
+  }
+  Command cmd;
+  cmd.kind = Command::kSwitch;
+  cmd.target = slot.get();
+  cmd.blend_time = blend_time;
+  Reply r = post(cmd);
+  if (r.ok && r.message.empty()) {
+    r.message = "switching to " + slot->name() + " (generation " + std::to_string(slot->generation) +
+                "), blend " + std::to_string(static_cast<int>(std::lround(blend_time * 1000))) + " ms";
+    if (slot != hold_) last_reason_.clear();
+  }
+  return r;
+}
+
+Reply Supervisor::switch_to(const std::string& name, double blend_time) {
+  auto slot = find(name);
+  if (!slot) {
+    std::string known;
+    for (const auto& [k, v] : slots_) known += (known.empty() ? "" : ", ") + k;
+    return {false, "no controller named '" + name + "' (loaded: " + known + ")"};
+  }
+  if (const std::string why = needs_unmet(*slot); !why.empty()) return {false, "refused: " + why};
+  return start_and_switch(slot, blend_time);
+}
+
+Reply Supervisor::reload(const std::string& name, double blend_time) {
+  auto old = find(name);
+  if (!old) return {false, "no controller named '" + name + "' is loaded"};
+  if (old == hold_) return {false, "hold is built in: nothing to reload"};
+  if (old.get() == incoming_pub_.load()) return {false, "a switch to " + name + " is in progress"};
+  LoadedController loaded;
+  try {
+    loaded = loader_->load(old->loaded.library->source(), context());
+  } catch (const PluginLoadError& e) {
+    return {false, std::string(e.what()) + "; " + name + " generation " + std::to_string(old->generation) +
+                       " stays in force"};
+  }
+  if (loaded.info.name != name)
+    return {false, "reload of " + name + ": the library now declares '" + loaded.info.name + "'"};
+  auto slot = std::make_shared<Slot>();
+  slot->loaded = std::move(loaded);
+  slot->path = old->path;
+  slot->generation = old->generation + 1;
+  for (const auto& p : slot->loaded.info.params) {
+    double v = p.default_value;
+    for (size_t i = 0; i < old->loaded.info.params.size(); ++i)
+      if (old->loaded.info.params[i].name == p.name && old->params[i] >= p.min_value && old->params[i] <= p.max_value)
+        v = old->params[i];
+    slot->params.push_back(v);
+  }
+  const bool was_active = old.get() == active_pub_.load();
+  if (was_active) {
+    if (const std::string why = needs_unmet(*slot); !why.empty()) return {false, "refused: " + why};
+    Reply r = start_and_switch(slot, blend_time);
+    if (!r.ok) return r;
+  }
+  slots_[name] = slot;
+  retired_.push_back(old);
+  collect_garbage();
+  return {true, "reloaded " + name + " " + slot->loaded.info.version + " (generation " +
+                    std::to_string(slot->generation) + ")" + (was_active ? ", switching to it" : "")};
+}
+
+Reply Supervisor::set_param(const std::string& name, const std::string& key, double value) {
+  auto slot = find(name);
+  if (!slot) return {false, "no controller named '" + name + "' is loaded"};
+  const auto& params = slot->loaded.info.params;
+  int index = -1;
+  std::string keys;
+  for (size_t i = 0; i < params.size(); ++i) {
+    if (params[i].name == key) index = static_cast<int>(i);
+    keys += (keys.empty() ? "" : ", ") + params[i].name;
+  }
+  if (index < 0) return {false, name + " has no parameter '" + key + "' (parameters: " + keys + ")"};
+  const ParamSpec& p = params[index];
+  if (!std::isfinite(value) || value < p.min_value || value > p.max_value) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%s.%s = %g refused: outside the bounds [%g, %g] %s; %g stays in force",
+                  name.c_str(), key.c_str(), value, p.min_value, p.max_value, p.unit.c_str(), slot->params[index]);
+    return {false, buf};
+  }
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s.%s = %g %s", name.c_str(), key.c_str(), value, p.unit.c_str());
+  if (!in_use(slot.get())) {  // only this thread hands slots to the control thread
+    slot->params[index] = value;
+    return {true, buf};
+  }
+  Command cmd;
+  cmd.kind = Command::kSetParam;
+  cmd.target = slot.get();
+  cmd.param_index = index;
+  cmd.param_value = value;
+  Reply r = post(cmd);
+  if (r.ok) r.message = buf;
+  return r;
+}
+
+Reply Supervisor::set_goal(const Setpoint& sp) {
+  if (sp.num_values < 0 || sp.num_values > Setpoint::kMaxValues)
+    return {false, "set-point has " + std::to_string(sp.num_values) + " values, at most " +
+                       std::to_string(Setpoint::kMaxValues)};
+  Command cmd;
+  cmd.kind = Command::kGoal;
+  cmd.setpoint = sp;
+  Reply r = post(cmd);
+  if (cmd.target) {
+    const std::string who = cmd.target->name();
+    r.message = r.ok ? "goal accepted by " + who + (r.message.empty() ? "" : ": " + r.message)
+                     : who + " refused the goal: " + r.message;
+  }
+  return r;
+}
+
+Reply Supervisor::fallback(const std::string& reason) {
+  last_reason_ = reason;
+  int expected = 0;
+  if (!pending_fallback_.compare_exchange_strong(expected, 1)) return {true, "a fallback is already pending"};
+  pending_reason_.set("%s", reason.c_str());
+  pending_fallback_.store(2, std::memory_order_release);
+  return {true, "hold takes over at the next cycle: " + reason};
+}
+
+void Supervisor::collect_garbage() {
+  for (auto it = retired_.begin(); it != retired_.end();) {
+    if (in_use(it->get()))
+      ++it;
+    else
+      it = retired_.erase(it);  // controller destroyed, then its library unmapped
+  }
+}
+
+Status Supervisor::status() {
+  collect_garbage();
+  Status st;
+  const Slot* inc = incoming_pub_.load();
+  const Slot* act = active_pub_.load();
+  st.active = act ? act->name() : "";
+  st.blending_to = inc ? inc->name() : "";
+  st.blend_progress = inc ? blend_progress_.load() : 0;
+  const int64_t k = reason_count_.load(std::memory_order_acquire);
+  if (k != reasons_seen_) {
+    last_reason_ = reasons_[(k - 1) % kReasons].text;
+    reasons_seen_ = k;
+  }
+  st.fallback_reason = last_reason_;
+  for (const auto& [name, s] : slots_) {
+    PluginStatus p;
+    p.name = name;
+    p.version = s->loaded.info.version;
+    p.path = s->path;
+    p.needs = needs_text(s->loaded.info.needs);
+    p.generation = s->generation;
+    for (size_t i = 0; i < s->loaded.info.params.size(); ++i) p.params.push_back({s->loaded.info.params[i], s->params[i]});
+    st.plugins.push_back(std::move(p));
+  }
+  st.cycles = cycles_.load();
+  st.overruns = overruns_.load();
+  st.fallbacks = fallbacks_.load();
+  st.compute_us = compute_us_.take();
+  st.max_torque_step = max_step_.exchange(0);
+  return st;
+}
+
+}  // namespace torquelab::supervisor

@@ -1,0 +1,205 @@
+// The supervisor core (DESIGN §5): controller registry, switching with a cross-fade,
+// torque-rate limit, fallback to `hold`, parameters and goals applied at cycle boundaries,
+// statistics. No LCM, no YAML, no JSON: the transport (lcm_node.h) and tests drive it.
+//
+// Threads. Exactly two callers:
+//   - the control thread calls cycle() once per joint state. cycle() allocates nothing,
+//     takes no lock and never blocks; plugin exceptions are caught inside it.
+//   - one service thread calls everything else (load, switch, reload, set_param, goal,
+//     status, collect_garbage). These may allocate, load libraries and configure/start
+//     controllers; what must reach the control thread is posted in a one-slot mailbox that
+//     cycle() applies at its start, and the service call waits (bounded) for the answer.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "controllers/controller.h"
+#include "controllers/plugin_loader.h"
+#include "controllers/supervisor/hold.h"
+#include "controllers/supervisor/stats.h"
+
+namespace torquelab::supervisor {
+
+struct Options {
+  double period = 1e-3;                  // s, nominal control period (first cycle's dt; rate-limit step)
+  double torque_rate_limit = -1;         // N·m/s per joint; < 0 = robot.yaml torque_rate_limit
+  double default_blend_time = 0.2;       // s, cross-fade when a request asks for the default
+  double deadline = 0.5e-3;              // s, compute-time budget of one cycle
+  int max_overruns = 3;                  // consecutive cycles over the deadline → hold
+  double request_timeout = 1.0;          // s, how long a service call waits for the control thread
+  std::filesystem::path private_dir;     // plugin copies; "" = /tmp/torquelab-plugins-<pid>
+};
+
+/// One joint state, as plain arrays of num_joints entries.
+struct JointStateView {
+  int64_t utime = 0;                     // µs, HAL clock
+  int64_t seq = 0;
+  int num_joints = 0;
+  const double* position = nullptr;      // rad
+  const double* velocity = nullptr;      // rad/s
+  const double* torque_measured = nullptr;  // N·m
+  const double* torque_applied = nullptr;   // N·m (rate-limit seed when reseeding)
+};
+
+/// Result of a service request: ok, or refused with a message that says why.
+struct Reply {
+  bool ok = false;
+  std::string message;
+};
+
+struct ParamStatus {
+  ParamSpec spec;
+  double value = 0;
+};
+struct PluginStatus {
+  std::string name, version, path, needs;
+  int generation = 0;
+  std::vector<ParamStatus> params;
+};
+struct Status {
+  std::string active, blending_to, fallback_reason;
+  double blend_progress = 0;
+  std::vector<PluginStatus> plugins;
+  int64_t cycles = 0, overruns = 0, fallbacks = 0;
+  Summary compute_us;                    // per-cycle compute time since the last status()
+  double max_torque_step = 0;            // N·m, largest per-cycle |Δτ| since the last status()
+};
+
+enum class CycleResult {
+  kOk,                 // torque() holds a finite, rate-limited command
+  kBadState,           // wrong joint count or non-finite state: nothing to publish
+};
+
+class Supervisor {
+ public:
+  Supervisor(const RobotDescription& robot, Options options = {});
+  ~Supervisor();
+  Supervisor(const Supervisor&) = delete;
+  Supervisor& operator=(const Supervisor&) = delete;
+
+  // ---- control thread ----
+  /// One control cycle. `reseed` = the previous command was not applied (not commanding):
+  /// the rate limit then starts from the state's torque_applied. Allocation-free.
+  CycleResult cycle(const JointStateView& state, const WrenchReading* ft, bool reseed);
+  /// The command of the last kOk cycle (n entries).
+  const VectorN& torque() const { return tau_; }
+
+  // ---- service thread ----
+  /// Loads a plugin library and configures its controller (not yet active).
+  Reply load(const std::filesystem::path& file);
+  Reply unload(const std::string& name);
+  /// Starts `name` at the newest state and cross-fades to it over `blend_time` (< 0 = default).
+  Reply switch_to(const std::string& name, double blend_time);
+  /// Loads a fresh copy of `name`'s library as a new generation and switches to it if `name`
+  /// is active (else it replaces the idle instance). Parameter values carry over.
+  Reply reload(const std::string& name, double blend_time);
+  Reply set_param(const std::string& name, const std::string& key, double value);
+  /// Hands a set-point to the controller in charge (the incoming one during a blend).
+  Reply set_goal(const Setpoint& sp);
+  /// Makes `hold` take over at the next cycle (no blend) at the pose then, with `reason` in the
+  /// status. Does not wait (works while no state arrives, e.g. when the state went stale).
+  Reply fallback(const std::string& reason);
+  /// Destroys retired controllers the control thread no longer uses (unloading libraries).
+  void collect_garbage();
+  Status status();
+
+  const RobotDescription& robot() const { return robot_; }
+  int num_joints() const { return n_; }
+  const Options& options() const { return opt_; }
+  /// Joint state received yet (at least one cycle ran).
+  bool running() const { return cycles_.load() > 0; }
+
+ private:
+  struct Slot {
+    LoadedController loaded;             // library (null for hold) + controller + info
+    std::vector<double> params;          // values in force, info.params order
+    std::string path;
+    int generation = 1;
+    Controller* ctrl() const { return loaded.controller.get(); }
+    const std::string& name() const { return loaded.info.name; }
+  };
+  struct Command {
+    enum Kind { kSwitch, kSetParam, kGoal } kind = kSwitch;
+    Slot* target = nullptr;
+    double blend_time = 0;
+    int param_index = 0;
+    double param_value = 0;
+    Setpoint setpoint;
+    bool ok = false;
+    Message message;
+  };
+  enum MailState : int { kIdle = 0, kPosted = 1, kDone = 2 };
+
+  // control thread
+  void apply_command();
+  bool run(Slot* slot, ControlOutput& out, Message& why);
+  void fall_back(const char* fmt_reason, const char* name, const char* detail);
+  void publish_slots();
+  void serve_snapshot();
+
+  // service thread
+  ControllerContext context() const;
+  Reply post(Command& cmd);
+  bool take_snapshot(Message& why);
+  std::shared_ptr<Slot> find(const std::string& name) const;
+  bool in_use(const Slot* s) const;
+  std::string needs_unmet(const Slot& s) const;
+  Reply start_and_switch(const std::shared_ptr<Slot>& slot, double blend_time);
+
+  RobotDescription robot_;
+  Options opt_;
+  int n_;
+  double rate_step_;                     // N·m per cycle
+  VectorN tau_limit_;
+  std::unique_ptr<Model> model_;
+  std::unique_ptr<PluginLoader> loader_;
+  Eigen::Isometry3d tip_to_sensor_ = Eigen::Isometry3d::Identity();
+
+  // control-thread state
+  ModelData data_;
+  VectorN tau_meas_, q_, qd_, tau_, tau_prev_, tau_a_, tau_b_;
+  ControlOutput out_a_, out_b_;
+  ControlInput in_;
+  WrenchReading no_ft_;
+  int64_t last_utime_ = 0;
+  bool first_cycle_ = true;
+  Slot* active_ = nullptr;
+  Slot* incoming_ = nullptr;
+  double blend_time_ = 0, blend_elapsed_ = 0;
+  int consecutive_overruns_ = 0;
+  Message fault_;
+
+  // shared (atomics + mailbox)
+  std::atomic<Slot*> active_pub_{nullptr}, incoming_pub_{nullptr};
+  std::atomic<double> blend_progress_{0};
+  std::atomic<int64_t> cycles_{0}, overruns_{0}, fallbacks_{0};
+  std::atomic<double> max_step_{0};
+  std::atomic<int> mail_{kIdle};
+  Command* mail_cmd_ = nullptr;
+  static constexpr int kReasons = 8;
+  std::array<Message, kReasons> reasons_;
+  std::atomic<int64_t> reason_count_{0};
+  std::atomic<int> pending_fallback_{0};  // 0 idle, 1 writing, 2 pending, 3 taking
+  Message pending_reason_;
+  std::atomic<int> snap_{0};             // 0 idle, 1 requested, 2 ready
+  ModelData snap_data_;
+  VectorN snap_tau_meas_;
+  WrenchReading snap_ft_;
+  ControlInput snap_in_;
+  SampleWindow compute_us_;
+
+  // service-thread state
+  std::shared_ptr<Slot> hold_;
+  std::map<std::string, std::shared_ptr<Slot>> slots_;  // newest generation per name, hold included
+  std::vector<std::shared_ptr<Slot>> retired_;          // older generations, freed when unused
+  std::string last_reason_;
+  int64_t reasons_seen_ = 0;
+};
+
+}  // namespace torquelab::supervisor

@@ -1,0 +1,1 @@
+torquelab_plugin(joint_pd joint_pd.cpp)
