@@ -16,7 +16,16 @@ function(torquelab_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT})
 endfunction()
 
-foreach(dir lcmtypes model sim hal supervisor plugins controllers tools)
+# Shared test support: the allocation counter and the KDL second implementation.
+add_library(torquelab_alloc_guard STATIC support/alloc_guard.cpp)
+target_include_directories(torquelab_alloc_guard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+add_library(torquelab_kdl_reference STATIC support/kdl_reference.cpp)
+target_include_directories(torquelab_kdl_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(torquelab_kdl_reference PUBLIC torquelab_model Eigen3::Eigen PRIVATE torquelab_kdl)
+
+set(TORQUELAB_TEST_DIRS "lcmtypes;model;sim;hal;supervisor;plugins;controllers;tools" CACHE STRING
+    "Test folders to build (a subset speeds up work on one component)")
+foreach(dir ${TORQUELAB_TEST_DIRS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

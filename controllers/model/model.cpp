@@ -25,14 +25,24 @@ void ModelData::resize(int n, int m) {
   tip_twist.setZero();
 }
 
-Model::Model(const RobotDescription& robot, const std::string& tip_frame)
+Model::Model(const RobotDescription& robot, const std::string& tip_frame, EngineKind engine)
     : robot_(robot),
       tip_frame_(tip_frame.empty() ? robot.config.tip_frame : tip_frame),
       task_axes_(robot.config.task_axes),
       n_(robot.config.num_joints()) {
   if (!robot_.find_link(tip_frame_))
     throw RobotConfigError("tip frame '" + tip_frame_ + "' is not a link of robot '" + robot.config.name + "'");
-  engine_ = std::make_unique<ModelEngine>(robot_, tip_frame_);
+  engine_ = make_engine(engine, robot_, tip_frame_);
+}
+
+Model::Model(const RobotDescription& robot, const std::string& tip_frame, std::unique_ptr<ModelEngine> engine)
+    : robot_(robot),
+      tip_frame_(tip_frame.empty() ? robot.config.tip_frame : tip_frame),
+      task_axes_(robot.config.task_axes),
+      n_(robot.config.num_joints()),
+      engine_(std::move(engine)) {
+  if (!engine_ || engine_->num_joints() != n_)
+    throw RobotConfigError("model engine for '" + robot.config.name + "' has the wrong joint count");
 }
 
 Model::~Model() = default;

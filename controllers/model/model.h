@@ -57,7 +57,11 @@ struct ModelData {
 class Model {
  public:
   /// Builds the model of `robot` with the task point at `tip_frame` ("" = the config's tip).
-  explicit Model(const RobotDescription& robot, const std::string& tip_frame = "");
+  /// The recursive engine is allocation-free; the Simbody engine is the cross-check.
+  explicit Model(const RobotDescription& robot, const std::string& tip_frame = "",
+                 EngineKind engine = EngineKind::Recursive);
+  /// With an engine of the caller's (e.g. a second library, for comparison benchmarks).
+  Model(const RobotDescription& robot, const std::string& tip_frame, std::unique_ptr<ModelEngine> engine);
   ~Model();
 
   int num_joints() const { return n_; }
@@ -66,7 +70,8 @@ class Model {
   const std::string& tip_frame() const { return tip_frame_; }
   ModelData make_data() const;
 
-  /// The full per-cycle set. Pre: q, qd have num_joints() entries. Allocation-free.
+  /// The full per-cycle set. Pre: q, qd have num_joints() entries. Allocation-free with the
+  /// recursive engine.
   void compute(const VectorN& q, const VectorN& qd, ModelData& d);
   /// Only pose, J, J̇q̇ (no dynamics).
   void compute_kinematics(const VectorN& q, const VectorN& qd, ModelData& d);

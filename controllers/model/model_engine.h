@@ -1,6 +1,12 @@
 // The rigid-body engine under Model: plain arrays in, plain arrays out, so neither Eigen nor
-// Simbody leaks across (they must not share a translation unit). Implemented with Simbody
-// in model_engine_simbody.cpp. Not thread-safe: one engine per thread.
+// Simbody leaks across (they must not share a translation unit). Two implementations:
+//  - Simbody (model_engine_simbody.cpp): the URDF built into a Simbody system of its own.
+//    Exact, but Simbody 3.7 allocates inside realize() and the Jacobian/residual calls
+//    (~77 heap allocations per full set on iiwa14), so it is not fit for the control path.
+//  - Recursive (model_engine_recursive.cpp): recursive Newton–Euler on the serial chain in
+//    fixed-capacity Eigen storage; allocation-free. The default; cross-checked against the
+//    Simbody engine and against KDL in tests/model.
+// Not thread-safe: one engine per thread.
 #pragma once
 
 #include <memory>
@@ -26,22 +32,23 @@ struct RawDynamics {
   double g[kMaxJoints];               // gravity torque, N·m
 };
 
+enum class EngineKind { Recursive, Simbody };
+
 class ModelEngine {
  public:
-  ModelEngine(const RobotDescription& robot, const std::string& tip_frame);
-  ~ModelEngine();
-  ModelEngine(const ModelEngine&) = delete;
-  ModelEngine& operator=(const ModelEngine&) = delete;
-
-  int num_joints() const;
+  virtual ~ModelEngine() = default;
+  virtual int num_joints() const = 0;
   /// Sets (q, q̇) and fills kinematics (always) and dynamics (when `dyn` is not null).
-  void compute(const double* q, const double* qd, RawKinematics& kin, RawDynamics* dyn);
+  virtual void compute(const double* q, const double* qd, RawKinematics& kin, RawDynamics* dyn) = 0;
   /// Pose of any named URDF frame at q (base frame); for tools and tests.
-  void frame_pose(const double* q, const std::string& frame, double position[3], double rotation[9]);
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
+  virtual void frame_pose(const double* q, const std::string& frame, double position[3], double rotation[9]) = 0;
 };
+
+std::unique_ptr<ModelEngine> make_simbody_engine(const RobotDescription& robot, const std::string& tip_frame);
+std::unique_ptr<ModelEngine> make_recursive_engine(const RobotDescription& robot, const std::string& tip_frame);
+inline std::unique_ptr<ModelEngine> make_engine(EngineKind kind, const RobotDescription& robot,
+                                                const std::string& tip_frame) {
+  return kind == EngineKind::Simbody ? make_simbody_engine(robot, tip_frame) : make_recursive_engine(robot, tip_frame);
+}
 
 }  // namespace torquelab

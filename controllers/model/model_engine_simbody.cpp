@@ -4,7 +4,16 @@
 
 namespace torquelab {
 
-struct ModelEngine::Impl {
+namespace {
+
+class SimbodyEngine final : public ModelEngine {
+ public:
+  SimbodyEngine(const RobotDescription& robot, const std::string& tip_frame);
+  int num_joints() const override { return n; }
+  void compute(const double* q, const double* qd, RawKinematics& kin, RawDynamics* dyn) override;
+  void frame_pose(const double* q, const std::string& frame, double position[3], double rotation[9]) override;
+
+ private:
   simbody::Arm arm;
   SimTK::State state;
   SimTK::MobilizedBodyIndex tip_body;
@@ -17,9 +26,8 @@ struct ModelEngine::Impl {
   SimTK::Vector_<SimTK::SpatialVec> no_body_forces;
 };
 
-ModelEngine::ModelEngine(const RobotDescription& robot, const std::string& tip_frame)
-    : impl_(std::make_unique<Impl>()) {
-  Impl& m = *impl_;
+SimbodyEngine::SimbodyEngine(const RobotDescription& robot, const std::string& tip_frame) {
+  SimbodyEngine& m = *this;
   simbody::build_arm(robot, m.arm);
   m.n = static_cast<int>(m.arm.joints.size());
   if (m.n > kMaxJoints)
@@ -41,12 +49,8 @@ ModelEngine::ModelEngine(const RobotDescription& robot, const std::string& tip_f
       throw RobotConfigError("internal: joint " + std::to_string(i) + " is not mobility " + std::to_string(i));
 }
 
-ModelEngine::~ModelEngine() = default;
-
-int ModelEngine::num_joints() const { return impl_->n; }
-
-void ModelEngine::compute(const double* q, const double* qd, RawKinematics& kin, RawDynamics* dyn) {
-  Impl& m = *impl_;
+void SimbodyEngine::compute(const double* q, const double* qd, RawKinematics& kin, RawDynamics* dyn) {
+  SimbodyEngine& m = *this;
   SimTK::State& s = m.state;
   for (int i = 0; i < m.n; ++i) {
     m.arm.joints[i].setOneQ(s, 0, q[i]);
@@ -88,8 +92,8 @@ void ModelEngine::compute(const double* q, const double* qd, RawKinematics& kin,
   }
 }
 
-void ModelEngine::frame_pose(const double* q, const std::string& frame, double position[3], double rotation[9]) {
-  Impl& m = *impl_;
+void SimbodyEngine::frame_pose(const double* q, const std::string& frame, double position[3], double rotation[9]) {
+  SimbodyEngine& m = *this;
   for (int i = 0; i < m.n; ++i) m.arm.joints[i].setOneQ(m.state, 0, q[i]);
   m.arm.system.realize(m.state, SimTK::Stage::Position);
   const SimTK::Transform X = m.arm.frame_transform(m.state, frame);
@@ -97,6 +101,12 @@ void ModelEngine::frame_pose(const double* q, const std::string& frame, double p
     position[r] = X.p()[r];
     for (int col = 0; col < 3; ++col) rotation[3 * r + col] = X.R()[r][col];
   }
+}
+
+}  // namespace
+
+std::unique_ptr<ModelEngine> make_simbody_engine(const RobotDescription& robot, const std::string& tip_frame) {
+  return std::make_unique<SimbodyEngine>(robot, tip_frame);
 }
 
 }  // namespace torquelab

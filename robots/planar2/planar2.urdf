@@ -1,16 +1,17 @@
 <?xml version="1.0"?>
 <!-- Two-link planar arm, uniform rods (model B of shared/reference/simbody-and-robots.md §11):
-     l1 = l2 = 0.5 m, m1 = m2 = 1 kg, lc = 0.25 m, I = m l²/12 about the COM. Both pins about +z,
+     l1 = l2 = 0.5 m, m1 = m2 = 1 kg, lc = 0.25 m, I = m l²/12 about the COM (ixx = 1e-6 instead of the ideal
+     thin rod's 0 keeps the inertia positive definite; it does not enter planar motion). Both pins about +z,
      links along their local +x; gravity is −y (robot.yaml). Closed-form dynamics for tests. -->
 <robot name="planar2">
   <link name="base"/>
   <link name="link1">
     <inertial><origin xyz="0.25 0 0" rpy="0 0 0"/><mass value="1"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0.020833333333333332" iyz="0" izz="0.020833333333333332"/></inertial>
+      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="0.020833333333333332" iyz="0" izz="0.020833333333333332"/></inertial>
   </link>
   <link name="link2">
     <inertial><origin xyz="0.25 0 0" rpy="0 0 0"/><mass value="1"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0.020833333333333332" iyz="0" izz="0.020833333333333332"/></inertial>
+      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="0.020833333333333332" iyz="0" izz="0.020833333333333332"/></inertial>
   </link>
   <link name="tip"/>
   <joint name="joint1" type="revolute">

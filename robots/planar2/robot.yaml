@@ -3,6 +3,7 @@ name: planar2
 urdf: planar2.urdf
 base_frame: base
 tip_frame: tip
+task_axes: [0, 1]                # the task is the tip position in the plane (x, y)
 gravity: [0.0, -9.81, 0.0]
 joints:
   - {name: joint1, position: [-3.1, 3.1], velocity: 5.0, torque: 50}

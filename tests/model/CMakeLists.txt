@@ -1,0 +1,3 @@
+torquelab_test(test_model test_model.cpp test_robot_config.cpp test_orientation.cpp test_model_cli.cpp
+  LIBS torquelab_model torquelab_kdl_reference torquelab_alloc_guard nlohmann_json::nlohmann_json)
+add_dependencies(test_model torquelab)

@@ -1,0 +1,116 @@
+// Bad robot descriptions are refused with a message that names what is wrong.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "model/model_fixtures.h"
+
+namespace torquelab::testing {
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class RobotConfigTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("torquelab_cfg_" + std::to_string(getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::create_directories(dir_);
+    yaml_ = slurp(robot_yaml("iiwa14"));
+    urdf_ = slurp(source_dir() / "robots/iiwa14/iiwa14.urdf");
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  // Writes the (edited) yaml + urdf and returns the error message of loading them ("" = loaded).
+  std::string load_error() {
+    std::ofstream(dir_ / "robot.yaml") << yaml_;
+    std::ofstream(dir_ / "iiwa14.urdf") << urdf_;
+    try {
+      load_robot(dir_ / "robot.yaml");
+    } catch (const RobotConfigError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  void edit_yaml(const std::string& re, const std::string& with) { yaml_ = std::regex_replace(yaml_, std::regex(re), with); }
+  void edit_urdf(const std::string& re, const std::string& with) { urdf_ = std::regex_replace(urdf_, std::regex(re), with); }
+
+  std::filesystem::path dir_;
+  std::string yaml_, urdf_;
+};
+
+TEST_F(RobotConfigTest, UnmodifiedCopyLoads) { EXPECT_EQ(load_error(), ""); }
+
+TEST_F(RobotConfigTest, MissingFiles) {
+  EXPECT_THROW(load_robot(dir_ / "nope.yaml"), RobotConfigError);
+  edit_yaml("urdf: iiwa14.urdf", "urdf: missing.urdf");
+  EXPECT_NE(load_error().find("missing.urdf' not found"), std::string::npos);
+}
+
+TEST_F(RobotConfigTest, MalformedYamlAndUrdf) {
+  yaml_ = "name: [unclosed\n";
+  EXPECT_NE(load_error().find("malformed YAML"), std::string::npos);
+  yaml_ = slurp(robot_yaml("iiwa14"));
+  urdf_ = "<robot name='x'><link name='a'></robot";
+  EXPECT_NE(load_error().find("malformed URDF"), std::string::npos);
+}
+
+TEST_F(RobotConfigTest, UnknownFrame) {
+  edit_yaml("tip_frame: tool_tip", "tip_frame: no_such_link");
+  const std::string e = load_error();
+  EXPECT_NE(e.find("frame 'no_such_link' is not a link"), std::string::npos) << e;
+}
+
+TEST_F(RobotConfigTest, NonPositiveMass) {
+  edit_urdf(R"(<mass value="3.5"/>)", R"(<mass value="-1"/>)");
+  const std::string e = load_error();
+  EXPECT_NE(e.find("mass = -1, expected a finite value > 0"), std::string::npos) << e;
+}
+
+TEST_F(RobotConfigTest, InertiaNotPositiveDefinite) {
+  edit_urdf(R"(ixx="0.033")", R"(ixx="-0.033")");
+  const std::string e = load_error();
+  EXPECT_NE(e.find("link 'iiwa_link_1': inertia is not positive definite"), std::string::npos) << e;
+}
+
+TEST_F(RobotConfigTest, InertiaViolatingTriangleInequality) {
+  edit_urdf(R"(ixx="0.033" ixy="0" ixz="0" iyy="0.0333" iyz="0" izz="0.0123")",
+            R"(ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.5")");
+  EXPECT_NE(load_error().find("triangle inequality"), std::string::npos);
+}
+
+TEST_F(RobotConfigTest, JointCountMismatch) {
+  edit_yaml(R"(\n  - \{name: iiwa_joint_7[^\n]*)", "");
+  edit_yaml(R"(\nhome:[^\n]*)", "");                   // optional per-joint arrays: drop them so
+  edit_yaml(R"(\ngains:[^\n]*\n[^\n]*\n[^\n]*)", "");   // the URDF comparison is what fails
+  const std::string e = load_error();
+  EXPECT_NE(e.find("joint count mismatch: 'joints' lists 6"), std::string::npos) << e;
+  EXPECT_NE(e.find("has 7 movable joints"), std::string::npos) << e;
+}
+
+TEST_F(RobotConfigTest, WrongJointNameOrder) {
+  edit_yaml("name: iiwa_joint_1,", "name: iiwa_joint_x,");
+  EXPECT_NE(load_error().find("joints[0] is 'iiwa_joint_x', the URDF chain has 'iiwa_joint_1'"), std::string::npos);
+}
+
+TEST_F(RobotConfigTest, BadLimitsAndValues) {
+  edit_yaml("torque: 320}", "torque: 0}");
+  EXPECT_NE(load_error().find("torque limit = 0, expected a finite value > 0"), std::string::npos);
+  yaml_ = slurp(robot_yaml("iiwa14"));
+  edit_yaml(R"(gravity: \[0.0, 0.0, -9.81\])", "gravity: [0.0, -9.81]");
+  EXPECT_NE(load_error().find("'gravity' has 2 values, expected 3"), std::string::npos);
+  yaml_ = slurp(robot_yaml("iiwa14"));
+  edit_yaml("height: 0.10 ", "height: lots ");
+  EXPECT_NE(load_error().find("key 'height' has a value of the wrong type"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace torquelab::testing
