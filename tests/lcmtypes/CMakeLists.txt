@@ -1,0 +1,1 @@
+torquelab_test(test_lcmtypes test_lcmtypes.cpp LIBS torquelab_lcmtypes)

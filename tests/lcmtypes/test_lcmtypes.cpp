@@ -1,0 +1,148 @@
+// Every message type round-trips through encode/decode, and a truncated, fingerprint-corrupted
+// or over-long buffer is rejected by channels::decode — never read past its end (the buffers
+// here are exact-size heap copies, so a read past the end is caught under ASan/valgrind).
+#include <gtest/gtest.h>
+
+#include <random>
+#include <vector>
+
+#include "lcmtypes/channels.h"
+#include "torquelab/hal_request_t.hpp"
+#include "torquelab/hal_status_t.hpp"
+#include "torquelab/joint_command_t.hpp"
+#include "torquelab/joint_state_t.hpp"
+#include "torquelab/setpoint_t.hpp"
+#include "torquelab/supervisor_request_t.hpp"
+#include "torquelab/supervisor_status_t.hpp"
+#include "torquelab/wrench_t.hpp"
+
+namespace torquelab {
+namespace {
+
+template <typename T>
+std::vector<uint8_t> encode(const T& m) {
+  std::vector<uint8_t> buf(m.getEncodedSize());
+  EXPECT_EQ(m.encode(buf.data(), 0, static_cast<int>(buf.size())), static_cast<int>(buf.size()));
+  return buf;
+}
+
+// Round trip, then every truncation and a flipped fingerprint byte must be refused.
+template <typename T>
+void check(const T& m) {
+  const auto buf = encode(m);
+  const auto back = channels::decode<T>(buf.data(), static_cast<int64_t>(buf.size()));
+  ASSERT_TRUE(back.has_value()) << T::getTypeName();
+  EXPECT_EQ(encode(*back), buf) << T::getTypeName() << ": decode(encode(m)) differs";
+  for (size_t len = 0; len < buf.size(); ++len) {
+    std::vector<uint8_t> cut(buf.begin(), buf.begin() + len);
+    EXPECT_FALSE(channels::decode<T>(cut.empty() ? nullptr : cut.data(), static_cast<int64_t>(len)).has_value())
+        << T::getTypeName() << " truncated to " << len << " of " << buf.size() << " bytes was accepted";
+  }
+  for (int byte = 0; byte < 8; ++byte) {
+    auto bad = buf;
+    bad[byte] ^= 0x5a;
+    EXPECT_FALSE(channels::decode<T>(bad.data(), static_cast<int64_t>(bad.size())).has_value())
+        << T::getTypeName() << ": corrupted fingerprint byte " << byte << " accepted";
+  }
+  auto longer = buf;
+  longer.push_back(0);
+  EXPECT_FALSE(channels::decode<T>(longer.data(), static_cast<int64_t>(longer.size())).has_value())
+      << T::getTypeName() << ": trailing garbage accepted";
+}
+
+TEST(LcmTypes, JointStateRoundTrips) {
+  joint_state_t m{};
+  m.utime = 123456789;
+  m.seq = 42;
+  m.num_joints = 7;
+  for (int i = 0; i < 7; ++i) {
+    m.position.push_back(0.1 * i);
+    m.velocity.push_back(-0.2 * i);
+    m.torque_measured.push_back(1.5 * i);
+    m.torque_applied.push_back(-2.5 * i);
+  }
+  m.hal_state = hal_status_t::STATE_ENABLED;
+  check(m);
+}
+
+TEST(LcmTypes, WrenchRoundTrips) {
+  wrench_t m{};
+  m.utime = 5;
+  m.seq = 6;
+  m.frame = "ft_sensor";
+  for (int i = 0; i < 3; ++i) {
+    m.force[i] = i + 0.5;
+    m.torque[i] = -i - 0.25;
+  }
+  m.status = wrench_t::STATUS_SATURATED;
+  check(m);
+}
+
+TEST(LcmTypes, JointCommandRoundTrips) {
+  joint_command_t m{};
+  m.utime = 1;
+  m.state_seq = 41;
+  m.lease = 77;
+  m.num_joints = 7;
+  m.torque.assign(7, 3.25);
+  check(m);
+}
+
+TEST(LcmTypes, HalRequestAndStatusRoundTrip) {
+  hal_request_t r{};
+  r.request_id = 9;
+  r.kind = hal_request_t::ACQUIRE;
+  r.requester = "supervisor";
+  check(r);
+  hal_status_t s{};
+  s.backend = "sim";
+  s.robot = "iiwa14";
+  s.state = hal_status_t::STATE_HOLD;
+  s.state_reason = "watchdog: no command for 20.0 ms";
+  s.num_joints = 7;
+  s.drive_state.assign(7, hal_status_t::DRIVE_ENABLED);
+  s.drive_fault.assign(7, 0x2310);
+  s.limit_joint = "iiwa_joint_4";
+  s.request_message = "granted";
+  check(s);
+}
+
+TEST(LcmTypes, SupervisorMessagesRoundTrip) {
+  supervisor_request_t r{};
+  r.kind = supervisor_request_t::SET_PARAM;
+  r.controller = "joint_pd";
+  r.param_name = "stiffness_scale";
+  r.param_value = 0.5;
+  check(r);
+  supervisor_status_t s{};
+  s.active = "joint_pd";
+  s.num_plugins = 2;
+  s.plugins.resize(2);
+  s.plugins[0].name = "hold";
+  s.plugins[1].name = "joint_pd";
+  s.plugins[1].num_params = 1;
+  s.plugins[1].params.resize(1);
+  s.plugins[1].params[0].name = "stiffness_scale";
+  s.plugins[1].params[0].unit = "1";
+  check(s);
+  setpoint_t p{};
+  p.kind = setpoint_t::POSE;
+  p.duration = 2;
+  p.num_values = 7;
+  p.values = {0.5, 0, 0.3, 1, 0, 0, 0};
+  check(p);
+}
+
+TEST(LcmTypes, RandomBytesNeverDecodeAsState) {
+  std::mt19937 rng(1);
+  std::uniform_int_distribution<int> byte(0, 255), len(0, 400);
+  for (int k = 0; k < 2000; ++k) {
+    std::vector<uint8_t> junk(len(rng) + 1);
+    for (auto& b : junk) b = static_cast<uint8_t>(byte(rng));
+    EXPECT_FALSE(channels::decode<joint_state_t>(junk.data(), static_cast<int64_t>(junk.size())).has_value());
+    EXPECT_FALSE(channels::decode<joint_command_t>(junk.data(), static_cast<int64_t>(junk.size())).has_value());
+  }
+}
+
+}  // namespace
+}  // namespace torquelab
