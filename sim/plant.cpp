@@ -1,6 +1,7 @@
 // Simbody-only translation unit (no Eigen): -UNDEBUG, C++17 (torquelab_simbody_target).
 #include "sim/plant.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -12,6 +13,8 @@ namespace torquelab::sim {
 namespace {
 
 constexpr double kMinTransitionVelocity = 0.01;  // m/s, see plant.h (reference §7.2)
+// RK3's real-axis stability limit is ≈ 2.5; keep h·(decay rate) at most 2.
+constexpr double kMaxDecayStep = 2.0;
 
 [[noreturn]] void config_error(const RobotDescription& robot, const std::string& what) {
   throw RobotConfigError(robot.config.config_file.string() + ": " + what);
@@ -75,6 +78,7 @@ struct Plant::Impl {
   double encoder_resolution = 0;
   SimTK::Vector tau;                   // applied, preallocated
   std::vector<bool> brakes;
+  std::vector<double> stop_stiffness;  // N·m/rad per joint, as used
 
   void initialize(SimTK::State s);
   void draw_noise();
@@ -123,16 +127,55 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options)
   simbody::build_arm(robot, m.arm);
   m.n = static_cast<int>(m.arm.joints.size());
 
+  // Explicit fixed-step stability needs the joint-local force laws to be slow compared with
+  // dt on the lightest joint (iiwa joint 7: M⁻¹₇₇ ≈ 864 /(kg·m²) without rotor inertia). The
+  // effective inverse inertia of joint i is (M⁻¹)_ii at the start pose (home).
+  const std::vector<double> inv_inertia = [&] {
+    simbody::Arm probe;
+    simbody::build_arm(robot, probe);
+    probe.system.realizeTopology();
+    SimTK::State s = probe.system.getDefaultState();
+    const std::vector<double>& home = robot.config.home;
+    for (int i = 0; i < m.n; ++i)
+      probe.joints[i].setOneQ(s, 0, static_cast<int>(home.size()) == m.n ? home[i] : 0.0);
+    probe.system.realize(s, SimTK::Stage::Position);
+    SimTK::Matrix Minv;
+    probe.matter.calcMInv(s, Minv);
+    std::vector<double> d(m.n);
+    for (int i = 0; i < m.n; ++i) d[i] = Minv(i, i);
+    return d;
+  }();
+  const double h = options.dt;
+  m.stop_stiffness.assign(m.n, 0.0);
   for (int i = 0; i < m.n; ++i) {
     const auto& pin = m.arm.joints[i];
     const JointLimits& lim = robot.config.joints[i];
-    if (options.damping && sc.joint_damping > 0)
+    // A viscous law −b·q̇ decays at rate b·M⁻¹_ii: keep h·rate ≤ kMaxDecayStep.
+    auto check_rate = [&](double b, const std::string& what) {
+      if (h * b * inv_inertia[i] > kMaxDecayStep)
+        config_error(robot, what + " on joint '" + lim.name + "' (inverse inertia " + num(inv_inertia[i]) +
+                                " 1/(kg·m²)) is numerically unstable at dt = " + num(h) +
+                                " s: the equivalent damping must stay below " +
+                                num(kMaxDecayStep / (h * inv_inertia[i])) + " N·m·s/rad");
+    };
+    if (options.damping && sc.joint_damping > 0) {
+      check_rate(sc.joint_damping, "sim.joint_damping = " + num(sc.joint_damping) + " N·m·s/rad");
       SimTK::Force::MobilityLinearDamper(m.arm.forces, pin, SimTK::MobilizerUIndex(0), sc.joint_damping);
+    }
+    if (options.friction && sc.coulomb_friction > 0)
+      check_rate(sc.coulomb_friction / sc.friction_velocity,
+                 "sim.coulomb_friction = " + num(sc.coulomb_friction) + " N·m with sim.friction_velocity = " +
+                     num(sc.friction_velocity) + " rad/s (slope " + num(sc.coulomb_friction / sc.friction_velocity) +
+                     " N·m·s/rad)");
     if (options.joint_stops) {
       if (!(sc.stop_stiffness > 0) || sc.stop_dissipation < 0)
         config_error(robot, "sim.stop_stiffness = " + num(sc.stop_stiffness) + ", sim.stop_dissipation = " +
                                 num(sc.stop_dissipation) + ": expected stiffness > 0, dissipation >= 0");
-      SimTK::Force::MobilityLinearStop(m.arm.forces, pin, SimTK::MobilizerQIndex(0), sc.stop_stiffness,
+      // The stop is a spring of natural frequency ω = √(k·M⁻¹_ii); RK3 at a fixed step is
+      // stable for h·ω up to ≈ 1.7. Cap k so that h·ω ≤ 1 on light joints (documented in
+      // plant.h; stop_stiffness(i) reports the value used).
+      m.stop_stiffness[i] = std::min(sc.stop_stiffness, 1.0 / (h * h * inv_inertia[i]));
+      SimTK::Force::MobilityLinearStop(m.arm.forces, pin, SimTK::MobilizerQIndex(0), m.stop_stiffness[i],
                                        sc.stop_dissipation, lim.position_min, lim.position_max);
     }
   }
@@ -219,6 +262,7 @@ Plant::~Plant() = default;
 
 int Plant::num_joints() const { return impl_->n; }
 double Plant::dt() const { return impl_->options.dt; }
+double Plant::stop_stiffness(int joint) const { return impl_->stop_stiffness.at(joint); }
 double Plant::time() const { return impl_->integ->getState().getTime(); }
 bool Plant::has_ft_sensor() const { return impl_->has_sensor; }
 const std::string& Plant::sensor_frame() const { return impl_->robot.config.sensor_frame; }
@@ -235,6 +279,8 @@ void Plant::reset(const double* q, const double* qd) {
     j.setOneU(s, 0, qd[i]);
     if (m.brakes[i]) j.lock(s, SimTK::Motion::Position);
   }
+  m.rng.seed(m.robot.config.sim.seed);  // a reset run repeats the noise sequence too
+  m.normal.reset();
   m.initialize(s);
 }
 

@@ -7,13 +7,20 @@
 // Plant forces (all from robot.yaml `sim:` unless switched off in PlantOptions):
 //   τ_damping  = −sim.joint_damping · q̇                     every actuated joint
 //   τ_friction = −sim.coulomb_friction · tanh(q̇ / sim.friction_velocity)   smooth Coulomb
-//                (stable at a fixed step h while h·F_c/(v_f·I_joint) stays below ~2)
 //   τ_stop     = Simbody MobilityLinearStop at the hard limits (stop_stiffness, stop_dissipation)
+//                with the stiffness capped per joint at 1/(dt²·(M⁻¹)_ii) (home pose), so the
+//                stop's natural frequency stays below 1/dt — explicit fixed steps blow up
+//                otherwise on light joints (iiwa joint 7 without rotor inertia: 1.2e-3 kg·m²,
+//                cap 1160 N·m/rad at 1 ms). stop_stiffness(i) reports the value used.
 //   table      = Hunt–Crossley compliant contact (CompliantContactSubsystem) between the
 //                half-space z < sim.table.height (base frame) and a sphere of radius
 //                sim.tip_radius centred at tip_frame; friction with transition velocity
 //                sim.table.transition_velocity (≥ 0.01 m/s enforced: below that the
 //                regularised friction chatters at 1 ms fixed steps).
+// Viscous-like laws must satisfy dt·b·(M⁻¹)_ii ≤ 2 on every joint (b = joint_damping, and
+// coulomb_friction/friction_velocity for the friction slope): the constructor throws a
+// RobotConfigError naming the value and the largest stable one otherwise. The same bound
+// applies to a controller's damping gains at a 1 ms zero-order hold.
 //
 // Fixed-step lock-step integration (RK3 by default): step() advances exactly dt with the
 // torque last set. Time is k·dt after k steps (no accumulated rounding).
@@ -65,12 +72,13 @@ class Plant {
 
   int num_joints() const;
   double dt() const;
+  double stop_stiffness(int joint) const;            // N·m/rad, as used (after the cap)
   double time() const;                               // s since construction / last reset
   bool has_ft_sensor() const;
   const std::string& sensor_frame() const;           // "" when the robot has none
 
   /// Puts the arm at (q, q̇) at time t = 0, torques zero, brakes kept as they are
-  /// (a braked joint gets q̇ = 0). Re-initialises the integrator.
+  /// (a braked joint gets q̇ = 0), noise generator re-seeded. Re-initialises the integrator.
   void reset(const double* q, const double* qd);
   /// Torque applied from now on (held until the next call), N·m per joint. Throws
   /// std::invalid_argument naming the joint for a non-finite value.
