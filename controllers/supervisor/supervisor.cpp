@@ -135,6 +135,7 @@ void Supervisor::fall_back(const char* what, const char* name, const char* detai
   reasons_[k % kReasons].set("%s%s%s", what, name, detail);
   reason_count_.store(k + 1, std::memory_order_release);
   fallbacks_.fetch_add(1);
+  fallback_cycle_.store(cycles_.load(std::memory_order_relaxed));
   consecutive_overruns_ = 0;
 }
 
@@ -142,6 +143,7 @@ void Supervisor::apply_command() {
   if (mail_.load(std::memory_order_acquire) != kPosted) return;
   Command& c = *mail_cmd_;
   c.ok = true;
+  c.cycle = cycles_.load(std::memory_order_relaxed);
   switch (c.kind) {
     case Command::kSwitch:
       if (incoming_) {
@@ -320,7 +322,7 @@ Reply Supervisor::post(Command& cmd) {
     std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
   mail_.store(kIdle);
-  return {cmd.ok, cmd.message.text};
+  return {cmd.ok, cmd.message.text, cmd.cycle};
 }
 
 bool Supervisor::take_snapshot(Message& why) {
@@ -567,6 +569,7 @@ Status Supervisor::status() {
   st.cycles = cycles_.load();
   st.overruns = overruns_.load();
   st.fallbacks = fallbacks_.load();
+  st.fallback_cycle = fallback_cycle_.load();
   st.compute_us = compute_us_.take();
   st.max_torque_step = max_step_.exchange(0);
   return st;

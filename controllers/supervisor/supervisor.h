@@ -51,6 +51,7 @@ struct JointStateView {
 struct Reply {
   bool ok = false;
   std::string message;
+  int64_t cycle = -1;                    // control cycle at whose start it took effect (-1: not via the cycle)
 };
 
 struct ParamStatus {
@@ -67,6 +68,7 @@ struct Status {
   double blend_progress = 0;
   std::vector<PluginStatus> plugins;
   int64_t cycles = 0, overruns = 0, fallbacks = 0;
+  int64_t fallback_cycle = -1;           // cycle in which hold last took over after a fault
   Summary compute_us;                    // per-cycle compute time since the last status()
   double max_torque_step = 0;            // N·m, largest per-cycle |Δτ| since the last status()
 };
@@ -132,6 +134,7 @@ class Supervisor {
     double param_value = 0;
     Setpoint setpoint;
     bool ok = false;
+    int64_t cycle = -1;
     Message message;
   };
   enum MailState : int { kIdle = 0, kPosted = 1, kDone = 2 };
@@ -178,7 +181,7 @@ class Supervisor {
   // shared (atomics + mailbox)
   std::atomic<Slot*> active_pub_{nullptr}, incoming_pub_{nullptr};
   std::atomic<double> blend_progress_{0};
-  std::atomic<int64_t> cycles_{0}, overruns_{0}, fallbacks_{0};
+  std::atomic<int64_t> cycles_{0}, overruns_{0}, fallbacks_{0}, fallback_cycle_{-1};
   std::atomic<double> max_step_{0};
   std::atomic<int> mail_{kIdle};
   Command* mail_cmd_ = nullptr;

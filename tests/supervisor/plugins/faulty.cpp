@@ -1,0 +1,43 @@
+// Test plugin `faulty`: holds the pose it started at (like hold), until its parameter `mode`
+// makes it misbehave: 1 throws from update(), 2 returns NaN, 3 busy-waits `overrun_ms`.
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "controllers/controller.h"
+
+namespace {
+using namespace torquelab;
+
+class Faulty : public Controller {
+ public:
+  enum { kMode, kOverrunMs };
+  ControllerInfo info() const override {
+    return {"faulty", "test-1", {{"mode", 0, 0, 3, "1", "0 ok, 1 throw, 2 NaN, 3 overrun"},
+                                 {"overrun_ms", 2, 0, 20, "ms", "busy time per update in mode 3"}}};
+  }
+  void configure(const ControllerContext& ctx) override {
+    K_ = Eigen::Map<const Eigen::VectorXd>(ctx.robot.config.stiffness.data(), ctx.num_joints);
+    D_ = Eigen::Map<const Eigen::VectorXd>(ctx.robot.config.damping.data(), ctx.num_joints);
+  }
+  void start(const ControlInput& in) override { q0_ = in.q(); }
+  void update(const ControlInput& in, ControlOutput& out) override {
+    out.tau = in.model->g + K_.cwiseProduct(q0_ - in.q()) - D_.cwiseProduct(in.qd());
+    const int mode = static_cast<int>(in.params[kMode]);
+    if (mode == 1) throw std::runtime_error("faulty plugin: thrown on purpose");
+    if (mode == 2) out.tau[0] = std::nan("");
+    if (mode == 3) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(
+                                                                 static_cast<int>(in.params[kOverrunMs] * 1000));
+      while (std::chrono::steady_clock::now() < until) {
+      }
+    }
+  }
+
+ private:
+  VectorN K_, D_, q0_;
+};
+
+}  // namespace
+
+TORQUELAB_CONTROLLER(Faulty)

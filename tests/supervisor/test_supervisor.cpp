@@ -1,0 +1,317 @@
+// The supervisor core in-process (DESIGN §5, issue 4): load errors, switching without a
+// torque step, fallback to hold, hot reload, parameters, the allocation-free cycle.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <set>
+
+#include "support/alloc_guard.h"
+#include "supervisor/rig.h"
+
+namespace torquelab::test {
+namespace {
+namespace fs = std::filesystem;
+using supervisor::CycleResult;
+using supervisor::Reply;
+
+const std::string kJointPd = binary_path("plugins/libjoint_pd.so");
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("torquelab-test-" + name + "-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+/// Largest per-cycle |Δτ| of any joint over log entries [from, to).
+double max_torque_step(const Rig& rig, int64_t from, int64_t to) {
+  double m = 0;
+  for (int64_t i = std::max<int64_t>(from, 1); i < to; ++i)
+    m = std::max(m, (rig.at(i).tau - rig.at(i - 1).tau).cwiseAbs().maxCoeff());
+  return m;
+}
+/// Largest per-cycle |Δq̇| of any joint over [from, to).
+double max_velocity_step(const Rig& rig, int64_t from, int64_t to) {
+  double m = 0;
+  for (int64_t i = std::max<int64_t>(from, 1); i < to; ++i)
+    m = std::max(m, (rig.at(i).qd - rig.at(i - 1).qd).cwiseAbs().maxCoeff());
+  return m;
+}
+bool all_ok_and_finite(const Rig& rig, int64_t from, int64_t to) {
+  for (int64_t i = from; i < to; ++i)
+    if (rig.at(i).result != CycleResult::kOk || !rig.at(i).tau.allFinite()) return false;
+  return true;
+}
+
+void expect_contains(const std::string& text, const std::string& part) {
+  EXPECT_NE(text.find(part), std::string::npos) << "'" << text << "' does not contain '" << part << "'";
+}
+
+// ---------------------------------------------------------------------------------------
+
+TEST(SupervisorLoad, EachBadFileIsRefusedNamingFileAndReasonAndActiveControllerKept) {
+  Rig rig("robots/planar2/robot.yaml");
+  auto& sup = rig.sup();
+  rig.start();
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  ASSERT_TRUE(sup.switch_to("joint_pd", 0.05).ok);
+  rig.wait_cycles(80);
+
+  const fs::path dir = temp_dir("load");
+  const fs::path text = dir / "libnot_a_library.so";
+  std::ofstream(text) << "this is a text file, not an ELF shared object\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {text.string(), "not a loadable shared library"},
+      {test_plugin("no_factory"), "no controller factory"},
+      {test_plugin("bad_abi"), "ABI mismatch: built against version 999"},
+      {test_plugin("configure_throws"), "configure() of 'configure_throws' threw: gain table missing"},
+      {(dir / "libmissing.so").string(), "no such file"},
+  };
+  const int64_t before = rig.cycles();
+  for (const auto& [file, reason] : cases) {
+    const Reply r = sup.load(file);
+    EXPECT_FALSE(r.ok) << file;
+    expect_contains(r.message, file);
+    expect_contains(r.message, reason);
+  }
+  rig.wait_cycles(50);
+  const auto st = sup.status();
+  EXPECT_EQ(st.active, "joint_pd");
+  EXPECT_EQ(st.plugins.size(), 2u);  // hold + joint_pd, nothing half-loaded
+  EXPECT_TRUE(all_ok_and_finite(rig, before, rig.cycles()));
+  fs::remove_all(dir);
+}
+
+TEST(SupervisorSwitch, UnmetNeedsAndUnknownNamesAreRefused) {
+  Rig rig("robots/planar2/robot.yaml");
+  auto& sup = rig.sup();
+  rig.start();
+  ASSERT_TRUE(sup.load(test_plugin("needs_sensor")).ok);
+  Reply r = sup.switch_to("needs_sensor", 0.1);
+  EXPECT_FALSE(r.ok);
+  expect_contains(r.message, "needs a wrist F/T sensor");
+  r = sup.switch_to("nope", 0.1);
+  EXPECT_FALSE(r.ok);
+  expect_contains(r.message, "no controller named 'nope'");
+  EXPECT_EQ(sup.status().active, "hold");
+}
+
+TEST(SupervisorParams, OutOfBoundsRefusedWithBoundsAndOldValueKept) {
+  Rig rig("robots/planar2/robot.yaml");
+  auto& sup = rig.sup();
+  rig.start();
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  ASSERT_TRUE(sup.switch_to("joint_pd", 0).ok);
+  ASSERT_TRUE(sup.set_param("joint_pd", "stiffness_scale", 0.5).ok);
+  const Reply r = sup.set_param("joint_pd", "stiffness_scale", 7);
+  EXPECT_FALSE(r.ok);
+  expect_contains(r.message, "[0, 3]");
+  expect_contains(r.message, "0.5 stays in force");
+  EXPECT_FALSE(sup.set_param("joint_pd", "stiffness_scale", std::nan("")).ok);
+  EXPECT_FALSE(sup.set_param("joint_pd", "no_such", 1).ok);
+  for (const auto& p : sup.status().plugins)
+    if (p.name == "joint_pd") {
+      EXPECT_DOUBLE_EQ(p.params[0].value, 0.5);
+    }
+}
+
+// Switching joint_pd → hold → joint_pd while a joint goal is under way: the safety shell
+// bounds every per-cycle torque change by the rate limit (1 N·m per 1 ms cycle), and with
+// the cross-fade the velocity stays smooth: its per-cycle change around a switch is no
+// larger than what the goal's own motion produces.
+TEST(SupervisorSwitch, BumplessJointPdHoldJointPdDuringJointGoal) {
+  Rig rig("robots/iiwa14/robot.yaml");
+  auto& sup = rig.sup();
+  rig.start();
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  ASSERT_TRUE(sup.switch_to("joint_pd", 0.1).ok);
+  rig.wait_cycles(150);
+
+  Setpoint goal;
+  goal.kind = Setpoint::Kind::Joint;
+  goal.duration = 2.0;
+  goal.num_values = rig.n();
+  for (int i = 0; i < rig.n(); ++i) goal.values[i] = rig.robot().config.home[i] + (i % 2 ? -0.3 : 0.3);
+  const Reply g = sup.set_goal(goal);
+  ASSERT_TRUE(g.ok) << g.message;
+  const int64_t goal_cycle = g.cycle;
+  rig.wait_cycles(500);
+  const Reply s1 = sup.switch_to("hold", 0.2);
+  ASSERT_TRUE(s1.ok) << s1.message;
+  rig.wait_cycles(400);
+  const Reply s2 = sup.switch_to("joint_pd", 0.2);
+  ASSERT_TRUE(s2.ok) << s2.message;
+  rig.wait_cycles(400);
+  EXPECT_EQ(sup.status().active, "joint_pd");
+  const int64_t end = rig.cycles();
+
+  EXPECT_TRUE(all_ok_and_finite(rig, goal_cycle, end));
+  const double rate_step = rig.robot().config.torque_rate_limit * 1e-3;
+  for (int64_t c : {s1.cycle, s2.cycle}) {
+    const double step = max_torque_step(rig, c - 50, c + 300);
+    EXPECT_LE(step, rate_step + 1e-9) << "around the switch at cycle " << c;
+  }
+  // Velocity: the motion before the first switch sets the scale of a smooth change.
+  const double reference = max_velocity_step(rig, goal_cycle, s1.cycle - 1);
+  ASSERT_GT(reference, 0);
+  for (int64_t c : {s1.cycle, s2.cycle})
+    EXPECT_LE(max_velocity_step(rig, c - 5, c + 300), 2 * reference) << "velocity jump at cycle " << c;
+  EXPECT_LE(sup.status().max_torque_step, rate_step + 1e-9);
+}
+
+// Even a switch with no blend at all cannot step the torque: the rate limit spreads it.
+TEST(SupervisorSwitch, ZeroBlendSwitchIsStillRateLimited) {
+  Rig rig("robots/iiwa14/robot.yaml");
+  auto& sup = rig.sup();
+  rig.start();
+  // versioned adds 1 N·m to joint 1 on top of its hold law: a step hold cannot know of.
+  ASSERT_TRUE(sup.load(binary_path("tests/supervisor/plugins/v1/libversioned.so")).ok);
+  ASSERT_TRUE(sup.set_param("versioned", "gain", 0).ok);
+  const Reply r = sup.switch_to("versioned", 0);
+  ASSERT_TRUE(r.ok) << r.message;
+  rig.wait_cycles(100);
+  EXPECT_LE(max_torque_step(rig, r.cycle - 5, r.cycle + 100), rig.robot().config.torque_rate_limit * 1e-3 + 1e-9);
+}
+
+class SupervisorFallback : public ::testing::TestWithParam<std::pair<int, const char*>> {};
+
+TEST_P(SupervisorFallback, FaultyPluginReplacedByHoldWithReasonNoNonFiniteCommand) {
+  const auto [mode, reason] = GetParam();
+  supervisor::Options opt;
+  opt.deadline = 0.5e-3;
+  opt.max_overruns = 3;
+  Rig rig("robots/planar2/robot.yaml", opt);
+  auto& sup = rig.sup();
+  rig.start();
+  ASSERT_TRUE(sup.load(test_plugin("faulty")).ok);
+  ASSERT_TRUE(sup.switch_to("faulty", 0.05).ok);
+  rig.wait_cycles(100);
+  ASSERT_EQ(sup.status().active, "faulty");
+  const Reply r = sup.set_param("faulty", "mode", mode);
+  ASSERT_TRUE(r.ok) << r.message;
+  rig.wait_cycles(20);
+  const auto st = sup.status();
+  EXPECT_EQ(st.active, "hold");
+  expect_contains(st.fallback_reason, reason);
+  expect_contains(st.fallback_reason, "faulty");
+  // Within one cycle of the fault (an overrun is a fault once max_overruns cycles ran late).
+  const int64_t allowed = mode == 3 ? opt.max_overruns : 0;
+  EXPECT_GE(st.fallback_cycle, r.cycle);
+  EXPECT_LE(st.fallback_cycle, r.cycle + allowed + 1);
+  EXPECT_TRUE(all_ok_and_finite(rig, 0, rig.cycles()));
+  EXPECT_LE(max_torque_step(rig, 1, rig.cycles()), rig.robot().config.torque_rate_limit * 1e-3 + 1e-9);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, SupervisorFallback,
+                         ::testing::Values(std::make_pair(1, "exception from faulty: faulty plugin: thrown on purpose"),
+                                           std::make_pair(2, "non-finite torque from faulty"),
+                                           std::make_pair(3, "overrun: 3 consecutive cycles over the 500 us deadline")),
+                         [](const auto& info) { return std::string(info.param.first == 1   ? "Throw"
+                                                                   : info.param.first == 2 ? "NaN"
+                                                                                           : "Overrun"); });
+
+TEST(SupervisorFallback, StaleStateRequestMakesHoldTakeOver) {
+  Rig rig("robots/planar2/robot.yaml");
+  auto& sup = rig.sup();
+  rig.start();
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  ASSERT_TRUE(sup.switch_to("joint_pd", 0).ok);
+  EXPECT_TRUE(sup.fallback("stale state: no joint state for 120 ms").ok);
+  rig.wait_cycles(5);
+  const auto st = sup.status();
+  EXPECT_EQ(st.active, "hold");
+  EXPECT_EQ(st.fallback_reason, "stale state: no joint state for 120 ms");
+}
+
+size_t mapped_copies(const std::string& stem) {
+  std::ifstream maps("/proc/self/maps");
+  std::set<std::string> files;
+  for (std::string line; std::getline(maps, line);)
+    if (line.find("/torquelab-plugins-") != std::string::npos && line.find("/" + stem + ".") != std::string::npos)
+      files.insert(line.substr(line.find('/')));
+  return files.size();
+}
+
+// Hot reload: the build's file is rewritten with new code; reload switches to it while the
+// cycle runs (every cycle produced a command), and the old copy is unmapped. The plant is
+// frozen so the command is exactly the law: g(q) + 1 N·m on joint 1 (v1), + 2 N·m (v2).
+TEST(SupervisorReload, RebuiltLibraryTakesOverWithoutMissedCycleAndOldOneUnloaded) {
+  Rig rig("robots/iiwa14/robot.yaml");
+  auto& sup = rig.sup();
+  const fs::path dir = temp_dir("reload");
+  const fs::path lib = dir / "libversioned.so";
+  fs::copy_file(binary_path("tests/supervisor/plugins/v1/libversioned.so"), lib, fs::copy_options::overwrite_existing);
+  rig.set_frozen(true);
+  rig.start();
+  const double g0 = rig.at(rig.cycles() - 1).tau[0];  // hold at rest: g(q) on joint 1
+  ASSERT_TRUE(sup.load(lib).ok);
+  ASSERT_TRUE(sup.set_param("versioned", "gain", 0.8).ok);
+  ASSERT_TRUE(sup.switch_to("versioned", 0.05).ok);
+  rig.wait_cycles(200);
+  EXPECT_NEAR(rig.at(rig.cycles() - 1).tau[0] - g0, 1.0, 1e-6);
+
+  fs::copy_file(binary_path("tests/supervisor/plugins/v2/libversioned.so"), lib, fs::copy_options::overwrite_existing);
+  const Reply r = sup.reload("versioned", 0.1);
+  ASSERT_TRUE(r.ok) << r.message;
+  expect_contains(r.message, "generation 2");
+  rig.wait_cycles(250);
+  const auto st = sup.status();
+  EXPECT_EQ(st.active, "versioned");
+  for (const auto& p : st.plugins)
+    if (p.name == "versioned") {
+      EXPECT_EQ(p.version, "v2");
+      EXPECT_EQ(p.generation, 2);
+      EXPECT_DOUBLE_EQ(p.params[0].value, 0.8);  // carried over
+    }
+  EXPECT_NEAR(rig.at(rig.cycles() - 1).tau[0] - g0, 2.0, 1e-6);
+  const int64_t end = rig.cycles();
+  EXPECT_TRUE(all_ok_and_finite(rig, 0, end));
+  for (int64_t i = 1; i < end; ++i) ASSERT_EQ(rig.at(i).cycle, rig.at(i - 1).cycle + 1);
+  EXPECT_LE(max_torque_step(rig, 1, end), rig.robot().config.torque_rate_limit * 1e-3 + 1e-9);
+  sup.collect_garbage();
+  EXPECT_EQ(mapped_copies("libversioned"), 1u) << "the generation-1 copy is still mapped";
+  fs::remove_all(dir);
+}
+
+// The control path allocates nothing: cycles with joint_pd active, during a blend, a goal
+// and a parameter change, counted on the control thread.
+TEST(SupervisorCycle, AllocatesNothingThroughSwitchGoalAndParam) {
+  const RobotDescription robot = load_robot(source_path("robots/iiwa14/robot.yaml"));
+  supervisor::Supervisor sup(robot);
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  const int n = robot.config.num_joints();
+  std::vector<double> q(robot.config.home), qd(n, 0.0), tau(n, 0.0);
+  std::atomic<bool> done{false};
+  auto service = std::async(std::launch::async, [&] {
+    while (!sup.running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    std::vector<Reply> r;
+    r.push_back(sup.switch_to("joint_pd", 0.05));
+    Setpoint goal;
+    goal.kind = Setpoint::Kind::Joint;
+    goal.duration = 1;
+    goal.num_values = n;
+    for (int i = 0; i < n; ++i) goal.values[i] = robot.config.home[i] + 0.1;
+    r.push_back(sup.set_goal(goal));
+    r.push_back(sup.set_param("joint_pd", "damping_scale", 1.2));
+    while (!sup.status().blending_to.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    r.push_back(sup.switch_to("hold", 0.05));
+    done = true;
+    return r;
+  });
+  int64_t allocations = 0, cycles = 0;
+  for (int64_t seq = 0; !done || cycles < 200; ++seq, ++cycles) {
+    supervisor::JointStateView v{1000 * seq, seq, n, q.data(), qd.data(), tau.data(), tau.data()};
+    testing::AllocationGuard guard;
+    const CycleResult res = sup.cycle(v, nullptr, false);
+    allocations += static_cast<int64_t>(guard.count());
+    ASSERT_EQ(res, CycleResult::kOk);
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  for (const Reply& r : service.get()) EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(allocations, 0) << "over " << cycles << " cycles";
+}
+
+}  // namespace
+}  // namespace torquelab::test
