@@ -120,8 +120,12 @@ void HalLoop::apply_mode(DriveMode mode) {
   mode_applied_ = true;
 }
 
-void HalLoop::decide(int64_t now_ns, bool write) {
-  const DriveMode mode = core_.cycle(samples_, drive_states_, static_cast<double>(now_ns) * 1e-9, tau_);
+void HalLoop::supervise(int64_t now_ns) {
+  core_.supervise(samples_, drive_states_, static_cast<double>(now_ns) * 1e-9);
+}
+
+void HalLoop::decide(bool write) {
+  const DriveMode mode = core_.output(samples_, tau_);
   apply_mode(mode);
   if (!write) return;
   for (int i = 0; i < n_; ++i) drives_[i]->write_torque(tau_[i]);
@@ -151,7 +155,7 @@ void HalLoop::on_request(const hal_request_t& m) {
       ft_->tare();
       r.message = "F/T sensor tared";
     } else {
-      r = {false, "tare refused: robot '" + robot_name_ + "' has no F/T sensor"};
+      r = {false, "tare refused: no F/T sensor on backend '" + backend_.name() + "'"};
     }
   }
   if (!r.ok) last_error_ = r.message;
@@ -214,16 +218,18 @@ void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
 void HalLoop::run_one_cycle() {
   if (start_ns_ == 0) start_ns_ = monotonic_ns();
   sample();
-  publish_state(monotonic_ns());
+  const int64_t t = monotonic_ns();
+  supervise(t);
+  publish_state(t);
   lcm_.drain();
-  const int64_t now = monotonic_ns();
-  decide(now, true);
-  maybe_publish_status(now, false);
+  decide(true);
+  maybe_publish_status(monotonic_ns(), false);
 }
 
 void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
   sample();
   const int64_t t_pub = monotonic_ns();
+  supervise(t_pub);  // limits and faults show in the state published now
   publish_state(t_pub);
   answered_ = false;
   lcm_.drain();  // a command answering this seq may already be queued (re-published state)
@@ -232,11 +238,13 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
     if (!done())
       lcm_.wait_until(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);
     if (stop.load()) return;
-    decide(monotonic_ns(), true);  // no answer in time: the core's watchdog trips → HOLD step
+    supervise(monotonic_ns());  // no answer in time: the watchdog trips → a HOLD step
+    decide(true);
   } else {
     lcm_.wait_until(t_pub + period_ns_, [&] { return stop.load(); });
     // DISABLED: time frozen, state re-published next round; otherwise step under hold.
-    decide(monotonic_ns(), core_.state() != HalState::Disabled);
+    supervise(monotonic_ns());
+    decide(core_.state() != HalState::Disabled);
   }
   maybe_publish_status(monotonic_ns(), false);
 }
@@ -264,11 +272,11 @@ void HalLoop::run(const std::atomic<bool>& stop) {
       if (w.overrun) ++timing_.overruns;
       timing_.skipped_slots = pacer.skipped_slots();
       sample();
+      supervise(w.wake_ns);
       publish_state(w.wake_ns);
       lcm_.drain();
-      const int64_t now = monotonic_ns();
-      decide(now, true);
-      maybe_publish_status(now, false);
+      decide(true);
+      maybe_publish_status(monotonic_ns(), false);
     }
   }
   shutdown();

@@ -1,7 +1,8 @@
 // The backend-agnostic HAL loop (DESIGN §2, §4): one cycle is
-//   backend.read → publish <P>_JOINT_STATE + <P>_FT → handle pending LCM (requests, commands:
-//   the newest valid command wins) → SafetyCore decides the torque → drive.write_torque →
-//   backend.write.
+//   backend.read → SafetyCore::supervise (watchdog, soft limits, drive faults) → publish
+//   <P>_JOINT_STATE + <P>_FT → handle pending LCM (requests, commands: the newest valid
+//   command wins) → SafetyCore::output (torque after saturation and rate limit) →
+//   drive.write_torque → backend.write.
 // <P>_HAL_STATUS goes out at `status_rate` and right after every request (so a requester
 // sees its answer — request id echo, lease — without waiting for the next period).
 //
@@ -86,7 +87,8 @@ class HalLoop : private HalLcm::Sink {
 
   void sample();
   void publish_state(int64_t now_ns);
-  void decide(int64_t now_ns, bool write);
+  void supervise(int64_t now_ns);
+  void decide(bool write);
   void apply_mode(DriveMode mode);
   void maybe_publish_status(int64_t now_ns, bool force);
   void cycle_lockstep(const std::atomic<bool>& stop);

@@ -185,9 +185,9 @@ bool SafetyCore::check_limits(std::span<const JointSample> s) {
     if (!limits_armed_) {  // first ENABLED cycle: a joint already outside may move back in
       upper_[i] = std::max(cfg_.soft_max[i], q + tol);
       lower_[i] = std::min(cfg_.soft_min[i], q - tol);
-    } else {
-      upper_[i] = std::max(cfg_.soft_max[i], std::min(upper_[i], q + tol));
-      lower_[i] = std::min(cfg_.soft_min[i], std::max(lower_[i], q - tol));
+    } else {  // tighten as the joint moves back in; inside the soft range: the soft limit
+      upper_[i] = q <= cfg_.soft_max[i] ? cfg_.soft_max[i] : std::min(upper_[i], q + tol);
+      lower_[i] = q >= cfg_.soft_min[i] ? cfg_.soft_min[i] : std::max(lower_[i], q - tol);
     }
     const char* what = nullptr;
     double value = q, bound = 0;
@@ -212,8 +212,8 @@ bool SafetyCore::check_limits(std::span<const JointSample> s) {
   return true;
 }
 
-DriveMode SafetyCore::cycle(std::span<const JointSample> samples, std::span<const DriveState> drive_states,
-                            double now, std::span<double> tau_out) {
+void SafetyCore::supervise(std::span<const JointSample> samples, std::span<const DriveState> drive_states,
+                           double now) {
   for (int i = 0; i < n_ && i < static_cast<int>(drive_states.size()); ++i) {
     if (drive_states[i] == DriveState::Fault && state_ != HalState::Fault && state_ != HalState::Estop) {
       enter(HalState::Fault, "drive fault: " + cfg_.joint_names[i]);
@@ -227,7 +227,9 @@ DriveMode SafetyCore::cycle(std::span<const JointSample> samples, std::span<cons
     enter(HalState::Hold, buf);
   }
   if (state_ == HalState::Enabled) check_limits(samples);
+}
 
+DriveMode SafetyCore::output(std::span<const JointSample> samples, std::span<double> tau_out) {
   DriveMode mode = DriveMode::Torque;
   switch (state_) {
     case HalState::Disabled:

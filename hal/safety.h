@@ -141,16 +141,24 @@ class SafetyCore {
   /// The seq of the joint state just published (commands answer it).
   void on_state_published(int64_t seq) { published_seq_ = seq; }
 
-  /// One cycle: `samples` and `drive_states` are this cycle's readings. Runs the watchdog
-  /// (ENABLED and now − last accepted command (or ENABLE) > watchdog_timeout → HOLD), the
-  /// drive-fault check (→ FAULT) and the soft limits (ENABLED only: a joint past its bound —
-  /// soft_min/soft_max, or its recovery bound below — or with |q̇| > its velocity limit
-  /// → HOLD naming the joint). After a trip, ENABLE with a joint still outside its soft
+  /// Supervision at the start of a cycle (`samples`, `drive_states`: this cycle's readings):
+  /// the watchdog (ENABLED and now − last accepted command (or ENABLE) > watchdog_timeout →
+  /// HOLD), the drive-fault check (→ FAULT) and the soft limits (ENABLED only: a joint past
+  /// its bound — soft_min/soft_max, or its recovery bound below — or with |q̇| > its velocity
+  /// limit → HOLD naming the joint). After a trip, ENABLE with a joint still outside its soft
   /// limit is allowed; that joint's bound is then its position at ENABLE (+ tolerance) and
-  /// tightens as it moves back in, so the arm can be driven out of the zone but no further in.
-  /// Writes the torque to apply into `tau_out` (size n) and returns the drive mode.
+  /// tightens as it moves back in (bound = min(bound, q + tolerance)) until the joint is inside
+  /// its soft range again, so the arm can be driven out of the zone but no further in.
+  void supervise(std::span<const JointSample> samples, std::span<const DriveState> drive_states, double now);
+  /// The torque to apply this cycle into `tau_out` (size n), after saturation and rate limit;
+  /// returns what the drives should do.
+  DriveMode output(std::span<const JointSample> samples, std::span<double> tau_out);
+  /// supervise() then output().
   DriveMode cycle(std::span<const JointSample> samples, std::span<const DriveState> drive_states,
-                  double now, std::span<double> tau_out);
+                  double now, std::span<double> tau_out) {
+    supervise(samples, drive_states, now);
+    return output(samples, tau_out);
+  }
 
   // ---- observation (for the status) ----
   HalState state() const { return state_; }

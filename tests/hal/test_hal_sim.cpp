@@ -1,0 +1,332 @@
+// The HAL loop over the Simbody backend, through real LCM (udpm, ttl=0, one port per test):
+// gravity hold with τ = g(q) from the model, watchdog → hold and velocity decay, lockstep
+// determinism, torque saturation/rate limit and soft limits as seen in the published stream.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <optional>
+#include <thread>
+
+#include "hal/loop.h"
+#include "lcmtypes/channels.h"
+#include "model/model.h"
+#include "sim/sim_backend.h"
+
+using namespace torquelab;
+using namespace torquelab::hal;
+
+namespace {
+
+const std::string kRobot = std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml";
+std::string url(int port) { return "udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"; }
+
+/// torquelab-hal in a thread: sim backend + loop on its own LCM instance.
+struct SimHal {
+  RobotDescription robot;
+  sim::SimBackend backend;
+  lcm::LCM lcm;
+  std::optional<HalLoop> loop;
+  std::atomic<bool> stop{false};
+  std::thread thread;
+
+  SimHal(const RobotDescription& r, int port, TimingMode mode, double watchdog = 0.02)
+      : robot(r), backend(robot), lcm(url(port)) {
+    LoopOptions o;
+    o.prefix = "SIM";
+    o.mode = mode;
+    o.watchdog_timeout = watchdog;
+    loop.emplace(backend, robot, lcm, o);
+  }
+  void start() {
+    thread = std::thread([this] { loop->run(stop); });
+  }
+  ~SimHal() {
+    stop = true;
+    if (thread.joinable()) thread.join();
+  }
+};
+
+/// A supervisor stand-in: answers every state with `law(state)`.
+struct Client {
+  lcm::LCM lcm;
+  std::map<int64_t, joint_state_t> states;      // first state published per seq while ENABLED
+  std::vector<joint_state_t> stream;            // every state received
+  std::optional<hal_status_t> status;
+  std::function<std::optional<std::vector<double>>(const joint_state_t&)> law;
+  int64_t lease = 0;
+  int64_t next_id = 0;
+
+  explicit Client(int port) : lcm(url(port)) {
+    lcm.subscribeFunction(channels::joint_state("SIM"), &Client::on_state, this)->setQueueCapacity(10000);
+    lcm.subscribeFunction(channels::hal_status("SIM"), &Client::on_status, this)->setQueueCapacity(1000);
+  }
+  static void on_status(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, Client* c) {
+    c->status = *m;
+  }
+  static void on_state(const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, Client* c) {
+    c->stream.push_back(*m);
+    if (m->hal_state == hal_status_t::STATE_ENABLED && !c->states.count(m->seq)) c->states[m->seq] = *m;
+    if (!c->law || !c->lease) return;
+    if (auto tau = c->law(*m)) {
+      joint_command_t cmd{};
+      cmd.state_seq = m->seq;
+      cmd.lease = c->lease;
+      cmd.num_joints = m->num_joints;
+      cmd.torque = *tau;
+      c->lcm.publish(channels::joint_command("SIM"), &cmd);
+    }
+  }
+  bool pump(const std::function<bool()>& done, double seconds) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (!done() && std::chrono::steady_clock::now() < end) lcm.handleTimeout(10);
+    return done();
+  }
+  hal_status_t request(int8_t kind) {
+    hal_request_t r{};
+    r.request_id = ++next_id;
+    r.kind = kind;
+    r.requester = "test";
+    r.lease = lease;
+    lcm.publish(channels::hal_request("SIM"), &r);
+    EXPECT_TRUE(pump([&] { return status && status->request_id == r.request_id; }, 10))
+        << "no answer to request kind " << int(kind);
+    return *status;
+  }
+  void acquire_and_enable() {
+    ASSERT_TRUE(pump([&] { return !stream.empty(); }, 10)) << "no state from the HAL";
+    hal_status_t s = request(hal_request_t::ACQUIRE);
+    ASSERT_TRUE(s.request_ok) << s.request_message;
+    lease = s.lease;
+    s = request(hal_request_t::ENABLE);
+    ASSERT_TRUE(s.request_ok) << s.request_message;
+  }
+};
+
+/// g(q) and friends from the model (independent of the plant's Simbody system).
+struct Gravity {
+  Model model;
+  ModelData data;
+  explicit Gravity(const RobotDescription& r) : model(r), data(model.make_data()) {}
+  std::vector<double> operator()(const joint_state_t& s) {
+    VectorN q(s.num_joints), qd(s.num_joints);
+    for (int i = 0; i < s.num_joints; ++i) q[i] = s.position[i], qd[i] = 0;
+    model.compute(q, qd, data);
+    return std::vector<double>(data.g.data(), data.g.data() + s.num_joints);
+  }
+};
+
+TEST(HalSim, GravityCompensationCommandsHoldTheArmStill) {
+  const RobotDescription robot = load_robot(kRobot);
+  SimHal hal(robot, 7710, TimingMode::Lockstep, 1.0);
+  hal.start();
+  Client client(7710);
+  Gravity g(robot);
+  const int64_t settle = 600, window = 2000;  // steps of 1 ms: settle, then 2 s
+  int64_t first = -1;
+  client.law = [&](const joint_state_t& s) -> std::optional<std::vector<double>> {
+    if (s.hal_state != hal_status_t::STATE_ENABLED) return std::nullopt;
+    if (first < 0) first = s.seq;
+    std::vector<double> tau = g(s);
+    if (s.seq < first + settle)  // damp out the sag while the torque ramps up after ENABLE
+      for (int i = 0; i < s.num_joints; ++i) tau[i] -= 20.0 * s.velocity[i];
+    return tau;
+  };
+  client.acquire_and_enable();
+  ASSERT_TRUE(client.pump([&] { return first >= 0 && client.states.count(first + settle + window); }, 60));
+  const joint_state_t& s0 = client.states.at(first + settle);
+  double drift = 0;
+  for (int64_t k = first + settle; k <= first + settle + window; ++k) {
+    const joint_state_t& s = client.states.at(k);
+    for (int i = 0; i < s.num_joints; ++i) drift = std::max(drift, std::abs(s.position[i] - s0.position[i]));
+  }
+  EXPECT_LT(drift, 1e-3) << "max joint drift over 2 s under tau = g(q)";
+}
+
+TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
+  const RobotDescription robot = load_robot(kRobot);
+  SimHal hal(robot, 7711, TimingMode::Realtime);
+  hal.start();
+  Client client(7711);
+  Gravity g(robot);
+  std::atomic<bool> commanding{true};
+  int64_t last_answered = -1;
+  client.law = [&](const joint_state_t& s) -> std::optional<std::vector<double>> {
+    if (!commanding || s.hal_state != hal_status_t::STATE_ENABLED) return std::nullopt;
+    std::vector<double> tau = g(s);
+    for (int i = 0; i < s.num_joints; ++i) tau[i] -= 10.0 * s.velocity[i];
+    tau[0] += 20.0 * (0.4 - s.velocity[0]) + 10.0 * s.velocity[0];  // joint 1 turns at 0.4 rad/s
+    last_answered = s.seq;
+    return tau;
+  };
+  client.acquire_and_enable();
+  ASSERT_TRUE(client.pump([&] { return !client.states.empty() && client.states.rbegin()->second.velocity[0] > 0.35; }, 10))
+      << "joint 1 did not reach speed";
+  client.pump([] { return false; }, 0.1);
+  commanding = false;
+  const int64_t stopped_after = last_answered;
+  ASSERT_TRUE(client.pump([&] { return client.stream.back().hal_state == hal_status_t::STATE_HOLD; }, 2));
+  client.pump([] { return false; }, 0.4);
+
+  const joint_state_t* accepted = nullptr;  // the cycle that took the last command
+  const joint_state_t* hold = nullptr;
+  for (const auto& s : client.stream) {
+    if (s.seq == stopped_after + 1) accepted = &s;
+    if (!hold && s.seq > stopped_after && s.hal_state == hal_status_t::STATE_HOLD) hold = &s;
+  }
+  ASSERT_TRUE(accepted && hold);
+  const double dt_ms = (hold->utime - accepted->utime) * 1e-3;
+  EXPECT_GE(dt_ms, 20.0);
+  EXPECT_LE(dt_ms, 20.0 + 1.0 + 1.0) << "20 ms + one cycle (+1 ms host scheduling tolerance)";
+  ASSERT_TRUE(client.status);
+  EXPECT_EQ(client.status->watchdog_trips, 1);
+  EXPECT_NE(client.status->state_reason.find("watchdog"), std::string::npos) << client.status->state_reason;
+
+  auto speed = [](const joint_state_t& s) {
+    double v = 0;
+    for (double x : s.velocity) v += x * x;
+    return std::sqrt(v);
+  };
+  const double v0 = speed(*hold);
+  double v100 = -1, v300 = -1;
+  for (const auto& s : client.stream) {
+    if (v100 < 0 && s.utime >= hold->utime + 100000) v100 = speed(s);
+    if (v300 < 0 && s.utime >= hold->utime + 300000) v300 = speed(s);
+  }
+  EXPECT_GT(v0, 0.3);
+  EXPECT_LT(v100, 0.5 * v0);
+  EXPECT_LT(v300, 0.05 * v0);
+}
+
+std::vector<joint_state_t> lockstep_run(const RobotDescription& robot, int port, int64_t steps) {
+  SimHal hal(robot, port, TimingMode::Lockstep, 2.0);
+  hal.start();
+  Client client(port);
+  Gravity g(robot);
+  client.law = [&](const joint_state_t& s) -> std::optional<std::vector<double>> {
+    std::vector<double> tau = g(s);
+    for (int i = 0; i < s.num_joints; ++i) tau[i] += 4.0 * std::sin(0.01 * s.seq * (i + 1)) - 5.0 * s.velocity[i];
+    return tau;
+  };
+  client.acquire_and_enable();
+  EXPECT_TRUE(client.pump([&] { return client.states.size() >= static_cast<size_t>(steps); }, 60));
+  std::vector<joint_state_t> out;
+  for (auto& [seq, s] : client.states) out.push_back(s);
+  out.resize(std::min<size_t>(out.size(), steps));
+  return out;
+}
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+TEST(HalSim, LockstepRunsAreBitIdentical) {
+  const RobotDescription robot = load_robot(kRobot);
+  const int64_t steps = 800;
+  const auto a = lockstep_run(robot, 7712, steps);
+  const auto b = lockstep_run(robot, 7713, steps);
+  ASSERT_EQ(a.size(), static_cast<size_t>(steps));
+  ASSERT_EQ(b.size(), a.size());
+  double moved = 0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(a[k].seq, b[k].seq);
+    EXPECT_EQ(a[k].utime, b[k].utime);
+    EXPECT_TRUE(same_bits(a[k].position, b[k].position)) << "seq " << a[k].seq;
+    EXPECT_TRUE(same_bits(a[k].velocity, b[k].velocity)) << "seq " << a[k].seq;
+    EXPECT_TRUE(same_bits(a[k].torque_applied, b[k].torque_applied)) << "seq " << a[k].seq;
+    EXPECT_TRUE(same_bits(a[k].torque_measured, b[k].torque_measured)) << "seq " << a[k].seq;
+    for (size_t i = 0; i < a[k].position.size(); ++i)
+      moved = std::max(moved, std::abs(a[k].position[i] - a[0].position[i]));
+  }
+  EXPECT_GT(moved, 0.01) << "the arm must actually move for the comparison to mean something";
+  // Consecutive seqs: exactly one plant step per accepted command.
+  for (size_t k = 1; k < a.size(); ++k) EXPECT_EQ(a[k].seq, a[k - 1].seq + 1);
+}
+
+// robot.yaml of the iiwa with joint 1's torque limit lowered to 5 N·m (URDF by absolute path).
+RobotDescription low_torque_iiwa() {
+  std::ifstream in(kRobot);
+  std::string y((std::istreambuf_iterator<char>(in)), {});
+  y.replace(y.find("urdf: iiwa14.urdf"), 17, "urdf: " + std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/iiwa14.urdf");
+  y.replace(y.find("torque: 320}"), 12, "torque: 5}");
+  const std::string path = ::testing::TempDir() + "/iiwa14_low_torque.yaml";
+  std::ofstream(path) << y;
+  return load_robot(path);
+}
+
+TEST(HalSim, TorqueIsSaturatedAndStepsAreRateLimitedInThePublishedStream) {
+  const RobotDescription robot = low_torque_iiwa();
+  SimHal hal(robot, 7714, TimingMode::Lockstep, 2.0);
+  hal.start();
+  Client client(7714);
+  Gravity g(robot);
+  std::map<int64_t, std::vector<double>> sent;
+  client.law = [&](const joint_state_t& s) -> std::optional<std::vector<double>> {
+    if (s.hal_state != hal_status_t::STATE_ENABLED) return std::nullopt;
+    std::vector<double> tau = g(s);
+    for (int i = 1; i < s.num_joints; ++i) tau[i] -= 10.0 * s.velocity[i];
+    tau[0] = 50.0;   // 10× the lowered limit of joint 1
+    tau[2] += 6.5;   // a 6.5 N·m step on joint 3 on top of gravity
+    sent[s.seq] = tau;
+    return tau;
+  };
+  client.acquire_and_enable();
+  ASSERT_TRUE(client.pump([&] { return client.states.size() >= 60; }, 30));
+  // Expectation from the rule itself: previous ± 1 N·m (1000 N·m/s · 1 ms) after clipping to
+  // the limit; the torque answering state k is published as torque_applied of state k + 1.
+  const int64_t first = client.states.begin()->first;
+  std::vector<double> prev(7, 0.0);
+  int saturated_cycles = 0;
+  for (int64_t k = first; k < first + 58; ++k) {
+    const std::vector<double>& cmd = sent.at(k);
+    const joint_state_t& next = client.states.at(k + 1);
+    for (int i = 0; i < 7; ++i) {
+      const double lim = robot.config.joints[i].torque;
+      const double want = std::clamp(cmd[i], -lim, lim);
+      const double expect = prev[i] + std::clamp(want - prev[i], -1.0, 1.0);
+      ASSERT_NEAR(next.torque_applied[i], expect, 1e-9) << "joint " << i + 1 << " after state " << k;
+      prev[i] = next.torque_applied[i];
+    }
+    if (next.torque_applied[0] == 5.0) ++saturated_cycles;
+  }
+  EXPECT_GE(saturated_cycles, 50);  // at the limit from the 5th cycle on
+  const hal_status_t s = client.request(hal_request_t::HOLD);
+  EXPECT_GT(s.torque_saturations, 50);
+  EXPECT_GT(s.rate_limited, 5);
+}
+
+TEST(HalSim, SoftLimitSendsTheHalToHoldNamingTheJoint) {
+  const RobotDescription robot = load_robot(kRobot);
+  SimHal hal(robot, 7715, TimingMode::Lockstep, 2.0);
+  std::vector<double> q0 = robot.config.home, qd0(7, 0.0);
+  q0[6] = 2.95;  // joint 7: hard limit 3.0543, soft limit 3.0043
+  hal.backend.plant().reset(q0.data(), qd0.data());
+  hal.start();
+  Client client(7715);
+  Gravity g(robot);
+  client.law = [&](const joint_state_t& s) -> std::optional<std::vector<double>> {
+    if (s.hal_state != hal_status_t::STATE_ENABLED) return std::nullopt;
+    std::vector<double> tau = g(s);
+    for (int i = 0; i < s.num_joints; ++i) tau[i] -= 10.0 * s.velocity[i];
+    tau[6] += 10.0 * (3.1 - s.position[6]) + 10.0 * s.velocity[6] - 3.0 * s.velocity[6];  // toward 3.1 rad
+    return tau;
+  };
+  client.acquire_and_enable();
+  ASSERT_TRUE(client.pump([&] { return client.stream.back().hal_state == hal_status_t::STATE_HOLD; }, 30))
+      << "joint 7 never tripped its soft limit";
+  const hal_status_t s = client.request(hal_request_t::TARE);
+  EXPECT_EQ(s.state, int(hal_status_t::STATE_HOLD));
+  EXPECT_EQ(s.limit_joint, "iiwa_joint_7");
+  EXPECT_EQ(s.limit_trips, 1);
+  EXPECT_NE(s.state_reason.find("soft position limit"), std::string::npos) << s.state_reason;
+  const joint_state_t& tripped = client.stream.back();
+  EXPECT_GT(tripped.position[6], 3.0043);
+  EXPECT_LT(tripped.position[6], 3.0543);  // caught before the hard stop
+}
+
+}  // namespace

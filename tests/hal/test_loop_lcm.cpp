@@ -1,0 +1,164 @@
+// HalLoop over in-process LCM (memq://) with a fake backend, driven cycle by cycle: the LCM
+// side drops and counts malformed buffers, and rejections/requests show in the status.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "fake_backend.h"
+#include "hal/loop.h"
+#include "lcmtypes/channels.h"
+#include "model/robot.h"
+
+using namespace torquelab;
+using namespace torquelab::hal;
+
+namespace {
+
+struct LoopFixture : ::testing::Test {
+  RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  fakes::FakeBackend backend{{"j1", "j2", "j3", "j4", "j5", "j6", "j7"}, /*hold_by_torque=*/false};
+  lcm::LCM lcm{"memq://"};
+  std::optional<HalLoop> loop;
+  std::optional<hal_status_t> status;
+  std::optional<joint_state_t> state;
+  int64_t next_id = 100;
+
+  void SetUp() override {
+    ASSERT_TRUE(lcm.good());
+    LoopOptions o;
+    o.prefix = "T";
+    loop.emplace(backend, robot, lcm, o);
+    lcm.subscribeFunction(channels::hal_status("T"), &LoopFixture::on_status, this);
+    lcm.subscribeFunction(channels::joint_state("T"), &LoopFixture::on_state, this);
+    cycle();
+  }
+  static void on_status(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, LoopFixture* f) {
+    f->status = *m;
+  }
+  static void on_state(const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, LoopFixture* f) {
+    f->state = *m;
+  }
+  void cycle(int n = 1) {
+    for (int i = 0; i < n; ++i) loop->run_one_cycle();
+    lcm.handleTimeout(0);  // deliver what the last cycle published
+  }
+  hal_status_t request(int8_t kind, const std::string& who = "sup", int64_t lease = 0) {
+    hal_request_t r{};
+    r.request_id = ++next_id;
+    r.kind = kind;
+    r.requester = who;
+    r.lease = lease;
+    lcm.publish(channels::hal_request("T"), &r);
+    cycle();
+    EXPECT_TRUE(status && status->request_id == r.request_id) << "no status echo for request " << r.request_id;
+    return *status;
+  }
+  // 7 torques: a, b, then zeros (or exactly `tau` when it is not 2 long).
+  void command(std::vector<double> tau, int64_t lease, int64_t seq, int n = -1) {
+    if (tau.size() == 2) tau.resize(7, 0.0);
+    joint_command_t c{};
+    c.state_seq = seq;
+    c.lease = lease;
+    c.num_joints = n < 0 ? static_cast<int>(tau.size()) : n;
+    c.torque = std::move(tau);
+    lcm.publish(channels::joint_command("T"), &c);
+  }
+};
+
+TEST_F(LoopFixture, MalformedBufferOnEachHalChannelIsDroppedAndCounted) {
+  const std::string cmd_ch = channels::joint_command("T"), req_ch = channels::hal_request("T");
+  joint_command_t c{};
+  c.num_joints = 7;
+  c.torque = {1, 2, 0, 0, 0, 0, 0};
+  std::vector<uint8_t> cmd(c.getEncodedSize());
+  c.encode(cmd.data(), 0, static_cast<int>(cmd.size()));
+  hal_request_t r{};
+  r.kind = hal_request_t::ESTOP;  // would be obeyed if it got through
+  r.requester = "garbage";
+  std::vector<uint8_t> req(r.getEncodedSize());
+  r.encode(req.data(), 0, static_cast<int>(req.size()));
+  const uint8_t junk[5] = {1, 2, 3, 4, 5};
+  std::vector<uint8_t> cmd_plus(cmd);
+  cmd_plus.push_back(0);
+
+  const int64_t cycles_before = loop->steps();
+  for (const std::string& ch : {cmd_ch, req_ch}) {
+    lcm.publish(ch, junk, sizeof junk);
+    lcm.publish(ch, cmd.data(), static_cast<unsigned>(cmd.size() - 3));  // truncated
+    lcm.publish(ch, req.data(), static_cast<unsigned>(req.size() - 3));
+  }
+  lcm.publish(cmd_ch, req.data(), static_cast<unsigned>(req.size()));  // other type's fingerprint
+  lcm.publish(req_ch, cmd.data(), static_cast<unsigned>(cmd.size()));
+  lcm.publish(cmd_ch, cmd_plus.data(), static_cast<unsigned>(cmd_plus.size()));  // trailing byte
+  cycle(5);
+  EXPECT_EQ(loop->steps(), cycles_before + 5);  // still cycling
+
+  const hal_status_t s = request(hal_request_t::ACQUIRE);
+  EXPECT_EQ(s.malformed_messages, 9);
+  EXPECT_EQ(s.state, int(hal_status_t::STATE_DISABLED));  // the e-stop inside a bad buffer was not obeyed
+  EXPECT_EQ(s.commands_accepted + s.rejected_foreign_lease + s.rejected_joint_count + s.rejected_not_enabled, 0);
+}
+
+TEST_F(LoopFixture, RequestsAreEchoedAndTheLeaseIsExclusive) {
+  hal_status_t s = request(hal_request_t::ACQUIRE, "sup");
+  EXPECT_TRUE(s.request_ok) << s.request_message;
+  EXPECT_NE(s.lease, 0);
+  EXPECT_EQ(s.lease_holder, "sup");
+  const int64_t lease = s.lease;
+  s = request(hal_request_t::ACQUIRE, "intruder");
+  EXPECT_FALSE(s.request_ok);
+  EXPECT_NE(s.request_message.find("sup"), std::string::npos) << s.request_message;
+  EXPECT_EQ(s.lease, lease);
+  s = request(hal_request_t::TARE, "sup");  // the fake backend has no F/T sensor
+  EXPECT_FALSE(s.request_ok);
+  EXPECT_NE(s.request_message.find("no F/T sensor"), std::string::npos) << s.request_message;
+  s = request(hal_request_t::ENABLE, "sup", lease);
+  EXPECT_TRUE(s.request_ok) << s.request_message;
+  EXPECT_EQ(s.state, int(hal_status_t::STATE_ENABLED));
+}
+
+TEST_F(LoopFixture, RejectedCommandsAreNotAppliedAndCountedByReason) {
+  const int64_t lease = request(hal_request_t::ACQUIRE).lease;
+  command({0.5, 0.5}, lease, state->seq);
+  cycle();
+  EXPECT_EQ(backend.own_[0].applied, 0.0);  // before enable: drives off, zero torque
+  EXPECT_EQ(request(hal_request_t::ENABLE, "sup", lease).state, int(hal_status_t::STATE_ENABLED));
+
+  command({0.5, -0.5}, lease, state->seq);
+  cycle();
+  ASSERT_EQ(backend.own_[0].applied, 0.5);
+  ASSERT_EQ(backend.own_[1].applied, -0.5);
+
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  command({0.9, 0.9}, lease + 1, state->seq);      // foreign lease
+  command({0.9, 0.9, 0.9}, lease, state->seq);     // wrong joint count (3)
+  command({nan, 0.9}, lease, state->seq);          // non-finite
+  command({0.9, 0.9}, lease, state->seq - 5);      // stale
+  cycle();
+  EXPECT_EQ(backend.own_[0].applied, 0.5);
+  EXPECT_EQ(backend.own_[1].applied, -0.5);
+
+  const hal_status_t s = request(hal_request_t::HOLD);  // any request publishes the status now
+  EXPECT_EQ(s.rejected_not_enabled, 1);
+  EXPECT_EQ(s.rejected_foreign_lease, 1);
+  EXPECT_EQ(s.rejected_joint_count, 1);
+  EXPECT_EQ(s.rejected_non_finite, 1);
+  EXPECT_EQ(s.rejected_stale, 1);
+  EXPECT_EQ(s.commands_accepted, 1);
+  EXPECT_FALSE(s.last_error.empty());
+}
+
+TEST_F(LoopFixture, EstopThroughLcmHoldsUntilReset) {
+  const int64_t lease = request(hal_request_t::ACQUIRE).lease;
+  request(hal_request_t::ENABLE, "sup", lease);
+  EXPECT_EQ(request(hal_request_t::ESTOP, "button").state, int(hal_status_t::STATE_ESTOP));
+  cycle();
+  EXPECT_EQ(state->hal_state, int(hal_status_t::STATE_ESTOP));
+  EXPECT_FALSE(request(hal_request_t::ENABLE, "sup", lease).request_ok);
+  EXPECT_EQ(request(hal_request_t::RESET, "button").state, int(hal_status_t::STATE_DISABLED));
+  EXPECT_TRUE(request(hal_request_t::ENABLE, "sup", lease).request_ok);
+}
+
+}  // namespace
