@@ -47,33 +47,37 @@ TEST(PlantGravity, Iiwa14FallsWithoutCompensation) {  // the control: the hold a
 
 // ---- energy: no dissipation, no torque → E = T + V constant up to integration error ----
 
-double max_energy_error(double dt, double* e0 = nullptr) {
+double max_energy_error(double dt, double* ke_max = nullptr) {
   const RobotDescription r = robot("iiwa14");
   Plant plant(r, test::conservative_options(dt));
   const std::array<double, 7> q{0.3, 0.5, 0.0, -1.2, 0.4, 0.8, -0.2};
   const std::array<double, 7> qd{0.5, -0.3, 0.4, 0.6, -0.5, 0.8, 1.0};
   plant.reset(q.data(), qd.data());
   const double E0 = plant.kinetic_energy() + plant.potential_energy();
-  if (e0) *e0 = E0;
-  double err = 0;
+  double err = 0, ke = 0;
   const int steps = static_cast<int>(std::lround(1.0 / dt));
   for (int k = 0; k < steps; ++k) {
     plant.step();
     err = std::max(err, std::abs(plant.kinetic_energy() + plant.potential_energy() - E0));
+    ke = std::max(ke, plant.kinetic_energy());
   }
+  if (ke_max) *ke_max = ke;
   return err;
 }
 
 TEST(PlantEnergy, Iiwa14ConservesEnergyToIntegratorAccuracy) {
-  // Released with ~3 J of kinetic energy, the arm swings through ~100 J of potential energy
-  // exchange in 1 s. RK3 at h = 1 ms has a global error O(h³): the bound 1e-3 J (1e-5 of
-  // the energy exchanged) allows for that, and halving h must shrink the error by ≈ 2³,
-  // which a modelling error (a missing or spurious force) would not.
-  double E0 = 0;
-  const double err_1ms = max_energy_error(1e-3, &E0);
+  // Released moving, with stops off, the arm falls and whirls (kinetic energy peaks at
+  // ≈ 125 J within the 1 s). RK3 at a fixed h has a global error O(h³): measured 2.2e-4 J
+  // at 1 ms (≈ 2e-6 of the peak kinetic energy); the bound 1e-3 J leaves a 5× margin. The
+  // second assertion is what makes it "integrator accuracy": halving h must shrink the error
+  // by ≈ 2³ = 8, which a modelling error (a missing or spurious force) would not.
+  double ke_max = 0;
+  const double err_1ms = max_energy_error(1e-3, &ke_max);
   const double err_05ms = max_energy_error(0.5e-3);
   RecordProperty("energy_error_1ms_J", std::to_string(err_1ms));
-  EXPECT_LT(err_1ms, 1e-3) << "E0 = " << E0;
+  RecordProperty("energy_error_0.5ms_J", std::to_string(err_05ms));
+  RecordProperty("kinetic_energy_max_J", std::to_string(ke_max));
+  EXPECT_LT(err_1ms, 1e-3) << "peak kinetic energy " << ke_max << " J";
   EXPECT_GT(err_1ms / err_05ms, 5.0) << "1 ms: " << err_1ms << " J, 0.5 ms: " << err_05ms << " J";
 }
 
