@@ -188,7 +188,7 @@ struct Node::Impl {
     Reply h = core.switch_to("hold", 0);
     if (!h.ok) return {false, "cannot start hold: " + h.message};
     commanding.store(true);
-    auto e = hal_call(hal_request_t::ENABLE);
+    auto e = hal_call(hal_request_t::ENABLE, lease.load());
     if (!e || !e->first) {
       commanding.store(false);
       return {false, e ? "HAL refused enable: " + e->second : "no answer from the HAL to enable"};
@@ -200,7 +200,7 @@ struct Node::Impl {
 
   Reply forward(int8_t kind, const char* what, bool stop_commanding) {
     if (stop_commanding) commanding.store(false);
-    auto r = hal_call(kind, kind == hal_request_t::RELEASE ? lease.load() : 0);
+    auto r = hal_call(kind, lease.load());
     if (!r) return {false, std::string("no answer from the HAL to ") + what};
     return {r->first, std::string("HAL ") + what + ": " + r->second};
   }
@@ -359,7 +359,9 @@ struct Node::Impl {
 };
 
 Node::Node(Supervisor& core, NodeOptions options) : impl_(new Impl(core, std::move(options))) {
-  impl_->requester = "supervisor:" + std::to_string(::getpid());
+  // A stable name, not the pid: a restarted supervisor re-acquires the lease its predecessor
+  // held (the HAL grants the current lease again to the same holder).
+  impl_->requester = "torquelab-supervisor";
   impl_->next_hal_id = static_cast<int64_t>(::getpid()) << 24;
 }
 Node::~Node() { delete impl_; }

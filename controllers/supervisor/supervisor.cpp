@@ -488,8 +488,9 @@ Reply Supervisor::set_param(const std::string& name, const std::string& key, dou
   const ParamSpec& p = params[index];
   if (!std::isfinite(value) || value < p.min_value || value > p.max_value) {
     char buf[256];
-    std::snprintf(buf, sizeof buf, "%s.%s = %g refused: outside the bounds [%g, %g] %s; %g stays in force",
-                  name.c_str(), key.c_str(), value, p.min_value, p.max_value, p.unit.c_str(), slot->params[index]);
+    const std::string unit = p.unit == "1" ? "" : " " + p.unit;
+    std::snprintf(buf, sizeof buf, "%s.%s = %g refused: outside the bounds [%g, %g]%s; %g stays in force",
+                  name.c_str(), key.c_str(), value, p.min_value, p.max_value, unit.c_str(), slot->params[index]);
     return {false, buf};
   }
   char buf[256];

@@ -10,6 +10,18 @@ namespace torquelab::cli {
 using Args = std::vector<std::string>;
 
 int cmd_model(const Args& args);
+int cmd_up(const Args& args);
+int cmd_status(const Args& args);
+int cmd_list(const Args& args);
+int cmd_load(const Args& args);
+int cmd_switch(const Args& args);
+int cmd_reload(const Args& args);
+int cmd_param(const Args& args);
+int cmd_goal(const Args& args);
+int cmd_enable(const Args& args);
+int cmd_disable(const Args& args);
+int cmd_estop(const Args& args);
+int cmd_reset(const Args& args);
 
 /// Bad command-line input: message names the option and what was expected (exit code 2).
 struct UsageError {

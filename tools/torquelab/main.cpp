@@ -17,11 +17,25 @@ struct Command {
 const Command kCommands[] = {
     {"model", torquelab::cli::cmd_model,
      "model --robot robots/iiwa14/robot.yaml --q q1,...,qn [--qd ...] [--tip FRAME] [--json]"},
+    {"up", torquelab::cli::cmd_up,
+     "up --backend sim [--robot robots/iiwa14/robot.yaml] [--mode realtime|lockstep] [--plugins DIR] [--no-rt] [COMMON]"},
+    {"status", torquelab::cli::cmd_status, "status [--watch] [--json] [COMMON]"},
+    {"list", torquelab::cli::cmd_list, "list [--json] [COMMON]"},
+    {"load", torquelab::cli::cmd_load, "load PATH [COMMON]"},
+    {"switch", torquelab::cli::cmd_switch, "switch NAME [--blend-ms N] [COMMON]"},
+    {"reload", torquelab::cli::cmd_reload, "reload NAME [--blend-ms N] [COMMON]"},
+    {"param", torquelab::cli::cmd_param, "param NAME KEY VALUE [COMMON]"},
+    {"goal", torquelab::cli::cmd_goal, "goal joint q1,...,qn --duration S [COMMON]"},
+    {"enable", torquelab::cli::cmd_enable, "enable [COMMON]   (supervisor takes the HAL lease, enables, commands hold)"},
+    {"disable", torquelab::cli::cmd_disable, "disable [COMMON]"},
+    {"estop", torquelab::cli::cmd_estop, "estop [COMMON]   (straight to the HAL, then the supervisor)"},
+    {"reset", torquelab::cli::cmd_reset, "reset [COMMON]"},
 };
 
 void usage(FILE* out) {
   std::fprintf(out, "usage: torquelab <command> [options]\ncommands:\n");
   for (const auto& c : kCommands) std::fprintf(out, "  %s\n", c.help);
+  std::fprintf(out, "COMMON: --prefix ARM --lcm-url URL --timeout S (reply wait, default 5)\n");
 }
 
 }  // namespace

@@ -1,0 +1,53 @@
+// LCM client side of the CLI: send a request to torquelab-supervisor (or the HAL) and wait
+// for its answer in the status (request_id echo).
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+#include <optional>
+#include <string>
+
+#include "torquelab/args.h"
+#include "torquelab/hal_request_t.hpp"
+#include "torquelab/hal_status_t.hpp"
+#include "torquelab/setpoint_t.hpp"
+#include "torquelab/supervisor_request_t.hpp"
+#include "torquelab/supervisor_status_t.hpp"
+
+namespace torquelab::cli {
+
+/// The options every stack command takes.
+inline const std::set<std::string> kStackOptions = {"prefix", "lcm-url", "timeout"};
+
+class Client {
+ public:
+  explicit Client(const Options& opt);
+  const std::string& prefix() const { return prefix_; }
+
+  /// Publishes `r` (request_id and utime filled in) and waits for the supervisor's reply.
+  /// Prints the reply's message; returns 0 when granted, 1 when refused or no reply.
+  int request(supervisor_request_t r);
+  int request(setpoint_t sp);
+  /// Same for a HAL request, answered in hal_status_t.
+  int hal_request(int8_t kind);
+  /// Publishes without waiting.
+  void send(supervisor_request_t r);
+
+  /// Waits up to the timeout for the next status (supervisor; HAL when `with_hal`).
+  std::optional<supervisor_status_t> next_status(double timeout_s);
+  const std::optional<hal_status_t>& hal_status() const { return hal_; }
+
+ private:
+  int wait_reply(int64_t id, const char* what);
+  void on_status(const lcm::ReceiveBuffer*, const std::string&, const supervisor_status_t* m);
+  void on_hal(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m);
+  int64_t new_id();
+
+  std::string prefix_;
+  double timeout_;
+  lcm::LCM lcm_;
+  std::optional<supervisor_status_t> status_;
+  std::optional<hal_status_t> hal_;
+  int64_t status_count_ = 0;
+};
+
+}  // namespace torquelab::cli

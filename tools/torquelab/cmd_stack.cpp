@@ -1,0 +1,353 @@
+// Stack commands of the CLI: status, list, load, switch, reload, param, goal, enable,
+// disable, estop, reset. Each request waits for its reply in <P>_SUPERVISOR_STATUS (or
+// <P>_HAL_STATUS) and exits 1 with the message when refused or unanswered.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <thread>
+
+#include "lcmtypes/channels.h"
+#include "torquelab/client.h"
+#include "torquelab/commands.h"
+
+namespace torquelab::cli {
+namespace {
+using Clock = std::chrono::steady_clock;
+
+int64_t wall_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::set<std::string> with(std::set<std::string> extra) {
+  extra.insert(kStackOptions.begin(), kStackOptions.end());
+  return extra;
+}
+
+void require_positional(const Options& opt, size_t n, const char* what) {
+  if (opt.positional().size() != n) throw UsageError{std::string("expected ") + what};
+}
+
+double blend_seconds(const Options& opt) {
+  const auto ms = opt.get("blend-ms");
+  if (!ms) return -1;  // supervisor default
+  const double v = parse_number(*ms, "blend-ms");
+  if (v < 0) throw UsageError{"--blend-ms: expected a number >= 0"};
+  return v * 1e-3;
+}
+
+const char* hal_state_name(int8_t s) {
+  switch (s) {
+    case hal_status_t::STATE_DISABLED: return "disabled";
+    case hal_status_t::STATE_ENABLED: return "enabled";
+    case hal_status_t::STATE_HOLD: return "hold";
+    case hal_status_t::STATE_FAULT: return "fault";
+    case hal_status_t::STATE_ESTOP: return "estop";
+  }
+  return "?";
+}
+
+nlohmann::json to_json(const supervisor_status_t& s, const std::optional<hal_status_t>& hal) {
+  nlohmann::json j;
+  j["robot"] = s.robot;
+  j["active"] = s.active;
+  j["blending_to"] = s.blending_to;
+  j["blend_progress"] = s.blend_progress;
+  j["commanding"] = s.commanding;
+  j["lease"] = s.lease;
+  j["state_stale"] = s.state_stale;
+  j["fallback_reason"] = s.fallback_reason;
+  j["cycles"] = s.cycles;
+  j["overruns"] = s.overruns;
+  j["fallbacks"] = s.fallbacks;
+  j["commands_published"] = s.commands_published;
+  j["compute_us"] = {{"p50", s.compute_p50_us}, {"p99", s.compute_p99_us}, {"max", s.compute_max_us}};
+  j["latency_us"] = {{"p50", s.latency_p50_us}, {"p99", s.latency_p99_us}, {"max", s.latency_max_us}};
+  j["max_torque_step"] = s.max_torque_step;
+  j["last_request"] = {{"id", s.request_id}, {"ok", s.request_ok}, {"message", s.request_message}};
+  nlohmann::json plugins = nlohmann::json::array();
+  for (const auto& p : s.plugins) {
+    nlohmann::json params = nlohmann::json::array();
+    for (const auto& q : p.params)
+      params.push_back({{"name", q.name}, {"value", q.value}, {"default", q.default_value}, {"min", q.min_value},
+                        {"max", q.max_value}, {"unit", q.unit}, {"description", q.description}});
+    plugins.push_back({{"name", p.name}, {"version", p.version}, {"generation", p.load_generation},
+                       {"path", p.path}, {"needs", p.needs}, {"params", params}});
+  }
+  j["plugins"] = plugins;
+  if (hal)
+    j["hal"] = {{"state", hal_state_name(hal->state)}, {"state_reason", hal->state_reason}, {"backend", hal->backend},
+                {"lease", hal->lease}, {"lease_holder", hal->lease_holder}, {"cycles", hal->cycles},
+                {"commands_accepted", hal->commands_accepted}, {"watchdog_trips", hal->watchdog_trips},
+                {"cmd_latency_us", {{"p50", hal->cmd_latency_p50_us}, {"p99", hal->cmd_latency_p99_us},
+                                    {"max", hal->cmd_latency_max_us}}}};
+  return j;
+}
+
+void print_status(const supervisor_status_t& s, const std::optional<hal_status_t>& hal) {
+  std::printf("supervisor  robot %s  active %s", s.robot.c_str(), s.active.c_str());
+  if (!s.blending_to.empty()) std::printf(" -> %s (%.0f %%)", s.blending_to.c_str(), 100 * s.blend_progress);
+  std::printf("  %s", s.commanding ? "commanding" : "not commanding");
+  if (s.lease) std::printf(" (lease %lld)", static_cast<long long>(s.lease));
+  std::printf("%s\n", s.state_stale ? "  STATE STALE" : "");
+  if (!s.fallback_reason.empty()) std::printf("  fallback: %s\n", s.fallback_reason.c_str());
+  std::printf("  cycles %lld  overruns %lld  fallbacks %lld  commands %lld\n", static_cast<long long>(s.cycles),
+              static_cast<long long>(s.overruns), static_cast<long long>(s.fallbacks),
+              static_cast<long long>(s.commands_published));
+  std::printf("  compute p50/p99/max %.1f/%.1f/%.1f us  state->command p50/p99/max %.1f/%.1f/%.1f us  max dtau %.3f Nm\n",
+              s.compute_p50_us, s.compute_p99_us, s.compute_max_us, s.latency_p50_us, s.latency_p99_us,
+              s.latency_max_us, s.max_torque_step);
+  if (s.request_id)
+    std::printf("  last request %lld %s: %s\n", static_cast<long long>(s.request_id), s.request_ok ? "ok" : "refused",
+                s.request_message.c_str());
+  if (hal)
+    std::printf("hal         %s %s%s%s  lease holder '%s'  accepted %lld  watchdog trips %lld\n", hal->backend.c_str(),
+                hal_state_name(hal->state), hal->state_reason.empty() ? "" : " (",
+                hal->state_reason.empty() ? "" : (hal->state_reason + ")").c_str(), hal->lease_holder.c_str(),
+                static_cast<long long>(hal->commands_accepted), static_cast<long long>(hal->watchdog_trips));
+  std::printf("controllers:");
+  for (const auto& p : s.plugins) std::printf(" %s%s", p.name.c_str(), p.name == s.active ? "*" : "");
+  std::printf("\n");
+}
+
+supervisor_request_t make_request(int8_t kind) {
+  supervisor_request_t r{};
+  r.kind = kind;
+  r.blend_time = -1;
+  return r;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+
+Client::Client(const Options& opt)
+    : prefix_(opt.get("prefix").value_or("ARM")),
+      timeout_(opt.get("timeout") ? parse_number(*opt.get("timeout"), "timeout") : 5.0),
+      lcm_(opt.get("lcm-url").value_or("")) {
+  if (!lcm_.good()) throw std::runtime_error("cannot initialise LCM at '" + opt.get("lcm-url").value_or("default") + "'");
+  lcm_.subscribe(channels::supervisor_status(prefix_), &Client::on_status, this);
+  lcm_.subscribe(channels::hal_status(prefix_), &Client::on_hal, this);
+}
+
+void Client::on_status(const lcm::ReceiveBuffer*, const std::string&, const supervisor_status_t* m) {
+  status_ = *m;
+  ++status_count_;
+}
+void Client::on_hal(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m) { hal_ = *m; }
+
+int64_t Client::new_id() {
+  static std::mt19937_64 rng(std::random_device{}() ^ static_cast<uint64_t>(::getpid()));
+  return static_cast<int64_t>(rng() >> 2) | 1;
+}
+
+std::optional<supervisor_status_t> Client::next_status(double timeout_s) {
+  const int64_t seen = status_count_;
+  const auto t0 = Clock::now();
+  while (status_count_ == seen && std::chrono::duration<double>(Clock::now() - t0).count() < timeout_s)
+    lcm_.handleTimeout(20);
+  if (status_count_ == seen) return std::nullopt;
+  return status_;
+}
+
+int Client::wait_reply(int64_t id, const char* what) {
+  const auto t0 = Clock::now();
+  while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_) {
+    lcm_.handleTimeout(20);
+    if (status_ && status_->request_id == id) {
+      std::printf("%s\n", status_->request_message.c_str());
+      if (!status_->request_ok) std::fprintf(stderr, "torquelab: %s refused\n", what);
+      return status_->request_ok ? 0 : 1;
+    }
+  }
+  std::fprintf(stderr, "torquelab: no reply from torquelab-supervisor on %s within %.1f s (is it running, same --prefix/--lcm-url?)\n",
+               channels::supervisor_status(prefix_).c_str(), timeout_);
+  return 1;
+}
+
+void Client::send(supervisor_request_t r) {
+  r.utime = wall_us();
+  if (!r.request_id) r.request_id = new_id();
+  lcm_.publish(channels::supervisor_request(prefix_), &r);
+}
+
+int Client::request(supervisor_request_t r) {
+  r.request_id = new_id();
+  send(r);
+  return wait_reply(r.request_id, "request");
+}
+
+int Client::request(setpoint_t sp) {
+  sp.utime = wall_us();
+  sp.request_id = new_id();
+  sp.num_values = static_cast<int32_t>(sp.values.size());
+  lcm_.publish(channels::setpoint(prefix_), &sp);
+  return wait_reply(sp.request_id, "goal");
+}
+
+int Client::hal_request(int8_t kind) {
+  hal_request_t r{};
+  r.utime = wall_us();
+  r.request_id = new_id();
+  r.kind = kind;
+  r.requester = "cli:" + std::to_string(::getpid());
+  lcm_.publish(channels::hal_request(prefix_), &r);
+  const auto t0 = Clock::now();
+  while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_) {
+    lcm_.handleTimeout(20);
+    if (hal_ && hal_->request_id == r.request_id) {
+      std::printf("HAL: %s\n", hal_->request_message.c_str());
+      return hal_->request_ok ? 0 : 1;
+    }
+  }
+  std::fprintf(stderr, "torquelab: no reply from torquelab-hal on %s within %.1f s\n",
+               channels::hal_status(prefix_).c_str(), timeout_);
+  return 1;
+}
+
+// ---------------------------------------------------------------------------------------
+
+int cmd_status(const Args& args) {
+  const Options opt(args, with({}), {"watch", "json"});
+  require_positional(opt, 0, "no arguments");
+  Client c(opt);
+  do {
+    auto s = c.next_status(opt.flag("watch") ? 1e9 : 2.0);
+    if (!s) {
+      std::fprintf(stderr, "torquelab: no status from torquelab-supervisor on %s within 2 s\n",
+                   channels::supervisor_status(c.prefix()).c_str());
+      return 1;
+    }
+    if (!c.hal_status()) c.next_status(0.2);  // give the HAL's status a moment too
+    if (opt.flag("json"))
+      std::printf("%s\n", to_json(*s, c.hal_status()).dump(opt.flag("watch") ? -1 : 2).c_str());
+    else
+      print_status(*s, c.hal_status());
+    std::fflush(stdout);
+  } while (opt.flag("watch"));
+  return 0;
+}
+
+int cmd_list(const Args& args) {
+  const Options opt(args, with({}), {"json"});
+  Client c(opt);
+  auto s = c.next_status(2.0);
+  if (!s) {
+    std::fprintf(stderr, "torquelab: no status from torquelab-supervisor within 2 s\n");
+    return 1;
+  }
+  if (opt.flag("json")) {
+    std::printf("%s\n", to_json(*s, std::nullopt)["plugins"].dump(2).c_str());
+    return 0;
+  }
+  for (const auto& p : s->plugins) {
+    std::printf("%s%s %s (generation %d) %s%s%s\n", p.name.c_str(), p.name == s->active ? " [active]" : "",
+                p.version.c_str(), p.load_generation, p.path.c_str(), p.needs.empty() ? "" : "  needs ",
+                p.needs.c_str());
+    for (const auto& q : p.params)
+      std::printf("    %-20s %-10g [%g, %g] %s  default %g  %s\n", q.name.c_str(), q.value, q.min_value, q.max_value,
+                  q.unit.c_str(), q.default_value, q.description.c_str());
+  }
+  return 0;
+}
+
+int cmd_load(const Args& args) {
+  const Options opt(args, with({}), {});
+  require_positional(opt, 1, "one library path: torquelab load PATH");
+  auto r = make_request(supervisor_request_t::LOAD);
+  r.path = std::filesystem::absolute(opt.positional()[0]).string();
+  return Client(opt).request(r);
+}
+
+int cmd_switch(const Args& args) {
+  const Options opt(args, with({"blend-ms"}), {});
+  require_positional(opt, 1, "a controller name: torquelab switch NAME");
+  auto r = make_request(supervisor_request_t::SWITCH);
+  r.controller = opt.positional()[0];
+  r.blend_time = blend_seconds(opt);
+  return Client(opt).request(r);
+}
+
+int cmd_reload(const Args& args) {
+  const Options opt(args, with({"blend-ms"}), {});
+  require_positional(opt, 1, "a controller name: torquelab reload NAME");
+  auto r = make_request(supervisor_request_t::RELOAD);
+  r.controller = opt.positional()[0];
+  r.blend_time = blend_seconds(opt);
+  return Client(opt).request(r);
+}
+
+int cmd_param(const Args& args) {
+  const Options opt(args, with({}), {});
+  require_positional(opt, 3, "torquelab param NAME KEY VALUE");
+  auto r = make_request(supervisor_request_t::SET_PARAM);
+  r.controller = opt.positional()[0];
+  r.param_name = opt.positional()[1];
+  r.param_value = parse_number(opt.positional()[2], "VALUE");
+  return Client(opt).request(r);
+}
+
+// goal KIND ...: one entry per set-point kind. Each parses its own positional arguments and
+// options into a setpoint_t; `goal pose|wrench|posture` are added here as further entries.
+struct GoalKind {
+  const char* usage;
+  std::set<std::string> options;
+  void (*parse)(const Options& opt, setpoint_t& sp);
+};
+
+void parse_joint_goal(const Options& opt, setpoint_t& sp) {
+  require_positional(opt, 2, "torquelab goal joint q1,...,qn --duration S");
+  sp.kind = setpoint_t::JOINT;
+  sp.values = parse_numbers(opt.positional()[1], "q");
+}
+
+const std::map<std::string, GoalKind>& goal_kinds() {
+  static const std::map<std::string, GoalKind> kinds = {
+      {"joint", {"goal joint q1,...,qn --duration S   (rad; quintic profile over S seconds)", {}, parse_joint_goal}},
+  };
+  return kinds;
+}
+
+int cmd_goal(const Args& args) {
+  if (args.empty() || !goal_kinds().count(args[0])) {
+    std::string known;
+    for (const auto& [k, v] : goal_kinds()) known += (known.empty() ? "" : ", ") + k;
+    throw UsageError{"goal kind expected first (" + known + ")"};
+  }
+  const GoalKind& kind = goal_kinds().at(args[0]);
+  std::set<std::string> options = with({"duration"});
+  options.insert(kind.options.begin(), kind.options.end());
+  const Options opt(args, options, {});
+  setpoint_t sp{};
+  sp.duration = parse_number(opt.require("duration"), "duration");
+  if (sp.duration < 0) throw UsageError{"--duration: expected seconds >= 0"};
+  kind.parse(opt, sp);
+  return Client(opt).request(sp);
+}
+
+int simple_request(const Args& args, int8_t kind) {
+  const Options opt(args, with({}), {});
+  require_positional(opt, 0, "no arguments");
+  return Client(opt).request(make_request(kind));
+}
+
+int cmd_enable(const Args& args) { return simple_request(args, supervisor_request_t::ENABLE); }
+int cmd_disable(const Args& args) { return simple_request(args, supervisor_request_t::DISABLE); }
+int cmd_reset(const Args& args) { return simple_request(args, supervisor_request_t::RESET); }
+
+int cmd_estop(const Args& args) {
+  // Straight to the HAL (works even when the supervisor is gone), then tell the supervisor.
+  const Options opt(args, with({}), {});
+  require_positional(opt, 0, "no arguments");
+  Client c(opt);
+  const int rc = c.hal_request(hal_request_t::ESTOP);
+  c.send(make_request(supervisor_request_t::ESTOP));
+  return rc;
+}
+
+}  // namespace torquelab::cli

@@ -1,0 +1,117 @@
+// `torquelab up --backend sim [--robot …] [--mode realtime|lockstep]`: starts torquelab-hal and
+// torquelab-supervisor, forwards Ctrl-C (SIGINT/SIGTERM) to both, and stops both when one exits.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+#include "torquelab/args.h"
+#include "torquelab/commands.h"
+
+namespace torquelab::cli {
+namespace {
+namespace fs = std::filesystem;
+volatile std::sig_atomic_t g_signal = 0;
+void on_signal(int s) { g_signal = s; }
+
+/// Finds a stack executable: next to this one, in the build tree around it, then on PATH.
+fs::path find_program(const std::string& name) {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path here = self.parent_path(), build = here.parent_path();
+    for (const fs::path& p : {here / name, build / "bin" / name, build / "hal" / name, build / "controllers" / name})
+      if (fs::exists(p, ec)) return p;
+  }
+  if (const char* path = std::getenv("PATH")) {
+    std::string s = path;
+    for (size_t b = 0, e; b <= s.size(); b = e + 1) {
+      e = s.find(':', b);
+      if (e == std::string::npos) e = s.size();
+      const fs::path p = fs::path(s.substr(b, e - b)) / name;
+      if (fs::exists(p, ec)) return p;
+    }
+  }
+  throw std::runtime_error("cannot find " + name + " (build it, or put it on PATH)");
+}
+
+pid_t spawn(const std::vector<std::string>& argv) {
+  std::vector<char*> c;
+  for (const auto& a : argv) c.push_back(const_cast<char*>(a.c_str()));
+  c.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork failed: " + std::string(std::strerror(errno)));
+  if (pid == 0) {
+    ::execv(c[0], c.data());
+    std::fprintf(stderr, "torquelab up: cannot run %s: %s\n", c[0], std::strerror(errno));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+void stop_child(pid_t pid, const char* name) {
+  if (pid <= 0) return;
+  ::kill(pid, SIGINT);
+  for (int i = 0; i < 300; ++i) {  // 3 s to exit cleanly
+    if (::waitpid(pid, nullptr, WNOHANG) == pid) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::fprintf(stderr, "torquelab up: %s did not stop, killing it\n", name);
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+}
+
+}  // namespace
+
+int cmd_up(const Args& args) {
+  const Options opt(args, {"backend", "robot", "mode", "prefix", "lcm-url", "plugins", "rate", "watchdog-ms"}, {"no-rt"});
+  const std::string backend = opt.require("backend");
+  if (backend != "sim") throw UsageError{"--backend: '" + backend + "' is not available here (expected sim)"};
+  const std::string robot = opt.get("robot").value_or("robots/iiwa14/robot.yaml");
+  std::vector<std::string> hal = {find_program("torquelab-hal").string(), "--backend", backend, "--robot", robot};
+  std::vector<std::string> sup = {find_program("torquelab-supervisor").string(), "--robot", robot};
+  for (const char* o : {"prefix", "lcm-url"})
+    if (auto v = opt.get(o)) {
+      hal.insert(hal.end(), {std::string("--") + o, *v});
+      sup.insert(sup.end(), {std::string("--") + o, *v});
+    }
+  for (const char* o : {"mode", "rate", "watchdog-ms"})
+    if (auto v = opt.get(o)) hal.insert(hal.end(), {std::string("--") + o, *v});
+  if (opt.flag("no-rt")) hal.push_back("--no-rt");
+  if (auto v = opt.get("plugins")) sup.insert(sup.end(), {"--plugins", *v});
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+  const pid_t hal_pid = spawn(hal);
+  const pid_t sup_pid = spawn(sup);
+  std::fprintf(stderr, "torquelab up: torquelab-hal pid %d, torquelab-supervisor pid %d; Ctrl-C stops both\n",
+               hal_pid, sup_pid);
+  int rc = 0;
+  pid_t hal_left = hal_pid, sup_left = sup_pid;
+  while (!g_signal) {
+    int status = 0;
+    const pid_t done = ::waitpid(-1, &status, WNOHANG);
+    if (done == hal_pid || done == sup_pid) {
+      const char* who = done == hal_pid ? "torquelab-hal" : "torquelab-supervisor";
+      std::fprintf(stderr, "torquelab up: %s exited (%s %d); stopping the other\n", who,
+                   WIFEXITED(status) ? "status" : "signal", WIFEXITED(status) ? WEXITSTATUS(status) : WTERMSIG(status));
+      (done == hal_pid ? hal_left : sup_left) = 0;
+      rc = 1;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  stop_child(sup_left, "torquelab-supervisor");  // supervisor first: the HAL then holds on its watchdog
+  stop_child(hal_left, "torquelab-hal");
+  return rc;
+}
+
+}  // namespace torquelab::cli
