@@ -36,13 +36,17 @@ class SimDrive : public hal::Drive {
     *brake = state_ != hal::DriveState::Enabled;
     if (*brake) {
       applied_ = 0;
+      braked_ = true;
       return 0;
     }
     double tau = staged_;
     if (max_step_ > 0) {
       tau = std::clamp(tau, -limits_.torque, limits_.torque);
-      tau = std::clamp(tau, applied_ - max_step_, applied_ + max_step_);
+      // Brake release pre-loads the first commanded torque (as drives do, so the arm does
+      // not sag while the torque ramps up); the rate limit applies from then on.
+      if (!braked_) tau = std::clamp(tau, applied_ - max_step_, applied_ + max_step_);
     }
+    braked_ = false;
     applied_ = tau;
     return tau;
   }
@@ -54,6 +58,7 @@ class SimDrive : public hal::Drive {
   hal::DriveState state_ = hal::DriveState::Disabled;
   int32_t fault_code_ = 0;
   double staged_ = 0, applied_ = 0;
+  bool braked_ = true;
   hal::JointSample sample_;
 };
 

@@ -7,7 +7,8 @@
 //   Enabled + non-finite torque staged ──▶ Fault (kFaultNonFiniteTorque); enable() is
 //   refused in Fault until disable(). A plant failure faults every drive (kFaultPlant).
 //   Only in Enabled does the staged torque reach the plant, saturated at the joint's torque
-//   limit and rate-limited to robot.yaml torque_rate_limit (when drive_limits is on); in any
+//   limit and rate-limited to robot.yaml torque_rate_limit (when drive_limits is on; the
+//   first torque after a brake release is pre-loaded, not ramped from zero); in any
 //   other state the joint's brake is engaged (the joint is locked where it is) and the
 //   torque is zero — like a real arm whose brakes hold it while the drives are off.
 //   JointSample::torque = the torque the plant received in the last write().

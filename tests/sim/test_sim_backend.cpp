@@ -67,7 +67,8 @@ TEST(SimBackend, EnabledDriveAppliesStagedTorqueWithFirmwareLimits) {
   double tau[2];
   b.plant().applied_torque(tau);
   EXPECT_EQ(tau[0], 0.5) << "torque_measured is what the plant received";
-  // A step to 1000 N·m: +1 N·m per 1 ms cycle, then saturated at 50.
+  // After the pre-loaded first cycle, a step to 1000 N·m: +1 N·m per 1 ms cycle, then
+  // saturated at 50.
   cycle(b, {1000.0, -0.25});
   EXPECT_NEAR(drives[0]->read().torque, 1.5, 1e-12);
   cycle(b, {1000.0, -0.25}, 60);
@@ -119,9 +120,7 @@ TEST(SimBackend, NonFiniteTorqueFaultsTheDrive) {
 TEST(SimBackend, GravityCompensationThroughDrivesHoldsTheArm) {
   // The HAL's hold through the backend: τ = g(q) from the model, brakes released.
   const RobotDescription r = robot("iiwa14");
-  SimBackendOptions o;
-  o.drive_limits = false;  // g(q) applied from the first cycle (no firmware ramp from 0)
-  SimBackend b(r, o);
+  SimBackend b(r);  // firmware limits on: brake release pre-loads g(q), no sag
   Model model(r);
   ModelData d = model.make_data();
   auto drives = b.drives();
