@@ -1,5 +1,6 @@
 #include "controllers/plugin_loader.h"
 
+#include <dlfcn.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -39,9 +40,20 @@ LoadedController PluginLoader::load(const fs::path& file, const ControllerContex
   boost::dll::shared_library lib;
   boost::dll::fs::error_code lec;
   lib.load(copy.string(), boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local, lec);
+  if (lec || !lib.is_loaded()) {
+    // Boost's error code says little; ask the dynamic loader itself for the reason.
+    std::string reason = lec.message();
+    if (void* h = ::dlopen(copy.c_str(), RTLD_NOW | RTLD_LOCAL)) {
+      ::dlclose(h);
+    } else if (const char* e = ::dlerror()) {
+      reason = e;
+      if (const auto at = reason.find(copy.string() + ": "); at != std::string::npos)
+        reason.erase(at, copy.string().size() + 2);
+    }
+    fs::remove(copy, ec);
+    throw PluginLoadError(who + "not a loadable shared library (" + reason + ")");
+  }
   fs::remove(copy, ec);
-  if (lec || !lib.is_loaded())
-    throw PluginLoadError(who + "not a loadable shared library (" + lec.message() + ")");
 
   if (!lib.has("torquelab_controller_factory"))
     throw PluginLoadError(who + "no controller factory (symbol '" "torquelab_controller_factory" "'; "

@@ -16,7 +16,8 @@ function(torquelab_plugin name)
     set(target ${P_TARGET})
   endif()
   add_library(${target} MODULE ${P_UNPARSED_ARGUMENTS})
-  target_link_libraries(${target} PRIVATE torquelab_controller ${P_LIBS})
+  # torquelab_model: the model's free functions (rpy/quaternion maps, ...) linked in statically.
+  target_link_libraries(${target} PRIVATE torquelab_controller torquelab_model ${P_LIBS})
   target_compile_options(${target} PRIVATE -fno-gnu-unique)
   set_target_properties(${target} PROPERTIES OUTPUT_NAME ${name} PREFIX "lib"
                         LIBRARY_OUTPUT_DIRECTORY ${P_OUTPUT_DIR}
