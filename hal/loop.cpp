@@ -25,6 +25,25 @@ struct HalLoop::ModelGravity : GravitySource {
 };
 
 namespace {
+// Hold damping D_i from robot.yaml, capped so the one-cycle-delayed damping loop stays
+// stable: q̈ = −(D/M_ii) q̇(t − T) is stable for D·T/M_ii < 1; keep it ≤ kHoldDampingMargin
+// (M_ii at the home pose). A light wrist with a tool on its axis needs this at 1 kHz.
+constexpr double kHoldDampingMargin = 0.5;
+SafetyConfig safety_config(const RobotDescription& robot, const LoopOptions& o, bool hold_by_torque) {
+  SafetyConfig c = SafetyConfig::from_robot(robot.config, 1.0 / o.rate, o.watchdog_timeout, hold_by_torque,
+                                            o.mode == TimingMode::Lockstep);
+  if (!hold_by_torque) return c;
+  Model model(robot);
+  ModelData d = model.make_data();
+  const int n = model.num_joints();
+  VectorN q = VectorN::Zero(n), qd = VectorN::Zero(n);
+  if (static_cast<int>(robot.config.home.size()) == n)
+    for (int i = 0; i < n; ++i) q[i] = robot.config.home[i];
+  model.compute(q, qd, d);
+  for (int i = 0; i < n; ++i) c.hold_damping[i] = std::min(c.hold_damping[i], kHoldDampingMargin * d.M(i, i) * o.rate);
+  return c;
+}
+
 int8_t drive_code(DriveState s) { return static_cast<int8_t>(s); }  // DriveState == DRIVE_* values
 }  // namespace
 
@@ -36,9 +55,7 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
       opt_(std::move(options)),
       period_ns_(static_cast<int64_t>(std::llround(1e9 / opt_.rate))),
       gravity_(backend.hold_by_torque() ? std::make_unique<ModelGravity>(robot) : nullptr),
-      core_(SafetyConfig::from_robot(robot.config, 1.0 / opt_.rate, opt_.watchdog_timeout,
-                                     backend.hold_by_torque(), opt_.mode == TimingMode::Lockstep),
-            gravity_.get()),
+      core_(safety_config(robot, opt_, backend.hold_by_torque()), gravity_.get()),
       lcm_(lcm, opt_.prefix, *this),
       n_(robot.config.num_joints()),
       period_win_(4096),
@@ -241,10 +258,16 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
     supervise(monotonic_ns());  // no answer in time: the watchdog trips → a HOLD step
     decide(true);
   } else {
-    lcm_.wait_until(t_pub + period_ns_, [&] { return stop.load(); });
-    // DISABLED: time frozen, state re-published next round; otherwise step under hold.
+    lcm_.wait_until(t_pub + period_ns_, [&] { return stop.load() || core_.state() == HalState::Enabled; });
     supervise(monotonic_ns());
-    decide(core_.state() != HalState::Disabled);
+    // DISABLED: time frozen, the state is re-published next round. HOLD/ESTOP/FAULT: one step
+    // under hold. Became ENABLED during the wait: nothing moves before the answer to the
+    // re-published state.
+    if (core_.state() == HalState::Disabled) {
+      decide(false);
+    } else if (core_.state() != HalState::Enabled) {
+      decide(true);
+    }
   }
   maybe_publish_status(monotonic_ns(), false);
 }

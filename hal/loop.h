@@ -18,6 +18,9 @@
 //            with the same seq so clients can see it and answer it after ENABLE. In HOLD, ESTOP
 //            and FAULT the plant steps under the hold torque at the real-time pace.
 //
+// Hold damping: robot.yaml gains.damping, capped per joint at 0.5 · M_ii(home) / period so the
+// damping, applied one cycle late, cannot oscillate (see loop.cpp).
+//
 // joint_state_t.utime: lockstep: steps × period (simulated time); realtime: monotonic time
 // since the loop started. joint_state_t.torque_applied is the torque applied over the step
 // that led to that state; hal_state is the state when it was published.
