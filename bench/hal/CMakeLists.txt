@@ -1,0 +1,6 @@
+if(TORQUELAB_HAL_HAVE_SIM)
+  add_executable(bench_hal bench_hal.cpp)
+  target_include_directories(bench_hal PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_definitions(bench_hal PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(bench_hal PRIVATE torquelab_hal torquelab_sim torquelab_model Threads::Threads)
+endif()
