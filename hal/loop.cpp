@@ -249,8 +249,11 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
   supervise(t_pub);  // limits and faults show in the state published now
   publish_state(t_pub);
   answered_ = false;
+  // Branch on the state the clients saw: an ENABLE handled in the drain below must not make
+  // the loop wait for an answer to a state that was published as DISABLED.
+  const bool enabled_at_publish = core_.state() == HalState::Enabled;
   lcm_.drain();  // a command answering this seq may already be queued (re-published state)
-  if (core_.state() == HalState::Enabled) {
+  if (enabled_at_publish && core_.state() == HalState::Enabled) {
     auto done = [&] { return answered_ || core_.state() != HalState::Enabled || stop.load(); };
     if (!done())
       lcm_.wait_until(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);

@@ -195,7 +195,15 @@ TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
   ASSERT_TRUE(accepted && hold);
   const double dt_ms = (hold->utime - accepted->utime) * 1e-3;
   EXPECT_GE(dt_ms, 19.5);  // not early (µs utime, accept lands just after the reference cycle's wake)
-  EXPECT_LE(dt_ms, 20.0 + 1.0 + 1.0) << "20 ms + one cycle (+1 ms host scheduling tolerance)";
+  // The HAL's claim: the first cycle that starts after 20 ms holds (so the cycle before it
+  // started within 20 ms + scheduling noise). The wall-clock bound adds the host's wake-up
+  // spikes (1–3 ms on this VM, DESIGN §4).
+  const joint_state_t* before = nullptr;
+  for (const auto& s : client.stream)
+    if (s.seq == hold->seq - 1) before = &s;
+  ASSERT_TRUE(before);
+  EXPECT_LE((before->utime - accepted->utime) * 1e-3, 20.5) << "a cycle after the timeout did not hold";
+  EXPECT_LE(dt_ms, 20.0 + 1.0 + 5.0) << "20 ms + one cycle (+ host wake-up spikes)";
   ASSERT_TRUE(client.status);
   EXPECT_EQ(client.status->watchdog_trips, 1);
   EXPECT_NE(client.status->state_reason.find("watchdog"), std::string::npos) << client.status->state_reason;
