@@ -8,6 +8,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 add_compile_options(-Wall -Wextra)
+# Plugins are unloaded and reloaded (hot reload): no STB_GNU_UNIQUE symbols anywhere in our
+# code, or dlclose becomes a no-op for every plugin that links a project library (DESIGN §5).
+add_compile_options(-fno-gnu-unique)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(TorquelabDeps)

@@ -146,6 +146,11 @@ RobotConfig parse_yaml(const std::filesystem::path& file) {
     c.stiffness.assign(n, 100.0);
     c.damping.assign(n, 20.0);
   }
+  if (root["viscous_friction"]) {
+    c.viscous_friction = get_vector(root, "viscous_friction", n, file, "");
+    for (double b : c.viscous_friction)
+      if (b < 0) fail(file, "viscous_friction values must be >= 0 N·m·s/rad");
+  }
   if (root["task_axes"]) {
     c.task_axes = get<std::vector<int>>(root, "task_axes", file, "");
     std::set<int> seen;
@@ -302,6 +307,8 @@ RobotDescription load_robot(const std::filesystem::path& robot_yaml) {
     if (d.joints[d.actuated[i]].name != c.joints[i].name)
       fail(robot_yaml, "joints[" + std::to_string(i) + "] is '" + c.joints[i].name + "', the URDF chain has '" +
                            d.joints[d.actuated[i]].name + "' there");
+  if (d.config.viscous_friction.empty())
+    for (int idx : d.actuated) d.config.viscous_friction.push_back(d.joints[idx].damping);
   if (c.has_ft_sensor()) {
     const JointSpec* tj = d.joint_to(c.tool_frame);
     if (!tj || tj->type != JointSpec::Type::Fixed) fail(robot_yaml, "tool_frame '" + c.tool_frame + "' must hang on a fixed joint");

@@ -90,6 +90,9 @@ struct RobotConfig {
   double torque_rate_limit = 1000;                 // N·m/s
   std::vector<double> home;                        // rad
   std::vector<double> stiffness, damping;          // default joint gains
+  /// The controllers' model of joint viscous friction τ_f = b q̇ (N·m·s/rad per joint): the
+  /// `viscous_friction` list, else the URDF <dynamics damping>. On hardware: identified values.
+  std::vector<double> viscous_friction;
   std::vector<int> task_axes{0, 1, 2, 3, 4, 5};    // rows of [v; ω] that form the task space
   SimConfig sim;
 

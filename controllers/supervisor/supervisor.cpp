@@ -280,11 +280,14 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
   }
   if (fell && !run(hold_.get(), out_a_, fault_)) return CycleResult::kBadState;  // only on a bad model
 
-  // Safety shell: torque-rate limit against the previous command, then saturation.
-  for (int i = 0; i < n_; ++i) {
-    const double step = std::clamp(out_a_.tau[i] - tau_prev_[i], -rate_step_, rate_step_);
-    tau_[i] = std::clamp(tau_prev_[i] + step, -tau_limit_[i], tau_limit_[i]);
-  }
+  // Safety shell: torque-rate limit against the previous command, then saturation. The
+  // change Δτ is scaled as a whole (direction kept) rather than clipped per joint: Δτ = Jᵀ ΔF,
+  // so a uniform scale only slows the commanded task force, where a per-joint clip would bend
+  // it into other task axes and break the decoupling the task-space controllers promise.
+  const double worst = (out_a_.tau - tau_prev_).cwiseAbs().maxCoeff() / rate_step_;
+  const double scale = worst > 1 ? 1 / worst : 1;
+  for (int i = 0; i < n_; ++i)
+    tau_[i] = std::clamp(tau_prev_[i] + scale * (out_a_.tau[i] - tau_prev_[i]), -tau_limit_[i], tau_limit_[i]);
   if (!reseed) {
     const double step = (tau_ - tau_prev_).cwiseAbs().maxCoeff();
     double seen = max_step_.load(std::memory_order_relaxed);

@@ -1,0 +1,175 @@
+// Shared task-space control math for the controller plugins (header-only, allocation-free on
+// the control path). DESIGN §1: position error in the base frame, orientation error on SO(3)
+// (axis-angle of R_d Rᵀ, never subtracted Euler angles), RPY only as a set-point coordinate
+// with the β = ±90° singularity refused.
+#pragma once
+
+#include <cmath>
+
+#include "controllers/controller.h"
+#include "controllers/trajectory.h"
+
+namespace torquelab {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+/// d²s/du² of the quintic s(u) = 10u³ − 15u⁴ + 6u⁵ (u clamped to [0, 1]).
+inline double quintic_accel(double u) {
+  if (u <= 0 || u >= 1) return 0;
+  return 60 * u - 180 * u * u + 120 * u * u * u;
+}
+
+/// log: SO(3) → so(3) as a 3-vector (axis × angle, angle in [0, π]).
+inline Vector3d rotation_log(const Matrix3d& R) {
+  const Eigen::AngleAxisd aa(R);
+  return aa.angle() * aa.axis();
+}
+inline Matrix3d rotation_exp(const Vector3d& w) {
+  const double a = w.norm();
+  return a < 1e-15 ? Matrix3d::Identity() : Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+
+/// Where the tip should be at one instant: pose, twist [v; ω] and acceleration [a; α], base frame.
+struct TaskReference {
+  Vector3d p = Vector3d::Zero();
+  Matrix3d R = Matrix3d::Identity();
+  Vector6 twist = Vector6::Zero();
+  Vector6 accel = Vector6::Zero();
+};
+
+/// Task error e = [p_d − p; log(R_d Rᵀ)] and its rate ė = [v_d − v; ω_d − ω] (base frame).
+/// For a rotation error about a fixed axis, ė is exactly d/dt of the SO(3) error.
+inline void task_error(const TaskReference& ref, const ModelData& m, Vector6& e, Vector6& edot) {
+  e.head<3>() = ref.p - m.tip_position;
+  e.tail<3>() = rotation_log(ref.R * m.tip_rotation.transpose());
+  edot = ref.twist - m.tip_twist;
+}
+
+/// Reach of the arm: a sphere about the shoulder the tip cannot leave.
+struct Workspace {
+  Vector3d centre = Vector3d::Zero();
+  double radius = 0;
+  /// From the model: centre = origin of the second joint's frame... approximated by the
+  /// tip position of the stretched arm; radius = distance to the stretched-arm tip. Call in configure().
+  void configure(const RobotDescription& robot) {
+    Model local(robot);
+    ModelData d = local.make_data();
+    const int n = robot.config.num_joints();
+    local.compute_kinematics(VectorN::Zero(n), VectorN::Zero(n), d);
+    const Vector3d stretched = d.tip_position;
+    // The shoulder is where the first joint's axis meets the second joint (frame of link 1's child).
+    const std::string shoulder = n >= 2 ? robot.joints[robot.actuated[1]].child : robot.joints[robot.actuated[0]].child;
+    centre = local.frame_pose(VectorN::Zero(n), shoulder).translation();
+    radius = (stretched - centre).norm();
+  }
+  bool contains(const Vector3d& p, double margin = 0.98) const { return (p - centre).norm() <= margin * radius; }
+};
+
+/// A pose goal interpolated along the quintic: position on a straight line, orientation by
+/// rotation about the fixed axis of R_1 R_0ᵀ (both in the base frame). Duration 0 = a step
+/// (streamed poses: one per cycle).
+class PoseGoal {
+ public:
+  void configure(const RobotDescription& robot) { workspace_.configure(robot); }
+  const Workspace& workspace() const { return workspace_; }
+
+  void hold(const Vector3d& p, const Matrix3d& R, double t) {
+    p0_ = p1_ = p;
+    R0_ = R1_ = R;
+    rot_.setZero();
+    t0_ = t;
+    T_ = 0;
+  }
+  /// POSE [x y z qw qx qy qz] or POSE_RPY [x y z roll pitch yaw], starting from the current
+  /// reference. Refuses a non-unit quaternion, β = ±90°, a position outside the workspace.
+  bool set(const Setpoint& sp, double t, Message& why) {
+    if (sp.kind != Setpoint::Kind::Pose && sp.kind != Setpoint::Kind::PoseRpy)
+      return why.set("expected a pose goal"), false;
+    const int want = sp.kind == Setpoint::Kind::Pose ? 7 : 6;
+    if (sp.num_values != want) return why.set("pose goal has %d values, expected %d", sp.num_values, want), false;
+    for (int i = 0; i < want; ++i)
+      if (!std::isfinite(sp.values[i])) return why.set("pose goal value %d is not finite", i), false;
+    if (!std::isfinite(sp.duration) || sp.duration < 0)
+      return why.set("goal duration %g s is not a finite non-negative number", sp.duration), false;
+    const Vector3d p(sp.values[0], sp.values[1], sp.values[2]);
+    Matrix3d R;
+    if (sp.kind == Setpoint::Kind::Pose) {
+      Eigen::Quaterniond q(sp.values[3], sp.values[4], sp.values[5], sp.values[6]);
+      if (std::abs(q.norm() - 1) > 1e-3)
+        return why.set("quaternion (w x y z) has norm %.4f, expected a unit quaternion", q.norm()), false;
+      R = q.normalized().toRotationMatrix();
+    } else {
+      const Vector3d rpy(sp.values[3], sp.values[4], sp.values[5]);
+      Matrix3d J_R;
+      if (!rpy_rate_map(rpy, J_R, 1e-3))
+        return why.set("RPY goal with pitch %.4f rad is at the RPY singularity (pitch = ±90°): "
+                       "give the orientation as a quaternion", rpy[1]),
+               false;
+      R = rotation_from_rpy(rpy);
+    }
+    if (!workspace_.contains(p))
+      return why.set("goal position (%.3f, %.3f, %.3f) m is outside the workspace (%.3f m from the shoulder, "
+                     "reach %.3f m)", p.x(), p.y(), p.z(), (p - workspace_.centre).norm(), workspace_.radius),
+             false;
+    TaskReference now;
+    sample(t, now);
+    p0_ = now.p;
+    R0_ = now.R;
+    p1_ = p;
+    R1_ = R;
+    rot_ = rotation_log(R1_ * R0_.transpose());
+    t0_ = t;
+    T_ = sp.duration;
+    return true;
+  }
+  void sample(double t, TaskReference& ref) const {
+    if (T_ <= 0 || t >= t0_ + T_) {
+      ref.p = p1_;
+      ref.R = R1_;
+      ref.twist.setZero();
+      ref.accel.setZero();
+      return;
+    }
+    const double u = (t - t0_) / T_;
+    const QuinticScaling s = quintic(u);
+    const double sd = s.ds_du / T_, sdd = quintic_accel(u) / (T_ * T_);
+    const Vector3d dp = p1_ - p0_;
+    ref.p = p0_ + s.s * dp;
+    ref.R = rotation_exp(s.s * rot_) * R0_;
+    ref.twist << sd * dp, sd * rot_;
+    ref.accel << sdd * dp, sdd * rot_;
+  }
+  bool finished(double t) const { return t >= t0_ + T_; }
+
+ private:
+  Workspace workspace_;
+  Vector3d p0_ = Vector3d::Zero(), p1_ = Vector3d::Zero(), rot_ = Vector3d::Zero();
+  Matrix3d R0_ = Matrix3d::Identity(), R1_ = Matrix3d::Identity();
+  double t0_ = 0, T_ = 0;
+};
+
+/// Torque that cancels the modelled joint viscous friction b q̇ (robot.yaml viscous_friction),
+/// scaled by the plugin's `friction_comp` parameter (0 = the theory's law unchanged).
+/// Matters most on the task's orientation axes: the wrist joints' inertia is tiny, so even
+/// 0.5 N·m·s/rad is a large unmodelled force there.
+inline void load_viscous_friction(const ControllerContext& ctx, VectorN& b) {
+  b = Eigen::Map<const Eigen::VectorXd>(ctx.robot.config.viscous_friction.data(), ctx.num_joints);
+}
+
+/// Task-space gains K, D per axis [x y z rx ry rz] from the four scalar parameters.
+inline void task_gains(double k_pos, double d_pos, double k_rot, double d_rot, Vector6& K, Vector6& D) {
+  K << k_pos, k_pos, k_pos, k_rot, k_rot, k_rot;
+  D << d_pos, d_pos, d_pos, d_rot, d_rot, d_rot;
+}
+
+/// Moore–Penrose (A = I) null-space projector for torques, Nᵀ_MP = I − Jᵀ (J⁺)ᵀ with
+/// J⁺ = Jᵀ (J Jᵀ)⁻¹. Not dynamically consistent: test-only comparison (DESIGN §1).
+inline void moore_penrose_projector(const ModelData& m, MatrixN& N_T) {
+  const MatrixT JJt = m.J_task * m.J_task.transpose();
+  const MatrixNT J_pinv = m.J_task.transpose() * JJt.inverse();
+  N_T.setIdentity(m.J_task.cols(), m.J_task.cols());
+  N_T.noalias() -= m.J_task.transpose() * J_pinv.transpose();
+}
+
+}  // namespace torquelab

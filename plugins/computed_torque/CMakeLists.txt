@@ -1,0 +1,1 @@
+torquelab_plugin(computed_torque computed_torque.cpp LIBS torquelab_model)

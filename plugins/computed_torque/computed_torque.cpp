@@ -1,0 +1,54 @@
+// computed_torque: task-space feedback linearisation (DESIGN §1)
+//   F = Λ [ẍ_d + K e + D ė] + μ + p,   τ = Jᵀ F  (+ Nᵀ(−D_N q̇) on a redundant arm)
+// e = [p_d − p; log(R_d Rᵀ)] in the base frame. With an exact model the closed loop is
+// ë + D ė + K e = 0 per task axis. The null-space damping keeps the self-motion of a
+// redundant arm from drifting; it cannot disturb the task (Nᵀ is dynamically consistent).
+#include "controllers/task_space.h"
+
+namespace {
+using namespace torquelab;
+
+class ComputedTorque : public Controller {
+ public:
+  enum { kKPos, kDPos, kKRot, kDRot, kNullDamping, kFrictionComp };
+  ControllerInfo info() const override {
+    return {"computed_torque", "1.0",
+            {{"k_pos", 100, 0, 2500, "1/s^2", "K, position axes"},
+             {"d_pos", 20, 0, 100, "1/s", "D, position axes"},
+             {"k_rot", 100, 0, 2500, "1/s^2", "K, orientation axes"},
+             {"d_rot", 20, 0, 100, "1/s", "D, orientation axes"},
+             {"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
+             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}}};
+  }
+  void configure(const ControllerContext& ctx) override {
+    load_viscous_friction(ctx, friction_);
+    if (ctx.task_dim != 6) throw std::runtime_error("computed_torque needs the 6-axis task space (robot.yaml task_axes)");
+    goal_.configure(ctx.robot);
+  }
+  void start(const ControlInput& in) override {
+    goal_.hold(in.model->tip_position, in.model->tip_rotation, in.t);
+  }
+  bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override { return goal_.set(sp, in.t, why); }
+  void update(const ControlInput& in, ControlOutput& out) override {
+    const ModelData& m = *in.model;
+    goal_.sample(in.t, ref_);
+    task_error(ref_, m, e_, edot_);
+    task_gains(in.params[kKPos], in.params[kDPos], in.params[kKRot], in.params[kDRot], K_, D_);
+    a_ = ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_);
+    F_.noalias() = m.task_inertia * a_;
+    F_ += m.task_coriolis + m.task_gravity;
+    out.tau.noalias() = m.J_task.transpose() * F_;
+    out.tau.noalias() += in.params[kFrictionComp] * friction_.cwiseProduct(m.qd);
+    out.tau.noalias() -= in.params[kNullDamping] * (m.nullspace_projector * m.qd);
+  }
+
+ private:
+  VectorN friction_;
+  PoseGoal goal_;
+  TaskReference ref_;
+  Vector6 e_, edot_, K_, D_, F_, a_;
+};
+
+}  // namespace
+
+TORQUELAB_CONTROLLER(ComputedTorque)

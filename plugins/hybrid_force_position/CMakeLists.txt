@@ -1,0 +1,1 @@
+torquelab_plugin(hybrid_force_position hybrid_force_position.cpp LIBS torquelab_model)

@@ -1,0 +1,172 @@
+// hybrid_force_position: hybrid force/position control in task coordinates (DESIGN §1, lecture
+// "Hybride Kraft-/Positionsregelung"). Task frame: base-frame axes at the tip (the table normal
+// is base z). A WRENCH goal selects force axes (mask) and the desired wrench F_Rd the tool
+// applies to the environment (pressing down 10 N on the table: fz = −10, mask z).
+//
+//   F   = Λ F_C + μ + p + (I − Λ) F_Rext          τ = Jᵀ F  (+ Nᵀ(−D_N q̇) if n > m)
+//   F_M = ẍ_Md + D(ẋ_Md − ẋ_M) + K(x_Md − x_M)   motion axes   →  ẍ_M = F_M
+//   F_R = F_Rd + K_F(Ḟ_Rd − Ḟ_Rext) [+ K_I ∫(F_Rd − F_Rext)]   force axes  →  ẍ_R = F_R − F_Rext
+//
+// F_Rext is the wrench the tool exerts on the environment on the force axes, from the wrist
+// F/T reading compensated for tool weight and bias (tared when the controller starts, in free
+// air) and expressed at the tip in the task frame. Practical remedies, as named parameters:
+// `force_cutoff_hz` low-pass on F_ext (0 = off), `k_i` integral term (0 = the theory's law).
+// Approach phase: after a WRENCH goal the force axes move toward the surface at
+// `approach_speed` until |F_ext| on an axis exceeds `contact_threshold`; then that axis is
+// force-controlled and F_Rd ramps from the measured value to the goal over `force_ramp`.
+#include "controllers/task_space.h"
+
+namespace {
+using namespace torquelab;
+
+class HybridForcePosition : public Controller {
+ public:
+  enum { kKPos, kDPos, kKRot, kDRot, kKF, kKI, kCutoff, kApproach, kThreshold, kRamp, kNullDamping, kFrictionComp };
+  ControllerInfo info() const override {
+    return {"hybrid_force_position", "1.0",
+            {{"k_pos", 100, 0, 2500, "1/s^2", "K, motion axes (position)"},
+             {"d_pos", 20, 0, 100, "1/s", "D, motion axes (position)"},
+             {"k_rot", 100, 0, 2500, "1/s^2", "K, motion axes (orientation)"},
+             {"d_rot", 20, 0, 100, "1/s", "D, motion axes (orientation)"},
+             {"k_f", 0.004, 0, 0.1, "s", "K_F, force-rate gain"},
+             {"k_i", 0, 0, 200, "1/s", "integral gain on the force error (0 = off)"},
+             {"force_cutoff_hz", 100, 0, 500, "Hz", "first-order low-pass on F_ext (0 = off)"},
+             {"approach_speed", 0.02, 0.001, 0.1, "m/s", "approach speed along the force axes"},
+             {"contact_threshold", 1.0, 0.1, 50, "N", "|F_ext| on a force axis that means contact"},
+             {"force_ramp", 0.5, 0, 5, "s", "time to ramp F_Rd from contact to the goal"},
+             {"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
+             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}},
+            kNeedFtSensor};
+  }
+
+  void configure(const ControllerContext& ctx) override {
+    load_viscous_friction(ctx, friction_);
+    if (ctx.task_dim != 6) throw std::runtime_error("hybrid_force_position needs the 6-axis task space");
+    if (!ctx.has_ft_sensor) throw std::runtime_error("hybrid_force_position needs a wrist F/T sensor");
+    goal_.configure(ctx.robot);
+    const RobotConfig& c = ctx.robot.config;
+    gravity_ = Vector3d(c.gravity[0], c.gravity[1], c.gravity[2]);
+    // Tool mass, COM and the tip, in the sensor frame (rigid), from the robot description.
+    Model local(ctx.robot);
+    const int n = ctx.num_joints;
+    const Eigen::Isometry3d X_s = local.frame_pose(VectorN::Zero(n), c.sensor_frame);
+    const Eigen::Isometry3d X_tool = local.frame_pose(VectorN::Zero(n), c.tool_frame);
+    const Eigen::Isometry3d X_tip = local.frame_pose(VectorN::Zero(n), local.tip_frame());
+    const LinkSpec& tool = *ctx.robot.find_link(c.tool_frame);
+    tool_mass_ = tool.mass;
+    tool_com_s_ = X_s.inverse() * (X_tool * Vector3d(tool.com[0], tool.com[1], tool.com[2]));
+    tip_s_ = X_s.inverse() * X_tip.translation();
+    R_tip_sensor_ = X_tip.linear().transpose() * X_s.linear();
+  }
+
+  void start(const ControlInput& in) override {
+    goal_.hold(in.model->tip_position, in.model->tip_rotation, in.t);
+    mask_ = 0;
+    in_contact_ = 0;
+    F_d_.setZero();
+    integral_.setZero();
+    raw_external(in, bias_);  // tare: the controller starts in free air
+    F_ext_.setZero();
+    F_ext_prev_.setZero();
+  }
+
+  bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override {
+    if (sp.kind != Setpoint::Kind::Wrench) {
+      if (!goal_.set(sp, in.t, why)) return false;
+      return true;
+    }
+    if (sp.num_values != 6) return why.set("wrench goal has %d values, expected 6", sp.num_values), false;
+    for (int i = 0; i < 6; ++i)
+      if (!std::isfinite(sp.values[i])) return why.set("wrench goal value %d is not finite", i), false;
+    if (sp.force_mask == 0) return why.set("wrench goal selects no force axis (mask 0)"), false;
+    if (sp.force_mask & ~0x3f) return why.set("wrench goal mask 0x%x has bits beyond the 6 task axes", sp.force_mask), false;
+    for (int i = 0; i < 6; ++i)
+      if ((sp.force_mask >> i & 1) && std::abs(sp.values[i]) < 1e-6)
+        return why.set("force axis %d has a zero goal: the approach direction is undefined", i), false;
+    target_ = Eigen::Map<const Vector6>(sp.values.data());
+    mask_ = sp.force_mask;
+    in_contact_ = 0;
+    integral_.setZero();
+    // Approach: hold the current reference on the force axes and move them toward the surface.
+    goal_.sample(in.t, ref_);
+    approach_p_ = ref_.p;
+    approach_t0_ = in.t;
+    return true;
+  }
+
+  void update(const ControlInput& in, ControlOutput& out) override {
+    const ModelData& m = *in.model;
+    const auto& k = in.params;
+    // F_ext (tool on environment, at the tip, base axes), tared and low-passed; its rate.
+    raw_external(in, F_raw_);
+    F_raw_ -= bias_;
+    const double a = k[kCutoff] > 0 ? in.dt / (in.dt + 1.0 / (2 * M_PI * k[kCutoff])) : 1.0;
+    F_ext_prev_ = F_ext_;
+    F_ext_ += a * (F_raw_ - F_ext_);
+    const Vector6 F_ext_rate = (F_ext_ - F_ext_prev_) / in.dt;
+
+    goal_.sample(in.t, ref_);
+    for (int i = 0; i < 3; ++i)  // approach: force axes still under motion control, moving to the surface
+      if ((mask_ >> i & 1) && !(in_contact_ >> i & 1)) {
+        const double dir = target_[i] > 0 ? 1.0 : -1.0;
+        ref_.p[i] = approach_p_[i] + dir * k[kApproach] * (in.t - approach_t0_);
+        ref_.twist[i] = dir * k[kApproach];
+        ref_.accel[i] = 0;
+      }
+    for (int i = 0; i < 6; ++i)
+      if ((mask_ >> i & 1) && !(in_contact_ >> i & 1) && std::abs(F_ext_[i]) >= k[kThreshold]) {
+        in_contact_ |= 1 << i;
+        contact_F_[i] = F_ext_[i];
+        contact_t_[i] = in.t;
+      }
+    task_error(ref_, m, e_, edot_);
+    task_gains(k[kKPos], k[kDPos], k[kKRot], k[kDRot], K_, D_);
+    F_C_ = ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_);  // F_M on every axis first
+    F_Rext_.setZero();
+    for (int i = 0; i < 6; ++i) {
+      if (!(in_contact_ >> i & 1)) continue;
+      // F_Rd ramps from the contact value to the goal along the quintic.
+      const double T = k[kRamp];
+      const double u = T > 0 ? (in.t - contact_t_[i]) / T : 1.0;
+      const QuinticScaling s = quintic(u);
+      const double F_d = contact_F_[i] + s.s * (target_[i] - contact_F_[i]);
+      const double F_d_rate = (T > 0 && u < 1) ? s.ds_du / T * (target_[i] - contact_F_[i]) : 0.0;
+      integral_[i] += k[kKI] * (F_d - F_ext_[i]) * in.dt;
+      integral_[i] = std::clamp(integral_[i], -50.0, 50.0);
+      F_C_[i] = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i];
+      F_Rext_[i] = F_ext_[i];
+    }
+    F_.noalias() = m.task_inertia * (F_C_ - F_Rext_);
+    F_ += m.task_coriolis + m.task_gravity + F_Rext_;  // Λ F_C + μ + p + (I − Λ) F_Rext
+    out.tau.noalias() = m.J_task.transpose() * F_;
+    out.tau.noalias() += in.params[kFrictionComp] * friction_.cwiseProduct(m.qd);
+    out.tau.noalias() -= k[kNullDamping] * (m.nullspace_projector * m.qd);
+  }
+
+ private:
+  VectorN friction_;
+  // Wrench the tool exerts on the environment, at the tip, base axes, before tare: the
+  // sensor reading minus the tool's weight (static compensation), negated, shifted, rotated.
+  void raw_external(const ControlInput& in, Vector6& F) const {
+    const Matrix3d R_s = in.model->tip_rotation * R_tip_sensor_;
+    const Vector3d weight_s = R_s.transpose() * (tool_mass_ * gravity_);
+    const Vector3d f_s = in.ft->wrench.head<3>(), t_s = in.ft->wrench.tail<3>();
+    const Vector3d f_contact = f_s - weight_s;                    // environment on tool, sensor frame
+    const Vector3d t_contact = t_s - tool_com_s_.cross(weight_s);  // about the sensor origin
+    const Vector3d t_tip = t_contact - tip_s_.cross(f_contact);    // about the tip
+    F << -(R_s * f_contact), -(R_s * t_tip);
+  }
+
+  PoseGoal goal_;
+  TaskReference ref_;
+  Vector3d gravity_, tool_com_s_, tip_s_, approach_p_ = Vector3d::Zero();
+  Matrix3d R_tip_sensor_;
+  double tool_mass_ = 0, approach_t0_ = 0;
+  uint8_t mask_ = 0, in_contact_ = 0;
+  Vector6 target_ = Vector6::Zero(), F_d_, integral_, bias_, F_raw_, F_ext_, F_ext_prev_, contact_F_, contact_t_;
+  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_;
+};
+
+}  // namespace
+
+TORQUELAB_CONTROLLER(HybridForcePosition)

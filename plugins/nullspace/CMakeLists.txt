@@ -1,0 +1,1 @@
+torquelab_plugin(nullspace nullspace.cpp LIBS torquelab_model)

@@ -1,0 +1,91 @@
+// nullspace: task-space control of a redundant arm plus a posture in its null space
+//   τ = Jᵀ F_task + Nᵀ τ₀,  F_task = Λ [ẍ_d + K e + D ė] + μ + p,
+//   τ₀ = K_P (q_P − q) − D_P q̇ (+ joint-limit avoidance: a push away from limits inside
+//   `limit_zone`), Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ (DESIGN §1): τ₀ causes no tip
+//   acceleration. Posture goals (POSTURE) move q_P along the quintic; pose goals move the tip.
+//   `projector` = 1 swaps in the Moore–Penrose projector (test-only, to show it disturbs the task).
+#include "controllers/task_space.h"
+
+namespace {
+using namespace torquelab;
+
+class Nullspace : public Controller {
+ public:
+  enum { kKPos, kDPos, kKRot, kDRot, kKPosture, kDPosture, kLimitGain, kLimitZone, kProjector, kFrictionComp };
+  ControllerInfo info() const override {
+    return {"nullspace", "1.0",
+            {{"k_pos", 100, 0, 2500, "1/s^2", "K, position axes"},
+             {"d_pos", 20, 0, 100, "1/s", "D, position axes"},
+             {"k_rot", 100, 0, 2500, "1/s^2", "K, orientation axes"},
+             {"d_rot", 20, 0, 100, "1/s", "D, orientation axes"},
+             {"k_posture", 50, 0, 1000, "N*m/rad", "posture stiffness K_P"},
+             {"d_posture", 10, 0, 200, "N*m*s/rad", "posture damping D_P"},
+             {"limit_gain", 0, 0, 1000, "N*m/rad", "joint-limit avoidance stiffness (0 = off)"},
+             {"limit_zone", 0.2, 0.01, 1, "rad", "distance from the soft limit where avoidance starts"},
+             {"projector", 0, 0, 1, "1", "0 = dynamically consistent N^T; 1 = Moore-Penrose (test only)"},
+             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}},
+            kNeedRedundant};
+  }
+  void configure(const ControllerContext& ctx) override {
+    load_viscous_friction(ctx, friction_);
+    if (ctx.task_dim != 6) throw std::runtime_error("nullspace needs the 6-axis task space (robot.yaml task_axes)");
+    pose_.configure(ctx.robot);
+    posture_.configure(ctx.robot.config);
+    const int n = ctx.num_joints;
+    lo_.resize(n), hi_.resize(n), q_p_.resize(n), qd_p_.resize(n), tau0_.resize(n), N_mp_.resize(n, n);
+    for (int i = 0; i < n; ++i) {
+      lo_[i] = ctx.robot.config.joints[i].position_min + ctx.robot.config.soft_limit_margin;
+      hi_[i] = ctx.robot.config.joints[i].position_max - ctx.robot.config.soft_limit_margin;
+    }
+  }
+  void start(const ControlInput& in) override {
+    pose_.hold(in.model->tip_position, in.model->tip_rotation, in.t);
+    posture_.hold(in.q(), in.t);
+  }
+  bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override {
+    if (sp.kind != Setpoint::Kind::Posture) return pose_.set(sp, in.t, why);
+    Setpoint joint = sp;
+    joint.kind = Setpoint::Kind::Joint;
+    return posture_.set(joint, in.t, why);
+  }
+  void update(const ControlInput& in, ControlOutput& out) override {
+    const ModelData& m = *in.model;
+    const auto& k = in.params;
+    pose_.sample(in.t, ref_);
+    task_error(ref_, m, e_, edot_);
+    task_gains(k[kKPos], k[kDPos], k[kKRot], k[kDRot], K_, D_);
+    a_ = ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_);
+    F_.noalias() = m.task_inertia * a_;
+    F_ += m.task_coriolis + m.task_gravity;
+
+    posture_.sample(in.t, q_p_, qd_p_);
+    tau0_ = k[kKPosture] * (q_p_ - m.q) + k[kDPosture] * (qd_p_ - m.qd);
+    if (k[kLimitGain] > 0)
+      for (int i = 0; i < tau0_.size(); ++i) {
+        const double zone = k[kLimitZone];
+        if (m.q[i] < lo_[i] + zone) tau0_[i] += k[kLimitGain] * (lo_[i] + zone - m.q[i]);
+        if (m.q[i] > hi_[i] - zone) tau0_[i] -= k[kLimitGain] * (m.q[i] - (hi_[i] - zone));
+      }
+    out.tau.noalias() = m.J_task.transpose() * F_;
+    out.tau.noalias() += in.params[kFrictionComp] * friction_.cwiseProduct(m.qd);
+    if (k[kProjector] >= 0.5) {
+      moore_penrose_projector(m, N_mp_);
+      out.tau.noalias() += N_mp_ * tau0_;
+    } else {
+      out.tau.noalias() += m.nullspace_projector * tau0_;
+    }
+  }
+
+ private:
+  VectorN friction_;
+  PoseGoal pose_;
+  JointGoal posture_;
+  TaskReference ref_;
+  Vector6 e_, edot_, K_, D_, F_, a_;
+  VectorN lo_, hi_, q_p_, qd_p_, tau0_;
+  MatrixN N_mp_;
+};
+
+}  // namespace
+
+TORQUELAB_CONTROLLER(Nullspace)
