@@ -1,6 +1,6 @@
 // nullspace: task-space control of a redundant arm plus a posture in its null space
 //   τ = Jᵀ F_task + Nᵀ τ₀,  F_task = Λ [ẍ_d + K e + D ė] + μ + p,
-//   τ₀ = K_P (q_P − q) − D_P q̇ (+ joint-limit avoidance: a push away from limits inside
+//   τ₀ = c + g + K_P (q_P − q) − D_P q̇ (+ joint-limit avoidance: a push away from limits inside
 //   `limit_zone`), Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ (DESIGN §1): τ₀ causes no tip
 //   acceleration. Posture goals (POSTURE) move q_P along the quintic; pose goals move the tip.
 //   `projector` = 1 swaps in the Moore–Penrose projector (test-only, to show it disturbs the task).
@@ -59,7 +59,8 @@ class Nullspace : public Controller {
     F_ += m.task_coriolis + m.task_gravity;
 
     posture_.sample(in.t, q_p_, qd_p_);
-    tau0_ = k[kKPosture] * (q_p_ - m.q) + k[kDPosture] * (qd_p_ - m.qd);
+    // τ₀ = c + g (the null-space part Jᵀ(μ + p) leaves out) + the posture PD.
+    tau0_ = m.c + m.g + k[kKPosture] * (q_p_ - m.q) + k[kDPosture] * (qd_p_ - m.qd);
     if (k[kLimitGain] > 0)
       for (int i = 0; i < tau0_.size(); ++i) {
         const double zone = k[kLimitZone];
