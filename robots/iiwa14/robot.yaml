@@ -23,9 +23,13 @@ torque_rate_limit: 1000.0        # N·m/s per joint (1 N·m per ms)
 
 home: [0.0, 0.7853981633974483, 0.0, -1.5707963267948966, 0.0, 0.7853981633974483, 0.0]
 
-gains:                           # defaults for joint-space controllers (joint_pd, hold)
-  stiffness: [600, 600, 400, 400, 200, 100, 50]      # N·m/rad
-  damping:   [40, 40, 30, 30, 15, 8, 4]              # N·m·s/rad
+# Defaults for joint-space controllers (joint_pd, hold). The wrist joints are light in this
+# model (no reflected rotor inertia: M⁻¹ of joint 7 ≈ 866 1/(kg·m²) at home), so a discrete
+# 1 kHz damper is stable only for b·dt·M⁻¹ < ~1 (with a one-cycle delay < 0.5): joint 7 needs
+# b < 0.58, joints 5 and 6 b < 9. Critically damped there at these stiffnesses.
+gains:
+  stiffness: [600, 600, 400, 400, 200, 100, 20]      # N·m/rad
+  damping:   [40, 40, 30, 30, 4, 4, 0.4]             # N·m·s/rad
 
 sim:
   joint_damping: 0.5             # N·m·s/rad, viscous, every joint (URDF <dynamics damping>)

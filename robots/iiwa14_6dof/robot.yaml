@@ -17,9 +17,9 @@ joints:
 soft_limit_margin: 0.05
 torque_rate_limit: 1000.0
 home: [0.0, 0.7853981633974483, -1.5707963267948966, 0.0, 0.7853981633974483, 0.0]
-gains:
-  stiffness: [600, 600, 400, 200, 100, 50]
-  damping:   [40, 40, 30, 15, 8, 4]
+gains:                           # wrist gains bounded for 1 kHz stability (see robots/iiwa14/robot.yaml)
+  stiffness: [600, 600, 400, 200, 100, 20]
+  damping:   [40, 40, 30, 4, 4, 0.4]
 sim:
   joint_damping: 0.5
   coulomb_friction: 0.0

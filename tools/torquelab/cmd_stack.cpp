@@ -9,6 +9,8 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
+#include <sstream>
 #include <thread>
 
 #include "lcmtypes/channels.h"
@@ -306,9 +308,51 @@ void parse_joint_goal(const Options& opt, setpoint_t& sp) {
   sp.values = parse_numbers(opt.positional()[1], "q");
 }
 
+// goal pose x,y,z (--quat w,x,y,z | --rpy r,p,y): tip position (m) and orientation, base frame.
+void parse_pose_goal(const Options& opt, setpoint_t& sp) {
+  require_positional(opt, 2, "torquelab goal pose x,y,z (--quat w,x,y,z | --rpy roll,pitch,yaw) --duration S");
+  sp.values = parse_numbers(opt.positional()[1], "position", 3);
+  const auto quat = opt.get("quat"), rpy = opt.get("rpy");
+  if (bool(quat) == bool(rpy)) throw UsageError{"give the orientation as exactly one of --quat w,x,y,z or --rpy r,p,y"};
+  const auto o = quat ? parse_numbers(*quat, "quat", 4) : parse_numbers(*rpy, "rpy", 3);
+  sp.kind = quat ? setpoint_t::POSE : setpoint_t::POSE_RPY;
+  sp.values.insert(sp.values.end(), o.begin(), o.end());
+}
+
+// goal wrench fx,fy,fz,tx,ty,tz --axes z[,x,...]: the wrench the tool applies to the
+// environment (N, N·m, base axes at the tip) on the selected force axes.
+void parse_wrench_goal(const Options& opt, setpoint_t& sp) {
+  require_positional(opt, 2, "torquelab goal wrench fx,fy,fz,tx,ty,tz --axes z[,rx,...] --duration S");
+  sp.kind = setpoint_t::WRENCH;
+  sp.values = parse_numbers(opt.positional()[1], "wrench", 6);
+  static const char* names[] = {"x", "y", "z", "rx", "ry", "rz"};
+  std::stringstream ss(opt.require("axes"));
+  std::string axis;
+  while (std::getline(ss, axis, ',')) {
+    int bit = -1;
+    for (int i = 0; i < 6; ++i)
+      if (axis == names[i]) bit = i;
+    if (bit < 0) throw UsageError{"--axes: '" + axis + "' is not a task axis (x, y, z, rx, ry, rz)"};
+    sp.force_mask = static_cast<int8_t>(sp.force_mask | (1 << bit));
+  }
+}
+
+void parse_posture_goal(const Options& opt, setpoint_t& sp) {
+  require_positional(opt, 2, "torquelab goal posture q1,...,qn --duration S");
+  sp.kind = setpoint_t::POSTURE;
+  sp.values = parse_numbers(opt.positional()[1], "q");
+}
+
 const std::map<std::string, GoalKind>& goal_kinds() {
   static const std::map<std::string, GoalKind> kinds = {
       {"joint", {"goal joint q1,...,qn --duration S   (rad; quintic profile over S seconds)", {}, parse_joint_goal}},
+      {"pose",
+       {"goal pose x,y,z (--quat w,x,y,z | --rpy r,p,y) --duration S   (m, base frame; RPY at pitch ±90° refused)",
+        {"quat", "rpy"}, parse_pose_goal}},
+      {"wrench",
+       {"goal wrench fx,fy,fz,tx,ty,tz --axes z --duration S   (N, N·m the tool applies; base axes at the tip)",
+        {"axes"}, parse_wrench_goal}},
+      {"posture", {"goal posture q1,...,qn --duration S   (rad; null-space posture)", {}, parse_posture_goal}},
   };
   return kinds;
 }

@@ -22,6 +22,8 @@ int cmd_enable(const Args& args);
 int cmd_disable(const Args& args);
 int cmd_estop(const Args& args);
 int cmd_reset(const Args& args);
+int cmd_summarize(const Args& args);
+int cmd_spy(const Args& args);
 
 /// Bad command-line input: message names the option and what was expected (exit code 2).
 struct UsageError {

@@ -25,11 +25,15 @@ const Command kCommands[] = {
     {"switch", torquelab::cli::cmd_switch, "switch NAME [--blend-ms N] [COMMON]"},
     {"reload", torquelab::cli::cmd_reload, "reload NAME [--blend-ms N] [COMMON]"},
     {"param", torquelab::cli::cmd_param, "param NAME KEY VALUE [COMMON]"},
-    {"goal", torquelab::cli::cmd_goal, "goal joint q1,...,qn --duration S [COMMON]"},
+    {"goal", torquelab::cli::cmd_goal,
+     "goal joint|pose|wrench|posture VALUES --duration S [--quat w,x,y,z | --rpy r,p,y] [--axes z] [COMMON]"},
     {"enable", torquelab::cli::cmd_enable, "enable [COMMON]   (supervisor takes the HAL lease, enables, commands hold)"},
     {"disable", torquelab::cli::cmd_disable, "disable [COMMON]"},
     {"estop", torquelab::cli::cmd_estop, "estop [COMMON]   (straight to the HAL, then the supervisor)"},
     {"reset", torquelab::cli::cmd_reset, "reset [COMMON]"},
+    {"summarize", torquelab::cli::cmd_summarize,
+     "summarize LOG.lcmlog --robot ROBOT.yaml [--prefix ARM] [--plots DIR]   (phases, torque steps, contact force, plots)"},
+    {"spy", torquelab::cli::cmd_spy, "spy [--lcm-url URL]   (lcm-spy with the torquelab types on the class path)"},
 };
 
 void usage(FILE* out) {

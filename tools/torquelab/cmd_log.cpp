@@ -1,0 +1,194 @@
+// `torquelab summarize LOG`: what an lcm-logger recording of a run shows, phase by phase
+// (a phase = a span with one active controller, from <P>_SUPERVISOR_STATUS), and plots.
+//
+//   torquelab summarize runs/demo.lcmlog --robot robots/iiwa14/robot.yaml [--prefix ARM] [--plots DIR]
+//
+// Per phase: duration, tip travel, largest per-cycle torque change of the commands (and the
+// largest in the 50 ms after the phase began: the switch), mean contact force along base z
+// (the F/T reading minus the tool weight, rotated into the base frame).
+#include <lcm/lcm-cpp.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "lcmtypes/channels.h"
+#include "model/model.h"
+#include "torquelab/args.h"
+#include "torquelab/joint_command_t.hpp"
+#include "torquelab/joint_state_t.hpp"
+#include "torquelab/supervisor_status_t.hpp"
+#include "torquelab/wrench_t.hpp"
+
+namespace torquelab::cli {
+namespace {
+
+struct Sample {
+  double t;                    // s, HAL time
+  Eigen::Vector3d tip;         // m, base frame
+  Eigen::Matrix3d R_sensor;    // base ← sensor
+  std::vector<double> tau;     // N·m, HAL applied torque
+};
+
+struct Phase {
+  std::string controller;
+  double t0 = 0, t1 = 0;
+  double max_step = 0, switch_step = 0, travel = 0;
+  double force_sum = 0, force_min = 1e9, force_max = -1e9;
+  int force_n = 0;
+};
+
+}  // namespace
+
+int cmd_summarize(const Args& args) {
+  const Options opt(args, {"robot", "prefix", "plots"}, {});
+  if (opt.positional().size() != 1) throw UsageError{"expected one LOG file"};
+  const std::string file = opt.positional()[0];
+  const std::string prefix = opt.get("prefix").value_or("ARM");
+  const RobotDescription robot = load_robot(opt.require("robot"));
+  Model model(robot);
+  ModelData d = model.make_data();
+  const int n = robot.config.num_joints();
+  const bool sensor = robot.config.has_ft_sensor();
+  double tool_mass = 0;
+  Eigen::Matrix3d R_tip_sensor = Eigen::Matrix3d::Identity();
+  if (sensor) {
+    tool_mass = robot.find_link(robot.config.tool_frame)->mass;
+    const VectorN q0 = VectorN::Zero(n);
+    R_tip_sensor = model.frame_pose(q0, robot.config.tip_frame).linear().transpose() *
+                   model.frame_pose(q0, robot.config.sensor_frame).linear();
+  }
+  const Eigen::Vector3d gravity(robot.config.gravity[0], robot.config.gravity[1], robot.config.gravity[2]);
+
+  lcm::LogFile log(file, "r");
+  if (!log.good()) throw UsageError{"cannot read LCM log '" + file + "'"};
+  std::vector<Sample> samples;
+  std::map<int64_t, double> time_of_seq;
+  std::vector<Phase> phases;
+  std::vector<std::pair<double, std::vector<double>>> commands;
+  std::vector<std::pair<double, double>> contact;  // t, fz on the environment (N)
+  std::string active;
+  int64_t malformed = 0;
+  double now = 0;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    if (ev->channel == channels::joint_state(prefix)) {
+      auto m = channels::decode<joint_state_t>(ev->data, ev->datalen);
+      if (!m || m->num_joints != n) {
+        ++malformed;
+        continue;
+      }
+      now = m->utime * 1e-6;
+      time_of_seq[m->seq] = now;
+      model.compute_kinematics(Eigen::Map<const Eigen::VectorXd>(m->position.data(), n), VectorN::Zero(n), d);
+      samples.push_back({now, d.tip_position, d.tip_rotation * R_tip_sensor, m->torque_applied});
+      if (!phases.empty()) {
+        Phase& p = phases.back();
+        if (samples.size() > 1) p.travel += (samples.back().tip - samples[samples.size() - 2].tip).norm();
+        p.t1 = now;
+      }
+    } else if (ev->channel == channels::joint_command(prefix)) {
+      auto m = channels::decode<joint_command_t>(ev->data, ev->datalen);
+      if (!m) {
+        ++malformed;
+        continue;
+      }
+      auto it = time_of_seq.find(m->state_seq);
+      commands.push_back({it == time_of_seq.end() ? now : it->second, m->torque});
+      if (commands.size() > 1 && !phases.empty()) {
+        const auto& a = commands[commands.size() - 2].second;
+        double step = 0;
+        for (size_t j = 0; j < a.size() && j < m->torque.size(); ++j) step = std::max(step, std::abs(m->torque[j] - a[j]));
+        Phase& p = phases.back();
+        p.max_step = std::max(p.max_step, step);
+        if (commands.back().first - p.t0 < 0.05) p.switch_step = std::max(p.switch_step, step);
+      }
+    } else if (ev->channel == channels::ft(prefix) && sensor && !samples.empty()) {
+      auto m = channels::decode<wrench_t>(ev->data, ev->datalen);
+      if (!m) {
+        ++malformed;
+        continue;
+      }
+      const Eigen::Matrix3d& R = samples.back().R_sensor;
+      const Eigen::Vector3d f_s(m->force[0], m->force[1], m->force[2]);
+      // Environment on tool = reading − tool weight; the tool pushes on the environment with −that.
+      const double fz = -(R * f_s - tool_mass * gravity).z();
+      contact.push_back({now, fz});
+      if (!phases.empty()) {
+        Phase& p = phases.back();
+        p.force_sum += fz;
+        p.force_min = std::min(p.force_min, fz);
+        p.force_max = std::max(p.force_max, fz);
+        ++p.force_n;
+      }
+    } else if (ev->channel == channels::supervisor_status(prefix)) {
+      auto m = channels::decode<supervisor_status_t>(ev->data, ev->datalen);
+      if (!m) {
+        ++malformed;
+        continue;
+      }
+      const std::string a = m->commanding ? m->active : std::string("(not commanding)");
+      if (a != active) {
+        active = a;
+        Phase p;
+        p.controller = a;
+        p.t0 = p.t1 = now;
+        phases.push_back(p);
+      }
+    }
+  }
+  if (samples.empty()) throw UsageError{"no " + channels::joint_state(prefix) + " messages in '" + file + "'"};
+
+  std::printf("%s: %.1f s of %s, %zu states, %zu commands%s\n", file.c_str(), samples.back().t - samples.front().t,
+              robot.config.name.c_str(), samples.size(), commands.size(),
+              malformed ? (", " + std::to_string(malformed) + " malformed messages skipped").c_str() : "");
+  std::printf("%-24s %8s %8s %10s %12s %12s %s\n", "phase (active)", "start s", "dur s", "tip travel", "max dtau/cyc",
+              "at switch", sensor ? "contact fz mean [min, max] N" : "");
+  for (const Phase& p : phases) {
+    std::printf("%-24s %8.2f %8.2f %9.3fm %10.3fNm %10.3fNm", p.controller.c_str(), p.t0 - samples.front().t,
+                p.t1 - p.t0, p.travel, p.max_step, p.switch_step);
+    if (sensor && p.force_n) std::printf("  %6.2f [%.2f, %.2f]", p.force_sum / p.force_n, p.force_min, p.force_max);
+    std::printf("\n");
+  }
+
+  if (auto dir = opt.get("plots")) {
+    std::filesystem::create_directories(*dir);
+    const std::string stem = std::filesystem::path(file).stem().string();
+    const std::string script = std::string(TORQUELAB_SOURCE_DIR) + "/tools/plot_csv.py";
+    auto render = [&](const std::string& name, const std::string& title, const std::string& ylabel) {
+      const std::string cmd = "/usr/bin/python3 '" + script + "' '" + *dir + "/" + name + ".csv' --title '" + title +
+                              "' --ylabel '" + ylabel + "' > /dev/null";
+      if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "torquelab summarize: plotting %s failed\n", name.c_str());
+      else std::printf("plot: %s/%s.png\n", dir->c_str(), name.c_str());
+    };
+    {
+      std::ofstream f(*dir + "/" + stem + "_tip.csv");
+      f << "t (s),x,y,z\n";
+      for (const Sample& s : samples) f << s.t - samples.front().t << "," << s.tip.x() << "," << s.tip.y() << "," << s.tip.z() << "\n";
+    }
+    render(stem + "_tip", "tip position (base frame)", "m");
+    {
+      std::ofstream f(*dir + "/" + stem + "_torque.csv");
+      f << "t (s)";
+      for (int j = 0; j < n; ++j) f << ",joint " << j + 1;
+      f << "\n";
+      for (const Sample& s : samples) {
+        f << s.t - samples.front().t;
+        for (double v : s.tau) f << "," << v;
+        f << "\n";
+      }
+    }
+    render(stem + "_torque", "applied joint torque", "N·m");
+    if (!contact.empty()) {
+      std::ofstream f(*dir + "/" + stem + "_force.csv");
+      f << "t (s),contact force the tool applies along -z (N)\n";
+      for (const auto& [t, fz] : contact) f << t - samples.front().t << "," << -fz << "\n";
+      f.close();
+      render(stem + "_force", "contact force pressing on the table", "N");
+    }
+  }
+  return 0;
+}
+
+}  // namespace torquelab::cli
