@@ -1,4 +1,4 @@
-// The whole stack as processes (lockstep sim): torquelab-hal + torquelab-supervisor, driven by
+// The whole stack as processes (realtime sim, no SCHED_FIFO): torquelab-hal + torquelab-supervisor, driven by
 // the torquelab CLI. Kill the supervisor → the HAL holds on its watchdog; kill the HAL → the
 // supervisor reports stale state and stops commanding; restart either → recovers with enable.
 #include <gtest/gtest.h>
@@ -45,7 +45,7 @@ void kill_and_reap(pid_t& pid, int sig) {
   pid = 0;
 }
 pid_t start_hal() {
-  return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "lockstep",
+  return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "realtime",
                 "--lcm-url", kUrl, "--no-rt"});
 }
 pid_t start_supervisor() {
@@ -85,8 +85,8 @@ struct Listener {
   }
 };
 
-// DISABLED: passed once, then flaky in lockstep (HAL stayed enabled after the supervisor kill; see report).
-TEST(StackProcesses, DISABLED_KillAndRestartEitherProcessRecoversWithExplicitEnable) {
+// Realtime mode (wall-clock watchdog): the process-failure semantics are about real time.
+TEST(StackProcesses, KillAndRestartEitherProcessRecoversWithExplicitEnable) {
   Listener l;
   pid_t hal = start_hal(), sup = start_supervisor();
   ASSERT_TRUE(l.wait([&] { return l.sup_count > 2 && l.hal_count > 2 && l.sup.cycles > 0; }, 10)) << "stack did not come up";
