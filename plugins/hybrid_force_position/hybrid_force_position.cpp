@@ -41,8 +41,11 @@ class HybridForcePosition : public Controller {
 
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);
+    // Without a sensor the plugin stays loaded but unconfigured: the supervisor refuses every
+    // switch to it by its needs (kNeedFtSensor) with a message naming the robot, which a
+    // refused load ("no controller named ...") would not.
+    if (!ctx.has_ft_sensor) return;
     if (ctx.task_dim != 6) throw std::runtime_error("hybrid_force_position needs the 6-axis task space");
-    if (!ctx.has_ft_sensor) throw std::runtime_error("hybrid_force_position needs a wrist F/T sensor");
     goal_.configure(ctx.robot);
     const RobotConfig& c = ctx.robot.config;
     gravity_ = Vector3d(c.gravity[0], c.gravity[1], c.gravity[2]);

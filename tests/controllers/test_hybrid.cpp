@@ -1,0 +1,97 @@
+// Hybrid force/position control on the table (DESIGN §1): approach, press with 10 N along the
+// table normal (base z), slide 20 cm along the surface. Expectations: the contact force from
+// the recorded F/T readings with the 0.5 kg tool's weight removed (sensor orientation from the
+// test's model — not the plugin's compensation), the goal force, and the straight-line quintic
+// path computed here from the goal.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "controllers/task_space.h"
+#include "controllers/task_space_rig.h"
+
+namespace torquelab::testing {
+namespace {
+
+TEST(Hybrid, PressAndSlideOnTheTable) {
+  const std::string robot = "iiwa14";
+  const double F_goal = 10, slide = 0.20, slide_T = 4.0;  // N, m, s (mean speed 5 cm/s)
+  Stack stack(robot_path(robot), 7940);
+  ASSERT_TRUE(enable_settled(stack)) << stack.logs();
+  ASSERT_TRUE(stack.switch_to("hybrid_force_position", 0.05).ok);  // tares the F/T in free air
+  stack.run_until(stack.now() + 0.2);
+  const TipTrack home = tip_track(robot, {stack.states().back()});
+  const Eigen::Quaterniond q(home.R[0]);
+  // 1. Position control down to 5 mm above the table (tip sphere r = 1 cm, table z = 0.10 m).
+  const Eigen::Vector3d above(home.p[0].x(), home.p[0].y(), 0.10 + 0.01 + 0.005);
+  auto r = stack.goal(setpoint_t::POSE, {above.x(), above.y(), above.z(), q.w(), q.x(), q.y(), q.z()}, 0.6);
+  ASSERT_TRUE(r.ok) << r.message;
+  stack.run_until(stack.now() + 0.8);
+  // 2. Press: the tool applies fz = −10 N to the table (mask: z). Approach, contact, ramp.
+  const double t_press = stack.now();
+  r = stack.goal(setpoint_t::WRENCH, {0, 0, -F_goal, 0, 0, 0}, 0.0, 1 << 2);
+  ASSERT_TRUE(r.ok) << r.message;
+  stack.run_until(t_press + 1.2);
+  // 3. Slide 20 cm along −x (toward the base) on the surface; z of the goal is ignored (force axis).
+  const TipTrack before = tip_track(robot, {stack.states().back()});
+  const Eigen::Vector3d p0 = before.p[0], p1 = p0 - Eigen::Vector3d(slide, 0, 0);
+  const double t_slide = stack.now();
+  r = stack.goal(setpoint_t::POSE, {p1.x(), p1.y(), p1.z(), q.w(), q.x(), q.y(), q.z()}, slide_T);
+  ASSERT_TRUE(r.ok) << r.message;
+  stack.run_until(t_slide + slide_T + 0.5);
+
+  const auto states = stack.states();
+  const auto wrenches = stack.wrenches();
+  std::map<int64_t, const StateSample*> by_seq;
+  for (const auto& s : states) by_seq[s.seq] = &s;
+  ContactForce contact(robot);
+  EXPECT_NEAR(contact.tool_mass(), 0.5, 1e-9);
+  Model model(robot_description(robot));
+  ModelData d = model.make_data();
+  double sq = 0, min_f = 1e9, max_path = 0, max_free = 0;
+  int count = 0;
+  std::vector<double> ts, fz, goal, path;
+  const double settle = 0.3;  // s after the slide starts (the ramp ended before it)
+  for (const auto& w : wrenches) {
+    auto it = by_seq.find(w.seq);
+    if (it == by_seq.end() || w.t < t_press - 0.2) continue;
+    const StateSample& s = *it->second;
+    const double f = -contact(s.q, w).z();  // normal force the tool presses down with, N
+    model.compute_kinematics(Eigen::Map<const Eigen::VectorXd>(s.q.data(), s.q.size()), VectorN::Zero(s.q.size()), d);
+    if (w.t < t_press) max_free = std::max(max_free, std::abs(f));
+    double e_path = 0;
+    if (w.t >= t_slide) {
+      const double u = (w.t - t_slide) / slide_T;
+      const Eigen::Vector3d ref = p0 + quintic(u).s * (p1 - p0);
+      e_path = (d.tip_position - ref).head<2>().norm();  // motion axes x, y
+      if (w.t >= t_slide + settle) {
+        sq += (f - F_goal) * (f - F_goal);
+        ++count;
+        min_f = std::min(min_f, f);
+        max_path = std::max(max_path, e_path);
+      }
+    }
+    ts.push_back(w.t - t_press);
+    fz.push_back(f);
+    goal.push_back(w.t >= t_press ? F_goal : 0.0);
+    path.push_back(e_path * 1e3);
+  }
+  const double rms = std::sqrt(sq / std::max(count, 1));
+  std::printf("hybrid: free-air |F| %.3f N; sliding: force RMS error %.3f N, min force %.2f N, path error max %.3f mm "
+              "(%d samples)\n", max_free, rms, min_f, max_path * 1e3, count);
+  plot("hybrid_force", "hybrid_force_position: normal contact force (tool on table) vs goal", "N",
+       {"t since WRENCH goal (s)", "measured (F/T, weight compensated)", "goal"}, {ts, fz, goal});
+  plot("hybrid_path", "hybrid_force_position: path error on the motion axes (x, y)", "mm",
+       {"t since WRENCH goal (s)", "path error"}, {ts, path});
+  ASSERT_GT(count, 3000);
+  EXPECT_LE(max_free, 0.5) << "weight compensation: no contact force before the press";
+  EXPECT_LE(rms, 0.5) << "contact-force RMS error while sliding";
+  EXPECT_LE(max_path, 1e-3) << "path error on the motion axes";
+  EXPECT_GE(min_f, 0.3 * F_goal) << "the force axis must not lift the tool off the table";
+  const auto st = stack.supervisor_status();
+  EXPECT_EQ(st.active, "hybrid_force_position");
+  EXPECT_EQ(st.fallback_reason, "");
+}
+
+}  // namespace
+}  // namespace torquelab::testing
