@@ -3,17 +3,32 @@
 // is base z). A WRENCH goal selects force axes (mask) and the desired wrench F_Rd the tool
 // applies to the environment (pressing down 10 N on the table: fz = −10, mask z).
 //
-//   F   = Λ F_C + μ + p + (I − Λ) F_Rext          τ = Jᵀ F  (+ Nᵀ(−D_N q̇) if n > m)
-//   F_M = ẍ_Md + D(ẋ_Md − ẋ_M) + K(x_Md − x_M)   motion axes   →  ẍ_M = F_M
-//   F_R = F_Rd + K_F(Ḟ_Rd − Ḟ_Rext) [+ K_I ∫(F_Rd − F_Rext)]   force axes  →  ẍ_R = F_R − F_Rext
+//   F   = Λ F_C + μ + p + (I − Λ) F_Rext [+ c_M F_Mext]   τ = Jᵀ F  (+ Nᵀ(−D_N q̇) if n > m)
+//   F_M = ẍ_Md + D(ẋ_Md − ẋ_M) + K(x_Md − x_M)           motion axes   →  ẍ_M = F_M
+//   F_R = F_Rd + K_F(Ḟ_Rd − Ḟ_Rext) [+ K_I ∫(F_Rd − F_Rext)] [− D_F ẋ_R]
+//   F_C,R = F_Rext + (F_R − F_Rext) / m_F                   force axes    →  ẍ_R = (F_R − F_Rext) / m_F
 //
 // F_Rext is the wrench the tool exerts on the environment on the force axes, from the wrist
 // F/T reading compensated for tool weight and bias (tared when the controller starts, in free
-// air) and expressed at the tip in the task frame. Practical remedies, as named parameters:
-// `force_cutoff_hz` low-pass on F_ext (0 = off), `k_i` integral term (0 = the theory's law).
-// Approach phase: after a WRENCH goal the force axes move toward the surface at
-// `approach_speed` until |F_ext| on an axis exceeds `contact_threshold`; then that axis is
-// force-controlled and F_Rd ramps from the measured value to the goal over `force_ramp`.
+// air) and expressed at the tip in the task frame. Approach phase: after a WRENCH goal the
+// force axes move toward the surface at `approach_speed` until |F_ext| on an axis exceeds
+// `contact_threshold`; then that axis is force-controlled and F_Rd ramps from the measured value
+// to the goal over `force_ramp`.
+//
+// Practical remedies, as named parameters (DESIGN §1); the lecture's law is m_F = 1, D_F = 0,
+// c_M = 0, K_I = 0, no low-pass. The defaults are what the lockstep test on the table needs
+// (tests/controllers/test_hybrid.cpp, iiwa14, 10 N, 20 cm slide):
+//   force_mass m_F = 10 kg: with the unit apparent mass of the lecture's form the contact mode
+//     of a stiff surface is √k: the Hunt–Crossley table (E = 1e8) is k ≈ 1.8e5 N/m at 10 N, a
+//     425 rad/s mode that a 1 kHz loop with a one-sample F/T lag cannot damp (it chatters and
+//     bounces to > 100 N). m_F = 10 kg puts it at ≈ 135 rad/s.
+//   force_damping D_F = 2000 N·s/m: damps that mode from the encoder velocity (ζ ≈ 0.75)
+//     instead of from the differentiated F/T reading, which lags; K_F stays as the lecture's
+//     force-rate term (0.004 s).
+//   motion_ext_comp c_M = 1: feeds the measured contact wrench forward on the motion axes while
+//     a WRENCH goal is active. The lecture assumes a frictionless surface; the table's friction
+//     (μ = 0.4 ⇒ 4 N at 10 N) otherwise bends the path by ~5 cm (and tilts the tool).
+//   force_cutoff_hz = 100 Hz low-pass on F_ext; k_i = 0 (not needed in the test: ≤ 0.01 N error).
 #include "controllers/task_space.h"
 
 namespace {
@@ -21,7 +36,8 @@ using namespace torquelab;
 
 class HybridForcePosition : public Controller {
  public:
-  enum { kKPos, kDPos, kKRot, kDRot, kKF, kKI, kCutoff, kApproach, kThreshold, kRamp, kNullDamping, kFrictionComp };
+  enum { kKPos, kDPos, kKRot, kDRot, kKF, kKI, kCutoff, kApproach, kThreshold, kRamp, kNullDamping, kFrictionComp,
+         kForceMass, kForceDamping, kMotionComp };
   ControllerInfo info() const override {
     return {"hybrid_force_position", "1.0",
             {{"k_pos", 100, 0, 2500, "1/s^2", "K, motion axes (position)"},
@@ -35,7 +51,10 @@ class HybridForcePosition : public Controller {
              {"contact_threshold", 1.0, 0.1, 50, "N", "|F_ext| on a force axis that means contact"},
              {"force_ramp", 0.5, 0, 5, "s", "time to ramp F_Rd from contact to the goal"},
              {"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
-             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}},
+             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"},
+             {"force_mass", 10, 0.1, 100, "kg", "m_F: force axes follow x_R'' = (F_R - F_ext)/m_F (1 = the lecture's law)"},
+             {"force_damping", 2000, 0, 10000, "N*s/m", "D_F: velocity damping on the force axes, F_R -= D_F x_R' (0 = the lecture's law)"},
+             {"motion_ext_comp", 1, 0, 1, "1", "share of the measured F_ext added on the motion axes (surface friction; 0 = the lecture's law)"}},
             kNeedFtSensor};
   }
 
@@ -126,8 +145,14 @@ class HybridForcePosition : public Controller {
     task_gains(k[kKPos], k[kDPos], k[kKRot], k[kDRot], K_, D_);
     F_C_ = ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_);  // F_M on every axis first
     F_Rext_.setZero();
+    F_Mext_.setZero();
     for (int i = 0; i < 6; ++i) {
-      if (!(in_contact_ >> i & 1)) continue;
+      if (!(in_contact_ >> i & 1)) {
+        // Motion axis: with motion_ext_comp = 1 the measured contact wrench (surface friction)
+        // is fed forward, so ẍ_M = F_M holds on a surface that is not frictionless.
+        if (mask_) F_Mext_[i] = k[kMotionComp] * F_ext_[i];
+        continue;
+      }
       // F_Rd ramps from the contact value to the goal along the quintic.
       const double T = k[kRamp];
       const double u = T > 0 ? (in.t - contact_t_[i]) / T : 1.0;
@@ -136,11 +161,13 @@ class HybridForcePosition : public Controller {
       const double F_d_rate = (T > 0 && u < 1) ? s.ds_du / T * (target_[i] - contact_F_[i]) : 0.0;
       integral_[i] += k[kKI] * (F_d - F_ext_[i]) * in.dt;
       integral_[i] = std::clamp(integral_[i], -50.0, 50.0);
-      F_C_[i] = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i];
+      const double F_R = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i] - k[kForceDamping] * m.tip_twist[i];
+      // ẍ_R = (F_R − F_ext) / m_F: F_C − F_ext is the commanded acceleration on this axis.
+      F_C_[i] = F_ext_[i] + (F_R - F_ext_[i]) / k[kForceMass];
       F_Rext_[i] = F_ext_[i];
     }
     F_.noalias() = m.task_inertia * (F_C_ - F_Rext_);
-    F_ += m.task_coriolis + m.task_gravity + F_Rext_;  // Λ F_C + μ + p + (I − Λ) F_Rext
+    F_ += m.task_coriolis + m.task_gravity + F_Rext_ + F_Mext_;  // Λ F_C + μ + p + (I − Λ) F_Rext [+ F_Mext]
     out.tau.noalias() = m.J_task.transpose() * F_;
     out.tau.noalias() += in.params[kFrictionComp] * friction_.cwiseProduct(m.qd);
     // Null space (n > m): Jᵀ(μ + p) compensates only the task-space part of c + g; Nᵀ(c + g)
@@ -169,7 +196,7 @@ class HybridForcePosition : public Controller {
   double tool_mass_ = 0, approach_t0_ = 0;
   uint8_t mask_ = 0, in_contact_ = 0;
   Vector6 target_ = Vector6::Zero(), F_d_, integral_, bias_, F_raw_, F_ext_, F_ext_prev_, contact_F_, contact_t_;
-  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_;
+  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_, F_;
 };
 
 }  // namespace

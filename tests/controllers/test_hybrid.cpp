@@ -32,9 +32,10 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
   r = stack.goal(setpoint_t::WRENCH, {0, 0, -F_goal, 0, 0, 0}, 0.0, 1 << 2);
   ASSERT_TRUE(r.ok) << r.message;
   stack.run_until(t_press + 1.2);
-  // 3. Slide 20 cm along −x (toward the base) on the surface; z of the goal is ignored (force axis).
+  // 3. Slide 20 cm along +y on the surface (toward the base, joint 4 would reach its soft limit);
+  // z of the goal is ignored (force axis).
   const TipTrack before = tip_track(robot, {stack.states().back()});
-  const Eigen::Vector3d p0 = before.p[0], p1 = p0 - Eigen::Vector3d(slide, 0, 0);
+  const Eigen::Vector3d p0 = before.p[0], p1 = p0 + Eigen::Vector3d(0, slide, 0);
   const double t_slide = stack.now();
   r = stack.goal(setpoint_t::POSE, {p1.x(), p1.y(), p1.z(), q.w(), q.x(), q.y(), q.z()}, slide_T);
   ASSERT_TRUE(r.ok) << r.message;
@@ -50,7 +51,7 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
   ModelData d = model.make_data();
   double sq = 0, min_f = 1e9, max_path = 0, max_free = 0;
   int count = 0;
-  std::vector<double> ts, fz, goal, path;
+  std::vector<double> ts, fz, goal, path, tx, tz, tr;
   const double settle = 0.3;  // s after the slide starts (the ramp ended before it)
   for (const auto& w : wrenches) {
     auto it = by_seq.find(w.seq);
@@ -75,6 +76,9 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
     fz.push_back(f);
     goal.push_back(w.t >= t_press ? F_goal : 0.0);
     path.push_back(e_path * 1e3);
+    tx.push_back((d.tip_position.y() - p0.y()) * 1e3);
+    tz.push_back((d.tip_position.z() - 0.11) * 1e3);
+    tr.push_back(rotation_distance(d.tip_rotation, home.R[0]) * 1e3);
   }
   const double rms = std::sqrt(sq / std::max(count, 1));
   std::printf("hybrid: free-air |F| %.3f N; sliding: force RMS error %.3f N, min force %.2f N, path error max %.3f mm "
@@ -82,7 +86,8 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
   plot("hybrid_force", "hybrid_force_position: normal contact force (tool on table) vs goal", "N",
        {"t since WRENCH goal (s)", "measured (F/T, weight compensated)", "goal"}, {ts, fz, goal});
   plot("hybrid_path", "hybrid_force_position: path error on the motion axes (x, y)", "mm",
-       {"t since WRENCH goal (s)", "path error"}, {ts, path});
+       {"t since WRENCH goal (s)", "path error (mm)", "y - y0 (mm)", "z - 0.11 m (mm)", "tilt (mrad)"},
+       {ts, path, tx, tz, tr});
   ASSERT_GT(count, 3000);
   EXPECT_LE(max_free, 0.5) << "weight compensation: no contact force before the press";
   EXPECT_LE(rms, 0.5) << "contact-force RMS error while sliding";
