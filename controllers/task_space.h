@@ -157,6 +157,19 @@ inline void load_viscous_friction(const ControllerContext& ctx, VectorN& b) {
   b = Eigen::Map<const Eigen::VectorXd>(ctx.robot.config.viscous_friction.data(), ctx.num_joints);
 }
 
+/// Adds the modelled joint viscous friction b q̇ to the law's torque τ, scaled by `scale`
+/// (the plugins' `friction_comp`), averaged over the coming hold interval: the drive holds τ
+/// for dt while the plant's damper acts on the continuous q̇(t) ≈ q̇ + q̈ t, so the torque that
+/// cancels it on average is b (q̇ + ½ dt q̈), with q̈ = M⁻¹(τ − c − g) the acceleration the law
+/// commands (friction cancelled). Without the lead the mismatch b q̈ dt/2 on the light wrist
+/// joints bends a 0.3 rad orientation step by ~2 % into the other axes. Allocation-free.
+inline void add_viscous_friction(const VectorN& b, double scale, const ModelData& m, double dt, VectorN& tau) {
+  if (scale == 0) return;
+  VectorN qdd(tau.size());  // fixed capacity: no heap
+  qdd.noalias() = m.M_inv * (tau - m.c - m.g);
+  tau += scale * b.cwiseProduct(m.qd + 0.5 * dt * qdd);
+}
+
 /// Task-space gains K, D per axis [x y z rx ry rz] from the four scalar parameters.
 inline void task_gains(double k_pos, double d_pos, double k_rot, double d_rot, Vector6& K, Vector6& D) {
   K << k_pos, k_pos, k_pos, k_rot, k_rot, k_rot;

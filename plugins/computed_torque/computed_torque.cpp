@@ -38,10 +38,10 @@ class ComputedTorque : public Controller {
     F_.noalias() = m.task_inertia * a_;
     F_ += m.task_coriolis + m.task_gravity;
     out.tau.noalias() = m.J_task.transpose() * F_;
-    out.tau.noalias() += in.params[kFrictionComp] * friction_.cwiseProduct(m.qd);
     // Null space (n > m): Jᵀ(μ + p) compensates only the task-space part of c + g; Nᵀ(c + g)
     // adds the rest, so the self-motion neither sags under gravity nor drifts, then is damped.
     out.tau.noalias() += m.nullspace_projector * (m.c + m.g - in.params[kNullDamping] * m.qd);
+    add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau);
   }
 
  private:

@@ -169,10 +169,10 @@ class HybridForcePosition : public Controller {
     F_.noalias() = m.task_inertia * (F_C_ - F_Rext_);
     F_ += m.task_coriolis + m.task_gravity + F_Rext_ + F_Mext_;  // Λ F_C + μ + p + (I − Λ) F_Rext [+ F_Mext]
     out.tau.noalias() = m.J_task.transpose() * F_;
-    out.tau.noalias() += in.params[kFrictionComp] * friction_.cwiseProduct(m.qd);
     // Null space (n > m): Jᵀ(μ + p) compensates only the task-space part of c + g; Nᵀ(c + g)
     // adds the rest, so the self-motion neither sags under gravity nor drifts, then is damped.
     out.tau.noalias() += m.nullspace_projector * (m.c + m.g - k[kNullDamping] * m.qd);
+    add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau);
   }
 
  private:

@@ -68,13 +68,13 @@ class Nullspace : public Controller {
         if (m.q[i] > hi_[i] - zone) tau0_[i] -= k[kLimitGain] * (m.q[i] - (hi_[i] - zone));
       }
     out.tau.noalias() = m.J_task.transpose() * F_;
-    out.tau.noalias() += in.params[kFrictionComp] * friction_.cwiseProduct(m.qd);
     if (k[kProjector] >= 0.5) {
       moore_penrose_projector(m, N_mp_);
       out.tau.noalias() += N_mp_ * tau0_;
     } else {
       out.tau.noalias() += m.nullspace_projector * tau0_;
     }
+    add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau);
   }
 
  private:

@@ -1,6 +1,16 @@
 # Task-space plugins proven in the lockstep sim, through the real HAL and supervisor. One
 # executable; every TEST runs its own HAL + supervisor on its own udpm port (7900-7999).
-torquelab_test(test_task_space test_task_space.cpp test_switching.cpp test_nullspace.cpp test_hybrid.cpp TIMEOUT 600
-  LIBS torquelab_model torquelab_lcmtypes torquelab_alloc_guard torquelab_controller torquelab_sim)
+# RUN_SERIAL: each test is already three busy processes (HAL, supervisor, recorder). With two
+# at once on a 2-core host one orientation-step run once deviated 22 % from the closed form
+# (not reproduced alone); a stale-state fallback ("no joint state for 101 ms", the supervisor's
+# wall-clock bound) was also seen once under load. Serial, the suite takes ~35 s.
+# (torquelab_test() spelled out here only to add RUN_SERIAL.)
+add_executable(test_task_space test_task_space.cpp test_switching.cpp test_nullspace.cpp test_hybrid.cpp)
+target_include_directories(test_task_space PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_task_space PRIVATE torquelab_model torquelab_lcmtypes torquelab_alloc_guard
+  torquelab_controller torquelab_sim GTest::gtest GTest::gtest_main Threads::Threads)
+target_compile_definitions(test_task_space PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                   TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+gtest_discover_tests(test_task_space DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 add_dependencies(test_task_space torquelab-hal torquelab-supervisor torquelab_plugin_computed_torque
   torquelab_plugin_nullspace torquelab_plugin_hybrid_force_position torquelab_plugin_joint_pd)

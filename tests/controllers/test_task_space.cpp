@@ -5,8 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
-#include <map>
 
 #include "controllers/task_space_rig.h"
 
@@ -23,7 +21,6 @@ StepResult step_response(const std::string& robot, int port, bool rotation, cons
                          double step, const std::string& plot_name) {
   Stack stack(robot_path(robot), port);
   EXPECT_TRUE(enable_settled(stack)) << stack.logs();
-  if (const char* fc = std::getenv("TS_FC")) EXPECT_TRUE(stack.param("computed_torque", "friction_comp", std::atof(fc)).ok);
   auto r = stack.switch_to("computed_torque");
   EXPECT_TRUE(r.ok) << r.message;
   stack.run_until(stack.now() + 0.5);
@@ -41,24 +38,9 @@ StepResult step_response(const std::string& robot, int port, bool rotation, cons
   EXPECT_TRUE(r.ok) << r.message;
   stack.run_until(t_goal + 1.5);
   const double t0 = effect_time(stack, t_goal - 0.01, 0.05);
+  EXPECT_EQ(stack.supervisor_status().fallback_reason, "") << "the run fell back to hold";
+  EXPECT_EQ(stack.hal_status().watchdog_trips, 0) << "the HAL held a step for want of a command";
   const auto states = stack.states();
-  if (const char* dbg = std::getenv("TS_DEBUG")) {
-    std::ofstream f(std::string(dbg) + "/" + plot_name + "_cmd.csv");
-    std::map<int64_t, double> t_of;
-    for (const auto& s : states) t_of[s.seq] = s.t;
-    for (const auto& c : stack.commands()) {
-      f << c.state_seq << "," << t_of[c.state_seq] - t0;
-      for (double v : c.tau) f << "," << v;
-      f << "\n";
-    }
-    std::ofstream g(std::string(dbg) + "/" + plot_name + "_state.csv");
-    for (const auto& s : states) {
-      g << s.seq << "," << s.t - t0;
-      for (double v : s.q) g << "," << v;
-      for (double v : s.tau) g << "," << v;
-      g << "\n";
-    }
-  }
   const TipTrack tr = tip_track(robot, states);
   const double K = 100, D = 20;
   double sq = 0, max_other = 0;
@@ -95,8 +77,10 @@ StepResult step_response(const std::string& robot, int port, bool rotation, cons
 TEST(ComputedTorque, PositionStepFollowsClosedFormOnSixJointArm) {
   const StepResult r = step_response("iiwa14_6dof", 7901, false, Eigen::Vector3d::UnitX(), 0.05, "ct_step_x_6dof");
   EXPECT_LE(r.rms_dev, 0.05 * 0.05) << "RMS deviation from the closed form";
-  // Measured 0.37 %. The 5 % once seen here was the arm still swinging from the enable sag
-  // (see enable_settled), not the HAL or the supervisor: the step now starts from rest.
+  // Measured 0.10 %. The 5 % once seen here had two causes, neither in the HAL or the
+  // supervisor's timing: the step started while the arm still swung from the enable sag (now
+  // enable_settled), and the viscous-friction compensation b q̇ ignored that q̇ changes during
+  // the 1 ms hold (now b (q̇ + ½ dt q̈), task_space.h add_viscous_friction).
   EXPECT_LE(r.max_other, 0.01 * 0.05) << "other task axes (issue 5: < 1 % of the step)";
   std::printf("6dof x step: RMS deviation %.3f %% of the step, other axes max %.3f %%\n", 100 * r.rms_dev / 0.05,
               100 * r.max_other / 0.05);
@@ -117,9 +101,10 @@ TEST(ComputedTorque, OrientationStepAboutTiltedAxisFollowsClosedForm) {
   std::printf("iiwa14 0.3 rad step: RMS deviation %.3f %% of the step, other axes max %.3f %% (m or rad per rad)\n",
               100 * r.rms_dev / 0.3, 100 * r.max_other / 0.3);
   EXPECT_LE(r.rms_dev, 0.05 * 0.3) << "RMS deviation from the closed form";
-  // Other axes: orientation error off the step axis (rad) and position error (m), each against
-  // a fraction of the 0.3 rad step. Issue 5 asks < 1 %; measured 2.8 %, the same gap as above.
-  EXPECT_LE(r.max_other, 0.035 * 0.3) << "other task axes";
+  // Other axes: orientation error off the step axis (rad) and the position error (m), each
+  // against 1 % of the 0.3 rad step. Measured 0.36 % (2.3 % before the viscous-friction
+  // compensation got its half-period lead, task_space.h add_viscous_friction).
+  EXPECT_LE(r.max_other, 0.01 * 0.3) << "other task axes (issue 5: < 1 % of the step)";
 }
 
 }  // namespace
