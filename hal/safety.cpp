@@ -254,7 +254,14 @@ DriveMode SafetyCore::output(std::span<const JointSample> samples, std::span<dou
       }
       break;
   }
+  if (mode == DriveMode::Torque && torque_off_) {
+    // Drives engaging after off/quick stop: the brakes held the arm, so the rate limit starts
+    // from the holding torque g(q) — ramping up from zero would let the arm sag for ~60 ms.
+    hold_torque(samples, previous_);
+    torque_off_ = false;
+  }
   if (mode != DriveMode::Torque) {
+    torque_off_ = true;
     std::fill(previous_.begin(), previous_.end(), 0.0);
     std::fill(tau_out.begin(), tau_out.end(), 0.0);
     return mode;

@@ -194,6 +194,7 @@ class SafetyCore {
   bool have_command_ = false;        // an accepted command since the last ENABLE
   bool limits_armed_ = false;        // recovery bounds need seeding at the first ENABLED cycle
   std::vector<double> command_, previous_, desired_, g_, q_, upper_, lower_;
+  bool torque_off_ = true;  // drives were off (or quick-stopped) last cycle
 };
 
 }  // namespace torquelab::hal

@@ -104,8 +104,12 @@ struct Node::Impl {
       const int sn = state_msg.num_joints;
       const bool full = static_cast<int>(state_msg.torque_applied.size()) == sn &&
                         static_cast<int>(state_msg.torque_measured.size()) == sn;
+      // A disabled HAL applies nothing (brakes hold the arm): the first command after enable must
+      // start from gravity compensation, not ramp up from zero at the rate limit while the arm sags.
+      const bool applied_meaningful = full && state_msg.hal_state != hal_status_t::STATE_DISABLED;
       JointStateView v{state_msg.utime, state_msg.seq, sn, state_msg.position.data(), state_msg.velocity.data(),
-                       full ? state_msg.torque_measured.data() : nullptr, full ? state_msg.torque_applied.data() : nullptr};
+                       full ? state_msg.torque_measured.data() : nullptr,
+                       applied_meaningful ? state_msg.torque_applied.data() : nullptr};
       const bool commanding_now = commanding.load();
       const CycleResult r = core.cycle(v, ftp, !commanded_last);
       commanded_last = false;

@@ -302,7 +302,8 @@ TEST(HalSim, TorqueIsSaturatedAndStepsAreRateLimitedInThePublishedStream) {
   // Expectation from the rule itself: previous ± 1 N·m (1000 N·m/s · 1 ms) after clipping to
   // the limit; the torque answering state k is published as torque_applied of state k + 1.
   const int64_t first = client.states.begin()->first;
-  std::vector<double> prev(7, 0.0);
+  // Drives engage from the holding torque g(q) (the brakes held the arm until enable).
+  std::vector<double> prev = g(client.states.at(first));
   int saturated_cycles = 0;
   for (int64_t k = first; k < first + 58; ++k) {
     const std::vector<double>& cmd = sent.at(k);
