@@ -65,10 +65,10 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
       const double u = (w.t - t_slide) / slide_T;
       const Eigen::Vector3d ref = p0 + quintic(u).s * (p1 - p0);
       e_path = (d.tip_position - ref).head<2>().norm();  // motion axes x, y
+      min_f = std::min(min_f, f);  // from the first cycle of the slide: never lifted off
       if (w.t >= t_slide + settle) {
         sq += (f - F_goal) * (f - F_goal);
         ++count;
-        min_f = std::min(min_f, f);
         max_path = std::max(max_path, e_path);
       }
     }
@@ -84,7 +84,7 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
   std::printf("hybrid: free-air |F| %.3f N; sliding: force RMS error %.3f N, min force %.2f N, path error max %.3f mm "
               "(%d samples)\n", max_free, rms, min_f, max_path * 1e3, count);
   plot("hybrid_force", "hybrid_force_position: normal contact force (tool on table) vs goal", "N",
-       {"t since WRENCH goal (s)", "measured (F/T, weight compensated)", "goal"}, {ts, fz, goal});
+       {"t since WRENCH goal (s)", "measured (F/T minus tool weight)", "goal"}, {ts, fz, goal});
   plot("hybrid_path", "hybrid_force_position: path error on the motion axes (x, y)", "mm",
        {"t since WRENCH goal (s)", "path error (mm)", "y - y0 (mm)", "z - 0.11 m (mm)", "tilt (mrad)"},
        {ts, path, tx, tz, tr});
