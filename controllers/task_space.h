@@ -163,10 +163,15 @@ inline void load_viscous_friction(const ControllerContext& ctx, VectorN& b) {
 /// cancels it on average is b (q̇ + ½ dt q̈), with q̈ = M⁻¹(τ − c − g) the acceleration the law
 /// commands (friction cancelled). Without the lead the mismatch b q̈ dt/2 on the light wrist
 /// joints bends a 0.3 rad orientation step by ~2 % into the other axes. Allocation-free.
-inline void add_viscous_friction(const VectorN& b, double scale, const ModelData& m, double dt, VectorN& tau) {
+/// In contact, pass the measured τ_ext = Jᵀ F_ext (F_ext: the wrench the tool applies to the
+/// environment, so the plant feels −τ_ext): then q̈ = M⁻¹(τ − τ_ext − c − g).
+inline void add_viscous_friction(const VectorN& b, double scale, const ModelData& m, double dt, VectorN& tau,
+                                 const VectorN* tau_ext = nullptr) {
   if (scale == 0) return;
-  VectorN qdd(tau.size());  // fixed capacity: no heap
-  qdd.noalias() = m.M_inv * (tau - m.c - m.g);
+  VectorN net = tau - m.c - m.g;  // fixed capacity: no heap
+  if (tau_ext) net -= *tau_ext;
+  VectorN qdd(tau.size());
+  qdd.noalias() = m.M_inv * net;
   tau += scale * b.cwiseProduct(m.qd + 0.5 * dt * qdd);
 }
 

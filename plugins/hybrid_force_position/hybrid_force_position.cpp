@@ -172,11 +172,12 @@ class HybridForcePosition : public Controller {
     // Null space (n > m): Jᵀ(μ + p) compensates only the task-space part of c + g; Nᵀ(c + g)
     // adds the rest, so the self-motion neither sags under gravity nor drifts, then is damped.
     out.tau.noalias() += m.nullspace_projector * (m.c + m.g - k[kNullDamping] * m.qd);
-    add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau);
+    tau_ext_.noalias() = m.J_task.transpose() * F_ext_;  // the contact's load on the joints
+    add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau, &tau_ext_);
   }
 
  private:
-  VectorN friction_;
+  VectorN friction_, tau_ext_;
   // Wrench the tool exerts on the environment, at the tip, base axes, before tare: the
   // sensor reading minus the tool's weight (static compensation), negated, shifted, rotated.
   void raw_external(const ControlInput& in, Vector6& F) const {
