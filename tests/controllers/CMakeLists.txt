@@ -2,8 +2,8 @@
 # executable; every TEST runs its own HAL + supervisor on its own udpm port (7900-7999).
 # RUN_SERIAL: each test is already three busy processes (HAL, supervisor, recorder). With two
 # at once on a 2-core host one orientation-step run once deviated 22 % from the closed form
-# (not reproduced alone); a stale-state fallback ("no joint state for 101 ms", the supervisor's
-# wall-clock bound) was also seen once under load. Serial, the suite takes ~35 s.
+# (not reproduced alone, cause not found; the wall-clock bounds are widened in stack.h since).
+# Serial, the suite takes ~20-35 s.
 # (torquelab_test() spelled out here only to add RUN_SERIAL.)
 add_executable(test_task_space test_task_space.cpp test_switching.cpp test_nullspace.cpp test_hybrid.cpp)
 target_include_directories(test_task_space PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)

@@ -70,12 +70,21 @@ class Stack {
     thread_ = std::thread([this] {
       while (running_) lcm_.handleTimeout(20);
     });
-    hal_ = spawn({bin + "/hal/torquelab-hal", "--backend", "sim", "--robot", robot_yaml, "--mode", hal_mode,
-                  "--lcm-url", url_},
-                 log_dir_ / "hal.log");
-    sup_ = spawn({bin + "/bin/torquelab-supervisor", "--robot", robot_yaml, "--plugins", bin + "/plugins",
-                  "--lcm-url", url_},
-                 log_dir_ / "supervisor.log");
+    // Lockstep: simulated time stands still while the HAL waits, so the wall-clock bounds
+    // (HAL watchdog 20 ms, supervisor stale state 100 ms, 3 consecutive deadline overruns) say
+    // nothing about the control claims these tests check; on a loaded 2-core host a descheduled
+    // process trips them (seen: one watchdog trip in the switching run, one stale-state
+    // fallback). Widened here so a trip means a real stall; tests/hal covers the bounds.
+    std::vector<std::string> hal_args = {bin + "/hal/torquelab-hal", "--backend", "sim", "--robot", robot_yaml,
+                                         "--mode", hal_mode, "--lcm-url", url_};
+    std::vector<std::string> sup_args = {bin + "/bin/torquelab-supervisor", "--robot", robot_yaml, "--plugins",
+                                         bin + "/plugins", "--lcm-url", url_};
+    if (hal_mode == "lockstep") {
+      hal_args.insert(hal_args.end(), {"--watchdog-ms", "250"});
+      sup_args.insert(sup_args.end(), {"--stale-ms", "500", "--max-overruns", "50"});
+    }
+    hal_ = spawn(hal_args, log_dir_ / "hal.log");
+    sup_ = spawn(sup_args, log_dir_ / "supervisor.log");
     wait_for([&] { return last_sup_.has_value() && last_hal_.has_value(); }, 20.0, "HAL and supervisor status");
   }
 
