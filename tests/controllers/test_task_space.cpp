@@ -107,5 +107,14 @@ TEST(ComputedTorque, OrientationStepAboutTiltedAxisFollowsClosedForm) {
   EXPECT_LE(r.max_other, 0.01 * 0.3) << "other task axes (issue 5: < 1 % of the step)";
 }
 
+TEST(ComputedTorque, OrientationStepAboutTiltedAxisOnSixJointArm) {
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.4, -0.5, 0.77).normalized();
+  const StepResult r = step_response("iiwa14_6dof", 7904, true, axis, 0.3, "ct_step_rot_6dof");
+  std::printf("6dof 0.3 rad step: RMS deviation %.3f %% of the step, other axes max %.3f %%\n", 100 * r.rms_dev / 0.3,
+              100 * r.max_other / 0.3);
+  EXPECT_LE(r.rms_dev, 0.05 * 0.3) << "RMS deviation from the closed form";
+  EXPECT_LE(r.max_other, 0.01 * 0.3) << "other task axes (issue 5: < 1 % of the step)";
+}
+
 }  // namespace
 }  // namespace torquelab::testing
