@@ -28,7 +28,7 @@
 //   motion_ext_comp c_M = 1: feeds the measured contact wrench forward on the motion axes while
 //     a WRENCH goal is active. The lecture assumes a frictionless surface; the table's friction
 //     (μ = 0.4 ⇒ 4 N at 10 N) otherwise bends the path by ~5 cm (and tilts the tool).
-//   force_cutoff_hz = 100 Hz low-pass on F_ext; k_i = 0 (not needed in the test: ≤ 0.01 N error).
+//   force_cutoff_hz = 100 Hz low-pass on F_ext; k_i = 0 (not needed: the test measures ≈ 0.02 N RMS error).
 #include "controllers/task_space.h"
 
 namespace {
