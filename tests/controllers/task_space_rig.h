@@ -29,10 +29,10 @@ struct TipTrack {
   std::vector<Eigen::Matrix3d> R;
 };
 
-/// Enables the stack and lets `hold` settle the arm. Known stack behaviour (not the plugins'):
-/// on enable the supervisor's rate limit ramps the command up from the 0 N·m the HAL applied
-/// while disabled, so the arm sags ~2 cm (q2 +0.045 rad) during the first ~60 ms and hold needs
-/// ~1 s to bring it back; every test starts after that, from rest.
+/// Enables the stack and lets `hold` settle the arm, so every test starts from rest. Until
+/// e2e98b5 (bumpless enable) the supervisor's rate limit ramped the command up from the 0 N·m
+/// the HAL applied while disabled: the arm sagged ~2 cm in the first ~60 ms and hold needed ~1 s
+/// to bring it back — the cause of the 5 % cross-axis error once measured on the x step.
 inline bool enable_settled(Stack& stack, double settle = 1.2) {
   const auto r = stack.enable();
   if (!r.ok) return false;
