@@ -5,7 +5,7 @@
 //
 // Per phase: duration, tip travel, largest per-cycle torque change of the commands (and the
 // largest in the 50 ms after the phase began: the switch), mean contact force along base z
-// (the F/T reading minus the tool weight, rotated into the base frame).
+// while in contact (the F/T reading minus the tool weight, rotated into the base frame).
 #include <lcm/lcm-cpp.hpp>
 
 #include <cmath>
@@ -117,10 +117,12 @@ int cmd_summarize(const Args& args) {
       contact.push_back({now, fz});
       if (!phases.empty()) {
         Phase& p = phases.back();
-        p.force_sum += fz;
         p.force_min = std::min(p.force_min, fz);
         p.force_max = std::max(p.force_max, fz);
-        ++p.force_n;
+        if (fz < -1.0) {  // pressing on the table (more than 1 N): the in-contact mean
+          p.force_sum += fz;
+          ++p.force_n;
+        }
       }
     } else if (ev->channel == channels::supervisor_status(prefix)) {
       auto m = channels::decode<supervisor_status_t>(ev->data, ev->datalen);
@@ -144,11 +146,13 @@ int cmd_summarize(const Args& args) {
               robot.config.name.c_str(), samples.size(), commands.size(),
               malformed ? (", " + std::to_string(malformed) + " malformed messages skipped").c_str() : "");
   std::printf("%-24s %8s %8s %10s %12s %12s %s\n", "phase (active)", "start s", "dur s", "tip travel", "max dtau/cyc",
-              "at switch", sensor ? "contact fz mean [min, max] N" : "");
+              "at switch", sensor ? "fz on table: mean in contact [min, max] N" : "");
   for (const Phase& p : phases) {
     std::printf("%-24s %8.2f %8.2f %9.3fm %10.3fNm %10.3fNm", p.controller.c_str(), p.t0 - samples.front().t,
                 p.t1 - p.t0, p.travel, p.max_step, p.switch_step);
-    if (sensor && p.force_n) std::printf("  %6.2f [%.2f, %.2f]", p.force_sum / p.force_n, p.force_min, p.force_max);
+    if (sensor && p.force_max >= p.force_min)
+      std::printf("  %s [%.2f, %.2f]", p.force_n ? std::to_string(p.force_sum / p.force_n).substr(0, 6).c_str() : "  --  ",
+                  p.force_min, p.force_max);
     std::printf("\n");
   }
 
