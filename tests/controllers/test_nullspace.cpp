@@ -49,7 +49,9 @@ Deviation elbow_motion(int port, bool moore_penrose, const std::string& plot_nam
   const std::string robot = "iiwa14";
   Stack stack(robot_path(robot), port);
   EXPECT_TRUE(enable_settled(stack)) << stack.logs();
-  if (moore_penrose) EXPECT_TRUE(stack.param("nullspace", "projector", 1).ok);
+  if (moore_penrose) {
+    EXPECT_TRUE(stack.param("nullspace", "projector", 1).ok);
+  }
   EXPECT_TRUE(stack.switch_to("nullspace", 0.05).ok);
   stack.run_until(stack.now() + 0.3);
   const StateSample s0 = stack.states().back();

@@ -72,7 +72,9 @@ TEST(Switching, EveryOrderDuringMotionStaysWithinTorqueRateLimit) {
   }
   for (int a = 0; a < 5; ++a)
     for (int b = 0; b < 5; ++b)
-      if (a != b) EXPECT_TRUE(seen[a * 5 + b]) << names[a] << " -> " << names[b] << " not exercised";
+      if (a != b) {
+        EXPECT_TRUE(seen[a * 5 + b]) << names[a] << " -> " << names[b] << " not exercised";
+      }
   // Over the whole run, not just the switch windows.
   EXPECT_LE(max_command_step(stack, 0, stack.now()), kRateStep);
   EXPECT_EQ(stack.hal_status().watchdog_trips, 0);
