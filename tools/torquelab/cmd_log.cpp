@@ -3,7 +3,8 @@
 //
 //   torquelab summarize runs/demo.lcmlog --robot robots/iiwa14/robot.yaml [--prefix ARM] [--plots DIR]
 //
-// Per phase: duration, tip travel, largest per-cycle torque change of the commands (and the
+// Per phase: duration, tip travel, distance of the tip at the phase's end from the last pose goal
+// given in it (<P>_SETPOINT), largest per-cycle torque change of the commands (and the
 // largest in the 50 ms after the phase began: the switch), mean contact force along base z
 // while in contact (the F/T reading minus the tool weight, rotated into the base frame).
 #include <lcm/lcm-cpp.hpp>
@@ -19,6 +20,7 @@
 #include "torquelab/args.h"
 #include "torquelab/joint_command_t.hpp"
 #include "torquelab/joint_state_t.hpp"
+#include "torquelab/setpoint_t.hpp"
 #include "torquelab/supervisor_status_t.hpp"
 #include "torquelab/wrench_t.hpp"
 
@@ -38,6 +40,8 @@ struct Phase {
   double max_step = 0, switch_step = 0, travel = 0;
   double force_sum = 0, force_min = 1e9, force_max = -1e9;
   int force_n = 0;
+  bool has_goal = false;             // a pose goal was given during this phase
+  Eigen::Vector3d goal = Eigen::Vector3d::Zero(), tip_end = Eigen::Vector3d::Zero();
 };
 
 }  // namespace
@@ -87,6 +91,7 @@ int cmd_summarize(const Args& args) {
         Phase& p = phases.back();
         if (samples.size() > 1) p.travel += (samples.back().tip - samples[samples.size() - 2].tip).norm();
         p.t1 = now;
+        p.tip_end = d.tip_position;
       }
     } else if (ev->channel == channels::joint_command(prefix)) {
       auto m = channels::decode<joint_command_t>(ev->data, ev->datalen);
@@ -124,13 +129,25 @@ int cmd_summarize(const Args& args) {
           ++p.force_n;
         }
       }
+    } else if (ev->channel == channels::setpoint(prefix)) {
+      auto m = channels::decode<setpoint_t>(ev->data, ev->datalen);
+      if (!m) {
+        ++malformed;
+        continue;
+      }
+      if ((m->kind == setpoint_t::POSE || m->kind == setpoint_t::POSE_RPY) && m->num_values >= 3 && !phases.empty()) {
+        phases.back().has_goal = true;
+        phases.back().goal = Eigen::Vector3d(m->values[0], m->values[1], m->values[2]);
+      }
     } else if (ev->channel == channels::supervisor_status(prefix)) {
       auto m = channels::decode<supervisor_status_t>(ev->data, ev->datalen);
       if (!m) {
         ++malformed;
         continue;
       }
-      const std::string a = m->commanding ? m->active : std::string("(not commanding)");
+      // A phase begins when the switch to it begins (cross-fade under way).
+      const std::string a = !m->commanding ? std::string("(not commanding)")
+                            : !m->blending_to.empty() ? m->blending_to : m->active;
       if (a != active) {
         active = a;
         Phase p;
@@ -145,11 +162,13 @@ int cmd_summarize(const Args& args) {
   std::printf("%s: %.1f s of %s, %zu states, %zu commands%s\n", file.c_str(), samples.back().t - samples.front().t,
               robot.config.name.c_str(), samples.size(), commands.size(),
               malformed ? (", " + std::to_string(malformed) + " malformed messages skipped").c_str() : "");
-  std::printf("%-24s %8s %8s %10s %12s %12s %s\n", "phase (active)", "start s", "dur s", "tip travel", "max dtau/cyc",
-              "at switch", sensor ? "fz on table: mean in contact [min, max] N" : "");
+  std::printf("%-24s %8s %8s %10s %12s %12s %12s %s\n", "phase (active)", "start s", "dur s", "tip travel",
+              "goal error", "max dtau/cyc", "at switch", sensor ? "fz on table: mean in contact [min, max] N" : "");
   for (const Phase& p : phases) {
-    std::printf("%-24s %8.2f %8.2f %9.3fm %10.3fNm %10.3fNm", p.controller.c_str(), p.t0 - samples.front().t,
-                p.t1 - p.t0, p.travel, p.max_step, p.switch_step);
+    char goal_error[32] = "      --";
+    if (p.has_goal) std::snprintf(goal_error, sizeof goal_error, "%8.2fmm", 1e3 * (p.goal - p.tip_end).norm());
+    std::printf("%-24s %8.2f %8.2f %9.3fm %12s %10.3fNm %10.3fNm", p.controller.c_str(), p.t0 - samples.front().t,
+                p.t1 - p.t0, p.travel, goal_error, p.max_step, p.switch_step);
     if (sensor && p.force_max >= p.force_min)
       std::printf("  %s [%.2f, %.2f]", p.force_n ? std::to_string(p.force_sum / p.force_n).substr(0, 6).c_str() : "  --  ",
                   p.force_min, p.force_max);
