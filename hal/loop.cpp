@@ -285,6 +285,10 @@ void HalLoop::run(const std::atomic<bool>& stop) {
     Pacer pacer(period_ns_);
     pacer.start();
     while (more()) {
+      // Until the deadline, take commands and requests as they arrive (so the state-to-command
+      // latency is measured at arrival, not at the next cycle); they are applied, as before,
+      // at the cycle boundary. Then the absolute-deadline sleep covers any remainder.
+      lcm_.wait_until(pacer.next_deadline_ns(), [&] { return stop.load(); });
       const Pacer::Wake w = pacer.wait();
       const double late_us = static_cast<double>(w.wake_ns - w.deadline_ns) * 1e-3;
       jitter_win_.add(std::abs(late_us));
