@@ -175,6 +175,17 @@ inline void add_viscous_friction(const VectorN& b, double scale, const ModelData
   tau += scale * b.cwiseProduct(m.qd + 0.5 * dt * qdd);
 }
 
+/// The task-space PD gains every task-space plugin declares first (parameter indices 0–3:
+/// k_pos, d_pos, k_rot, d_rot), followed by the plugin's own `more`.
+inline std::vector<ParamSpec> with_task_gains(std::vector<ParamSpec> more) {
+  std::vector<ParamSpec> p = {{"k_pos", 100, 0, 2500, "1/s^2", "K, position axes"},
+                              {"d_pos", 20, 0, 100, "1/s", "D, position axes"},
+                              {"k_rot", 100, 0, 2500, "1/s^2", "K, orientation axes"},
+                              {"d_rot", 20, 0, 100, "1/s", "D, orientation axes"}};
+  p.insert(p.end(), more.begin(), more.end());
+  return p;
+}
+
 /// Task-space gains K, D per axis [x y z rx ry rz] from the four scalar parameters.
 inline void task_gains(double k_pos, double d_pos, double k_rot, double d_rot, Vector6& K, Vector6& D) {
   K << k_pos, k_pos, k_pos, k_rot, k_rot, k_rot;

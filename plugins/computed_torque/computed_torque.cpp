@@ -13,12 +13,8 @@ class ComputedTorque : public Controller {
   enum { kKPos, kDPos, kKRot, kDRot, kNullDamping, kFrictionComp };
   ControllerInfo info() const override {
     return {"computed_torque", "1.0",
-            {{"k_pos", 100, 0, 2500, "1/s^2", "K, position axes"},
-             {"d_pos", 20, 0, 100, "1/s", "D, position axes"},
-             {"k_rot", 100, 0, 2500, "1/s^2", "K, orientation axes"},
-             {"d_rot", 20, 0, 100, "1/s", "D, orientation axes"},
-             {"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
-             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}}};
+            with_task_gains({{"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
+             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}})};
   }
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);

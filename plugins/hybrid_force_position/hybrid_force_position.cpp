@@ -40,11 +40,7 @@ class HybridForcePosition : public Controller {
          kForceMass, kForceDamping, kMotionComp };
   ControllerInfo info() const override {
     return {"hybrid_force_position", "1.0",
-            {{"k_pos", 100, 0, 2500, "1/s^2", "K, motion axes (position)"},
-             {"d_pos", 20, 0, 100, "1/s", "D, motion axes (position)"},
-             {"k_rot", 100, 0, 2500, "1/s^2", "K, motion axes (orientation)"},
-             {"d_rot", 20, 0, 100, "1/s", "D, motion axes (orientation)"},
-             {"k_f", 0.004, 0, 0.1, "s", "K_F, force-rate gain"},
+            with_task_gains({{"k_f", 0.004, 0, 0.1, "s", "K_F, force-rate gain"},
              {"k_i", 0, 0, 200, "1/s", "integral gain on the force error (0 = off)"},
              {"force_cutoff_hz", 100, 0, 500, "Hz", "first-order low-pass on F_ext (0 = off)"},
              {"approach_speed", 0.02, 0.001, 0.1, "m/s", "approach speed along the force axes"},
@@ -54,7 +50,7 @@ class HybridForcePosition : public Controller {
              {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"},
              {"force_mass", 10, 0.1, 100, "kg", "m_F: force axes follow x_R'' = (F_R - F_ext)/m_F (1 = the lecture's law)"},
              {"force_damping", 2000, 0, 10000, "N*s/m", "D_F: velocity damping on the force axes, F_R -= D_F x_R' (0 = the lecture's law)"},
-             {"motion_ext_comp", 1, 0, 1, "1", "share of the measured F_ext added on the motion axes (surface friction; 0 = the lecture's law)"}},
+             {"motion_ext_comp", 1, 0, 1, "1", "share of the measured F_ext added on the motion axes (surface friction; 0 = the lecture's law)"}}),
             kNeedFtSensor};
   }
 

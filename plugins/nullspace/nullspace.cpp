@@ -14,16 +14,12 @@ class Nullspace : public Controller {
   enum { kKPos, kDPos, kKRot, kDRot, kKPosture, kDPosture, kLimitGain, kLimitZone, kProjector, kFrictionComp };
   ControllerInfo info() const override {
     return {"nullspace", "1.0",
-            {{"k_pos", 100, 0, 2500, "1/s^2", "K, position axes"},
-             {"d_pos", 20, 0, 100, "1/s", "D, position axes"},
-             {"k_rot", 100, 0, 2500, "1/s^2", "K, orientation axes"},
-             {"d_rot", 20, 0, 100, "1/s", "D, orientation axes"},
-             {"k_posture", 50, 0, 1000, "N*m/rad", "posture stiffness K_P"},
+            with_task_gains({{"k_posture", 50, 0, 1000, "N*m/rad", "posture stiffness K_P"},
              {"d_posture", 10, 0, 200, "N*m*s/rad", "posture damping D_P"},
              {"limit_gain", 0, 0, 1000, "N*m/rad", "joint-limit avoidance stiffness (0 = off)"},
              {"limit_zone", 0.2, 0.01, 1, "rad", "distance from the soft limit where avoidance starts"},
              {"projector", 0, 0, 1, "1", "0 = dynamically consistent N^T; 1 = Moore-Penrose (test only)"},
-             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}},
+             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}}),
             kNeedRedundant};
   }
   void configure(const ControllerContext& ctx) override {
