@@ -15,9 +15,9 @@
 // `contact_threshold`; then that axis is force-controlled and F_Rd ramps from the measured value
 // to the goal over `force_ramp`.
 //
-// Practical remedies, as named parameters (DESIGN §1); the lecture's law is m_F = 1, D_F = 0,
-// c_M = 0, K_I = 0, no low-pass. The defaults are what the lockstep test on the table needs
-// (tests/controllers/test_hybrid.cpp, iiwa14, 10 N, 20 cm slide):
+// Practical remedies, as named parameters (DESIGN §1). The defaults are the lecture's law
+// (m_F = 1, D_F = 0, c_M = 0, K_I = 0); the values below are what the lockstep test on the
+// table sets (tests/controllers/test_hybrid.cpp, iiwa14, 10 N, 20 cm slide; also scripts/demo):
 //   force_mass m_F = 10 kg: with the unit apparent mass of the lecture's form the contact mode
 //     of a stiff surface is √k: the Hunt–Crossley table (E = 1e8) is k ≈ 1.8e5 N/m at 10 N, a
 //     425 rad/s mode that a 1 kHz loop with a one-sample F/T lag cannot damp (it chatters and
@@ -48,9 +48,9 @@ class HybridForcePosition : public Controller {
              {"force_ramp", 0.5, 0, 5, "s", "time to ramp F_Rd from contact to the goal"},
              {"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
              {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"},
-             {"force_mass", 10, 0.1, 100, "kg", "m_F: force axes follow x_R'' = (F_R - F_ext)/m_F (1 = the lecture's law)"},
-             {"force_damping", 2000, 0, 10000, "N*s/m", "D_F: velocity damping on the force axes, F_R -= D_F x_R' (0 = the lecture's law)"},
-             {"motion_ext_comp", 1, 0, 1, "1", "share of the measured F_ext added on the motion axes (surface friction; 0 = the lecture's law)"}}),
+             {"force_mass", 1, 0.1, 100, "kg", "m_F: force axes follow x_R'' = (F_R - F_ext)/m_F (1 = the lecture's law)"},
+             {"force_damping", 0, 0, 10000, "N*s/m", "D_F: velocity damping on the force axes, F_R -= D_F x_R' (0 = the lecture's law)"},
+             {"motion_ext_comp", 0, 0, 1, "1", "share of the measured F_ext added on the motion axes (surface friction; 0 = the lecture's law)"}}),
             kNeedFtSensor};
   }
 

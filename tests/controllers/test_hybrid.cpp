@@ -18,6 +18,11 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
   const double F_goal = 10, slide = 0.20, slide_T = 4.0;  // N, m, s (mean speed 5 cm/s)
   Stack stack(robot_path(robot), 7940);
   ASSERT_TRUE(enable_settled(stack)) << stack.logs();
+  // The lecture's law (the plugin's defaults: force_mass 1, force_damping 0, motion_ext_comp 0)
+  // chatters on the stiff simulated table at 1 kHz; these are the plugin's documented remedies.
+  for (const auto& [k, v] : {std::pair<const char*, double>{"force_mass", 10}, {"force_damping", 2000},
+                             {"motion_ext_comp", 1}})
+    ASSERT_TRUE(stack.param("hybrid_force_position", k, v).ok) << k;
   ASSERT_TRUE(stack.switch_to("hybrid_force_position", 0.05).ok);  // tares the F/T in free air
   stack.run_until(stack.now() + 0.2);
   const TipTrack home = tip_track(robot, {stack.states().back()});
