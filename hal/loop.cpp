@@ -120,8 +120,10 @@ void HalLoop::publish_state(int64_t now_ns) {
   ft_msg_.status = static_cast<int8_t>(wrench_.status);
   core_.on_state_published(steps_);
   publish_ns_[steps_ & 255] = now_ns;
-  lcm_.publish(state_msg_);
+  // Wrench first: the joint state is what starts a supervisor cycle, so the same cycle's F/T
+  // reading is already queued when it arrives (not the previous cycle's).
   lcm_.publish(ft_msg_);
+  lcm_.publish(state_msg_);
 }
 
 void HalLoop::apply_mode(DriveMode mode) {
