@@ -3,11 +3,12 @@
 // the simulated and the CAN backend.
 //
 // Cycle protocol, called by the HAL loop each cycle from one thread:
-//   backend.read()             acquire this cycle's samples (sim: from the plant; CAN: the
-//                              TPDOs answered to the last SYNC)
+//   backend.read()             acquire this cycle's samples (sim: advance the plant one step
+//                              under the torques latched by the last write(), then sample;
+//                              CAN: the TPDOs answered to the last SYNC)
 //   drive.read(), sensor.read() return those samples (no I/O)
 //   drive.write_torque(τ)      stage the torque (no I/O)
-//   backend.write()            apply the staged torques (sim: advance the plant one step;
+//   backend.write()            apply the staged torques (sim: latch them for the next step;
 //                              CAN: send the RPDOs before the next SYNC)
 #pragma once
 

@@ -54,6 +54,7 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
       robot_name_(robot.config.name),
       opt_(std::move(options)),
       period_ns_(static_cast<int64_t>(std::llround(1e9 / opt_.rate))),
+      rt_warnings_(opt_.realtime_setup ? setup_realtime().warnings : std::vector<std::string>{}),
       gravity_(backend.hold_by_torque() ? std::make_unique<ModelGravity>(robot) : nullptr),
       core_(safety_config(robot, opt_, backend.hold_by_torque()), gravity_.get()),
       lcm_(lcm, opt_.prefix, *this),
@@ -78,7 +79,6 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
   status_.num_joints = n_;
   status_.drive_state.assign(n_, 0);
   status_.drive_fault.assign(n_, 0);
-  if (opt_.realtime_setup) rt_warnings_ = setup_realtime().warnings;
   for (Drive* d : drives_) d->disable();  // start-up guard: drives come up disabled
 }
 
@@ -119,7 +119,7 @@ void HalLoop::publish_state(int64_t now_ns) {
   }
   ft_msg_.status = static_cast<int8_t>(wrench_.status);
   core_.on_state_published(steps_);
-  publish_ns_[steps_ & 255] = now_ns;
+  publish_ns_[steps_ & 255] = monotonic_ns();  // latency starts as the state leaves, not at the wake
   // Wrench first: the joint state is what starts a supervisor cycle, so the same cycle's F/T
   // reading is already queued when it arrives (not the previous cycle's).
   lcm_.publish(ft_msg_);

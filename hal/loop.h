@@ -102,6 +102,9 @@ class HalLoop : private HalLcm::Sink {
   std::string robot_name_;
   LoopOptions opt_;
   int64_t period_ns_;
+  // Before lcm_: LCM starts its receive thread at the first subscribe, and that thread must
+  // inherit SCHED_FIFO (or every command waits behind ordinary processes on its way in).
+  std::vector<std::string> rt_warnings_;
   struct ModelGravity;
   std::unique_ptr<ModelGravity> gravity_;
   SafetyCore core_;
@@ -130,7 +133,6 @@ class HalLoop : private HalLcm::Sink {
   Window period_win_, jitter_win_, latency_win_;
   int64_t last_wake_ns_ = 0;
   RunTiming timing_;
-  std::vector<std::string> rt_warnings_;
 };
 
 }  // namespace torquelab::hal

@@ -108,6 +108,7 @@ std::vector<hal::Drive*> SimBackend::drives() {
 hal::ForceTorqueSensor* SimBackend::ft_sensor() { return sensor_.get(); }
 
 void SimBackend::read() {
+  step_pending();
   plant_.joint_state(q_.data(), qd_.data());
   for (size_t i = 0; i < drives_.size(); ++i) drives_[i]->sample(q_[i], qd_[i]);
   if (sensor_) sensor_->sample();
@@ -116,6 +117,12 @@ void SimBackend::read() {
 void SimBackend::write() {
   const int n = static_cast<int>(drives_.size());
   for (int i = 0; i < n; ++i) tau_[i] = drives_[i]->output(&brakes_[i]);
+  pending_ = true;
+}
+
+void SimBackend::step_pending() {
+  if (!pending_) return;
+  pending_ = false;
   try {
     plant_.set_brakes(brakes_.get());
     plant_.set_torque(tau_.data());

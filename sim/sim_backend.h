@@ -13,8 +13,12 @@
 //   torque is zero — like a real arm whose brakes hold it while the drives are off.
 //   JointSample::torque = the torque the plant received in the last write().
 //
-// Cycle (hal/devices.h): read() samples the plant; write() applies the staged torques and
-// advances the plant by one dt. Not thread-safe: call from the HAL loop's thread.
+// Cycle (hal/devices.h): write() latches the staged torques (what the drives would apply);
+// the next read() first advances the plant by one dt under them, then samples. The step is
+// done at the start of the next cycle, before the state goes out, not at the end of this
+// one: the HAL is then idle while the supervisor computes and sees a command as it arrives,
+// as on the CAN backend, whose write() only sends frames. The states are the same either way.
+// Not thread-safe: call from the HAL loop's thread.
 #pragma once
 
 #include <cstdint>
@@ -52,7 +56,11 @@ class SimBackend : public hal::Backend {
   bool hold_by_torque() const override { return true; }
 
   /// The plant, for tools and tests (reset to a pose, energies, contact force).
-  Plant& plant() { return plant_; }
+  /// The non-const accessor first completes a step latched by write().
+  Plant& plant() {
+    step_pending();
+    return plant_;
+  }
   const Plant& plant() const { return plant_; }
   /// Text of the last plant failure ("" if none).
   const std::string& last_error() const { return last_error_; }
@@ -65,6 +73,8 @@ class SimBackend : public hal::Backend {
   std::vector<double> q_, qd_, tau_;
   std::unique_ptr<bool[]> brakes_;
   std::string last_error_;
+  bool pending_ = false;   // write() latched torques; read() steps the plant under them
+  void step_pending();
 };
 
 }  // namespace torquelab::sim

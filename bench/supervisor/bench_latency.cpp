@@ -1,8 +1,12 @@
 // State-to-command latency measured at the HAL (realtime, 1 kHz, SCHED_FIFO when permitted)
 // with the real torquelab-supervisor running joint_pd, for D seconds, with a switch to hold and
-// back and a hot reload in the middle; then, in the same run, a raw LCM ping-pong of the same
-// message sizes (joint state + wrench out, joint command back) for the same number of cycles.
-//   build/bench/supervisor/bench_latency [seconds=60]
+// back and a hot reload in the middle; then, in the same run, after the stack has stopped, a
+// raw LCM ping-pong of the same protocol (wrench + joint state out, joint command back, same
+// sizes, same thread priorities) for the same number of cycles.
+//   build/bench/supervisor/bench_latency [seconds=60] [--sup-rt PRIORITY (default 0 = ordinary)]
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <vector>
@@ -28,59 +32,111 @@ struct RawStats {
   double p50, p99, max;
 };
 
-RawStats raw_pingpong(int64_t n) {
+void set_fifo(int priority) {
+  if (priority <= 0) return;
+  sched_param sp{};
+  sp.sched_priority = priority;
+  if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0)
+    std::fprintf(stderr, "raw ping-pong: SCHED_FIFO %d refused, ordinary scheduling\n", priority);
+}
+
+// The same protocol as the stack, without the stack: the pinger (HAL side) publishes a wrench
+// and then a joint state of the stack's sizes and waits for the command that answers the
+// state's seq; the ponger (supervisor side) keeps the newest wrench and answers each state.
+// Each side's LCM is created and subscribed in its own thread after its priority is set, so
+// LCM's receive threads inherit it (as in torquelab-hal and torquelab-supervisor). A third
+// LCM instance listens on the group, as the benchmark's own status listener does during the
+// stack run: every socket on the group costs the sender a delivery, so both runs have three.
+RawStats raw_pingpong(int64_t n, int ping_priority, int pong_priority) {
   const std::string url = "udpm://239.255.76.67:7899?ttl=0";
-  lcm::LCM a(url), b(url);
-  joint_state_t st{};
-  st.num_joints = 7;
-  for (auto* v : {&st.position, &st.velocity, &st.torque_measured, &st.torque_applied}) v->assign(7, 0.1);
-  wrench_t ft{};
-  ft.frame = "ft_sensor";
-  std::atomic<bool> stop{false};
-  b.subscribeFunction(
-      "PING_STATE",
-      +[](const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, lcm::LCM* l) {
-        joint_command_t c{};
-        c.state_seq = m->seq;
-        c.num_joints = 7;
-        c.torque = m->torque_applied;
-        l->publish("PING_COMMAND", &c);
-      },
-      &b);
-  std::thread th([&] {
+  std::atomic<bool> stop{false}, pong_ready{false};
+  lcm::LCM observer(url);
+  observer.subscribeFunction(
+      "PING_STATUS", +[](const lcm::ReceiveBuffer*, const std::string&, const hal_status_t*, int*) {}, (int*)nullptr);
+  std::thread observe([&] {
+    while (!stop) observer.handleTimeout(20);
+  });
+  std::thread pong([&] {
+    set_fifo(pong_priority);
+    lcm::LCM b(url);
+    struct Ctx {
+      lcm::LCM* l;
+      wrench_t ft;
+      joint_command_t cmd;
+    } ctx{&b, {}, {}};
+    ctx.cmd.num_joints = 7;
+    ctx.cmd.torque.assign(7, 0.0);
+    b.subscribeFunction(
+        "PING_FT", +[](const lcm::ReceiveBuffer*, const std::string&, const wrench_t* m, Ctx* c) { c->ft = *m; }, &ctx);
+    b.subscribeFunction(
+        "PING_STATE",
+        +[](const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, Ctx* c) {
+          c->cmd.state_seq = m->seq;
+          for (int i = 0; i < 7; ++i) c->cmd.torque[i] = m->torque_applied[i] + c->ft.force[i % 3];
+          c->l->publish("PING_COMMAND", &c->cmd);
+        },
+        &ctx);
+    pong_ready = true;
     while (!stop) b.handleTimeout(10);
   });
-  int64_t answered = -1;
-  a.subscribeFunction(
-      "PING_COMMAND", +[](const lcm::ReceiveBuffer*, const std::string&, const joint_command_t* m, int64_t* s) { *s = m->state_seq; },
-      &answered);
+  while (!pong_ready) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   std::vector<double> rtt;
-  rtt.reserve(n);
-  for (int64_t k = 0; k < n; ++k) {
-    st.seq = k;
-    const double t0 = now_s();
-    a.publish("PING_STATE", &st);
-    a.publish("PING_FT", &ft);
-    while (answered != k) a.handleTimeout(100);
-    rtt.push_back((now_s() - t0) * 1e6);
-    // pace at ~1 kHz like the HAL
-    while (now_s() - t0 < 1e-3) std::this_thread::sleep_for(std::chrono::microseconds(50));
-  }
+  std::thread ping([&] {
+    set_fifo(ping_priority);
+    lcm::LCM a(url);
+    joint_state_t st{};
+    st.num_joints = 7;
+    for (auto* v : {&st.position, &st.velocity, &st.torque_measured, &st.torque_applied}) v->assign(7, 0.1);
+    wrench_t ft{};
+    ft.frame = "ft_sensor";
+    int64_t answered = -1;
+    a.subscribeFunction(
+        "PING_COMMAND",
+        +[](const lcm::ReceiveBuffer*, const std::string&, const joint_command_t* m, int64_t* s) { *s = m->state_seq; },
+        &answered);
+    rtt.reserve(n);
+    for (int64_t k = 0; k < n; ++k) {
+      st.seq = ft.seq = k;
+      const double t0 = now_s();
+      a.publish("PING_FT", &ft);  // wrench first, then the state: the HAL's order
+      a.publish("PING_STATE", &st);
+      while (answered != k && now_s() - t0 < 0.1) a.handleTimeout(100);
+      rtt.push_back((now_s() - t0) * 1e6);
+      // pace at 1 kHz like the HAL
+      while (now_s() - t0 < 1e-3) std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+  });
+  ping.join();
   stop = true;
-  th.join();
+  pong.join();
+  observe.join();
   return {percentile(rtt, 0.5), percentile(rtt, 0.99), *std::max_element(rtt.begin(), rtt.end())};
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const double seconds = argc > 1 ? std::atof(argv[1]) : 60.0;
-  Stack stack("robots/iiwa14/robot.yaml", 7898, "realtime");
+  double seconds = 60.0;
+  int sup_priority = 0;  // torquelab-supervisor's default (ordinary); the HAL runs at SCHED_FIFO 80
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--sup-rt" && i + 1 < argc) sup_priority = std::atoi(argv[++i]);
+    else seconds = std::atof(argv[i]);
+  }
+  std::vector<std::string> sup_extra = sup_priority > 0
+                                           ? std::vector<std::string>{"--rt-priority", std::to_string(sup_priority)}
+                                           : std::vector<std::string>{"--no-rt"};
+  std::printf("supervisor control thread: %s; HAL: SCHED_FIFO 80 (when permitted)\n",
+              sup_priority > 0 ? ("SCHED_FIFO " + std::to_string(sup_priority)).c_str() : "ordinary scheduling");
+  double stack_p50 = 0;
+  int64_t cycles = 0;
+  {
+  Stack stack("robots/iiwa14/robot.yaml", 7898, "realtime", /*record=*/false, sup_extra);
   if (!stack.enable().ok || !stack.switch_to("joint_pd").ok) {
     std::fprintf(stderr, "stack did not come up:\n%s", stack.logs().c_str());
     return 1;
   }
-  std::vector<double> p50, p99;
+  std::vector<double> p50, p99, sup_p50, sup_compute_p50;
   double worst = 0;
   int64_t last_cycles = -1;
   const double t_start = now_s();
@@ -95,6 +151,9 @@ int main(int argc, char** argv) {
       p99.push_back(h.cmd_latency_p99_us);
       worst = std::max(worst, h.cmd_latency_max_us);
       last_cycles = h.cycles;
+      const supervisor_status_t ss = stack.supervisor_status();
+      sup_p50.push_back(ss.latency_p50_us);
+      sup_compute_p50.push_back(ss.compute_p50_us);
     }
     const double t = now_s() - t_start;
     if (!switched && t > seconds / 3) {
@@ -114,18 +173,27 @@ int main(int argc, char** argv) {
     }
   }
   const hal_status_t h1 = stack.hal_status();
-  const int64_t cycles = h1.cycles - h0.cycles;
+  cycles = h1.cycles - h0.cycles;
+  stack_p50 = percentile(p50, 0.5);
   std::printf("stack: %.0f s realtime 1 kHz, %lld HAL cycles, state %d (%s), watchdog trips %lld\n", seconds,
               (long long)cycles, h1.state, h1.state_reason.c_str(), (long long)h1.watchdog_trips);
   std::printf("  state->command latency at the HAL: p50 %.1f us (median of %zu status windows), p99 %.1f us "
               "(median window; worst window %.1f), max %.1f us\n",
               percentile(p50, 0.5), p50.size(), percentile(p99, 0.5), percentile(p99, 1.0), worst);
-  std::printf("  HAL overruns: %lld in the run; %lld in the 0.5 s after a switch (hold and back), %lld after a reload\n",
-              (long long)(h1.overruns - h0.overruns), (long long)(overruns_after_switch - overruns_at_switch),
+  std::printf("  inside the supervisor: state received -> command published p50 %.1f us, of which the cycle "
+              "computes p50 %.1f us; so the two LCM hops take p50 ~%.1f us\n",
+              percentile(sup_p50, 0.5), percentile(sup_compute_p50, 0.5), percentile(p50, 0.5) - percentile(sup_p50, 0.5));
+  const double per_window = 0.5 * static_cast<double>(h1.overruns - h0.overruns) / seconds;
+  std::printf("  HAL overruns: %lld in the run (%.2f per 0.5 s on average); %lld in the 0.5 s after a switch (hold "
+              "and back), %lld in the 0.5 s after a reload\n",
+              (long long)(h1.overruns - h0.overruns), per_window,
+              (long long)(overruns_after_switch - overruns_at_switch),
               (long long)(overruns_after_reload - overruns_at_reload));
-  const RawStats raw = raw_pingpong(std::min<int64_t>(cycles, 60000));
-  std::printf("raw LCM ping-pong (state+ft -> command, same sizes, 1 kHz): p50 %.1f us, p99 %.1f us, max %.1f us\n",
+  }  // the stack stops: the ping-pong runs on the same, otherwise idle machine
+  const RawStats raw = raw_pingpong(std::min<int64_t>(cycles, 60000), 80, sup_priority);
+  std::printf("raw LCM ping-pong (wrench+state -> command, same sizes, priorities and listeners, 1 kHz): p50 %.1f us, "
+              "p99 %.1f us, max %.1f us\n",
               raw.p50, raw.p99, raw.max);
-  std::printf("ratio p50 stack/raw: %.2f\n", percentile(p50, 0.5) / raw.p50);
+  std::printf("ratio p50 stack/raw: %.2f\n", stack_p50 / raw.p50);
   return 0;
 }

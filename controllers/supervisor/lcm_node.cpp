@@ -1,12 +1,18 @@
 #include "controllers/supervisor/lcm_node.h"
 
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <condition_variable>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <lcm/lcm-cpp.hpp>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <thread>
@@ -51,6 +57,30 @@ struct Node::Impl {
   std::atomic<int64_t> published{0};
   SampleWindow latency_us;
 
+  // Service messages, received by the control thread's LCM and handed over raw: the service
+  // thread decodes and acts on them. (One receiving LCM per process: LCM 1.3 runs a receive
+  // thread per subscribed instance, and every instance wakes for every message on the group,
+  // so a second receiver would wake twice more per joint state and compete with the cycle.)
+  enum class Inbound { Request, Setpoint, HalStatus };
+  struct Raw {
+    Inbound kind;
+    std::vector<uint8_t> data;
+  };
+  std::mutex inbox_mu;
+  std::condition_variable inbox_cv;
+  std::deque<Raw> inbox;
+  void to_service(Inbound k, const lcm::ReceiveBuffer* rb) {
+    const auto* b = static_cast<const uint8_t*>(rb->data);
+    {
+      std::lock_guard<std::mutex> l(inbox_mu);
+      inbox.push_back(Raw{k, std::vector<uint8_t>(b, b + rb->data_size)});
+    }
+    inbox_cv.notify_one();
+  }
+  void on_request_raw(const lcm::ReceiveBuffer* rb, const std::string&) { to_service(Inbound::Request, rb); }
+  void on_setpoint_raw(const lcm::ReceiveBuffer* rb, const std::string&) { to_service(Inbound::Setpoint, rb); }
+  void on_hal_raw(const lcm::ReceiveBuffer* rb, const std::string&) { to_service(Inbound::HalStatus, rb); }
+
   // ---- control thread ----
   std::optional<lcm::LCM> ctl;
   joint_state_t state_msg;
@@ -84,12 +114,24 @@ struct Node::Impl {
     state_msg.torque_measured.reserve(kMaxJoints);
     state_msg.torque_applied.reserve(kMaxJoints);
     ft_msg.frame.reserve(64);
+    if (opt.rt_priority > 0) {  // before the first subscribe: LCM's receive thread inherits it
+      sched_param sp{};
+      sp.sched_priority = opt.rt_priority;
+      const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+      if (e != 0)
+        std::fprintf(stderr, "torquelab-supervisor: warning: SCHED_FIFO %d for the control thread refused (%s): "
+                     "running with the default scheduler\n", opt.rt_priority, std::strerror(e));
+    }
     ctl->subscribe(channels::joint_state(opt.prefix), &Impl::on_state, this);
     ctl->subscribe(channels::ft(opt.prefix), &Impl::on_ft, this);
-    pollfd pfd{ctl->getFileno(), POLLIN, 0};
+    ctl->subscribe(channels::supervisor_request(opt.prefix), &Impl::on_request_raw, this)->setQueueCapacity(1000);
+    ctl->subscribe(channels::setpoint(opt.prefix), &Impl::on_setpoint_raw, this)->setQueueCapacity(1000);
+    ctl->subscribe(channels::hal_status(opt.prefix), &Impl::on_hal_raw, this)->setQueueCapacity(1000);
     while (!stop.load()) {
-      if (::poll(&pfd, 1, 50) <= 0) continue;
-      while (ctl->handleTimeout(0) > 0) {  // drain: act on the newest state only
+      // Block until one message is handled (never spin on a readable descriptor: at SCHED_FIFO
+      // that would starve the ordinary threads of this core), then drain to the newest state.
+      if (ctl->handleTimeout(50) <= 0) continue;
+      while (ctl->handleTimeout(0) > 0) {
       }
       if (!have_state) continue;
       have_state = false;
@@ -128,7 +170,7 @@ struct Node::Impl {
   }
 
   // ---- service thread ----
-  std::optional<lcm::LCM> svc;
+  std::optional<lcm::LCM> svc;   // publish only: never subscribed, so it has no receive thread
   std::deque<supervisor_request_t> requests;
   std::deque<setpoint_t> setpoints;
   std::optional<hal_status_t> hal;
@@ -140,11 +182,43 @@ struct Node::Impl {
   bool stale = false;
   std::string note;      // node-side reason (stale state, lease lost), shown as fallback reason
 
-  void on_request(const lcm::ReceiveBuffer*, const std::string&, const supervisor_request_t* m) {
-    requests.push_back(*m);
+  /// Decodes and dispatches what the control thread handed over; waits up to `timeout_ms` for
+  /// something to arrive. A malformed message is reported and dropped.
+  void serve_inbox(int timeout_ms) {
+    std::deque<Raw> got;
+    {
+      std::unique_lock<std::mutex> l(inbox_mu);
+      if (inbox.empty()) inbox_cv.wait_for(l, std::chrono::milliseconds(timeout_ms));
+      got.swap(inbox);
+    }
+    for (const Raw& r : got) {
+      const int size = static_cast<int>(r.data.size());
+      auto bad = [&](const std::string& channel) {
+        std::fprintf(stderr, "torquelab-supervisor: malformed message on %s (%d bytes) dropped\n", channel.c_str(), size);
+      };
+      switch (r.kind) {
+        case Inbound::Request: {
+          supervisor_request_t m;
+          if (m.decode(r.data.data(), 0, size) != size) bad(channels::supervisor_request(opt.prefix));
+          else requests.push_back(std::move(m));
+          break;
+        }
+        case Inbound::Setpoint: {
+          setpoint_t m;
+          if (m.decode(r.data.data(), 0, size) != size) bad(channels::setpoint(opt.prefix));
+          else setpoints.push_back(std::move(m));
+          break;
+        }
+        case Inbound::HalStatus: {
+          hal_status_t m;
+          if (m.decode(r.data.data(), 0, size) != size) bad(channels::hal_status(opt.prefix));
+          else on_hal(&m);
+          break;
+        }
+      }
+    }
   }
-  void on_setpoint(const lcm::ReceiveBuffer*, const std::string&, const setpoint_t* m) { setpoints.push_back(*m); }
-  void on_hal(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m) {
+  void on_hal(const hal_status_t* m) {
     hal = *m;
     ++hal_seq;
     // The HAL restarted or gave the lease to someone else: our commands would be rejected.
@@ -172,7 +246,7 @@ struct Node::Impl {
     svc->publish(channels::hal_request(opt.prefix), &r);
     const Clock::time_point t0 = Clock::now();
     while (since(t0) < opt.hal_reply_timeout) {
-      svc->handleTimeout(10);
+      serve_inbox(10);
       if (hal && hal->request_id == r.request_id) return std::make_pair(bool(hal->request_ok), hal->request_message);
     }
     return std::nullopt;
@@ -312,13 +386,10 @@ struct Node::Impl {
   }
 
   void service_loop(const std::atomic<bool>& stop) {
-    svc->subscribe(channels::supervisor_request(opt.prefix), &Impl::on_request, this);
-    svc->subscribe(channels::setpoint(opt.prefix), &Impl::on_setpoint, this);
-    svc->subscribe(channels::hal_status(opt.prefix), &Impl::on_hal, this);
     const double status_period = 1.0 / opt.status_rate;
     Clock::time_point last_status = Clock::now();
     while (!stop.load()) {
-      svc->handleTimeout(5);
+      serve_inbox(5);
       check_stale();
       while (!requests.empty()) {
         const supervisor_request_t r = requests.front();

@@ -1,10 +1,15 @@
 // The LCM side of torquelab-supervisor: a thin layer around the LCM-free core.
 //
-//   control thread  (own lcm::LCM)  <P>_JOINT_STATE, <P>_FT  →  Supervisor::cycle()  →  <P>_JOINT_COMMAND
-//                   decodes into preallocated messages and encodes into a preallocated buffer
-//   service thread  (own lcm::LCM)  <P>_SUPERVISOR_REQUEST, <P>_SETPOINT, <P>_HAL_STATUS  →
-//                   Supervisor service calls, the HAL lease protocol (ACQUIRE → ENABLE),
-//                   stale-state detection, <P>_SUPERVISOR_STATUS at status_rate
+//   control thread  (the one receiving lcm::LCM)  <P>_JOINT_STATE, <P>_FT  →  Supervisor::cycle()
+//                   →  <P>_JOINT_COMMAND; decodes into preallocated messages and encodes into a
+//                   preallocated buffer. <P>_SUPERVISOR_REQUEST, <P>_SETPOINT and <P>_HAL_STATUS
+//                   are copied, undecoded, to the service thread's inbox.
+//   service thread  (a publish-only lcm::LCM)  the inbox  →  Supervisor service calls, the HAL
+//                   lease protocol (ACQUIRE → ENABLE), stale-state detection,
+//                   <P>_SUPERVISOR_STATUS at status_rate
+// One receiver, not two: LCM 1.3 gives each subscribed instance its own receive thread and
+// every instance wakes for every message on the group, so a second receiver costs two more
+// wake-ups per joint state, on the same cores as the control cycle.
 #pragma once
 
 #include <atomic>
@@ -20,6 +25,8 @@ struct NodeOptions {
   double status_rate = 20;             // Hz
   double stale_timeout = 0.1;          // s without a joint state → stale: stop commanding, hold
   double hal_reply_timeout = 2.0;      // s to wait for the HAL's request echo
+  int rt_priority = 0;                 // SCHED_FIFO priority of the control thread (and its LCM
+                                       // receive thread); 0 = ordinary scheduling. Below the HAL's 80.
 };
 
 class Node {

@@ -1,6 +1,6 @@
 // torquelab-supervisor --robot robots/iiwa14/robot.yaml [--plugins DIR]... [--prefix ARM]
 //                      [--lcm-url URL] [--blend-ms N] [--deadline-us N] [--max-overruns N]
-//                      [--stale-ms N]
+//                      [--stale-ms N] [--rt-priority N | --no-rt]
 // Loads every plugin library (*.so) in the plugin directories (default: the build's plugins/),
 // then runs the control cycle on <P>_JOINT_STATE until SIGINT/SIGTERM.
 #include <csignal>
@@ -25,7 +25,11 @@ int usage(const char* msg) {
   std::fprintf(stderr,
                "torquelab-supervisor: %s\nusage: torquelab-supervisor --robot robots/iiwa14/robot.yaml "
                "[--plugins DIR]... [--prefix ARM] [--lcm-url URL] [--blend-ms N] [--deadline-us N] "
-               "[--max-overruns N] [--stale-ms N]\n",
+               "[--max-overruns N] [--stale-ms N] [--rt-priority N | --no-rt]\n"
+               "  --rt-priority  SCHED_FIFO priority of the control thread and its LCM receive thread, 1-79 (the HAL\n"
+               "                 runs at 80); default: ordinary scheduling. Refused without the privilege: a\n"
+               "                 warning, then ordinary scheduling\n"
+               "  --no-rt        ordinary scheduling (the default)\n",
                msg);
   return 2;
 }
@@ -45,10 +49,15 @@ int main(int argc, char** argv) {
   std::vector<fs::path> plugin_dirs;
   supervisor::Options opt;
   supervisor::NodeOptions node_opt;
+  node_opt.rt_priority = 0;  // measured: SCHED_FIFO raised the latency on this 2-vCPU VM (bench/README)
   try {
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       if (a == "--help" || a == "-h") return usage("help"), 0;
+      if (a == "--no-rt") {
+        node_opt.rt_priority = 0;
+        continue;
+      }
       if (a.rfind("--", 0) != 0 || i + 1 >= argc) return usage(("unexpected argument '" + a + "'").c_str());
       const std::string v = argv[++i], name = a.substr(2);
       if (name == "robot") robot_file = v;
@@ -59,6 +68,12 @@ int main(int argc, char** argv) {
       else if (name == "deadline-us") opt.deadline = number(name, v) * 1e-6;
       else if (name == "max-overruns") opt.max_overruns = static_cast<int>(number(name, v));
       else if (name == "stale-ms") node_opt.stale_timeout = number(name, v) * 1e-3;
+      else if (name == "rt-priority") {
+        const double p = number(name, v);
+        if (p < 1 || p > 79 || p != static_cast<int>(p))
+          throw std::invalid_argument("--rt-priority: '" + v + "' is not an integer in 1..79 (the HAL runs at 80)");
+        node_opt.rt_priority = static_cast<int>(p);
+      }
       else return usage(("unknown option " + a).c_str());
     }
   } catch (const std::exception& e) {

@@ -53,7 +53,11 @@ struct CommandSample {
 class Stack {
  public:
   /// Starts HAL + supervisor for `robot` (path relative to the source tree) on udpm port `port`.
-  Stack(const std::string& robot, int port, const std::string& hal_mode = "lockstep")
+  /// `record` = false: listen to the status channels only, not to the 1 kHz streams (a
+  /// benchmark that should not add an observer to the path it measures).
+  /// `sup_extra`: more torquelab-supervisor arguments (e.g. {"--no-rt"}).
+  Stack(const std::string& robot, int port, const std::string& hal_mode = "lockstep", bool record = true,
+        const std::vector<std::string>& sup_extra = {})
       : url_("udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"), lcm_(url_) {
     if (!lcm_.good()) throw std::runtime_error("LCM init failed on " + url_);
     const std::string src = TORQUELAB_SOURCE_DIR, bin = TORQUELAB_BINARY_DIR;
@@ -61,9 +65,11 @@ class Stack {
     log_dir_ = std::filesystem::temp_directory_path() / ("torquelab_stack_" + std::to_string(getpid()) + "_" +
                                                          std::to_string(port));
     std::filesystem::create_directories(log_dir_);
-    lcm_.subscribe(channels::joint_state("ARM"), &Stack::on_state, this);
-    lcm_.subscribe(channels::ft("ARM"), &Stack::on_ft, this);
-    lcm_.subscribe(channels::joint_command("ARM"), &Stack::on_command, this);
+    if (record) {
+      lcm_.subscribe(channels::joint_state("ARM"), &Stack::on_state, this);
+      lcm_.subscribe(channels::ft("ARM"), &Stack::on_ft, this);
+      lcm_.subscribe(channels::joint_command("ARM"), &Stack::on_command, this);
+    }
     lcm_.subscribe(channels::supervisor_status("ARM"), &Stack::on_sup_status, this);
     lcm_.subscribe(channels::hal_status("ARM"), &Stack::on_hal_status, this);
     running_ = true;
@@ -83,6 +89,7 @@ class Stack {
       hal_args.insert(hal_args.end(), {"--watchdog-ms", "250"});
       sup_args.insert(sup_args.end(), {"--stale-ms", "500", "--max-overruns", "50"});
     }
+    sup_args.insert(sup_args.end(), sup_extra.begin(), sup_extra.end());
     hal_ = spawn(hal_args, log_dir_ / "hal.log");
     sup_ = spawn(sup_args, log_dir_ / "supervisor.log");
     wait_for([&] { return last_sup_.has_value() && last_hal_.has_value(); }, 20.0, "HAL and supervisor status");

@@ -107,6 +107,13 @@ TEST(StackProcesses, KillAndRestartEitherProcessRecoversWithExplicitEnable) {
   kill_and_reap(sup, SIGKILL);
   EXPECT_TRUE(l.wait([&] { return l.hal.state == hal_status_t::STATE_HOLD && l.hal.watchdog_trips > trips; }, 2))
       << "HAL state " << int(l.hal.state) << " reason " << l.hal.state_reason;
+  // ... at its first cycle past the 20 ms: the reason gives the command's age at the trip. The
+  // HAL runs without SCHED_FIFO here (a test on a shared host), so allow a few late cycles.
+  double age_ms = 0;
+  ASSERT_EQ(std::sscanf(l.hal.state_reason.c_str(), "watchdog: no command for %lf ms", &age_ms), 1)
+      << l.hal.state_reason;
+  EXPECT_GE(age_ms, 20.0) << l.hal.state_reason;
+  EXPECT_LT(age_ms, 20.0 + 15.0) << l.hal.state_reason;
 
   // Restart it: it comes up in hold, not commanding, until an explicit enable.
   sup = start_supervisor();
