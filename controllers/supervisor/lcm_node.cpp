@@ -93,13 +93,31 @@ struct Node::Impl {
   std::string cmd_channel;
   bool commanded_last = false;
 
+  // Control-thread decode failures: counted here, named by the service thread (no strings on
+  // the control path).
+  std::atomic<int64_t> bad_state{0}, bad_ft{0};
+  std::atomic<int> bad_state_size{0}, bad_ft_size{0};
+  std::atomic<int64_t> bad_content{0};     // decoded, but wrong joint count or non-finite
+  std::atomic<int> bad_content_joints{0};
+  joint_state_t state_scratch;              // decoded into first: a bad message never touches state_msg
+  wrench_t ft_scratch;
   void on_state(const lcm::ReceiveBuffer* rb, const std::string&) {
-    if (state_msg.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
+    if (state_scratch.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
+      bad_state_size.store(static_cast<int>(rb->data_size));
+      bad_state.fetch_add(1);
+      return;
+    }
+    std::swap(state_msg, state_scratch);  // vectors swap their buffers: no allocation
     have_state = true;
     state_received = Clock::now();
   }
   void on_ft(const lcm::ReceiveBuffer* rb, const std::string&) {
-    if (ft_msg.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) return;
+    if (ft_scratch.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
+      bad_ft_size.store(static_cast<int>(rb->data_size));
+      bad_ft.fetch_add(1);
+      return;
+    }
+    std::swap(ft_msg, ft_scratch);
     have_ft = true;
   }
 
@@ -109,11 +127,10 @@ struct Node::Impl {
     cmd_msg.torque.assign(n, 0.0);
     cmd_buf.resize(cmd_msg.getEncodedSize());
     cmd_channel = channels::joint_command(opt.prefix);
-    state_msg.position.reserve(kMaxJoints);  // decode re-uses capacity: no allocation per cycle
-    state_msg.velocity.reserve(kMaxJoints);
-    state_msg.torque_measured.reserve(kMaxJoints);
-    state_msg.torque_applied.reserve(kMaxJoints);
+    for (joint_state_t* m : {&state_msg, &state_scratch})  // decode re-uses capacity: no allocation per cycle
+      for (auto* v : {&m->position, &m->velocity, &m->torque_measured, &m->torque_applied}) v->reserve(kMaxJoints);
     ft_msg.frame.reserve(64);
+    ft_scratch.frame.reserve(64);
     if (opt.rt_priority > 0) {  // before the first subscribe: LCM's receive thread inherits it
       sched_param sp{};
       sp.sched_priority = opt.rt_priority;
@@ -155,6 +172,10 @@ struct Node::Impl {
       const bool commanding_now = commanding.load();
       const CycleResult r = core.cycle(v, ftp, !commanded_last);
       commanded_last = false;
+      if (r == CycleResult::kBadState) {
+        bad_content_joints.store(sn);
+        bad_content.fetch_add(1);
+      }
       if (r != CycleResult::kOk || !commanding_now) continue;
       const VectorN& tau = core.torque();
       cmd_msg.utime = wall_us();
@@ -193,29 +214,57 @@ struct Node::Impl {
     }
     for (const Raw& r : got) {
       const int size = static_cast<int>(r.data.size());
-      auto bad = [&](const std::string& channel) {
-        std::fprintf(stderr, "torquelab-supervisor: malformed message on %s (%d bytes) dropped\n", channel.c_str(), size);
+      auto bad = [&](const std::string& channel, const char* type) {
+        malformed(channel, size, type);
       };
       switch (r.kind) {
         case Inbound::Request: {
           supervisor_request_t m;
-          if (m.decode(r.data.data(), 0, size) != size) bad(channels::supervisor_request(opt.prefix));
+          if (m.decode(r.data.data(), 0, size) != size) bad(channels::supervisor_request(opt.prefix), "supervisor_request_t");
           else requests.push_back(std::move(m));
           break;
         }
         case Inbound::Setpoint: {
           setpoint_t m;
-          if (m.decode(r.data.data(), 0, size) != size) bad(channels::setpoint(opt.prefix));
+          if (m.decode(r.data.data(), 0, size) != size) bad(channels::setpoint(opt.prefix), "setpoint_t");
           else setpoints.push_back(std::move(m));
           break;
         }
         case Inbound::HalStatus: {
           hal_status_t m;
-          if (m.decode(r.data.data(), 0, size) != size) bad(channels::hal_status(opt.prefix));
+          if (m.decode(r.data.data(), 0, size) != size) bad(channels::hal_status(opt.prefix), "hal_status_t");
           else on_hal(&m);
           break;
         }
       }
+    }
+  }
+  int64_t malformed_count = 0;
+  std::string last_error;
+  int64_t bad_state_seen = 0, bad_ft_seen = 0, bad_content_seen = 0;
+  void malformed(const std::string& channel, int size, const char* type, int64_t count = 1) {
+    malformed_count += count;
+    last_error = "malformed message on " + channel + " (" + std::to_string(size) + " bytes, not a torquelab." + type +
+                 ") dropped";
+    std::fprintf(stderr, "torquelab-supervisor: %s\n", last_error.c_str());
+  }
+  /// Picks up the control thread's decode failures.
+  void collect_control_errors() {
+    if (const int64_t n = bad_state.load(); n != bad_state_seen) {
+      malformed(channels::joint_state(opt.prefix), bad_state_size.load(), "joint_state_t", n - bad_state_seen);
+      bad_state_seen = n;
+    }
+    if (const int64_t n = bad_content.load(); n != bad_content_seen) {
+      malformed_count += n - bad_content_seen;
+      bad_content_seen = n;
+      last_error = "joint state on " + channels::joint_state(opt.prefix) + " with " +
+                   std::to_string(bad_content_joints.load()) + " joints or a non-finite value dropped (expected " +
+                   std::to_string(core.num_joints()) + " finite positions and velocities): no command for it";
+      std::fprintf(stderr, "torquelab-supervisor: %s\n", last_error.c_str());
+    }
+    if (const int64_t n = bad_ft.load(); n != bad_ft_seen) {
+      malformed(channels::ft(opt.prefix), bad_ft_size.load(), "wrench_t", n - bad_ft_seen);
+      bad_ft_seen = n;
     }
   }
   void on_hal(const hal_status_t* m) {
@@ -361,6 +410,8 @@ struct Node::Impl {
     m.latency_max_us = lat.max;
     m.fallbacks = st.fallbacks;
     m.commands_published = published.load();
+    m.malformed_messages = malformed_count;
+    m.last_error = last_error;
     m.request_id = reply_id;
     m.request_ok = reply_ok;
     m.request_message = reply_msg;
@@ -390,6 +441,7 @@ struct Node::Impl {
     Clock::time_point last_status = Clock::now();
     while (!stop.load()) {
       serve_inbox(5);
+      collect_control_errors();
       check_stale();
       while (!requests.empty()) {
         const supervisor_request_t r = requests.front();

@@ -3,6 +3,7 @@
 // supervisor reports stale state and stops commanding; restart either → recovers with enable.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,6 +17,7 @@
 
 #include "lcmtypes/channels.h"
 #include "torquelab/hal_status_t.hpp"
+#include "torquelab/joint_state_t.hpp"
 #include "torquelab/supervisor_status_t.hpp"
 
 namespace torquelab::test {
@@ -23,12 +25,14 @@ namespace {
 using Clock = std::chrono::steady_clock;
 const std::string kBin = TORQUELAB_BINARY_DIR;
 const std::string kSrc = TORQUELAB_SOURCE_DIR;
-const std::string kUrl = "udpm://239.255.76.67:7871?ttl=0";
+// One port per test (ctest runs them in parallel); each test sets its own first.
+std::string kUrl = "udpm://239.255.76.67:7871?ttl=0";
 const std::string kRobot = kSrc + "/robots/iiwa14/robot.yaml";
 
 pid_t spawn(std::vector<std::string> argv) {
   const pid_t pid = ::fork();
   if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a test that dies or times out leaves no process behind
     std::vector<char*> c;
     for (auto& a : argv) c.push_back(a.data());
     c.push_back(nullptr);
@@ -44,6 +48,13 @@ void kill_and_reap(pid_t& pid, int sig) {
   ::waitpid(pid, nullptr, 0);
   pid = 0;
 }
+/// Kills (SIGKILL) and reaps whatever is still running when a test ends early on an ASSERT.
+struct Reaper {
+  std::vector<pid_t*> pids;
+  ~Reaper() {
+    for (pid_t* p : pids) kill_and_reap(*p, SIGKILL);
+  }
+};
 pid_t start_hal() {
   return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "realtime",
                 "--lcm-url", kUrl, "--no-rt"});
@@ -89,6 +100,7 @@ struct Listener {
 TEST(StackProcesses, KillAndRestartEitherProcessRecoversWithExplicitEnable) {
   Listener l;
   pid_t hal = start_hal(), sup = start_supervisor();
+  Reaper reaper{{&hal, &sup}};
   ASSERT_TRUE(l.wait([&] { return l.sup_count > 2 && l.hal_count > 2 && l.sup.cycles > 0; }, 10)) << "stack did not come up";
 
   std::string out;
@@ -138,6 +150,51 @@ TEST(StackProcesses, KillAndRestartEitherProcessRecoversWithExplicitEnable) {
   ASSERT_EQ(cli("enable", &out), 0) << out;
   EXPECT_TRUE(l.wait([&] { return l.hal.state == hal_status_t::STATE_ENABLED && l.sup.commanding; }, 3));
   EXPECT_EQ(l.hal.lease_holder, "torquelab-supervisor");
+
+  kill_and_reap(sup, SIGINT);
+  kill_and_reap(hal, SIGINT);
+}
+
+// Garbage and wrong-sized input on every channel the supervisor reads: each is dropped and
+// counted, the newest named in the status; the stack keeps commanding and answering requests.
+TEST(StackProcesses, SupervisorDropsMalformedInputAndKeepsCommanding) {
+  kUrl = "udpm://239.255.76.67:7872?ttl=0";
+  Listener l;
+  pid_t hal = start_hal(), sup = start_supervisor();
+  Reaper reaper{{&hal, &sup}};
+  ASSERT_TRUE(l.wait([&] { return l.sup_count > 2 && l.hal_count > 2 && l.sup.cycles > 0; }, 10)) << "stack did not come up";
+  std::string out;
+  ASSERT_EQ(cli("enable", &out), 0) << out;
+  ASSERT_EQ(cli("switch joint_pd --blend-ms 50", &out), 0) << out;
+  ASSERT_EQ(l.sup.malformed_messages, 0) << l.sup.last_error;
+
+  const uint8_t junk[5] = {0xde, 0xad, 0xbe, 0xef, 0x00};
+  for (const std::string& ch : {channels::supervisor_request("ARM"), channels::setpoint("ARM"),
+                                channels::hal_status("ARM"), channels::ft("ARM"), channels::joint_state("ARM")})
+    l.lcm.publish(ch, junk, sizeof junk);
+  ASSERT_TRUE(l.wait([&] { return l.sup.malformed_messages >= 5; }, 3))
+      << "counted " << l.sup.malformed_messages << ", last error: " << l.sup.last_error;
+  EXPECT_NE(l.sup.last_error.find("5 bytes"), std::string::npos) << l.sup.last_error;
+  EXPECT_NE(l.sup.last_error.find("ARM_"), std::string::npos) << l.sup.last_error;
+
+  // A well-formed joint state of the wrong size: no command answers it.
+  joint_state_t wrong{};
+  wrong.seq = -7;
+  wrong.num_joints = 3;
+  for (auto* v : {&wrong.position, &wrong.velocity, &wrong.torque_measured, &wrong.torque_applied}) v->assign(3, 0.0);
+  l.lcm.publish(channels::joint_state("ARM"), &wrong);
+  ASSERT_TRUE(l.wait([&] { return l.sup.last_error.find("with 3 joints") != std::string::npos; }, 3)) << l.sup.last_error;
+  EXPECT_NE(l.sup.last_error.find("expected 7"), std::string::npos) << l.sup.last_error;
+
+  // Still in control: commanding, the HAL enabled, requests answered.
+  const int64_t published = l.sup.commands_published;
+  ASSERT_TRUE(l.wait([&] { return l.sup.commands_published > published + 100; }, 3));
+  EXPECT_TRUE(l.sup.commanding);
+  EXPECT_EQ(l.sup.active, "joint_pd");
+  EXPECT_EQ(int(l.hal.state), int(hal_status_t::STATE_ENABLED)) << l.hal.state_reason;
+  EXPECT_EQ(cli("goal joint 0,0.6,0,-1.2,0,0.6,0 --duration 2", &out), 0) << out;
+  EXPECT_EQ(cli("status", &out), 0) << out;
+  EXPECT_NE(out.find("malformed input"), std::string::npos) << out;
 
   kill_and_reap(sup, SIGINT);
   kill_and_reap(hal, SIGINT);

@@ -68,6 +68,8 @@ nlohmann::json to_json(const supervisor_status_t& s, const std::optional<hal_sta
   j["overruns"] = s.overruns;
   j["fallbacks"] = s.fallbacks;
   j["commands_published"] = s.commands_published;
+  j["malformed_messages"] = s.malformed_messages;
+  j["last_error"] = s.last_error;
   j["compute_us"] = {{"p50", s.compute_p50_us}, {"p99", s.compute_p99_us}, {"max", s.compute_max_us}};
   j["latency_us"] = {{"p50", s.latency_p50_us}, {"p99", s.latency_p99_us}, {"max", s.latency_max_us}};
   j["max_torque_step"] = s.max_torque_step;
@@ -101,6 +103,9 @@ void print_status(const supervisor_status_t& s, const std::optional<hal_status_t
   std::printf("  cycles %lld  overruns %lld  fallbacks %lld  commands %lld\n", static_cast<long long>(s.cycles),
               static_cast<long long>(s.overruns), static_cast<long long>(s.fallbacks),
               static_cast<long long>(s.commands_published));
+  if (s.malformed_messages)
+    std::printf("  malformed input %lld, newest: %s\n", static_cast<long long>(s.malformed_messages),
+                s.last_error.c_str());
   std::printf("  compute p50/p99/max %.1f/%.1f/%.1f us  state->command p50/p99/max %.1f/%.1f/%.1f us  max dtau %.3f Nm\n",
               s.compute_p50_us, s.compute_p99_us, s.compute_max_us, s.latency_p50_us, s.latency_p99_us,
               s.latency_max_us, s.max_torque_step);
