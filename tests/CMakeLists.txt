@@ -23,7 +23,7 @@ add_library(torquelab_kdl_reference STATIC support/kdl_reference.cpp)
 target_include_directories(torquelab_kdl_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(torquelab_kdl_reference PUBLIC torquelab_model Eigen3::Eigen PRIVATE torquelab_kdl)
 
-set(TORQUELAB_TEST_DIRS "lcmtypes;model;sim;hal;supervisor;plugins;controllers;tools" CACHE STRING
+set(TORQUELAB_TEST_DIRS "lcmtypes;model;sim;hal;can;supervisor;plugins;controllers;tools" CACHE STRING
     "Test folders to build (a subset speeds up work on one component)")
 foreach(dir ${TORQUELAB_TEST_DIRS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
