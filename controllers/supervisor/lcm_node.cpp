@@ -107,6 +107,13 @@ struct Node::Impl {
       bad_state.fetch_add(1);
       return;
     }
+    const int n = core.num_joints();
+    if (state_scratch.num_joints != n || static_cast<int>(state_scratch.position.size()) != n ||
+        static_cast<int>(state_scratch.velocity.size()) != n) {  // never displaces the newest good state
+      bad_content_joints.store(state_scratch.num_joints);
+      bad_content.fetch_add(1);
+      return;
+    }
     std::swap(state_msg, state_scratch);  // vectors swap their buffers: no allocation
     have_state = true;
     state_received = Clock::now();

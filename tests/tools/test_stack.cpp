@@ -55,8 +55,9 @@ struct Reaper {
     for (pid_t* p : pids) kill_and_reap(*p, SIGKILL);
   }
 };
+std::string g_mode = "realtime";  // the HAL's timing mode for the next start_hal()
 pid_t start_hal() {
-  return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "realtime",
+  return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", g_mode,
                 "--lcm-url", kUrl, "--no-rt"});
 }
 pid_t start_supervisor() {
@@ -96,8 +97,13 @@ struct Listener {
   }
 };
 
-// Realtime mode (wall-clock watchdog): the process-failure semantics are about real time.
-TEST(StackProcesses, KillAndRestartEitherProcessRecoversWithExplicitEnable) {
+// In both timing modes: the watchdog runs on the wall clock in lockstep too (a HAL waiting for
+// an answer that never comes holds after the same 20 ms).
+class StackProcessesIn : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(StackProcessesIn, KillAndRestartEitherProcessRecoversWithExplicitEnable) {
+  g_mode = GetParam();
+  kUrl = g_mode == "realtime" ? "udpm://239.255.76.67:7871?ttl=0" : "udpm://239.255.76.67:7873?ttl=0";
   Listener l;
   pid_t hal = start_hal(), sup = start_supervisor();
   Reaper reaper{{&hal, &sup}};
@@ -155,9 +161,13 @@ TEST(StackProcesses, KillAndRestartEitherProcessRecoversWithExplicitEnable) {
   kill_and_reap(hal, SIGINT);
 }
 
+INSTANTIATE_TEST_SUITE_P(Modes, StackProcessesIn, ::testing::Values("realtime", "lockstep"),
+                         [](const auto& info) { return std::string(info.param); });
+
 // Garbage and wrong-sized input on every channel the supervisor reads: each is dropped and
 // counted, the newest named in the status; the stack keeps commanding and answering requests.
 TEST(StackProcesses, SupervisorDropsMalformedInputAndKeepsCommanding) {
+  g_mode = "realtime";
   kUrl = "udpm://239.255.76.67:7872?ttl=0";
   Listener l;
   pid_t hal = start_hal(), sup = start_supervisor();
