@@ -92,6 +92,7 @@ struct Node::Impl {
   std::vector<uint8_t> cmd_buf;
   std::string cmd_channel;
   bool commanded_last = false;
+  int8_t prev_hal_state = hal_status_t::STATE_DISABLED;  // hal_state of the previous state handled
 
   // Control-thread decode failures: counted here, named by the service thread (no strings on
   // the control path).
@@ -172,7 +173,12 @@ struct Node::Impl {
                         static_cast<int>(state_msg.torque_measured.size()) == sn;
       // A disabled HAL applies nothing (brakes hold the arm): the first command after enable must
       // start from gravity compensation, not ramp up from zero at the rate limit while the arm sags.
-      const bool applied_meaningful = full && state_msg.hal_state != hal_status_t::STATE_DISABLED;
+      // torque_applied is what the step *into* this state applied, under the previous state: the
+      // first state published as ENABLED still carries the disabled step's zeros, while the HAL
+      // engages its drives from g(q). Seeding from those zeros would ramp the arm down from 0.
+      const bool applied_meaningful = full && state_msg.hal_state != hal_status_t::STATE_DISABLED &&
+                                      prev_hal_state != hal_status_t::STATE_DISABLED;
+      prev_hal_state = state_msg.hal_state;
       JointStateView v{state_msg.utime, state_msg.seq, sn, state_msg.position.data(), state_msg.velocity.data(),
                        full ? state_msg.torque_measured.data() : nullptr,
                        applied_meaningful ? state_msg.torque_applied.data() : nullptr};
