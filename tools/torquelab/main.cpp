@@ -33,6 +33,9 @@ const Command kCommands[] = {
     {"reset", torquelab::cli::cmd_reset, "reset [COMMON]"},
     {"summarize", torquelab::cli::cmd_summarize,
      "summarize LOG.lcmlog --robot ROBOT.yaml [--prefix ARM] [--plots DIR]   (phases, torque steps, contact force, plots)"},
+    {"experiment", torquelab::cli::cmd_experiment,
+     "experiment FILE.yaml [--backend sim|can] [--check] [--runs DIR] [--plots DIR] [--no-rt] [--lcm-url URL]   "
+     "(stack up, record, run the steps, summarize)"},
     {"spy", torquelab::cli::cmd_spy, "spy [--lcm-url URL]   (lcm-spy with the torquelab types on the class path)"},
 };
 

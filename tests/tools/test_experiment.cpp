@@ -1,0 +1,169 @@
+// `torquelab experiment`: a file is checked whole before anything starts, and a valid one runs
+// the real stack, records it, and moves the arm where its steps say.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <string>
+#include <vector>
+
+#include "lcmtypes/channels.h"
+#include "torquelab/joint_state_t.hpp"
+
+namespace torquelab::test {
+namespace {
+namespace fs = std::filesystem;
+const std::string kBin = TORQUELAB_BINARY_DIR;
+const std::string kSrc = TORQUELAB_SOURCE_DIR;
+
+struct CliRun {
+  int rc;
+  std::string out;
+};
+CliRun torquelab(const std::string& args) {
+  const std::string cmd = kBin + "/tools/torquelab " + args + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  std::string text;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, p)) text += buf;
+  const int rc = ::pclose(p);
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, text};
+}
+
+fs::path scratch(const std::string& tag) {
+  const fs::path d = fs::temp_directory_path() / ("torquelab_experiment_" + std::to_string(::getpid()) + "_" + tag);
+  fs::create_directories(d);
+  return d;
+}
+
+fs::path write(const fs::path& dir, const std::string& name, const std::string& text) {
+  const fs::path f = dir / name;
+  std::ofstream(f) << text;
+  return f;
+}
+
+const std::string kHead = "name: t\nrobot: " + kSrc + "/robots/iiwa14/robot.yaml\nbackend: sim\n";
+
+TEST(Experiment, BadFilesAreRefusedWholeNamingTheStepAndWhatWasExpected) {
+  const fs::path d = scratch("bad");
+  struct Case {
+    std::string body, expect;
+  };
+  const std::vector<Case> cases = {
+      {"steps:\n  - enable\n  - jump: 3\n", "step 2: 'jump' is not a step"},
+      {"steps:\n  - wait: soon\n", "step 1 (wait): 'soon' is not a finite number"},
+      {"steps:\n  - goal: {joint: [0, 1], pose: [1, 2, 3], duration: 1}\n", "one goal per step"},
+      {"steps:\n  - goal: {joint: [0, 1]}\n", "step 1 (goal).duration: expected a single value"},
+      {"steps:\n  - goal: {joint: [0, .nan], duration: 1}\n", "is not a finite number"},
+      {"steps:\n  - param: {controller: joint_pd, name: stiffness_scale, valu: 2}\n", "unknown key 'valu'"},
+      {"steps:\n  - switch: {to: joint_pd, blend: 3}\n", "unknown key 'blend' (expected to, blend_ms)"},
+      {"steps: []\n", "expected a non-empty list of steps"},
+      {"hal: {mode: fast}\nsteps:\n  - enable\n", "'fast' (expected realtime or lockstep)"},
+  };
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const fs::path f = write(d, "bad" + std::to_string(i) + ".yaml", kHead + cases[i].body);
+    const CliRun r = torquelab("experiment " + f.string() + " --check");
+    EXPECT_EQ(r.rc, 2) << cases[i].body << r.out;
+    EXPECT_NE(r.out.find(cases[i].expect), std::string::npos) << "expected '" << cases[i].expect << "' in:\n" << r.out;
+  }
+  const fs::path wrong_backend = write(d, "backend.yaml", "name: t\nrobot: r.yaml\nbackend: hardware\nsteps: [enable]\n");
+  const CliRun r = torquelab("experiment " + wrong_backend.string() + " --check");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("'hardware' (expected sim or can)"), std::string::npos) << r.out;
+  fs::remove_all(d);
+}
+
+TEST(Experiment, ShippedExperimentsAreValid) {
+  for (const auto& e : fs::directory_iterator(kSrc + "/experiments")) {
+    if (e.path().extension() != ".yaml") continue;
+    const CliRun r = torquelab("experiment " + e.path().string() + " --check");
+    EXPECT_EQ(r.rc, 0) << e.path() << "\n" << r.out;
+  }
+}
+
+// The real stack, realtime: the recording exists, holds the whole run, and its last joint state
+// is the commanded goal (joint PD with gravity compensation settles within the wait).
+TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
+  const fs::path d = scratch("run");
+  const std::vector<double> goal = {0.2, 0.6, 0.0, -1.6, 0.0, 0.8, 0.0};
+  // A 100 ms watchdog: with --no-rt on a host busy with parallel tests, the default 20 ms
+  // trips now and then (tests/hal checks the watchdog itself).
+  const fs::path f = write(d, "reach.yaml", kHead + "hal: {watchdog_ms: 100}\n" +
+                                                "steps:\n  - enable\n  - switch: {to: joint_pd, blend_ms: 100}\n"
+                                                "  - goal: {joint: [0.2, 0.6, 0, -1.6, 0, 0.8, 0], duration: 1}\n"
+                                                "  - wait: 2\n  - status\n  - disable\n");
+  const std::string url = "udpm://239.255.76.67:7874?ttl=0";
+  const CliRun r = torquelab("experiment " + f.string() + " --no-rt --runs " + (d / "runs").string() + " --plots " +
+                          (d / "plots").string() + " --lcm-url '" + url + "'");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("experiment done"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("joint_pd"), std::string::npos) << r.out;
+
+  std::vector<fs::path> logs;
+  for (const auto& e : fs::directory_iterator(d / "runs"))
+    if (e.path().extension() == ".lcmlog") logs.push_back(e.path());
+  ASSERT_EQ(logs.size(), 1u) << r.out;
+  lcm::LogFile log(logs[0].string(), "r");
+  ASSERT_TRUE(log.good());
+  joint_state_t last{};
+  std::vector<std::vector<double>> applied_after_enable;  // torque_applied of the first enabled states
+  int states = 0, commands = 0;
+  double last_commanded_t = -1, first_t = -1;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    if (ev->channel == channels::joint_state("ARM")) {
+      joint_state_t m;
+      if (m.decode(ev->data, 0, ev->datalen) != ev->datalen) continue;
+      if (first_t < 0) first_t = m.utime * 1e-6;
+      if (m.hal_state == 1) {  // ENABLED
+        last = m, last_commanded_t = m.utime * 1e-6;
+        if (applied_after_enable.size() < 60) applied_after_enable.push_back(m.torque_applied);
+      }
+      ++states;
+    } else if (ev->channel == channels::joint_command("ARM")) {
+      ++commands;
+    }
+  }
+  EXPECT_GT(states, 2000) << "the recording should hold the whole run (> 2 s at 1 kHz)";
+  EXPECT_GT(commands, 1500) << "commands recorded while enabled (some states go unanswered on a loaded host)";
+  ASSERT_EQ(last.num_joints, 7);
+  EXPECT_GT(last_commanded_t - first_t, 2.0) << "enabled through the goal and the 2 s wait";
+  for (int i = 0; i < 7; ++i) EXPECT_NEAR(last.position[i], goal[i], 0.01) << "joint " << i + 1;
+  // At enable the drives engage at the holding torque and the supervisor continues from it: no
+  // ramp from zero at the rate limit (which lets the arm sag for tens of ms). State 0 still
+  // reports the disabled step's zeros; from state 1 on the torque stays near the engage torque.
+  ASSERT_EQ(applied_after_enable.size(), 60u);
+  double worst = 0;
+  for (size_t k = 2; k < applied_after_enable.size(); ++k)
+    for (int i = 0; i < 7; ++i)
+      worst = std::max(worst, std::abs(applied_after_enable[k][i] - applied_after_enable[1][i]));
+  EXPECT_LT(worst, 3.0) << "N·m away from the engage torque within 60 ms of enable";
+  EXPECT_TRUE(fs::exists(d / "plots")) << "summary plots";
+  fs::remove_all(d);
+}
+
+// The one word: `backend: can` on a build without the CAN backend stops cleanly with the reason.
+TEST(Experiment, BackendCanIsRefusedCleanlyWhereItIsNotBuilt) {
+  const fs::path d = scratch("can");
+  std::string body = kHead + "steps:\n  - enable\n";
+  body.replace(body.find("backend: sim"), 12, "backend: can");
+  const fs::path f = write(d, "can.yaml", body);
+  const CliRun r = torquelab("experiment " + f.string() + " --no-rt --runs " + (d / "runs").string() +
+                          " --lcm-url 'udpm://239.255.76.67:7875?ttl=0'");
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_NE(r.out.find("did not come up"), std::string::npos) << r.out;
+  std::string stack_log;
+  for (const auto& e : fs::directory_iterator(d / "runs"))
+    if (e.path().string().find(".stack.log") != std::string::npos) {
+      std::ifstream in(e.path());
+      stack_log.assign(std::istreambuf_iterator<char>(in), {});
+    }
+  EXPECT_NE(stack_log.find("can"), std::string::npos) << stack_log;
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace torquelab::test

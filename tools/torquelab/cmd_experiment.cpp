@@ -1,0 +1,378 @@
+// `torquelab experiment FILE.yaml`: one file describes an experiment — robot, backend, HAL
+// timing, the steps — and runs unchanged on the simulation or the arm: `backend: sim` or
+// `backend: can` (or `--backend` on the command line) is the one word that differs.
+//
+// The runner checks the whole file first (every step, every value) and refuses it with the
+// step number and what was expected before anything starts. Then: `torquelab up` (HAL +
+// supervisor), lcm-logger recording every channel into runs/NAME-STAMP.lcmlog, the steps —
+// each one is exactly the CLI command of the same name, so it waits for the stack's reply and
+// a refusal stops the experiment (disable, then stop) — and finally `torquelab summarize`
+// with plots. Replay the recording with lcm-logplayer.
+//
+// Steps (a list; each item is one command):
+//   say: TEXT                          print a heading
+//   enable | disable | status | estop | reset
+//   switch: NAME        or  switch: {to: NAME, blend_ms: N}
+//   param: {controller: NAME, name: KEY, value: X}
+//   goal: {joint|pose|wrench|posture: [numbers], duration: S, quat: [w,x,y,z] | rpy: [r,p,y],
+//          axes: z}
+//   load: PATH          reload: NAME  (or {name: NAME, blend_ms: N})
+//   wait: SECONDS
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "torquelab/args.h"
+#include "torquelab/client.h"
+#include "torquelab/commands.h"
+
+namespace torquelab::cli {
+namespace {
+namespace fs = std::filesystem;
+
+/// One step, checked and turned into the CLI command it stands for.
+struct Step {
+  int number = 0;          // 1-based, as the user counts them
+  std::string kind;        // say, wait, or a CLI command name
+  Args args;               // the CLI command's arguments (without COMMON options)
+  std::string text;        // say
+  double seconds = 0;      // wait
+  std::string shown() const {
+    std::string s = kind;
+    for (const auto& a : args) s += " " + a;
+    return s;
+  }
+};
+
+struct Experiment {
+  std::string name, robot, backend, mode = "realtime";
+  double watchdog_ms = 0;  // 0 = the HAL's default
+  std::vector<Step> steps;
+};
+
+[[noreturn]] void bad(const std::string& where, const std::string& what) {
+  throw UsageError{where + ": " + what};
+}
+
+std::string scalar(const YAML::Node& n, const std::string& where) {
+  if (!n || !n.IsScalar()) bad(where, "expected a single value");
+  return n.Scalar();
+}
+
+double number(const YAML::Node& n, const std::string& where) {
+  const std::string s = scalar(n, where);
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end || !std::isfinite(v)) bad(where, "'" + s + "' is not a finite number");
+  return v;
+}
+
+std::string numbers(const YAML::Node& n, const std::string& where) {
+  if (!n || !n.IsSequence() || n.size() == 0) bad(where, "expected a list of numbers, e.g. [0, 0.5, 1]");
+  std::ostringstream out;
+  out.precision(17);
+  for (size_t i = 0; i < n.size(); ++i) out << (i ? "," : "") << number(n[i], where + "[" + std::to_string(i) + "]");
+  return out.str();
+}
+
+std::string format(double v) {
+  std::ostringstream out;
+  out.precision(17);
+  out << v;
+  return out.str();
+}
+
+void only_keys(const YAML::Node& m, const std::string& where, std::initializer_list<const char*> keys) {
+  for (const auto& kv : m) {
+    const std::string k = kv.first.as<std::string>();
+    bool known = false;
+    std::string list;
+    for (const char* key : keys) {
+      known = known || k == key;
+      list += std::string(list.empty() ? "" : ", ") + key;
+    }
+    if (!known) bad(where, "unknown key '" + k + "' (expected " + list + ")");
+  }
+}
+
+Step parse_step(const YAML::Node& item, int number_1) {
+  const std::string where = "step " + std::to_string(number_1);
+  Step s;
+  s.number = number_1;
+  static const char* kSimple[] = {"enable", "disable", "status", "estop", "reset"};
+  if (item.IsScalar()) {
+    s.kind = item.Scalar();
+    for (const char* k : kSimple)
+      if (s.kind == k) return s;
+    bad(where, "'" + s.kind + "' is not a step (expected enable, disable, status, estop, reset, or a map such as "
+                              "switch: NAME, goal: {...}, param: {...}, wait: S, say: TEXT, load: PATH, reload: NAME)");
+  }
+  if (!item.IsMap() || item.size() != 1) bad(where, "expected one command per step, e.g. '- switch: joint_pd'");
+  const auto kv = *item.begin();
+  s.kind = kv.first.as<std::string>();
+  const YAML::Node v = kv.second;
+  const std::string at = where + " (" + s.kind + ")";
+  if (s.kind == "say") {
+    s.text = scalar(v, at);
+  } else if (s.kind == "wait") {
+    s.seconds = number(v, at);
+    if (s.seconds < 0 || s.seconds > 3600) bad(at, "expected seconds in [0, 3600]");
+  } else if (s.kind == "switch" || s.kind == "reload") {
+    if (v.IsScalar()) {
+      s.args = {v.Scalar()};
+    } else if (v.IsMap()) {
+      const char* name_key = s.kind == "switch" ? "to" : "name";
+      only_keys(v, at, {name_key, "blend_ms"});
+      s.args = {scalar(v[name_key], at + "." + name_key)};
+      if (v["blend_ms"]) s.args.insert(s.args.end(), {"--blend-ms", format(number(v["blend_ms"], at + ".blend_ms"))});
+    } else {
+      bad(at, "expected a controller name or a map");
+    }
+  } else if (s.kind == "load") {
+    s.args = {scalar(v, at)};
+  } else if (s.kind == "param") {
+    if (!v.IsMap()) bad(at, "expected {controller: NAME, name: KEY, value: X}");
+    only_keys(v, at, {"controller", "name", "value"});
+    s.args = {scalar(v["controller"], at + ".controller"), scalar(v["name"], at + ".name"),
+              format(number(v["value"], at + ".value"))};
+  } else if (s.kind == "goal") {
+    if (!v.IsMap()) bad(at, "expected {joint|pose|wrench|posture: [...], duration: S, ...}");
+    only_keys(v, at, {"joint", "pose", "wrench", "posture", "duration", "quat", "rpy", "axes"});
+    std::string goal_kind;
+    for (const char* k : {"joint", "pose", "wrench", "posture"})
+      if (v[k]) {
+        if (!goal_kind.empty()) bad(at, std::string("both '") + goal_kind + "' and '" + k + "': one goal per step");
+        goal_kind = k;
+      }
+    if (goal_kind.empty()) bad(at, "no goal: expected one of joint, pose, wrench, posture");
+    s.args = {goal_kind, numbers(v[goal_kind], at + "." + goal_kind), "--duration",
+              format(number(v["duration"], at + ".duration"))};
+    if (v["quat"]) s.args.insert(s.args.end(), {"--quat", numbers(v["quat"], at + ".quat")});
+    if (v["rpy"]) s.args.insert(s.args.end(), {"--rpy", numbers(v["rpy"], at + ".rpy")});
+    if (v["axes"]) s.args.insert(s.args.end(), {"--axes", scalar(v["axes"], at + ".axes")});
+  } else {
+    bad(where, "'" + s.kind + "' is not a step (expected say, wait, switch, param, goal, load, reload, enable, "
+                              "disable, status, estop, reset)");
+  }
+  return s;
+}
+
+Experiment parse(const std::string& file) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file);
+  } catch (const YAML::Exception& e) {
+    throw UsageError{file + ": not a readable YAML file: " + e.what()};
+  }
+  if (!root.IsMap()) throw UsageError{file + ": expected a map with name, robot, backend, steps"};
+  only_keys(root, file, {"name", "robot", "backend", "hal", "steps"});
+  Experiment x;
+  x.name = scalar(root["name"], file + ": name");
+  for (char c : x.name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_')
+      bad(file + ": name", "'" + x.name + "' may hold letters, digits, - and _ only (it names the recording)");
+  x.robot = scalar(root["robot"], file + ": robot");
+  x.backend = scalar(root["backend"], file + ": backend");
+  if (x.backend != "sim" && x.backend != "can") bad(file + ": backend", "'" + x.backend + "' (expected sim or can)");
+  if (const YAML::Node h = root["hal"]) {
+    if (!h.IsMap()) bad(file + ": hal", "expected {mode: realtime|lockstep, watchdog_ms: N}");
+    only_keys(h, file + ": hal", {"mode", "watchdog_ms"});
+    if (h["mode"]) x.mode = scalar(h["mode"], file + ": hal.mode");
+    if (x.mode != "realtime" && x.mode != "lockstep")
+      bad(file + ": hal.mode", "'" + x.mode + "' (expected realtime or lockstep)");
+    if (h["watchdog_ms"]) {
+      x.watchdog_ms = number(h["watchdog_ms"], file + ": hal.watchdog_ms");
+      if (x.watchdog_ms < 1 || x.watchdog_ms > 1000) bad(file + ": hal.watchdog_ms", "expected 1..1000 ms");
+    }
+  }
+  const YAML::Node steps = root["steps"];
+  if (!steps || !steps.IsSequence() || steps.size() == 0) bad(file + ": steps", "expected a non-empty list of steps");
+  for (size_t i = 0; i < steps.size(); ++i) x.steps.push_back(parse_step(steps[i], static_cast<int>(i) + 1));
+  return x;
+}
+
+const std::map<std::string, int (*)(const Args&)>& commands() {
+  static const std::map<std::string, int (*)(const Args&)> m = {
+      {"enable", cmd_enable}, {"disable", cmd_disable}, {"status", cmd_status}, {"estop", cmd_estop},
+      {"reset", cmd_reset},   {"switch", cmd_switch},   {"reload", cmd_reload}, {"load", cmd_load},
+      {"param", cmd_param},   {"goal", cmd_goal}};
+  return m;
+}
+
+pid_t spawn(const std::vector<std::string>& argv, const std::string& out_file) {
+  std::vector<char*> c;
+  for (const auto& a : argv) c.push_back(const_cast<char*>(a.c_str()));
+  c.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error("fork failed: " + std::string(std::strerror(errno)));
+  if (pid == 0) {
+    if (!out_file.empty()) {
+      if (!std::freopen(out_file.c_str(), "w", stdout) || !std::freopen(out_file.c_str(), "a", stderr)) ::_exit(126);
+    }
+    ::execvp(c[0], c.data());
+    std::fprintf(stderr, "torquelab experiment: cannot run %s: %s\n", c[0], std::strerror(errno));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+/// A child process; `exited()` reaps it once and keeps answering true afterwards.
+struct Child {
+  pid_t pid = -1;
+  bool done = false;
+  bool exited() {
+    if (!done && pid > 0 && ::waitpid(pid, nullptr, WNOHANG) == pid) done = true;
+    return done;
+  }
+  void stop() {
+    if (pid <= 0 || exited()) return;
+    ::kill(pid, SIGINT);
+    for (int i = 0; i < 500; ++i) {
+      if (exited()) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, nullptr, 0);
+    done = true;
+  }
+};
+
+std::string stamp() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%d-%H%M%S", std::localtime(&t));
+  return buf;
+}
+
+}  // namespace
+
+int cmd_experiment(const Args& args) {
+  const Options opt(args, {"backend", "mode", "watchdog-ms", "lcm-url", "prefix", "runs", "plots", "plugins"},
+                    {"check", "no-rt"});
+  if (opt.positional().size() != 1) throw UsageError{"expected one experiment FILE.yaml"};
+  Experiment x = parse(opt.positional()[0]);
+  if (auto b = opt.get("backend")) {
+    if (*b != "sim" && *b != "can") throw UsageError{"--backend: '" + *b + "' (expected sim or can)"};
+    x.backend = *b;
+  }
+  if (auto m = opt.get("mode")) {
+    if (*m != "realtime" && *m != "lockstep") throw UsageError{"--mode: '" + *m + "' (expected realtime or lockstep)"};
+    x.mode = *m;
+  }
+  if (auto w = opt.get("watchdog-ms")) x.watchdog_ms = parse_number(*w, "--watchdog-ms");
+  std::printf("experiment %s: robot %s, backend %s, HAL %s%s, %zu steps\n", x.name.c_str(), x.robot.c_str(),
+              x.backend.c_str(), x.mode.c_str(),
+              x.watchdog_ms > 0 ? (", watchdog " + format(x.watchdog_ms) + " ms").c_str() : "", x.steps.size());
+  if (opt.flag("check")) {
+    for (const Step& s : x.steps) {
+      const std::string line = s.kind == "say"    ? "say: " + s.text
+                               : s.kind == "wait" ? "wait " + format(s.seconds) + " s"
+                                                  : "torquelab " + s.shown();
+      std::printf("  %2d  %s\n", s.number, line.c_str());
+    }
+    std::printf("file is valid (nothing was started: --check)\n");
+    return 0;
+  }
+
+  Args common;
+  for (const char* o : {"lcm-url", "prefix"})
+    if (auto v = opt.get(o)) common.insert(common.end(), {std::string("--") + o, *v});
+  const std::string runs = opt.get("runs").value_or("runs");
+  const std::string plots = opt.get("plots").value_or("plots");
+  std::error_code ec;
+  fs::create_directories(runs, ec);
+  if (ec) throw UsageError{"--runs: cannot create '" + runs + "': " + ec.message()};
+  const std::string base = runs + "/" + x.name + "-" + stamp();
+  const std::string log = base + ".lcmlog";
+
+  // The stack: this very program's `up`, so the HAL and supervisor are found the same way.
+  std::error_code self_ec;
+  const std::string self = fs::read_symlink("/proc/self/exe", self_ec).string();
+  if (self_ec) throw std::runtime_error("cannot find the torquelab executable (/proc/self/exe)");
+  std::vector<std::string> up = {self, "up", "--backend", x.backend, "--robot", x.robot, "--mode", x.mode};
+  if (x.watchdog_ms > 0) up.insert(up.end(), {"--watchdog-ms", format(x.watchdog_ms)});
+  if (opt.flag("no-rt")) up.push_back("--no-rt");
+  if (auto v = opt.get("plugins")) up.insert(up.end(), {"--plugins", *v});
+  up.insert(up.end(), common.begin(), common.end());
+  std::printf("stack log %s.stack.log, recording %s\n", base.c_str(), log.c_str());
+  std::fflush(stdout);
+  Child up_child{spawn(up, base + ".stack.log")};
+  std::vector<std::string> logger = {"lcm-logger", "-q", log};
+  if (auto v = opt.get("lcm-url")) logger.push_back("--lcm-url=" + *v);
+  Child logger_child{spawn(logger, "")};
+
+  // Wait for the stack to answer (a supervisor status and a HAL status).
+  Args probe_args = common;
+  const Options probe_opt(probe_args, kStackOptions, {});
+  Client probe(probe_opt);
+  bool up_ok = false;
+  for (int i = 0; i < 100 && !up_ok && !up_child.exited(); ++i)
+    up_ok = probe.next_status(0.1).has_value() && probe.hal_status().has_value();
+  int rc = 0;
+  if (!up_ok) {
+    std::fprintf(stderr, "torquelab experiment: the stack did not come up; see %s.stack.log\n", base.c_str());
+    rc = 1;
+  }
+  for (size_t i = 0; rc == 0 && i < x.steps.size(); ++i) {
+    const Step& s = x.steps[i];
+    if (s.kind == "say") {
+      std::printf("\n-- %s\n", s.text.c_str());
+    } else if (s.kind == "wait") {
+      std::printf("   [%d] wait %s s\n", s.number, format(s.seconds).c_str());
+      std::fflush(stdout);
+      std::this_thread::sleep_for(std::chrono::duration<double>(s.seconds));
+    } else {
+      std::printf("   [%d] torquelab %s\n", s.number, s.shown().c_str());
+      std::fflush(stdout);
+      Args a = s.args;
+      a.insert(a.end(), common.begin(), common.end());
+      if (commands().at(s.kind)(a) != 0) {
+        std::fprintf(stderr, "torquelab experiment: step %d (%s) was refused: stopping the experiment\n", s.number,
+                     s.shown().c_str());
+        rc = 1;
+      }
+    }
+    std::fflush(stdout);
+    if (up_child.exited()) {
+      std::fprintf(stderr, "torquelab experiment: the stack stopped during step %d; see %s.stack.log\n", s.number,
+                   base.c_str());
+      rc = 1;
+    }
+  }
+  if (rc != 0 && up_ok) {  // leave the arm safe: drives off before the stack stops
+    Args a = common;
+    cmd_disable(a);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  logger_child.stop();
+  up_child.stop();
+  if (fs::exists(log, ec)) {
+    std::printf("\nrecording %s — per phase:\n", log.c_str());
+    std::fflush(stdout);
+    Args sum = {log, "--robot", x.robot, "--plots", plots + "/" + fs::path(base).filename().string()};
+    if (auto v = opt.get("prefix")) sum.insert(sum.end(), {"--prefix", *v});
+    try {
+      cmd_summarize(sum);
+    } catch (const UsageError& e) {
+      std::fprintf(stderr, "torquelab experiment: summary: %s\n", e.message.c_str());
+    }
+    std::printf("replay it onto a private bus:  lcm-logplayer --lcm-url='udpm://239.255.76.67:7700?ttl=0' %s\n",
+                log.c_str());
+  }
+  std::printf("%s\n", rc == 0 ? "experiment done" : "experiment stopped early (see above)");
+  return rc;
+}
+
+}  // namespace torquelab::cli
