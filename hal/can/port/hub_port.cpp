@@ -1,0 +1,89 @@
+#include "hal/can/port/hub_port.h"
+
+#include <linux/can/raw.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+#include "hal/can/port/filter.h"
+#include "hal/can/port/hub_protocol.h"
+
+namespace torquelab::can {
+
+HubPort::HubPort(std::string bus) : bus_(std::move(bus)), filters_(default_filters()) {
+  const hub_protocol::Address address = hub_protocol::address_of(bus_);
+  fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd_ < 0) {
+    const int e = errno;
+    throw CanPortError(bus_, e, "CAN hub bus '" + bus_ + "': socket(AF_UNIX, SOCK_SEQPACKET) failed: " +
+                                    std::strerror(e));
+  }
+  // A non-blocking AF_UNIX connect completes at once or fails; EAGAIN means the hub's accept
+  // backlog is full (the hub is stuck), which must not hang the caller.
+  if (::connect(fd_, reinterpret_cast<const sockaddr*>(&address.addr), address.length) < 0) {
+    const int e = errno;
+    ::close(fd_);
+    std::string text = "CAN hub bus '" + bus_ + "': cannot connect to " + hub_protocol::printable_address(bus_) +
+                       ": " + std::strerror(e);
+    if (e == EAGAIN)
+      text += "; the hub is not accepting connections (backlog full): restart it";
+    else
+      text += "; no hub serves this bus: start `torquelab-can-hub --bus " + bus_ +
+              "` (or a torquelab::can::Hub in the process), or use SocketCAN where the kernel has CAN";
+    throw CanPortError(bus_, e, text);
+  }
+}
+
+HubPort::~HubPort() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+SendStatus HubPort::send(const can_frame& frame) {
+  const ssize_t n = ::send(fd_, &frame, sizeof frame, MSG_DONTWAIT | MSG_NOSIGNAL);
+  if (n == static_cast<ssize_t>(sizeof frame)) return {};
+  if (n >= 0) return {SendResult::error, 0, "short send of a CAN frame to the hub"};
+  const int e = errno;
+  // The hub is not draining this client: the stand-in for the kernel's ENOBUFS (§12).
+  if (e == EAGAIN || e == EWOULDBLOCK || e == ENOBUFS) return {SendResult::tx_queue_full, e, "send to hub"};
+  return {SendResult::error, e, "send to hub"};
+}
+
+ReceiveStatus HubPort::receive(ReceivedFrame& out) {
+  for (;;) {
+    iovec iov{&out.frame, sizeof out.frame};
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
+    if (n < 0) {
+      const int e = errno;
+      if (e == EAGAIN || e == EWOULDBLOCK) return {ReceiveResult::empty, 0, ""};
+      return {ReceiveResult::error, e, "recvmsg from hub"};
+    }
+    if (n == 0) return {ReceiveResult::error, 0, "the hub closed the connection"};
+    if (n != static_cast<ssize_t>(sizeof out.frame) || (msg.msg_flags & MSG_TRUNC))
+      return {ReceiveResult::error, 0, "the hub sent a record that is not a 16-byte can_frame"};
+
+    const bool own = out.frame.__pad == hub_protocol::kOwnEchoMarker;
+    if (own && !recv_own_) continue;
+    out.frame.__pad = 0;
+    // The kernel applies the filters to own frames too.
+    if (!delivers(filters_, mode_, err_mask_, out.frame)) continue;
+    out.monotonic_stamp = monotonic_now();
+    out.own = own;
+    return {ReceiveResult::frame, 0, ""};
+  }
+}
+
+void HubPort::set_filters(const std::vector<can_filter>& filters, FilterMode mode) {
+  if (filters.size() > CAN_RAW_FILTER_MAX)
+    throw std::invalid_argument("CAN hub bus '" + bus_ + "': " + std::to_string(filters.size()) +
+                                " filters, at most " + std::to_string(CAN_RAW_FILTER_MAX));
+  filters_ = filters;
+  mode_ = mode;
+}
+
+}  // namespace torquelab::can

@@ -1,0 +1,131 @@
+#include "hal/can/port/socketcan_port.h"
+
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace torquelab::can {
+namespace {
+
+// What to do about an errno at open time, for the exception message.
+std::string advice(int error_number, const std::string& interface) {
+  switch (error_number) {
+    case EAFNOSUPPORT:
+    case EPROTONOSUPPORT:
+      return "this kernel has no SocketCAN support (CONFIG_CAN / can-raw module); on a machine "
+             "without kernel CAN start the userspace hub (torquelab-can-hub --bus " + interface +
+             ") and use the hub port instead";
+    case ENODEV:
+      return "no such network interface: check `ip link show`, bring up the adapter, or create a "
+             "virtual bus (`ip link add dev vcan0 type vcan && ip link set up vcan0`); without "
+             "kernel CAN use torquelab-can-hub";
+    case ENETDOWN:
+      return "the interface is down: `ip link set " + interface + " up type can bitrate 1000000`";
+    case EACCES:
+    case EPERM:
+      return "permission denied opening a raw CAN socket";
+    default:
+      return "see the errno text";
+  }
+}
+
+[[noreturn]] void throw_open_error(const std::string& interface, const char* call, int error_number) {
+  throw CanPortError(interface, error_number,
+                     "CAN interface '" + interface + "': " + call + " failed: " +
+                         std::strerror(error_number) + "; " + advice(error_number, interface));
+}
+
+}  // namespace
+
+SocketCanPort::SocketCanPort(std::string interface) : interface_(std::move(interface)) {
+  if (interface_.empty() || interface_.size() >= IFNAMSIZ)
+    throw std::invalid_argument("CAN interface name '" + interface_ + "': expected 1 to " +
+                                std::to_string(IFNAMSIZ - 1) + " characters");
+  fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+  if (fd_ < 0) throw_open_error(interface_, "socket(PF_CAN, SOCK_RAW, CAN_RAW)", errno);
+
+  ifreq ifr{};
+  std::memcpy(ifr.ifr_name, interface_.c_str(), interface_.size() + 1);
+  if (::ioctl(fd_, SIOCGIFINDEX, &ifr) < 0) {
+    const int e = errno;
+    ::close(fd_);
+    throw_open_error(interface_, "ioctl(SIOCGIFINDEX)", e);
+  }
+  sockaddr_can addr{};
+  addr.can_family = AF_CAN;
+  addr.can_ifindex = ifr.ifr_ifindex;
+  if (::bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) < 0) {
+    const int e = errno;
+    ::close(fd_);
+    throw_open_error(interface_, "bind", e);
+  }
+}
+
+SocketCanPort::~SocketCanPort() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+SendStatus SocketCanPort::send(const can_frame& frame) {
+  const ssize_t n = ::write(fd_, &frame, sizeof frame);
+  if (n == static_cast<ssize_t>(sizeof frame)) return {};
+  if (n >= 0) return {SendResult::error, 0, "short write of a CAN frame"};
+  const int e = errno;
+  // ENOBUFS: qdisc/driver queue full (§11). EAGAIN: socket send buffer full. Both: not sent.
+  if (e == ENOBUFS || e == EAGAIN) return {SendResult::tx_queue_full, e, "write"};
+  return {SendResult::error, e, "write"};
+}
+
+ReceiveStatus SocketCanPort::receive(ReceivedFrame& out) {
+  iovec iov{&out.frame, sizeof out.frame};
+  msghdr msg{};
+  msg.msg_iov = &iov;
+  msg.msg_iovlen = 1;
+  const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
+  if (n < 0) {
+    const int e = errno;
+    if (e == EAGAIN || e == EWOULDBLOCK) return {ReceiveResult::empty, 0, ""};
+    return {ReceiveResult::error, e, "recvmsg"};
+  }
+  if (n != static_cast<ssize_t>(sizeof out.frame) || (msg.msg_flags & MSG_TRUNC))
+    return {ReceiveResult::error, 0, "recvmsg returned a record that is not a 16-byte can_frame"};
+  out.monotonic_stamp = monotonic_now();
+  out.own = (msg.msg_flags & MSG_CONFIRM) != 0;
+  return {ReceiveResult::frame, 0, ""};
+}
+
+void SocketCanPort::set_option(int option, const void* value, unsigned size, const char* what) {
+  if (::setsockopt(fd_, SOL_CAN_RAW, option, value, size) < 0) {
+    const int e = errno;
+    throw CanPortError(interface_, e,
+                       "CAN interface '" + interface_ + "': setsockopt(" + what + ") failed: " +
+                           std::strerror(e));
+  }
+}
+
+void SocketCanPort::set_filters(const std::vector<can_filter>& filters, FilterMode mode) {
+  if (filters.size() > CAN_RAW_FILTER_MAX)
+    throw std::invalid_argument("CAN interface '" + interface_ + "': " + std::to_string(filters.size()) +
+                                " filters, at most " + std::to_string(CAN_RAW_FILTER_MAX));
+  const int join = mode == FilterMode::join ? 1 : 0;
+  set_option(CAN_RAW_JOIN_FILTERS, &join, sizeof join, "CAN_RAW_JOIN_FILTERS");
+  // (nullptr, 0) removes every filter: the socket receives no data frames.
+  set_option(CAN_RAW_FILTER, filters.empty() ? nullptr : filters.data(),
+             static_cast<unsigned>(filters.size() * sizeof(can_filter)), "CAN_RAW_FILTER");
+}
+
+void SocketCanPort::set_error_mask(can_err_mask_t mask) {
+  set_option(CAN_RAW_ERR_FILTER, &mask, sizeof mask, "CAN_RAW_ERR_FILTER");
+}
+
+void SocketCanPort::set_recv_own(bool on) {
+  const int value = on ? 1 : 0;
+  set_option(CAN_RAW_RECV_OWN_MSGS, &value, sizeof value, "CAN_RAW_RECV_OWN_MSGS");
+}
+
+}  // namespace torquelab::can

@@ -1,0 +1,40 @@
+// SocketCanPort: CanPort on a kernel CAN interface (PF_CAN, SOCK_RAW, CAN_RAW), see
+// reference/can.md §11. The kernel applies the filters, the error mask and the own-frame rule;
+// own frames are recognised by MSG_CONFIRM. Frames are stamped with CLOCK_MONOTONIC in
+// userspace after recvmsg (SO_TIMESTAMP would give the realtime clock).
+//
+// Needs a kernel with CAN (CONFIG_CAN, can-raw) and the interface up; on machines without it
+// the constructor throws CanPortError (EAFNOSUPPORT) and the hub (hub.h, hub_port.h) stands in.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hal/can/port/can_port.h"
+
+namespace torquelab::can {
+
+class SocketCanPort final : public CanPort {
+ public:
+  // Open and bind `interface` (e.g. "can0", "vcan0"). Throws std::invalid_argument for a name
+  // that cannot be an interface, CanPortError when the kernel refuses (no CAN support, no such
+  // interface, interface down).
+  explicit SocketCanPort(std::string interface);
+  ~SocketCanPort() override;
+
+  const std::string& name() const override { return interface_; }
+  SendStatus send(const can_frame& frame) override;
+  ReceiveStatus receive(ReceivedFrame& out) override;
+  int fd() const override { return fd_; }
+  void set_filters(const std::vector<can_filter>& filters, FilterMode mode) override;
+  void set_error_mask(can_err_mask_t mask) override;
+  void set_recv_own(bool on) override;
+
+ private:
+  void set_option(int option, const void* value, unsigned size, const char* what);
+
+  std::string interface_;
+  int fd_ = -1;
+};
+
+}  // namespace torquelab::can

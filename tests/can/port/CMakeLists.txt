@@ -1,0 +1,13 @@
+# Tests of hal/can/port (reference/can.md §11, §12). Hub tests use a distinct bus name per
+# test (pid + tag), so they run in parallel.
+torquelab_test(test_can_filter test_filter.cpp LIBS torquelab_can_port TIMEOUT 30)
+torquelab_test(test_can_hub_port test_hub_port.cpp LIBS torquelab_can_port TIMEOUT 60)
+torquelab_test(test_can_hub_process test_hub_process.cpp LIBS torquelab_can_port TIMEOUT 60)
+add_dependencies(test_can_hub_process torquelab-can-hub)
+torquelab_test(test_can_socketcan_open test_socketcan_open.cpp LIBS torquelab_can_port TIMEOUT 30)
+
+# Real SocketCAN loopback on vcan0/can0; exit 77 (skipped) where the kernel has no CAN.
+add_executable(test_can_socketcan_runtime socketcan_runtime.cpp)
+target_link_libraries(test_can_socketcan_runtime PRIVATE torquelab_can_port)
+add_test(NAME can_port.socketcan_runtime COMMAND test_can_socketcan_runtime)
+set_tests_properties(can_port.socketcan_runtime PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 30)
