@@ -24,6 +24,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -41,6 +42,12 @@
 namespace torquelab::cli {
 namespace {
 namespace fs = std::filesystem;
+
+// Ctrl-C: the terminal sends SIGINT to the whole process group, so `torquelab up` stops the
+// stack (drives off) and lcm-logger closes the recording by themselves; the runner stops
+// between steps and still summarizes what was recorded.
+volatile std::sig_atomic_t g_interrupted = 0;
+void on_interrupt(int) { g_interrupted = 1; }
 
 /// One step, checked and turned into the CLI command it stands for.
 struct Step {
@@ -320,6 +327,10 @@ int cmd_experiment(const Args& args) {
   bool up_ok = false;
   for (int i = 0; i < 100 && !up_ok && !up_child.exited(); ++i)
     up_ok = probe.next_status(0.1).has_value() && probe.hal_status().has_value();
+  struct sigaction sa {};
+  sa.sa_handler = on_interrupt;
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
   int rc = 0;
   if (!up_ok) {
     std::fprintf(stderr, "torquelab experiment: the stack did not come up; see %s.stack.log\n", base.c_str());
@@ -332,7 +343,9 @@ int cmd_experiment(const Args& args) {
     } else if (s.kind == "wait") {
       std::printf("   [%d] wait %s s\n", s.number, format(s.seconds).c_str());
       std::fflush(stdout);
-      std::this_thread::sleep_for(std::chrono::duration<double>(s.seconds));
+      const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(s.seconds);
+      while (!g_interrupted && std::chrono::steady_clock::now() < until)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
     } else {
       std::printf("   [%d] torquelab %s\n", s.number, s.shown().c_str());
       std::fflush(stdout);
@@ -345,13 +358,17 @@ int cmd_experiment(const Args& args) {
       }
     }
     std::fflush(stdout);
-    if (up_child.exited()) {
+    if (g_interrupted) {
+      std::fprintf(stderr, "torquelab experiment: interrupted after step %d\n", s.number);
+      rc = 1;
+    }
+    if (rc == 0 && up_child.exited()) {
       std::fprintf(stderr, "torquelab experiment: the stack stopped during step %d; see %s.stack.log\n", s.number,
                    base.c_str());
       rc = 1;
     }
   }
-  if (rc != 0 && up_ok) {  // leave the arm safe: drives off before the stack stops
+  if (rc != 0 && up_ok && !up_child.exited()) {  // leave the arm safe: drives off before the stack stops
     Args a = common;
     cmd_disable(a);
   }
