@@ -3,7 +3,11 @@
 #             the SocketCAN filter rule, an in-process virtual bus
 #   canopen/  frame codecs: NMT, SYNC, SDO (expedited), PDO mapping, EMCY, heartbeat, CiA 402
 #             statusword/controlword and state machine, ATI Net CAN OEM, bus budget
-foreach(layer port canopen)
+#   master/   the CANopen master (SDO client, §9 bring-up, SYNC, heartbeat/EMCY watch), the
+#             CiA 402 drive and ATI sensor drivers, CanBackend (hal::Backend) and can.yaml
+#   emulator/ CiA 402 drive nodes and an ATI sensor that answer like the devices (object
+#             dictionary, SDO server, NMT, PDOs on SYNC, a joint behind each), torquelab-drive-emulator
+foreach(layer port canopen master emulator)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt)
     add_subdirectory(${layer})
   endif()

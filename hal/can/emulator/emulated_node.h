@@ -1,0 +1,42 @@
+// What a BusEmulator drives: a device on one CAN bus that reacts to frames and to the passing
+// of time, and writes its own frames into a FrameSink. Nodes read no clock and own no socket:
+// time is an argument, so tests step them deterministically.
+#pragma once
+
+#include <linux/can.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace torquelab::can::emulator {
+
+class FrameSink {
+ public:
+  virtual ~FrameSink() = default;
+  virtual void send(const can_frame& f) = 0;
+};
+
+/// A FrameSink that keeps the frames, for tests and for batching.
+class FrameBuffer final : public FrameSink {
+ public:
+  void send(const can_frame& f) override { frames.push_back(f); }
+  std::vector<can_frame> take() {
+    std::vector<can_frame> out;
+    out.swap(frames);
+    return out;
+  }
+  std::vector<can_frame> frames;
+};
+
+class EmulatedNode {
+ public:
+  virtual ~EmulatedNode() = default;
+  /// Power on: the node announces itself (a CANopen node sends its boot-up frame).
+  virtual void power_on() = 0;
+  /// A frame seen on the bus (the node ignores what is not addressed to it).
+  virtual void on_frame(const can_frame& f) = 0;
+  /// Time passes; now_ns is monotonic from any fixed origin (heartbeats, timeouts).
+  virtual void on_time(int64_t now_ns) = 0;
+};
+
+}  // namespace torquelab::can::emulator
