@@ -1,0 +1,306 @@
+#include "hal/can/master/bringup.h"
+
+#include <cstdio>
+#include <utility>
+
+#include "hal/can/canopen/cob_id.h"
+#include "hal/can/canopen/nmt.h"
+#include "hal/can/canopen/pdo.h"
+#include "hal/can/master/cst_pdo.h"
+
+namespace torquelab::can::master {
+
+using namespace canopen;
+
+namespace {
+std::string hex(uint32_t v, int digits) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%0*X", digits, v);
+  return buf;
+}
+std::string ms(int64_t ns) { return std::to_string(ns / 1'000'000) + " ms"; }
+}  // namespace
+
+std::optional<std::pair<uint8_t, int8_t>> interpolation_period(int64_t cycle_ns) {
+  int64_t unit_ns = 1'000'000;  // 10^-3 s
+  for (int8_t e = -3; e >= -6; --e, unit_ns /= 10) {
+    if (cycle_ns % unit_ns == 0 && cycle_ns / unit_ns >= 1 && cycle_ns / unit_ns <= 255)
+      return std::pair<uint8_t, int8_t>{static_cast<uint8_t>(cycle_ns / unit_ns), e};
+  }
+  return std::nullopt;
+}
+
+Bringup::Bringup(BringupConfig config) : config_(std::move(config)), sdo_(config_.sdo_timeout_ns) {
+  build_steps();
+}
+
+void Bringup::add_read(uint16_t index, uint8_t sub, uint8_t size, std::string purpose,
+                       std::function<std::string(const SdoResult&)> on_result) {
+  Step s;
+  s.kind = Kind::Sdo;
+  s.request = SdoRequest::upload(config_.node, index, sub, size);
+  s.purpose = std::move(purpose);
+  s.on_result = std::move(on_result);
+  steps_.push_back(std::move(s));
+}
+
+void Bringup::add_write(uint16_t index, uint8_t sub, SdoData d, std::string purpose) {
+  Step s;
+  s.kind = Kind::Sdo;
+  s.request = SdoRequest::download(config_.node, index, sub, d);
+  s.purpose = std::move(purpose);
+  steps_.push_back(std::move(s));
+}
+
+std::string Bringup::check_expected(const char* what, double expected, double got) const {
+  if (expected == 0 || expected == got) return {};
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%s is %g on the drive but %g in the configuration", what, got, expected);
+  return buf;
+}
+
+void Bringup::add_remap(PdoKind kind) {
+  const PdoId pdo{kind, 1};
+  const bool t = kind == PdoKind::Tpdo;
+  std::string name = t ? "TPDO1" : "RPDO1";
+  add_read(pdo.communication_index(), 1, 4, name + " COB-ID", [this, pdo, name, t](const SdoResult& r) {
+    const auto seq = pdo_remap_sequence(config_.node, pdo, t ? cst_tpdo1_layout() : cst_rpdo1_layout(),
+                                        kCstPdoTransmissionType, r.value);
+    std::vector<Step> extra;
+    for (const SdoRequest& q : seq) {
+      Step s;
+      s.kind = Kind::Sdo;
+      s.request = q;
+      s.purpose = name + " remap";
+      extra.push_back(std::move(s));
+    }
+    steps_.insert(steps_.begin() + static_cast<std::ptrdiff_t>(current_ + 1), extra.begin(), extra.end());
+    return std::string{};
+  });
+}
+
+void Bringup::build_steps() {
+  DriveParameters& p = params_;
+  steps_.push_back({Kind::WaitBoot, {}, "NMT reset communication, wait for boot-up", {}, {}});
+  add_read(0x1000, 0, 4, "device type", [&p](const SdoResult& r) {
+    p.device_type = r.value;
+    if ((r.value & 0xFFFF) != 0x0192)
+      return "device type 0x1000 = " + hex(r.value, 8) + " is not a CiA 402 drive (low word must be 0x0192)";
+    return std::string{};
+  });
+  const char* identity[4] = {"vendor-id", "product code", "revision", "serial number"};
+  uint32_t* identity_dst[4] = {&p.vendor_id, &p.product_code, &p.revision, &p.serial};
+  for (uint8_t k = 1; k <= 4; ++k) {
+    uint32_t* dst = identity_dst[k - 1];
+    add_read(0x1018, k, 4, identity[k - 1], [dst](const SdoResult& r) {
+      *dst = r.value;
+      return std::string{};
+    });
+  }
+  add_read(0x6502, 0, 4, "supported drive modes", [&p](const SdoResult& r) {
+    p.supported_modes = r.value;
+    if (!(r.value & (1u << 9)))
+      return "supported drive modes 0x6502 = " + hex(r.value, 8) + " lack CST (bit 9)";
+    return std::string{};
+  });
+  add_read(0x6076, 0, 4, "rated torque", [this, &p](const SdoResult& r) {
+    p.rated_torque_mNm = r.value;
+    if (r.value == 0) return std::string("rated torque 0x6076 is 0 mNm");
+    return check_expected("rated torque 0x6076 [mNm]", config_.rated_torque_mNm, r.value);
+  });
+  add_read(0x608F, 1, 4, "encoder increments", [&p](const SdoResult& r) {
+    p.encoder_increments = r.value;
+    return std::string{};
+  });
+  add_read(0x608F, 2, 4, "encoder motor revolutions", [this, &p](const SdoResult& r) {
+    p.encoder_revolutions = r.value;
+    if (p.inc_per_rev() <= 0) return std::string("encoder resolution 0x608F is not positive");
+    return check_expected("encoder resolution 0x608F [inc/rev]", config_.inc_per_rev, p.inc_per_rev());
+  });
+  add_read(0x6091, 1, 4, "gear motor revolutions", [&p](const SdoResult& r) {
+    p.gear_motor_revs = r.value;
+    return std::string{};
+  });
+  add_read(0x6091, 2, 4, "gear shaft revolutions", [this, &p](const SdoResult& r) {
+    p.gear_shaft_revs = r.value;
+    if (p.gear_ratio() <= 0) return std::string("gear ratio 0x6091 is not positive");
+    return check_expected("gear ratio 0x6091", config_.gear_ratio, p.gear_ratio());
+  });
+  add_read(0x6072, 0, 2, "max torque", [&p](const SdoResult& r) {
+    p.max_torque_permille = static_cast<uint16_t>(r.value);
+    return std::string{};
+  });
+  add_write(0x6060, 0, SdoData::i8(kModeCst), "CST");
+  const auto ip = interpolation_period(config_.cycle_ns);
+  // An unrepresentable period is rejected by the master's configuration; {1, -3} keeps the
+  // sequence well-formed if one slips through.
+  add_write(0x60C2, 1, SdoData::u8(ip ? ip->first : 1), "interpolation period value");
+  add_write(0x60C2, 2, SdoData::i8(ip ? ip->second : -3), "interpolation period exponent");
+  add_write(od::kHeartbeatProducer, 0, SdoData::u16(config_.heartbeat_producer_ms), "heartbeat producer ms");
+  add_write(od::kHeartbeatConsumer, 1,
+            SdoData::u32(heartbeat_consumer_entry(config_.master_node, config_.master_heartbeat_timeout_ms)),
+            "watch the master's heartbeat");
+  add_write(0x6007, 0, SdoData::i16(config_.abort_connection_option), "abort connection option");
+  add_remap(PdoKind::Tpdo);
+  add_remap(PdoKind::Rpdo);
+  steps_.push_back({Kind::NmtStart, {}, "NMT start", {}, {}});
+  steps_.push_back({Kind::Walk, {}, "controlword walk to Switched on", {}, DriveState::SwitchedOn});
+  add_read(0x6061, 0, 1, "mode display", [](const SdoResult& r) {
+    if (r.as_signed() != kModeCst)
+      return "modes of operation display 0x6061 = " + std::to_string(r.as_signed()) +
+             ", expected 10 (CST)";
+    return std::string{};
+  });
+  steps_.push_back({Kind::Walk, {}, "controlword walk to Operation enabled", {}, DriveState::OperationEnabled});
+}
+
+std::string Bringup::step_name() const {
+  if (current_ >= steps_.size()) return "done";
+  const Step& s = steps_[current_];
+  if (s.kind == Kind::Sdo) return "SDO " + describe_sdo_request(s.request, s.purpose);
+  return s.purpose;
+}
+
+void Bringup::fail(std::string why) {
+  status_ = Status::Failed;
+  error_ = std::move(why);
+}
+
+std::vector<can_frame> Bringup::start(int64_t now_ns) {
+  status_ = Status::Running;
+  current_ = 0;
+  return enter_step(now_ns);
+}
+
+std::vector<can_frame> Bringup::enter_step(int64_t now_ns) {
+  std::vector<can_frame> out;
+  step_started_ns_ = now_ns;
+  if (current_ >= steps_.size()) {
+    status_ = Status::Done;
+    return out;
+  }
+  Step& s = steps_[current_];
+  switch (s.kind) {
+    case Kind::WaitBoot: out.push_back(nmt_command(NmtCommand::ResetCommunication, config_.node)); break;
+    case Kind::Sdo: out.push_back(sdo_.start(s.request, now_ns, s.purpose)); break;
+    case Kind::NmtStart: {
+      out.push_back(nmt_command(NmtCommand::Start, config_.node));
+      started_operational_ = true;
+      auto more = advance(now_ns);
+      out.insert(out.end(), more.begin(), more.end());
+      break;
+    }
+    case Kind::Walk:
+      if (have_statusword_ && decode_statusword(statusword_) == s.walk_until) return advance(now_ns);
+      break;
+  }
+  return out;
+}
+
+std::vector<can_frame> Bringup::advance(int64_t now_ns) {
+  ++current_;
+  return enter_step(now_ns);
+}
+
+std::vector<can_frame> Bringup::handle_sdo(SdoCompletion&& c, int64_t now_ns) {
+  std::vector<can_frame> out;
+  if (c.client_abort) out.push_back(*c.client_abort);
+  if (!c.ok()) {
+    fail(c.error);
+    return out;
+  }
+  auto on_result = steps_[current_].on_result;  // a copy: it may insert steps
+  if (on_result) {
+    std::string why = on_result(c.result);
+    if (!why.empty()) {
+      fail("node " + std::to_string(config_.node) + ": " + why + " [sent " + to_string(c.sent) +
+           ", got " + to_string(*c.reply) + "]");
+      return out;
+    }
+  }
+  auto more = advance(now_ns);
+  out.insert(out.end(), more.begin(), more.end());
+  return out;
+}
+
+std::vector<can_frame> Bringup::on_frame(const can_frame& f, int64_t now_ns) {
+  if (status_ != Status::Running) return {};
+  const auto id = standard_id(f);
+  if (!id) return {};
+  // TPDO1: keep the statusword whatever the step (the walk decides on it).
+  if (*id == tpdo_id(1, config_.node)) {
+    int64_t v[3];
+    const PdoStatus ps = unpack_pdo(cst_tpdo1_layout(), f, v);
+    if (ps != PdoStatus::Ok && ps != PdoStatus::TooLong) return {};
+    statusword_ = static_cast<uint16_t>(v[0]);
+    have_statusword_ = true;
+    const DriveState st = decode_statusword(statusword_);
+    Step& s = steps_[current_];
+    if (s.kind == Kind::Walk) {
+      if (st != last_state_) step_started_ns_ = now_ns;  // each state change restarts the clock
+      last_state_ = st;
+      if (st == s.walk_until) return advance(now_ns);
+    }
+    last_state_ = st;
+    return {};
+  }
+  Step& s = steps_[current_];
+  if (s.kind == Kind::WaitBoot) {
+    if (*id != heartbeat_id(config_.node)) return {};
+    const auto hb = decode_heartbeat(f);
+    if (hb && hb->boot_up()) return advance(now_ns);
+    return {};
+  }
+  if (s.kind == Kind::Sdo) {
+    if (auto c = sdo_.on_frame(f)) return handle_sdo(std::move(*c), now_ns);
+  }
+  return {};
+}
+
+std::vector<can_frame> Bringup::on_cycle(int64_t now_ns) {
+  std::vector<can_frame> out;
+  if (status_ != Status::Running) return out;
+  Step& s = steps_[current_];
+  switch (s.kind) {
+    case Kind::WaitBoot:
+      if (now_ns - step_started_ns_ >= config_.boot_timeout_ns) {
+        fail("node " + std::to_string(config_.node) + ": no boot-up " +
+             to_string(heartbeat_frame(config_.node, NmtState::BootUp)) + " within " +
+             ms(config_.boot_timeout_ns) + " after NMT reset communication " +
+             to_string(nmt_command(NmtCommand::ResetCommunication, config_.node)));
+        return out;
+      }
+      break;
+    case Kind::Sdo:
+      if (auto c = sdo_.check_timeout(now_ns)) {
+        out = handle_sdo(std::move(*c), now_ns);
+        if (failed()) return out;
+      }
+      break;
+    case Kind::Walk: {
+      if (now_ns - step_started_ns_ >= config_.state_timeout_ns) {
+        const DriveState target = s.walk_until;
+        fail("node " + std::to_string(config_.node) + ": " + s.purpose + ": stuck in " +
+             to_string(have_statusword_ ? decode_statusword(statusword_) : DriveState::Unknown) +
+             " for " + ms(config_.state_timeout_ns) + " (statusword " + hex(statusword_, 4) +
+             (have_statusword_ ? "" : ", no TPDO1 received") + ", last controlword " + hex(last_cw_, 4) +
+             "), waiting for " + to_string(target));
+        return out;
+      }
+      last_cw_ = next_controlword(have_statusword_ ? decode_statusword(statusword_) : DriveState::Unknown,
+                                  DriveTarget::OperationEnabled, last_cw_);
+      break;
+    }
+    case Kind::NmtStart: break;
+  }
+  if (started_operational_ && status_ == Status::Running) {
+    can_frame r{};
+    r.can_id = rpdo_id(1, config_.node);
+    const int64_t v[2] = {last_cw_, 0};
+    pack_pdo(cst_rpdo1_layout(), v, r);
+    out.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace torquelab::can::master

@@ -1,0 +1,139 @@
+// Bring-up of one CiA 402 drive in cyclic synchronous torque mode (reference/can.md §9), as a
+// list of steps run against frames: the caller feeds every received frame to on_frame(), calls
+// on_cycle() once per cycle (before it sends SYNC) and sends what they return. Pure: no I/O,
+// no clock (time is an argument), so a test drives it with a fake node frame by frame.
+//
+// Steps, in order (node n, master node m):
+//   1. NMT reset communication 000#82nn, wait for boot-up 7nn#00 (boot_timeout).
+//   2. SDO reads: 0x1000 (low word must be 0x0192), 0x1018:1..4, 0x6502 (bit 9 = CST),
+//      0x6076 rated torque, 0x608F:1/2 encoder resolution, 0x6091:1/2 gear ratio, 0x6072 max
+//      torque. Where the config gives a value (non-zero), the drive's must match it.
+//   3. SDO writes: 0x6060 = 10 (CST); 0x60C2:1/2 = interpolation period (value, exponent) of
+//      the cycle; 0x1017 = heartbeat producer ms; 0x1016:1 = (m << 16) | consumer timeout ms;
+//      0x6007 = abort-connection option; TPDO1 remap (read 0x1800:1, then pdo_remap_sequence);
+//      RPDO1 remap (read 0x1400:1, then pdo_remap_sequence). Layouts in cst_pdo.h.
+//   4. NMT start 000#01nn. From here on wants_sync(): the caller produces SYNC every cycle and
+//      on_cycle() returns the RPDO1 (controlword, target torque 0).
+//   5. Controlword walk with next_controlword(), one step per cycle, each state change within
+//      state_timeout: to Switched on; SDO read 0x6061 must be 10; then to Operation enabled.
+// Every SDO reply is checked; an abort, timeout or malformed reply stops the bring-up with the
+// SdoClient message (node, object, value, abort text, frames). Not for the real-time path.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hal/can/canopen/cia402.h"
+#include "hal/can/canopen/sdo.h"
+#include "hal/can/master/sdo_client.h"
+
+namespace torquelab::can::master {
+
+struct BringupConfig {
+  int node = 0;                          // 1..127
+  int master_node = 1;                   // the master's own node-id (its heartbeat is watched)
+  int64_t cycle_ns = 1'000'000;          // SYNC period → 0x60C2
+  uint16_t heartbeat_producer_ms = 100;  // 0x1017
+  uint16_t master_heartbeat_timeout_ms = 200;  // 0x1016:1
+  int16_t abort_connection_option = 3;   // 0x6007: 3 = quick stop [EDS]
+  int64_t boot_timeout_ns = 2'000'000'000;
+  int64_t sdo_timeout_ns = 300'000'000;
+  int64_t state_timeout_ns = 500'000'000;
+  // Expected drive parameters; 0 = take whatever the drive reports.
+  uint32_t rated_torque_mNm = 0;
+  double inc_per_rev = 0;
+  double gear_ratio = 0;
+};
+
+/// What bring-up read from the drive.
+struct DriveParameters {
+  uint32_t device_type = 0;
+  uint32_t vendor_id = 0, product_code = 0, revision = 0, serial = 0;
+  uint32_t supported_modes = 0;
+  uint32_t rated_torque_mNm = 0;
+  uint32_t encoder_increments = 0, encoder_revolutions = 0;  // 0x608F:1 / :2
+  uint32_t gear_motor_revs = 0, gear_shaft_revs = 0;         // 0x6091:1 / :2
+  uint16_t max_torque_permille = 0;                          // 0x6072
+  double inc_per_rev() const {
+    return encoder_revolutions ? double(encoder_increments) / encoder_revolutions : 0;
+  }
+  double gear_ratio() const { return gear_shaft_revs ? double(gear_motor_revs) / gear_shaft_revs : 0; }
+};
+
+/// 0x60C2 {value, exponent} for a period: the smallest exponent −3…−6 whose value fits
+/// UNSIGNED8 exactly (1 ms → {1, −3}, 500 µs → {5, −4}); nullopt when none does.
+std::optional<std::pair<uint8_t, int8_t>> interpolation_period(int64_t cycle_ns);
+
+class Bringup {
+ public:
+  enum class Status : uint8_t { Idle, Running, Done, Failed };
+
+  explicit Bringup(BringupConfig config);
+  // The steps refer to this object: not copyable, not movable (hold it by pointer in containers).
+  Bringup(const Bringup&) = delete;
+  Bringup& operator=(const Bringup&) = delete;
+
+  /// Begins: returns the NMT reset-communication frame.
+  std::vector<can_frame> start(int64_t now_ns);
+  /// Offers any received frame (boot-up, SDO responses, TPDO1 of the node; others ignored).
+  std::vector<can_frame> on_frame(const can_frame& f, int64_t now_ns);
+  /// Once per cycle, before SYNC: timeouts, and — from NMT start on — the RPDO1 to send.
+  std::vector<can_frame> on_cycle(int64_t now_ns);
+
+  Status status() const { return status_; }
+  bool done() const { return status_ == Status::Done; }
+  bool failed() const { return status_ == Status::Failed; }
+  /// Failed: what went wrong (names the node, the object, the value and the reply).
+  const std::string& error() const { return error_; }
+  /// Which step runs now, e.g. "SDO writing 0x6060:00 = 10 (CST)".
+  std::string step_name() const;
+  /// True once NMT start was sent: SYNC must run every cycle.
+  bool wants_sync() const { return started_operational_; }
+
+  const BringupConfig& config() const { return config_; }
+  const DriveParameters& parameters() const { return params_; }
+  /// Statusword of the last TPDO1 and the controlword last sent (for the drive driver).
+  uint16_t statusword() const { return statusword_; }
+  uint16_t last_controlword() const { return last_cw_; }
+
+ private:
+  enum class Kind : uint8_t { WaitBoot, Sdo, NmtStart, Walk };
+  struct Step {
+    Kind kind = Kind::Sdo;
+    canopen::SdoRequest request{};
+    std::string purpose;
+    // Sdo: checks / stores the result; returns an error message to fail, else empty.
+    std::function<std::string(const canopen::SdoResult&)> on_result;
+    canopen::DriveState walk_until = canopen::DriveState::OperationEnabled;  // Walk
+  };
+
+  void build_steps();
+  void add_read(uint16_t index, uint8_t sub, uint8_t size, std::string purpose,
+                std::function<std::string(const canopen::SdoResult&)> on_result);
+  void add_write(uint16_t index, uint8_t sub, canopen::SdoData d, std::string purpose);
+  void add_remap(canopen::PdoKind kind);
+  std::vector<can_frame> enter_step(int64_t now_ns);
+  std::vector<can_frame> advance(int64_t now_ns);
+  std::vector<can_frame> handle_sdo(SdoCompletion&& c, int64_t now_ns);
+  void fail(std::string why);
+  std::string check_expected(const char* what, double expected, double got) const;
+
+  BringupConfig config_;
+  Status status_ = Status::Idle;
+  std::string error_;
+  std::vector<Step> steps_;
+  size_t current_ = 0;
+  int64_t step_started_ns_ = 0;
+  SdoChannel sdo_;
+  DriveParameters params_;
+  bool started_operational_ = false;
+  bool have_statusword_ = false;
+  uint16_t statusword_ = 0;
+  uint16_t last_cw_ = 0;
+  canopen::DriveState last_state_ = canopen::DriveState::Unknown;
+};
+
+}  // namespace torquelab::can::master

@@ -1,0 +1,61 @@
+#include "hal/can/master/can_backend.h"
+
+#include <poll.h>
+
+#include <stdexcept>
+
+#include "hal/can/port/hub_port.h"
+#include "hal/can/port/socketcan_port.h"
+
+namespace torquelab::can::master {
+
+std::unique_ptr<CanPort> open_can_port(const CanBackendConfig::Bus& bus) {
+  if (bus.kind == "hub") return std::make_unique<HubPort>(bus.name);
+  if (bus.kind == "socketcan") return std::make_unique<SocketCanPort>(bus.name);
+  throw std::invalid_argument("CAN bus '" + bus.name + "': kind '" + bus.kind + "' is not socketcan or hub");
+}
+
+CanBackend::CanBackend(const CanBackendConfig& config, PortFactory ports, Clock clock)
+    : clock_(clock ? std::move(clock) : Clock([] { return monotonic_now().count(); })) {
+  CanMasterConfig mc = to_master_config(config);
+  const auto errors = check_master_config(mc);  // before opening anything
+  if (!errors.empty()) {
+    std::string m = errors.front();
+    for (size_t i = 1; i < errors.size(); ++i) m += "; " + errors[i];
+    throw std::invalid_argument(m);
+  }
+  std::vector<std::unique_ptr<CanPort>> opened;
+  for (const auto& b : config.buses) opened.push_back(ports(b));
+  master_ = std::make_unique<CanMaster>(std::move(mc), std::move(opened));
+  for (size_t i = 0; i < master_->drive_count(); ++i) drives_.push_back(&master_->drive(i));
+}
+
+void CanBackend::bring_up(std::chrono::milliseconds timeout) {
+  const int64_t t0 = clock_();
+  const int64_t deadline = t0 + std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
+  master_->start_bringup(t0);
+  std::vector<pollfd> fds;
+  for (size_t b = 0; b < master_->config().buses.size(); ++b) fds.push_back({master_->port(b).fd(), POLLIN, 0});
+  const int cycle_ms = static_cast<int>(std::max<int64_t>(1, master_->config().cycle_ns / 1'000'000));
+  for (;;) {
+    const int64_t now = clock_();
+    switch (master_->step_bringup(now)) {
+      case CanMaster::BringupStatus::Done: return;
+      case CanMaster::BringupStatus::Failed: throw std::runtime_error("CAN bring-up failed: " + master_->bringup_error());
+      case CanMaster::BringupStatus::Running: break;
+    }
+    if (now > deadline) {
+      std::string where;
+      for (size_t i = 0; i < master_->drive_count(); ++i)
+        if (!master_->bringup(i).done())
+          where += (where.empty() ? "" : ", ") + std::string("node ") + std::to_string(master_->drive(i).node()) +
+                   " at " + master_->bringup(i).step_name();
+      throw std::runtime_error("CAN bring-up did not finish within " + std::to_string(timeout.count()) +
+                               " ms: " + where);
+    }
+    for (auto& p : fds) p.revents = 0;
+    ::poll(fds.data(), fds.size(), cycle_ms);
+  }
+}
+
+}  // namespace torquelab::can::master

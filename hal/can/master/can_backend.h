@@ -1,0 +1,54 @@
+// CanBackend: the HAL backend "can" (hal/devices.h) over CanMaster. hold_by_torque() is false:
+// on hardware the hold is each drive's CiA 402 quick stop.
+//
+//   bring_up(timeout)  blocking, off the real-time path: runs the §9 sequence on every drive
+//                      (paced by the cycle), throws std::runtime_error with the failing drive's
+//                      message (node, object, abort text, frames).
+//   read()             collect the TPDOs answered to the last SYNC, run the watchdogs.
+//   write()            send the RPDOs, then SYNC (and the F/T request).
+// Ports come from a factory (default open_can_port: SocketCanPort or HubPort by bus kind), the
+// time from a clock (default CLOCK_MONOTONIC), so tests can substitute either.
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hal/can/master/can_config.h"
+#include "hal/can/master/can_master.h"
+#include "hal/devices.h"
+
+namespace torquelab::can::master {
+
+using PortFactory = std::function<std::unique_ptr<CanPort>(const CanBackendConfig::Bus&)>;
+using Clock = std::function<int64_t()>;  // monotonic ns
+
+/// SocketCanPort for kind "socketcan", HubPort for "hub". Throws CanPortError.
+std::unique_ptr<CanPort> open_can_port(const CanBackendConfig::Bus& bus);
+
+class CanBackend final : public hal::Backend {
+ public:
+  /// Opens the ports and configures the master (bus budget included). Throws
+  /// std::invalid_argument / CanPortError with the reason.
+  explicit CanBackend(const CanBackendConfig& config, PortFactory ports = open_can_port, Clock clock = {});
+
+  void bring_up(std::chrono::milliseconds timeout = std::chrono::milliseconds(10'000));
+
+  std::string name() const override { return "can"; }
+  std::vector<hal::Drive*> drives() override { return drives_; }
+  hal::ForceTorqueSensor* ft_sensor() override { return master_->ft(); }
+  void read() override { master_->read(clock_()); }
+  void write() override { master_->write(clock_()); }
+  bool hold_by_torque() const override { return false; }
+
+  CanMaster& master() { return *master_; }
+
+ private:
+  Clock clock_;
+  std::unique_ptr<CanMaster> master_;
+  std::vector<hal::Drive*> drives_;
+};
+
+}  // namespace torquelab::can::master

@@ -1,0 +1,183 @@
+#include "hal/can/master/can_config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <set>
+#include <sstream>
+
+namespace torquelab::can::master {
+namespace {
+
+struct Ctx {
+  std::string file;
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw CanConfigError(file + ": key '" + key + "' " + what);
+  }
+};
+
+std::string text_of(const YAML::Node& v) {
+  if (v.IsScalar()) return v.Scalar();
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+void only_keys(const Ctx& c, const YAML::Node& node, const std::string& path, std::set<std::string> allowed) {
+  if (!node.IsMap()) c.fail(path, "must be a mapping, got '" + text_of(node) + "'");
+  for (const auto& kv : node) {
+    const std::string k = kv.first.as<std::string>();
+    if (!allowed.count(k)) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      c.fail(path.empty() ? k : path + "." + k, "is not known (expected one of: " + list + ")");
+    }
+  }
+}
+
+template <class T>
+T get(const Ctx& c, const YAML::Node& node, const std::string& path, const char* key, const char* expected) {
+  const std::string full = path.empty() ? key : path + "." + key;
+  const YAML::Node v = node[key];
+  if (!v) c.fail(full, std::string("is missing (expected ") + expected + ")");
+  try {
+    return v.as<T>();
+  } catch (const YAML::Exception&) {
+    c.fail(full, "= '" + text_of(v) + "': expected " + expected);
+  }
+}
+template <class T>
+T get_or(const Ctx& c, const YAML::Node& node, const std::string& path, const char* key, const char* expected,
+         T fallback) {
+  return node[key] ? get<T>(c, node, path, key, expected) : fallback;
+}
+
+template <class T>
+void check(const Ctx& c, bool ok, const std::string& path, const char* key, T value, const char* expected) {
+  if (ok) return;
+  std::ostringstream s;
+  s << "= " << value << ": expected " << expected;
+  c.fail(path.empty() ? key : path + "." + key, s.str());
+}
+
+}  // namespace
+
+CanBackendConfig load_can_config(const std::filesystem::path& file) {
+  const Ctx c{file.string()};
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file.string());
+  } catch (const YAML::Exception& e) {
+    throw CanConfigError(file.string() + ": cannot read as YAML: " + e.what());
+  }
+  only_keys(c, root, "",
+            {"cycle_hz", "master_node", "heartbeat_timeout_ms", "drive_heartbeat_ms", "rx_wait_us", "buses",
+             "joints", "ft_sensor"});
+  CanBackendConfig cfg;
+  cfg.cycle_hz = get<double>(c, root, "", "cycle_hz", "a rate in Hz");
+  check(c, cfg.cycle_hz > 0 && std::isfinite(cfg.cycle_hz), "", "cycle_hz", cfg.cycle_hz, "> 0");
+  cfg.master_node = get_or<int>(c, root, "", "master_node", "a node-id 1..127", 1);
+  check(c, cfg.master_node >= 1 && cfg.master_node <= 127, "", "master_node", cfg.master_node, "1..127");
+  const int hb = get_or<int>(c, root, "", "heartbeat_timeout_ms", "milliseconds", 250);
+  check(c, hb > 0 && hb <= 65535, "", "heartbeat_timeout_ms", hb, "1..65535 ms");
+  cfg.heartbeat_timeout_ms = static_cast<uint16_t>(hb);
+  const int dhb = get_or<int>(c, root, "", "drive_heartbeat_ms", "milliseconds", 100);
+  check(c, dhb > 0 && dhb < hb, "", "drive_heartbeat_ms", dhb, "1 ms .. below heartbeat_timeout_ms");
+  cfg.drive_heartbeat_ms = static_cast<uint16_t>(dhb);
+  cfg.rx_wait_us = get_or<int64_t>(c, root, "", "rx_wait_us", "microseconds", 0);
+  check(c, cfg.rx_wait_us >= 0, "", "rx_wait_us", cfg.rx_wait_us, ">= 0");
+
+  const YAML::Node buses = root["buses"];
+  if (!buses || !buses.IsSequence() || buses.size() == 0) c.fail("buses", "must be a non-empty list of buses");
+  std::set<std::string> bus_names;
+  for (size_t i = 0; i < buses.size(); ++i) {
+    const std::string p = "buses[" + std::to_string(i) + "]";
+    only_keys(c, buses[i], p, {"name", "kind", "bitrate"});
+    CanBackendConfig::Bus b;
+    b.name = get<std::string>(c, buses[i], p, "name", "an interface or hub bus name");
+    b.kind = get_or<std::string>(c, buses[i], p, "kind", "socketcan | hub", "socketcan");
+    check(c, b.kind == "socketcan" || b.kind == "hub", p, "kind", b.kind, "socketcan | hub");
+    b.bitrate_bps = get_or<int64_t>(c, buses[i], p, "bitrate", "bit/s", 1'000'000);
+    check(c, b.bitrate_bps > 0 && b.bitrate_bps <= 1'000'000, p, "bitrate", b.bitrate_bps, "1..1000000 bit/s");
+    check(c, bus_names.insert(b.name).second, p, "name", b.name, "a name not used by another bus");
+    cfg.buses.push_back(b);
+  }
+  const YAML::Node joints = root["joints"];
+  if (!joints || !joints.IsSequence() || joints.size() == 0) c.fail("joints", "must be a non-empty list of joints");
+  for (size_t i = 0; i < joints.size(); ++i) {
+    const std::string p = "joints[" + std::to_string(i) + "]";
+    only_keys(c, joints[i], p,
+              {"name", "bus", "node", "encoder_counts_per_rev", "gear_ratio", "rated_torque_mNm",
+               "max_torque_permille", "efficiency", "position_offset_inc"});
+    CanBackendConfig::Joint j;
+    j.name = get<std::string>(c, joints[i], p, "name", "the robot.yaml joint name");
+    j.bus = get<std::string>(c, joints[i], p, "bus", "one of buses[].name");
+    check(c, bus_names.count(j.bus) > 0, p, "bus", j.bus, "one of buses[].name");
+    j.node = get<int>(c, joints[i], p, "node", "a node-id 1..127");
+    check(c, j.node >= 1 && j.node <= 127, p, "node", j.node, "1..127");
+    j.encoder_counts_per_rev = get<double>(c, joints[i], p, "encoder_counts_per_rev", "increments per motor rev");
+    check(c, j.encoder_counts_per_rev > 0, p, "encoder_counts_per_rev", j.encoder_counts_per_rev, "> 0");
+    j.gear_ratio = get_or<double>(c, joints[i], p, "gear_ratio", "motor rev per joint rev", 1.0);
+    check(c, j.gear_ratio > 0, p, "gear_ratio", j.gear_ratio, "> 0");
+    j.rated_torque_mNm = get<double>(c, joints[i], p, "rated_torque_mNm", "mNm (0x6076)");
+    check(c, j.rated_torque_mNm > 0, p, "rated_torque_mNm", j.rated_torque_mNm, "> 0");
+    const int mt = get_or<int>(c, joints[i], p, "max_torque_permille", "per mille of rated torque", 32767);
+    check(c, mt > 0 && mt <= 32767, p, "max_torque_permille", mt, "1..32767");
+    j.max_torque_permille = static_cast<uint16_t>(mt);
+    j.efficiency = get_or<double>(c, joints[i], p, "efficiency", "a gearbox efficiency", 1.0);
+    check(c, j.efficiency > 0 && j.efficiency <= 1, p, "efficiency", j.efficiency, "in (0, 1]");
+    j.position_offset_inc = get_or<int64_t>(c, joints[i], p, "position_offset_inc", "increments", 0);
+    cfg.joints.push_back(j);
+  }
+  if (const YAML::Node ft = root["ft_sensor"]) {
+    only_keys(c, ft, "ft_sensor", {"bus", "base_id", "frame"});
+    CanBackendConfig::Ft f;
+    f.bus = get<std::string>(c, ft, "ft_sensor", "bus", "one of buses[].name");
+    check(c, bus_names.count(f.bus) > 0, "ft_sensor", "bus", f.bus, "one of buses[].name");
+    const int base = get_or<int>(c, ft, "ft_sensor", "base_id", "0x00..0x7F", 0x68);
+    check(c, base >= 0 && base <= 0x7F, "ft_sensor", "base_id", base, "0x00..0x7F");
+    f.base_id = static_cast<uint8_t>(base);
+    f.frame = get_or<std::string>(c, ft, "ft_sensor", "frame", "a frame name", "ft_sensor");
+    cfg.ft = f;
+  }
+  return cfg;
+}
+
+CanMasterConfig to_master_config(const CanBackendConfig& c) {
+  CanMasterConfig m;
+  if (!(c.cycle_hz > 0)) throw std::invalid_argument("CAN backend: cycle_hz " + std::to_string(c.cycle_hz) + " must be > 0");
+  m.cycle_ns = std::llround(1e9 / c.cycle_hz);
+  m.master_node = c.master_node;
+  m.heartbeat_timeout_ms = c.heartbeat_timeout_ms;
+  m.drive_heartbeat_ms = c.drive_heartbeat_ms;
+  m.rx_wait_ns = c.rx_wait_us * 1000;
+  auto bus_index = [&](const std::string& name, const std::string& who) {
+    for (size_t i = 0; i < c.buses.size(); ++i)
+      if (c.buses[i].name == name) return static_cast<int>(i);
+    throw std::invalid_argument("CAN backend: " + who + " is on bus '" + name + "', which is not configured");
+  };
+  for (const auto& b : c.buses) m.buses.push_back({b.name, b.bitrate_bps});
+  for (const auto& j : c.joints) {
+    CanMasterConfig::DriveEntry e;
+    e.bus = bus_index(j.bus, "joint '" + j.name + "'");
+    e.drive.name = j.name;
+    e.drive.node = j.node;
+    e.drive.inc_per_rev = j.encoder_counts_per_rev;
+    e.drive.gear_ratio = j.gear_ratio;
+    e.drive.rated_torque_mNm = j.rated_torque_mNm;
+    e.drive.max_torque_permille = j.max_torque_permille;
+    e.drive.efficiency = j.efficiency;
+    e.drive.position_offset_inc = j.position_offset_inc;
+    m.drives.push_back(e);
+  }
+  if (c.ft) {
+    CanMasterConfig::FtEntry f;
+    f.bus = bus_index(c.ft->bus, "the F/T sensor");
+    f.sensor.base_id = c.ft->base_id;
+    f.sensor.frame = c.ft->frame;
+    m.ft = f;
+  }
+  return m;
+}
+
+}  // namespace torquelab::can::master

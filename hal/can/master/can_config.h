@@ -1,0 +1,89 @@
+// Configuration of the CAN backend, and its YAML form: a `can.yaml` next to a robot's
+// robot.yaml. Example (tests/can/master/data/can.yaml):
+//
+//   cycle_hz: 1000              # SYNC rate; 1 / cycle_hz must be 1..255 × 10^-3..10^-6 s
+//   master_node: 1              # the master's node-id (its heartbeat 0x701 is watched by drives)
+//   heartbeat_timeout_ms: 250   # optional: a drive silent longer → Fault (default 250)
+//   drive_heartbeat_ms: 100     # optional: 0x1017 written to each drive (default 100)
+//   rx_wait_us: 0               # optional: read() waits at most this long for the TPDOs
+//   buses:
+//     - name: can0              # SocketCAN interface, or the hub's bus name
+//       kind: socketcan         # socketcan | hub
+//       bitrate: 1000000        # bit/s (default 1000000)
+//   joints:                     # robot.yaml joint order
+//     - name: joint_a1
+//       bus: can0               # one of buses[].name
+//       node: 2                 # CANopen node-id 1..127, unique per bus
+//       encoder_counts_per_rev: 65536   # motor encoder (0x608F), > 0
+//       gear_ratio: 100         # motor rev per joint rev (0x6091), > 0
+//       rated_torque_mNm: 640   # 0x6076, > 0
+//       max_torque_permille: 3000       # optional, 0x6072 (default 32767 = no extra limit)
+//       efficiency: 1.0         # optional, gearbox η in (0, 1]
+//       position_offset_inc: 0  # optional, increments at q = 0
+//   ft_sensor:                  # optional: ATI Net CAN OEM
+//     bus: can3
+//     base_id: 0x68             # optional (default 0x68 → IDs 0x680..0x68F)
+//     frame: ft_sensor          # optional
+//
+// Bus budget (reference/can.md §13): at 1 kHz and 1 Mbit/s, 3 drives per bus; the F/T sensor
+// wants a bus of its own. CanMaster refuses a configuration above 80 % worst-case load.
+// Every error names the file, the key (with its path, e.g. joints[2].node) and the value.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "hal/can/master/can_master.h"
+
+namespace torquelab::can::master {
+
+struct CanBackendConfig {
+  struct Bus {
+    std::string name;
+    std::string kind = "socketcan";  // "socketcan" | "hub"
+    int64_t bitrate_bps = 1'000'000;
+  };
+  struct Joint {
+    std::string name;
+    std::string bus;
+    int node = 0;
+    double encoder_counts_per_rev = 0;
+    double gear_ratio = 1;
+    double rated_torque_mNm = 0;
+    uint16_t max_torque_permille = 32767;
+    double efficiency = 1;
+    int64_t position_offset_inc = 0;
+  };
+  struct Ft {
+    std::string bus;
+    uint8_t base_id = 0x68;
+    std::string frame = "ft_sensor";
+  };
+
+  double cycle_hz = 1000;
+  int master_node = 1;
+  uint16_t heartbeat_timeout_ms = 250;
+  uint16_t drive_heartbeat_ms = 100;
+  int64_t rx_wait_us = 0;
+  std::vector<Bus> buses;
+  std::vector<Joint> joints;
+  std::optional<Ft> ft;
+};
+
+class CanConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Reads can.yaml. Throws CanConfigError naming the file, key and value.
+CanBackendConfig load_can_config(const std::filesystem::path& file);
+
+/// The master's configuration: bus names resolved, 1 / cycle_hz in ns. Throws
+/// std::invalid_argument naming the joint and the unknown bus or bad rate.
+CanMasterConfig to_master_config(const CanBackendConfig& c);
+
+}  // namespace torquelab::can::master

@@ -1,0 +1,132 @@
+// CanMaster: the CANopen master of the CAN backend (DESIGN §4; reference/can.md §5–§9, §13).
+// Owns the buses (one CanPort each), the CiA 402 drives and optionally an ATI F/T sensor.
+//
+// Configuration (constructor): node-ids unique per bus and ≠ the master's, bus indices valid,
+// the cycle representable in 0x60C2, and the bus budget of every bus: Σ worst-case bits per
+// cycle (SYNC + per drive RPDO1 4 B + TPDO1 8 B, + the ATI sample) ≤ 80 % of bitrate · T
+// (canopen::check_bus_budget). Violations throw std::invalid_argument with the numbers.
+//
+// Bring-up (off the real-time path): start_bringup(), then step_bringup(now) in a loop until
+// it returns Done or Failed; it runs a Bringup per drive, all drives at once, and from the
+// first NMT start on produces SYNC each cycle and the master heartbeat (0x700 + master node).
+//
+// Cycle (the HAL protocol of hal/devices.h):
+//   read(now)   drain every bus (waiting at most rx_wait_ns for the TPDOs answered to the last
+//               SYNC); TPDO1 → drive, EMCY → drive fault with its text, heartbeat → consumer;
+//               then the watchdogs: a drive without TPDO1 this cycle is counted
+//               (missing_tpdo), more than max_missing_tpdo_cycles in a row latch a fault; a
+//               node silent longer than heartbeat_timeout_ms, or one that reports boot-up or
+//               leaves Operational, latches a fault (code 0x8130) naming the node and the time;
+//               a drive entering Fault gets an SDO read of 0x603F (its error code).
+//   write(now)  RPDO1 of every drive, then SYNC on every bus, then the F/T request; the master
+//               heartbeat when due. A full TX queue drops the frame (counted, never queued).
+// Time is an argument (monotonic ns); read()/write() do not allocate except when a fault is
+// latched (its message).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hal/can/master/ati_ft_sensor.h"
+#include "hal/can/master/bringup.h"
+#include "hal/can/master/cia402_drive.h"
+#include "hal/can/master/sdo_client.h"
+#include "hal/can/port/can_port.h"
+
+namespace torquelab::can::master {
+
+struct CanMasterConfig {
+  struct Bus {
+    std::string name;                 // interface (SocketCAN) or hub bus name
+    int64_t bitrate_bps = 1'000'000;
+  };
+  struct DriveEntry {
+    Cia402DriveConfig drive;          // drive.cycle_ns is overwritten with cycle_ns
+    int bus = 0;                      // index into buses
+  };
+  struct FtEntry {
+    AtiFtConfig sensor;
+    int bus = 0;
+  };
+
+  std::vector<Bus> buses;
+  std::vector<DriveEntry> drives;
+  std::optional<FtEntry> ft;
+  int64_t cycle_ns = 1'000'000;          // SYNC period
+  int master_node = 1;
+  uint16_t drive_heartbeat_ms = 100;     // 0x1017 written to every drive
+  uint16_t heartbeat_timeout_ms = 250;   // master's consumer: a drive silent longer → Fault
+  uint16_t master_heartbeat_ms = 100;    // the master's own heartbeat period
+  uint16_t drive_watch_master_ms = 200;  // 0x1016:1 timeout in every drive
+  int max_missing_tpdo_cycles = 2;       // §9 step 8: TPDO missing > 2 cycles → fault
+  int64_t rx_wait_ns = 0;                // read(): wait this long at most for the cycle's TPDOs
+  int load_limit_percent = 80;
+  int64_t boot_timeout_ns = 2'000'000'000;
+  int64_t sdo_timeout_ns = 300'000'000;
+  int64_t state_timeout_ns = 500'000'000;
+};
+
+/// Configuration errors (empty = fine), bus budget included, each naming the value.
+std::vector<std::string> check_master_config(const CanMasterConfig& c);
+
+struct CanMasterStats {
+  uint64_t cycles = 0;
+  std::vector<uint64_t> missing_tpdo;   // per drive, cycles without its TPDO1
+  std::vector<uint64_t> tx_dropped;     // per bus, frames the port refused
+  std::vector<uint64_t> bad_frames;     // per bus, frames of ours that did not decode
+  uint64_t ft_missing = 0;              // cycles without a complete F/T sample
+};
+
+class CanMaster {
+ public:
+  enum class BringupStatus : uint8_t { Running, Done, Failed };
+
+  /// `ports[i]` serves config.buses[i]. Throws std::invalid_argument (check_master_config).
+  CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort>> ports);
+
+  void start_bringup(int64_t now_ns);
+  BringupStatus step_bringup(int64_t now_ns);
+  /// Failed: the first drive's error (node, object, reply).
+  const std::string& bringup_error() const { return bringup_error_; }
+  const Bringup& bringup(size_t drive) const { return *bringups_[drive]; }
+
+  void read(int64_t now_ns);
+  void write(int64_t now_ns);
+
+  size_t drive_count() const { return drives_.size(); }
+  Cia402Drive& drive(size_t i) { return *drives_[i]; }
+  AtiFtSensor* ft() { return ft_.get(); }
+  const CanMasterStats& stats() const { return stats_; }
+  const CanMasterConfig& config() const { return config_; }
+  CanPort& port(size_t bus) { return *ports_[bus]; }
+
+ private:
+  void send(size_t bus, const can_frame& f);
+  void send_all(size_t bus, const std::vector<can_frame>& frames);
+  void drain(int64_t now_ns, bool bringing_up);
+  void dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool bringing_up);
+  bool waiting_for_tpdos() const;
+  void master_heartbeat(int64_t now_ns);
+
+  CanMasterConfig config_;
+  std::vector<std::unique_ptr<CanPort>> ports_;
+  std::vector<std::unique_ptr<Cia402Drive>> drives_;
+  std::vector<std::unique_ptr<SdoClient>> sdo_;           // per bus, runtime reads (0x603F)
+  std::vector<std::unique_ptr<Bringup>> bringups_;
+  std::unique_ptr<AtiFtSensor> ft_;
+  std::vector<std::array<int16_t, 128>> node_to_drive_;  // per bus, -1 = none
+  std::vector<int64_t> last_heartbeat_ns_;                // per drive
+  std::string bringup_error_;
+  int64_t next_cycle_ns_ = 0;
+  int64_t next_master_heartbeat_ns_ = 0;
+  bool syncing_ = false;       // SYNC has been sent at least once
+  bool operational_ = false;   // bring-up done: watchdogs on
+  bool ft_requested_ = false;  // an F/T request went out with the last SYNC
+  CanMasterStats stats_;
+};
+
+}  // namespace torquelab::can::master

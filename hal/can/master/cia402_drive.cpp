@@ -1,0 +1,152 @@
+#include "hal/can/master/cia402_drive.h"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "hal/can/canopen/cob_id.h"
+#include "hal/can/canopen/cst_units.h"
+#include "hal/can/canopen/pdo.h"
+#include "hal/can/master/cst_pdo.h"
+
+namespace torquelab::can::master {
+
+using canopen::DriveState;
+using canopen::DriveTarget;
+
+namespace {
+void require(bool ok, const Cia402DriveConfig& c, const char* what, double value) {
+  if (ok) return;
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "CiA 402 drive '%s' (node %d): %s, got %g", c.name.c_str(), c.node, what,
+                value);
+  throw std::invalid_argument(buf);
+}
+}  // namespace
+
+Cia402Drive::Cia402Drive(Cia402DriveConfig config) : config_(std::move(config)) {
+  require(canopen::valid_node_id(config_.node), config_, "node-id must be 1..127", config_.node);
+  require(config_.inc_per_rev > 0, config_, "encoder increments per revolution must be > 0", config_.inc_per_rev);
+  require(config_.gear_ratio > 0, config_, "gear ratio must be > 0", config_.gear_ratio);
+  require(config_.rated_torque_mNm > 0, config_, "rated torque [mNm] must be > 0", config_.rated_torque_mNm);
+  require(config_.efficiency > 0 && config_.efficiency <= 1, config_, "gearbox efficiency must be in (0, 1]",
+          config_.efficiency);
+  require(config_.cycle_ns > 0, config_, "cycle period [ns] must be > 0", static_cast<double>(config_.cycle_ns));
+}
+
+hal::DriveState Cia402Drive::state() const {
+  if (latched_) return hal::DriveState::Fault;
+  switch (cia402_state()) {
+    case DriveState::Fault:
+    case DriveState::FaultReactionActive: return hal::DriveState::Fault;
+    case DriveState::OperationEnabled: return hal::DriveState::Enabled;
+    case DriveState::QuickStopActive: return hal::DriveState::QuickStop;
+    default: return hal::DriveState::Disabled;
+  }
+}
+
+int32_t Cia402Drive::fault_code() const {
+  if (latched_) return latched_code_;
+  if (state() == hal::DriveState::Fault) return last_emcy_code_ ? last_emcy_code_ : error_code_603F_;
+  return 0;
+}
+
+std::string Cia402Drive::fault_message() const {
+  if (latched_) return latched_message_;
+  if (state() == hal::DriveState::Fault) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "node %d: drive in %s (statusword 0x%04X, error code 0x%04X)",
+                  config_.node, canopen::to_string(cia402_state()), statusword_,
+                  static_cast<unsigned>(fault_code()));
+    return last_emcy_text_.empty() ? std::string(buf) : std::string(buf) + ", " + last_emcy_text_;
+  }
+  return {};
+}
+
+void Cia402Drive::enable() {
+  latched_ = false;
+  latched_code_ = 0;
+  target_ = DriveTarget::OperationEnabled;
+}
+void Cia402Drive::disable() {
+  target_ = DriveTarget::SwitchOnDisabled;
+  staged_permille_ = 0;
+}
+void Cia402Drive::quick_stop() {
+  target_ = DriveTarget::QuickStop;
+  staged_permille_ = 0;
+}
+
+void Cia402Drive::write_torque(double torque) {
+  const double tau_motor = torque / (config_.gear_ratio * config_.efficiency);
+  staged_permille_ =
+      canopen::torque_Nm_to_permille(tau_motor, config_.rated_torque_mNm, config_.max_torque_permille);
+}
+
+void Cia402Drive::set_bus_state(uint16_t last_controlword, uint16_t statusword) {
+  last_cw_ = last_controlword;
+  statusword_ = statusword;
+  if (canopen::decode_statusword(statusword) == DriveState::OperationEnabled) target_ = DriveTarget::OperationEnabled;
+}
+
+bool Cia402Drive::on_tpdo(const can_frame& f) {
+  int64_t v[3];
+  if (canopen::unpack_pdo(cst_tpdo1_layout(), f, v) != canopen::PdoStatus::Ok) return false;
+  const auto in_fault = [](DriveState s) { return s == DriveState::Fault || s == DriveState::FaultReactionActive; };
+  const bool was_fault = in_fault(cia402_state());
+  statusword_ = static_cast<uint16_t>(v[0]);
+  if (in_fault(cia402_state()) && !was_fault) {
+    // Never reset a drive fault on our own: hold (quick stop keeps the fault, §8.1) until
+    // enable() asks for the reset.
+    fault_entered_ = true;
+    target_ = DriveTarget::QuickStop;
+    staged_permille_ = 0;
+  }
+  if (was_fault && !in_fault(cia402_state())) {
+    last_emcy_code_ = 0;  // fault reset: the next fault reports its own code
+    error_code_603F_ = 0;
+  }
+  const double q = canopen::position_inc_to_rad(v[1], config_.inc_per_rev, config_.gear_ratio,
+                                                config_.position_offset_inc);
+  const int cycles = cycles_since_tpdo_ > 0 ? cycles_since_tpdo_ : 1;
+  sample_.velocity = have_sample_ ? (q - sample_.position) / (cycles * (config_.cycle_ns * 1e-9)) : 0.0;
+  sample_.position = q;
+  sample_.torque = canopen::torque_permille_to_Nm(static_cast<int32_t>(v[2]), config_.rated_torque_mNm) *
+                   config_.gear_ratio * config_.efficiency;
+  have_sample_ = true;
+  cycles_since_tpdo_ = 0;
+  return true;
+}
+
+void Cia402Drive::on_emcy(const canopen::Emcy& e) {
+  if (e.is_reset()) return;  // the error cleared on the drive; a latched fault stays until enable()
+  last_emcy_code_ = e.error_code;
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "node %d: EMCY 0x%04X %s (error register 0x%02X: %s)", config_.node,
+                e.error_code, canopen::emcy_code_text(e.error_code), e.error_register,
+                canopen::error_register_text(e.error_register).c_str());
+  last_emcy_text_ = buf;
+  latch_fault(e.error_code, buf);
+}
+
+void Cia402Drive::latch_fault(int32_t code, std::string message) {
+  if (latched_) return;  // keep the first cause
+  latched_ = true;
+  latched_code_ = code;
+  latched_message_ = std::move(message);
+  target_ = DriveTarget::QuickStop;
+  staged_permille_ = 0;
+}
+
+can_frame Cia402Drive::rpdo_frame() {
+  last_cw_ = canopen::next_controlword(cia402_state(), target_, last_cw_);
+  const bool torque_on = !latched_ && target_ == DriveTarget::OperationEnabled &&
+                         cia402_state() == DriveState::OperationEnabled;
+  can_frame r{};
+  r.can_id = canopen::rpdo_id(1, config_.node);
+  const int64_t v[2] = {last_cw_, torque_on ? staged_permille_ : 0};
+  canopen::pack_pdo(cst_rpdo1_layout(), v, r);
+  return r;
+}
+
+}  // namespace torquelab::can::master

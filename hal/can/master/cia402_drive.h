@@ -1,0 +1,116 @@
+// Cia402Drive: one CiA 402 drive in cyclic synchronous torque mode behind hal::Drive
+// (DESIGN §4; reference/can.md §8). It holds no port: CanMaster feeds it the TPDO1 of each
+// cycle and sends the RPDO1 it builds, so the driver is testable on frames alone.
+//
+//   enable()     → target Operation enabled (faults are reset on the way: 0x0000, 0x0080)
+//   disable()    → target Switch on disabled (disable voltage 0x0000), torque 0
+//   quick_stop() → quick stop 0x0002, torque 0
+//   state()      Fault when the statusword says Fault / Fault reaction active or the master
+//                latched a fault (heartbeat loss, EMCY, missing TPDOs); Enabled in Operation
+//                enabled; QuickStop in Quick stop active; Disabled otherwise.
+//   fault_code() the latched fault's code (EMCY code, 0x8130 heartbeat, 0x8100 for missing
+//                TPDOs), else — while the drive is in Fault — the last EMCY code or, without
+//                one, 0x603F as the master read it by SDO on entering Fault; else 0.
+//   read()       TPDO1 in SI: q = pos_inc · 2π / (inc_per_rev · N) (cst_units.h), q̇ by
+//                backward difference of q over the cycles between the last two TPDO1s (half a
+//                cycle behind; 0x606C is not mapped to fit the bus budget), τ_joint =
+//                t‰ / 1000 · τ_rated · N · η.
+//   write_torque(τ_joint) stages t‰ = clamp(round(τ_joint / (N · η) / τ_rated · 1000),
+//                ±min(0x6072, 32767)); sent only while the drive is in Operation enabled and
+//                no fault is latched, else 0.
+// A drive entering Fault (statusword) or a latched fault turns the target to Quick stop (the
+// hardware hold, §9 step 8; in Fault it sends no reset edge), so a fault is never reset without
+// an enable(). enable() clears the latch (the master latches again if the cause persists) and
+// walks the drive through the fault reset. Real-time path:
+// on_tpdo(), rpdo_frame(), read(), write_torque() do not allocate; latch_fault() does.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "hal/can/canopen/cia402.h"
+#include "hal/can/canopen/emcy.h"
+#include "hal/devices.h"
+
+namespace torquelab::can::master {
+
+struct Cia402DriveConfig {
+  std::string name;                 // joint name (robot.yaml)
+  int node = 0;                     // 1..127
+  double inc_per_rev = 0;           // encoder increments per motor revolution (0x608F)
+  double gear_ratio = 1;            // N, motor rev per joint rev (0x6091)
+  double rated_torque_mNm = 0;      // 0x6076
+  uint16_t max_torque_permille = 32767;  // 0x6072
+  double efficiency = 1;            // η of the gearbox, τ_joint = τ_motor · N · η
+  int64_t cycle_ns = 1'000'000;     // SYNC period, for q̇
+  int64_t position_offset_inc = 0;  // increments at q = 0
+};
+
+class Cia402Drive final : public hal::Drive {
+ public:
+  /// Throws std::invalid_argument naming the bad value (node, resolution, gear, rated torque…).
+  explicit Cia402Drive(Cia402DriveConfig config);
+
+  // hal::Drive
+  const std::string& name() const override { return config_.name; }
+  hal::DriveState state() const override;
+  int32_t fault_code() const override;
+  void enable() override;
+  void disable() override;
+  void quick_stop() override;
+  hal::JointSample read() const override { return sample_; }
+  void write_torque(double torque) override;
+
+  // Master side.
+  const Cia402DriveConfig& config() const { return config_; }
+  int node() const { return config_.node; }
+  /// After bring-up: the controlword last sent and the statusword seen.
+  void set_bus_state(uint16_t last_controlword, uint16_t statusword);
+  /// A TPDO1 of this node; false (and ignored) when its length does not match the mapping.
+  bool on_tpdo(const can_frame& f);
+  /// An EMCY of this node: a non-zero code latches a fault with its text.
+  void on_emcy(const canopen::Emcy& e);
+  /// The RPDO1 to send this cycle (controlword one step toward the target, staged torque).
+  can_frame rpdo_frame();
+  /// Starts a cycle's bookkeeping: called by the master after SYNC.
+  void cycle_sent() { ++cycles_since_tpdo_; }
+  int cycles_since_tpdo() const { return cycles_since_tpdo_; }
+
+  /// 0x603F as read by SDO (the master reads it when the drive enters Fault).
+  void set_error_code(uint16_t code) { error_code_603F_ = code; }
+  /// True once per entry into Fault / Fault reaction active (seen in a TPDO1).
+  bool take_fault_entered() {
+    const bool e = fault_entered_;
+    fault_entered_ = false;
+    return e;
+  }
+
+  void latch_fault(int32_t code, std::string message);
+  bool fault_latched() const { return latched_; }
+  /// Why the drive is in Fault (empty when it is not).
+  std::string fault_message() const;
+
+  canopen::DriveState cia402_state() const { return canopen::decode_statusword(statusword_); }
+  uint16_t statusword() const { return statusword_; }
+  uint16_t last_controlword() const { return last_cw_; }
+  int16_t staged_permille() const { return staged_permille_; }
+
+ private:
+  Cia402DriveConfig config_;
+  canopen::DriveTarget target_ = canopen::DriveTarget::SwitchOnDisabled;
+  uint16_t statusword_ = 0;
+  uint16_t last_cw_ = 0;
+  int16_t staged_permille_ = 0;
+  hal::JointSample sample_{};
+  bool have_sample_ = false;
+  int cycles_since_tpdo_ = 0;
+  bool latched_ = false;
+  int32_t latched_code_ = 0;
+  std::string latched_message_;
+  uint16_t last_emcy_code_ = 0;
+  uint16_t error_code_603F_ = 0;
+  bool fault_entered_ = false;
+  std::string last_emcy_text_;
+};
+
+}  // namespace torquelab::can::master
