@@ -15,7 +15,7 @@ else()
 endif()
 
 add_executable(torquelab-hal main.cpp)
-target_link_libraries(torquelab-hal PRIVATE torquelab_hal)
+target_link_libraries(torquelab-hal PRIVATE torquelab_hal torquelab_can_master)
 if(TORQUELAB_HAL_HAVE_SIM)
   target_link_libraries(torquelab-hal PRIVATE torquelab_sim)
   target_compile_definitions(torquelab-hal PRIVATE TORQUELAB_HAL_HAVE_SIM=1)

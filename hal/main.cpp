@@ -2,6 +2,7 @@
 //   torquelab-hal --backend sim --robot robots/iiwa14/robot.yaml [--mode realtime|lockstep]
 //                 [--rate HZ] [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS]
 //                 [--status-rate HZ] [--no-rt]
+//   torquelab-hal --backend can --robot robots/iiwa14/robot.yaml [--can CAN.yaml] [--can-hub] …
 // Exit: 0 after SIGINT/SIGTERM (drives disabled), 2 bad usage / bad robot config /
 // backend not available, 1 runtime failure (e.g. LCM could not start).
 #include <csignal>
@@ -9,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -16,6 +18,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "hal/can/master/can_backend.h"
 #include "hal/loop.h"
 #include "model/robot.h"
 
@@ -35,8 +38,11 @@ struct Usage : std::runtime_error {
 const char* kHelp =
     "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep]\n"
     "                     [--rate HZ] [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS]\n"
-    "                     [--status-rate HZ] [--no-rt]\n"
-    "  --backend      sim (Simbody plant, default) or can (not built in this version)\n"
+    "                     [--status-rate HZ] [--no-rt] [--can CAN.yaml] [--can-hub]\n"
+    "  --backend      sim (Simbody plant, default) or can (CANopen CiA 402 drives + ATI F/T)\n"
+    "  --can          can: the bus and drive configuration (default: can.yaml next to ROBOT.yaml)\n"
+    "  --can-hub      can: every bus is a userspace hub bus of that name (torquelab-can-hub,\n"
+    "                 torquelab-arm-emulator) instead of a SocketCAN interface\n"
     "  --mode         realtime (clock-paced, default) or lockstep (one step per command)\n"
     "  --rate         cycle rate, Hz (default 1000, 1..10000)\n"
     "  --prefix       channel prefix (default ARM): <P>_JOINT_STATE, <P>_FT, <P>_HAL_STATUS,\n"
@@ -57,7 +63,8 @@ double number(const std::string& opt, const std::string& text, double lo, double
 }
 
 struct Cli {
-  std::string backend = "sim", robot, mode = "realtime", prefix = "ARM", lcm_url;
+  std::string backend = "sim", robot, mode = "realtime", prefix = "ARM", lcm_url, can_file;
+  bool can_hub = false;
   double rate = 1000, watchdog_ms = 20, status_rate = 20;
   bool rt = true;
 };
@@ -75,8 +82,12 @@ Cli parse(int argc, char** argv) {
       c.rt = false;
       continue;
     }
+    if (a == "--can-hub") {
+      c.can_hub = true;
+      continue;
+    }
     static const char* with_value[] = {"backend", "robot", "mode", "rate", "prefix", "lcm-url", "watchdog-ms",
-                                       "status-rate"};
+                                       "status-rate", "can"};
     bool known = false;
     for (const char* name : with_value) {
       if (a == std::string("--") + name) {
@@ -103,6 +114,11 @@ Cli parse(int argc, char** argv) {
                               std::string::npos)
     throw Usage("--prefix: '" + c.prefix + "' must be letters, digits or '_'");
   if (v.count("lcm-url")) c.lcm_url = v["lcm-url"];
+  if (v.count("can")) c.can_file = v["can"];
+  if (c.backend != "can" && (v.count("can") || c.can_hub))
+    throw Usage("--can / --can-hub: only with --backend can");
+  if (c.backend == "can" && c.mode == "lockstep")
+    throw Usage("--mode lockstep: the CAN backend is paced by its SYNC, always real time (use --mode realtime)");
   return c;
 }
 
@@ -114,10 +130,9 @@ int main(int argc, char** argv) {
   RobotDescription robot;
   try {
     cli = parse(argc, argv);
-    if (cli.backend == "can") throw Usage("CAN backend not built in this version (use --backend sim)");
     robot = load_robot(cli.robot);
   } catch (const Usage& e) {
-    std::cerr << "torquelab-hal: " << e.what() << "\n" << (std::strstr(e.what(), "CAN") ? "" : kHelp);
+    std::cerr << "torquelab-hal: " << e.what() << "\n" << kHelp;
     return 2;
   } catch (const RobotConfigError& e) {
     std::cerr << "torquelab-hal: --robot: " << e.what() << "\n";
@@ -125,19 +140,55 @@ int main(int argc, char** argv) {
   }
 
   std::unique_ptr<hal::Backend> backend;
+  if (cli.backend == "can") {
+    namespace cm = can::master;
+    const std::string file =
+        !cli.can_file.empty() ? cli.can_file : (std::filesystem::path(cli.robot).parent_path() / "can.yaml").string();
+    try {
+      cm::CanBackendConfig cfg = cm::load_can_config(file);
+      if (cfg.joints.size() != robot.config.joints.size())
+        throw Usage("--can " + file + ": " + std::to_string(cfg.joints.size()) + " joints, robot '" +
+                    robot.config.name + "' has " + std::to_string(robot.config.joints.size()));
+      for (size_t i = 0; i < cfg.joints.size(); ++i)
+        if (cfg.joints[i].name != robot.config.joints[i].name)
+          throw Usage("--can " + file + ": joints[" + std::to_string(i) + "] is '" + cfg.joints[i].name +
+                      "', robot.yaml has '" + robot.config.joints[i].name + "' there (same order expected)");
+      if (std::abs(cfg.cycle_hz - cli.rate) > 1e-9)
+        throw Usage("--rate " + std::to_string(cli.rate) + " Hz but " + file + " says cycle_hz " +
+                    std::to_string(cfg.cycle_hz) + " (the SYNC rate): make them agree");
+      if (cli.can_hub)
+        for (auto& b : cfg.buses) b.kind = "hub";
+      auto can = std::make_unique<cm::CanBackend>(cfg);
+      std::cerr << "torquelab-hal: CAN: " << cfg.buses.size() << " buses, " << cfg.joints.size() << " drives"
+                << (cfg.ft ? " + F/T" : "") << " (" << file << (cli.can_hub ? ", hub buses" : "")
+                << "): bringing up\n";
+      can->bring_up();
+      backend = std::move(can);
+    } catch (const Usage& e) {
+      std::cerr << "torquelab-hal: " << e.what() << "\n";
+      return 2;
+    } catch (const cm::CanConfigError& e) {
+      std::cerr << "torquelab-hal: " << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "torquelab-hal: CAN backend: " << e.what() << "\n";
+      return 1;
+    }
+  } else {
 #ifdef TORQUELAB_HAL_HAVE_SIM
-  try {
-    sim::SimBackendOptions so;
-    so.plant.dt = 1.0 / cli.rate;  // one plant step per HAL cycle
-    backend = std::make_unique<sim::SimBackend>(robot, so);
-  } catch (const std::exception& e) {
-    std::cerr << "torquelab-hal: sim backend: " << e.what() << "\n";
-    return 1;
-  }
+    try {
+      sim::SimBackendOptions so;
+      so.plant.dt = 1.0 / cli.rate;  // one plant step per HAL cycle
+      backend = std::make_unique<sim::SimBackend>(robot, so);
+    } catch (const std::exception& e) {
+      std::cerr << "torquelab-hal: sim backend: " << e.what() << "\n";
+      return 1;
+    }
 #else
-  std::cerr << "torquelab-hal: sim backend not built in this version\n";
-  return 2;
+    std::cerr << "torquelab-hal: sim backend not built in this version\n";
+    return 2;
 #endif
+  }
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;

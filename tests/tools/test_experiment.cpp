@@ -145,8 +145,9 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   fs::remove_all(d);
 }
 
-// The one word: `backend: can` on a build without the CAN backend stops cleanly with the reason.
-TEST(Experiment, BackendCanIsRefusedCleanlyWhereItIsNotBuilt) {
+// The one word: `backend: can` talks SocketCAN; on this kernel (no CAN) the HAL cannot open the
+// bus, and the experiment stops cleanly with the reason in the stack log.
+TEST(Experiment, BackendCanWithoutKernelCanStopsCleanlyWithTheReason) {
   const fs::path d = scratch("can");
   std::string body = kHead + "steps:\n  - enable\n";
   body.replace(body.find("backend: sim"), 12, "backend: can");
@@ -161,7 +162,8 @@ TEST(Experiment, BackendCanIsRefusedCleanlyWhereItIsNotBuilt) {
       std::ifstream in(e.path());
       stack_log.assign(std::istreambuf_iterator<char>(in), {});
     }
-  EXPECT_NE(stack_log.find("can"), std::string::npos) << stack_log;
+  EXPECT_NE(stack_log.find("can0"), std::string::npos) << stack_log;
+  EXPECT_NE(stack_log.find("torquelab-hal: CAN backend"), std::string::npos) << stack_log;
   fs::remove_all(d);
 }
 

@@ -7,7 +7,8 @@
 // supervisor), lcm-logger recording every channel into runs/NAME-STAMP.lcmlog, the steps —
 // each one is exactly the CLI command of the same name, so it waits for the stack's reply and
 // a refusal stops the experiment (disable, then stop) — and finally `torquelab summarize`
-// with plots. Replay the recording with lcm-logplayer.
+// with plots. Replay the recording with lcm-logplayer. `backend: can` talks to the arm over
+// the robot's can.yaml; add `--emulate` to run it on torquelab-arm-emulator instead.
 //
 // Steps (a list; each item is one command):
 //   say: TEXT                          print a heading
@@ -267,7 +268,7 @@ std::string stamp() {
 
 int cmd_experiment(const Args& args) {
   const Options opt(args, {"backend", "mode", "watchdog-ms", "lcm-url", "prefix", "runs", "plots", "plugins"},
-                    {"check", "no-rt"});
+                    {"check", "no-rt", "emulate"});
   if (opt.positional().size() != 1) throw UsageError{"expected one experiment FILE.yaml"};
   Experiment x = parse(opt.positional()[0]);
   if (auto b = opt.get("backend")) {
@@ -311,6 +312,10 @@ int cmd_experiment(const Args& args) {
   std::vector<std::string> up = {self, "up", "--backend", x.backend, "--robot", x.robot, "--mode", x.mode};
   if (x.watchdog_ms > 0) up.insert(up.end(), {"--watchdog-ms", format(x.watchdog_ms)});
   if (opt.flag("no-rt")) up.push_back("--no-rt");
+  if (opt.flag("emulate")) {
+    if (x.backend != "can") throw UsageError{"--emulate: only with backend can (the file says " + x.backend + ")"};
+    up.push_back("--emulate");
+  }
   if (auto v = opt.get("plugins")) up.insert(up.end(), {"--plugins", *v});
   up.insert(up.end(), common.begin(), common.end());
   std::printf("stack log %s.stack.log, recording %s\n", base.c_str(), log.c_str());

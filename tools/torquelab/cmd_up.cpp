@@ -1,5 +1,8 @@
-// `torquelab up --backend sim [--robot …] [--mode realtime|lockstep]`: starts torquelab-hal and
-// torquelab-supervisor, forwards Ctrl-C (SIGINT/SIGTERM) to both, and stops both when one exits.
+// `torquelab up --backend sim|can [--robot …] [--mode realtime|lockstep] [--can CAN.yaml]
+// [--emulate]`: starts torquelab-hal and torquelab-supervisor, forwards Ctrl-C (SIGINT/SIGTERM)
+// to both, and stops both when one exits. `--backend can --emulate` first starts
+// torquelab-arm-emulator (the simulated arm's drives and F/T sensor on hub buses named as in
+// can.yaml), waits until it serves every bus, and runs the HAL on those buses (--can-hub).
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -10,6 +13,11 @@
 #include <cstring>
 #include <filesystem>
 #include <thread>
+
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+#include <set>
 
 #include "torquelab/args.h"
 #include "torquelab/commands.h"
@@ -67,14 +75,54 @@ void stop_child(pid_t pid, const char* name) {
   ::waitpid(pid, nullptr, 0);
 }
 
+/// The bus names of a can.yaml (the HAL checks the rest of the file).
+std::vector<std::string> can_buses(const std::string& file) {
+  std::vector<std::string> names;
+  try {
+    const YAML::Node root = YAML::LoadFile(file);
+    for (const auto& b : root["buses"]) names.push_back(b["name"].as<std::string>());
+  } catch (const YAML::Exception& e) {
+    throw UsageError{"--can: cannot read the bus names of '" + file + "': " + e.what()};
+  }
+  if (names.empty()) throw UsageError{"--can: '" + file + "' names no buses"};
+  return names;
+}
+
+/// True when every bus has a hub listening (abstract AF_UNIX names "@torquelab-<bus>").
+bool hubs_listening(const std::vector<std::string>& buses) {
+  std::ifstream in("/proc/net/unix");
+  std::set<std::string> seen;
+  for (std::string line; std::getline(in, line);) {
+    const auto at = line.find("@torquelab-");
+    if (at != std::string::npos) seen.insert(line.substr(at + 11));
+  }
+  for (const auto& b : buses)
+    if (!seen.count(b)) return false;
+  return true;
+}
+
 }  // namespace
 
 int cmd_up(const Args& args) {
-  const Options opt(args, {"backend", "robot", "mode", "prefix", "lcm-url", "plugins", "rate", "watchdog-ms"}, {"no-rt"});
+  const Options opt(args, {"backend", "robot", "mode", "prefix", "lcm-url", "plugins", "rate", "watchdog-ms", "can"},
+                    {"no-rt", "emulate"});
   const std::string backend = opt.require("backend");
-  if (backend != "sim") throw UsageError{"--backend: '" + backend + "' is not available here (expected sim)"};
+  if (backend != "sim" && backend != "can") throw UsageError{"--backend: '" + backend + "' (expected sim or can)"};
+  if (backend != "can" && (opt.get("can") || opt.flag("emulate")))
+    throw UsageError{"--can / --emulate: only with --backend can"};
   const std::string robot = opt.get("robot").value_or("robots/iiwa14/robot.yaml");
   std::vector<std::string> hal = {find_program("torquelab-hal").string(), "--backend", backend, "--robot", robot};
+  std::vector<std::string> emulator;
+  std::vector<std::string> buses;
+  if (backend == "can") {
+    const std::string can = opt.get("can").value_or((fs::path(robot).parent_path() / "can.yaml").string());
+    hal.insert(hal.end(), {"--can", can});
+    if (opt.flag("emulate")) {
+      buses = can_buses(can);
+      hal.push_back("--can-hub");
+      emulator = {find_program("torquelab-arm-emulator").string(), "--robot", robot, "--can", can};
+    }
+  }
   std::vector<std::string> sup = {find_program("torquelab-supervisor").string(), "--robot", robot};
   for (const char* o : {"prefix", "lcm-url"})
     if (auto v = opt.get(o)) {
@@ -90,6 +138,25 @@ int cmd_up(const Args& args) {
   sa.sa_handler = on_signal;
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
+  pid_t emu_pid = 0;
+  if (!emulator.empty()) {
+    emu_pid = spawn(emulator);
+    bool ready = false;
+    for (int i = 0; i < 500 && !ready && !g_signal; ++i) {  // 10 s
+      if (::waitpid(emu_pid, nullptr, WNOHANG) == emu_pid) {
+        std::fprintf(stderr, "torquelab up: torquelab-arm-emulator exited before serving its buses\n");
+        return 1;
+      }
+      ready = hubs_listening(buses);
+      if (!ready) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (!ready) {
+      std::fprintf(stderr, "torquelab up: torquelab-arm-emulator does not serve its buses after 10 s\n");
+      stop_child(emu_pid, "torquelab-arm-emulator");
+      return 1;
+    }
+    std::fprintf(stderr, "torquelab up: torquelab-arm-emulator pid %d serves the buses\n", emu_pid);
+  }
   const pid_t hal_pid = spawn(hal);
   const pid_t sup_pid = spawn(sup);
   std::fprintf(stderr, "torquelab up: torquelab-hal pid %d, torquelab-supervisor pid %d; Ctrl-C stops both\n",
@@ -99,6 +166,12 @@ int cmd_up(const Args& args) {
   while (!g_signal) {
     int status = 0;
     const pid_t done = ::waitpid(-1, &status, WNOHANG);
+    if (emu_pid > 0 && done == emu_pid) {
+      std::fprintf(stderr, "torquelab up: torquelab-arm-emulator exited; stopping the stack\n");
+      emu_pid = 0;
+      rc = 1;
+      break;
+    }
     if (done == hal_pid || done == sup_pid) {
       const char* who = done == hal_pid ? "torquelab-hal" : "torquelab-supervisor";
       std::fprintf(stderr, "torquelab up: %s exited (%s %d); stopping the other\n", who,
@@ -111,6 +184,7 @@ int cmd_up(const Args& args) {
   }
   stop_child(sup_left, "torquelab-supervisor");  // supervisor first: the HAL then holds on its watchdog
   stop_child(hal_left, "torquelab-hal");
+  stop_child(emu_pid, "torquelab-arm-emulator");  // the arm last: the HAL has disabled the drives
   return rc;
 }
 

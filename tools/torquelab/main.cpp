@@ -18,7 +18,8 @@ const Command kCommands[] = {
     {"model", torquelab::cli::cmd_model,
      "model --robot robots/iiwa14/robot.yaml --q q1,...,qn [--qd ...] [--tip FRAME] [--json]"},
     {"up", torquelab::cli::cmd_up,
-     "up --backend sim [--robot robots/iiwa14/robot.yaml] [--mode realtime|lockstep] [--plugins DIR] [--no-rt] [COMMON]"},
+     "up --backend sim|can [--robot robots/iiwa14/robot.yaml] [--mode realtime|lockstep] [--plugins DIR] [--no-rt]\n"
+     "     [--can CAN.yaml] [--emulate]   (can: the robot's can.yaml; --emulate: on torquelab-arm-emulator) [COMMON]"},
     {"status", torquelab::cli::cmd_status, "status [--watch] [--json] [COMMON]"},
     {"list", torquelab::cli::cmd_list, "list [--json] [COMMON]"},
     {"load", torquelab::cli::cmd_load, "load PATH [COMMON]"},
@@ -34,7 +35,7 @@ const Command kCommands[] = {
     {"summarize", torquelab::cli::cmd_summarize,
      "summarize LOG.lcmlog --robot ROBOT.yaml [--prefix ARM] [--plots DIR]   (phases, torque steps, contact force, plots)"},
     {"experiment", torquelab::cli::cmd_experiment,
-     "experiment FILE.yaml [--backend sim|can] [--check] [--runs DIR] [--plots DIR] [--no-rt] [--lcm-url URL]   "
+     "experiment FILE.yaml [--backend sim|can] [--emulate] [--check] [--runs DIR] [--plots DIR] [--no-rt] [--lcm-url URL]   "
      "(stack up, record, run the steps, summarize)"},
     {"spy", torquelab::cli::cmd_spy, "spy [--lcm-url URL]   (lcm-spy with the torquelab types on the class path)"},
 };

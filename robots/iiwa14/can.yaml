@@ -1,0 +1,31 @@
+# The iiwa14's CAN side for `torquelab-hal --backend can` (format: hal/can/master/can_config.h).
+# 1 kHz SYNC, 1 Mbit/s: 3 drives per bus at worst-case stuffing (reference/can.md §13), so the
+# 7 joints take three buses (3 + 3 + 1) and the wrist F/T sensor has a fourth to itself.
+# On the lab PC these are SocketCAN interfaces; with `--can-hub` (the emulator) hub buses of
+# the same names. [EDS] values below are this stack's emulated drives': take the real ones
+# from the drives' EDS files before the first run on the arm.
+#
+# Units: joint torque = permille/1000 · rated_torque · gear_ratio · efficiency, so joints 1–4
+# resolve 0.01 N·m (10 N·m joint-side rated) and reach 320 N·m at 32000 ‰; joint 5 resolves
+# 0.004 N·m, joints 6–7 0.002 N·m. Position: 65536 counts/rev × gear 100 → ≈ 1e-6 rad.
+cycle_hz: 1000
+master_node: 1
+heartbeat_timeout_ms: 250
+drive_heartbeat_ms: 100
+buses:
+  - {name: can0, kind: socketcan, bitrate: 1000000}
+  - {name: can1, kind: socketcan, bitrate: 1000000}
+  - {name: can2, kind: socketcan, bitrate: 1000000}
+  - {name: can3, kind: socketcan, bitrate: 1000000}
+joints:
+  - {name: iiwa_joint_1, bus: can0, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 32000}
+  - {name: iiwa_joint_2, bus: can0, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 32000}
+  - {name: iiwa_joint_3, bus: can0, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 17600}
+  - {name: iiwa_joint_4, bus: can1, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 17600}
+  - {name: iiwa_joint_5, bus: can1, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 40, max_torque_permille: 27500}
+  - {name: iiwa_joint_6, bus: can1, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000}
+  - {name: iiwa_joint_7, bus: can2, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000}
+ft_sensor:
+  bus: can3
+  base_id: 0x68
+  frame: ft_sensor
