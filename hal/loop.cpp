@@ -8,7 +8,8 @@
 
 namespace torquelab::hal {
 
-/// g(q) from the Eigen model (only evaluated while holding by torque).
+/// g(q) from the Eigen model: the torque drives engage from after off / quick stop (every
+/// backend), and the hold torque when holding by torque (sim). Evaluated only at those times.
 struct HalLoop::ModelGravity : GravitySource {
   explicit ModelGravity(const RobotDescription& robot) : model(robot), data(model.make_data()) {
     q.setZero(model.num_joints());
@@ -55,7 +56,7 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
       opt_(std::move(options)),
       period_ns_(static_cast<int64_t>(std::llround(1e9 / opt_.rate))),
       rt_warnings_(opt_.realtime_setup ? setup_realtime().warnings : std::vector<std::string>{}),
-      gravity_(backend.hold_by_torque() ? std::make_unique<ModelGravity>(robot) : nullptr),
+      gravity_(std::make_unique<ModelGravity>(robot)),  // engage from g(q) on every backend; hold by torque in sim
       core_(safety_config(robot, opt_, backend.hold_by_torque()), gravity_.get()),
       lcm_(lcm, opt_.prefix, *this),
       n_(robot.config.num_joints()),

@@ -60,10 +60,39 @@ std::pair<int, std::string> finish(Child c) {
 
 std::pair<int, std::string> run(std::vector<std::string> args) { return finish(spawn(std::move(args))); }
 
-TEST(HalCli, CanBackendIsAClearErrorExit2) {
-  auto [rc, err] = run({"--backend", "can", "--robot", kRobot});
-  EXPECT_EQ(rc, 2);
-  EXPECT_NE(err.find("CAN backend not built in this version"), std::string::npos) << err;
+// --backend can: bad usage exits 2 naming what is wrong; a bus that cannot be opened exits 1
+// naming the bus (here: the kernel has no SocketCAN, and no hub serves the hub buses).
+TEST(HalCli, CanBackendErrorsNameTheBusOrTheOption) {
+  {
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot});
+    EXPECT_EQ(rc, 1) << err;
+    EXPECT_NE(err.find("CAN interface 'can0'"), std::string::npos) << err;
+  }
+  {
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--can-hub"});
+    EXPECT_EQ(rc, 1) << err;
+    EXPECT_NE(err.find("no hub serves this bus"), std::string::npos) << err;
+  }
+  {
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--mode", "lockstep"});
+    EXPECT_EQ(rc, 2) << err;
+    EXPECT_NE(err.find("always real time"), std::string::npos) << err;
+  }
+  {
+    auto [rc, err] = run({"--backend", "sim", "--robot", kRobot, "--can-hub"});
+    EXPECT_EQ(rc, 2) << err;
+    EXPECT_NE(err.find("only with --backend can"), std::string::npos) << err;
+  }
+  {
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--can", "/nonexistent/can.yaml"});
+    EXPECT_EQ(rc, 2) << err;
+    EXPECT_NE(err.find("/nonexistent/can.yaml"), std::string::npos) << err;
+  }
+  {
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--rate", "500"});
+    EXPECT_EQ(rc, 2) << err;
+    EXPECT_NE(err.find("cycle_hz"), std::string::npos) << err;
+  }
 }
 
 TEST(HalCli, BadOptionsExit2AndNameTheValue) {
