@@ -12,6 +12,7 @@ cycle_hz: 1000
 master_node: 1
 heartbeat_timeout_ms: 250
 drive_heartbeat_ms: 100
+rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the last SYNC
 buses:
   - {name: can0, kind: socketcan, bitrate: 1000000}
   - {name: can1, kind: socketcan, bitrate: 1000000}

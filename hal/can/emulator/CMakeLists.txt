@@ -15,3 +15,7 @@ target_link_libraries(torquelab_can_emulator PUBLIC torquelab_canopen torquelab_
 add_executable(torquelab-drive-emulator drive_emulator_main.cpp)
 target_link_libraries(torquelab-drive-emulator PRIVATE torquelab_can_emulator)
 set_target_properties(torquelab-drive-emulator PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+if(TARGET torquelab_sim)
+  add_subdirectory(arm)
+endif()
