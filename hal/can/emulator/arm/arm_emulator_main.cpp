@@ -6,6 +6,7 @@
 //   torquelab-arm-emulator: ready: buses can0,can1,…
 // to stderr once every hub listens, pumps every bus from one thread (the master's SYNC paces
 // the plant), and runs until SIGINT or SIGTERM, then prints its counters and exits 0.
+#include <sched.h>
 #include <signal.h>
 
 #include <atomic>
@@ -63,6 +64,15 @@ int main(int argc, char** argv) {
   }
   if (robot_file.empty() || can_file.empty()) return usage(argv[0]);
 
+  // The emulator stands in for hardware, which answers a SYNC within microseconds: run it (and
+  // the hub threads started below, which inherit the policy) at SCHED_FIFO 85, above the HAL's
+  // 80, when permitted; a late TPDO would be a drive fault for the master.
+  {
+    sched_param sp{};
+    sp.sched_priority = 85;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+      std::fprintf(stderr, "torquelab-arm-emulator: warning: SCHED_FIFO refused: TPDOs may be late under load\n");
+  }
   struct sigaction sa{};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
