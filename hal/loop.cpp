@@ -5,13 +5,17 @@
 #include <stdexcept>
 
 #include "model/model.h"
+#include "model/tool_load.h"
 
 namespace torquelab::hal {
 
-/// g(q) from the Eigen model: the torque drives engage from after off / quick stop (every
-/// backend), and the hold torque when holding by torque (sim). Evaluated only at those times.
-struct HalLoop::ModelGravity : GravitySource {
-  explicit ModelGravity(const RobotDescription& robot) : model(robot), data(model.make_data()) {
+/// The Eigen model, for two things. g(q): the torque drives engage from after off / quick stop
+/// (every backend), and the hold torque when holding by torque (sim), evaluated only then. And
+/// the contact wrench of the reflex: the reading minus the tool's weight at the sensor's
+/// orientation, from the kinematics of this cycle's q (allocation-free).
+struct HalLoop::ArmModel : GravitySource {
+  explicit ArmModel(const RobotDescription& robot)
+      : model(robot), data(model.make_data()), tool(ToolLoad::from_robot(robot)) {
     q.setZero(model.num_joints());
     qd.setZero(model.num_joints());
   }
@@ -20,8 +24,17 @@ struct HalLoop::ModelGravity : GravitySource {
     model.compute(q, qd, data);
     for (int i = 0; i < model.num_joints(); ++i) g[i] = data.g[i];
   }
+  void contact(std::span<const JointSample> samples, const WrenchSample& w, std::array<double, 6>& out) {
+    for (int i = 0; i < model.num_joints(); ++i) q[i] = samples[i].position;
+    model.compute_kinematics(q, qd, data);
+    Vector6 reading;
+    reading << w.force[0], w.force[1], w.force[2], w.torque[0], w.torque[1], w.torque[2];
+    const Vector6 c = tool.contact_at_sensor(reading, tool.sensor_rotation(data.tip_rotation));
+    for (int i = 0; i < 6; ++i) out[i] = c[i];
+  }
   Model model;
   ModelData data;
+  ToolLoad tool;
   VectorN q, qd;
 };
 
@@ -56,8 +69,8 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
       opt_(std::move(options)),
       period_ns_(static_cast<int64_t>(std::llround(1e9 / opt_.rate))),
       rt_warnings_(opt_.realtime_setup ? setup_realtime().warnings : std::vector<std::string>{}),
-      gravity_(std::make_unique<ModelGravity>(robot)),  // engage from g(q) on every backend; hold by torque in sim
-      core_(safety_config(robot, opt_, backend.hold_by_torque()), gravity_.get()),
+      model_(std::make_unique<ArmModel>(robot)),  // engage from g(q) on every backend; hold by torque in sim
+      core_(safety_config(robot, opt_, backend.hold_by_torque()), model_.get()),
       lcm_(lcm, opt_.prefix, *this),
       n_(robot.config.num_joints()),
       period_win_(4096),
@@ -93,6 +106,7 @@ void HalLoop::sample() {
   }
   if (ft_) {
     wrench_ = ft_->read();
+    if (!core_.config().contact_limit.empty()) model_->contact(samples_, wrench_, contact_);
   } else {
     wrench_ = WrenchSample{};
     wrench_.status = FtStatus::Absent;
@@ -142,6 +156,7 @@ void HalLoop::apply_mode(DriveMode mode) {
 
 void HalLoop::supervise(int64_t now_ns) {
   core_.supervise(samples_, drive_states_, static_cast<double>(now_ns) * 1e-9);
+  if (ft_) core_.check_contact(contact_, wrench_.status);
 }
 
 void HalLoop::decide(bool write) {
@@ -213,6 +228,7 @@ void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
   s.limit_trips = c.limit_trips;
   s.torque_saturations = c.torque_saturations;
   s.rate_limited = c.rate_limited;
+  s.contact_trips = c.contact_trips;
   s.overruns = timing_.overruns;
   if (!force) {  // statistics cover one status period; a request-triggered status leaves them
     s.period_p50_us = period_win_.percentile(0.5);

@@ -1,5 +1,6 @@
 // The backend-agnostic HAL loop (DESIGN §2, §4): one cycle is
-//   backend.read → SafetyCore::supervise (watchdog, soft limits, drive faults) → publish
+//   backend.read → SafetyCore::supervise (watchdog, soft limits, drive faults, contact-force
+//   reflex on the wrench with the tool's weight removed: model/tool_load.h) → publish
 //   <P>_JOINT_STATE + <P>_FT → handle pending LCM (requests, commands: the newest valid
 //   command wins) → SafetyCore::output (torque after saturation and rate limit) →
 //   drive.write_torque → backend.write.
@@ -105,8 +106,8 @@ class HalLoop : private HalLcm::Sink {
   // Before lcm_: LCM starts its receive thread at the first subscribe, and that thread must
   // inherit SCHED_FIFO (or every command waits behind ordinary processes on its way in).
   std::vector<std::string> rt_warnings_;
-  struct ModelGravity;
-  std::unique_ptr<ModelGravity> gravity_;
+  struct ArmModel;
+  std::unique_ptr<ArmModel> model_;
   SafetyCore core_;
   HalLcm lcm_;
   int n_;
@@ -114,6 +115,7 @@ class HalLoop : private HalLcm::Sink {
   std::vector<JointSample> samples_;
   std::vector<DriveState> drive_states_;
   WrenchSample wrench_;
+  std::array<double, 6> contact_{};  // contact wrench at the sensor, tool weight removed (reflex)
   std::vector<double> tau_, applied_;
   DriveMode mode_ = DriveMode::Off;
   bool mode_applied_ = false;

@@ -131,6 +131,9 @@ int main(int argc, char** argv) {
   try {
     cli = parse(argc, argv);
     robot = load_robot(cli.robot);
+    if (robot.config.has_ft_sensor() && !robot.config.ft_limits.enabled)
+      std::cerr << "torquelab-hal: warning: " << cli.robot << " has an F/T sensor but no ft_limits: the HAL's "
+                << "contact-force reflex is off\n";
   } catch (const Usage& e) {
     std::cerr << "torquelab-hal: " << e.what() << "\n" << kHelp;
     return 2;

@@ -46,6 +46,10 @@ SafetyConfig SafetyConfig::from_robot(const RobotConfig& robot, double period, d
     c.hold_damping.push_back(static_cast<int>(robot.damping.size()) == n ? robot.damping[i] : 10.0);
   }
   c.torque_rate_limit = robot.torque_rate_limit;
+  if (robot.ft_limits.enabled) {
+    const FtLimits& L = robot.ft_limits;
+    c.contact_limit = {L.hal_force[0], L.hal_force[1], L.hal_force[2], L.hal_torque[0], L.hal_torque[1], L.hal_torque[2]};
+  }
   c.period = period;
   c.watchdog_timeout = watchdog_timeout;
   c.hold_by_torque = hold_by_torque;
@@ -227,6 +231,29 @@ void SafetyCore::supervise(std::span<const JointSample> samples, std::span<const
     enter(HalState::Hold, buf);
   }
   if (state_ == HalState::Enabled) check_limits(samples);
+}
+
+void SafetyCore::check_contact(std::span<const double> contact, FtStatus status) {
+  if (state_ != HalState::Enabled || cfg_.contact_limit.size() != 6) return;
+  if (status == FtStatus::Saturated) {
+    ++counters_.contact_trips;
+    enter(HalState::Hold, "contact-force reflex (HAL): the F/T sensor is saturated");
+    return;
+  }
+  if (status != FtStatus::Ok || contact.size() != 6) return;
+  static const char* axis[] = {"fx", "fy", "fz", "tx", "ty", "tz"};
+  for (int i = 0; i < 6; ++i)
+    if (!(std::abs(contact[i]) <= cfg_.contact_limit[i])) {  // NaN trips too
+      const char* unit = i < 3 ? "N" : "N*m";
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "contact-force reflex (HAL): %s = %.1f %s at the sensor exceeds the limit %.1f %s "
+                    "(robot.yaml ft_limits.hal_%s)",
+                    axis[i], contact[i], unit, cfg_.contact_limit[i], unit, i < 3 ? "force" : "torque");
+      ++counters_.contact_trips;
+      enter(HalState::Hold, buf);
+      return;
+    }
 }
 
 DriveMode SafetyCore::output(std::span<const JointSample> samples, std::span<double> tau_out) {

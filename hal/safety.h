@@ -1,11 +1,11 @@
 // The HAL's safety shell (DESIGN §4): command lease, rejection by reason, watchdog, torque
-// saturation and rate limit, soft position/velocity limits, e-stop. Pure decision logic: no
+// saturation and rate limit, soft position/velocity limits, the contact-force reflex, e-stop. Pure decision logic: no
 // LCM, no clock, no backend — time is an argument and the gravity torque comes through a
 // small interface, so every rule is testable alone (tests/hal/test_safety.cpp).
 //
 // State machine (hal_status_t.STATE_*):
 //
-//   DISABLED ──ENABLE(lease)──▶ ENABLED ──watchdog / soft limit / HOLD / RELEASE──▶ HOLD
+//   DISABLED ──ENABLE(lease)──▶ ENABLED ──watchdog / soft limit / contact / HOLD / RELEASE──▶ HOLD
 //       ▲  ◀────DISABLE──────────  │  ◀───────────ENABLE(lease)──────────────────────┘
 //       │                          └── drive fault ──▶ FAULT ──┐
 //       └────────────RESET─────────── ESTOP (from any state) ◀─┘ (RESET leaves both)
@@ -76,6 +76,9 @@ struct SafetyConfig {
   bool hold_by_torque = true;           // backend.hold_by_torque()
   bool lockstep = false;                // commands must answer exactly the current state
   double limit_recovery_tolerance = 0.01;  // rad, see SafetyCore::cycle
+  /// Contact-force reflex: |contact wrench| per axis [fx fy fz tx ty tz] (N, N·m, sensor frame,
+  /// tool weight removed) above which ENABLED → HOLD; empty = off (robot.yaml ft_limits.hal_*).
+  std::vector<double> contact_limit;
 
   int num_joints() const { return static_cast<int>(joint_names.size()); }
   /// Limits from robot.yaml (torque, velocity, position − margin, gains.damping; 10 N·m·s/rad
@@ -114,6 +117,7 @@ struct SafetyCounters {
   int64_t limit_trips = 0;
   int64_t torque_saturations = 0;   // joint-cycles clipped to the torque limit
   int64_t rate_limited = 0;         // joint-cycles in which the rate limit cut the step
+  int64_t contact_trips = 0;        // contact-force reflex → HOLD
 };
 
 class SafetyCore {
@@ -150,6 +154,13 @@ class SafetyCore {
   /// tightens as it moves back in (bound = min(bound, q + tolerance)) until the joint is inside
   /// its soft range again, so the arm can be driven out of the zone but no further in.
   void supervise(std::span<const JointSample> samples, std::span<const DriveState> drive_states, double now);
+  /// The contact-force reflex (ENABLED only; off when config.contact_limit is empty): this
+  /// cycle's contact wrench `contact` [fx fy fz tx ty tz] (sensor frame, tool weight removed)
+  /// beyond contact_limit on an axis, or a saturated sensor (its reading then says nothing of
+  /// the force) → HOLD naming the axis, the value and the limit. A sensor fault or an absent
+  /// sensor is no contact (the supervisor judges a faulty sensor under a force controller).
+  /// Leaving HOLD needs ENABLE, as after every trip.
+  void check_contact(std::span<const double> contact, FtStatus status);
   /// The torque to apply this cycle into `tau_out` (size n), after saturation and rate limit;
   /// returns what the drives should do.
   DriveMode output(std::span<const JointSample> samples, std::span<double> tau_out);

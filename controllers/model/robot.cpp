@@ -159,6 +159,34 @@ RobotConfig parse_yaml(const std::filesystem::path& file) {
         fail(file, "task_axes must be distinct indices 0..5 of [vx vy vz wx wy wz]");
     if (c.task_axes.empty()) fail(file, "task_axes must not be empty");
   }
+  if (const YAML::Node fl = root["ft_limits"]) {
+    if (!c.has_ft_sensor()) fail(file, "ft_limits given but the robot has no F/T sensor (sensor_frame)");
+    if (!fl.IsMap()) fail(file, "ft_limits must be a mapping {force, torque, hal_force, hal_torque}");
+    FtLimits& L = c.ft_limits;
+    const std::pair<const char*, std::array<double, 3>*> items[] = {
+        {"force", &L.force}, {"torque", &L.torque}, {"hal_force", &L.hal_force}, {"hal_torque", &L.hal_torque}};
+    for (const auto& [key, dst] : items) {
+      const auto v = get_vector(fl, key, 3, file, "ft_limits: ");
+      for (int i = 0; i < 3; ++i) {
+        require_positive(v[i], file, std::string("ft_limits.") + key + "[" + std::to_string(i) + "]");
+        (*dst)[i] = v[i];
+      }
+    }
+    static const char* axis[] = {"x", "y", "z"};
+    auto check = [&](const char* hal, const char* sup, const std::array<double, 3>& h,
+                     const std::array<double, 3>& l, const char* unit) {
+      for (int i = 0; i < 3; ++i)
+        if (h[i] < l[i]) {
+          std::ostringstream m;
+          m << "ft_limits." << hal << "[" << axis[i] << "] = " << h[i] << " " << unit << " is below " << sup << "["
+            << axis[i] << "] = " << l[i] << " " << unit << ": expected the HAL's limit >= the supervisor's";
+          fail(file, m.str());
+        }
+    };
+    check("hal_force", "force", L.hal_force, L.force, "N");
+    check("hal_torque", "torque", L.hal_torque, L.torque, "N·m");
+    L.enabled = true;
+  }
   if (const YAML::Node s = root["sim"]) {
     SimConfig& sc = c.sim;
     const std::string ctx = "sim: ";

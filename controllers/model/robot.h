@@ -78,6 +78,18 @@ struct SimConfig {
   unsigned seed = 1;
 };
 
+/// Contact-force reflex (robot.yaml `ft_limits`): per-axis bounds on the contact wrench at the
+/// sensor (sensor frame, tool weight removed: model/tool_load.h). Above `force`/`torque` the
+/// supervisor hands control to `hold` within the cycle; above `hal_force`/`hal_torque` (each ≥
+/// the supervisor's) the HAL holds by itself, so one failing process is covered.
+struct FtLimits {
+  bool enabled = false;                            // false: no ft_limits in robot.yaml (reflex off)
+  std::array<double, 3> force{0, 0, 0};            // N, |f_x|, |f_y|, |f_z|
+  std::array<double, 3> torque{0, 0, 0};           // N·m, |t_x|, |t_y|, |t_z|
+  std::array<double, 3> hal_force{0, 0, 0};        // N
+  std::array<double, 3> hal_torque{0, 0, 0};       // N·m
+};
+
 struct RobotConfig {
   std::string name;
   std::filesystem::path config_file;               // the robot.yaml
@@ -94,6 +106,7 @@ struct RobotConfig {
   /// `viscous_friction` list, else the URDF <dynamics damping>. On hardware: identified values.
   std::vector<double> viscous_friction;
   std::vector<int> task_axes{0, 1, 2, 3, 4, 5};    // rows of [v; ω] that form the task space
+  FtLimits ft_limits;                              // only with a sensor
   SimConfig sim;
 
   bool has_ft_sensor() const { return !sensor_frame.empty(); }

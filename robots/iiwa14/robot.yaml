@@ -31,6 +31,16 @@ gains:
   stiffness: [600, 600, 400, 400, 200, 100, 20]      # N·m/rad
   damping:   [40, 40, 30, 30, 4, 4, 0.4]             # N·m·s/rad
 
+# Contact-force reflex: per-axis limits on the contact wrench at the sensor (sensor frame,
+# about its origin, the tool's weight removed). Beyond force/torque the supervisor hands the
+# arm to `hold` in that cycle; beyond hal_force/hal_torque the HAL holds by itself (in case the
+# supervisor does not). Recovery: `torquelab enable`, then switch. See README "Contact-force reflex".
+ft_limits:
+  force: [40, 40, 40]            # N
+  torque: [5, 5, 5]              # N·m
+  hal_force: [80, 80, 80]        # N
+  hal_torque: [10, 10, 10]       # N·m
+
 sim:
   joint_damping: 0.5             # N·m·s/rad, viscous, every joint (URDF <dynamics damping>)
   coulomb_friction: 0.0          # N·m, smooth (tanh) Coulomb friction amplitude; 0 = off

@@ -20,6 +20,16 @@ home: [0.0, 0.7853981633974483, -1.5707963267948966, 0.0, 0.7853981633974483, 0.
 gains:                           # wrist gains bounded for 1 kHz stability (see robots/iiwa14/robot.yaml)
   stiffness: [600, 600, 400, 200, 100, 20]
   damping:   [40, 40, 30, 4, 4, 0.4]
+# Contact-force reflex: per-axis limits on the contact wrench at the sensor (sensor frame,
+# about its origin, the tool's weight removed). Beyond force/torque the supervisor hands the
+# arm to `hold` in that cycle; beyond hal_force/hal_torque the HAL holds by itself (in case the
+# supervisor does not). Recovery: `torquelab enable`, then switch. See README "Contact-force reflex".
+ft_limits:
+  force: [40, 40, 40]            # N
+  torque: [5, 5, 5]              # N·m
+  hal_force: [80, 80, 80]        # N
+  hal_torque: [10, 10, 10]       # N·m
+
 sim:
   joint_damping: 0.5
   coulomb_friction: 0.0

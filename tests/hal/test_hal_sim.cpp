@@ -57,6 +57,7 @@ struct Client {
   lcm::LCM lcm;
   std::map<int64_t, joint_state_t> states;      // first state published per seq while ENABLED
   std::vector<joint_state_t> stream;            // every state received
+  std::map<int64_t, wrench_t> wrenches;         // F/T by seq
   std::optional<hal_status_t> status;
   std::function<std::optional<std::vector<double>>(const joint_state_t&)> law;
   int64_t lease = 0;
@@ -65,6 +66,10 @@ struct Client {
   explicit Client(int port) : lcm(url(port)) {
     lcm.subscribeFunction(channels::joint_state("SIM"), &Client::on_state, this)->setQueueCapacity(10000);
     lcm.subscribeFunction(channels::hal_status("SIM"), &Client::on_status, this)->setQueueCapacity(1000);
+    lcm.subscribeFunction(channels::ft("SIM"), &Client::on_ft, this)->setQueueCapacity(10000);
+  }
+  static void on_ft(const lcm::ReceiveBuffer*, const std::string&, const wrench_t* m, Client* c) {
+    c->wrenches[m->seq] = *m;
   }
   static void on_status(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, Client* c) {
     c->status = *m;
@@ -352,6 +357,91 @@ TEST(HalSim, SoftLimitSendsTheHalToHoldNamingTheJoint) {
   const joint_state_t& tripped = client.stream.back();
   EXPECT_GT(tripped.position[6], 3.0043);
   EXPECT_LT(tripped.position[6], 3.0543);  // caught before the hard stop
+}
+
+// The HAL's own contact-force reflex, with no supervisor: a joint PD (the robot's shipped gains)
+// drives the tip toward a pose 8 cm below the table. The expectation is computed here: the
+// contact wrench at the sensor from each recorded F/T sample minus the tool's weight (sensor
+// orientation by the model's frame pose, mass and COM from the URDF), per axis against
+// robot.yaml's ft_limits.hal_*. The first state whose wrench is over a limit is already
+// published in HOLD (the HAL judges before it publishes), every state before it ENABLED.
+TEST(HalSim, ContactReflexHoldsInTheCycleTheWrenchPassesTheHalLimit) {
+  const RobotDescription robot = load_robot(kRobot);
+  const FtLimits& L = robot.config.ft_limits;
+  ASSERT_TRUE(L.enabled);
+  SimHal hal(robot, 7716, TimingMode::Lockstep, 2.0);
+  hal.start();
+  Client client(7716);
+  const int n = robot.config.num_joints();
+  // Damped least squares for the joint target: tip at (x, y) of home, 8 cm below the surface.
+  Model model(robot);
+  ModelData d = model.make_data();
+  VectorN q = Eigen::Map<const Eigen::VectorXd>(robot.config.home.data(), n), zero = VectorN::Zero(n);
+  model.compute_kinematics(q, zero, d);
+  const Eigen::Vector3d p_goal(d.tip_position.x(), d.tip_position.y(),
+                               robot.config.sim.table.height + robot.config.sim.tip_radius - 0.08);
+  const Eigen::Matrix3d R_goal = d.tip_rotation;
+  const VectorN q_start = q;
+  for (int it = 0; it < 200; ++it) {
+    model.compute(q, zero, d);
+    Vector6 e;
+    e << p_goal - d.tip_position, Eigen::AngleAxisd(R_goal * d.tip_rotation.transpose()).angle() *
+                                      Eigen::AngleAxisd(R_goal * d.tip_rotation.transpose()).axis();
+    const Eigen::MatrixXd J = d.J;
+    q += J.transpose() * (J * J.transpose() + 1e-4 * Eigen::MatrixXd::Identity(6, 6)).ldlt().solve(e);
+  }
+  const VectorN q_goal = q;
+  Gravity g(robot);
+  const double T = 3.0;  // s, quintic from home to the target below the table
+  double t0 = -1;
+  client.law = [&](const joint_state_t& s) -> std::optional<std::vector<double>> {
+    if (s.hal_state != hal_status_t::STATE_ENABLED) return std::nullopt;
+    const double t = s.utime * 1e-6;
+    if (t0 < 0) t0 = t;
+    const double u = std::clamp((t - t0) / T, 0.0, 1.0), sq = u * u * u * (10 - 15 * u + 6 * u * u);
+    std::vector<double> tau = g(s);
+    for (int i = 0; i < n; ++i) {
+      const double ref = q_start[i] + sq * (q_goal[i] - q_start[i]);
+      tau[i] += robot.config.stiffness[i] * (ref - s.position[i]) - robot.config.damping[i] * s.velocity[i];
+    }
+    return tau;
+  };
+  client.acquire_and_enable();
+  ASSERT_TRUE(client.pump([&] { return client.stream.back().hal_state == hal_status_t::STATE_HOLD; }, 60))
+      << "the HAL never held: " << (client.status ? client.status->state_reason : "no status");
+  client.law = nullptr;
+  const hal_status_t st = client.request(hal_request_t::TARE);  // any request: a fresh status
+  EXPECT_EQ(st.contact_trips, 1);
+  EXPECT_NE(st.state_reason.find("contact-force reflex (HAL): "), std::string::npos) << st.state_reason;
+  EXPECT_NE(st.state_reason.find("ft_limits.hal_"), std::string::npos) << st.state_reason;
+
+  const LinkSpec& tool = *robot.find_link(robot.config.tool_frame);
+  const Eigen::Vector3d gv(robot.config.gravity[0], robot.config.gravity[1], robot.config.gravity[2]);
+  int64_t first_over = -1;
+  for (const auto& s : client.stream) {
+    if (s.hal_state == hal_status_t::STATE_DISABLED || !client.wrenches.count(s.seq)) continue;
+    const wrench_t& w = client.wrenches.at(s.seq);
+    VectorN qs = Eigen::Map<const Eigen::VectorXd>(s.position.data(), n);
+    const Eigen::Isometry3d X_s = model.frame_pose(qs, robot.config.sensor_frame);
+    const Eigen::Isometry3d X_t = model.frame_pose(qs, robot.config.tool_frame);
+    const Eigen::Vector3d com_s = X_s.inverse() * (X_t * Eigen::Vector3d(tool.com[0], tool.com[1], tool.com[2]));
+    const Eigen::Vector3d weight = X_s.linear().transpose() * (tool.mass * gv);
+    const Eigen::Vector3d f = Eigen::Vector3d(w.force[0], w.force[1], w.force[2]) - weight;
+    const Eigen::Vector3d m = Eigen::Vector3d(w.torque[0], w.torque[1], w.torque[2]) - com_s.cross(weight);
+    bool over = false;
+    for (int i = 0; i < 3; ++i) over = over || std::abs(f[i]) > L.hal_force[i] || std::abs(m[i]) > L.hal_torque[i];
+    if (!over) {
+      EXPECT_EQ(s.hal_state, int(hal_status_t::STATE_ENABLED)) << "seq " << s.seq << ": held before any wrench over the limit";
+      if (s.hal_state != hal_status_t::STATE_ENABLED) break;
+      continue;
+    }
+    first_over = s.seq;
+    EXPECT_EQ(s.hal_state, int(hal_status_t::STATE_HOLD)) << "seq " << s.seq << ": fz " << f.z() << " N";
+    std::printf("HAL reflex: first wrench over the HAL limit at seq %lld: f = (%.1f, %.1f, %.1f) N\n",
+                static_cast<long long>(s.seq), f.x(), f.y(), f.z());
+    break;
+  }
+  EXPECT_GE(first_over, 0) << "no recorded wrench over the HAL limit, yet the HAL held";
 }
 
 }  // namespace

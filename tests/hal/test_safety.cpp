@@ -35,13 +35,14 @@ SafetyConfig two_joints() {
 
 struct Fixture : ::testing::Test {
   FormulaGravity gravity;
-  SafetyCore core{two_joints(), &gravity, 42};
+  SafetyCore core;
   std::vector<JointSample> s{2};
   std::vector<DriveState> drives{2, DriveState::Enabled};
   std::vector<double> tau{0, 0};
   double t = 0;
   int64_t seq = 0;
-  Fixture() { s[1].position = M_PI / 2; }  // g(q) = [0, 0]: hold torque 0 until a test moves q
+  // g(q) = [0, 0] at s: hold torque 0 until a test moves q.
+  explicit Fixture(SafetyConfig config = two_joints()) : core(std::move(config), &gravity, 42) { s[1].position = M_PI / 2; }
 
   int64_t acquire(const char* who = "sup") {
     auto r = core.on_request({1, int8_t(RequestKind::Acquire), who, 0}, t);
@@ -295,6 +296,101 @@ TEST(SafetyLockstep, OnlyTheCurrentStateMayBeAnswered) {
   core.on_state_published(11);
   EXPECT_EQ(core.on_command({10, core.lease(), 2, tq}, 0), Rejection::Stale);  // duplicate answer
   EXPECT_EQ(core.counters().rejected_stale, 1);
+}
+
+// ---- contact-force reflex (ft_limits.hal_*) ----
+
+SafetyConfig with_contact_limits() {
+  SafetyConfig c = two_joints();
+  c.contact_limit = {60, 60, 90, 8, 8, 8};  // fx fy fz (N), tx ty tz (N·m)
+  return c;
+}
+
+struct ContactFixture : Fixture {
+  ContactFixture() : Fixture(with_contact_limits()) {}
+  std::vector<double> w = std::vector<double>(6, 0.0);
+};
+
+TEST_F(ContactFixture, AWrenchAtTheLimitIsNoTripAndJustAboveHoldsNamingAxisValueAndLimit) {
+  const int64_t lease = acquire();
+  enable();
+  step();
+  ASSERT_EQ(send({0.1, 0.1}, lease, seq), Rejection::None);
+  w[2] = -90.0;  // exactly the fz limit: inside
+  core.check_contact(w, FtStatus::Ok);
+  EXPECT_EQ(core.state(), HalState::Enabled);
+  w[2] = -90.05;
+  core.check_contact(w, FtStatus::Ok);
+  EXPECT_EQ(core.state(), HalState::Hold);
+  EXPECT_EQ(core.counters().contact_trips, 1);
+  const std::string& why = core.state_reason();
+  EXPECT_NE(why.find("fz = -90.0"), std::string::npos) << why;  // value, to 0.1 N
+  EXPECT_NE(why.find("limit 90.0 N"), std::string::npos) << why;
+  EXPECT_EQ(send({0.1, 0.1}, lease, seq), Rejection::NotEnabled);
+}
+
+TEST_F(ContactFixture, EachAxisHasItsOwnLimit) {
+  const char* names[] = {"fx", "fy", "fz", "tx", "ty", "tz"};
+  const double limit[] = {60, 60, 90, 8, 8, 8};
+  acquire();
+  for (int i = 0; i < 6; ++i) {
+    enable();
+    step();
+    std::fill(w.begin(), w.end(), 0.0);
+    w[i] = 0.99 * limit[i];
+    core.check_contact(w, FtStatus::Ok);
+    ASSERT_EQ(core.state(), HalState::Enabled) << names[i];
+    w[i] = -1.01 * limit[i];
+    core.check_contact(w, FtStatus::Ok);
+    ASSERT_EQ(core.state(), HalState::Hold) << names[i];
+    EXPECT_NE(core.state_reason().find(names[i]), std::string::npos) << core.state_reason();
+  }
+  EXPECT_EQ(core.counters().contact_trips, 6);
+}
+
+TEST_F(ContactFixture, SaturationHoldsAFaultOrNaNReadingDoesNotPassUnseen) {
+  acquire();
+  enable();
+  step();
+  core.check_contact(w, FtStatus::Fault);  // the supervisor judges a faulty sensor (force controllers)
+  EXPECT_EQ(core.state(), HalState::Enabled);
+  core.check_contact(w, FtStatus::Saturated);
+  EXPECT_EQ(core.state(), HalState::Hold);
+  EXPECT_NE(core.state_reason().find("saturated"), std::string::npos) << core.state_reason();
+  enable();
+  step();
+  w[4] = std::numeric_limits<double>::quiet_NaN();
+  core.check_contact(w, FtStatus::Ok);
+  EXPECT_EQ(core.state(), HalState::Hold);
+  EXPECT_EQ(core.counters().contact_trips, 2);
+}
+
+TEST_F(ContactFixture, OnlyWhileEnabledAndRecoveryIsEnable) {
+  acquire();
+  w[0] = 500;
+  core.check_contact(w, FtStatus::Ok);  // disabled: the arm is not driven, nothing to do
+  EXPECT_EQ(core.state(), HalState::Disabled);
+  EXPECT_EQ(core.counters().contact_trips, 0);
+  enable();
+  step();
+  core.check_contact(w, FtStatus::Ok);
+  ASSERT_EQ(core.state(), HalState::Hold);
+  for (int k = 0; k < 20; ++k) step();
+  EXPECT_EQ(core.state(), HalState::Hold);  // stays until ENABLE
+  w[0] = 0;
+  enable();
+  step();
+  core.check_contact(w, FtStatus::Ok);
+  EXPECT_EQ(core.state(), HalState::Enabled);
+}
+
+TEST_F(Fixture, NoContactLimitsMeansNoReflex) {
+  acquire();
+  enable();
+  step();
+  std::vector<double> w{1e4, 0, 0, 0, 0, 0};
+  core.check_contact(w, FtStatus::Saturated);
+  EXPECT_EQ(core.state(), HalState::Enabled);
 }
 
 }  // namespace

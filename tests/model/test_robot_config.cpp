@@ -112,5 +112,26 @@ TEST_F(RobotConfigTest, BadLimitsAndValues) {
   EXPECT_NE(load_error().find("key 'height' has a value of the wrong type"), std::string::npos);
 }
 
+TEST_F(RobotConfigTest, FtLimitsAreCheckedAxisByAxis) {
+  const std::string good = yaml_;
+  EXPECT_EQ(load_error(), "");
+  edit_yaml(R"(hal_force: \[80, 80, 80\])", "hal_force: [80, 30, 80]");
+  std::string e = load_error();
+  EXPECT_NE(e.find("ft_limits.hal_force[y] = 30 N is below force[y] = 40 N"), std::string::npos) << e;
+  yaml_ = good;
+  edit_yaml(R"(torque: \[5, 5, 5\])", "torque: [5, -1, 5]");
+  e = load_error();
+  EXPECT_NE(e.find("ft_limits.torque[1] = -1, expected a finite value > 0"), std::string::npos) << e;
+  yaml_ = good;
+  edit_yaml(R"(hal_torque: \[10, 10, 10\])", "hal_torque: [10, 10]");
+  e = load_error();
+  EXPECT_NE(e.find("'hal_torque' has 2 values, expected 3"), std::string::npos) << e;
+  yaml_ = good;
+  edit_yaml("sensor_frame: ft_sensor[^\n]*\n", "");
+  edit_yaml("tool_frame: tool[^\n]*\n", "");
+  e = load_error();
+  EXPECT_NE(e.find("ft_limits given but the robot has no F/T sensor"), std::string::npos) << e;
+}
+
 }  // namespace
 }  // namespace torquelab::testing
