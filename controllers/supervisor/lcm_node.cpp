@@ -334,6 +334,7 @@ struct Node::Impl {
       return {false, e ? "HAL refused enable: " + e->second : "no answer from the HAL to enable"};
     }
     note.clear();
+    core.clear_reflex();
     return {true, "enabled: commanding under lease " + std::to_string(lease.load()) +
                       " with hold; switch to a controller to move"};
   }
@@ -422,6 +423,7 @@ struct Node::Impl {
     m.latency_p99_us = lat.p99;
     m.latency_max_us = lat.max;
     m.fallbacks = st.fallbacks;
+    m.rate_limited_cycles = st.rate_limited_cycles;
     m.commands_published = published.load();
     m.malformed_messages = malformed_count;
     m.last_error = last_error;

@@ -84,6 +84,9 @@ int main(int argc, char** argv) {
 
   try {
     const RobotDescription robot = load_robot(robot_file);
+    if (robot.config.has_ft_sensor() && !robot.config.ft_limits.enabled)
+      std::fprintf(stderr, "torquelab-supervisor: warning: %s has an F/T sensor but no ft_limits: the contact-force "
+                   "reflex is off\n", robot_file.c_str());
     supervisor::Supervisor core(robot, opt);
     for (const fs::path& dir : plugin_dirs) {
       std::error_code ec;

@@ -43,6 +43,7 @@ Supervisor::Supervisor(const RobotDescription& robot, Options options)
     const VectorN q0 = VectorN::Zero(n_);
     tip_to_sensor_ = model_->frame_pose(q0, robot_.config.tip_frame).inverse() *
                      model_->frame_pose(q0, robot_.config.sensor_frame);
+    tool_ = ToolLoad::from_robot(robot_);
   }
   data_ = model_->make_data();
   snap_data_ = data_;
@@ -137,6 +138,34 @@ void Supervisor::fall_back(const char* what, const char* name, const char* detai
   fallbacks_.fetch_add(1);
   fallback_cycle_.store(cycles_.load(std::memory_order_relaxed));
   consecutive_overruns_ = 0;
+}
+
+bool Supervisor::contact_reflex(Message& why) const {
+  const WrenchReading& ft = *in_.ft;
+  if (ft.status == WrenchReading::kAbsent) return false;
+  if (ft.status != WrenchReading::kOk) {
+    for (const Slot* s : {active_, incoming_})
+      if (s && (s->loaded.info.needs & kNeedFtSensor)) {
+        why.set("contact-force reflex: the F/T sensor reports %s while %s uses it",
+                ft.status == WrenchReading::kSaturated ? "saturation" : "a fault", s->name().c_str());
+        return true;
+      }
+    return false;
+  }
+  const FtLimits& L = robot_.config.ft_limits;
+  if (!L.enabled) return false;
+  const Vector6 w = tool_.contact_at_sensor(ft.wrench, tool_.sensor_rotation(data_.tip_rotation));
+  static const char* axis[] = {"fx", "fy", "fz", "tx", "ty", "tz"};
+  for (int i = 0; i < 6; ++i) {
+    const double limit = i < 3 ? L.force[i] : L.torque[i - 3];
+    if (std::abs(w[i]) > limit) {
+      const char* unit = i < 3 ? "N" : "N*m";
+      why.set("contact-force reflex: %s = %.1f %s at the sensor exceeds the limit %.1f %s (robot.yaml ft_limits.%s)",
+              axis[i], w[i], unit, limit, unit, i < 3 ? "force" : "torque");
+      return true;
+    }
+  }
+  return false;
 }
 
 void Supervisor::apply_command() {
@@ -249,6 +278,12 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
   }
   apply_command();
   serve_snapshot();
+  // The reflex judges this cycle's reading, after any switch applied just now: hold computes
+  // this cycle's torque.
+  if ((active_ != hold_.get() || incoming_) && contact_reflex(fault_)) {
+    fall_back("", fault_.text, "");
+    reflex_tripped_.store(true, std::memory_order_release);
+  }
 
   // Active controller, and during a blend the incoming one; any fault → hold, this cycle.
   bool fell = false;
@@ -286,6 +321,7 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
   // it into other task axes and break the decoupling the task-space controllers promise.
   const double worst = (out_a_.tau - tau_prev_).cwiseAbs().maxCoeff() / rate_step_;
   const double scale = worst > 1 ? 1 / worst : 1;
+  if (worst > 1 && !reseed) rate_limited_.fetch_add(1, std::memory_order_relaxed);
   for (int i = 0; i < n_; ++i)
     tau_[i] = std::clamp(tau_prev_[i] + scale * (out_a_.tau[i] - tau_prev_[i]), -tau_limit_[i], tau_limit_[i]);
   if (!reseed) {
@@ -436,6 +472,9 @@ Reply Supervisor::switch_to(const std::string& name, double blend_time) {
     return {false, "no controller named '" + name + "' (loaded: " + known + ")"};
   }
   if (const std::string why = needs_unmet(*slot); !why.empty()) return {false, "refused: " + why};
+  if (slot != hold_ && reflex_tripped())
+    return {false, "refused: the contact-force reflex tripped (" + status().fallback_reason +
+                       "); enable again, then switch"};
   return start_and_switch(slot, blend_time);
 }
 
@@ -573,6 +612,7 @@ Status Supervisor::status() {
   st.cycles = cycles_.load();
   st.overruns = overruns_.load();
   st.fallbacks = fallbacks_.load();
+  st.rate_limited_cycles = rate_limited_.load();
   st.fallback_cycle = fallback_cycle_.load();
   st.compute_us = compute_us_.take();
   st.max_torque_step = max_step_.exchange(0);

@@ -1,6 +1,12 @@
 // The supervisor core (DESIGN §5): controller registry, switching with a cross-fade,
-// torque-rate limit, fallback to `hold`, parameters and goals applied at cycle boundaries,
-// statistics. No LCM, no YAML, no JSON: the transport (lcm_node.h) and tests drive it.
+// torque-rate limit, fallback to `hold`, the contact-force reflex, parameters and goals
+// applied at cycle boundaries, statistics.
+//
+// Contact-force reflex (robot.yaml ft_limits): in the cycle whose F/T reading has a contact
+// wrench (tool weight removed, sensor frame) beyond a per-axis limit, or reports saturation or a
+// fault while a controller that needs the sensor is in control, `hold` takes over in that same
+// cycle and the fallback reason names the axis, the value and the limit. Switching away from
+// hold is then refused until the arm is enabled again (reflex_tripped(), clear_reflex()). No LCM, no YAML, no JSON: the transport (lcm_node.h) and tests drive it.
 //
 // Threads. Exactly two callers:
 //   - the control thread calls cycle() once per joint state. cycle() allocates nothing,
@@ -23,6 +29,7 @@
 #include "controllers/plugin_loader.h"
 #include "controllers/supervisor/hold.h"
 #include "controllers/supervisor/stats.h"
+#include "model/tool_load.h"
 
 namespace torquelab::supervisor {
 
@@ -68,6 +75,7 @@ struct Status {
   double blend_progress = 0;
   std::vector<PluginStatus> plugins;
   int64_t cycles = 0, overruns = 0, fallbacks = 0;
+  int64_t rate_limited_cycles = 0;       // cycles in which the torque-rate limit scaled the step down
   int64_t fallback_cycle = -1;           // cycle in which hold last took over after a fault
   Summary compute_us;                    // per-cycle compute time since the last status()
   double max_torque_step = 0;            // N·m, largest per-cycle |Δτ| since the last status()
@@ -107,6 +115,10 @@ class Supervisor {
   /// Makes `hold` take over at the next cycle (no blend) at the pose then, with `reason` in the
   /// status. Does not wait (works while no state arrives, e.g. when the state went stale).
   Reply fallback(const std::string& reason);
+  /// Whether the contact-force reflex tripped since the last clear_reflex(); its reason.
+  bool reflex_tripped() const { return reflex_tripped_.load(std::memory_order_acquire); }
+  /// Re-arms switching after a reflex trip (the transport calls it after a successful ENABLE).
+  void clear_reflex() { reflex_tripped_.store(false, std::memory_order_release); }
   /// Destroys retired controllers the control thread no longer uses (unloading libraries).
   void collect_garbage();
   Status status();
@@ -143,6 +155,7 @@ class Supervisor {
   void apply_command();
   bool run(Slot* slot, ControlOutput& out, Message& why);
   void fall_back(const char* fmt_reason, const char* name, const char* detail);
+  bool contact_reflex(Message& why) const;
   void publish_slots();
   void serve_snapshot();
 
@@ -163,6 +176,7 @@ class Supervisor {
   std::unique_ptr<Model> model_;
   std::unique_ptr<PluginLoader> loader_;
   Eigen::Isometry3d tip_to_sensor_ = Eigen::Isometry3d::Identity();
+  ToolLoad tool_;                        // the tool's weight on the sensor (reflex compensation)
 
   // control-thread state
   ModelData data_;
@@ -181,8 +195,9 @@ class Supervisor {
   // shared (atomics + mailbox)
   std::atomic<Slot*> active_pub_{nullptr}, incoming_pub_{nullptr};
   std::atomic<double> blend_progress_{0};
-  std::atomic<int64_t> cycles_{0}, overruns_{0}, fallbacks_{0}, fallback_cycle_{-1};
+  std::atomic<int64_t> cycles_{0}, overruns_{0}, fallbacks_{0}, fallback_cycle_{-1}, rate_limited_{0};
   std::atomic<double> max_step_{0};
+  std::atomic<bool> reflex_tripped_{false};
   std::atomic<int> mail_{kIdle};
   Command* mail_cmd_ = nullptr;
   static constexpr int kReasons = 8;

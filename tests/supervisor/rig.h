@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -25,6 +26,7 @@ struct CycleLog {
   double t = 0;
   supervisor::CycleResult result{};
   VectorN tau, q, qd;
+  WrenchReading ft;                      // what the cycle was given (status kAbsent: none)
 };
 
 class Rig {
@@ -63,6 +65,12 @@ class Rig {
     const int64_t target = cycles() + k;
     while (cycles() < target) std::this_thread::sleep_for(std::chrono::microseconds(200));
   }
+  /// From the next cycle on, every cycle gets this F/T reading (sensor frame, as wrench_t).
+  void set_ft(const Vector6& wrench, WrenchReading::Status status = WrenchReading::kOk) {
+    std::lock_guard<std::mutex> l(ft_mutex_);
+    ft_.wrench = wrench;
+    ft_.status = status;
+  }
   /// Log entries [0, cycles()) are complete and stable.
   const CycleLog& at(int64_t i) const { return log_[i]; }
 
@@ -75,7 +83,12 @@ class Rig {
       CycleLog e;
       e.cycle = seq;
       e.t = utime * 1e-6;
-      e.result = sup_.cycle(v, nullptr, false);
+      {
+        std::lock_guard<std::mutex> l(ft_mutex_);
+        e.ft = ft_;
+      }
+      e.ft.seq = seq;
+      e.result = sup_.cycle(v, e.ft.status == WrenchReading::kAbsent ? nullptr : &e.ft, false);
       if (e.result == supervisor::CycleResult::kOk) tau_ = sup_.torque();
       e.tau = tau_;
       e.q = q_;
@@ -109,6 +122,8 @@ class Rig {
   int n_ = 0;
   VectorN q_, qd_, tau_, tau_meas_;
   std::vector<CycleLog> log_;
+  std::mutex ft_mutex_;
+  WrenchReading ft_;
   std::atomic<int64_t> logged_{0};
   std::atomic<bool> running_{false}, frozen_{false};
   std::thread thread_;

@@ -324,5 +324,136 @@ TEST(SupervisorCycle, AllocatesNothingThroughSwitchGoalAndParam) {
   EXPECT_EQ(allocations, 0) << "over " << cycles << " cycles";
 }
 
+// ---- contact-force reflex (robot.yaml ft_limits) ----
+// Readings are built here from the robot description: the sensor orientation from the model's
+// frame pose (not the tip rotation the supervisor uses), the tool's weight from its URDF link.
+struct ReflexReading {
+  explicit ReflexReading(const RobotDescription& robot) : model(robot), robot(robot) {}
+  /// The sensor reading (sensor frame) at q when the environment pushes `contact_s` on the tool
+  /// (sensor frame, about the sensor origin): weight + contact.
+  Vector6 at(const VectorN& q, const Vector6& contact_s) {
+    const RobotConfig& c = robot.config;
+    const Eigen::Matrix3d R_s = model.frame_pose(q, c.sensor_frame).linear();
+    const LinkSpec& tool = *robot.find_link(c.tool_frame);
+    const Eigen::Isometry3d X_s = model.frame_pose(q, c.sensor_frame), X_t = model.frame_pose(q, c.tool_frame);
+    const Eigen::Vector3d com_s = X_s.inverse() * (X_t * Eigen::Vector3d(tool.com[0], tool.com[1], tool.com[2]));
+    const Eigen::Vector3d weight_s = R_s.transpose() * (tool.mass * Eigen::Vector3d(c.gravity[0], c.gravity[1], c.gravity[2]));
+    Vector6 r = contact_s;
+    r.head<3>() += weight_s;
+    r.tail<3>() += com_s.cross(weight_s);
+    return r;
+  }
+  Model model;
+  const RobotDescription& robot;
+};
+
+int64_t first_cycle_with(const Rig& rig, const Vector6& reading) {
+  for (int64_t i = 0; i < rig.cycles(); ++i)
+    if (rig.at(i).ft.status != WrenchReading::kAbsent && rig.at(i).ft.wrench.isApprox(reading, 1e-12)) return i;
+  return -1;
+}
+
+TEST(SupervisorReflex, ContactBeyondTheLimitHandsToHoldInThatCycleNamingAxisValueAndLimit) {
+  Rig rig("robots/iiwa14/robot.yaml");
+  auto& sup = rig.sup();
+  const FtLimits& L = rig.robot().config.ft_limits;
+  ASSERT_TRUE(L.enabled) << "robots/iiwa14/robot.yaml has no ft_limits";
+  rig.set_frozen(true);
+  rig.start();
+  ReflexReading reading(rig.robot());
+  const VectorN q = rig.at(rig.cycles() - 1).q;
+  Vector6 contact = Vector6::Zero();
+  contact[2] = -0.95 * L.force[2];  // pressing: just inside the fz limit, tool weight on top
+  rig.set_ft(reading.at(q, contact));
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  ASSERT_TRUE(sup.switch_to("joint_pd", 0).ok);
+  rig.wait_cycles(50);
+  ASSERT_EQ(sup.status().active, "joint_pd") << sup.status().fallback_reason;
+
+  contact[2] = -1.05 * L.force[2];
+  const Vector6 over = reading.at(q, contact);
+  rig.set_ft(over);
+  rig.wait_cycles(20);
+  const auto st = sup.status();
+  EXPECT_EQ(st.active, "hold");
+  expect_contains(st.fallback_reason, "contact-force reflex: fz = ");
+  char value[64], limit[64];
+  std::snprintf(value, sizeof value, "fz = %.1f N", contact[2]);
+  std::snprintf(limit, sizeof limit, "limit %.1f N", L.force[2]);
+  expect_contains(st.fallback_reason, value);
+  expect_contains(st.fallback_reason, limit);
+  const int64_t first = first_cycle_with(rig, over);
+  ASSERT_GE(first, 0);
+  EXPECT_EQ(st.fallback_cycle, first) << "hold computes the very cycle whose reading is over the limit";
+  EXPECT_TRUE(all_ok_and_finite(rig, 0, rig.cycles()));
+
+  // Recovery is explicit: no switch until enabled again, even with the force gone.
+  rig.set_ft(reading.at(q, Vector6::Zero()));
+  rig.wait_cycles(5);
+  Reply r = sup.switch_to("joint_pd", 0);
+  EXPECT_FALSE(r.ok);
+  expect_contains(r.message, "contact-force reflex");
+  expect_contains(r.message, "enable");
+  sup.clear_reflex();
+  r = sup.switch_to("joint_pd", 0);
+  EXPECT_TRUE(r.ok) << r.message;
+}
+
+TEST(SupervisorReflex, EachAxisTripsAndTheToolWeightAloneNever) {
+  Rig rig("robots/iiwa14/robot.yaml");
+  auto& sup = rig.sup();
+  const FtLimits& L = rig.robot().config.ft_limits;
+  rig.set_frozen(true);
+  rig.start();
+  ReflexReading reading(rig.robot());
+  const VectorN q = rig.at(rig.cycles() - 1).q;
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  const char* names[] = {"fx", "fy", "fz", "tx", "ty", "tz"};
+  for (int i = 0; i < 6; ++i) {
+    rig.set_ft(reading.at(q, Vector6::Zero()));  // the 0.5 kg tool's weight only: ~4.9 N at the sensor
+    sup.clear_reflex();
+    ASSERT_TRUE(sup.switch_to("joint_pd", 0).ok) << names[i];
+    rig.wait_cycles(20);
+    ASSERT_EQ(sup.status().active, "joint_pd") << names[i] << ": " << sup.status().fallback_reason;
+    Vector6 contact = Vector6::Zero();
+    contact[i] = 1.02 * (i < 3 ? L.force[i] : L.torque[i - 3]);
+    rig.set_ft(reading.at(q, contact));
+    rig.wait_cycles(5);
+    const auto st = sup.status();
+    EXPECT_EQ(st.active, "hold") << names[i];
+    expect_contains(st.fallback_reason, std::string("reflex: ") + names[i] + " = ");
+  }
+}
+
+TEST(SupervisorReflex, SaturatedOrFaultySensorTripsOnlyUnderAControllerThatUsesIt) {
+  Rig rig("robots/iiwa14/robot.yaml");
+  auto& sup = rig.sup();
+  rig.set_frozen(true);
+  rig.start();
+  ReflexReading reading(rig.robot());
+  const VectorN q = rig.at(rig.cycles() - 1).q;
+  rig.set_ft(reading.at(q, Vector6::Zero()));
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  ASSERT_TRUE(sup.load(test_plugin("needs_sensor")).ok);
+  ASSERT_TRUE(sup.switch_to("joint_pd", 0).ok);
+  rig.set_ft(reading.at(q, Vector6::Zero()), WrenchReading::kFault);
+  rig.wait_cycles(20);
+  EXPECT_EQ(sup.status().active, "joint_pd") << "joint_pd does not use the sensor";
+  rig.set_ft(reading.at(q, Vector6::Zero()));
+  ASSERT_TRUE(sup.switch_to("needs_sensor", 0).ok);
+  rig.wait_cycles(5);
+  for (auto [status, word] : {std::pair{WrenchReading::kSaturated, "saturation"}, {WrenchReading::kFault, "a fault"}}) {
+    rig.set_ft(reading.at(q, Vector6::Zero()), status);
+    rig.wait_cycles(5);
+    const auto st = sup.status();
+    EXPECT_EQ(st.active, "hold");
+    expect_contains(st.fallback_reason, std::string("the F/T sensor reports ") + word + " while needs_sensor uses it");
+    rig.set_ft(reading.at(q, Vector6::Zero()));
+    sup.clear_reflex();
+    ASSERT_TRUE(sup.switch_to("needs_sensor", 0).ok);
+    rig.wait_cycles(5);
+  }
+}
+
 }  // namespace
 }  // namespace torquelab::test

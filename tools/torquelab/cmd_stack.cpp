@@ -67,6 +67,7 @@ nlohmann::json to_json(const supervisor_status_t& s, const std::optional<hal_sta
   j["cycles"] = s.cycles;
   j["overruns"] = s.overruns;
   j["fallbacks"] = s.fallbacks;
+  j["rate_limited_cycles"] = s.rate_limited_cycles;
   j["commands_published"] = s.commands_published;
   j["malformed_messages"] = s.malformed_messages;
   j["last_error"] = s.last_error;
@@ -100,9 +101,9 @@ void print_status(const supervisor_status_t& s, const std::optional<hal_status_t
   if (s.lease) std::printf(" (lease %lld)", static_cast<long long>(s.lease));
   std::printf("%s\n", s.state_stale ? "  STATE STALE" : "");
   if (!s.fallback_reason.empty()) std::printf("  fallback: %s\n", s.fallback_reason.c_str());
-  std::printf("  cycles %lld  overruns %lld  fallbacks %lld  commands %lld\n", static_cast<long long>(s.cycles),
-              static_cast<long long>(s.overruns), static_cast<long long>(s.fallbacks),
-              static_cast<long long>(s.commands_published));
+  std::printf("  cycles %lld  overruns %lld  fallbacks %lld  rate-limited %lld  commands %lld\n",
+              static_cast<long long>(s.cycles), static_cast<long long>(s.overruns), static_cast<long long>(s.fallbacks),
+              static_cast<long long>(s.rate_limited_cycles), static_cast<long long>(s.commands_published));
   if (s.malformed_messages)
     std::printf("  malformed input %lld, newest: %s\n", static_cast<long long>(s.malformed_messages),
                 s.last_error.c_str());
