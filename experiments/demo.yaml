@@ -26,11 +26,7 @@ steps:
   - wait: 2
 
   - say: "3. hybrid force/position: approach the table, press 10 N, slide 20 cm at 5 cm/s"
-  # The lecture's law is the default; on the stiff simulated table it chatters at 1 kHz, so
-  # the demo turns on the plugin's documented remedies.
-  - param: {controller: hybrid_force_position, name: force_mass, value: 10}
-  - param: {controller: hybrid_force_position, name: force_damping, value: 2000}
-  - param: {controller: hybrid_force_position, name: motion_ext_comp, value: 1}
+  # The plugin's shipped parameters (its remedies for a stiff surface; README "Safe defaults").
   - switch: {to: hybrid_force_position, blend_ms: 200}
   - goal: {wrench: [0, 0, -10, 0, 0, 0], axes: z, duration: 0}
   - wait: 3

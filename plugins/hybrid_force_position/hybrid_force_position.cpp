@@ -15,9 +15,11 @@
 // `contact_threshold`; then that axis is force-controlled and F_Rd ramps from the measured value
 // to the goal over `force_ramp`.
 //
-// Practical remedies, as named parameters (DESIGN §1). The defaults are the lecture's law
-// (m_F = 1, D_F = 0, c_M = 0, K_I = 0); the values below are what the lockstep test on the
-// table sets (tests/controllers/test_hybrid.cpp, iiwa14, 10 N, 20 cm slide; also scripts/demo):
+// Practical remedies, as named parameters (DESIGN §1), and ON by default: the lecture's law
+// (m_F = 1, D_F = 0, c_M = 0) chatters on a stiff surface at 1 kHz (on the simulated table,
+// pressing for 10 N: 0 to 205 N for the whole press, 16 mm path error), which on a real arm
+// hammers the tool into the surface. `lecture_law` = 1 runs the lecture's exact law (it
+// overrides the three remedies; tests/controllers/test_hybrid.cpp shows what it does).
 //   force_mass m_F = 10 kg: with the unit apparent mass of the lecture's form the contact mode
 //     of a stiff surface is √k: the Hunt–Crossley table (E = 1e8) is k ≈ 1.8e5 N/m at 10 N, a
 //     425 rad/s mode that a 1 kHz loop with a one-sample F/T lag cannot damp (it chatters and
@@ -30,6 +32,7 @@
 //     (μ = 0.4 ⇒ 4 N at 10 N) otherwise bends the path by ~5 cm (and tilts the tool).
 //   force_cutoff_hz = 100 Hz low-pass on F_ext; k_i = 0 (not needed: the test measures ≈ 0.02 N RMS error).
 #include "controllers/task_space.h"
+#include "model/tool_load.h"
 
 namespace {
 using namespace torquelab;
@@ -37,7 +40,7 @@ using namespace torquelab;
 class HybridForcePosition : public Controller {
  public:
   enum { kKPos, kDPos, kKRot, kDRot, kKF, kKI, kCutoff, kApproach, kThreshold, kRamp, kNullDamping, kFrictionComp,
-         kForceMass, kForceDamping, kMotionComp };
+         kForceMass, kForceDamping, kMotionComp, kLectureLaw };
   ControllerInfo info() const override {
     return {"hybrid_force_position", "1.0",
             with_task_gains({{"k_f", 0.004, 0, 0.1, "s", "K_F, force-rate gain"},
@@ -48,9 +51,10 @@ class HybridForcePosition : public Controller {
              {"force_ramp", 0.5, 0, 5, "s", "time to ramp F_Rd from contact to the goal"},
              {"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
              {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"},
-             {"force_mass", 1, 0.1, 100, "kg", "m_F: force axes follow x_R'' = (F_R - F_ext)/m_F (1 = the lecture's law)"},
-             {"force_damping", 0, 0, 10000, "N*s/m", "D_F: velocity damping on the force axes, F_R -= D_F x_R' (0 = the lecture's law)"},
-             {"motion_ext_comp", 0, 0, 1, "1", "share of the measured F_ext added on the motion axes (surface friction; 0 = the lecture's law)"}}),
+             {"force_mass", 10, 0.1, 100, "kg", "m_F: force axes follow x_R'' = (F_R - F_ext)/m_F (lecture's law: 1)"},
+             {"force_damping", 2000, 0, 10000, "N*s/m", "D_F: velocity damping on the force axes, F_R -= D_F x_R' (lecture's law: 0)"},
+             {"motion_ext_comp", 1, 0, 1, "1", "share of the measured F_ext added on the motion axes (surface friction; lecture's law: 0)"},
+             {"lecture_law", 0, 0, 1, "1", "1 = the lecture's exact law: force_mass 1, force_damping 0, motion_ext_comp 0 (chatters on a stiff surface)"}}),
             kNeedFtSensor};
   }
 
@@ -62,19 +66,7 @@ class HybridForcePosition : public Controller {
     if (!ctx.has_ft_sensor) return;
     if (ctx.task_dim != 6) throw std::runtime_error("hybrid_force_position needs the 6-axis task space");
     goal_.configure(ctx.robot);
-    const RobotConfig& c = ctx.robot.config;
-    gravity_ = Vector3d(c.gravity[0], c.gravity[1], c.gravity[2]);
-    // Tool mass, COM and the tip, in the sensor frame (rigid), from the robot description.
-    Model local(ctx.robot);
-    const int n = ctx.num_joints;
-    const Eigen::Isometry3d X_s = local.frame_pose(VectorN::Zero(n), c.sensor_frame);
-    const Eigen::Isometry3d X_tool = local.frame_pose(VectorN::Zero(n), c.tool_frame);
-    const Eigen::Isometry3d X_tip = local.frame_pose(VectorN::Zero(n), local.tip_frame());
-    const LinkSpec& tool = *ctx.robot.find_link(c.tool_frame);
-    tool_mass_ = tool.mass;
-    tool_com_s_ = X_s.inverse() * (X_tool * Vector3d(tool.com[0], tool.com[1], tool.com[2]));
-    tip_s_ = X_s.inverse() * X_tip.translation();
-    R_tip_sensor_ = X_tip.linear().transpose() * X_s.linear();
+    tool_ = ToolLoad::from_robot(ctx.robot);
   }
 
   void start(const ControlInput& in) override {
@@ -142,11 +134,14 @@ class HybridForcePosition : public Controller {
     F_C_ = ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_);  // F_M on every axis first
     F_Rext_.setZero();
     F_Mext_.setZero();
+    const bool lecture = k[kLectureLaw] >= 0.5;
+    const double force_mass = lecture ? 1.0 : k[kForceMass], force_damping = lecture ? 0.0 : k[kForceDamping],
+                 motion_comp = lecture ? 0.0 : k[kMotionComp];
     for (int i = 0; i < 6; ++i) {
       if (!(in_contact_ >> i & 1)) {
         // Motion axis: with motion_ext_comp = 1 the measured contact wrench (surface friction)
         // is fed forward, so ẍ_M = F_M holds on a surface that is not frictionless.
-        if (mask_) F_Mext_[i] = k[kMotionComp] * F_ext_[i];
+        if (mask_) F_Mext_[i] = motion_comp * F_ext_[i];
         continue;
       }
       // F_Rd ramps from the contact value to the goal along the quintic.
@@ -157,9 +152,9 @@ class HybridForcePosition : public Controller {
       const double F_d_rate = (T > 0 && u < 1) ? s.ds_du / T * (target_[i] - contact_F_[i]) : 0.0;
       integral_[i] += k[kKI] * (F_d - F_ext_[i]) * in.dt;
       integral_[i] = std::clamp(integral_[i], -50.0, 50.0);
-      const double F_R = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i] - k[kForceDamping] * m.tip_twist[i];
+      const double F_R = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i] - force_damping * m.tip_twist[i];
       // ẍ_R = (F_R − F_ext) / m_F: F_C − F_ext is the commanded acceleration on this axis.
-      F_C_[i] = F_ext_[i] + (F_R - F_ext_[i]) / k[kForceMass];
+      F_C_[i] = F_ext_[i] + (F_R - F_ext_[i]) / force_mass;
       F_Rext_[i] = F_ext_[i];
     }
     F_.noalias() = m.task_inertia * (F_C_ - F_Rext_);
@@ -177,20 +172,17 @@ class HybridForcePosition : public Controller {
   // Wrench the tool exerts on the environment, at the tip, base axes, before tare: the
   // sensor reading minus the tool's weight (static compensation), negated, shifted, rotated.
   void raw_external(const ControlInput& in, Vector6& F) const {
-    const Matrix3d R_s = in.model->tip_rotation * R_tip_sensor_;
-    const Vector3d weight_s = R_s.transpose() * (tool_mass_ * gravity_);
-    const Vector3d f_s = in.ft->wrench.head<3>(), t_s = in.ft->wrench.tail<3>();
-    const Vector3d f_contact = f_s - weight_s;                    // environment on tool, sensor frame
-    const Vector3d t_contact = t_s - tool_com_s_.cross(weight_s);  // about the sensor origin
-    const Vector3d t_tip = t_contact - tip_s_.cross(f_contact);    // about the tip
-    F << -(R_s * f_contact), -(R_s * t_tip);
+    const Matrix3d R_s = tool_.sensor_rotation(in.model->tip_rotation);
+    const Vector6 c = tool_.contact_at_sensor(in.ft->wrench, R_s);  // environment on tool, sensor frame
+    const Vector3d t_tip = c.tail<3>() - tool_.tip_sensor.cross(c.head<3>());  // about the tip
+    F << -(R_s * c.head<3>()), -(R_s * t_tip);
   }
 
   PoseGoal goal_;
   TaskReference ref_;
-  Vector3d gravity_, tool_com_s_, tip_s_, approach_p_ = Vector3d::Zero();
-  Matrix3d R_tip_sensor_;
-  double tool_mass_ = 0, approach_t0_ = 0;
+  ToolLoad tool_;
+  Vector3d approach_p_ = Vector3d::Zero();
+  double approach_t0_ = 0;
   uint8_t mask_ = 0, in_contact_ = 0;
   Vector6 target_ = Vector6::Zero(), F_d_, integral_, bias_, F_raw_, F_ext_, F_ext_prev_, contact_F_, contact_t_;
   Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_, F_;

@@ -18,11 +18,8 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
   const double F_goal = 10, slide = 0.20, slide_T = 4.0;  // N, m, s (mean speed 5 cm/s)
   Stack stack(robot_path(robot), 7940);
   ASSERT_TRUE(enable_settled(stack)) << stack.logs();
-  // The lecture's law (the plugin's defaults: force_mass 1, force_damping 0, motion_ext_comp 0)
-  // chatters on the stiff simulated table at 1 kHz; these are the plugin's documented remedies.
-  for (const auto& [k, v] : {std::pair<const char*, double>{"force_mass", 10}, {"force_damping", 2000},
-                             {"motion_ext_comp", 1}})
-    ASSERT_TRUE(stack.param("hybrid_force_position", k, v).ok) << k;
+  // The plugin's shipped parameters: its remedies for a stiff surface (force_mass 10, force_damping
+  // 2000, motion_ext_comp 1) are the defaults; LectureLaw... below shows why.
   ASSERT_TRUE(stack.switch_to("hybrid_force_position", 0.05).ok);  // tares the F/T in free air
   stack.run_until(stack.now() + 0.2);
   const TipTrack home = tip_track(robot, {stack.states().back()});
@@ -101,6 +98,59 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
   const auto st = stack.supervisor_status();
   EXPECT_EQ(st.active, "hybrid_force_position");
   EXPECT_EQ(st.fallback_reason, "");
+}
+
+// The lecture's exact law (lecture_law = 1: m_F = 1, D_F = 0, c_M = 0) on the same press. Its
+// claim ẍ_R = F_R − F_ext assumes the loop can follow the contact; on the stiff table (k ≈ 1.8e5
+// N/m, a 425 rad/s contact mode at unit apparent mass) a 1 kHz loop with a one-sample F/T lag
+// cannot, and the force is no longer near the goal: it chatters (losing contact) and spikes far
+// above it, until the contact-force reflex hands the arm to hold.
+TEST(Hybrid, LectureLawChattersOnTheStiffTableAndTheReflexStopsIt) {
+  const std::string robot = "iiwa14";
+  const double F_goal = 10;
+  Stack stack(robot_path(robot), 7941);
+  ASSERT_TRUE(enable_settled(stack)) << stack.logs();
+  ASSERT_TRUE(stack.param("hybrid_force_position", "lecture_law", 1).ok);
+  ASSERT_TRUE(stack.switch_to("hybrid_force_position", 0.05).ok);
+  stack.run_until(stack.now() + 0.2);
+  const TipTrack home = tip_track(robot, {stack.states().back()});
+  const Eigen::Quaterniond q(home.R[0]);
+  auto r = stack.goal(setpoint_t::POSE, {home.p[0].x(), home.p[0].y(), 0.115, q.w(), q.x(), q.y(), q.z()}, 0.6);
+  ASSERT_TRUE(r.ok) << r.message;
+  stack.run_until(stack.now() + 0.8);
+  const double t_press = stack.now();
+  r = stack.goal(setpoint_t::WRENCH, {0, 0, -F_goal, 0, 0, 0}, 0.0, 1 << 2);
+  ASSERT_TRUE(r.ok) << r.message;
+  stack.run_until(t_press + 2.0);
+
+  const auto states = stack.states();
+  std::map<int64_t, const StateSample*> by_seq;
+  for (const auto& s : states) by_seq[s.seq] = &s;
+  ContactForce contact(robot);
+  double t_contact = -1, max_f = 0, min_f_after = 1e9;
+  std::vector<double> ts, fz;
+  for (const auto& w : stack.wrenches()) {
+    auto it = by_seq.find(w.seq);
+    if (it == by_seq.end() || w.t < t_press) continue;
+    const double f = -contact(it->second->q, w).z();
+    if (t_contact < 0 && f >= 1.0) t_contact = w.t;
+    if (t_contact >= 0) {
+      max_f = std::max(max_f, f);
+      if (w.t > t_contact + 0.05) min_f_after = std::min(min_f_after, f);
+    }
+    ts.push_back(w.t - t_press);
+    fz.push_back(f);
+  }
+  plot("hybrid_lecture_law", "hybrid_force_position, lecture_law = 1: normal contact force", "N",
+       {"t since WRENCH goal (s)", "measured (F/T minus tool weight)"}, {ts, fz});
+  const auto st = stack.supervisor_status();
+  std::printf("hybrid lecture law: peak %.1f N, min after first contact %.2f N, supervisor: %s\n", max_f, min_f_after,
+              st.fallback_reason.c_str());
+  ASSERT_GE(t_contact, 0) << "no contact";
+  EXPECT_GT(max_f, 3 * F_goal) << "the lecture's law at unit apparent mass overshoots the goal force";
+  EXPECT_LT(min_f_after, 0.3 * F_goal) << "and loses contact (chatter)";
+  EXPECT_EQ(st.active, "hold");
+  EXPECT_NE(st.fallback_reason.find("contact-force reflex"), std::string::npos) << st.fallback_reason;
 }
 
 }  // namespace
