@@ -85,7 +85,7 @@ LoadedController PluginLoader::load(const fs::path& file, const ControllerContex
   try {
     out.controller->configure(ctx);
   } catch (const std::exception& e) {
-    throw PluginLoadError(who + "configure() of '" + out.info.name + "' threw: " + e.what());
+    throw ConfigureRefused(who + "configure() of '" + out.info.name + "' threw: " + e.what(), out.info, e.what());
   } catch (...) {
     throw PluginLoadError(who + "configure() of '" + out.info.name + "' threw a non-standard exception");
   }

@@ -23,6 +23,17 @@ class PluginLoadError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The library is a sound plugin, but its controller's configure() refused this robot (e.g. a
+/// task space it does not support). Carries the controller's description, so the supervisor
+/// can list it as unavailable with `reason` instead of forgetting it.
+class ConfigureRefused : public PluginLoadError {
+ public:
+  ConfigureRefused(const std::string& what, ControllerInfo info, std::string reason)
+      : PluginLoadError(what), info(std::move(info)), reason(std::move(reason)) {}
+  ControllerInfo info;
+  std::string reason;  // configure()'s own message
+};
+
 /// One mapped private copy of a plugin library. Unmapped on destruction: destroy every
 /// object created by its code first.
 class PluginLibrary {

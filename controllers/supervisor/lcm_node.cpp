@@ -397,6 +397,7 @@ struct Node::Impl {
       pi.load_generation = p.generation;
       pi.path = p.path;
       pi.needs = p.needs;
+      pi.unavailable = p.unavailable;
       for (const ParamStatus& ps : p.params) {
         param_info_t q;
         q.name = ps.spec.name;

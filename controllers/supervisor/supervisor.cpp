@@ -402,14 +402,32 @@ std::string Supervisor::needs_unmet(const Slot& s) const {
   return "";
 }
 
+std::string Supervisor::unavailable_text(const Slot& s) const {
+  return s.name() + " cannot run on robot '" + robot_.config.name + "': " + s.unavailable;
+}
+
 Reply Supervisor::load(const fs::path& file) {
   LoadedController loaded;
   try {
     loaded = loader_->load(file, context());
+  } catch (const ConfigureRefused& e) {
+    // Listed as unavailable (unless a usable one of that name is loaded), with the reason.
+    auto known = find(e.info.name);
+    if (!known || !known->unavailable.empty()) {
+      auto slot = std::make_shared<Slot>();
+      slot->loaded.info = e.info;
+      slot->path = fs::absolute(file).string();
+      slot->unavailable = e.reason;
+      for (const auto& p : slot->loaded.info.params) slot->params.push_back(p.default_value);
+      slots_[e.info.name] = slot;
+      return {false, "plugin '" + file.string() + "': " + unavailable_text(*slot) + " (listed as unavailable)"};
+    }
+    return {false, e.what()};
   } catch (const PluginLoadError& e) {
     return {false, e.what()};
   }
   const std::string name = loaded.info.name;
+  if (auto known = find(name); known && !known->unavailable.empty()) slots_.erase(name);  // now it can run
   if (find(name))
     return {false, "plugin '" + file.string() + "': a controller named '" + name +
                        "' is already loaded (from " + find(name)->path + "); use reload " + name};
@@ -425,6 +443,10 @@ Reply Supervisor::unload(const std::string& name) {
   auto slot = find(name);
   if (!slot) return {false, "no controller named '" + name + "' is loaded"};
   if (slot == hold_) return {false, "hold is built in and cannot be unloaded"};
+  if (!slot->unavailable.empty()) {
+    slots_.erase(name);
+    return {true, "unloaded " + name + " (it was unavailable)"};
+  }
   if (in_use(slot.get())) return {false, name + " is in control: switch away first"};
   slots_.erase(name);
   retired_.push_back(slot);
@@ -471,6 +493,7 @@ Reply Supervisor::switch_to(const std::string& name, double blend_time) {
     for (const auto& [k, v] : slots_) known += (known.empty() ? "" : ", ") + k;
     return {false, "no controller named '" + name + "' (loaded: " + known + ")"};
   }
+  if (!slot->unavailable.empty()) return {false, "refused: " + unavailable_text(*slot)};
   if (const std::string why = needs_unmet(*slot); !why.empty()) return {false, "refused: " + why};
   if (slot != hold_ && reflex_tripped())
     return {false, "refused: the contact-force reflex tripped (" + status().fallback_reason +
@@ -482,6 +505,7 @@ Reply Supervisor::reload(const std::string& name, double blend_time) {
   auto old = find(name);
   if (!old) return {false, "no controller named '" + name + "' is loaded"};
   if (old == hold_) return {false, "hold is built in: nothing to reload"};
+  if (!old->unavailable.empty()) return load(old->path);  // perhaps rebuilt to support this robot
   if (old.get() == incoming_pub_.load()) return {false, "a switch to " + name + " is in progress"};
   LoadedController loaded;
   try {
@@ -519,6 +543,7 @@ Reply Supervisor::reload(const std::string& name, double blend_time) {
 Reply Supervisor::set_param(const std::string& name, const std::string& key, double value) {
   auto slot = find(name);
   if (!slot) return {false, "no controller named '" + name + "' is loaded"};
+  if (!slot->unavailable.empty()) return {false, "refused: " + unavailable_text(*slot)};
   const auto& params = slot->loaded.info.params;
   int index = -1;
   std::string keys;
@@ -606,6 +631,7 @@ Status Supervisor::status() {
     p.path = s->path;
     p.needs = needs_text(s->loaded.info.needs);
     p.generation = s->generation;
+    p.unavailable = s->unavailable;
     for (size_t i = 0; i < s->loaded.info.params.size(); ++i) p.params.push_back({s->loaded.info.params[i], s->params[i]});
     st.plugins.push_back(std::move(p));
   }

@@ -69,6 +69,7 @@ struct PluginStatus {
   std::string name, version, path, needs;
   int generation = 0;
   std::vector<ParamStatus> params;
+  std::string unavailable;               // "" = can run; else why not on this robot (configure refused)
 };
 struct Status {
   std::string active, blending_to, fallback_reason;
@@ -101,7 +102,9 @@ class Supervisor {
   const VectorN& torque() const { return tau_; }
 
   // ---- service thread ----
-  /// Loads a plugin library and configures its controller (not yet active).
+  /// Loads a plugin library and configures its controller (not yet active). A controller whose
+  /// configure() refuses this robot is refused with its reason and stays listed as unavailable
+  /// (status, switch and a later load answer with that reason; reload tries again).
   Reply load(const std::filesystem::path& file);
   Reply unload(const std::string& name);
   /// Starts `name` at the newest state and cross-fades to it over `blend_time` (< 0 = default).
@@ -135,6 +138,7 @@ class Supervisor {
     std::vector<double> params;          // values in force, info.params order
     std::string path;
     int generation = 1;
+    std::string unavailable;             // configure() refused the robot: listed, never run (no controller)
     Controller* ctrl() const { return loaded.controller.get(); }
     const std::string& name() const { return loaded.info.name; }
   };
@@ -166,6 +170,7 @@ class Supervisor {
   std::shared_ptr<Slot> find(const std::string& name) const;
   bool in_use(const Slot* s) const;
   std::string needs_unmet(const Slot& s) const;
+  std::string unavailable_text(const Slot& s) const;
   Reply start_and_switch(const std::shared_ptr<Slot>& slot, double blend_time);
 
   RobotDescription robot_;

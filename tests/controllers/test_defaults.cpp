@@ -166,8 +166,8 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"iiwa14_6dof", "hybrid_force_position", 7957, nullptr},
                       Case{"planar2", "joint_pd", 7958, nullptr},
                       // The task-space plugins need the 6-axis task space today; planar2 declares x, y.
-                      Case{"planar2", "computed_torque", 7959, "computed_torque"},
-                      Case{"planar2", "nullspace", 7960, "nullspace"},
+                      Case{"planar2", "computed_torque", 7959, "needs the 6-axis task space"},
+                      Case{"planar2", "nullspace", 7960, "needs the 6-axis task space"},
                       Case{"planar2", "hybrid_force_position", 7961, "needs a wrist F/T sensor"}),
     [](const auto& info) {
       std::string s = std::string(info.param.robot) + "_" + info.param.plugin;

@@ -179,6 +179,7 @@ TEST_F(ModelTest, Iiwa14BareArmMatchesPublicRegressionValues) {
   ys << yin.rdbuf();
   std::string yaml = std::regex_replace(ys.str(), std::regex("urdf: iiwa14.urdf"), "urdf: bare.urdf");
   yaml = std::regex_replace(yaml, std::regex("\nsensor_frame:[^\n]*\ntool_frame:[^\n]*"), "");
+  yaml = std::regex_replace(yaml, std::regex("\nft_limits:(\n  [^\n]*)*"), "");  // no sensor, no reflex
   std::ofstream(dir / "robot.yaml") << yaml;
 
   Model model(load_robot(dir / "robot.yaml"), "ft_sensor");

@@ -74,7 +74,7 @@ TEST(SupervisorLoad, EachBadFileIsRefusedNamingFileAndReasonAndActiveControllerK
       {text.string(), "not a loadable shared library"},
       {test_plugin("no_factory"), "no controller factory"},
       {test_plugin("bad_abi"), "ABI mismatch: built against version 999"},
-      {test_plugin("configure_throws"), "configure() of 'configure_throws' threw: gain table missing"},
+      {test_plugin("configure_throws"), "configure_throws cannot run on robot 'planar2': gain table missing"},
       {(dir / "libmissing.so").string(), "no such file"},
   };
   const int64_t before = rig.cycles();
@@ -87,7 +87,22 @@ TEST(SupervisorLoad, EachBadFileIsRefusedNamingFileAndReasonAndActiveControllerK
   rig.wait_cycles(50);
   const auto st = sup.status();
   EXPECT_EQ(st.active, "joint_pd");
-  EXPECT_EQ(st.plugins.size(), 2u);  // hold + joint_pd, nothing half-loaded
+  // hold + joint_pd, nothing half-loaded; the sound library whose configure() refused the robot
+  // is listed as unavailable, with its reason, and every request to use it answers with it.
+  ASSERT_EQ(st.plugins.size(), 3u);
+  std::map<std::string, supervisor::PluginStatus> by_name;
+  for (const auto& p : st.plugins) by_name[p.name] = p;
+  ASSERT_TRUE(by_name.count("configure_throws"));
+  EXPECT_EQ(by_name["configure_throws"].unavailable, "gain table missing (thrown on purpose)");
+  EXPECT_EQ(by_name["joint_pd"].unavailable, "");
+  for (const Reply& r : {sup.switch_to("configure_throws", 0.1), sup.set_param("configure_throws", "x", 1),
+                         sup.load(test_plugin("configure_throws")), sup.reload("configure_throws", 0.1)}) {
+    EXPECT_FALSE(r.ok);
+    expect_contains(r.message, "configure_throws cannot run on robot 'planar2': gain table missing");
+  }
+  EXPECT_EQ(sup.status().active, "joint_pd");
+  EXPECT_TRUE(sup.unload("configure_throws").ok);
+  EXPECT_EQ(sup.status().plugins.size(), 2u);
   EXPECT_TRUE(all_ok_and_finite(rig, before, rig.cycles()));
   fs::remove_all(dir);
 }

@@ -82,7 +82,8 @@ nlohmann::json to_json(const supervisor_status_t& s, const std::optional<hal_sta
       params.push_back({{"name", q.name}, {"value", q.value}, {"default", q.default_value}, {"min", q.min_value},
                         {"max", q.max_value}, {"unit", q.unit}, {"description", q.description}});
     plugins.push_back({{"name", p.name}, {"version", p.version}, {"generation", p.load_generation},
-                       {"path", p.path}, {"needs", p.needs}, {"params", params}});
+                       {"path", p.path}, {"needs", p.needs}, {"unavailable", p.unavailable},
+                       {"params", params}});
   }
   j["plugins"] = plugins;
   if (hal)
@@ -257,6 +258,7 @@ int cmd_list(const Args& args) {
     std::printf("%s%s %s (generation %d) %s%s%s\n", p.name.c_str(), p.name == s->active ? " [active]" : "",
                 p.version.c_str(), p.load_generation, p.path.c_str(), p.needs.empty() ? "" : "  needs ",
                 p.needs.c_str());
+    if (!p.unavailable.empty()) std::printf("    UNAVAILABLE on this robot: %s\n", p.unavailable.c_str());
     for (const auto& q : p.params)
       std::printf("    %-20s %-10g [%g, %g] %s  default %g  %s\n", q.name.c_str(), q.value, q.min_value, q.max_value,
                   q.unit.c_str(), q.default_value, q.description.c_str());
