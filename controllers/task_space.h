@@ -58,20 +58,74 @@ struct Workspace {
     const int n = robot.config.num_joints();
     local.compute_kinematics(VectorN::Zero(n), VectorN::Zero(n), d);
     const Vector3d stretched = d.tip_position;
-    // The shoulder is where the first joint's axis meets the second joint (frame of link 1's child).
-    const std::string shoulder = n >= 2 ? robot.joints[robot.actuated[1]].child : robot.joints[robot.actuated[0]].child;
+    // The shoulder: where the first joint's axis meets the second joint (frame of link 1's
+    // child), unless the first two axes are parallel (a planar arm): then the first joint.
+    std::string shoulder = robot.joints[robot.actuated[0]].child;
+    if (n >= 2) {
+      const JointSpec& j1 = robot.joints[robot.actuated[0]];
+      const JointSpec& j2 = robot.joints[robot.actuated[1]];
+      const Vector3d a1 = local.frame_pose(VectorN::Zero(n), j1.child).linear() * Vector3d(j1.axis[0], j1.axis[1], j1.axis[2]);
+      const Vector3d a2 = local.frame_pose(VectorN::Zero(n), j2.child).linear() * Vector3d(j2.axis[0], j2.axis[1], j2.axis[2]);
+      if (a1.cross(a2).norm() > 1e-9) shoulder = j2.child;
+    }
     centre = local.frame_pose(VectorN::Zero(n), shoulder).translation();
     radius = (stretched - centre).norm();
   }
   bool contains(const Vector3d& p, double margin = 0.98) const { return (p - centre).norm() <= margin * radius; }
 };
 
+/// The task space a robot declares (robot.yaml task_axes: rows of [v; ω], m ≤ n), as the
+/// task-space plugins use it. Two kinds: all six axes (pose goals with a quaternion or RPY
+/// orientation), or a subset of the position axes x, y, z (goals give the values of those axes,
+/// in their order; orientation is no task, so it has no error). A plugin computes its law on the
+/// six axes and keeps the declared rows: with per-axis gains that is the law on the subset.
+struct TaskSpace {
+  int m = 6;
+  std::array<int, 6> axes{0, 1, 2, 3, 4, 5};
+  bool full = true;  // all six axes
+  char label[32] = "x, y, z, rx, ry, rz";  // the declared axes by name (no allocation when refusing)
+  /// From the robot's task_axes; throws std::runtime_error naming `plugin` and the axes when
+  /// they are neither all six nor position-only.
+  static TaskSpace from(const RobotConfig& c, const char* plugin) {
+    TaskSpace t;
+    t.m = static_cast<int>(c.task_axes.size());
+    bool position_only = true;
+    for (int i = 0; i < t.m; ++i) {
+      t.axes[i] = c.task_axes[i];
+      position_only = position_only && c.task_axes[i] < 3;
+    }
+    t.full = t.m == 6;
+    std::snprintf(t.label, sizeof t.label, "%s", t.names().c_str());
+    if (!t.full && !position_only)
+      throw std::runtime_error(std::string(plugin) + " needs task_axes of all six axes or of position axes only (x, y, z); robot '" +
+                               c.name + "' declares " + t.names());
+    return t;
+  }
+  /// "x, y" — the declared axes by name.
+  std::string names() const {
+    static const char* n[] = {"x", "y", "z", "rx", "ry", "rz"};
+    std::string s;
+    for (int i = 0; i < m; ++i) s += std::string(i ? ", " : "") + n[axes[i]];
+    return s;
+  }
+  /// The declared rows of a six-axis vector.
+  void select(const Vector6& v, VectorT& out) const {
+    out.resize(m);
+    for (int i = 0; i < m; ++i) out[i] = v[axes[i]];
+  }
+};
+
 /// A pose goal interpolated along the quintic: position on a straight line, orientation by
 /// rotation about the fixed axis of R_1 R_0ᵀ (both in the base frame). Duration 0 = a step
-/// (streamed poses: one per cycle).
+/// (streamed poses: one per cycle). On a position-only task space the goal holds the values of
+/// the declared axes; the other coordinates keep the current reference.
 class PoseGoal {
  public:
-  void configure(const RobotDescription& robot) { workspace_.configure(robot); }
+  void configure(const RobotDescription& robot, const TaskSpace& task = {}) {
+    workspace_.configure(robot);
+    task_ = task;
+  }
+  const TaskSpace& task() const { return task_; }
   const Workspace& workspace() const { return workspace_; }
 
   void hold(const Vector3d& p, const Matrix3d& R, double t) {
@@ -81,39 +135,34 @@ class PoseGoal {
     t0_ = t;
     T_ = 0;
   }
-  /// POSE [x y z qw qx qy qz] or POSE_RPY [x y z roll pitch yaw], starting from the current
-  /// reference. Refuses a non-unit quaternion, β = ±90°, a position outside the workspace.
+  /// Six axes: POSE [x y z qw qx qy qz] or POSE_RPY [x y z roll pitch yaw]; position-only: POSE
+  /// with the declared axes' values. Starts from the current reference. Refuses a wrong value
+  /// count (naming the axes), a non-unit quaternion, β = ±90°, a position outside the workspace.
   bool set(const Setpoint& sp, double t, Message& why) {
     if (sp.kind != Setpoint::Kind::Pose && sp.kind != Setpoint::Kind::PoseRpy)
       return why.set("expected a pose goal"), false;
-    const int want = sp.kind == Setpoint::Kind::Pose ? 7 : 6;
-    if (sp.num_values != want) return why.set("pose goal has %d values, expected %d", sp.num_values, want), false;
-    for (int i = 0; i < want; ++i)
-      if (!std::isfinite(sp.values[i])) return why.set("pose goal value %d is not finite", i), false;
     if (!std::isfinite(sp.duration) || sp.duration < 0)
       return why.set("goal duration %g s is not a finite non-negative number", sp.duration), false;
-    const Vector3d p(sp.values[0], sp.values[1], sp.values[2]);
-    Matrix3d R;
-    if (sp.kind == Setpoint::Kind::Pose) {
-      Eigen::Quaterniond q(sp.values[3], sp.values[4], sp.values[5], sp.values[6]);
-      if (std::abs(q.norm() - 1) > 1e-3)
-        return why.set("quaternion (w x y z) has norm %.4f, expected a unit quaternion", q.norm()), false;
-      R = q.normalized().toRotationMatrix();
-    } else {
-      const Vector3d rpy(sp.values[3], sp.values[4], sp.values[5]);
-      Matrix3d J_R;
-      if (!rpy_rate_map(rpy, J_R, 1e-3))
-        return why.set("RPY goal with pitch %.4f rad is at the RPY singularity (pitch = ±90°): "
-                       "give the orientation as a quaternion", rpy[1]),
+    TaskReference now;
+    sample(t, now);
+    Vector3d p = now.p;
+    Matrix3d R = now.R;
+    if (!task_.full) {
+      if (sp.kind != Setpoint::Kind::Pose || sp.num_values != task_.m)
+        return why.set("pose goal has %d values%s, expected %d: the task axes %s (no orientation)", sp.num_values,
+                       sp.kind == Setpoint::Kind::PoseRpy ? " with RPY" : "", task_.m, task_.label),
                false;
-      R = rotation_from_rpy(rpy);
+      for (int i = 0; i < task_.m; ++i) {
+        if (!std::isfinite(sp.values[i])) return why.set("pose goal value %d is not finite", i), false;
+        p[task_.axes[i]] = sp.values[i];
+      }
+    } else if (!parse_full(sp, p, R, why)) {
+      return false;
     }
     if (!workspace_.contains(p))
       return why.set("goal position (%.3f, %.3f, %.3f) m is outside the workspace (%.3f m from the shoulder, "
                      "reach %.3f m)", p.x(), p.y(), p.z(), (p - workspace_.centre).norm(), workspace_.radius),
              false;
-    TaskReference now;
-    sample(t, now);
     p0_ = now.p;
     R0_ = now.R;
     p1_ = p;
@@ -143,6 +192,31 @@ class PoseGoal {
   bool finished(double t) const { return t >= t0_ + T_; }
 
  private:
+  /// POSE [x y z qw qx qy qz] or POSE_RPY [x y z roll pitch yaw] of the six-axis task space.
+  static bool parse_full(const Setpoint& sp, Vector3d& p, Matrix3d& R, Message& why) {
+    const int want = sp.kind == Setpoint::Kind::Pose ? 7 : 6;
+    if (sp.num_values != want) return why.set("pose goal has %d values, expected %d", sp.num_values, want), false;
+    for (int i = 0; i < want; ++i)
+      if (!std::isfinite(sp.values[i])) return why.set("pose goal value %d is not finite", i), false;
+    p = Vector3d(sp.values[0], sp.values[1], sp.values[2]);
+    if (sp.kind == Setpoint::Kind::Pose) {
+      Eigen::Quaterniond q(sp.values[3], sp.values[4], sp.values[5], sp.values[6]);
+      if (std::abs(q.norm() - 1) > 1e-3)
+        return why.set("quaternion (w x y z) has norm %.4f, expected a unit quaternion", q.norm()), false;
+      R = q.normalized().toRotationMatrix();
+      return true;
+    }
+    const Vector3d rpy(sp.values[3], sp.values[4], sp.values[5]);
+    Matrix3d J_R;
+    if (!rpy_rate_map(rpy, J_R, 1e-3))
+      return why.set("RPY goal with pitch %.4f rad is at the RPY singularity (pitch = ±90°): "
+                     "give the orientation as a quaternion", rpy[1]),
+             false;
+    R = rotation_from_rpy(rpy);
+    return true;
+  }
+
+  TaskSpace task_;
   Workspace workspace_;
   Vector3d p0_ = Vector3d::Zero(), p1_ = Vector3d::Zero(), rot_ = Vector3d::Zero();
   Matrix3d R0_ = Matrix3d::Identity(), R1_ = Matrix3d::Identity();

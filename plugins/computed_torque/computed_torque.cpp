@@ -1,7 +1,8 @@
 // computed_torque: task-space feedback linearisation (DESIGN §1)
 //   F = Λ [ẍ_d + K e + D ė] + μ + p,   τ = Jᵀ F  (+ Nᵀ(−D_N q̇) on a redundant arm)
-// e = [p_d − p; log(R_d Rᵀ)] in the base frame. With an exact model the closed loop is
-// ë + D ė + K e = 0 per task axis. The null-space damping keeps the self-motion of a
+// e = [p_d − p; log(R_d Rᵀ)] in the base frame, restricted to the robot's task axes (all six,
+// or position axes only: TaskSpace). With an exact model the closed loop is ë + D ė + K e = 0
+// per task axis. The null-space damping keeps the self-motion of a
 // redundant arm from drifting; it cannot disturb the task (Nᵀ is dynamically consistent).
 #include "controllers/task_space.h"
 
@@ -18,8 +19,7 @@ class ComputedTorque : public Controller {
   }
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);
-    if (ctx.task_dim != 6) throw std::runtime_error("computed_torque needs the 6-axis task space (robot.yaml task_axes)");
-    goal_.configure(ctx.robot);
+    goal_.configure(ctx.robot, TaskSpace::from(ctx.robot.config, "computed_torque"));
   }
   void start(const ControlInput& in) override {
     goal_.hold(in.model->tip_position, in.model->tip_rotation, in.t);
@@ -30,7 +30,7 @@ class ComputedTorque : public Controller {
     goal_.sample(in.t, ref_);
     task_error(ref_, m, e_, edot_);
     task_gains(in.params[kKPos], in.params[kDPos], in.params[kKRot], in.params[kDRot], K_, D_);
-    a_ = ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_);
+    goal_.task().select(ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_), a_);
     F_.noalias() = m.task_inertia * a_;
     F_ += m.task_coriolis + m.task_gravity;
     out.tau.noalias() = m.J_task.transpose() * F_;
@@ -44,7 +44,8 @@ class ComputedTorque : public Controller {
   VectorN friction_;
   PoseGoal goal_;
   TaskReference ref_;
-  Vector6 e_, edot_, K_, D_, F_, a_;
+  Vector6 e_, edot_, K_, D_;
+  VectorT a_, F_;  // m: the task axes
 };
 
 }  // namespace

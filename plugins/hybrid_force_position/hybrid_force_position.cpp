@@ -4,6 +4,7 @@
 // applies to the environment (pressing down 10 N on the table: fz = −10, mask z).
 //
 //   F   = Λ F_C + μ + p + (I − Λ) F_Rext [+ c_M F_Mext]   τ = Jᵀ F  (+ Nᵀ(−D_N q̇) if n > m)
+// on the robot's task axes (all six, or position axes only: TaskSpace; force axes among them).
 //   F_M = ẍ_Md + D(ẋ_Md − ẋ_M) + K(x_Md − x_M)           motion axes   →  ẍ_M = F_M
 //   F_R = F_Rd + K_F(Ḟ_Rd − Ḟ_Rext) [+ K_I ∫(F_Rd − F_Rext)] [− D_F ẋ_R]
 //   F_C,R = F_Rext + (F_R − F_Rext) / m_F                   force axes    →  ẍ_R = (F_R − F_Rext) / m_F
@@ -64,8 +65,8 @@ class HybridForcePosition : public Controller {
     // switch to it by its needs (kNeedFtSensor) with a message naming the robot, which a
     // refused load ("no controller named ...") would not.
     if (!ctx.has_ft_sensor) return;
-    if (ctx.task_dim != 6) throw std::runtime_error("hybrid_force_position needs the 6-axis task space");
-    goal_.configure(ctx.robot);
+    task_ = TaskSpace::from(ctx.robot.config, "hybrid_force_position");
+    goal_.configure(ctx.robot, task_);
     tool_ = ToolLoad::from_robot(ctx.robot);
   }
 
@@ -90,6 +91,12 @@ class HybridForcePosition : public Controller {
       if (!std::isfinite(sp.values[i])) return why.set("wrench goal value %d is not finite", i), false;
     if (sp.force_mask == 0) return why.set("wrench goal selects no force axis (mask 0)"), false;
     if (sp.force_mask & ~0x3f) return why.set("wrench goal mask 0x%x has bits beyond the 6 task axes", sp.force_mask), false;
+    uint8_t declared = 0;
+    for (int i = 0; i < task_.m; ++i) declared |= 1 << task_.axes[i];
+    if (sp.force_mask & ~declared)
+      return why.set("wrench goal mask 0x%x selects an axis that is not a task axis (the task axes: %s)", sp.force_mask,
+                     task_.label),
+             false;
     for (int i = 0; i < 6; ++i)
       if ((sp.force_mask >> i & 1) && std::abs(sp.values[i]) < 1e-6)
         return why.set("force axis %d has a zero goal: the approach direction is undefined", i), false;
@@ -157,13 +164,16 @@ class HybridForcePosition : public Controller {
       F_C_[i] = F_ext_[i] + (F_R - F_ext_[i]) / force_mass;
       F_Rext_[i] = F_ext_[i];
     }
-    F_.noalias() = m.task_inertia * (F_C_ - F_Rext_);
-    F_ += m.task_coriolis + m.task_gravity + F_Rext_ + F_Mext_;  // Λ F_C + μ + p + (I − Λ) F_Rext [+ F_Mext]
+    // Λ F_C + μ + p + (I − Λ) F_Rext [+ F_Mext], on the declared task axes.
+    task_.select(F_C_ - F_Rext_, a_);
+    F_.noalias() = m.task_inertia * a_;
+    task_.select(F_Rext_ + F_Mext_, a_);
+    F_ += m.task_coriolis + m.task_gravity + a_;
     out.tau.noalias() = m.J_task.transpose() * F_;
     // Null space (n > m): Jᵀ(μ + p) compensates only the task-space part of c + g; Nᵀ(c + g)
     // adds the rest, so the self-motion neither sags under gravity nor drifts, then is damped.
     out.tau.noalias() += m.nullspace_projector * (m.c + m.g - k[kNullDamping] * m.qd);
-    tau_ext_.noalias() = m.J_task.transpose() * F_ext_;  // the contact's load on the joints
+    tau_ext_.noalias() = m.J.transpose() * F_ext_;  // the contact's load on the joints
     add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau, &tau_ext_);
   }
 
@@ -185,7 +195,9 @@ class HybridForcePosition : public Controller {
   double approach_t0_ = 0;
   uint8_t mask_ = 0, in_contact_ = 0;
   Vector6 target_ = Vector6::Zero(), F_d_, integral_, bias_, F_raw_, F_ext_, F_ext_prev_, contact_F_, contact_t_;
-  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_, F_;
+  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_;
+  VectorT a_, F_;  // m: the task axes
+  TaskSpace task_;
 };
 
 }  // namespace

@@ -1,4 +1,5 @@
-// nullspace: task-space control of a redundant arm plus a posture in its null space
+// nullspace: task-space control of a redundant arm plus a posture in its null space (task axes:
+// all six, or position axes only — TaskSpace)
 //   τ = Jᵀ F_task + Nᵀ τ₀,  F_task = Λ [ẍ_d + K e + D ė] + μ + p,
 //   τ₀ = c + g + K_P (q_P − q) − D_P q̇ (+ joint-limit avoidance: a push away from limits inside
 //   `limit_zone`), Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ (DESIGN §1): τ₀ causes no tip
@@ -24,8 +25,7 @@ class Nullspace : public Controller {
   }
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);
-    if (ctx.task_dim != 6) throw std::runtime_error("nullspace needs the 6-axis task space (robot.yaml task_axes)");
-    pose_.configure(ctx.robot);
+    pose_.configure(ctx.robot, TaskSpace::from(ctx.robot.config, "nullspace"));
     posture_.configure(ctx.robot.config);
     const int n = ctx.num_joints;
     lo_.resize(n), hi_.resize(n), q_p_.resize(n), qd_p_.resize(n), tau0_.resize(n), N_mp_.resize(n, n);
@@ -50,7 +50,7 @@ class Nullspace : public Controller {
     pose_.sample(in.t, ref_);
     task_error(ref_, m, e_, edot_);
     task_gains(k[kKPos], k[kDPos], k[kKRot], k[kDRot], K_, D_);
-    a_ = ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_);
+    pose_.task().select(ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_), a_);
     F_.noalias() = m.task_inertia * a_;
     F_ += m.task_coriolis + m.task_gravity;
 
@@ -78,7 +78,8 @@ class Nullspace : public Controller {
   PoseGoal pose_;
   JointGoal posture_;
   TaskReference ref_;
-  Vector6 e_, edot_, K_, D_, F_, a_;
+  Vector6 e_, edot_, K_, D_;
+  VectorT a_, F_;  // m: the task axes
   VectorN lo_, hi_, q_p_, qd_p_, tau0_;
   MatrixN N_mp_;
 };

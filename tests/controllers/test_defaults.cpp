@@ -108,8 +108,14 @@ TEST_P(Defaults, StableWithShippedParameters) {
   } else {
     const TipTrack home = tip_track(robot, {stack.states().back()});
     const Eigen::Quaterniond qt(home.R[0]);
-    const Eigen::Vector3d p = home.p[0] + Eigen::Vector3d(0.01, -0.01, 0.01);  // a 1.7 cm step
-    auto r = stack.goal(setpoint_t::POSE, {p.x(), p.y(), p.z(), qt.w(), qt.x(), qt.y(), qt.z()}, 0.0);
+    const bool six = desc.config.task_axes.size() == 6;
+    const Eigen::Vector3d p = home.p[0] + Eigen::Vector3d(0.01, -0.01, six ? 0.01 : 0.0);  // a 1.7 (1.4) cm step
+    std::vector<double> values = {p.x(), p.y(), p.z(), qt.w(), qt.x(), qt.y(), qt.z()};
+    if (!six) {
+      values.clear();
+      for (int a : desc.config.task_axes) values.push_back(p[a]);
+    }
+    auto r = stack.goal(setpoint_t::POSE, values, 0.0);
     ASSERT_TRUE(r.ok) << r.message;
     stack.run_until(stack.now() + 1.5);
     if (plugin == "nullspace") {
@@ -165,10 +171,12 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"iiwa14_6dof", "nullspace", 7956, "needs a redundant arm"},
                       Case{"iiwa14_6dof", "hybrid_force_position", 7957, nullptr},
                       Case{"planar2", "joint_pd", 7958, nullptr},
-                      // The task-space plugins need the 6-axis task space today; planar2 declares x, y.
-                      Case{"planar2", "computed_torque", 7959, "needs the 6-axis task space"},
-                      Case{"planar2", "nullspace", 7960, "needs the 6-axis task space"},
-                      Case{"planar2", "hybrid_force_position", 7961, "needs a wrist F/T sensor"}),
+                      Case{"planar2", "computed_torque", 7959, nullptr},
+                      Case{"planar2", "nullspace", 7960, "needs a redundant arm"},
+                      Case{"planar2", "hybrid_force_position", 7961, "needs a wrist F/T sensor"},
+                      Case{"planar3", "joint_pd", 7966, nullptr}, Case{"planar3", "computed_torque", 7967, nullptr},
+                      Case{"planar3", "nullspace", 7968, nullptr},
+                      Case{"planar3", "hybrid_force_position", 7969, "needs a wrist F/T sensor"}),
     [](const auto& info) {
       std::string s = std::string(info.param.robot) + "_" + info.param.plugin;
       for (char& ch : s)

@@ -105,6 +105,70 @@ TEST_F(ModelTest, Planar2MatchesClosedFormAtRandomStates) {
   }
 }
 
+// ---------- planar3: closed form (uniform rods, robots/planar3/planar3.urdf) ----------
+// M = Σ_k m_k J_ckᵀ J_ck + I_k J_ωkᵀ J_ωk with the COM Jacobians of the planar chain written out
+// (link k's COM at l_k/2 along its own axis, angle θ_k = q_1 + … + q_k), g = Σ_k m_k g0 ∂y_ck/∂q,
+// J_v the tip's: an independent route to Λ = (J M⁻¹ Jᵀ)⁻¹, J̄ and Nᵀ of the redundant arm.
+struct Planar3ClosedForm {
+  std::array<double, 3> l{0.5, 0.4, 0.3}, m{1.0, 0.8, 0.5};
+  double g0 = 9.81;
+  /// ∂(x, y) of the point at distance `r` along link k (0-based) / ∂q (2×3).
+  Eigen::Matrix<double, 2, 3> point_jacobian(const Eigen::Vector3d& q, int k, double r) const {
+    Eigen::Matrix<double, 2, 3> J = Eigen::Matrix<double, 2, 3>::Zero();
+    double th = 0;
+    std::array<double, 3> theta{};
+    for (int i = 0; i < 3; ++i) theta[i] = th += q[i];
+    for (int j = 0; j < 3; ++j)        // ∂/∂q_j: every segment at or beyond joint j turns
+      for (int i = j; i <= k; ++i) {
+        const double len = i == k ? r : l[i];
+        J(0, j) -= len * std::sin(theta[i]);
+        J(1, j) += len * std::cos(theta[i]);
+      }
+    return J;
+  }
+  Eigen::Matrix3d M(const Eigen::Vector3d& q) const {
+    Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const auto Jc = point_jacobian(q, k, l[k] / 2);
+      Eigen::RowVector3d Jw = Eigen::RowVector3d::Zero();
+      for (int j = 0; j <= k; ++j) Jw[j] = 1;
+      M += m[k] * Jc.transpose() * Jc + m[k] * l[k] * l[k] / 12 * Jw.transpose() * Jw;
+    }
+    return M;
+  }
+  Eigen::Vector3d g(const Eigen::Vector3d& q) const {
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) g += m[k] * g0 * point_jacobian(q, k, l[k] / 2).row(1).transpose();
+    return g;
+  }
+  Eigen::Matrix<double, 2, 3> J(const Eigen::Vector3d& q) const { return point_jacobian(q, 2, l[2]); }
+};
+
+TEST_F(ModelTest, Planar3TaskInertiaAndProjectorMatchClosedForm) {
+  const RobotDescription robot = load("planar3");
+  Model model(robot);
+  ModelData d = model.make_data();
+  ASSERT_EQ(model.task_dim(), 2);
+  const Planar3ClosedForm cf;
+  const Eigen::Vector3d configs[] = {{0.3, 1.0, 1.0}, {0.0, 0.5, -0.5}, {-1.2, 2.0, 0.4}, {1.0, -0.8, 1.5}};
+  for (const Eigen::Vector3d& q : configs) {
+    model.compute(q, Eigen::Vector3d::Zero(), d);
+    const Eigen::Matrix3d M = cf.M(q);
+    const Eigen::Matrix<double, 2, 3> J = cf.J(q);
+    const Eigen::Matrix2d Lambda = (J * M.inverse() * J.transpose()).inverse();
+    const Eigen::Matrix<double, 3, 2> Jbar = M.inverse() * J.transpose() * Lambda;
+    const Eigen::Matrix3d NT = Eigen::Matrix3d::Identity() - J.transpose() * Jbar.transpose();
+    EXPECT_LT(rel_err(d.M, M), 1e-12) << q.transpose();
+    EXPECT_LT((d.g - cf.g(q)).cwiseAbs().maxCoeff(), 1e-12) << q.transpose();
+    EXPECT_LT((d.J_task - J).cwiseAbs().maxCoeff(), 1e-12) << q.transpose();
+    EXPECT_LT(rel_err(d.task_inertia, Lambda), 1e-9) << q.transpose();
+    EXPECT_LT(rel_err(d.dyn_consistent_inverse, Jbar), 1e-9) << q.transpose();
+    EXPECT_LT((d.nullspace_projector - NT).cwiseAbs().maxCoeff(), 1e-9) << q.transpose();
+    // Nᵀ τ₀ accelerates no task coordinate: J M⁻¹ Nᵀ = 0.
+    EXPECT_LT((J * M.inverse() * NT).cwiseAbs().maxCoeff(), 1e-9) << q.transpose();
+  }
+}
+
 // ---------- iiwa14 against KDL (a second implementation) ----------
 
 class EngineTest : public ModelTest, public ::testing::WithParamInterface<EngineKind> {};

@@ -317,11 +317,18 @@ void parse_joint_goal(const Options& opt, setpoint_t& sp) {
 }
 
 // goal pose x,y,z (--quat w,x,y,z | --rpy r,p,y): tip position (m) and orientation, base frame.
+// On a robot whose task is position axes only (robot.yaml task_axes, e.g. x, y of planar2):
+// goal pose x,y — the values of the declared axes, no orientation (the supervisor checks the count).
 void parse_pose_goal(const Options& opt, setpoint_t& sp) {
   require_positional(opt, 2, "torquelab goal pose x,y,z (--quat w,x,y,z | --rpy roll,pitch,yaw) --duration S");
-  sp.values = parse_numbers(opt.positional()[1], "position", 3);
   const auto quat = opt.get("quat"), rpy = opt.get("rpy");
-  if (bool(quat) == bool(rpy)) throw UsageError{"give the orientation as exactly one of --quat w,x,y,z or --rpy r,p,y"};
+  if (!quat && !rpy) {  // a position-only task space
+    sp.kind = setpoint_t::POSE;
+    sp.values = parse_numbers(opt.positional()[1], "position");
+    return;
+  }
+  sp.values = parse_numbers(opt.positional()[1], "position", 3);
+  if (quat && rpy) throw UsageError{"give the orientation as exactly one of --quat w,x,y,z or --rpy r,p,y"};
   const auto o = quat ? parse_numbers(*quat, "quat", 4) : parse_numbers(*rpy, "rpy", 3);
   sp.kind = quat ? setpoint_t::POSE : setpoint_t::POSE_RPY;
   sp.values.insert(sp.values.end(), o.begin(), o.end());
@@ -355,7 +362,8 @@ const std::map<std::string, GoalKind>& goal_kinds() {
   static const std::map<std::string, GoalKind> kinds = {
       {"joint", {"goal joint q1,...,qn --duration S   (rad; quintic profile over S seconds)", {}, parse_joint_goal}},
       {"pose",
-       {"goal pose x,y,z (--quat w,x,y,z | --rpy r,p,y) --duration S   (m, base frame; RPY at pitch ±90° refused)",
+       {"goal pose x,y,z (--quat w,x,y,z | --rpy r,p,y) --duration S   (m, base frame; RPY at pitch ±90° refused;\n"
+        "   a position-only task space, e.g. planar2's x, y: goal pose x,y --duration S)",
         {"quat", "rpy"}, parse_pose_goal}},
       {"wrench",
        {"goal wrench fx,fy,fz,tx,ty,tz --axes z --duration S   (N, N·m the tool applies; base axes at the tip)",
