@@ -289,13 +289,24 @@ struct Node::Impl {
       note = "HAL lease lost (holder now '" + m->lease_holder + "'): stopped commanding; enable again";
       core.fallback(note);
     }
-    if (commanding.load() && (m->state == hal_status_t::STATE_ESTOP || m->state == hal_status_t::STATE_FAULT)) {
+    // The HAL left ENABLED by itself (hold: watchdog, a limit, its contact reflex; fault; e-stop):
+    // it applies none of our commands now, so say so — not commanding, the HAL's reason — and
+    // let hold take over here too, so the state after `enable` is the one the status shows.
+    // HOLD only as a transition from ENABLED: a status sent before our ENABLE was handled still
+    // says HOLD and must not undo the enable.
+    const bool left = m->state == hal_status_t::STATE_ESTOP || m->state == hal_status_t::STATE_FAULT ||
+                      (m->state == hal_status_t::STATE_HOLD && prev_hal_status_state == hal_status_t::STATE_ENABLED);
+    prev_hal_status_state = m->state;
+    if (commanding.load() && left) {
       commanding.store(false);
-      note = "HAL in " + std::string(m->state == hal_status_t::STATE_ESTOP ? "e-stop" : "fault") + " (" +
-             m->state_reason + "): stopped commanding";
+      const char* what = m->state == hal_status_t::STATE_ESTOP ? "e-stop" : m->state == hal_status_t::STATE_FAULT ? "fault" : "hold";
+      note = "HAL in " + std::string(what) + " (" + m->state_reason + "): stopped commanding" +
+             (m->state == hal_status_t::STATE_HOLD ? "; enable again" : "");
       core.fallback(note);
+      std::fprintf(stderr, "torquelab-supervisor: %s\n", note.c_str());
     }
   }
+  int8_t prev_hal_status_state = -1;
 
   /// Sends a HAL request and waits (handling LCM) for its echo. nullopt = no echo in time.
   std::optional<std::pair<bool, std::string>> hal_call(int8_t kind, int64_t lease_arg = 0) {

@@ -39,6 +39,7 @@ struct StateSample {
   double t;                          // s, HAL time
   int64_t seq;
   std::vector<double> q, qd, tau;    // tau = torque the HAL applied
+  int8_t hal_state = 0;              // hal_status_t.STATE_* when it was published
 };
 struct WrenchSample {
   double t;
@@ -215,7 +216,7 @@ class Stack {
 
   void on_state(const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m) {
     std::lock_guard<std::mutex> l(m_);
-    states_.push_back({m->utime * 1e-6, m->seq, m->position, m->velocity, m->torque_applied});
+    states_.push_back({m->utime * 1e-6, m->seq, m->position, m->velocity, m->torque_applied, m->hal_state});
     cv_.notify_all();
   }
   void on_ft(const lcm::ReceiveBuffer*, const std::string&, const wrench_t* m) {

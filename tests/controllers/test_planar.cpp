@@ -99,7 +99,9 @@ SelfMotion posture_move(int port, bool moore_penrose) {
   SelfMotion out;
   std::vector<double> ts, dev, q3;
   for (const auto& s : stack.states()) {
-    if (s.t < t0) continue;
+    // While the HAL applies the law (Moore–Penrose may drive a joint into its limit: the hold
+    // that follows is not the projector's doing).
+    if (s.t < t0 || s.hal_state != hal_status_t::STATE_ENABLED) continue;
     const double d = (tip_track(robot, {s}).p[0] - p0).head<2>().norm();
     out.tip_dev = std::max(out.tip_dev, d);
     out.joint_moved = std::max(out.joint_moved, std::abs(s.q[2] - before.q[2]));
@@ -110,7 +112,7 @@ SelfMotion posture_move(int port, bool moore_penrose) {
   plot(std::string("nullspace_planar3_") + (moore_penrose ? "moore_penrose" : "dyn_consistent"),
        std::string("planar3 posture move, ") + (moore_penrose ? "Moore-Penrose projector" : "N^T (dynamically consistent)"),
        "mm | rad", {"t (s)", "tip deviation (mm)", "q3 - q3(0) (rad)"}, {ts, dev, q3});
-  EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
+  if (!moore_penrose) EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
   return out;
 }
 
