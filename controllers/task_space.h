@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <span>
 
 #include "controllers/controller.h"
 #include "controllers/trajectory.h"
@@ -134,6 +135,16 @@ class PoseGoal {
     rot_.setZero();
     t0_ = t;
     T_ = 0;
+    local_t_ = last_t_ = t;
+    rate_ = 1;
+  }
+  /// The reference runs on its own clock, which advances at `rate` ∈ [0, 1] times the state's
+  /// time from now on (1: the goal's own timing; the plugins slow it near a joint-velocity limit:
+  /// TaskGuard). The sampled twist and acceleration scale with it (rate, rate²).
+  void advance(double t, double rate) {
+    local_t_ = local_time(t);
+    last_t_ = t;
+    rate_ = std::clamp(rate, 0.0, 1.0);
   }
   /// Six axes: POSE [x y z qw qx qy qz] or POSE_RPY [x y z roll pitch yaw]; position-only: POSE
   /// with the declared axes' values. Starts from the current reference. Refuses a wrong value
@@ -145,6 +156,7 @@ class PoseGoal {
       return why.set("goal duration %g s is not a finite non-negative number", sp.duration), false;
     TaskReference now;
     sample(t, now);
+    const double start = local_time(t);
     Vector3d p = now.p;
     Matrix3d R = now.R;
     if (!task_.full) {
@@ -168,11 +180,13 @@ class PoseGoal {
     p1_ = p;
     R1_ = R;
     rot_ = rotation_log(R1_ * R0_.transpose());
-    t0_ = t;
+    t0_ = local_t_ = start;
+    last_t_ = t;
     T_ = sp.duration;
     return true;
   }
-  void sample(double t, TaskReference& ref) const {
+  void sample(double t_state, TaskReference& ref) const {
+    const double t = local_time(t_state);
     if (T_ <= 0 || t >= t0_ + T_) {
       ref.p = p1_;
       ref.R = R1_;
@@ -186,10 +200,10 @@ class PoseGoal {
     const Vector3d dp = p1_ - p0_;
     ref.p = p0_ + s.s * dp;
     ref.R = rotation_exp(s.s * rot_) * R0_;
-    ref.twist << sd * dp, sd * rot_;
-    ref.accel << sdd * dp, sdd * rot_;
+    ref.twist << rate_ * sd * dp, rate_ * sd * rot_;
+    ref.accel << rate_ * rate_ * sdd * dp, rate_ * rate_ * sdd * rot_;
   }
-  bool finished(double t) const { return t >= t0_ + T_; }
+  bool finished(double t) const { return local_time(t) >= t0_ + T_; }
 
  private:
   /// POSE [x y z qw qx qy qz] or POSE_RPY [x y z roll pitch yaw] of the six-axis task space.
@@ -216,8 +230,11 @@ class PoseGoal {
     return true;
   }
 
+  double local_time(double t) const { return local_t_ + rate_ * (t - last_t_); }
+
   TaskSpace task_;
   Workspace workspace_;
+  double local_t_ = 0, last_t_ = 0, rate_ = 1;  // the reference clock (advance)
   Vector3d p0_ = Vector3d::Zero(), p1_ = Vector3d::Zero(), rot_ = Vector3d::Zero();
   Matrix3d R0_ = Matrix3d::Identity(), R1_ = Matrix3d::Identity();
   double t0_ = 0, T_ = 0;
@@ -250,14 +267,124 @@ inline void add_viscous_friction(const VectorN& b, double scale, const ModelData
 }
 
 /// The task-space PD gains every task-space plugin declares first (parameter indices 0–3:
-/// k_pos, d_pos, k_rot, d_rot), followed by the plugin's own `more`.
+/// k_pos, d_pos, k_rot, d_rot), followed by the plugin's own `more`, followed by the
+/// TaskGuard's five (declared last: TaskGuard::from reads them from the end).
 inline std::vector<ParamSpec> with_task_gains(std::vector<ParamSpec> more) {
   std::vector<ParamSpec> p = {{"k_pos", 100, 0, 2500, "1/s^2", "K, position axes"},
                               {"d_pos", 20, 0, 100, "1/s", "D, position axes"},
                               {"k_rot", 100, 0, 2500, "1/s^2", "K, orientation axes"},
                               {"d_rot", 20, 0, 100, "1/s", "D, orientation axes"}};
   p.insert(p.end(), more.begin(), more.end());
+  p.push_back({"slow_down_at", 0.7, 0.1, 1, "1",
+               "share of a joint's velocity limit where the task reference starts slowing (stops at +0.2; 1 = off)"});
+  p.push_back({"singular_margin", 0.05, 0, 1, "1",
+               "smallest singular value of J_task below which the task inertia is damped (0 = never)"});
+  p.push_back({"max_task_mass", 200, 1, 1e4, "kg",
+               "bound of the damped task inertia at the singularity itself (1/lambda^2)"});
+  p.push_back({"max_error_pos", 0.1, 0.001, 10, "m", "bound of the position error the law acts on"});
+  p.push_back({"max_error_rot", 0.5, 0.001, 3.15, "rad", "bound of the orientation error the law acts on"});
   return p;
+}
+
+/// The joints' limits as TaskGuard::rate needs them (robot.yaml: velocity; position minus
+/// soft_limit_margin, where the HAL holds). Call configure() in the plugin's configure().
+struct JointHeadroom {
+  VectorN velocity, lower, upper;
+  void configure(const ControllerContext& ctx) {
+    const RobotConfig& c = ctx.robot.config;
+    velocity.resize(ctx.num_joints), lower.resize(ctx.num_joints), upper.resize(ctx.num_joints);
+    for (int i = 0; i < ctx.num_joints; ++i) {
+      velocity[i] = c.joints[i].velocity;
+      lower[i] = c.joints[i].position_min + c.soft_limit_margin;
+      upper[i] = c.joints[i].position_max - c.soft_limit_margin;
+    }
+  }
+};
+
+/// Near a singularity, as the task-space plugins meet it (DESIGN §1: x = f(q) is one-to-one only
+/// away from singularities). A goal can ask for more than the arm can give: near the stretched
+/// arm J loses rank, Λ = (J M⁻¹ Jᵀ)⁻¹ grows without bound, and following the reference needs joint
+/// velocities beyond their limits (the HAL would hold). Refusing such goals would need the
+/// joint path, i.e. inverse kinematics the plugins do not have; so the plugins slow instead:
+///  - time scaling: the reference clock (PoseGoal::advance) runs at rate 1 while every joint is
+///    below `slow_down_at` of its velocity limit and away from its soft position limits, falling
+///    to 0 near them: the arm slows before a limit, and stops short of a goal it cannot reach;
+///  - damped task inertia (Nakamura–Hanafusa damped least squares of the mobility matrix):
+///    below `singular_margin` (σ_min of J_task) Λ is replaced by Λ_d = (J M⁻¹ Jᵀ + λ² I)⁻¹ with
+///    λ² = (1 − σ²/margin²) / max_task_mass, so the task force stays bounded through the
+///    singularity. Away from it the law is exactly the theory's (task_torque below);
+///  - a bounded task error (`max_error_pos`, `max_error_rot`, norms): a goal the arm cannot reach
+///    leaves a constant, bounded push, not one growing with the distance.
+struct TaskGuard {
+  double slow_down_at = 0.7, singular_margin = 0.05, max_task_mass = 200, max_error_pos = 0.1, max_error_rot = 0.5;
+  static TaskGuard from(std::span<const double> params) {
+    const size_t n = params.size();
+    return {params[n - 5], params[n - 4], params[n - 3], params[n - 2], params[n - 1]};
+  }
+  /// e = [position; orientation] with each part's norm bounded (direction kept).
+  void bound(Vector6& e) const {
+    const double p = e.head<3>().norm(), r = e.tail<3>().norm();
+    if (p > max_error_pos) e.head<3>() *= max_error_pos / p;
+    if (r > max_error_rot) e.tail<3>() *= max_error_rot / r;
+  }
+  /// Reference rate from the joints' headroom: velocity (below `slow_down_at` of the limit: 1,
+  /// 0 at + 0.2) and position (a joint moving toward its soft limit: 1 farther than 0.25 rad,
+  /// 0 at 0.05 rad; the arm then decelerates on the PD, within the last 0.05 rad).
+  double rate(const VectorN& q, const VectorN& qd, const JointHeadroom& h) const {
+    if (slow_down_at >= 1) return 1;
+    double r = 1;
+    for (int i = 0; i < qd.size(); ++i) {
+      r = std::min(r, 1 - (std::abs(qd[i]) / h.velocity[i] - slow_down_at) / 0.2);
+      const double room = qd[i] > 0 ? h.upper[i] - q[i] : qd[i] < 0 ? q[i] - h.lower[i] : 1e9;
+      r = std::min(r, (room - 0.05) / 0.2);
+    }
+    return std::clamp(r, 0.0, 1.0);
+  }
+};
+
+/// Scratch of task_torque, sized in configure() (allocation-free afterwards).
+struct TaskTorqueScratch {
+  MatrixT mobility, inertia;
+  MatrixNT Minv_Jt;
+  VectorT force, jdot_qd;
+  VectorN tmp;
+};
+
+/// The task-space law's torque τ = Jᵀ(Λ a + μ + p + F_extra) + Nᵀ τ₀ (a: the commanded task
+/// acceleration, F_extra: task forces applied as they are, τ₀: the null-space torque, which for
+/// the plugins contains c + g: DESIGN §1). With σ_min(J_task) ≥ guard.singular_margin exactly
+/// that. Below, in the algebraically equal form τ = Jᵀ Λ_d (a − J̇q̇) + Jᵀ F_extra + c + g
+/// + N_dᵀ (τ₀ − c − g) with Λ_d damped (TaskGuard) and N_dᵀ = I − Jᵀ Λ_d J M⁻¹. Allocation-free.
+inline void task_torque(const ModelData& m, const TaskSpace& task, const TaskGuard& guard, const VectorT& a,
+                        const VectorT* F_extra, const VectorN& tau0, TaskTorqueScratch& s, VectorN& tau) {
+  const double sigma = m.task_min_singular_value;
+  if (!m.task_singular && sigma >= guard.singular_margin) {
+    s.force.noalias() = m.task_inertia * a;
+    s.force += m.task_coriolis + m.task_gravity;
+    if (F_extra) s.force += *F_extra;
+    tau.noalias() = m.J_task.transpose() * s.force;
+    tau.noalias() += m.nullspace_projector * tau0;
+    return;
+  }
+  const int dim = task.m;
+  const double ratio = guard.singular_margin > 0 ? sigma / guard.singular_margin : 0.0;
+  const double lambda2 = std::max(0.0, 1 - ratio * ratio) / guard.max_task_mass;
+  s.Minv_Jt.noalias() = m.M_inv * m.J_task.transpose();
+  s.mobility.noalias() = m.J_task * s.Minv_Jt;
+  s.mobility.diagonal().array() += lambda2;
+  s.inertia.setIdentity(dim, dim);
+  Eigen::LLT<MatrixT> llt(s.mobility);
+  llt.solveInPlace(s.inertia);
+  task.select(m.Jdot_qd, s.jdot_qd);
+  s.force.noalias() = s.inertia * (a - s.jdot_qd);
+  if (F_extra) s.force += *F_extra;
+  tau.noalias() = m.J_task.transpose() * s.force;
+  tau += m.c + m.g;
+  s.tmp = tau0 - m.c - m.g;  // N_dᵀ s.tmp = s.tmp − Jᵀ Λ_d J M⁻¹ s.tmp
+  tau += s.tmp;
+  s.force.noalias() = s.Minv_Jt.transpose() * s.tmp;
+  s.jdot_qd.noalias() = s.inertia * s.force;
+  tau.noalias() -= m.J_task.transpose() * s.jdot_qd;
 }
 
 /// Task-space gains K, D per axis [x y z rx ry rz] from the four scalar parameters.

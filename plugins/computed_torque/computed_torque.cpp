@@ -1,4 +1,5 @@
-// computed_torque: task-space feedback linearisation (DESIGN §1)
+// computed_torque: task-space feedback linearisation (DESIGN §1); near a singularity or a
+// joint-velocity limit the TaskGuard of task_space.h (slowed reference, damped Λ, bounded error)
 //   F = Λ [ẍ_d + K e + D ė] + μ + p,   τ = Jᵀ F  (+ Nᵀ(−D_N q̇) on a redundant arm)
 // e = [p_d − p; log(R_d Rᵀ)] in the base frame, restricted to the robot's task axes (all six,
 // or position axes only: TaskSpace). With an exact model the closed loop is ë + D ė + K e = 0
@@ -19,6 +20,7 @@ class ComputedTorque : public Controller {
   }
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);
+    headroom_.configure(ctx);
     goal_.configure(ctx.robot, TaskSpace::from(ctx.robot.config, "computed_torque"));
   }
   void start(const ControlInput& in) override {
@@ -27,16 +29,17 @@ class ComputedTorque : public Controller {
   bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override { return goal_.set(sp, in.t, why); }
   void update(const ControlInput& in, ControlOutput& out) override {
     const ModelData& m = *in.model;
+    const TaskGuard guard = TaskGuard::from(in.params);
+    goal_.advance(in.t, guard.rate(m.q, m.qd, headroom_));  // slows near a joint-velocity limit
     goal_.sample(in.t, ref_);
     task_error(ref_, m, e_, edot_);
+    guard.bound(e_);
     task_gains(in.params[kKPos], in.params[kDPos], in.params[kKRot], in.params[kDRot], K_, D_);
     goal_.task().select(ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_), a_);
-    F_.noalias() = m.task_inertia * a_;
-    F_ += m.task_coriolis + m.task_gravity;
-    out.tau.noalias() = m.J_task.transpose() * F_;
     // Null space (n > m): Jᵀ(μ + p) compensates only the task-space part of c + g; Nᵀ(c + g)
     // adds the rest, so the self-motion neither sags under gravity nor drifts, then is damped.
-    out.tau.noalias() += m.nullspace_projector * (m.c + m.g - in.params[kNullDamping] * m.qd);
+    tau0_ = m.c + m.g - in.params[kNullDamping] * m.qd;
+    task_torque(m, goal_.task(), guard, a_, nullptr, tau0_, scratch_, out.tau);  // τ = Jᵀ F + Nᵀ τ₀
     add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau);
   }
 
@@ -45,7 +48,10 @@ class ComputedTorque : public Controller {
   PoseGoal goal_;
   TaskReference ref_;
   Vector6 e_, edot_, K_, D_;
-  VectorT a_, F_;  // m: the task axes
+  VectorT a_;  // m: the task axes
+  VectorN tau0_;
+  JointHeadroom headroom_;
+  TaskTorqueScratch scratch_;
 };
 
 }  // namespace

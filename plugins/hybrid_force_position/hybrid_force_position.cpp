@@ -61,6 +61,7 @@ class HybridForcePosition : public Controller {
 
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);
+    headroom_.configure(ctx);
     // Without a sensor the plugin stays loaded but unconfigured: the supervisor refuses every
     // switch to it by its needs (kNeedFtSensor) with a message naming the robot, which a
     // refused load ("no controller named ...") would not.
@@ -122,6 +123,8 @@ class HybridForcePosition : public Controller {
     F_ext_ += a * (F_raw_ - F_ext_);
     const Vector6 F_ext_rate = (F_ext_ - F_ext_prev_) / in.dt;
 
+    const TaskGuard guard = TaskGuard::from(in.params);
+    goal_.advance(in.t, guard.rate(m.q, m.qd, headroom_));
     goal_.sample(in.t, ref_);
     for (int i = 0; i < 3; ++i)  // approach: force axes still under motion control, moving to the surface
       if ((mask_ >> i & 1) && !(in_contact_ >> i & 1)) {
@@ -137,6 +140,7 @@ class HybridForcePosition : public Controller {
         contact_t_[i] = in.t;
       }
     task_error(ref_, m, e_, edot_);
+    guard.bound(e_);
     task_gains(k[kKPos], k[kDPos], k[kKRot], k[kDRot], K_, D_);
     F_C_ = ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_);  // F_M on every axis first
     F_Rext_.setZero();
@@ -164,15 +168,14 @@ class HybridForcePosition : public Controller {
       F_C_[i] = F_ext_[i] + (F_R - F_ext_[i]) / force_mass;
       F_Rext_[i] = F_ext_[i];
     }
-    // Λ F_C + μ + p + (I − Λ) F_Rext [+ F_Mext], on the declared task axes.
+    // F = Λ F_C + μ + p + (I − Λ) F_Rext [+ F_Mext], on the declared task axes: Λ (F_C − F_Rext)
+    // + μ + p + (F_Rext + F_Mext). Null space (n > m): Jᵀ(μ + p) compensates only the task-space
+    // part of c + g; Nᵀ(c + g) adds the rest, so the self-motion neither sags nor drifts, then
+    // is damped. τ = Jᵀ F + Nᵀ τ₀ (task_torque: damped near a singularity).
     task_.select(F_C_ - F_Rext_, a_);
-    F_.noalias() = m.task_inertia * a_;
-    task_.select(F_Rext_ + F_Mext_, a_);
-    F_ += m.task_coriolis + m.task_gravity + a_;
-    out.tau.noalias() = m.J_task.transpose() * F_;
-    // Null space (n > m): Jᵀ(μ + p) compensates only the task-space part of c + g; Nᵀ(c + g)
-    // adds the rest, so the self-motion neither sags under gravity nor drifts, then is damped.
-    out.tau.noalias() += m.nullspace_projector * (m.c + m.g - k[kNullDamping] * m.qd);
+    task_.select(F_Rext_ + F_Mext_, F_);
+    tau0_ = m.c + m.g - k[kNullDamping] * m.qd;
+    task_torque(m, task_, guard, a_, &F_, tau0_, scratch_, out.tau);
     tau_ext_.noalias() = m.J.transpose() * F_ext_;  // the contact's load on the joints
     add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau, &tau_ext_);
   }
@@ -198,6 +201,9 @@ class HybridForcePosition : public Controller {
   Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_;
   VectorT a_, F_;  // m: the task axes
   TaskSpace task_;
+  VectorN tau0_;
+  JointHeadroom headroom_;
+  TaskTorqueScratch scratch_;
 };
 
 }  // namespace

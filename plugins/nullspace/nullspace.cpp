@@ -25,6 +25,7 @@ class Nullspace : public Controller {
   }
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);
+    headroom_.configure(ctx);
     pose_.configure(ctx.robot, TaskSpace::from(ctx.robot.config, "nullspace"));
     posture_.configure(ctx.robot.config);
     const int n = ctx.num_joints;
@@ -47,12 +48,13 @@ class Nullspace : public Controller {
   void update(const ControlInput& in, ControlOutput& out) override {
     const ModelData& m = *in.model;
     const auto& k = in.params;
+    const TaskGuard guard = TaskGuard::from(in.params);
+    pose_.advance(in.t, guard.rate(m.q, m.qd, headroom_));
     pose_.sample(in.t, ref_);
     task_error(ref_, m, e_, edot_);
+    guard.bound(e_);
     task_gains(k[kKPos], k[kDPos], k[kKRot], k[kDRot], K_, D_);
     pose_.task().select(ref_.accel + K_.cwiseProduct(e_) + D_.cwiseProduct(edot_), a_);
-    F_.noalias() = m.task_inertia * a_;
-    F_ += m.task_coriolis + m.task_gravity;
 
     posture_.sample(in.t, q_p_, qd_p_);
     // τ₀ = c + g (the null-space part Jᵀ(μ + p) leaves out) + the posture PD.
@@ -63,12 +65,14 @@ class Nullspace : public Controller {
         if (m.q[i] < lo_[i] + zone) tau0_[i] += k[kLimitGain] * (lo_[i] + zone - m.q[i]);
         if (m.q[i] > hi_[i] - zone) tau0_[i] -= k[kLimitGain] * (m.q[i] - (hi_[i] - zone));
       }
-    out.tau.noalias() = m.J_task.transpose() * F_;
-    if (k[kProjector] >= 0.5) {
+    if (k[kProjector] >= 0.5) {  // test-only: the law with the Moore–Penrose projector, undamped
+      F_.noalias() = m.task_inertia * a_;
+      F_ += m.task_coriolis + m.task_gravity;
+      out.tau.noalias() = m.J_task.transpose() * F_;
       moore_penrose_projector(m, N_mp_);
       out.tau.noalias() += N_mp_ * tau0_;
     } else {
-      out.tau.noalias() += m.nullspace_projector * tau0_;
+      task_torque(m, pose_.task(), guard, a_, nullptr, tau0_, scratch_, out.tau);  // τ = Jᵀ F_task + Nᵀ τ₀
     }
     add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau);
   }
@@ -81,6 +85,8 @@ class Nullspace : public Controller {
   Vector6 e_, edot_, K_, D_;
   VectorT a_, F_;  // m: the task axes
   VectorN lo_, hi_, q_p_, qd_p_, tau0_;
+  JointHeadroom headroom_;
+  TaskTorqueScratch scratch_;
   MatrixN N_mp_;
 };
 

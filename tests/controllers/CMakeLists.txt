@@ -6,7 +6,7 @@
 # Serial, the suite takes ~20-35 s.
 # (torquelab_test() spelled out here only to add RUN_SERIAL.)
 add_executable(test_task_space test_task_space.cpp test_switching.cpp test_nullspace.cpp test_hybrid.cpp
-  test_defaults.cpp test_reflex.cpp test_planar.cpp)
+  test_defaults.cpp test_reflex.cpp test_planar.cpp test_singular.cpp test_task_guard.cpp)
 target_include_directories(test_task_space PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_task_space PRIVATE torquelab_model torquelab_lcmtypes torquelab_alloc_guard
   torquelab_controller torquelab_sim GTest::gtest GTest::gtest_main Threads::Threads)

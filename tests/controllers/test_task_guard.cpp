@@ -1,0 +1,90 @@
+// The task-space plugins' guard near singularities and joint limits (task_space.h: TaskGuard,
+// task_torque), in process against the model: away from a singularity task_torque is the
+// theory's law to rounding; its damped form is the same law when the damping vanishes; at the
+// singularity itself the task force stays within the declared bound; the reference rate falls
+// to zero at the joint-velocity and soft position limits, and only toward them.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "controllers/task_space.h"
+#include "controllers/task_space_rig.h"
+
+namespace torquelab::testing {
+namespace {
+
+struct Law {
+  RobotDescription robot = robot_description("iiwa14");
+  Model model{robot};
+  ModelData d = model.make_data();
+  TaskSpace task = TaskSpace::from(robot.config, "test");
+  TaskTorqueScratch scratch;
+  /// The theory's law: τ = Jᵀ(Λ a + μ + p) + Nᵀ τ₀.
+  VectorN plain(const VectorT& a, const VectorN& tau0) const {
+    const VectorT F = d.task_inertia * a + d.task_coriolis + d.task_gravity;
+    return d.J_task.transpose() * F + d.nullspace_projector * tau0;
+  }
+};
+
+TEST(TaskTorque, IsTheLawAwayFromSingularitiesAndItsDampedFormIsTooWhenTheDampingVanishes) {
+  Law L;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 50; ++k) {
+    VectorN q(7), qd(7), tau0(7), tau(7);
+    for (int i = 0; i < 7; ++i) q[i] = L.robot.config.home[i] + 0.5 * u(rng), qd[i] = u(rng), tau0[i] = 5 * u(rng);
+    L.model.compute(q, qd, L.d);
+    VectorT a(6);
+    for (int i = 0; i < 6; ++i) a[i] = 3 * u(rng);
+    const VectorN want = L.plain(a, tau0);
+    TaskGuard guard;
+    ASSERT_GT(L.d.task_min_singular_value, guard.singular_margin);
+    task_torque(L.d, L.task, guard, a, nullptr, tau0, L.scratch, tau);
+    EXPECT_LT((tau - want).cwiseAbs().maxCoeff(), 1e-12) << "k " << k;
+    // The damped branch (margin above σ) with λ² → 0: the rewritten form of the same law.
+    guard.singular_margin = 10;
+    guard.max_task_mass = 1e12;
+    task_torque(L.d, L.task, guard, a, nullptr, tau0, L.scratch, tau);
+    EXPECT_LT((tau - want).cwiseAbs().maxCoeff(), 1e-6 * (1 + want.cwiseAbs().maxCoeff())) << "k " << k;
+  }
+}
+
+TEST(TaskTorque, AtTheStretchedArmTheTaskForceStaysWithinTheDeclaredBound) {
+  Law L;
+  VectorN q = VectorN::Zero(7), qd = VectorN::Zero(7), tau(7);  // all joints 0: the arm straight up
+  L.model.compute(q, qd, L.d);
+  EXPECT_TRUE(L.d.task_singular || L.d.task_min_singular_value < 1e-6) << L.d.task_min_singular_value;
+  VectorT a(6);
+  a << 0.5, 0.5, 0.5, 0, 0, 0;  // m/s² along every axis, the singular one (vertical) included
+  TaskGuard guard;
+  task_torque(L.d, L.task, guard, a, nullptr, L.d.c + L.d.g, L.scratch, tau);
+  ASSERT_TRUE(tau.allFinite());
+  // The task force Λ_d (a − J̇q̇) with λ² = 1/max_task_mass has |F| ≤ max_task_mass |a|.
+  const VectorN task_part = tau - (L.d.c + L.d.g);
+  const Eigen::VectorXd F = L.d.J_task.transpose().completeOrthogonalDecomposition().solve(Eigen::VectorXd(task_part));
+  EXPECT_LE(F.norm(), guard.max_task_mass * a.norm() * (1 + 1e-6)) << F.transpose();
+}
+
+TEST(TaskGuardRate, FallsToZeroAtTheLimitsAndOnlyTowardThem) {
+  const RobotDescription robot = robot_description("planar2");
+  Model model(robot);
+  ControllerContext ctx{robot, model};
+  ctx.num_joints = 2;
+  JointHeadroom h;
+  h.configure(ctx);
+  TaskGuard g;  // slow_down_at 0.7; velocity limit 5 rad/s; soft limits ±(3.1 − 0.05)
+  const Eigen::Vector2d q0(0, 0);
+  EXPECT_DOUBLE_EQ(g.rate(q0, Eigen::Vector2d(0.69 * 5, 0), h), 1.0);
+  EXPECT_NEAR(g.rate(q0, Eigen::Vector2d(0.8 * 5, 0), h), 0.5, 1e-12);
+  EXPECT_DOUBLE_EQ(g.rate(q0, Eigen::Vector2d(0, -0.9 * 5), h), 0.0);
+  const double upper = 3.1 - 0.05;
+  EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.3, 0), Eigen::Vector2d(0.1, 0), h), 1.0);
+  EXPECT_NEAR(g.rate(Eigen::Vector2d(upper - 0.15, 0), Eigen::Vector2d(0.1, 0), h), 0.5, 1e-12);
+  EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.04, 0), Eigen::Vector2d(0.1, 0), h), 0.0);
+  EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.04, 0), Eigen::Vector2d(-0.1, 0), h), 1.0) << "moving away";
+  g.slow_down_at = 1;
+  EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.04, 0), Eigen::Vector2d(5, 0), h), 1.0) << "off";
+}
+
+}  // namespace
+}  // namespace torquelab::testing
