@@ -137,14 +137,21 @@ class PoseGoal {
     T_ = 0;
     local_t_ = last_t_ = t;
     rate_ = 1;
+    rate_dot_ = 0;
   }
-  /// The reference runs on its own clock, which advances at `rate` ∈ [0, 1] times the state's
-  /// time from now on (1: the goal's own timing; the plugins slow it near a joint-velocity limit:
-  /// TaskGuard). The sampled twist and acceleration scale with it (rate, rate²).
-  void advance(double t, double rate) {
+  /// The reference runs on its own clock, which advances at a rate r ∈ [0, 1] times the state's
+  /// time (1: the goal's own timing; the plugins slow it near a joint limit: TaskGuard). r follows
+  /// `target` at a bounded slew — down within 0.15 s, up over 0.5 s — so slowing cannot set up a
+  /// limit cycle with the joint velocity it reacts to. The sampled twist is r ẋ_d and the
+  /// acceleration r² ẍ_d + ṙ ẋ_d (chain rule), so the reference stays consistent.
+  void advance(double t, double target) {
+    const double dt = t - last_t_;
     local_t_ = local_time(t);
     last_t_ = t;
-    rate_ = std::clamp(rate, 0.0, 1.0);
+    if (!(dt > 0)) return;
+    const double r = std::clamp(std::clamp(target, 0.0, 1.0), rate_ - dt / 0.15, rate_ + dt / 0.5);
+    rate_dot_ = (r - rate_) / dt;
+    rate_ = r;
   }
   /// Six axes: POSE [x y z qw qx qy qz] or POSE_RPY [x y z roll pitch yaw]; position-only: POSE
   /// with the declared axes' values. Starts from the current reference. Refuses a wrong value
@@ -201,7 +208,8 @@ class PoseGoal {
     ref.p = p0_ + s.s * dp;
     ref.R = rotation_exp(s.s * rot_) * R0_;
     ref.twist << rate_ * sd * dp, rate_ * sd * rot_;
-    ref.accel << rate_ * rate_ * sdd * dp, rate_ * rate_ * sdd * rot_;
+    const double a = rate_ * rate_ * sdd + rate_dot_ * sd;
+    ref.accel << a * dp, a * rot_;
   }
   bool finished(double t) const { return local_time(t) >= t0_ + T_; }
 
@@ -234,7 +242,7 @@ class PoseGoal {
 
   TaskSpace task_;
   Workspace workspace_;
-  double local_t_ = 0, last_t_ = 0, rate_ = 1;  // the reference clock (advance)
+  double local_t_ = 0, last_t_ = 0, rate_ = 1, rate_dot_ = 0;  // the reference clock (advance)
   Vector3d p0_ = Vector3d::Zero(), p1_ = Vector3d::Zero(), rot_ = Vector3d::Zero();
   Matrix3d R0_ = Matrix3d::Identity(), R1_ = Matrix3d::Identity();
   double t0_ = 0, T_ = 0;
@@ -275,7 +283,7 @@ inline std::vector<ParamSpec> with_task_gains(std::vector<ParamSpec> more) {
                               {"k_rot", 100, 0, 2500, "1/s^2", "K, orientation axes"},
                               {"d_rot", 20, 0, 100, "1/s", "D, orientation axes"}};
   p.insert(p.end(), more.begin(), more.end());
-  p.push_back({"slow_down_at", 0.7, 0.1, 1, "1",
+  p.push_back({"slow_down_at", 0.75, 0.1, 1, "1",
                "share of a joint's velocity limit where the task reference starts slowing (stops at +0.2; 1 = off)"});
   p.push_back({"singular_margin", 0.05, 0, 1, "1",
                "smallest singular value of J_task below which the task inertia is damped (0 = never)"});
@@ -316,7 +324,7 @@ struct JointHeadroom {
 ///  - a bounded task error (`max_error_pos`, `max_error_rot`, norms): a goal the arm cannot reach
 ///    leaves a constant, bounded push, not one growing with the distance.
 struct TaskGuard {
-  double slow_down_at = 0.7, singular_margin = 0.05, max_task_mass = 200, max_error_pos = 0.1, max_error_rot = 0.5;
+  double slow_down_at = 0.75, singular_margin = 0.05, max_task_mass = 200, max_error_pos = 0.1, max_error_rot = 0.5;
   static TaskGuard from(std::span<const double> params) {
     const size_t n = params.size();
     return {params[n - 5], params[n - 4], params[n - 3], params[n - 2], params[n - 1]};
@@ -328,15 +336,18 @@ struct TaskGuard {
     if (r > max_error_rot) e.tail<3>() *= max_error_rot / r;
   }
   /// Reference rate from the joints' headroom: velocity (below `slow_down_at` of the limit: 1,
-  /// 0 at + 0.2) and position (a joint moving toward its soft limit: 1 farther than 0.25 rad,
-  /// 0 at 0.05 rad; the arm then decelerates on the PD, within the last 0.05 rad).
+  /// 0 at + 0.2) and position: a joint moving toward its soft limit needs the room to brake,
+  /// need = 0.05 rad + q̇²/(2 a) with a = v_max / 0.25 s (full speed to rest in 0.25 s); the rate
+  /// is 1 with 0.1 rad more room than that, 0 with none (a slow joint near its limit is no
+  /// reason to slow, a fast one is).
   double rate(const VectorN& q, const VectorN& qd, const JointHeadroom& h) const {
     if (slow_down_at >= 1) return 1;
     double r = 1;
     for (int i = 0; i < qd.size(); ++i) {
       r = std::min(r, 1 - (std::abs(qd[i]) / h.velocity[i] - slow_down_at) / 0.2);
       const double room = qd[i] > 0 ? h.upper[i] - q[i] : qd[i] < 0 ? q[i] - h.lower[i] : 1e9;
-      r = std::min(r, (room - 0.05) / 0.2);
+      const double need = 0.05 + qd[i] * qd[i] / (2 * h.velocity[i] / 0.25);
+      r = std::min(r, (room - need) / 0.1);
     }
     return std::clamp(r, 0.0, 1.0);
   }

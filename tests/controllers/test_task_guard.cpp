@@ -72,15 +72,20 @@ TEST(TaskGuardRate, FallsToZeroAtTheLimitsAndOnlyTowardThem) {
   ctx.num_joints = 2;
   JointHeadroom h;
   h.configure(ctx);
-  TaskGuard g;  // slow_down_at 0.7; velocity limit 5 rad/s; soft limits ±(3.1 − 0.05)
+  TaskGuard g;  // slow_down_at 0.75; velocity limit 5 rad/s; soft limits ±(3.1 − 0.05)
   const Eigen::Vector2d q0(0, 0);
-  EXPECT_DOUBLE_EQ(g.rate(q0, Eigen::Vector2d(0.69 * 5, 0), h), 1.0);
-  EXPECT_NEAR(g.rate(q0, Eigen::Vector2d(0.8 * 5, 0), h), 0.5, 1e-12);
-  EXPECT_DOUBLE_EQ(g.rate(q0, Eigen::Vector2d(0, -0.9 * 5), h), 0.0);
+  EXPECT_DOUBLE_EQ(g.rate(q0, Eigen::Vector2d(0.74 * 5, 0), h), 1.0);
+  EXPECT_NEAR(g.rate(q0, Eigen::Vector2d(0.85 * 5, 0), h), 0.5, 1e-12);
+  EXPECT_NEAR(g.rate(q0, Eigen::Vector2d(0, -0.95 * 5), h), 0.0, 1e-12);
+  EXPECT_DOUBLE_EQ(g.rate(q0, Eigen::Vector2d(0, -0.99 * 5), h), 0.0);
   const double upper = 3.1 - 0.05;
-  EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.3, 0), Eigen::Vector2d(0.1, 0), h), 1.0);
-  EXPECT_NEAR(g.rate(Eigen::Vector2d(upper - 0.15, 0), Eigen::Vector2d(0.1, 0), h), 0.5, 1e-12);
+  // Toward the upper soft limit at 0.1 rad/s: braking room 0.05 + 0.01/(2 · 20) = 0.05025 rad
+  // (a = 5 rad/s / 0.25 s).
+  EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.16, 0), Eigen::Vector2d(0.1, 0), h), 1.0);
+  EXPECT_NEAR(g.rate(Eigen::Vector2d(upper - 0.10025, 0), Eigen::Vector2d(0.1, 0), h), 0.5, 1e-9);
   EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.04, 0), Eigen::Vector2d(0.1, 0), h), 0.0);
+  // At 3 rad/s 0.2 rad of room is not enough: 0.05 + 9/40 = 0.275 rad are needed.
+  EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.2, 0), Eigen::Vector2d(3.0, 0), h), 0.0);
   EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.04, 0), Eigen::Vector2d(-0.1, 0), h), 1.0) << "moving away";
   g.slow_down_at = 1;
   EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.04, 0), Eigen::Vector2d(5, 0), h), 1.0) << "off";
