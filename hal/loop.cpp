@@ -168,6 +168,17 @@ void HalLoop::on_command(const joint_command_t& m) {
 }
 
 void HalLoop::on_request(const hal_request_t& m) {
+  if (m.kind == hal_request_t::RUN_TO) {  // the lockstep gate: the loop's business, not the safety core's
+    request_id_ = m.request_id;
+    request_ok_ = opt_.mode == TimingMode::Lockstep && m.steps >= -1;
+    if (request_ok_) run_to_ = m.steps;
+    request_message_ = opt_.mode != TimingMode::Lockstep ? "RUN_TO refused: only in lockstep mode"
+                       : !request_ok_ ? "RUN_TO refused: steps " + std::to_string(m.steps) + " (expected >= -1)"
+                                      : "running to step " + std::to_string(run_to_);
+    if (!request_ok_) last_error_ = request_message_;
+    maybe_publish_status(monotonic_ns(), true);
+    return;
+  }
   RequestView v{m.request_id, m.kind, m.requester, m.lease};
   RequestResult r = core_.on_request(v, monotonic_s());
   if (r.ok && m.kind == hal_request_t::TARE) {
@@ -232,6 +243,8 @@ void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
   s.request_id = request_id_;
   s.request_ok = request_ok_;
   s.request_message = request_message_;
+  s.run_to = run_to_;
+  s.paused = paused_;
   lcm_.publish(s);
 }
 
@@ -244,6 +257,18 @@ void HalLoop::run_one_cycle() {
   lcm_.drain();
   decide(true);
   maybe_publish_status(monotonic_ns(), false);
+}
+
+void HalLoop::wait_at_gate(const std::atomic<bool>& stop) {
+  if (gate_open()) return;
+  paused_ = true;
+  maybe_publish_status(monotonic_ns(), true);
+  // Requests still count here (disable, estop); a state change ends the wait, so the step the
+  // safety core asks for (hold) is not blocked behind the gate.
+  const HalState at = core_.state();
+  while (!stop.load() && !gate_open() && core_.state() == at)
+    lcm_.wait_until(monotonic_ns() + 100'000'000, [&] { return stop.load() || gate_open() || core_.state() != at; });
+  paused_ = false;
 }
 
 void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
@@ -262,7 +287,9 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
       lcm_.wait_until(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);
     if (stop.load()) return;
     supervise(monotonic_ns());  // no answer in time: the watchdog trips → a HOLD step
-    decide(true);
+    if (answered_) wait_at_gate(stop);  // answered: no watchdog while the gate holds the plant
+    if (stop.load()) return;
+    decide(gate_open() || core_.state() != HalState::Enabled);
   } else {
     lcm_.wait_until(t_pub + period_ns_, [&] { return stop.load() || core_.state() == HalState::Enabled; });
     supervise(monotonic_ns());
@@ -272,7 +299,7 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
     if (core_.state() == HalState::Disabled) {
       decide(false);
     } else if (core_.state() != HalState::Enabled) {
-      decide(true);
+      decide(gate_open());
     }
   }
   maybe_publish_status(monotonic_ns(), false);

@@ -18,6 +18,13 @@
 //            with the same seq so clients can see it and answer it after ENABLE. In HOLD, ESTOP
 //            and FAULT the plant steps under the hold torque at the real-time pace.
 //
+// Lockstep gate (hal_request_t RUN_TO, lockstep only): the plant steps only while steps <
+// run_to; there the loop waits — the state run_to published and answered, no re-publishing, no
+// watchdog (its answer is in) — says so in a status (paused), and steps on once run_to grows.
+// A client that must act at a given simulated time (`torquelab experiment` in lockstep) sets
+// the gate, acts while the plant waits, and moves the gate on: the run is then a function of
+// the experiment file, not of the host's speed.
+//
 // Hold damping: robot.yaml gains.damping, capped per joint at 0.5 · M_ii(home) / period so the
 // damping, applied one cycle late, cannot oscillate (see loop.cpp).
 //
@@ -120,6 +127,10 @@ class HalLoop : private HalLcm::Sink {
   int64_t steps_ = 0;
   int64_t start_ns_ = 0;
   bool answered_ = false;            // lockstep: the current state has an accepted answer
+  int64_t run_to_ = -1;              // lockstep gate (RUN_TO), −1 = none
+  bool paused_ = false;              // lockstep: waiting at the gate
+  bool gate_open() const { return run_to_ < 0 || steps_ < run_to_; }
+  void wait_at_gate(const std::atomic<bool>& stop);
   std::array<int64_t, 256> publish_ns_{};  // publish time by seq & 255 (command latency)
 
   joint_state_t state_msg_;

@@ -43,7 +43,8 @@ const char* kHelp =
     "  --can          can: the bus and drive configuration (default: can.yaml next to ROBOT.yaml)\n"
     "  --can-hub      can: every bus is a userspace hub bus of that name (torquelab-can-hub,\n"
     "                 torquelab-arm-emulator) instead of a SocketCAN interface\n"
-    "  --mode         realtime (clock-paced, default) or lockstep (one step per command)\n"
+    "  --mode         realtime (clock-paced, default) or lockstep (one step per command; can:\n"
+    "                 one SYNC per command, every answer awaited, bus time: for the emulator)\n"
     "  --rate         cycle rate, Hz (default 1000, 1..10000)\n"
     "  --prefix       channel prefix (default ARM): <P>_JOINT_STATE, <P>_FT, <P>_HAL_STATUS,\n"
     "                 <P>_JOINT_COMMAND, <P>_HAL_REQUEST\n"
@@ -117,8 +118,6 @@ Cli parse(int argc, char** argv) {
   if (v.count("can")) c.can_file = v["can"];
   if (c.backend != "can" && (v.count("can") || c.can_hub))
     throw Usage("--can / --can-hub: only with --backend can");
-  if (c.backend == "can" && c.mode == "lockstep")
-    throw Usage("--mode lockstep: the CAN backend is paced by its SYNC, always real time (use --mode realtime)");
   return c;
 }
 
@@ -158,6 +157,8 @@ int main(int argc, char** argv) {
                     std::to_string(cfg.cycle_hz) + " (the SYNC rate): make them agree");
       if (cli.can_hub)
         for (auto& b : cfg.buses) b.kind = "hub";
+      // Lockstep (the emulated arm): one SYNC per accepted command, every answer awaited, bus time.
+      cfg.lockstep = cli.mode == "lockstep";
       auto can = std::make_unique<cm::CanBackend>(cfg);
       std::cerr << "torquelab-hal: CAN: " << cfg.buses.size() << " buses, " << cfg.joints.size() << " drives"
                 << (cfg.ft ? " + F/T" : "") << " (" << file << (cli.can_hub ? ", hub buses" : "")

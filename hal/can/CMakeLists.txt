@@ -5,9 +5,9 @@
 #             statusword/controlword and state machine, ATI Net CAN OEM, bus budget
 #   master/   the CANopen master (SDO client, §9 bring-up, SYNC, heartbeat/EMCY watch), the
 #             CiA 402 drive and ATI sensor drivers, CanBackend (hal::Backend) and can.yaml
-#   emulator/ CiA 402 drive nodes and an ATI sensor that answer like the devices (object
-#             dictionary, SDO server, NMT, PDOs on SYNC, a joint behind each), torquelab-drive-emulator
-foreach(layer port canopen master emulator)
+# The emulated devices on the other side of the bus (drive nodes, ATI sensor, the arm
+# emulator) are the robot's side: they live in sim/can/.
+foreach(layer port canopen master)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt)
     add_subdirectory(${layer})
   endif()

@@ -74,9 +74,10 @@ TEST(HalCli, CanBackendErrorsNameTheBusOrTheOption) {
     EXPECT_NE(err.find("no hub serves this bus"), std::string::npos) << err;
   }
   {
-    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--mode", "lockstep"});
-    EXPECT_EQ(rc, 2) << err;
-    EXPECT_NE(err.find("always real time"), std::string::npos) << err;
+    // Lockstep is accepted on CAN (the emulated arm); without a hub the bus is what fails.
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--mode", "lockstep", "--can-hub"});
+    EXPECT_EQ(rc, 1) << err;
+    EXPECT_NE(err.find("no hub serves this bus"), std::string::npos) << err;
   }
   {
     auto [rc, err] = run({"--backend", "sim", "--robot", kRobot, "--can-hub"});

@@ -19,11 +19,24 @@
 //          axes: z}
 //   load: PATH          reload: NAME  (or {name: NAME, blend_ms: N})
 //   wait: SECONDS
+//
+// Timing. Realtime: steps follow one another on the wall clock, `wait` sleeps. Lockstep (`hal:
+// mode: lockstep` or --mode lockstep): the experiment runs on the HAL's clock (plant steps ×
+// period), and the runner sets the HAL's gate (hal_request_t RUN_TO) so the plant only moves
+// when the runner says: `wait: S` runs the plant S seconds of HAL time and waits for it there;
+// a command step is sent while the plant waits, then the gate moves on one step at a time —
+// after a settle pause each — until the command's reply is in (the supervisor applies requests
+// at its next control cycle, which needs the next state). So every request takes effect at a
+// fixed HAL time, and two runs of one file give the same joint states. Goal durations and the
+// recording's timeline (joint_state_t.utime, what `torquelab summarize` uses) are HAL time too.
+// That holds while the supervisor picks a request up within the settle pause (kSettle below; it
+// takes well under a millisecond on an idle host).
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cmath>
@@ -33,8 +46,11 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <thread>
+
+#include "lcmtypes/channels.h"
 
 #include "torquelab/args.h"
 #include "torquelab/client.h"
@@ -264,6 +280,98 @@ std::string stamp() {
   return buf;
 }
 
+/// The lockstep runner's hold on the HAL's clock: the gate (RUN_TO) and the HAL's position.
+class LockstepClock {
+ public:
+  /// The settle pause before each gate move while a command waits for its reply.
+  static constexpr std::chrono::milliseconds kSettle{30};
+
+  LockstepClock(const Args& common, double rate_hz) : rate_(rate_hz) {
+    const Options o(common, kStackOptions, {});
+    prefix_ = o.get("prefix").value_or("ARM");
+    lcm_ = std::make_unique<lcm::LCM>(o.get("lcm-url").value_or(""));
+    if (!lcm_->good()) throw std::runtime_error("lockstep: cannot initialise LCM");
+    lcm_->subscribe(channels::hal_status(prefix_), &LockstepClock::on_hal, this);
+  }
+  int64_t position() const { return position_; }
+  double seconds(int64_t steps) const { return static_cast<double>(steps) / rate_; }
+  int64_t steps_for(double seconds) const { return std::llround(seconds * rate_); }
+
+  /// Holds the plant where it is now (the HAL's steps in its next status).
+  bool hold_here() {
+    if (!fresh_status(2.0)) return false;
+    return run_to(hal_.cycles);
+  }
+  /// Moves the gate to `steps` and waits until the plant is there (or time is frozen: disabled).
+  bool run_to(int64_t steps) {
+    hal_request_t r{};
+    r.request_id = ++id_ ^ (static_cast<int64_t>(::getpid()) << 32);
+    r.kind = hal_request_t::RUN_TO;
+    r.requester = "experiment:" + std::to_string(::getpid());
+    r.steps = steps;
+    lcm_->publish(channels::hal_request(prefix_), &r);
+    position_ = steps;
+    const auto t0 = std::chrono::steady_clock::now();
+    bool echoed = false;
+    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120) && !g_interrupted) {
+      lcm_->handleTimeout(20);
+      if (!have_) continue;
+      echoed = echoed || hal_.request_id == r.request_id;
+      if (!echoed) continue;
+      if (hal_.cycles >= steps && (hal_.paused || hal_.state != hal_status_t::STATE_ENABLED)) return true;
+      if (hal_.state == hal_status_t::STATE_DISABLED) return true;  // time frozen: nothing to wait for
+    }
+    std::fprintf(stderr, "torquelab experiment: lockstep: the HAL did not reach step %lld (at %lld)\n",
+                 static_cast<long long>(steps), static_cast<long long>(have_ ? hal_.cycles : -1));
+    return false;
+  }
+  /// Runs `command` (a CLI step) while moving the gate on one step at a time, each after a
+  /// settle pause, until the command returns. Returns its exit code.
+  int run_command(const std::function<int()>& command, bool needs_cycles) {
+    if (!needs_cycles) return command();
+    std::atomic<bool> done{false};
+    int rc = 1;
+    std::thread t([&] {
+      rc = command();
+      done = true;
+    });
+    bool ok = true;
+    for (;;) {
+      std::this_thread::sleep_for(kSettle);
+      if (done || !ok || g_interrupted) break;
+      if (have_ && hal_.state == hal_status_t::STATE_DISABLED) {  // time frozen: the HAL re-publishes
+        lcm_->handleTimeout(0);
+        continue;
+      }
+      ok = run_to(position_ + 1);
+    }
+    t.join();
+    while (lcm_->handleTimeout(0) > 0) {
+    }
+    return ok ? rc : 1;
+  }
+
+ private:
+  bool fresh_status(double timeout_s) {
+    have_ = false;
+    const auto t0 = std::chrono::steady_clock::now();
+    while (!have_ && std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < timeout_s)
+      lcm_->handleTimeout(20);
+    return have_;
+  }
+  void on_hal(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m) {
+    hal_ = *m;
+    have_ = true;
+  }
+  double rate_;
+  std::string prefix_;
+  std::unique_ptr<lcm::LCM> lcm_;
+  hal_status_t hal_{};
+  bool have_ = false;
+  int64_t position_ = 0;
+  int64_t id_ = 0;
+};
+
 }  // namespace
 
 int cmd_experiment(const Args& args) {
@@ -341,6 +449,17 @@ int cmd_experiment(const Args& args) {
     std::fprintf(stderr, "torquelab experiment: the stack did not come up; see %s.stack.log\n", base.c_str());
     rc = 1;
   }
+  std::unique_ptr<LockstepClock> clock;
+  if (rc == 0 && x.mode == "lockstep") {
+    clock = std::make_unique<LockstepClock>(common, 1000.0);
+    if (!clock->hold_here()) {
+      std::fprintf(stderr, "torquelab experiment: lockstep: the HAL did not take the gate (RUN_TO)\n");
+      rc = 1;
+    } else {
+      std::printf("lockstep: the experiment runs on the HAL's clock (from step %lld)\n",
+                  static_cast<long long>(clock->position()));
+    }
+  }
   for (size_t i = 0; rc == 0 && i < x.steps.size(); ++i) {
     const Step& s = x.steps[i];
     if (s.kind == "say") {
@@ -348,15 +467,22 @@ int cmd_experiment(const Args& args) {
     } else if (s.kind == "wait") {
       std::printf("   [%d] wait %s s\n", s.number, format(s.seconds).c_str());
       std::fflush(stdout);
-      const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(s.seconds);
-      while (!g_interrupted && std::chrono::steady_clock::now() < until)
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      if (clock) {  // HAL time: the plant runs s.seconds and waits there
+        if (!clock->run_to(clock->position() + clock->steps_for(s.seconds))) rc = 1;
+      } else {
+        const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(s.seconds);
+        while (!g_interrupted && std::chrono::steady_clock::now() < until)
+          std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
     } else {
       std::printf("   [%d] torquelab %s\n", s.number, s.shown().c_str());
       std::fflush(stdout);
       Args a = s.args;
       a.insert(a.end(), common.begin(), common.end());
-      if (commands().at(s.kind)(a) != 0) {
+      auto command = [&] { return commands().at(s.kind)(a); };
+      // `status` only reads; every other command takes effect in a supervisor or HAL cycle.
+      const int code = clock ? clock->run_command(command, s.kind != "status") : command();
+      if (code != 0) {
         std::fprintf(stderr, "torquelab experiment: step %d (%s) was refused: stopping the experiment\n", s.number,
                      s.shown().c_str());
         rc = 1;

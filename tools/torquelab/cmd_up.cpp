@@ -2,7 +2,8 @@
 // [--emulate]`: starts torquelab-hal and torquelab-supervisor, forwards Ctrl-C (SIGINT/SIGTERM)
 // to both, and stops both when one exits. `--backend can --emulate` first starts
 // torquelab-arm-emulator (the simulated arm's drives and F/T sensor on hub buses named as in
-// can.yaml), waits until it serves every bus, and runs the HAL on those buses (--can-hub).
+// can.yaml), waits until it serves every bus, and runs the HAL on those buses (--can-hub); the
+// emulator runs in the HAL's --mode.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -120,7 +121,8 @@ int cmd_up(const Args& args) {
     if (opt.flag("emulate")) {
       buses = can_buses(can);
       hal.push_back("--can-hub");
-      emulator = {find_program("torquelab-arm-emulator").string(), "--robot", robot, "--can", can};
+      emulator = {find_program("torquelab-arm-emulator").string(), "--robot", robot, "--can", can, "--mode",
+                  opt.get("mode").value_or("realtime")};
     }
   }
   std::vector<std::string> sup = {find_program("torquelab-supervisor").string(), "--robot", robot};
@@ -133,6 +135,9 @@ int cmd_up(const Args& args) {
     if (auto v = opt.get(o)) hal.insert(hal.end(), {std::string("--") + o, *v});
   if (opt.flag("no-rt")) hal.push_back("--no-rt");
   if (auto v = opt.get("plugins")) sup.insert(sup.end(), {"--plugins", *v});
+  // Lockstep: the plant (and so the joint state) may wait for a client between steps
+  // (`torquelab experiment` holds it while it sends a request); that is not a stale state.
+  if (opt.get("mode").value_or("realtime") == "lockstep") sup.insert(sup.end(), {"--stale-ms", "10000"});
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;

@@ -234,6 +234,7 @@ std::vector<can_frame> Bringup::on_frame(const can_frame& f, int64_t now_ns) {
     if (ps != PdoStatus::Ok && ps != PdoStatus::TooLong) return {};
     statusword_ = static_cast<uint16_t>(v[0]);
     have_statusword_ = true;
+    tpdo_outstanding_ = false;
     const DriveState st = decode_statusword(statusword_);
     Step& s = steps_[current_];
     if (s.kind == Kind::Walk) {
@@ -255,6 +256,17 @@ std::vector<can_frame> Bringup::on_frame(const can_frame& f, int64_t now_ns) {
     if (auto c = sdo_.on_frame(f)) return handle_sdo(std::move(*c), now_ns);
   }
   return {};
+}
+
+bool Bringup::awaiting_frame() const {
+  if (status_ != Status::Running) return false;
+  switch (steps_[current_].kind) {
+    case Kind::WaitBoot: return true;
+    case Kind::Sdo: return sdo_.pending();
+    case Kind::NmtStart:
+    case Kind::Walk: break;
+  }
+  return started_operational_ && tpdo_outstanding_;
 }
 
 std::vector<can_frame> Bringup::on_cycle(int64_t now_ns) {
@@ -294,6 +306,7 @@ std::vector<can_frame> Bringup::on_cycle(int64_t now_ns) {
     case Kind::NmtStart: break;
   }
   if (started_operational_ && status_ == Status::Running) {
+    tpdo_outstanding_ = true;  // the caller sends SYNC after on_cycle()
     can_frame r{};
     r.can_id = rpdo_id(1, config_.node);
     const int64_t v[2] = {last_cw_, 0};

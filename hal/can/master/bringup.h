@@ -92,6 +92,11 @@ class Bringup {
   std::string step_name() const;
   /// True once NMT start was sent: SYNC must run every cycle.
   bool wants_sync() const { return started_operational_; }
+  /// True while the step waits for a frame from the node: the boot-up, an SDO reply, or —
+  /// from NMT start on — the TPDO1 answering the last cycle's SYNC. A lockstep master runs
+  /// its next bring-up cycle only when no drive awaits a frame, so bring-up takes the same
+  /// number of cycles whatever the host's timing.
+  bool awaiting_frame() const;
 
   const BringupConfig& config() const { return config_; }
   const DriveParameters& parameters() const { return params_; }
@@ -131,6 +136,7 @@ class Bringup {
   DriveParameters params_;
   bool started_operational_ = false;
   bool have_statusword_ = false;
+  bool tpdo_outstanding_ = false;  // a SYNC went out after on_cycle(), its TPDO1 not yet seen
   uint16_t statusword_ = 0;
   uint16_t last_cw_ = 0;
   canopen::DriveState last_state_ = canopen::DriveState::Unknown;

@@ -31,20 +31,38 @@ CanBackend::CanBackend(const CanBackendConfig& config, PortFactory ports, Clock 
 }
 
 void CanBackend::bring_up(std::chrono::milliseconds timeout) {
+  const bool lockstep = this->lockstep();
   const int64_t t0 = clock_();
   const int64_t deadline = t0 + std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
-  master_->start_bringup(t0);
+  master_->start_bringup(now());
   std::vector<pollfd> fds;
   for (size_t b = 0; b < master_->config().buses.size(); ++b) fds.push_back({master_->port(b).fd(), POLLIN, 0});
   const int cycle_ms = static_cast<int>(std::max<int64_t>(1, master_->config().cycle_ns / 1'000'000));
+  // Lockstep: a cycle despite an awaited frame only after this many silent polls (one cycle
+  // period each): a node that does not answer; its timeouts then run out on bus time.
+  constexpr int kSilentPollsBeforeCycle = 20;
+  int silent_polls = 0;
   for (;;) {
-    const int64_t now = clock_();
-    switch (master_->step_bringup(now)) {
+    const int64_t wall = clock_();
+    CanMaster::BringupStatus st;
+    if (lockstep) {
+      // Handle what arrived first; a cycle runs once nobody awaits a frame, so the number of
+      // bring-up cycles does not depend on the host's timing.
+      st = master_->step_bringup(now(), false);
+      if (st == CanMaster::BringupStatus::Running &&
+          (master_->bringup_quiet() || silent_polls >= kSilentPollsBeforeCycle)) {
+        silent_polls = 0;
+        st = master_->step_bringup(now(), true);
+      }
+    } else {
+      st = master_->step_bringup(wall);
+    }
+    switch (st) {
       case CanMaster::BringupStatus::Done: return;
       case CanMaster::BringupStatus::Failed: throw std::runtime_error("CAN bring-up failed: " + master_->bringup_error());
       case CanMaster::BringupStatus::Running: break;
     }
-    if (now > deadline) {
+    if (wall > deadline) {
       std::string where;
       for (size_t i = 0; i < master_->drive_count(); ++i)
         if (!master_->bringup(i).done())
@@ -54,7 +72,8 @@ void CanBackend::bring_up(std::chrono::milliseconds timeout) {
                                " ms: " + where);
     }
     for (auto& p : fds) p.revents = 0;
-    ::poll(fds.data(), fds.size(), cycle_ms);
+    const int ready = ::poll(fds.data(), fds.size(), lockstep && master_->bringup_quiet() ? 0 : cycle_ms);
+    silent_polls = ready == 0 ? silent_polls + 1 : 0;
   }
 }
 

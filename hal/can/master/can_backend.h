@@ -8,6 +8,13 @@
 //   write()            send the RPDOs, then SYNC (and the F/T request).
 // Ports come from a factory (default open_can_port: SocketCanPort or HubPort by bus kind), the
 // time from a clock (default CLOCK_MONOTONIC), so tests can substitute either.
+//
+// Lockstep (config.lockstep, CanMaster's lockstep): the time is the master's bus time (SYNCs ×
+// period), whatever clock is given; bring_up() runs its next cycle as soon as the bus is
+// quiet (CanMaster::bringup_quiet), or after one cycle period of wall time when it is not (a
+// node that does not answer: its timeouts then run out on bus time; `timeout` bounds the
+// whole bring-up in wall time, as in real time); read() waits for every answer (a few seconds
+// of wall time at most, then CanLockstepTimeout naming the nodes).
 #pragma once
 
 #include <chrono>
@@ -39,13 +46,16 @@ class CanBackend final : public hal::Backend {
   std::string name() const override { return "can"; }
   std::vector<hal::Drive*> drives() override { return drives_; }
   hal::ForceTorqueSensor* ft_sensor() override { return master_->ft(); }
-  void read() override { master_->read(clock_()); }
-  void write() override { master_->write(clock_()); }
+  void read() override { master_->read(now()); }
+  void write() override { master_->write(now()); }
   bool hold_by_torque() const override { return false; }
 
   CanMaster& master() { return *master_; }
+  bool lockstep() const { return master_->config().lockstep; }
 
  private:
+  int64_t now() const { return lockstep() ? master_->bus_time_ns() : clock_(); }
+
   Clock clock_;
   std::unique_ptr<CanMaster> master_;
   std::vector<hal::Drive*> drives_;

@@ -151,6 +151,8 @@ CanMasterConfig to_master_config(const CanBackendConfig& c) {
   m.heartbeat_timeout_ms = c.heartbeat_timeout_ms;
   m.drive_heartbeat_ms = c.drive_heartbeat_ms;
   m.rx_wait_ns = c.rx_wait_us * 1000;
+  m.lockstep = c.lockstep;
+  m.lockstep_guard_ns = c.lockstep_guard_ms * 1'000'000;
   auto bus_index = [&](const std::string& name, const std::string& who) {
     for (size_t i = 0; i < c.buses.size(); ++i)
       if (c.buses[i].name == name) return static_cast<int>(i);

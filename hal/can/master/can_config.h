@@ -72,6 +72,10 @@ struct CanBackendConfig {
   std::vector<Bus> buses;
   std::vector<Joint> joints;
   std::optional<Ft> ft;
+  // Not from the file: the HAL's timing mode (torquelab-hal --mode lockstep) and the wall-clock
+  // guard of a lockstep read.
+  bool lockstep = false;
+  int64_t lockstep_guard_ms = 5000;
 };
 
 class CanConfigError : public std::runtime_error {

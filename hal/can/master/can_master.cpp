@@ -123,6 +123,18 @@ void CanMaster::master_heartbeat(int64_t now_ns) {
 }
 
 CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns) {
+  return step_bringup(now_ns, now_ns >= next_cycle_ns_);
+}
+
+bool CanMaster::bringup_quiet() const {
+  for (size_t i = 0; i < bringups_.size(); ++i) {
+    if (bringups_[i]->awaiting_frame()) return false;
+    if (bringups_[i]->done() && syncing_ && drives_[i]->cycles_since_tpdo() > 0) return false;
+  }
+  return true;
+}
+
+CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due) {
   drain(now_ns, true);
   for (const auto& b : bringups_) {
     if (b->failed()) {
@@ -130,7 +142,7 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns) {
       return BringupStatus::Failed;
     }
   }
-  if (now_ns >= next_cycle_ns_) {
+  if (cycle_due) {
     next_cycle_ns_ = now_ns + config_.cycle_ns;
     std::vector<bool> sync(ports_.size(), false);
     for (size_t i = 0; i < bringups_.size(); ++i) {
@@ -148,6 +160,7 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns) {
       }
       if (b.wants_sync()) sync[bus] = true;
     }
+    if (config_.lockstep) sync.assign(ports_.size(), true);  // every bus counts every SYNC
     bool any = false;
     for (size_t bus = 0; bus < ports_.size(); ++bus) {
       if (!sync[bus]) continue;
@@ -155,6 +168,7 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns) {
       any = true;
     }
     if (any) {
+      ++syncs_;
       syncing_ = true;
       for (size_t i = 0; i < drives_.size(); ++i)
         if (bringups_[i]->done()) drives_[i]->cycle_sent();
@@ -233,9 +247,37 @@ bool CanMaster::waiting_for_tpdos() const {
   return ft_ && ft_requested_ && !ft_->sample_this_cycle();
 }
 
+void CanMaster::wait_lockstep(int64_t now_ns) {
+  const int64_t deadline = monotonic_now().count() + config_.lockstep_guard_ns;
+  std::array<pollfd, 8> fds{};
+  const size_t n = std::min(ports_.size(), fds.size());
+  for (size_t b = 0; b < n; ++b) fds[b] = {ports_[b]->fd(), POLLIN, 0};
+  while (waiting_for_tpdos()) {
+    const int64_t left = deadline - monotonic_now().count();
+    if (left <= 0) {
+      std::string who;
+      for (size_t i = 0; i < drives_.size(); ++i)
+        if (drives_[i]->cycles_since_tpdo() > 0)
+          who += (who.empty() ? "" : ", ") + std::string("node ") + std::to_string(drives_[i]->node()) + " (" +
+                 drives_[i]->name() + ") on bus " + config_.buses[config_.drives[i].bus].name + ": no TPDO1";
+      if (ft_ && ft_requested_ && !ft_->sample_this_cycle())
+        who += (who.empty() ? "" : ", ") + std::string("F/T sensor on bus ") + config_.buses[config_.ft->bus].name +
+               ": no sample";
+      throw CanLockstepTimeout("CAN lockstep: SYNC " + std::to_string(syncs_) + " not answered within " +
+                               std::to_string(config_.lockstep_guard_ns / 1'000'000) + " ms of wall time: " + who +
+                               " (is the emulator running in lockstep, on these buses?)");
+    }
+    for (size_t b = 0; b < n; ++b) fds[b].revents = 0;
+    ::poll(fds.data(), n, static_cast<int>(std::min<int64_t>((left + 999'999) / 1'000'000, 100)));
+    drain(now_ns, false);
+  }
+}
+
 void CanMaster::read(int64_t now_ns) {
   drain(now_ns, false);
-  if (config_.rx_wait_ns > 0 && waiting_for_tpdos()) {
+  if (config_.lockstep) {
+    wait_lockstep(now_ns);
+  } else if (config_.rx_wait_ns > 0 && waiting_for_tpdos()) {
     const int64_t deadline = monotonic_now().count() + config_.rx_wait_ns;
     std::array<pollfd, 8> fds{};
     const size_t n = std::min(ports_.size(), fds.size());
@@ -283,6 +325,7 @@ void CanMaster::write(int64_t now_ns) {
     ft_requested_ = true;
   }
   syncing_ = true;
+  ++syncs_;
   ++stats_.cycles;
   master_heartbeat(now_ns);
 }

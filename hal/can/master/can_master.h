@@ -22,12 +22,28 @@
 //               heartbeat when due. A full TX queue drops the frame (counted, never queued).
 // Time is an argument (monotonic ns); read()/write() do not allocate except when a fault is
 // latched (its message).
+//
+// Lockstep (config.lockstep; the emulated arm only — a real arm is always real time): the
+// same frames, but the waiting differs and the time is bus time.
+//   bus time    syncs() × cycle_ns (bus_time_ns()): every SYNC the master sends advances it by
+//               one period. Pass it as now_ns (CanBackend does): the heartbeat consumer and
+//               producer, the SDO and bring-up timeouts then all run on it.
+//   bring-up    SYNC goes out on every bus at every bring-up cycle (so every bus counts the same
+//               SYNCs), and bringup_quiet() says when the next cycle may run: no drive awaits a
+//               frame (boot-up, SDO reply, the TPDO1 of the last SYNC). The bring-up then takes
+//               the same cycles on every run.
+//   read()      waits until every drive's TPDO1 answering the last SYNC and the F/T sample are
+//               in. Still missing after lockstep_guard_ns of wall time: throws
+//               CanLockstepTimeout naming the silent nodes (not a drive fault: nothing is
+//               latched). The missing-TPDO watchdog has nothing to count in this mode.
+
 #pragma once
 
 #include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -68,6 +84,14 @@ struct CanMasterConfig {
   int64_t boot_timeout_ns = 2'000'000'000;
   int64_t sdo_timeout_ns = 300'000'000;
   int64_t state_timeout_ns = 500'000'000;
+  bool lockstep = false;                   // see the header comment
+  int64_t lockstep_guard_ns = 5'000'000'000;  // wall time a lockstep read() waits at most
+};
+
+/// A lockstep read() whose answers did not all arrive within the guard (names the nodes).
+class CanLockstepTimeout : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 /// Configuration errors (empty = fine), bus budget included, each naming the value.
@@ -89,7 +113,19 @@ class CanMaster {
   CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort>> ports);
 
   void start_bringup(int64_t now_ns);
+  /// Handles what arrived; runs a bring-up cycle (RPDO1s, SYNC) when now_ns has reached the
+  /// next cycle.
   BringupStatus step_bringup(int64_t now_ns);
+  /// The same, with the caller deciding whether a cycle runs now (lockstep: when
+  /// bringup_quiet(), or when the caller's wall-clock pacing says so).
+  BringupStatus step_bringup(int64_t now_ns, bool cycle_due);
+  /// No drive awaits a frame during bring-up (see Bringup::awaiting_frame), and every drive
+  /// already up has its TPDO1 for the last SYNC.
+  bool bringup_quiet() const;
+  /// SYNCs sent so far (every bus gets one per cycle in lockstep).
+  uint64_t syncs() const { return syncs_; }
+  /// Lockstep bus time: syncs() × cycle_ns.
+  int64_t bus_time_ns() const { return static_cast<int64_t>(syncs_) * config_.cycle_ns; }
   /// Failed: the first drive's error (node, object, reply).
   const std::string& bringup_error() const { return bringup_error_; }
   const Bringup& bringup(size_t drive) const { return *bringups_[drive]; }
@@ -110,6 +146,7 @@ class CanMaster {
   void drain(int64_t now_ns, bool bringing_up);
   void dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool bringing_up);
   bool waiting_for_tpdos() const;
+  void wait_lockstep(int64_t now_ns);
   void master_heartbeat(int64_t now_ns);
 
   CanMasterConfig config_;
@@ -126,6 +163,7 @@ class CanMaster {
   bool syncing_ = false;       // SYNC has been sent at least once
   bool operational_ = false;   // bring-up done: watchdogs on
   bool ft_requested_ = false;  // an F/T request went out with the last SYNC
+  uint64_t syncs_ = 0;
   CanMasterStats stats_;
 };
 

@@ -1,0 +1,203 @@
+#include "sim/can/arm/arm_emulator.h"
+
+#include <poll.h>
+
+#include <cerrno>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <stdexcept>
+
+#include "hal/can/master/ati_ft_sensor.h"
+#include "hal/can/port/hub_port.h"
+
+namespace torquelab::can::emulator::arm {
+
+namespace {
+
+std::string joint_what(const master::CanBackendConfig::Joint& j) { return "arm emulator: joint " + j.name + ": "; }
+
+}  // namespace
+
+DriveConfig drive_config(const master::CanBackendConfig::Joint& j) {
+  DriveConfig c;
+  if (j.node < 1 || j.node > 127) throw std::invalid_argument(joint_what(j) + "node " + std::to_string(j.node) + " not in 1..127");
+  c.node = j.node;
+  const double inc = j.encoder_counts_per_rev;
+  if (!(inc >= 1 && inc <= 4294967295.0) || inc != std::floor(inc))
+    throw std::invalid_argument(joint_what(j) + "encoder_counts_per_rev " + std::to_string(inc) +
+                                " is not a whole number in 1..2^32-1 (0x608F:1)");
+  c.encoder_increments = static_cast<uint32_t>(inc);
+  const double rated = j.rated_torque_mNm;
+  if (!(rated >= 1 && rated <= 4294967295.0) || rated != std::floor(rated))
+    throw std::invalid_argument(joint_what(j) + "rated_torque_mNm " + std::to_string(rated) +
+                                " is not a whole number of mNm (0x6076)");
+  c.rated_torque_mNm = static_cast<uint32_t>(rated);
+  c.max_torque_permille = j.max_torque_permille;
+  // 0x6091 = a / b: the smallest denominator that gives the ratio back (the master compares
+  // the drive's a/b with gear_ratio).
+  const double n = j.gear_ratio;
+  if (!(n > 0) || !std::isfinite(n)) throw std::invalid_argument(joint_what(j) + "gear_ratio must be > 0");
+  for (uint32_t b = 1; b <= 10000; ++b) {
+    const double a = std::round(n * b);
+    if (a < 1 || a > 4294967295.0) continue;
+    if (std::abs(a / b - n) <= 1e-12 * n) {
+      c.gear_motor_revs = static_cast<uint32_t>(a);
+      c.gear_shaft_revs = b;
+      return c;
+    }
+  }
+  throw std::invalid_argument(joint_what(j) + "gear_ratio " + std::to_string(n) +
+                              " is not a fraction a/b with b <= 10000 (0x6091)");
+}
+
+PlantJoints::JointUnits joint_units(const master::CanBackendConfig::Joint& j) {
+  PlantJoints::JointUnits u;
+  u.efficiency = j.efficiency;
+  u.offset_rad = static_cast<double>(j.position_offset_inc) * 2.0 * std::numbers::pi /
+                 (j.encoder_counts_per_rev * j.gear_ratio);
+  return u;
+}
+
+ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackendConfig& can,
+                         sim::PlantOptions options, bool lockstep)
+    : lockstep_(lockstep) {
+  const int n = robot.config.num_joints();
+  if (static_cast<int>(can.joints.size()) != n)
+    throw std::invalid_argument("arm emulator: can.yaml has " + std::to_string(can.joints.size()) +
+                                " joints, the robot " + std::to_string(n));
+  for (int i = 0; i < n; ++i)
+    if (can.joints[i].name != robot.config.joints[i].name)
+      throw std::invalid_argument("arm emulator: can.yaml joints[" + std::to_string(i) + "] is " + can.joints[i].name +
+                                  ", the robot's joint " + std::to_string(i) + " is " + robot.config.joints[i].name);
+  if (!(can.cycle_hz > 0)) throw std::invalid_argument("arm emulator: cycle_hz must be > 0");
+  auto bus_index = [&](const std::string& name, const std::string& who) {
+    for (size_t b = 0; b < can.buses.size(); ++b)
+      if (can.buses[b].name == name) return static_cast<int>(b);
+    throw std::invalid_argument("arm emulator: " + who + " is on bus " + name + ", which buses[] does not name");
+  };
+  std::vector<int> joint_bus;
+  std::vector<PlantJoints::JointUnits> units;
+  std::vector<DriveConfig> configs;
+  for (const auto& j : can.joints) {
+    joint_bus.push_back(bus_index(j.bus, "joint " + j.name));
+    units.push_back(joint_units(j));
+    configs.push_back(drive_config(j));
+  }
+  int ft_bus = -1;
+  if (can.ft) {
+    ft_bus = bus_index(can.ft->bus, "ft_sensor");
+    if (!robot.config.has_ft_sensor())
+      throw std::invalid_argument("arm emulator: can.yaml has an ft_sensor, the robot has no sensor_frame");
+  }
+
+  options.dt = 1.0 / can.cycle_hz;
+  period_ns_ = std::llround(1e9 / can.cycle_hz);
+  ft_bus_ = ft_bus;
+  joints_ = std::make_unique<PlantJoints>(robot, options, std::move(units));
+
+  for (const auto& b : can.buses) {
+    bus_names_.push_back(b.name);
+    ports_.push_back(std::make_unique<HubPort>(b.name));
+    emus_.push_back(std::make_unique<BusEmulator>(*ports_.back()));
+  }
+  for (int i = 0; i < n; ++i) {
+    BusEmulator& emu = *emus_[joint_bus[i]];
+    drives_.push_back(std::make_unique<DriveNode>(configs[i], joints_->joint(i), emu.sink()));
+    DriveNode* d = drives_.back().get();
+    d->set_lockstep(lockstep_);
+    joints_->set_enabled_source(i, [d] { return d->drive_state() == canopen::DriveState::OperationEnabled; });
+    emu.attach(*d);
+  }
+  if (ft_bus >= 0) {
+    // The master decodes w = M · sg / counts with the calibration of master::AtiFtConfig
+    // (can.yaml carries none: the default, identity and 1 count per N / N·m). The board
+    // reports that same calibration, so sg = round(w · counts / M_ii) on both sides.
+    const canopen::AtiCalibration cal = master::AtiFtConfig::identity_calibration();
+    AtiConfig c;
+    c.base = can.ft->base_id;
+    c.counts_per_force = cal.counts_per_force;
+    c.counts_per_torque = cal.counts_per_torque;
+    c.force_per_gauge = static_cast<double>(cal.matrix[0][0]) / cal.counts_per_force;
+    c.torque_per_gauge = static_cast<double>(cal.matrix[3][3]) / cal.counts_per_torque;
+    ati_ = std::make_unique<AtiNode>(c, emus_[ft_bus]->sink());
+    ati_->set_wrench_source([this] {
+      ++ft_samples_;
+      const sim::WrenchReading w = joints_->plant().ft();
+      return Wrench{w.force[0], w.force[1], w.force[2], w.torque[0], w.torque[1], w.torque[2]};
+    });
+    ati_->set_defer_answers(lockstep_);
+    emus_[ft_bus]->attach(*ati_);
+  }
+}
+
+ArmEmulator::~ArmEmulator() = default;
+
+void ArmEmulator::power_on(int64_t now_ns) {
+  for (auto& e : emus_) e->power_on(lockstep_ ? 0 : now_ns);
+}
+
+void ArmEmulator::complete_rounds() {
+  uint64_t all = UINT64_MAX;  // SYNC rounds every bus has seen
+  for (const auto& e : emus_) all = std::min(all, e->stats().syncs);
+  while (rounds_ < all) {
+    joints_->step_round();
+    ++rounds_;
+    const int64_t bus_now = static_cast<int64_t>(rounds_) * period_ns_;
+    for (auto& e : emus_) e->tick(bus_now);  // heartbeats, deadlines: before the answers
+    for (auto& d : drives_) d->answer_sync();
+    // The F/T request follows the SYNC on its bus: answer it once that SYNC's round stepped.
+    if (ati_ && ati_->request_pending() && emus_[ft_bus_]->stats().syncs <= rounds_) ati_->answer_request();
+  }
+  if (ati_ && ati_->request_pending() && emus_[ft_bus_]->stats().syncs <= rounds_) ati_->answer_request();
+}
+
+int ArmEmulator::pump(int64_t now_ns) {
+  if (lockstep_) now_ns = static_cast<int64_t>(rounds_) * period_ns_;
+  int total = 0;
+  for (auto& e : emus_) {
+    const int r = e->pump(now_ns);
+    if (r < 0) {
+      last_error_ = e->last_error();
+      return -1;
+    }
+    total += r;
+  }
+  if (lockstep_) complete_rounds();
+  return total;
+}
+
+std::vector<int> ArmEmulator::port_fds() const {
+  std::vector<int> fds;
+  for (const auto& p : ports_) fds.push_back(p->fd());
+  return fds;
+}
+
+bool ArmEmulator::run(const std::atomic<bool>& stop, int poll_ms) {
+  power_on(monotonic_now().count());
+  return serve(stop, poll_ms);
+}
+
+bool ArmEmulator::serve(const std::atomic<bool>& stop, int poll_ms) {
+  std::vector<pollfd> fds;
+  for (const auto& p : ports_) fds.push_back({p->fd(), POLLIN, 0});
+  while (!stop.load(std::memory_order_relaxed)) {
+    for (auto& p : fds) p.revents = 0;
+    // Lockstep: nothing happens but on a frame (bus time), so block; wake now and then for `stop`.
+    const int r = ::poll(fds.data(), fds.size(), lockstep_ ? 100 : poll_ms);
+    if (r < 0 && errno != EINTR) {
+      last_error_ = "poll on the CAN ports failed";
+      return false;
+    }
+    for (size_t b = 0; b < fds.size(); ++b)
+      if (fds[b].revents & (POLLHUP | POLLERR)) {
+        last_error_ = "the CAN port " + bus_names_[b] + " hung up (hub gone?)";
+        return false;
+      }
+    if (pump(monotonic_now().count()) < 0) return false;
+  }
+  return true;
+}
+
+}  // namespace torquelab::can::emulator::arm

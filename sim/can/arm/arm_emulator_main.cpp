@@ -1,0 +1,140 @@
+// torquelab-arm-emulator --robot ROBOT.yaml --can CAN.yaml [--mode realtime|lockstep]: the whole arm of a can.yaml on
+// the userspace CAN hub — one CiA 402 drive per joint and the wrist ATI F/T board, backed by
+// one Simbody plant (sim/plant.h) started at the robot's home pose — so the HAL's CAN backend
+// runs the real arm's code path on a machine without SocketCAN. Hosts one hub per bus of the
+// can.yaml itself (threads; refuses a bus another hub already serves), prints
+//   torquelab-arm-emulator: ready: buses can0,can1,…
+// to stderr once every hub listens, pumps every bus from one thread (the master's SYNC paces
+// the plant), and runs until SIGINT or SIGTERM, then prints its counters and exits 0.
+// --mode lockstep (for torquelab-hal --backend can --mode lockstep): bus time, one plant step
+// per SYNC round, answers after the step (arm_emulator.h); it blocks on the buses and needs
+// no real-time priority.
+#include <sched.h>
+#include <signal.h>
+
+#include <atomic>
+#include <cstdio>
+#include <exception>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sim/can/arm/arm_emulator.h"
+#include "hal/can/master/can_config.h"
+#include "hal/can/port/can_port.h"
+#include "hal/can/port/hub.h"
+#include "model/robot.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+void on_signal(int) { g_stop.store(true); }
+
+int usage(const char* argv0) {
+  std::fprintf(stderr,
+               "usage: %s --robot ROBOT.yaml --can CAN.yaml [--mode realtime|lockstep]\n"
+               "  Emulates the arm of CAN.yaml (every joint's CiA 402 drive and the ATI F/T sensor)\n"
+               "  on hubs it hosts for every bus, backed by one Simbody plant of ROBOT.yaml started\n"
+               "  at its home pose. --mode lockstep: the answers to SYNC k after exactly one plant\n"
+               "  step, every timer on bus time (for a HAL in --mode lockstep). SIGINT/SIGTERM stop it.\n",
+               argv0);
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace torquelab;
+  std::string robot_file, can_file, mode = "realtime";
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "-h" || arg == "--help") {
+      usage(argv[0]);
+      return 0;
+    }
+    if (i + 1 >= argc) {
+      std::fprintf(stderr, "torquelab-arm-emulator: unknown argument or missing value '%s'\n", arg.c_str());
+      return usage(argv[0]);
+    }
+    const std::string value = argv[++i];
+    if (arg == "--robot") robot_file = value;
+    else if (arg == "--can") can_file = value;
+    else if (arg == "--mode") mode = value;
+    else {
+      std::fprintf(stderr, "torquelab-arm-emulator: unknown argument '%s'\n", arg.c_str());
+      return usage(argv[0]);
+    }
+  }
+  if (robot_file.empty() || can_file.empty()) return usage(argv[0]);
+  if (mode != "realtime" && mode != "lockstep") {
+    std::fprintf(stderr, "torquelab-arm-emulator: --mode '%s' (expected realtime or lockstep)\n", mode.c_str());
+    return usage(argv[0]);
+  }
+  const bool lockstep = mode == "lockstep";
+
+  // The emulator stands in for hardware, which answers a SYNC within microseconds: run it (and
+  // the hub threads started below, which inherit the policy) at SCHED_FIFO 85, above the HAL's
+  // 80, when permitted; a late TPDO would be a drive fault for the master.
+  if (!lockstep) {  // lockstep: nothing is late, the master waits for the answers
+    sched_param sp{};
+    sp.sched_priority = 85;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+      std::fprintf(stderr, "torquelab-arm-emulator: warning: SCHED_FIFO refused: TPDOs may be late under load\n");
+  }
+  struct sigaction sa{};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  try {
+    const RobotDescription robot = load_robot(robot_file);
+    const can::master::CanBackendConfig can = can::master::load_can_config(can_file);
+    if (can.buses.empty()) throw std::invalid_argument(can_file + ": no buses");
+    std::vector<std::unique_ptr<can::Hub>> hubs;
+    std::string names;
+    for (const auto& b : can.buses) {
+      if (b.kind != "hub")
+        std::fprintf(stderr,
+                     "torquelab-arm-emulator: warning: bus %s has kind '%s': the HAL opens it as "
+                     "SocketCAN, not on this hub (set kind: hub)\n",
+                     b.name.c_str(), b.kind.c_str());
+      try {
+        hubs.push_back(std::make_unique<can::Hub>(b.name));
+      } catch (const can::CanPortError& e) {
+        std::fprintf(stderr,
+                     "torquelab-arm-emulator: bus %s is already served by another hub "
+                     "(torquelab-can-hub or another emulator); stop it first (%s)\n",
+                     b.name.c_str(), e.what());
+        return 1;
+      }
+      hubs.back()->start();
+      names += (names.empty() ? "" : ",") + b.name;
+    }
+    can::emulator::arm::ArmEmulator emu(robot, can, {}, lockstep);
+    std::fprintf(stderr, "torquelab-arm-emulator: ready: buses %s; %zu drives", names.c_str(), can.joints.size());
+    if (can.ft) std::fprintf(stderr, ", F/T sensor on %s base 0x%02X", can.ft->bus.c_str(), can.ft->base_id);
+    std::fprintf(stderr, ", plant dt %g s, %s\n", emu.plant().dt(), mode.c_str());
+    std::fflush(stderr);
+    const bool ok = emu.run(g_stop);
+    unsigned long long rx = 0, tx = 0, dropped = 0, errors = 0;
+    for (size_t b = 0; b < emu.buses().size(); ++b) {
+      const auto& s = emu.stats(static_cast<int>(b));
+      rx += s.received;
+      tx += s.sent;
+      dropped += s.tx_dropped;
+      errors += s.tx_errors;
+    }
+    std::fprintf(stderr,
+                 "torquelab-arm-emulator: %s; %llu plant steps; received %llu, sent %llu, tx dropped %llu, "
+                 "tx errors %llu\n",
+                 ok ? "stopped" : emu.last_error().c_str(), static_cast<unsigned long long>(emu.joints().steps()), rx,
+                 tx, dropped, errors);
+    return ok ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "torquelab-arm-emulator: %s\n", e.what());
+    return 1;
+  }
+}

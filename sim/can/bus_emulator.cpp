@@ -1,0 +1,66 @@
+#include "sim/can/bus_emulator.h"
+
+#include <poll.h>
+
+#include <cerrno>
+
+#include "hal/can/canopen/cob_id.h"
+
+namespace torquelab::can::emulator {
+
+BusEmulator::BusEmulator(CanPort& port) : port_(port), sink_(port) {}
+
+void BusEmulator::PortSink::send(const can_frame& f) {
+  const SendStatus s = port.send(f);
+  if (s.ok()) ++stats.sent;
+  else if (s.result == SendResult::tx_queue_full) ++stats.tx_dropped;
+  else ++stats.tx_errors;
+}
+
+void BusEmulator::power_on(int64_t now_ns) {
+  for (EmulatedNode* n : nodes_) n->on_time(now_ns);
+  for (EmulatedNode* n : nodes_) n->power_on();
+}
+
+void BusEmulator::tick(int64_t now_ns) {
+  for (EmulatedNode* n : nodes_) n->on_time(now_ns);
+}
+
+int BusEmulator::pump(int64_t now_ns) {
+  for (EmulatedNode* n : nodes_) n->on_time(now_ns);  // frames below are stamped with this time
+  int count = 0;
+  ReceivedFrame rx;
+  for (;;) {
+    const ReceiveStatus s = port_.receive(rx);
+    if (s.result == ReceiveResult::empty) break;
+    if (s.result == ReceiveResult::error) {
+      last_error_ = s.message();
+      return -1;
+    }
+    ++count;
+    ++sink_.stats.received;
+    if (rx.frame.can_id == canopen::cob::kSync && rx.frame.len <= 1) ++sink_.stats.syncs;
+    for (EmulatedNode* n : nodes_) n->on_frame(rx.frame);
+  }
+  return count;
+}
+
+bool BusEmulator::run(const std::atomic<bool>& stop, std::chrono::milliseconds tick) {
+  power_on(monotonic_now().count());
+  while (!stop.load(std::memory_order_relaxed)) {
+    pollfd p{port_.fd(), POLLIN, 0};
+    const int r = ::poll(&p, 1, static_cast<int>(tick.count()));
+    if (r < 0 && errno != EINTR) {
+      last_error_ = "poll on the CAN port failed";
+      return false;
+    }
+    if (p.revents & (POLLHUP | POLLERR)) {
+      last_error_ = "the CAN port " + port_.name() + " hung up (hub gone?)";
+      return false;
+    }
+    if (pump(monotonic_now().count()) < 0) return false;
+  }
+  return true;
+}
+
+}  // namespace torquelab::can::emulator
