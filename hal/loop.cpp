@@ -141,7 +141,7 @@ void HalLoop::apply_mode(DriveMode mode) {
 }
 
 void HalLoop::supervise(int64_t now_ns) {
-  core_.supervise(samples_, drive_states_, static_cast<double>(now_ns) * 1e-9);
+  core_.supervise(samples_, drive_states_, safety_time(now_ns));
 }
 
 void HalLoop::decide(bool write) {
@@ -159,7 +159,7 @@ void HalLoop::on_command(const joint_command_t& m) {
   if (m.state_seq >= 0 && m.state_seq <= steps_ && steps_ - m.state_seq < 256)
     latency_win_.add(static_cast<double>(now - publish_ns_[m.state_seq & 255]) * 1e-3);
   CommandView v{m.state_seq, m.lease, m.num_joints, std::span<const double>(m.torque)};
-  const Rejection r = core_.on_command(v, static_cast<double>(now) * 1e-9);
+  const Rejection r = core_.on_command(v, safety_time(now));
   if (r != Rejection::None) {
     last_error_ = core_.last_error();
   } else if (m.state_seq == steps_) {
@@ -180,7 +180,7 @@ void HalLoop::on_request(const hal_request_t& m) {
     return;
   }
   RequestView v{m.request_id, m.kind, m.requester, m.lease};
-  RequestResult r = core_.on_request(v, monotonic_s());
+  RequestResult r = core_.on_request(v, safety_time(monotonic_ns()));
   if (r.ok && m.kind == hal_request_t::TARE) {
     if (ft_) {
       ft_->tare();
@@ -259,15 +259,22 @@ void HalLoop::run_one_cycle() {
   maybe_publish_status(monotonic_ns(), false);
 }
 
+double HalLoop::safety_time(int64_t now_ns) const {
+  const int64_t paused = paused_ns_ + (paused_ ? now_ns - pause_start_ns_ : 0);
+  return static_cast<double>(now_ns - paused) * 1e-9;
+}
+
 void HalLoop::wait_at_gate(const std::atomic<bool>& stop) {
   if (gate_open()) return;
   paused_ = true;
+  pause_start_ns_ = monotonic_ns();
   maybe_publish_status(monotonic_ns(), true);
   // Requests still count here (disable, estop); a state change ends the wait, so the step the
   // safety core asks for (hold) is not blocked behind the gate.
   const HalState at = core_.state();
   while (!stop.load() && !gate_open() && core_.state() == at)
     lcm_.wait_until(monotonic_ns() + 100'000'000, [&] { return stop.load() || gate_open() || core_.state() != at; });
+  paused_ns_ += monotonic_ns() - pause_start_ns_;
   paused_ = false;
 }
 

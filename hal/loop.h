@@ -23,7 +23,8 @@
 // watchdog (its answer is in) — says so in a status (paused), and steps on once run_to grows.
 // A client that must act at a given simulated time (`torquelab experiment` in lockstep) sets
 // the gate, acts while the plant waits, and moves the gate on: the run is then a function of
-// the experiment file, not of the host's speed.
+// the experiment file, not of the host's speed. The safety core's clock stops at the gate
+// (the command watchdog does not count the wait the client asked for).
 //
 // Hold damping: robot.yaml gains.damping, capped per joint at 0.5 · M_ii(home) / period so the
 // damping, applied one cycle late, cannot oscillate (see loop.cpp).
@@ -131,6 +132,10 @@ class HalLoop : private HalLcm::Sink {
   bool paused_ = false;              // lockstep: waiting at the gate
   bool gate_open() const { return run_to_ < 0 || steps_ < run_to_; }
   void wait_at_gate(const std::atomic<bool>& stop);
+  // The safety core's clock (s): monotonic time without the time spent at the gate, so the
+  // command watchdog does not count the wait the client asked for.
+  double safety_time(int64_t now_ns) const;
+  int64_t paused_ns_ = 0, pause_start_ns_ = 0;
   std::array<int64_t, 256> publish_ns_{};  // publish time by seq & 255 (command latency)
 
   joint_state_t state_msg_;

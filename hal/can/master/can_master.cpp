@@ -196,6 +196,9 @@ void CanMaster::dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool br
   Cia402Drive& d = *drives_[di];
   if (bringing_up && !bringups_[di]->done()) {
     Bringup& b = *bringups_[di];
+    // The drive's sample follows the bring-up's TPDO1s too, so the first state the HAL
+    // publishes is the arm's (a lockstep HAL publishes it before any further SYNC).
+    if (info.service == CobService::Tpdo && info.pdo_number == 1) d.on_tpdo(f);
     send_all(bus, b.on_frame(f, now_ns));
     if (info.service == CobService::Heartbeat) last_heartbeat_ns_[di] = now_ns;
     if (b.done()) d.set_bus_state(b.last_controlword(), b.statusword());
