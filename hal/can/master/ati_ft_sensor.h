@@ -3,8 +3,12 @@
 // every received frame to on_frame(); the two SG replies are paired by AtiSampleAssembler.
 //
 //   read()  w = M · (sg − bias) / counts (canopen::ati_wrench) of the last complete sample.
-//           The calibration is configured, not read from the board at start-up, and must be
-//           in N and N·m (unit codes 2 / 3 of opcode 0x8). Status: Absent before the first
+//           The calibration is read from the board at bring-up (reference/can.md §10):
+//           calibration_requests() asks for the counts per force / torque (0x7), the unit
+//           codes (0x8, must be N and N·m: 2 / 3) and the six matrix rows (0x2 → replies 0x2,
+//           0x3, 0x4); on_frame() takes the replies until calibrated(), or sets
+//           calibration_error() naming what was wrong. Until then the configured calibration
+//           (default identity, 1 count per unit) is used. Status: Absent before the first
 //           sample, Fault when the board's status has a critical bit (1–7, 11, 12) or the
 //           last sample is older than `max_missing_cycles`, else Ok.
 //   tare()  bias := the gauges of the last sample (software tare).
@@ -13,6 +17,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "hal/can/canopen/ati_ft.h"
 #include "hal/devices.h"
@@ -42,6 +47,12 @@ class AtiFtSensor final : public hal::ForceTorqueSensor {
 
   /// The SG request to send this cycle (DLC 0).
   can_frame request_frame();
+  /// Bring-up: the requests that read the board's calibration (starts reading it).
+  std::vector<can_frame> calibration_requests();
+  bool calibrating() const { return calibrating_; }
+  bool calibrated() const { return calibrated_; }
+  const std::string& calibration_error() const { return calibration_error_; }
+  const canopen::AtiCalibration& calibration() const { return config_.calibration; }
   /// Any received frame; true when it completed a sample.
   bool on_frame(const can_frame& f);
   /// Whether a sample arrived since the last request.
@@ -59,6 +70,15 @@ class AtiFtSensor final : public hal::ForceTorqueSensor {
   int cycles_without_sample_ = 0;
   uint64_t samples_ = 0;
   uint64_t lost_ = 0;
+  // Calibration read at bring-up.
+  bool on_calibration_frame(const can_frame& f);
+  bool calibrating_ = false, calibrated_ = false;
+  std::string calibration_error_;
+  canopen::AtiCalibration reading_{};
+  bool have_counts_ = false, have_units_ = false;
+  int rows_ = 0;
+  std::array<can_frame, 3> row_parts_{};
+  int row_part_ = 0;
 };
 
 }  // namespace torquelab::can::master

@@ -113,6 +113,7 @@ void CanMaster::send_all(size_t bus, const std::vector<can_frame>& frames) {
 void CanMaster::start_bringup(int64_t now_ns) {
   bringup_error_.clear();
   for (size_t i = 0; i < bringups_.size(); ++i) send_all(config_.drives[i].bus, bringups_[i]->start(now_ns));
+  if (ft_) send_all(config_.ft->bus, ft_->calibration_requests());  // counts, units, matrix (can.md §10)
   next_cycle_ns_ = now_ns;
 }
 
@@ -127,6 +128,7 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns) {
 }
 
 bool CanMaster::bringup_quiet() const {
+  if (ft_ && ft_->calibrating()) return false;
   for (size_t i = 0; i < bringups_.size(); ++i) {
     if (bringups_[i]->awaiting_frame()) return false;
     if (bringups_[i]->done() && syncing_ && drives_[i]->cycles_since_tpdo() > 0) return false;
@@ -175,8 +177,13 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due)
       master_heartbeat(now_ns);
     }
   }
+  if (ft_ && !ft_->calibration_error().empty()) {
+    bringup_error_ = ft_->calibration_error();
+    return BringupStatus::Failed;
+  }
   for (const auto& b : bringups_)
     if (!b->done()) return BringupStatus::Running;
+  if (ft_ && !ft_->calibrated()) return BringupStatus::Running;
   operational_ = true;
   for (size_t i = 0; i < drives_.size(); ++i) last_heartbeat_ns_[i] = now_ns;  // fresh deadline
   return BringupStatus::Done;

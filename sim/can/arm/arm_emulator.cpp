@@ -111,16 +111,10 @@ ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackend
     emu.attach(*d);
   }
   if (ft_bus >= 0) {
-    // The master decodes w = M · sg / counts with the calibration of master::AtiFtConfig
-    // (can.yaml carries none: the default, identity and 1 count per N / N·m). The board
-    // reports that same calibration, so sg = round(w · counts / M_ii) on both sides.
-    const canopen::AtiCalibration cal = master::AtiFtConfig::identity_calibration();
+    // The board's own calibration (AtiConfig defaults: 1/32 N and 1/1000 N·m per gauge count,
+    // 1 000 000 counts per unit); the master reads it at bring-up (counts, units, matrix).
     AtiConfig c;
     c.base = can.ft->base_id;
-    c.counts_per_force = cal.counts_per_force;
-    c.counts_per_torque = cal.counts_per_torque;
-    c.force_per_gauge = static_cast<double>(cal.matrix[0][0]) / cal.counts_per_force;
-    c.torque_per_gauge = static_cast<double>(cal.matrix[3][3]) / cal.counts_per_torque;
     ati_ = std::make_unique<AtiNode>(c, emus_[ft_bus]->sink());
     ati_->set_wrench_source([this] {
       ++ft_samples_;

@@ -247,9 +247,13 @@ TEST(ArmEmulator, FallUnderGravityMatchesThePlantSteppedDirectly) {
 TEST(ArmEmulator, FtReadingMatchesThePlantSensor) {
   Rig rig("ft");
   ASSERT_NE(rig.backend->ft_sensor(), nullptr);
-  // One count of the calibration the master uses (master::AtiFtConfig default: identity,
-  // 1 count per N and per N·m — can.yaml configures none).
-  const canopen::AtiCalibration cal = master::AtiFtConfig::identity_calibration();
+  // One count of the calibration the master read from the board at bring-up (the emulated
+  // board's: 1/32 N and 1/1000 N·m per gauge count), not the configured identity.
+  ASSERT_TRUE(rig.backend->master().ft()->calibrated());
+  const canopen::AtiCalibration cal = rig.backend->master().ft()->calibration();
+  EXPECT_EQ(cal.counts_per_force, 1'000'000u);
+  EXPECT_FLOAT_EQ(cal.matrix[2][2] / cal.counts_per_force, 1.0f / 32);
+  EXPECT_FLOAT_EQ(cal.matrix[5][5] / cal.counts_per_torque, 1.0f / 1000);
   const double force_count = cal.matrix[0][0] / cal.counts_per_force;
   const double torque_count = cal.matrix[3][3] / cal.counts_per_torque;
   std::vector<double> q = rig.home();
