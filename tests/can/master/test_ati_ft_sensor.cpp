@@ -63,7 +63,9 @@ TEST(AtiFtSensor, MissingSamplesTurnStaleIntoFault) {
   EXPECT_EQ(s.read().status, hal::FtStatus::Fault);
 }
 
-// An ATI board on the hub: answers every SG request with the §10 vectors.
+// An ATI board on the hub: answers every SG request with the §10 vectors, and the bring-up's
+// calibration reads with counts per unit 1 000 000 (`687#000F4240000F4240`), N and N·m
+// (`688#0203`) and a diagonal matrix of 1e6 (float 0x49742400), so w = sg in N / N·m.
 class HubAti {
  public:
   explicit HubAti(const std::string& bus) : port_(bus), thread_([this] { run(); }) {}
@@ -77,9 +79,21 @@ class HubAti {
     while (!stop_) {
       ReceivedFrame rf;
       if (port_.receive(rf).has_frame()) {
-        if ((rf.frame.can_id & CAN_SFF_MASK) == 0x680 && rf.frame.len == 0) {
+        const canid_t id = rf.frame.can_id & CAN_SFF_MASK;
+        if (id == 0x680 && rf.frame.len == 0) {
           port_.send(parse_frame("680#00000123FFFE03E8"));
           port_.send(parse_frame("681#FB2E00007FFF"));
+        } else if (id == 0x687 && rf.frame.len == 0) {
+          port_.send(parse_frame("687#000F4240000F4240"));
+        } else if (id == 0x688 && rf.frame.len == 0) {
+          port_.send(parse_frame("688#0203"));
+        } else if (id == 0x682 && rf.frame.len == 1) {
+          const int axis = rf.frame.data[0];
+          for (int part = 0; part < 3; ++part) {
+            std::string text = std::to_string(682 + part) + "#";
+            for (int k = 0; k < 2; ++k) text += (2 * part + k == axis) ? "49742400" : "00000000";
+            port_.send(parse_frame(text));
+          }
         }
         continue;
       }
