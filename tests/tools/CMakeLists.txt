@@ -16,7 +16,7 @@ endif()
 if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM AND TARGET torquelab-arm-emulator)
   add_executable(test_sim_vs_can test_sim_vs_can.cpp)
   target_include_directories(test_sim_vs_can PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
-  target_link_libraries(test_sim_vs_can PRIVATE torquelab_lcmtypes GTest::gtest GTest::gtest_main Threads::Threads)
+  target_link_libraries(test_sim_vs_can PRIVATE torquelab_lcmtypes torquelab_model torquelab_can_master GTest::gtest GTest::gtest_main Threads::Threads)
   target_compile_definitions(test_sim_vs_can PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                      TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(test_sim_vs_can DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)

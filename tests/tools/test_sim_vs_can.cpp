@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -23,8 +24,13 @@
 #include <string>
 #include <vector>
 
+#include "hal/can/master/can_config.h"
 #include "lcmtypes/channels.h"
+#include "model/model.h"
+#include "model/robot.h"
 #include "torquelab/joint_state_t.hpp"
+#include "torquelab/setpoint_t.hpp"
+#include "torquelab/wrench_t.hpp"
 
 namespace torquelab::test {
 namespace {
@@ -32,47 +38,100 @@ namespace fs = std::filesystem;
 const std::string kBin = TORQUELAB_BINARY_DIR;
 const std::string kSrc = TORQUELAB_SOURCE_DIR;
 
-struct Run {
-  int rc = -1;
-  std::string out;
-  std::map<int64_t, joint_state_t> enabled;  // seq → state published while ENABLED
-  int64_t last_seq = -1;
-  std::vector<std::string> phases;           // controllers, in the summary's order
+struct Phase {
+  std::string controller;
+  double start = 0, duration = 0, goal_error_mm = -1, force_mean = 0;
+  bool has_force = false;
 };
 
-Run run_demo(const std::string& backend, int port, const fs::path& dir) {
-  Run r;
-  const std::string cmd = "cd " + kSrc + " && " + kBin + "/tools/torquelab experiment experiments/demo.yaml --mode lockstep --no-rt --watchdog-ms 1000 --backend " +
-                          backend + (backend == "can" ? " --emulate" : "") + " --runs " + dir.string() +
-                          " --plots " + (dir / "plots").string() + " --lcm-url 'udpm://239.255.76.67:" +
-                          std::to_string(port) + "?ttl=0' 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
+struct Goal {
+  int64_t applies_at = -1;  // seq of the first state after it (lockstep: the cycle it takes effect)
+  setpoint_t sp;
+};
+
+struct Run {
+  int rc = 0;
+  std::string out;
+  std::map<int64_t, joint_state_t> enabled;  // seq → state published while ENABLED
+  std::map<int64_t, wrench_t> wrenches;      // seq → F/T reading published with that state
+  std::vector<Goal> goals;
+  int64_t last_seq = -1;
+  std::vector<Phase> phases;                 // `torquelab summarize`, in order
+};
+
+std::string run_command(const std::string& cmd, int* rc) {
+  std::string out;
+  FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
   char buf[512];
-  while (std::fgets(buf, sizeof buf, p)) r.out += buf;
+  while (std::fgets(buf, sizeof buf, p)) out += buf;
   const int status = ::pclose(p);
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  *rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
+/// The recording in `dir`: joint states and the summary's phases.
+void read_recording(const fs::path& dir, Run& r) {
   for (const auto& e : fs::directory_iterator(dir)) {
     if (e.path().extension() != ".lcmlog") continue;
     lcm::LogFile log(e.path().string(), "r");
+    std::vector<size_t> waiting;  // goals whose first following state is not seen yet
     while (const lcm::LogEvent* ev = log.readNextEvent()) {
+      if (ev->channel == channels::setpoint("ARM")) {
+        Goal g;
+        if (g.sp.decode(ev->data, 0, ev->datalen) != ev->datalen) continue;
+        r.goals.push_back(g);
+        waiting.push_back(r.goals.size() - 1);
+      } else if (ev->channel == channels::ft("ARM")) {
+        wrench_t w;
+        if (w.decode(ev->data, 0, ev->datalen) == ev->datalen) r.wrenches[w.seq] = w;
+      }
       if (ev->channel != channels::joint_state("ARM")) continue;
       joint_state_t m;
       if (m.decode(ev->data, 0, ev->datalen) != ev->datalen) continue;
       r.last_seq = std::max(r.last_seq, m.seq);
       if (m.hal_state == 1) r.enabled[m.seq] = m;  // ENABLED
+      for (size_t gi : waiting)
+        if (r.goals[gi].applies_at < 0) r.goals[gi].applies_at = m.seq;
+      waiting.clear();
+    }
+    int rc = 0;
+    const std::string sum = run_command(kBin + "/tools/torquelab summarize " + e.path().string() + " --robot " + kSrc +
+                                            "/robots/iiwa14/robot.yaml", &rc);
+    EXPECT_EQ(rc, 0) << sum;
+    // Rows after the header: name, start s, dur s, travel m, goal error (mm or --), …, then the force mean.
+    std::istringstream in(sum);
+    bool table = false;
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind("phase (active)", 0) == 0) {
+        table = true;
+        continue;
+      }
+      if (!table || line.empty()) continue;
+      Phase ph;
+      size_t name_end = line[0] == '(' ? line.find(')') + 1 : line.find(' ');
+      ph.controller = line.substr(0, name_end);
+      std::istringstream row(line.substr(name_end));
+      std::string travel, goal, step, at_switch, force;
+      row >> ph.start >> ph.duration >> travel >> goal >> step >> at_switch >> force;
+      if (goal != "--") ph.goal_error_mm = std::atof(goal.c_str());
+      if (force != "--" && !force.empty() && force[0] != '[') {
+        ph.force_mean = std::atof(force.c_str());
+        ph.has_force = true;
+      }
+      r.phases.push_back(ph);
     }
   }
-  // The summary's phase rows: "<controller>  <start s> <dur s> ..." after the header line.
-  std::istringstream in(r.out);
-  bool table = false;
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("phase (active)", 0) == 0) {
-      table = true;
-      continue;
-    }
-    if (table && (line.empty() || line.rfind("plot:", 0) == 0)) table = false;
-    if (table) r.phases.push_back(line.substr(0, line.find(' ')));
-  }
+}
+
+Run run_demo(const std::string& backend, int port, const fs::path& dir) {
+  Run r;
+  r.out = run_command("cd " + kSrc + " && " + kBin +
+                          "/tools/torquelab experiment experiments/demo.yaml --mode lockstep --no-rt --watchdog-ms 1000 "
+                          "--backend " + backend + (backend == "can" ? " --emulate" : "") + " --runs " + dir.string() +
+                          " --plots " + (dir / "plots").string() + " --lcm-url 'udpm://239.255.76.67:" +
+                          std::to_string(port) + "?ttl=0'",
+                      &r.rc);
+  read_recording(dir, r);
   return r;
 }
 
@@ -81,8 +140,23 @@ struct Runs {
 };
 const Runs& runs() {
   static const Runs all = [] {
-    const fs::path d = fs::temp_directory_path() / ("torquelab_tour_" + std::to_string(::getpid()));
     Runs r;
+    // TORQUELAB_TOUR_RECORDINGS=simA:simB:canA:canB reuses four recording folders (to work on
+    // the checks without four new runs).
+    if (const char* reuse = std::getenv("TORQUELAB_TOUR_RECORDINGS")) {
+      std::vector<std::string> d;
+      std::stringstream ss(reuse);
+      for (std::string part; std::getline(ss, part, ':');) d.push_back(part);
+      if (d.size() == 4) {
+        Run* slots[] = {&r.sim_a, &r.sim_b, &r.can_a, &r.can_b};
+        for (int i = 0; i < 4; ++i) {
+          read_recording(d[i], *slots[i]);
+          slots[i]->out = "experiment done (recording reused)";
+        }
+        return r;
+      }
+    }
+    const fs::path d = fs::temp_directory_path() / ("torquelab_tour_" + std::to_string(::getpid()));
     r.sim_a = run_demo("sim", 7891, d / "sim_a");
     r.sim_b = run_demo("sim", 7892, d / "sim_b");
     r.can_a = run_demo("can", 7893, d / "can_a");
@@ -137,30 +211,216 @@ TEST(LockstepTour, TwoCanRunsGiveBitIdenticalJointStates) {
   std::printf("can: %zu joint states compared, bit-identical\n", n);
 }
 
-// Sim vs CAN over the whole tour: the same phases in the same order, and the largest joint
-// difference (printed). NOT yet asserted against a bound: the bound derived from can.yaml's
-// quantisation (encoder 2π/(65536·100) ≈ 9.6e-7 rad, torque 1 ‰ of rated = 2–10 mN·m at the
-// joint, F/T 1/32 N) is not met today — the difference reaches mrad in the hybrid press (see the
-// closing note of issue 9); that is open work, not hidden here.
-TEST(LockstepTour, SimAndCanRunTheSamePhases) {
+// Sim vs CAN over the whole tour. The CAN path differs from the simulation only by what the bus
+// quantises; per joint i, from robots/iiwa14/can.yaml (T = 1 / cycle_hz):
+//   c_i = 2π / (encoder_counts_per_rev_i · N_i)    one encoder count at the joint, rad
+//   r_i = rated_torque_mNm_i · N_i · η_i / 10^6    one ‰ of the rated torque at the joint, N·m
+//   v_i = c_i / T                                   one count per cycle in the master's velocity
+//                                                   (backward difference of counts), rad/s
+// and the F/T reading by one gauge count of the board's calibration (1/32 N, read at bring-up).
+// A static torque error δτ moves a joint held by a stiffness K by δτ / K; CAN adds at most
+// r_i/2 (torque rounding), K c_i/2 (position rounding) and D v_i (one count of velocity) to the
+// command. So:
+//  (a) joint PD phase (robot.yaml gains K_i, D_i):
+//        |Δq_i| ≤ c_i/2 + (r_i/2 + K_i c_i/2 + D_i v_i) / K_i
+//  (b) task-space phases (ë + d ė + k e = J M⁻¹ δτ, per position axis a, at each recorded pose):
+//        |Δx_a| ≤ Σ_i |J_ai| c_i/2 + [Σ_i |(J M⁻¹)_ai| r_i/2 + k Σ_i |J_ai| c_i/2 + d Σ_i |J_ai| v_i] / k
+//      (x, y in the hybrid phases: z is force-controlled there)
+//  (c) the self-motion of the 7-joint arm: computed torque and hybrid only damp it
+//      (null_damping D_N = 2 N·m·s/rad, no stiffness), so a torque error there integrates:
+//      over T_N seconds of such phases |Δq_i| ≤ T_N (r_i/2 + D_N v_i) / D_N, plus (a).
+//      This is the bound for the largest joint difference over the whole tour: it is
+//      milliradians, not "well under one": the quantisation drives a self-motion nothing holds.
+// The summaries must agree: same phases, same start and duration (1 ms), the goal errors by
+// (b)'s bound, the mean contact force by one F/T count.
+TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   const Runs& r = runs();
   expect_complete(r.sim_a, "sim run");
   expect_complete(r.can_a, "CAN run");
-  EXPECT_EQ(r.sim_a.phases, r.can_a.phases);
-  EXPECT_GE(r.sim_a.phases.size(), 7u);
-  double worst = 0;
-  int64_t at = -1;
-  int joint = -1;
+  const RobotDescription robot = load_robot(kSrc + "/robots/iiwa14/robot.yaml");
+  const auto can = can::master::load_can_config(kSrc + "/robots/iiwa14/can.yaml");
+  const int n = robot.config.num_joints();
+  const double T = 1.0 / can.cycle_hz;
+  std::vector<double> c(n), rq(n), v(n);
+  for (int i = 0; i < n; ++i) {
+    const auto& j = can.joints[i];
+    c[i] = 2 * M_PI / (j.encoder_counts_per_rev * j.gear_ratio);
+    rq[i] = j.rated_torque_mNm * j.gear_ratio * j.efficiency * 1e-6;
+    v[i] = c[i] / T;
+  }
+  ASSERT_EQ(r.sim_a.phases.size(), r.can_a.phases.size());
+  for (size_t k = 0; k < r.sim_a.phases.size(); ++k) {
+    const Phase &a = r.sim_a.phases[k], &b = r.can_a.phases[k];
+    EXPECT_EQ(a.controller, b.controller) << "phase " << k;
+    EXPECT_NEAR(a.start, b.start, 0.0011) << a.controller;
+    EXPECT_NEAR(a.duration, b.duration, 0.0011) << a.controller;
+    EXPECT_EQ(a.has_force, b.has_force) << a.controller;
+    if (a.has_force && b.has_force) {
+      EXPECT_NEAR(a.force_mean, b.force_mean, 1.0 / 32) << a.controller;
+    }
+  }
+  auto phase_of = [&](double t) -> const Phase* {
+    for (const Phase& p : r.sim_a.phases)
+      if (t >= p.start && t < p.start + p.duration) return &p;
+    return nullptr;
+  };
+  const double D_N = 2.0;  // computed_torque / hybrid_force_position null_damping default
+  double T_N = 0;
+  for (const Phase& p : r.sim_a.phases)
+    if (p.controller == "computed_torque" || p.controller == "hybrid_force_position") T_N += p.duration;
+
+  Model model(robot);
+  ModelData d = model.make_data();
+  VectorN q(n), qd = VectorN::Zero(n);
+  const double k_pos = 100, d_pos = 20;  // task gains (defaults: controllers/task_space.h)
+  double worst_pd = 0, worst_pd_ratio = 0, worst_tip_ratio = 0, worst_tip = 0, max_b_tip = 0, worst = 0,
+         worst_ratio = 0;
+  int worst_joint = 0;
+  double worst_t = 0;
+  const double t0 = static_cast<double>(r.sim_a.enabled.begin()->second.utime) * 1e-6;
   for (const auto& [seq, s] : r.sim_a.enabled) {
     auto it = r.can_a.enabled.find(seq);
     if (it == r.can_a.enabled.end()) continue;
-    for (size_t i = 0; i < s.position.size(); ++i) {
-      const double d = std::abs(s.position[i] - it->second.position[i]);
-      if (d > worst) worst = d, at = seq, joint = static_cast<int>(i) + 1;
+    const joint_state_t& t = it->second;
+    const double time = static_cast<double>(s.utime) * 1e-6 - t0;
+    const Phase* ph = phase_of(time);
+    for (int i = 0; i < n; ++i) {
+      const double dq = std::abs(s.position[i] - t.position[i]);
+      const double b_pd = c[i] / 2 + (rq[i] / 2 + robot.config.stiffness[i] * c[i] / 2 +
+                                      robot.config.damping[i] * v[i]) / robot.config.stiffness[i];
+      const double b_tour = b_pd + T_N * (rq[i] / 2 + D_N * v[i]) / D_N;
+      if (ph && ph->controller == "joint_pd") {
+        worst_pd = std::max(worst_pd, dq);
+        worst_pd_ratio = std::max(worst_pd_ratio, dq / b_pd);
+        EXPECT_LE(dq, b_pd) << "joint " << i + 1 << " at t = " << time << " s (joint PD)";
+      }
+      if (dq > worst) worst = dq, worst_joint = i + 1, worst_t = time;
+      worst_ratio = std::max(worst_ratio, dq / b_tour);
+      EXPECT_LE(dq, b_tour) << "joint " << i + 1 << " at t = " << time << " s";
+    }
+    if (ph && (ph->controller == "computed_torque" || ph->controller == "hybrid_force_position") &&
+        time > ph->start + 0.3 && seq % 10 == 0) {  // past the switch's blend; every 10th state
+      for (int i = 0; i < n; ++i) q[i] = s.position[i];
+      model.compute(q, qd, d);
+      const Eigen::MatrixXd JMi = d.J.topRows(3) * d.M_inv;
+      Eigen::Vector3d tip_sim = d.tip_position;
+      for (int i = 0; i < n; ++i) q[i] = t.position[i];
+      model.compute_kinematics(q, qd, d);
+      const Eigen::Vector3d dx = (tip_sim - d.tip_position).cwiseAbs();
+      for (int a = 0; a < (ph->controller == "hybrid_force_position" ? 2 : 3); ++a) {
+        double sum_J_c = 0, sum_JMi_r = 0, sum_J_v = 0;
+        for (int i = 0; i < n; ++i) {
+          sum_J_c += std::abs(d.J(a, i)) * c[i] / 2;
+          sum_JMi_r += std::abs(JMi(a, i)) * rq[i] / 2;
+          sum_J_v += std::abs(d.J(a, i)) * v[i];
+        }
+        const double b_tip = sum_J_c + (sum_JMi_r + k_pos * sum_J_c + d_pos * sum_J_v) / k_pos;
+        worst_tip = std::max(worst_tip, dx[a]);
+        max_b_tip = std::max(max_b_tip, b_tip);
+        worst_tip_ratio = std::max(worst_tip_ratio, dx[a] / b_tip);
+        EXPECT_LE(dx[a], b_tip) << "tip axis " << a << " at t = " << time << " s (" << ph->controller << ")";
+      }
     }
   }
-  std::printf("sim vs can: largest joint difference over the tour %.3e rad (joint %d at t = %.3f s)\n", worst, joint,
-              at * 1e-3);
+  // Goal errors (the tip at a phase's end against its pose goal): by (b)'s largest bound, plus
+  // the summary's print resolution (0.01 mm).
+  for (size_t k = 0; k < r.sim_a.phases.size(); ++k) {
+    const Phase &a = r.sim_a.phases[k], &b = r.can_a.phases[k];
+    if (a.goal_error_mm >= 0 && b.goal_error_mm >= 0) {
+      EXPECT_LE(std::abs(a.goal_error_mm - b.goal_error_mm), 1e3 * max_b_tip + 0.01) << a.controller << " goal error";
+    }
+  }
+  std::printf("sim vs can: joint PD phase: largest joint difference %.3e rad (%.0f%% of its bound)\n", worst_pd,
+              100 * worst_pd_ratio);
+  std::printf("sim vs can: task-space phases: largest tip difference %.3e m (%.0f%% of its bound; bounds up to "
+              "%.3e m)\n", worst_tip, 100 * worst_tip_ratio, max_b_tip);
+  std::printf("sim vs can: whole tour: largest joint difference %.3e rad, joint %d at t = %.3f s (%.0f%% of its "
+              "bound; self-motion over %.1f s of null-damped phases)\n",
+              worst, worst_joint, worst_t, 100 * worst_ratio, T_N);
+  for (int i = 0; i < n; ++i)
+    std::printf("  joint %d: c %.3e rad, r %.3e N m, bound (a) %.3e rad, (c) %.3e rad\n", i + 1, c[i], rq[i],
+                c[i] / 2 + (rq[i] / 2 + robot.config.stiffness[i] * c[i] / 2 + robot.config.damping[i] * v[i]) /
+                               robot.config.stiffness[i],
+                c[i] / 2 + (rq[i] / 2 + robot.config.stiffness[i] * c[i] / 2 + robot.config.damping[i] * v[i]) /
+                               robot.config.stiffness[i] + T_N * (rq[i] / 2 + D_N * v[i]) / D_N);
+}
+
+// The hybrid press and slide of the tour (10 N on the table, then 20 cm along y in 4 s), over
+// CAN as on sim: the contact force the tool applies (F/T reading minus the tool's weight, as
+// `torquelab summarize` computes it) within 0.5 N RMS of 10 N while sliding (from 0.3 s into
+// the slide to its end), and the path error on the motion axes x, y against the quintic from
+// the tip where the slide began (the bound tests/controllers/test_hybrid.cpp holds on sim).
+struct Press {
+  double rms = 0, max_path = 0;
+  int samples = 0;
+};
+Press hybrid_press(const Run& r) {
+  Press out;
+  const RobotDescription robot = load_robot(kSrc + "/robots/iiwa14/robot.yaml");
+  Model model(robot);
+  ModelData d = model.make_data();
+  const int n = robot.config.num_joints();
+  const VectorN q0 = VectorN::Zero(n), qd = VectorN::Zero(n);
+  const Eigen::Matrix3d R_tip_sensor = model.frame_pose(q0, robot.config.tip_frame).linear().transpose() *
+                                       model.frame_pose(q0, robot.config.sensor_frame).linear();
+  const double m_tool = robot.find_link(robot.config.tool_frame)->mass;
+  const Eigen::Vector3d g(robot.config.gravity[0], robot.config.gravity[1], robot.config.gravity[2]);
+  // The slide: the pose goal after the WRENCH goal.
+  const Goal* slide = nullptr;
+  for (size_t k = 0; k + 1 < r.goals.size(); ++k)
+    if (r.goals[k].sp.kind == setpoint_t::WRENCH) slide = &r.goals[k + 1];
+  if (!slide || slide->applies_at < 0) {
+    ADD_FAILURE() << "no slide goal after the WRENCH goal in the recording";
+    return out;
+  }
+  const double T = slide->sp.duration;
+  const int64_t k0 = slide->applies_at;
+  auto tip = [&](const joint_state_t& s) {
+    VectorN q(n);
+    for (int i = 0; i < n; ++i) q[i] = s.position[i];
+    model.compute_kinematics(q, qd, d);
+    return d.tip_position;
+  };
+  auto it0 = r.enabled.find(k0);
+  if (it0 == r.enabled.end()) {
+    ADD_FAILURE() << "the state the slide starts at is not in the recording";
+    return out;
+  }
+  const Eigen::Vector3d p0 = tip(it0->second);
+  const Eigen::Vector3d p1(slide->sp.values[0], slide->sp.values[1], p0.z());
+  double sq = 0;
+  for (int64_t k = k0 + 300; k <= k0 + static_cast<int64_t>(T * 1000); ++k) {
+    auto s = r.enabled.find(k);
+    auto w = r.wrenches.find(k);
+    if (s == r.enabled.end() || w == r.wrenches.end()) continue;
+    const Eigen::Vector3d p = tip(s->second);
+    const Eigen::Matrix3d R = d.tip_rotation * R_tip_sensor;
+    const Eigen::Vector3d f_s(w->second.force[0], w->second.force[1], w->second.force[2]);
+    const double f = (R * f_s - m_tool * g).z();  // the tool presses down with this, N
+    sq += (f - 10.0) * (f - 10.0);
+    ++out.samples;
+    const double u = static_cast<double>(k - k0) / (T * 1000);
+    const double sq5 = u * u * u * (10 - 15 * u + 6 * u * u);  // quintic 0 → 1
+    const Eigen::Vector3d ref = p0 + sq5 * (p1 - p0);
+    out.max_path = std::max(out.max_path, (p - ref).head<2>().norm());
+  }
+  out.rms = std::sqrt(sq / std::max(out.samples, 1));
+  return out;
+}
+
+TEST(LockstepTour, HybridPressOverCanMeetsTheSimsBound) {
+  const Runs& r = runs();
+  expect_complete(r.sim_a, "sim run");
+  expect_complete(r.can_a, "CAN run");
+  const Press sim = hybrid_press(r.sim_a), can = hybrid_press(r.can_a);
+  std::printf("hybrid press, sliding: force RMS error sim %.3f N, can %.3f N; path error max sim %.3f mm, can %.3f mm "
+              "(%d / %d samples)\n", sim.rms, can.rms, sim.max_path * 1e3, can.max_path * 1e3, sim.samples, can.samples);
+  EXPECT_GT(sim.samples, 3000);
+  EXPECT_GT(can.samples, 3000);
+  EXPECT_LE(sim.rms, 0.5);
+  EXPECT_LE(can.rms, 0.5);
+  EXPECT_LE(sim.max_path, 1e-3);
+  EXPECT_LE(can.max_path, 1e-3);
 }
 
 }  // namespace

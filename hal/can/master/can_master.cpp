@@ -128,7 +128,7 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns) {
 }
 
 bool CanMaster::bringup_quiet() const {
-  if (ft_ && ft_->calibrating()) return false;
+  if (ft_ && (ft_->calibrating() || (ft_first_requested_ && ft_->samples() == 0))) return false;
   for (size_t i = 0; i < bringups_.size(); ++i) {
     if (bringups_[i]->awaiting_frame()) return false;
     if (bringups_[i]->done() && syncing_ && drives_[i]->cycles_since_tpdo() > 0) return false;
@@ -184,6 +184,13 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due)
   for (const auto& b : bringups_)
     if (!b->done()) return BringupStatus::Running;
   if (ft_ && !ft_->calibrated()) return BringupStatus::Running;
+  if (ft_ && ft_->samples() == 0) {  // the first sample, so the HAL's first state has a wrench
+    if (!ft_first_requested_) {
+      send(config_.ft->bus, ft_->request_frame());
+      ft_first_requested_ = true;
+    }
+    return BringupStatus::Running;
+  }
   operational_ = true;
   for (size_t i = 0; i < drives_.size(); ++i) last_heartbeat_ns_[i] = now_ns;  // fresh deadline
   return BringupStatus::Done;

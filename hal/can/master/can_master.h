@@ -9,6 +9,8 @@
 // Bring-up (off the real-time path): start_bringup(), then step_bringup(now) in a loop until
 // it returns Done or Failed; it runs a Bringup per drive, all drives at once, and from the
 // first NMT start on produces SYNC each cycle and the master heartbeat (0x700 + master node).
+// The F/T sensor's calibration is read meanwhile (AtiFtSensor::calibration_requests), and its
+// first sample taken once the drives are up: Done has a sample of every device.
 //
 // Cycle (the HAL protocol of hal/devices.h):
 //   read(now)   drain every bus (waiting at most rx_wait_ns for the TPDOs answered to the last
@@ -164,6 +166,7 @@ class CanMaster {
   bool operational_ = false;   // bring-up done: watchdogs on
   bool ft_requested_ = false;  // an F/T request went out with the last SYNC
   uint64_t syncs_ = 0;
+  bool ft_first_requested_ = false;  // bring-up: the F/T sensor's first sample was asked for
   CanMasterStats stats_;
 };
 

@@ -245,6 +245,43 @@ TEST(CanBackend, MissingTpdosAreCountedThenFault) {
       << rig.cia().fault_message();
 }
 
+// Lockstep: the master waits for every answer (bus time: one cycle per SYNC); a node that
+// stops answering is an error naming the node after the wall-clock guard, not a drive fault.
+TEST(CanBackend, LockstepWaitsForEveryAnswerThenNamesTheSilentNode) {
+  const std::string bus = test::bus_name("lockstep");
+  HubRunner runner(bus);
+  HubNode node(bus, 5);
+  CanBackendConfig c = one_joint(bus, 0);
+  c.lockstep = true;
+  c.lockstep_guard_ms = 300;
+  CanBackend backend(c);
+  ASSERT_TRUE(test::wait_until([&] { return runner.hub.client_count() == 2; }));
+  backend.bring_up(std::chrono::milliseconds(5000));
+  const uint64_t s0 = backend.master().syncs();
+  for (int i = 0; i < 20; ++i) {
+    backend.write();
+    backend.read();  // returns only with this SYNC's TPDO1
+    EXPECT_EQ(backend.master().drive(0).cycles_since_tpdo(), 0) << i;
+  }
+  EXPECT_EQ(backend.master().syncs(), s0 + 20);
+  EXPECT_EQ(backend.master().bus_time_ns(), static_cast<int64_t>(s0 + 20) * 1'000'000);
+  EXPECT_EQ(backend.master().stats().missing_tpdo[0], 0u);
+  node.with([](FakeCstNode& f) {
+    f.set_tpdo(false);
+    return 0;
+  });
+  backend.write();
+  try {
+    backend.read();
+    FAIL() << "a silent node must end the lockstep read";
+  } catch (const CanLockstepTimeout& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("node 5 (joint_a1) on bus " + bus + ": no TPDO1"), std::string::npos) << m;
+    EXPECT_NE(m.find("300 ms"), std::string::npos) << m;
+  }
+  EXPECT_NE(backend.drives()[0]->state(), hal::DriveState::Fault) << "not a drive fault";
+}
+
 TEST(CanBackend, BringupFailureIsReportedWithTheSdoAbort) {
   const std::string bus = test::bus_name("abort");
   HubRunner runner(bus);

@@ -181,6 +181,33 @@ TEST(DriveCst, TorqueStepGivesClosedFormMotionWithOneCycleDelay) {
   EXPECT_NEAR(canopen::velocity_to_rad_s(b.node.od().get(0x606C, 0), *scale, 65536.0, 1.0), a * t_end, 1e-3);
 }
 
+// Lockstep: SYNC k latches the RPDO (torque set at once), the answer waits for the owner, who
+// advances the joint one period under that torque; the TPDO then shows the state after that
+// one step: q(k) = ½ a (k T)² from the SYNC that latched the torque (no extra cycle of delay).
+TEST(DriveCst, LockstepAnswersSyncAfterTheOwnersStep) {
+  CstBench b;
+  b.enable();
+  b.node.set_lockstep(true);
+  const int16_t target = 500;  // ‰ of 640 mNm
+  const double a = 0.5 * 0.640 / CstBench::kInertia, T = 1e-3;
+  const double inc_per_rad = 65536.0 / (2.0 * std::numbers::pi);
+  const auto p0 = static_cast<int32_t>(b.node.od().get(0x6064, 0));
+  for (int k = 1; k <= 50; ++k) {
+    b.rpdo(0x0F, target);
+    EXPECT_TRUE(b.sync().empty()) << "no answer before the step, SYNC " << k;
+    ASSERT_TRUE(b.node.answer_pending());
+    EXPECT_DOUBLE_EQ(b.joint.torque(), 0.320) << "the torque is set at the SYNC that latched it";
+    b.joint.advance(T);  // the owner's plant step
+    b.node.answer_sync();
+    const auto frames = b.sink.take();
+    ASSERT_EQ(frames.size(), 1u);
+    int64_t v[3] = {};
+    ASSERT_EQ(canopen::unpack_pdo(b.tx, frames[0], v), canopen::PdoStatus::Ok);
+    ASSERT_NEAR(v[1] - p0, 0.5 * a * std::pow(k * T, 2) * inc_per_rad, 1.0) << "SYNC " << k;
+    EXPECT_FALSE(b.node.answer_pending());
+  }
+}
+
 TEST(DriveCst, TorqueIsClampedToMaxTorqueAndScaledByGearRatio) {
   DriveConfig c = node_config(5);
   c.gear_motor_revs = 100;
