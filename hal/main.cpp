@@ -158,7 +158,13 @@ int main(int argc, char** argv) {
       if (cli.can_hub)
         for (auto& b : cfg.buses) b.kind = "hub";
       // Lockstep (the emulated arm): one SYNC per accepted command, every answer awaited, bus time.
+      // A real arm is paced by its SYNC, always real time: no lockstep on a SocketCAN bus.
       cfg.lockstep = cli.mode == "lockstep";
+      for (const auto& b : cfg.buses)
+        if (cfg.lockstep && b.kind != "hub")
+          throw Usage("--mode lockstep: bus '" + b.name + "' is a SocketCAN interface; lockstep is for the emulated "
+                      "arm on hub buses (--can-hub, torquelab-arm-emulator --mode lockstep): a real arm runs in "
+                      "real time, paced by its SYNC");
       auto can = std::make_unique<cm::CanBackend>(cfg);
       std::cerr << "torquelab-hal: CAN: " << cfg.buses.size() << " buses, " << cfg.joints.size() << " drives"
                 << (cfg.ft ? " + F/T" : "") << " (" << file << (cli.can_hub ? ", hub buses" : "")

@@ -74,7 +74,13 @@ TEST(HalCli, CanBackendErrorsNameTheBusOrTheOption) {
     EXPECT_NE(err.find("no hub serves this bus"), std::string::npos) << err;
   }
   {
-    // Lockstep is accepted on CAN (the emulated arm); without a hub the bus is what fails.
+    // Lockstep on CAN is for the emulated arm (hub buses); on SocketCAN it is refused.
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--mode", "lockstep"});
+    EXPECT_EQ(rc, 2) << err;
+    EXPECT_NE(err.find("a real arm runs in real time"), std::string::npos) << err;
+  }
+  {
+    // On hub buses it is accepted; without a hub the bus is what fails.
     auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--mode", "lockstep", "--can-hub"});
     EXPECT_EQ(rc, 1) << err;
     EXPECT_NE(err.find("no hub serves this bus"), std::string::npos) << err;

@@ -19,7 +19,9 @@ if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM AND TARGET torquelab-arm-emul
   target_link_libraries(test_sim_vs_can PRIVATE torquelab_lcmtypes torquelab_model torquelab_can_master GTest::gtest GTest::gtest_main Threads::Threads)
   target_compile_definitions(test_sim_vs_can PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                      TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(test_sim_vs_can DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+  # One ctest for the whole executable (not one per TEST): its four tests share the four runs.
+  add_test(NAME LockstepTour COMMAND test_sim_vs_can)
+  set_tests_properties(LockstepTour PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
   add_dependencies(test_sim_vs_can torquelab torquelab-hal torquelab-supervisor torquelab-arm-emulator
                    torquelab_plugin_joint_pd torquelab_plugin_computed_torque torquelab_plugin_hybrid_force_position
                    torquelab_plugin_nullspace)

@@ -451,7 +451,7 @@ int cmd_experiment(const Args& args) {
   }
   std::unique_ptr<LockstepClock> clock;
   if (rc == 0 && x.mode == "lockstep") {
-    clock = std::make_unique<LockstepClock>(common, 1000.0);
+    clock = std::make_unique<LockstepClock>(common, 1000.0);  // the HAL's rate: `up` passes no --rate (1 kHz)
     if (!clock->hold_here()) {
       std::fprintf(stderr, "torquelab experiment: lockstep: the HAL did not take the gate (RUN_TO)\n");
       rc = 1;
