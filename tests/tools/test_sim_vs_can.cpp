@@ -215,22 +215,28 @@ TEST(LockstepTour, TwoCanRunsGiveBitIdenticalJointStates) {
 // quantises; per joint i, from robots/iiwa14/can.yaml (T = 1 / cycle_hz):
 //   c_i = 2π / (encoder_counts_per_rev_i · N_i)    one encoder count at the joint, rad
 //   r_i = rated_torque_mNm_i · N_i · η_i / 10^6    one ‰ of the rated torque at the joint, N·m
-//   v_i = c_i / T                                   one count per cycle in the master's velocity
-//                                                   (backward difference of counts), rad/s
+//   v_i = c_i / T + a_i T / 2                       the master's velocity error: one count per
+//                                                   cycle, and the backward difference of counts
+//                                                   lags half a cycle (a_i = the largest |q̈_i|
+//                                                   of the sim's run, in the phase at hand for (a))
 // and the F/T reading by one gauge count of the board's calibration (1/32 N, read at bring-up).
-// A static torque error δτ moves a joint held by a stiffness K by δτ / K; CAN adds at most
-// r_i/2 (torque rounding), K c_i/2 (position rounding) and D v_i (one count of velocity) to the
-// command. So:
+// The master rounds the torque with error feedback (Cia402Drive::write_torque): the torque
+// applied is the commanded one on average, off by at most r_i in any one cycle. A static torque
+// error δτ moves a joint held by a stiffness K by δτ / K; CAN adds at most r_i (torque),
+// K c_i/2 (position rounding) and D v_i (velocity) to the command. So:
 //  (a) joint PD phase (robot.yaml gains K_i, D_i):
-//        |Δq_i| ≤ c_i/2 + (r_i/2 + K_i c_i/2 + D_i v_i) / K_i
+//        |Δq_i| ≤ c_i/2 + (r_i + K_i c_i/2 + D_i v_i) / K_i
 //  (b) task-space phases (ë + d ė + k e = J M⁻¹ δτ, per position axis a, at each recorded pose):
-//        |Δx_a| ≤ Σ_i |J_ai| c_i/2 + [Σ_i |(J M⁻¹)_ai| r_i/2 + k Σ_i |J_ai| c_i/2 + d Σ_i |J_ai| v_i] / k
+//        |Δx_a| ≤ Σ_i |J_ai| c_i/2 + [Σ_i |(J M⁻¹)_ai| r_i + k Σ_i |J_ai| c_i/2 + d Σ_i |J_ai| v_i] / k
 //      (x, y in the hybrid phases: z is force-controlled there)
 //  (c) the self-motion of the 7-joint arm: computed torque and hybrid only damp it
 //      (null_damping D_N = 2 N·m·s/rad, no stiffness), so a torque error there integrates:
-//      over T_N seconds of such phases |Δq_i| ≤ T_N (r_i/2 + D_N v_i) / D_N, plus (a).
-//      This is the bound for the largest joint difference over the whole tour: it is
-//      milliradians, not "well under one": the quantisation drives a self-motion nothing holds.
+//      over T_N seconds of such phases |Δq_i| ≤ T_N (r_i + D_N v_i) / D_N, plus (a). This bounds
+//      the largest joint difference over the whole tour: tens of milliradians — a self-motion
+//      nothing holds integrates what the bus rounds. (Measured it is ~1 mrad, on the light
+//      wrist joint 7 at the start of each computed-torque phase; a sim with the encoder
+//      quantised to one count — velocity exact — stays within 1.1e-6 rad of the exact sim, so
+//      the velocity the master derives from counts is what the self-motion feels.)
 // The summaries must agree: same phases, same start and duration (1 ms), the goal errors by
 // (b)'s bound, the mean contact force by one F/T count.
 TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
@@ -241,12 +247,36 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   const auto can = can::master::load_can_config(kSrc + "/robots/iiwa14/can.yaml");
   const int n = robot.config.num_joints();
   const double T = 1.0 / can.cycle_hz;
-  std::vector<double> c(n), rq(n), v(n);
+  // The largest joint accelerations of the reference (sim) run: second differences of its exact
+  // positions over consecutive states; over the whole run, and over the joint PD phase (a).
+  std::vector<double> a_max(n, 0.0), a_pd(n, 0.0);
+  const double t_first = static_cast<double>(r.sim_a.enabled.begin()->second.utime) * 1e-6;
+  const Phase* pd = nullptr;
+  for (const Phase& p : r.sim_a.phases)
+    if (p.controller == "joint_pd") pd = &p;
+  ASSERT_NE(pd, nullptr) << "no joint_pd phase in the summary";
+  for (auto it = r.sim_a.enabled.begin(); it != r.sim_a.enabled.end(); ++it) {
+    auto b = std::next(it);
+    if (b == r.sim_a.enabled.end()) break;
+    auto c2 = std::next(b);
+    if (c2 == r.sim_a.enabled.end()) break;
+    if (b->first != it->first + 1 || c2->first != b->first + 1) continue;
+    const double tb = static_cast<double>(b->second.utime) * 1e-6 - t_first;
+    const bool in_pd = tb >= pd->start && tb < pd->start + pd->duration;
+    for (int i = 0; i < n; ++i) {
+      const double acc =
+          std::abs(c2->second.position[i] - 2 * b->second.position[i] + it->second.position[i]) / (T * T);
+      a_max[i] = std::max(a_max[i], acc);
+      if (in_pd) a_pd[i] = std::max(a_pd[i], acc);
+    }
+  }
+  std::vector<double> c(n), rq(n), v(n), v_pd(n);
   for (int i = 0; i < n; ++i) {
     const auto& j = can.joints[i];
     c[i] = 2 * M_PI / (j.encoder_counts_per_rev * j.gear_ratio);
     rq[i] = j.rated_torque_mNm * j.gear_ratio * j.efficiency * 1e-6;
-    v[i] = c[i] / T;
+    v[i] = c[i] / T + a_max[i] * T / 2;
+    v_pd[i] = c[i] / T + a_pd[i] * T / 2;
   }
   ASSERT_EQ(r.sim_a.phases.size(), r.can_a.phases.size());
   for (size_t k = 0; k < r.sim_a.phases.size(); ++k) {
@@ -277,7 +307,7 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
          worst_ratio = 0;
   int worst_joint = 0;
   double worst_t = 0;
-  const double t0 = static_cast<double>(r.sim_a.enabled.begin()->second.utime) * 1e-6;
+  const double t0 = t_first;
   for (const auto& [seq, s] : r.sim_a.enabled) {
     auto it = r.can_a.enabled.find(seq);
     if (it == r.can_a.enabled.end()) continue;
@@ -286,9 +316,9 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
     const Phase* ph = phase_of(time);
     for (int i = 0; i < n; ++i) {
       const double dq = std::abs(s.position[i] - t.position[i]);
-      const double b_pd = c[i] / 2 + (rq[i] / 2 + robot.config.stiffness[i] * c[i] / 2 +
-                                      robot.config.damping[i] * v[i]) / robot.config.stiffness[i];
-      const double b_tour = b_pd + T_N * (rq[i] / 2 + D_N * v[i]) / D_N;
+      const double K = robot.config.stiffness[i], D = robot.config.damping[i];
+      const double b_pd = c[i] / 2 + (rq[i] + K * c[i] / 2 + D * v_pd[i]) / K;
+      const double b_tour = c[i] / 2 + (rq[i] + K * c[i] / 2 + D * v[i]) / K + T_N * (rq[i] + D_N * v[i]) / D_N;
       if (ph && ph->controller == "joint_pd") {
         worst_pd = std::max(worst_pd, dq);
         worst_pd_ratio = std::max(worst_pd_ratio, dq / b_pd);
@@ -311,7 +341,7 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
         double sum_J_c = 0, sum_JMi_r = 0, sum_J_v = 0;
         for (int i = 0; i < n; ++i) {
           sum_J_c += std::abs(d.J(a, i)) * c[i] / 2;
-          sum_JMi_r += std::abs(JMi(a, i)) * rq[i] / 2;
+          sum_JMi_r += std::abs(JMi(a, i)) * rq[i];
           sum_J_v += std::abs(d.J(a, i)) * v[i];
         }
         const double b_tip = sum_J_c + (sum_JMi_r + k_pos * sum_J_c + d_pos * sum_J_v) / k_pos;
@@ -337,12 +367,12 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   std::printf("sim vs can: whole tour: largest joint difference %.3e rad, joint %d at t = %.3f s (%.0f%% of its "
               "bound; self-motion over %.1f s of null-damped phases)\n",
               worst, worst_joint, worst_t, 100 * worst_ratio, T_N);
-  for (int i = 0; i < n; ++i)
-    std::printf("  joint %d: c %.3e rad, r %.3e N m, bound (a) %.3e rad, (c) %.3e rad\n", i + 1, c[i], rq[i],
-                c[i] / 2 + (rq[i] / 2 + robot.config.stiffness[i] * c[i] / 2 + robot.config.damping[i] * v[i]) /
-                               robot.config.stiffness[i],
-                c[i] / 2 + (rq[i] / 2 + robot.config.stiffness[i] * c[i] / 2 + robot.config.damping[i] * v[i]) /
-                               robot.config.stiffness[i] + T_N * (rq[i] / 2 + D_N * v[i]) / D_N);
+  for (int i = 0; i < n; ++i) {
+    const double K = robot.config.stiffness[i], D = robot.config.damping[i];
+    std::printf("  joint %d: c %.3e rad, r %.3e N m, v %.3e (PD phase %.3e) rad/s: bound (a) %.3e rad, (c) %.3e rad\n",
+                i + 1, c[i], rq[i], v[i], v_pd[i], c[i] / 2 + (rq[i] + K * c[i] / 2 + D * v_pd[i]) / K,
+                c[i] / 2 + (rq[i] + K * c[i] / 2 + D * v[i]) / K + T_N * (rq[i] + D_N * v[i]) / D_N);
+  }
 }
 
 // The hybrid press and slide of the tour (10 N on the table, then 20 cm along y in 4 s), over

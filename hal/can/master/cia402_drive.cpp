@@ -1,5 +1,6 @@
 #include "hal/can/master/cia402_drive.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -71,16 +72,26 @@ void Cia402Drive::enable() {
 void Cia402Drive::disable() {
   target_ = DriveTarget::SwitchOnDisabled;
   staged_permille_ = 0;
+  residual_permille_ = 0;
 }
 void Cia402Drive::quick_stop() {
   target_ = DriveTarget::QuickStop;
   staged_permille_ = 0;
+  residual_permille_ = 0;
 }
 
 void Cia402Drive::write_torque(double torque) {
   const double tau_motor = torque / (config_.gear_ratio * config_.efficiency);
-  staged_permille_ =
-      canopen::torque_Nm_to_permille(tau_motor, config_.rated_torque_mNm, config_.max_torque_permille);
+  if (!std::isfinite(tau_motor)) {
+    staged_permille_ = 0;
+    residual_permille_ = 0;
+    return;
+  }
+  const double exact = tau_motor / (config_.rated_torque_mNm * 1e-3) * 1000.0 + residual_permille_;
+  const double limit = std::min<double>(config_.max_torque_permille, 32767);
+  const double t = std::clamp(std::round(exact), -limit, limit);
+  residual_permille_ = std::abs(exact) <= limit ? exact - t : 0.0;  // no wind-up at the limit
+  staged_permille_ = static_cast<int16_t>(t);
 }
 
 void Cia402Drive::set_bus_state(uint16_t last_controlword, uint16_t statusword) {
@@ -142,6 +153,7 @@ can_frame Cia402Drive::rpdo_frame() {
   last_cw_ = canopen::next_controlword(cia402_state(), target_, last_cw_);
   const bool torque_on = !latched_ && target_ == DriveTarget::OperationEnabled &&
                          cia402_state() == DriveState::OperationEnabled;
+  if (!torque_on) residual_permille_ = 0;  // nothing applied: nothing to carry
   can_frame r{};
   r.can_id = canopen::rpdo_id(1, config_.node);
   const int64_t v[2] = {last_cw_, torque_on ? staged_permille_ : 0};

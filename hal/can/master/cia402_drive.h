@@ -15,9 +15,13 @@
 //                backward difference of q over the cycles between the last two TPDO1s (half a
 //                cycle behind; 0x606C is not mapped to fit the bus budget), τ_joint =
 //                t‰ / 1000 · τ_rated · N · η.
-//   write_torque(τ_joint) stages t‰ = clamp(round(τ_joint / (N · η) / τ_rated · 1000),
+//   write_torque(τ_joint) stages t‰ = clamp(round(τ_joint / (N · η) / τ_rated · 1000 + e),
 //                ±min(0x6072, 32767)); sent only while the drive is in Operation enabled and
-//                no fault is latched, else 0.
+//                no fault is latched, else 0. e is the rounding residual of the last cycle
+//                (error feedback: e := exact − t‰, 0 when clamped or not sending torque), so
+//                the torque the drive applies equals the commanded one on average, to one ‰
+//                over any number of cycles: rounding adds no bias that a weakly held motion
+//                (an arm's null-space self-motion, damped only) would integrate.
 // A drive entering Fault (statusword) or a latched fault turns the target to Quick stop (the
 // hardware hold, §9 step 8; in Fault it sends no reset edge), so a fault is never reset without
 // an enable(). enable() clears the latch (the master latches again if the cause persists) and
@@ -101,6 +105,7 @@ class Cia402Drive final : public hal::Drive {
   uint16_t statusword_ = 0;
   uint16_t last_cw_ = 0;
   int16_t staged_permille_ = 0;
+  double residual_permille_ = 0;  // error feedback of the torque rounding (write_torque)
   hal::JointSample sample_{};
   bool have_sample_ = false;
   int cycles_since_tpdo_ = 0;

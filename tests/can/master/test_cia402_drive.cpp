@@ -65,6 +65,33 @@ TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
   EXPECT_FRAME(l.rpdo_frame(), "205#0F000000");
 }
 
+// Error feedback: a torque between two ‰ steps is sent as a sequence of the two whose mean is
+// the command; over N cycles the sum of the sent ‰ is within one ‰ of N times the exact value.
+TEST(Cia402Drive, TorqueRoundingCarriesItsResidualSoTheMeanIsExact) {
+  Cia402Drive d(example());
+  d.set_bus_state(0x000F, 0x0237);
+  const double exact_permille = 250.3;  // τ_joint = 250.3 ‰ · 0.640 N·m · 100
+  const double tau = exact_permille / 1000 * 0.640 * 100;
+  double sum = 0;
+  int low = 0, high = 0;
+  for (int k = 1; k <= 1000; ++k) {
+    d.write_torque(tau);
+    const can_frame f = d.rpdo_frame();  // controlword, target torque: INT16 little-endian
+    const int t = static_cast<int16_t>(f.data[2] | (f.data[3] << 8));
+    ASSERT_TRUE(t == 250 || t == 251) << t;
+    (t == 250 ? low : high) += 1;
+    sum += t;
+    ASSERT_NEAR(sum, k * exact_permille, 1.0) << "cycle " << k;
+  }
+  EXPECT_EQ(high, 300);  // 0.3 of the cycles one ‰ up
+  EXPECT_EQ(low, 700);
+  d.disable();  // nothing carried across a disable
+  d.set_bus_state(0x000F, 0x0237);
+  d.enable();
+  d.write_torque(0.160 * 100);
+  EXPECT_FRAME(d.rpdo_frame(), "205#0F00FA00");
+}
+
 TEST(Cia402Drive, CommandsMapToControlwordTargets) {
   Cia402Drive d(example());
   d.set_bus_state(0x000F, 0x0237);
