@@ -13,6 +13,10 @@ master_node: 1
 heartbeat_timeout_ms: 250
 drive_heartbeat_ms: 100
 rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the last SYNC
+# q̇ from the positions without the backward difference's half-cycle lag (hal/can/master/
+# cia402_drive.h): the controllers then see the velocity the simulated arm reports, and the
+# demo tour on CAN follows the simulation to 0.1 mrad (tests/tools/test_sim_vs_can.cpp).
+velocity_estimate: second_order
 buses:
   - {name: can0, kind: socketcan, bitrate: 1000000}
   - {name: can1, kind: socketcan, bitrate: 1000000}

@@ -215,10 +215,15 @@ TEST(LockstepTour, TwoCanRunsGiveBitIdenticalJointStates) {
 // quantises; per joint i, from robots/iiwa14/can.yaml (T = 1 / cycle_hz):
 //   c_i = 2π / (encoder_counts_per_rev_i · N_i)    one encoder count at the joint, rad
 //   r_i = rated_torque_mNm_i · N_i · η_i / 10^6    one ‰ of the rated torque at the joint, N·m
-//   v_i = c_i / T + a_i T / 2                       the master's velocity error: one count per
-//                                                   cycle, and the backward difference of counts
-//                                                   lags half a cycle (a_i = the largest |q̈_i|
-//                                                   of the sim's run, in the phase at hand for (a))
+//   v_i                                             the master's velocity error (can.yaml
+//                                                   velocity_estimate, cia402_drive.h), from the
+//                                                   rounding of the counts and the formula:
+//     backward_difference: c_i / T + a_i T / 2      (half a cycle of lag; a_i the largest |q̈_i|)
+//     second_order:        2 c_i / T + j_i T² / 3   (coefficients 3/2, 2, 1/2 on ±c_i/2, and the
+//                                                   three-point rule's error; j_i the largest
+//                                                   |d³q_i/dt³|)
+//   — a_i, j_i from the sim's run (finite differences of its exact positions), over the phase at
+//   hand for (a).
 // and the F/T reading by one gauge count of the board's calibration (1/32 N, read at bring-up).
 // The master rounds the torque with error feedback (Cia402Drive::write_torque): the torque
 // applied is the commanded one on average, off by at most r_i in any one cycle. A static torque
@@ -232,11 +237,10 @@ TEST(LockstepTour, TwoCanRunsGiveBitIdenticalJointStates) {
 //  (c) the self-motion of the 7-joint arm: computed torque and hybrid only damp it
 //      (null_damping D_N = 2 N·m·s/rad, no stiffness), so a torque error there integrates:
 //      over T_N seconds of such phases |Δq_i| ≤ T_N (r_i + D_N v_i) / D_N, plus (a). This bounds
-//      the largest joint difference over the whole tour: tens of milliradians — a self-motion
-//      nothing holds integrates what the bus rounds. (Measured it is ~1 mrad, on the light
-//      wrist joint 7 at the start of each computed-torque phase; a sim with the encoder
-//      quantised to one count — velocity exact — stays within 1.1e-6 rad of the exact sim, so
-//      the velocity the master derives from counts is what the self-motion feels.)
+//      the largest joint difference over the whole tour (tens of mrad: a motion nothing holds
+//      may integrate what the bus rounds); measured it is 0.1 mrad with the second-order
+//      velocity, 1.2 mrad with the backward difference, whose half-cycle lag the light wrist's
+//      self-motion feels at each computed-torque start.
 // The summaries must agree: same phases, same start and duration (1 ms), the goal errors by
 // (b)'s bound, the mean contact force by one F/T count.
 TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
@@ -249,7 +253,7 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   const double T = 1.0 / can.cycle_hz;
   // The largest joint accelerations of the reference (sim) run: second differences of its exact
   // positions over consecutive states; over the whole run, and over the joint PD phase (a).
-  std::vector<double> a_max(n, 0.0), a_pd(n, 0.0);
+  std::vector<double> a_max(n, 0.0), a_pd(n, 0.0), j_max(n, 0.0), j_pd(n, 0.0);
   const double t_first = static_cast<double>(r.sim_a.enabled.begin()->second.utime) * 1e-6;
   const Phase* pd = nullptr;
   for (const Phase& p : r.sim_a.phases)
@@ -261,13 +265,20 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
     auto c2 = std::next(b);
     if (c2 == r.sim_a.enabled.end()) break;
     if (b->first != it->first + 1 || c2->first != b->first + 1) continue;
+    auto c3 = std::next(c2);
+    const bool four = c3 != r.sim_a.enabled.end() && c3->first == c2->first + 1;
     const double tb = static_cast<double>(b->second.utime) * 1e-6 - t_first;
     const bool in_pd = tb >= pd->start && tb < pd->start + pd->duration;
     for (int i = 0; i < n; ++i) {
-      const double acc =
-          std::abs(c2->second.position[i] - 2 * b->second.position[i] + it->second.position[i]) / (T * T);
+      const double q0 = it->second.position[i], q1 = b->second.position[i], q2 = c2->second.position[i];
+      const double acc = std::abs(q2 - 2 * q1 + q0) / (T * T);
       a_max[i] = std::max(a_max[i], acc);
       if (in_pd) a_pd[i] = std::max(a_pd[i], acc);
+      if (four) {
+        const double jerk = std::abs(c3->second.position[i] - 3 * q2 + 3 * q1 - q0) / (T * T * T);
+        j_max[i] = std::max(j_max[i], jerk);
+        if (in_pd) j_pd[i] = std::max(j_pd[i], jerk);
+      }
     }
   }
   std::vector<double> c(n), rq(n), v(n), v_pd(n);
@@ -275,8 +286,13 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
     const auto& j = can.joints[i];
     c[i] = 2 * M_PI / (j.encoder_counts_per_rev * j.gear_ratio);
     rq[i] = j.rated_torque_mNm * j.gear_ratio * j.efficiency * 1e-6;
-    v[i] = c[i] / T + a_max[i] * T / 2;
-    v_pd[i] = c[i] / T + a_pd[i] * T / 2;
+    if (can.velocity_estimate == "second_order") {
+      v[i] = 2 * c[i] / T + j_max[i] * T * T / 3;
+      v_pd[i] = 2 * c[i] / T + j_pd[i] * T * T / 3;
+    } else {
+      v[i] = c[i] / T + a_max[i] * T / 2;
+      v_pd[i] = c[i] / T + a_pd[i] * T / 2;
+    }
   }
   ASSERT_EQ(r.sim_a.phases.size(), r.can_a.phases.size());
   for (size_t k = 0; k < r.sim_a.phases.size(); ++k) {

@@ -71,8 +71,8 @@ CanBackendConfig load_can_config(const std::filesystem::path& file) {
     throw CanConfigError(file.string() + ": cannot read as YAML: " + e.what());
   }
   only_keys(c, root, "",
-            {"cycle_hz", "master_node", "heartbeat_timeout_ms", "drive_heartbeat_ms", "rx_wait_us", "buses",
-             "joints", "ft_sensor"});
+            {"cycle_hz", "master_node", "heartbeat_timeout_ms", "drive_heartbeat_ms", "rx_wait_us",
+             "velocity_estimate", "buses", "joints", "ft_sensor"});
   CanBackendConfig cfg;
   cfg.cycle_hz = get<double>(c, root, "", "cycle_hz", "a rate in Hz");
   check(c, cfg.cycle_hz > 0 && std::isfinite(cfg.cycle_hz), "", "cycle_hz", cfg.cycle_hz, "> 0");
@@ -86,6 +86,10 @@ CanBackendConfig load_can_config(const std::filesystem::path& file) {
   cfg.drive_heartbeat_ms = static_cast<uint16_t>(dhb);
   cfg.rx_wait_us = get_or<int64_t>(c, root, "", "rx_wait_us", "microseconds", 0);
   check(c, cfg.rx_wait_us >= 0, "", "rx_wait_us", cfg.rx_wait_us, ">= 0");
+  cfg.velocity_estimate = get_or<std::string>(c, root, "", "velocity_estimate", "backward_difference | second_order",
+                                              "backward_difference");
+  check(c, cfg.velocity_estimate == "backward_difference" || cfg.velocity_estimate == "second_order", "",
+        "velocity_estimate", cfg.velocity_estimate, "backward_difference | second_order");
 
   const YAML::Node buses = root["buses"];
   if (!buses || !buses.IsSequence() || buses.size() == 0) c.fail("buses", "must be a non-empty list of buses");
@@ -170,6 +174,8 @@ CanMasterConfig to_master_config(const CanBackendConfig& c) {
     e.drive.max_torque_permille = j.max_torque_permille;
     e.drive.efficiency = j.efficiency;
     e.drive.position_offset_inc = j.position_offset_inc;
+    e.drive.velocity = c.velocity_estimate == "second_order" ? Cia402DriveConfig::Velocity::SecondOrder
+                                                             : Cia402DriveConfig::Velocity::BackwardDifference;
     m.drives.push_back(e);
   }
   if (c.ft) {

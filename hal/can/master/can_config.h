@@ -6,6 +6,7 @@
 //   heartbeat_timeout_ms: 250   # optional: a drive silent longer → Fault (default 250)
 //   drive_heartbeat_ms: 100     # optional: 0x1017 written to each drive (default 100)
 //   rx_wait_us: 0               # optional: read() waits at most this long for the TPDOs
+//   velocity_estimate: backward_difference  # optional: | second_order (cia402_drive.h, read())
 //   buses:
 //     - name: can0              # SocketCAN interface, or the hub's bus name
 //       kind: socketcan         # socketcan | hub
@@ -69,6 +70,7 @@ struct CanBackendConfig {
   uint16_t heartbeat_timeout_ms = 250;
   uint16_t drive_heartbeat_ms = 100;
   int64_t rx_wait_us = 0;
+  std::string velocity_estimate = "backward_difference";  // | "second_order"
   std::vector<Bus> buses;
   std::vector<Joint> joints;
   std::optional<Ft> ft;

@@ -120,7 +120,18 @@ bool Cia402Drive::on_tpdo(const can_frame& f) {
   const double q = canopen::position_inc_to_rad(v[1], config_.inc_per_rev, config_.gear_ratio,
                                                 config_.position_offset_inc);
   const int cycles = cycles_since_tpdo_ > 0 ? cycles_since_tpdo_ : 1;
-  sample_.velocity = have_sample_ ? (q - sample_.position) / (cycles * (config_.cycle_ns * 1e-9)) : 0.0;
+  const double T = config_.cycle_ns * 1e-9, h1 = cycles * T, h2 = previous_cycles_ * T;
+  if (!have_sample_) {
+    sample_.velocity = 0.0;
+  } else if (config_.velocity == Cia402DriveConfig::Velocity::SecondOrder && have_previous_) {
+    sample_.velocity = (2 * h1 + h2) / (h1 * (h1 + h2)) * q - (h1 + h2) / (h1 * h2) * sample_.position +
+                       h1 / (h2 * (h1 + h2)) * previous_q_;
+  } else {
+    sample_.velocity = (q - sample_.position) / h1;
+  }
+  have_previous_ = have_sample_;
+  previous_q_ = sample_.position;
+  previous_cycles_ = cycles;
   sample_.position = q;
   sample_.torque = canopen::torque_permille_to_Nm(static_cast<int32_t>(v[2]), config_.rated_torque_mNm) *
                    config_.gear_ratio * config_.efficiency;

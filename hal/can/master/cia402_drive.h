@@ -11,10 +11,18 @@
 //   fault_code() the latched fault's code (EMCY code, 0x8130 heartbeat, 0x8100 for missing
 //                TPDOs), else — while the drive is in Fault — the last EMCY code or, without
 //                one, 0x603F as the master read it by SDO on entering Fault; else 0.
-//   read()       TPDO1 in SI: q = pos_inc · 2π / (inc_per_rev · N) (cst_units.h), q̇ by
-//                backward difference of q over the cycles between the last two TPDO1s (half a
-//                cycle behind; 0x606C is not mapped to fit the bus budget), τ_joint =
-//                t‰ / 1000 · τ_rated · N · η.
+//   read()       TPDO1 in SI: q = pos_inc · 2π / (inc_per_rev · N) (cst_units.h), τ_joint =
+//                t‰ / 1000 · τ_rated · N · η, and q̇ from the positions (0x606C is not mapped
+//                to fit the bus budget), over the cycles between the TPDO1s (h1 the last
+//                interval, h2 the one before), by config.velocity:
+//                  BackwardDifference  (q_k − q_{k−1}) / h1: the mean velocity of the last
+//                                      interval, half a cycle behind
+//                  SecondOrder         the derivative at t_k of the parabola through the last
+//                                      three samples: (2h1+h2)/(h1(h1+h2)) q_k
+//                                      − (h1+h2)/(h1 h2) q_{k−1} + h1/(h2(h1+h2)) q_{k−2};
+//                                      no lag under constant acceleration (the velocity a
+//                                      simulated joint reports), twice the backward
+//                                      difference's gain on count noise at the Nyquist rate
 //   write_torque(τ_joint) stages t‰ = clamp(round(τ_joint / (N · η) / τ_rated · 1000 + e),
 //                ±min(0x6072, 32767)); sent only while the drive is in Operation enabled and
 //                no fault is latched, else 0. e is the rounding residual of the last cycle
@@ -48,6 +56,8 @@ struct Cia402DriveConfig {
   double efficiency = 1;            // η of the gearbox, τ_joint = τ_motor · N · η
   int64_t cycle_ns = 1'000'000;     // SYNC period, for q̇
   int64_t position_offset_inc = 0;  // increments at q = 0
+  enum class Velocity : uint8_t { BackwardDifference, SecondOrder };
+  Velocity velocity = Velocity::BackwardDifference;  // how q̇ is derived from the positions (read())
 };
 
 class Cia402Drive final : public hal::Drive {
@@ -108,6 +118,9 @@ class Cia402Drive final : public hal::Drive {
   double residual_permille_ = 0;  // error feedback of the torque rounding (write_torque)
   hal::JointSample sample_{};
   bool have_sample_ = false;
+  bool have_previous_ = false;      // a sample before the last (SecondOrder)
+  double previous_q_ = 0;           // q_{k−1} as of the last sample
+  int previous_cycles_ = 1;         // the interval before the last, in cycles
   int cycles_since_tpdo_ = 0;
   bool latched_ = false;
   int32_t latched_code_ = 0;

@@ -62,6 +62,9 @@ TEST(CanConfig, ErrorsNameTheKeyAndTheValue) {
   EXPECT_NE(e.find("key 'joints[0].encoder_counts_per_rev' is missing"), std::string::npos) << e;
   e = error_of("cycle_hz: 1000\nbuses: [{name: can0, kind: pcan}]\njoints: []\n");
   EXPECT_NE(e.find("key 'buses[0].kind' = pcan: expected socketcan | hub"), std::string::npos) << e;
+  e = error_of(std::string(kBase) + "velocity_estimate: kalman\n");
+  EXPECT_NE(e.find("key 'velocity_estimate' = kalman: expected backward_difference | second_order"), std::string::npos)
+      << e;
   e = error_of("cycle_hz: -5\n");
   EXPECT_NE(e.find("key 'cycle_hz' = -5: expected > 0"), std::string::npos) << e;
   EXPECT_NE(e.find(".yaml: "), std::string::npos) << e;  // names the file

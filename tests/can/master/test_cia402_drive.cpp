@@ -46,6 +46,40 @@ TEST(Cia402Drive, VelocityIsTheBackwardDifferenceOverTheCyclesBetweenSamples) {
   EXPECT_NEAR(d.read().velocity, 1000 * rad_per_inc / 2e-3, 1e-9);
 }
 
+// Constant acceleration, positions 1000·k² increments at SYNC k: the true velocity at SYNC k is
+// 2000·k increments per cycle. The backward difference gives the last interval's mean, 1000
+// increments per cycle (a·T/2) behind; the second-order estimate gives it exactly, also across
+// a lost TPDO1 (unequal intervals).
+TEST(Cia402Drive, SecondOrderVelocityHasNoLagUnderConstantAcceleration) {
+  auto tpdo = [](int32_t inc) {
+    can_frame f{};
+    f.can_id = 0x185;
+    f.len = 8;
+    f.data[0] = 0x37;
+    f.data[1] = 0x02;
+    for (int b = 0; b < 4; ++b) f.data[2 + b] = static_cast<uint8_t>(static_cast<uint32_t>(inc) >> (8 * b));
+    return f;
+  };
+  const double rad_per_inc = 2 * M_PI / (65536.0 * 100), T = 1e-3;
+  Cia402DriveConfig second = example();
+  second.velocity = Cia402DriveConfig::Velocity::SecondOrder;
+  Cia402Drive bd(example()), so(second);
+  for (int k = 0; k <= 10; ++k) {
+    if (k == 7) {  // SYNC 7's TPDO1 is lost: the next sample spans two cycles
+      bd.cycle_sent();
+      so.cycle_sent();
+      continue;
+    }
+    for (Cia402Drive* d : {&bd, &so}) {
+      d->on_tpdo(tpdo(1000 * k * k));
+      d->cycle_sent();
+    }
+    const double truth = 2000.0 * k * rad_per_inc / T;
+    if (k >= 2 && k != 8) EXPECT_NEAR(bd.read().velocity, truth - 1000 * rad_per_inc / T, 1e-9) << k;
+    if (k >= 2) EXPECT_NEAR(so.read().velocity, truth, 1e-9) << k;
+  }
+}
+
 TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
   Cia402Drive d(example());
   d.set_bus_state(0x000F, 0x0237);
