@@ -272,8 +272,10 @@ void HalLoop::wait_at_gate(const std::atomic<bool>& stop) {
   // Requests still count here (disable, estop); a state change ends the wait, so the step the
   // safety core asks for (hold) is not blocked behind the gate.
   const HalState at = core_.state();
-  while (!stop.load() && !gate_open() && core_.state() == at)
-    lcm_.wait_until(monotonic_ns() + 100'000'000, [&] { return stop.load() || gate_open() || core_.state() != at; });
+  while (!stop.load() && !gate_open() && core_.state() == at) {
+    lcm_.wait_until(monotonic_ns() + 50'000'000, [&] { return stop.load() || gate_open() || core_.state() != at; });
+    maybe_publish_status(monotonic_ns(), false);  // the status keeps its rate while the plant waits
+  }
   paused_ns_ += monotonic_ns() - pause_start_ns_;
   paused_ = false;
 }

@@ -30,7 +30,8 @@
 // fixed HAL time, and two runs of one file give the same joint states. Goal durations and the
 // recording's timeline (joint_state_t.utime, what `torquelab summarize` uses) are HAL time too.
 // That holds while the supervisor picks a request up within the settle pause (kSettle below; it
-// takes well under a millisecond on an idle host).
+// takes well under a millisecond on an idle host). In lockstep the HAL's command watchdog is
+// 1 s unless --watchdog-ms is given (the plant waits for each answer: a late one is harmless).
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -280,6 +281,9 @@ std::string stamp() {
   return buf;
 }
 
+/// The HAL's command watchdog in lockstep unless --watchdog-ms says otherwise (cmd_experiment).
+constexpr double kLockstepWatchdogMs = 1000;
+
 /// The lockstep runner's hold on the HAL's clock: the gate (RUN_TO) and the HAL's position.
 class LockstepClock {
  public:
@@ -387,7 +391,15 @@ int cmd_experiment(const Args& args) {
     if (*m != "realtime" && *m != "lockstep") throw UsageError{"--mode: '" + *m + "' (expected realtime or lockstep)"};
     x.mode = *m;
   }
-  if (auto w = opt.get("watchdog-ms")) x.watchdog_ms = parse_number(*w, "--watchdog-ms");
+  if (auto w = opt.get("watchdog-ms")) {
+    x.watchdog_ms = parse_number(*w, "--watchdog-ms");
+  } else if (x.mode == "lockstep" && x.watchdog_ms < kLockstepWatchdogMs) {
+    // Lockstep: the plant waits for each answer, so a late one costs nothing but wall time; the
+    // watchdog (wall time) only has to catch a supervisor that is gone. A tight one (the demo's
+    // 60 ms, meant for real time) would send the HAL to hold whenever the host is busy, and the
+    // run would depend on the host after all. --watchdog-ms still sets it.
+    x.watchdog_ms = kLockstepWatchdogMs;
+  }
   std::printf("experiment %s: robot %s, backend %s, HAL %s%s, %zu steps\n", x.name.c_str(), x.robot.c_str(),
               x.backend.c_str(), x.mode.c_str(),
               x.watchdog_ms > 0 ? (", watchdog " + format(x.watchdog_ms) + " ms").c_str() : "", x.steps.size());
