@@ -35,8 +35,9 @@ const Command kCommands[] = {
     {"summarize", torquelab::cli::cmd_summarize,
      "summarize LOG.lcmlog --robot ROBOT.yaml [--prefix ARM] [--plots DIR]   (phases, torque steps, contact force, plots)"},
     {"experiment", torquelab::cli::cmd_experiment,
-     "experiment FILE.yaml [--backend sim|can] [--emulate] [--check] [--runs DIR] [--plots DIR] [--no-rt] [--lcm-url URL]   "
-     "(stack up, record, run the steps, summarize)"},
+     "experiment FILE.yaml [--backend sim|can] [--emulate] [--mode realtime|lockstep] [--watchdog-ms MS] [--check]\n"
+     "     [--runs DIR] [--plots DIR] [--no-rt] [--lcm-url URL]   (stack up, record, run the steps, summarize;\n"
+     "     lockstep: on the HAL's clock, one run per file)"},
     {"spy", torquelab::cli::cmd_spy, "spy [--lcm-url URL]   (lcm-spy with the torquelab types on the class path)"},
 };
 
