@@ -9,7 +9,6 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "hal/can/master/ati_ft_sensor.h"
 #include "hal/can/port/hub_port.h"
 
 namespace torquelab::can::emulator::arm {

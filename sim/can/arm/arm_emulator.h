@@ -8,7 +8,9 @@
 // gear ratio as a fraction, 0x6076 = rated_torque_mNm, 0x6072 = max_torque_permille; the
 // gearbox efficiency and the position offset are applied in the joint adapter (plant_joints.h),
 // so joint torque [N·m] and joint angle [rad] are the same on both sides.
-// The F/T node answers with plant().ft() (sensor frame, N and N·m) at each request.
+// The F/T node answers with plant().ft() (sensor frame, N and N·m) at each request, in gauge
+// counts of its own calibration (AtiConfig defaults: 1/32 N, 1/1000 N·m per count, 10^6 counts
+// per unit), which it reports on the ATI opcodes 0x2 / 0x7 / 0x8 for the master to read.
 //
 // Lockstep (constructor flag; torquelab-arm-emulator --mode lockstep, with a lockstep CAN
 // master): every timer of every node runs on bus time = SYNC rounds × period, and a SYNC round
