@@ -155,7 +155,7 @@ void HalLoop::apply_mode(DriveMode mode) {
 }
 
 void HalLoop::supervise(int64_t now_ns) {
-  core_.supervise(samples_, drive_states_, static_cast<double>(now_ns) * 1e-9);
+  core_.supervise(samples_, drive_states_, safety_time(now_ns));
   if (ft_) core_.check_contact(contact_, wrench_.status);
 }
 
@@ -174,7 +174,7 @@ void HalLoop::on_command(const joint_command_t& m) {
   if (m.state_seq >= 0 && m.state_seq <= steps_ && steps_ - m.state_seq < 256)
     latency_win_.add(static_cast<double>(now - publish_ns_[m.state_seq & 255]) * 1e-3);
   CommandView v{m.state_seq, m.lease, m.num_joints, std::span<const double>(m.torque)};
-  const Rejection r = core_.on_command(v, static_cast<double>(now) * 1e-9);
+  const Rejection r = core_.on_command(v, safety_time(now));
   if (r != Rejection::None) {
     last_error_ = core_.last_error();
   } else if (m.state_seq == steps_) {
@@ -183,8 +183,19 @@ void HalLoop::on_command(const joint_command_t& m) {
 }
 
 void HalLoop::on_request(const hal_request_t& m) {
+  if (m.kind == hal_request_t::RUN_TO) {  // the lockstep gate: the loop's business, not the safety core's
+    request_id_ = m.request_id;
+    request_ok_ = opt_.mode == TimingMode::Lockstep && m.steps >= -1;
+    if (request_ok_) run_to_ = m.steps;
+    request_message_ = opt_.mode != TimingMode::Lockstep ? "RUN_TO refused: only in lockstep mode"
+                       : !request_ok_ ? "RUN_TO refused: steps " + std::to_string(m.steps) + " (expected >= -1)"
+                                      : "running to step " + std::to_string(run_to_);
+    if (!request_ok_) last_error_ = request_message_;
+    maybe_publish_status(monotonic_ns(), true);
+    return;
+  }
   RequestView v{m.request_id, m.kind, m.requester, m.lease};
-  RequestResult r = core_.on_request(v, monotonic_s());
+  RequestResult r = core_.on_request(v, safety_time(monotonic_ns()));
   if (r.ok && m.kind == hal_request_t::TARE) {
     if (ft_) {
       ft_->tare();
@@ -248,6 +259,8 @@ void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
   s.request_id = request_id_;
   s.request_ok = request_ok_;
   s.request_message = request_message_;
+  s.run_to = run_to_;
+  s.paused = paused_;
   lcm_.publish(s);
 }
 
@@ -260,6 +273,27 @@ void HalLoop::run_one_cycle() {
   lcm_.drain();
   decide(true);
   maybe_publish_status(monotonic_ns(), false);
+}
+
+double HalLoop::safety_time(int64_t now_ns) const {
+  const int64_t paused = paused_ns_ + (paused_ ? now_ns - pause_start_ns_ : 0);
+  return static_cast<double>(now_ns - paused) * 1e-9;
+}
+
+void HalLoop::wait_at_gate(const std::atomic<bool>& stop) {
+  if (gate_open()) return;
+  paused_ = true;
+  pause_start_ns_ = monotonic_ns();
+  maybe_publish_status(monotonic_ns(), true);
+  // Requests still count here (disable, estop); a state change ends the wait, so the step the
+  // safety core asks for (hold) is not blocked behind the gate.
+  const HalState at = core_.state();
+  while (!stop.load() && !gate_open() && core_.state() == at) {
+    lcm_.wait_until(monotonic_ns() + 50'000'000, [&] { return stop.load() || gate_open() || core_.state() != at; });
+    maybe_publish_status(monotonic_ns(), false);  // the status keeps its rate while the plant waits
+  }
+  paused_ns_ += monotonic_ns() - pause_start_ns_;
+  paused_ = false;
 }
 
 void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
@@ -278,7 +312,9 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
       lcm_.wait_until(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);
     if (stop.load()) return;
     supervise(monotonic_ns());  // no answer in time: the watchdog trips → a HOLD step
-    decide(true);
+    if (answered_) wait_at_gate(stop);  // answered: no watchdog while the gate holds the plant
+    if (stop.load()) return;
+    decide(gate_open() || core_.state() != HalState::Enabled);
   } else {
     lcm_.wait_until(t_pub + period_ns_, [&] { return stop.load() || core_.state() == HalState::Enabled; });
     supervise(monotonic_ns());
@@ -288,7 +324,7 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
     if (core_.state() == HalState::Disabled) {
       decide(false);
     } else if (core_.state() != HalState::Enabled) {
-      decide(true);
+      decide(gate_open());
     }
   }
   maybe_publish_status(monotonic_ns(), false);

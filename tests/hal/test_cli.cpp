@@ -74,9 +74,16 @@ TEST(HalCli, CanBackendErrorsNameTheBusOrTheOption) {
     EXPECT_NE(err.find("no hub serves this bus"), std::string::npos) << err;
   }
   {
+    // Lockstep on CAN is for the emulated arm (hub buses); on SocketCAN it is refused.
     auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--mode", "lockstep"});
     EXPECT_EQ(rc, 2) << err;
-    EXPECT_NE(err.find("always real time"), std::string::npos) << err;
+    EXPECT_NE(err.find("a real arm runs in real time"), std::string::npos) << err;
+  }
+  {
+    // On hub buses it is accepted; without a hub the bus is what fails.
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--mode", "lockstep", "--can-hub"});
+    EXPECT_EQ(rc, 1) << err;
+    EXPECT_NE(err.find("no hub serves this bus"), std::string::npos) << err;
   }
   {
     auto [rc, err] = run({"--backend", "sim", "--robot", kRobot, "--can-hub"});

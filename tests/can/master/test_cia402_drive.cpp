@@ -46,6 +46,40 @@ TEST(Cia402Drive, VelocityIsTheBackwardDifferenceOverTheCyclesBetweenSamples) {
   EXPECT_NEAR(d.read().velocity, 1000 * rad_per_inc / 2e-3, 1e-9);
 }
 
+// Constant acceleration, positions 1000·k² increments at SYNC k: the true velocity at SYNC k is
+// 2000·k increments per cycle. The backward difference gives the last interval's mean, 1000
+// increments per cycle (a·T/2) behind; the second-order estimate gives it exactly, also across
+// a lost TPDO1 (unequal intervals).
+TEST(Cia402Drive, SecondOrderVelocityHasNoLagUnderConstantAcceleration) {
+  auto tpdo = [](int32_t inc) {
+    can_frame f{};
+    f.can_id = 0x185;
+    f.len = 8;
+    f.data[0] = 0x37;
+    f.data[1] = 0x02;
+    for (int b = 0; b < 4; ++b) f.data[2 + b] = static_cast<uint8_t>(static_cast<uint32_t>(inc) >> (8 * b));
+    return f;
+  };
+  const double rad_per_inc = 2 * M_PI / (65536.0 * 100), T = 1e-3;
+  Cia402DriveConfig second = example();
+  second.velocity = Cia402DriveConfig::Velocity::SecondOrder;
+  Cia402Drive bd(example()), so(second);
+  for (int k = 0; k <= 10; ++k) {
+    if (k == 7) {  // SYNC 7's TPDO1 is lost: the next sample spans two cycles
+      bd.cycle_sent();
+      so.cycle_sent();
+      continue;
+    }
+    for (Cia402Drive* d : {&bd, &so}) {
+      d->on_tpdo(tpdo(1000 * k * k));
+      d->cycle_sent();
+    }
+    const double truth = 2000.0 * k * rad_per_inc / T;
+    if (k >= 2 && k != 8) EXPECT_NEAR(bd.read().velocity, truth - 1000 * rad_per_inc / T, 1e-9) << k;
+    if (k >= 2) EXPECT_NEAR(so.read().velocity, truth, 1e-9) << k;
+  }
+}
+
 TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
   Cia402Drive d(example());
   d.set_bus_state(0x000F, 0x0237);
@@ -63,6 +97,33 @@ TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
   EXPECT_FRAME(l.rpdo_frame(), "205#0F00B80B");  // 3000 ‰ (0x6072)
   l.write_torque(std::nan(""));
   EXPECT_FRAME(l.rpdo_frame(), "205#0F000000");
+}
+
+// Error feedback: a torque between two ‰ steps is sent as a sequence of the two whose mean is
+// the command; over N cycles the sum of the sent ‰ is within one ‰ of N times the exact value.
+TEST(Cia402Drive, TorqueRoundingCarriesItsResidualSoTheMeanIsExact) {
+  Cia402Drive d(example());
+  d.set_bus_state(0x000F, 0x0237);
+  const double exact_permille = 250.3;  // τ_joint = 250.3 ‰ · 0.640 N·m · 100
+  const double tau = exact_permille / 1000 * 0.640 * 100;
+  double sum = 0;
+  int low = 0, high = 0;
+  for (int k = 1; k <= 1000; ++k) {
+    d.write_torque(tau);
+    const can_frame f = d.rpdo_frame();  // controlword, target torque: INT16 little-endian
+    const int t = static_cast<int16_t>(f.data[2] | (f.data[3] << 8));
+    ASSERT_TRUE(t == 250 || t == 251) << t;
+    (t == 250 ? low : high) += 1;
+    sum += t;
+    ASSERT_NEAR(sum, k * exact_permille, 1.0) << "cycle " << k;
+  }
+  EXPECT_EQ(high, 300);  // 0.3 of the cycles one ‰ up
+  EXPECT_EQ(low, 700);
+  d.disable();  // nothing carried across a disable
+  d.set_bus_state(0x000F, 0x0237);
+  d.enable();
+  d.write_torque(0.160 * 100);
+  EXPECT_FRAME(d.rpdo_frame(), "205#0F00FA00");
 }
 
 TEST(Cia402Drive, CommandsMapToControlwordTargets) {
