@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -24,8 +25,8 @@ struct CliRun {
   int rc;
   std::string out;
 };
-CliRun torquelab(const std::string& args) {
-  const std::string cmd = kBin + "/tools/torquelab " + args + " 2>&1";
+CliRun torquelab(const std::string& args, const std::string& cwd = "") {
+  const std::string cmd = (cwd.empty() ? "" : "cd '" + cwd + "' && ") + kBin + "/tools/torquelab " + args + " 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
   std::string text;
   char buf[512];
@@ -142,6 +143,34 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
       worst = std::max(worst, std::abs(applied_after_enable[k][i] - applied_after_enable[1][i]));
   EXPECT_LT(worst, 3.0) << "N·m away from the engage torque within 60 ms of enable";
   EXPECT_TRUE(fs::exists(d / "plots")) << "summary plots";
+  fs::remove_all(d);
+}
+
+// The planar3 tour (issue 13) in lockstep: every step runs, and the phase summary shows the
+// claims — computed torque reaches its last tip goal, the null-space phase moves the posture
+// with the tip still (travel of the tip in that phase).
+TEST(Experiment, Planar3TourRunsInLockstepAndMeetsItsClaims) {
+  const fs::path d = scratch("planar3");
+  const CliRun r = torquelab("experiment " + kSrc + "/experiments/planar3.yaml --mode lockstep --no-rt --runs " +
+                             (d / "runs").string() + " --plots " + (d / "plots").string() +
+                             " --lcm-url 'udpm://239.255.76.67:7876?ttl=0'",
+                             kSrc);  // the file names its robot relative to the tree, as the demo does
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("experiment done"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("refused"), std::string::npos) << r.out;
+  // Summary rows: name, start, duration, tip travel (m), goal error (mm), ...
+  double ct_error = -1, ns_travel = -1, ns_duration = -1;
+  std::istringstream lines(r.out);
+  for (std::string line; std::getline(lines, line);) {
+    double start, dur, travel, err;
+    if (std::sscanf(line.c_str(), "computed_torque %lf %lf %lfm %lfmm", &start, &dur, &travel, &err) == 4) ct_error = err;
+    if (std::sscanf(line.c_str(), "nullspace %lf %lf %lfm", &start, &dur, &travel) == 3) ns_travel = travel, ns_duration = dur;
+  }
+  ASSERT_GE(ct_error, 0) << r.out;
+  ASSERT_GE(ns_travel, 0) << r.out;
+  EXPECT_LT(ct_error, 1.0) << "mm from the last tip goal";
+  EXPECT_NEAR(ns_duration, 2.5, 0.01) << "the wait is HAL time in lockstep";
+  EXPECT_LT(ns_travel, 0.001) << "m of tip travel while the posture moves";
   fs::remove_all(d);
 }
 

@@ -42,6 +42,7 @@ struct Phase {
   int force_n = 0;
   bool has_goal = false;             // a pose goal was given during this phase
   Eigen::Vector3d goal = Eigen::Vector3d::Zero(), tip_end = Eigen::Vector3d::Zero();
+  Eigen::Vector3d goal_axes = Eigen::Vector3d::Ones();  // position axes the goal names (1) or leaves free (0)
 };
 
 }  // namespace
@@ -135,9 +136,18 @@ int cmd_summarize(const Args& args) {
         ++malformed;
         continue;
       }
-      if ((m->kind == setpoint_t::POSE || m->kind == setpoint_t::POSE_RPY) && m->num_values >= 3 && !phases.empty()) {
+      const std::vector<int>& axes = robot.config.task_axes;
+      if ((m->kind == setpoint_t::POSE || m->kind == setpoint_t::POSE_RPY) && m->num_values >= 3 && !phases.empty() &&
+          axes.size() == 6) {
         phases.back().has_goal = true;
         phases.back().goal = Eigen::Vector3d(m->values[0], m->values[1], m->values[2]);
+      } else if (m->kind == setpoint_t::POSE && axes.size() < 6 && m->num_values == static_cast<int>(axes.size()) &&
+                 !phases.empty()) {  // a position-only task space: the values of the declared axes
+        Phase& ph = phases.back();
+        ph.has_goal = true;
+        ph.goal_axes.setZero();
+        for (size_t i = 0; i < axes.size(); ++i)
+          if (axes[i] < 3) ph.goal[axes[i]] = m->values[i], ph.goal_axes[axes[i]] = 1;
       }
     } else if (ev->channel == channels::supervisor_status(prefix)) {
       auto m = channels::decode<supervisor_status_t>(ev->data, ev->datalen);
@@ -166,7 +176,8 @@ int cmd_summarize(const Args& args) {
               "goal error", "max dtau/cyc", "at switch", sensor ? "fz on table: mean in contact [min, max] N" : "");
   for (const Phase& p : phases) {
     char goal_error[32] = "      --";
-    if (p.has_goal) std::snprintf(goal_error, sizeof goal_error, "%8.2fmm", 1e3 * (p.goal - p.tip_end).norm());
+    if (p.has_goal)
+      std::snprintf(goal_error, sizeof goal_error, "%8.2fmm", 1e3 * (p.goal - p.tip_end).cwiseProduct(p.goal_axes).norm());
     std::printf("%-24s %8.2f %8.2f %9.3fm %12s %10.3fNm %10.3fNm", p.controller.c_str(), p.t0 - samples.front().t,
                 p.t1 - p.t0, p.travel, goal_error, p.max_step, p.switch_step);
     if (sensor && p.force_max >= p.force_min)
