@@ -213,6 +213,7 @@ struct Node::Impl {
   int64_t reply_id = 0;
   bool reply_ok = true;
   std::string reply_msg;
+  int64_t reply_utime = -1;
   bool stale = false;
   std::string note;      // node-side reason (stale state, lease lost), shown as fallback reason
 
@@ -384,6 +385,7 @@ struct Node::Impl {
     reply_id = id;
     reply_ok = r.ok;
     reply_msg = r.message;
+    reply_utime = r.utime;
     std::fprintf(stderr, "torquelab-supervisor: request %lld %s: %s\n", static_cast<long long>(id),
                  r.ok ? "ok" : "refused", r.message.c_str());
     publish_status();
@@ -442,6 +444,7 @@ struct Node::Impl {
     m.request_id = reply_id;
     m.request_ok = reply_ok;
     m.request_message = reply_msg;
+    m.request_utime = reply_utime;
     svc->publish(channels::supervisor_status(opt.prefix), &m);
   }
 

@@ -173,6 +173,7 @@ void Supervisor::apply_command() {
   Command& c = *mail_cmd_;
   c.ok = true;
   c.cycle = cycles_.load(std::memory_order_relaxed);
+  c.utime = last_utime_;  // this cycle's state (cycle() stored it before applying commands)
   switch (c.kind) {
     case Command::kSwitch:
       if (incoming_) {
@@ -361,7 +362,7 @@ Reply Supervisor::post(Command& cmd) {
     std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
   mail_.store(kIdle);
-  return {cmd.ok, cmd.message.text, cmd.cycle};
+  return {cmd.ok, cmd.message.text, cmd.cycle, cmd.utime};
 }
 
 bool Supervisor::take_snapshot(Message& why) {

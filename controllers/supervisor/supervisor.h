@@ -59,6 +59,7 @@ struct Reply {
   bool ok = false;
   std::string message;
   int64_t cycle = -1;                    // control cycle at whose start it took effect (-1: not via the cycle)
+  int64_t utime = -1;                    // µs, that cycle's state time (joint_state_t.utime)
 };
 
 struct ParamStatus {
@@ -151,6 +152,7 @@ class Supervisor {
     Setpoint setpoint;
     bool ok = false;
     int64_t cycle = -1;
+    int64_t utime = -1;
     Message message;
   };
   enum MailState : int { kIdle = 0, kPosted = 1, kDone = 2 };

@@ -108,6 +108,7 @@ class Stack {
   struct Reply {
     bool ok;
     std::string message;
+    double t = -1;  // s, HAL time of the cycle it took effect in (supervisor_status_t.request_utime), -1: none
   };
 
   Reply request(int8_t kind, const std::string& controller = "", double blend = -1, const std::string& param = "",
@@ -210,7 +211,8 @@ class Stack {
     Reply r{false, "no reply"};
     wait_for([&] { return last_sup_ && last_sup_->request_id == id; }, 10.0, "supervisor reply");
     std::lock_guard<std::mutex> l(m_);
-    r = {bool(last_sup_->request_ok), last_sup_->request_message};
+    r = {bool(last_sup_->request_ok), last_sup_->request_message,
+         last_sup_->request_utime >= 0 ? last_sup_->request_utime * 1e-6 : -1.0};
     return r;
   }
 

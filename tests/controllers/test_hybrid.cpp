@@ -38,9 +38,12 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
   // z of the goal is ignored (force axis).
   const TipTrack before = tip_track(robot, {stack.states().back()});
   const Eigen::Vector3d p0 = before.p[0], p1 = p0 + Eigen::Vector3d(0, slide, 0);
-  const double t_slide = stack.now();
   r = stack.goal(setpoint_t::POSE, {p1.x(), p1.y(), p1.z(), q.w(), q.x(), q.y(), q.z()}, slide_T);
   ASSERT_TRUE(r.ok) << r.message;
+  // The quintic starts at the cycle the goal took effect in (not when it was sent: the lockstep
+  // plant keeps stepping while the request travels, more so on a loaded host).
+  const double t_slide = r.t;
+  ASSERT_GT(t_slide, 0);
   stack.run_until(t_slide + slide_T + 0.5);
 
   const auto states = stack.states();
