@@ -20,7 +20,7 @@ inline std::string robot_path(const std::string& name) {
   return name[0] == '/' ? name : "robots/" + name + "/robot.yaml";
 }
 inline RobotDescription robot_description(const std::string& name) {
-  return load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/" + robot_path(name));
+  return load_robot(name[0] == '/' ? name : std::string(TORQUELAB_SOURCE_DIR) + "/" + robot_path(name));
 }
 
 struct TipTrack {

@@ -6,6 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <sstream>
+#include <fstream>
+#include <filesystem>
 
 #include "controllers/task_space.h"
 #include "controllers/task_space_rig.h"
@@ -154,6 +157,62 @@ TEST(Hybrid, LectureLawChattersOnTheStiffTableAndTheReflexStopsIt) {
   EXPECT_LT(min_f_after, 0.3 * F_goal) << "and loses contact (chatter)";
   EXPECT_EQ(st.active, "hold");
   EXPECT_NE(st.fallback_reason.find("contact-force reflex"), std::string::npos) << st.fallback_reason;
+}
+
+// The hybrid law on a position-only task space (task_axes [x y z] on the 7-joint iiwa14: a 4-D
+// null space, orientation free): it presses 10 N on the table as on the six-axis task. The
+// robot file is iiwa14's with only task_axes changed.
+TEST(Hybrid, PressesOnAPositionOnlyTaskSpace) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("torquelab_xyz_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  {
+    std::ifstream in(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string yaml = text.str();
+    yaml.replace(yaml.find("urdf: iiwa14.urdf"), 17, std::string("urdf: ") + TORQUELAB_SOURCE_DIR + "/robots/iiwa14/iiwa14.urdf");
+    yaml += "\ntask_axes: [0, 1, 2]\n";
+    std::ofstream(dir / "robot.yaml") << yaml;
+  }
+  const std::string robot = (dir / "robot.yaml").string();
+  const double F_goal = 10;
+  Stack stack(robot, 7942);
+  ASSERT_TRUE(enable_settled(stack)) << stack.logs();
+  ASSERT_TRUE(stack.switch_to("hybrid_force_position", 0.05).ok);
+  stack.run_until(stack.now() + 0.2);
+  const TipTrack home = tip_track(robot, {stack.states().back()});
+  auto r = stack.goal(setpoint_t::POSE, {home.p[0].x(), home.p[0].y(), 0.115}, 0.6);
+  ASSERT_TRUE(r.ok) << r.message;
+  stack.run_until(stack.now() + 0.8);
+  r = stack.goal(setpoint_t::WRENCH, {0, 0, -F_goal, 0, 0, 0}, 0.0, 1 << 3);
+  EXPECT_FALSE(r.ok) << "rx is not a task axis here";
+  EXPECT_NE(r.message.find("not a task axis (the task axes: x, y, z)"), std::string::npos) << r.message;
+  const double t_press = stack.now();
+  r = stack.goal(setpoint_t::WRENCH, {0, 0, -F_goal, 0, 0, 0}, 0.0, 1 << 2);
+  ASSERT_TRUE(r.ok) << r.message;
+  stack.run_until(t_press + 2.0);
+  const auto states = stack.states();
+  std::map<int64_t, const StateSample*> by_seq;
+  for (const auto& s : states) by_seq[s.seq] = &s;
+  ContactForce contact(robot);
+  double t_contact = -1, sq = 0, lo = 1e9, hi = -1e9;
+  int count = 0;
+  for (const auto& w : stack.wrenches()) {
+    auto it = by_seq.find(w.seq);
+    if (it == by_seq.end() || w.t < t_press) continue;
+    const double f = -contact(it->second->q, w).z();
+    if (t_contact < 0 && f >= 1.0) t_contact = w.t;
+    if (t_contact >= 0 && w.t > t_contact + 0.8) {
+      sq += (f - F_goal) * (f - F_goal), ++count;
+      lo = std::min(lo, f), hi = std::max(hi, f);
+    }
+  }
+  std::printf("hybrid on task x, y, z: force after the ramp %.2f..%.2f N, RMS error %.3f N (%d samples)\n", lo, hi,
+              std::sqrt(sq / std::max(count, 1)), count);
+  ASSERT_GT(count, 500);
+  EXPECT_LE(std::sqrt(sq / count), 0.5);
+  EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
