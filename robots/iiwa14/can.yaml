@@ -13,10 +13,12 @@ master_node: 1
 heartbeat_timeout_ms: 250
 drive_heartbeat_ms: 100
 rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the last SYNC
-# q̇ from the positions without the backward difference's half-cycle lag (hal/can/master/
-# cia402_drive.h): the controllers then see the velocity the simulated arm reports, and the
-# demo tour on CAN follows the simulation to 0.1 mrad (tests/tools/test_sim_vs_can.cpp).
-velocity_estimate: second_order
+# q̇ from the encoder counts: backward_difference (the default) or second_order (no half-cycle
+# lag, hal/can/master/cia402_drive.h). second_order follows the simulation closer over the demo
+# tour (0.1 mrad instead of about 1 mrad), but it amplifies the count noise 4x, and the task-space
+# and hybrid laws turn that into torque: on the demo tour over the emulator the supervisor's rate
+# limiter cut 1693 of 19568 cycles with it, 204 with backward_difference (35 on the simulation).
+velocity_estimate: backward_difference
 buses:
   - {name: can0, kind: socketcan, bitrate: 1000000}
   - {name: can1, kind: socketcan, bitrate: 1000000}
