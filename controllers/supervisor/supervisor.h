@@ -37,7 +37,10 @@ struct Options {
   double period = 1e-3;                  // s, nominal control period (first cycle's dt; rate-limit step)
   double torque_rate_limit = -1;         // N·m/s per joint; < 0 = robot.yaml torque_rate_limit
   double default_blend_time = 0.2;       // s, cross-fade when a request asks for the default
-  double deadline = 0.5e-3;              // s, compute-time budget of one cycle
+  double deadline = 0.5e-3;              // s, compute-time budget of one cycle, in the control thread's
+                                         // own CPU time (CLOCK_THREAD_CPUTIME_ID): a controller that
+                                         // computes too long is a fault, a thread preempted by other
+                                         // processes is not (hold would not help a starved process)
   int max_overruns = 3;                  // consecutive cycles over the deadline → hold
   double request_timeout = 1.0;          // s, how long a service call waits for the control thread
   std::filesystem::path private_dir;     // plugin copies; "" = /tmp/torquelab-plugins-<pid>

@@ -238,6 +238,27 @@ INSTANTIATE_TEST_SUITE_P(Modes, SupervisorFallback,
                                                                    : info.param.first == 2 ? "NaN"
                                                                                            : "Overrun"); });
 
+// The deadline judges the controller's own CPU time: a controller thread that is blocked or
+// preempted for 2 ms per cycle (wall time passes, it computes nothing) is no fault — falling
+// back would not help a starved process — while the same 2 ms spent computing is (Overrun above).
+TEST(SupervisorFallback, WallTimeWithoutComputingIsNoOverrun) {
+  supervisor::Options opt;
+  opt.deadline = 0.5e-3;
+  opt.max_overruns = 3;
+  Rig rig("robots/planar2/robot.yaml", opt);
+  auto& sup = rig.sup();
+  rig.start();
+  ASSERT_TRUE(sup.load(test_plugin("faulty")).ok);
+  ASSERT_TRUE(sup.switch_to("faulty", 0.05).ok);
+  rig.wait_cycles(100);
+  ASSERT_TRUE(sup.set_param("faulty", "mode", 4).ok);
+  rig.wait_cycles(50);
+  const auto st = sup.status();
+  EXPECT_EQ(st.active, "faulty") << st.fallback_reason;
+  EXPECT_EQ(st.fallbacks, 0);
+  EXPECT_GT(st.compute_us.max, 2000) << "the wall-clock statistics still show the 2 ms";
+}
+
 TEST(SupervisorFallback, StaleStateRequestMakesHoldTakeOver) {
   Rig rig("robots/planar2/robot.yaml");
   auto& sup = rig.sup();

@@ -1,6 +1,7 @@
 // Test plugin `faulty`: holds the pose it started at (like hold), until its parameter `mode`
 // makes it misbehave: 1 throws from update(), 2 returns NaN, 3 busy-waits `overrun_ms`.
 #include <chrono>
+#include <thread>
 #include <cmath>
 #include <stdexcept>
 
@@ -13,8 +14,8 @@ class Faulty : public Controller {
  public:
   enum { kMode, kOverrunMs };
   ControllerInfo info() const override {
-    return {"faulty", "test-1", {{"mode", 0, 0, 3, "1", "0 ok, 1 throw, 2 NaN, 3 overrun"},
-                                 {"overrun_ms", 2, 0, 20, "ms", "busy time per update in mode 3"}}};
+    return {"faulty", "test-1", {{"mode", 0, 0, 4, "1", "0 ok, 1 throw, 2 NaN, 3 overrun (busy), 4 blocked (sleeps)"},
+                                 {"overrun_ms", 2, 0, 20, "ms", "busy time (mode 3) or sleep (mode 4) per update"}}};
   }
   void configure(const ControllerContext& ctx) override {
     K_ = Eigen::Map<const Eigen::VectorXd>(ctx.robot.config.stiffness.data(), ctx.num_joints);
@@ -32,6 +33,9 @@ class Faulty : public Controller {
       while (std::chrono::steady_clock::now() < until) {
       }
     }
+    // Mode 4 stands in for a controller thread that is preempted (another process has the
+    // core): wall time passes, the thread computes nothing.
+    if (mode == 4) std::this_thread::sleep_for(std::chrono::microseconds(static_cast<int>(in.params[kOverrunMs] * 1000)));
   }
 
  private:
