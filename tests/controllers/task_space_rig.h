@@ -161,4 +161,24 @@ class ContactForce {
   double mass_ = 0;
 };
 
+/// One recorded F/T sample as the normal force the tool presses down with (N, from ContactForce).
+struct NormalForce {
+  double t;  // s, HAL time
+  double f;  // N, tool on table along −z
+};
+/// The normal force of every F/T sample from HAL time `t_from` on that has its joint state.
+inline std::vector<NormalForce> normal_forces(Stack& stack, const std::string& robot, double t_from) {
+  const auto states = stack.states();
+  std::map<int64_t, const StateSample*> by_seq;
+  for (const auto& s : states) by_seq[s.seq] = &s;
+  ContactForce contact(robot);
+  std::vector<NormalForce> out;
+  for (const auto& w : stack.wrenches()) {
+    auto it = by_seq.find(w.seq);
+    if (it == by_seq.end() || w.t < t_from) continue;
+    out.push_back({w.t, -contact(it->second->q, w).z()});
+  }
+  return out;
+}
+
 }  // namespace torquelab::testing

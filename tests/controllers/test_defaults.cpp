@@ -54,27 +54,18 @@ struct PressResult {
 };
 
 /// Normal force (tool on table, N) over the press, from the recorded F/T and joint states.
-PressResult press_force(Stack& stack, const std::string& robot, double t_press, double t_end, double F_goal,
-                        double ramp) {
-  const auto states = stack.states();
-  std::map<int64_t, const StateSample*> by_seq;
-  for (const auto& s : states) by_seq[s.seq] = &s;
-  ContactForce contact(robot);
+PressResult press_force(Stack& stack, const std::string& robot, double t_press, double t_end, double ramp) {
   PressResult r;
-  for (const auto& w : stack.wrenches()) {
-    if (w.t < t_press || w.t > t_end) continue;
-    auto it = by_seq.find(w.seq);
-    if (it == by_seq.end()) continue;
-    const double f = -contact(it->second->q, w).z();
-    if (r.contact_t < 0 && f >= 1.0) r.contact_t = w.t;  // the plugin's default contact threshold
+  for (const auto& [t, f] : normal_forces(stack, robot, t_press)) {
+    if (t > t_end) continue;
+    if (r.contact_t < 0 && f >= 1.0) r.contact_t = t;  // the plugin's default contact threshold
     if (r.contact_t < 0) continue;
-    if (w.t <= r.contact_t + ramp) r.peak = std::max(r.peak, f);
-    if (w.t > r.contact_t + ramp + 0.2) {  // the quintic ramp to the goal, then 0.2 s
+    if (t <= r.contact_t + ramp) r.peak = std::max(r.peak, f);
+    if (t > r.contact_t + ramp + 0.2) {  // the quintic ramp to the goal, then 0.2 s
       r.band_min = std::min(r.band_min, f);
       r.band_max = std::max(r.band_max, f);
     }
   }
-  (void)F_goal;
   return r;
 }
 
@@ -134,7 +125,7 @@ TEST_P(Defaults, StableWithShippedParameters) {
       r = stack.goal(setpoint_t::WRENCH, {0, 0, -10, 0, 0, 0}, 0.0, 1 << 2);
       ASSERT_TRUE(r.ok) << r.message;
       stack.run_until(t_press + 2.0);
-      press = press_force(stack, robot, t_press, stack.now(), 10.0, 0.5);
+      press = press_force(stack, robot, t_press, stack.now(), 0.5);
     }
   }
   const double t1 = stack.now();

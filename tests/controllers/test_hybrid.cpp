@@ -129,22 +129,15 @@ TEST(Hybrid, LectureLawChattersOnTheStiffTableAndTheReflexStopsIt) {
   ASSERT_TRUE(r.ok) << r.message;
   stack.run_until(t_press + 2.0);
 
-  const auto states = stack.states();
-  std::map<int64_t, const StateSample*> by_seq;
-  for (const auto& s : states) by_seq[s.seq] = &s;
-  ContactForce contact(robot);
   double t_contact = -1, max_f = 0, min_f_after = 1e9;
   std::vector<double> ts, fz;
-  for (const auto& w : stack.wrenches()) {
-    auto it = by_seq.find(w.seq);
-    if (it == by_seq.end() || w.t < t_press) continue;
-    const double f = -contact(it->second->q, w).z();
-    if (t_contact < 0 && f >= 1.0) t_contact = w.t;
+  for (const auto& [t, f] : normal_forces(stack, robot, t_press)) {
+    if (t_contact < 0 && f >= 1.0) t_contact = t;
     if (t_contact >= 0) {
       max_f = std::max(max_f, f);
-      if (w.t > t_contact + 0.05) min_f_after = std::min(min_f_after, f);
+      if (t > t_contact + 0.05) min_f_after = std::min(min_f_after, f);
     }
-    ts.push_back(w.t - t_press);
+    ts.push_back(t - t_press);
     fz.push_back(f);
   }
   plot("hybrid_lecture_law", "hybrid_force_position, lecture_law = 1: normal contact force", "N",
@@ -191,18 +184,11 @@ TEST(Hybrid, PressesOnAPositionOnlyTaskSpace) {
   r = stack.goal(setpoint_t::WRENCH, {0, 0, -F_goal, 0, 0, 0}, 0.0, 1 << 2);
   ASSERT_TRUE(r.ok) << r.message;
   stack.run_until(t_press + 2.0);
-  const auto states = stack.states();
-  std::map<int64_t, const StateSample*> by_seq;
-  for (const auto& s : states) by_seq[s.seq] = &s;
-  ContactForce contact(robot);
   double t_contact = -1, sq = 0, lo = 1e9, hi = -1e9;
   int count = 0;
-  for (const auto& w : stack.wrenches()) {
-    auto it = by_seq.find(w.seq);
-    if (it == by_seq.end() || w.t < t_press) continue;
-    const double f = -contact(it->second->q, w).z();
-    if (t_contact < 0 && f >= 1.0) t_contact = w.t;
-    if (t_contact >= 0 && w.t > t_contact + 0.8) {
+  for (const auto& [t, f] : normal_forces(stack, robot, t_press)) {
+    if (t_contact < 0 && f >= 1.0) t_contact = t;
+    if (t_contact >= 0 && t > t_contact + 0.8) {
       sq += (f - F_goal) * (f - F_goal), ++count;
       lo = std::min(lo, f), hi = std::max(hi, f);
     }

@@ -79,7 +79,9 @@ Deviation elbow_motion(int port, bool moore_penrose, const std::string& plot_nam
     dr.push_back(a * 1e3);
     q3.push_back(states[i].q[2] - s0.q[2]);
   }
-  if (!moore_penrose) EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
+  if (!moore_penrose) {
+    EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
+  }
   plot(plot_name, std::string("nullspace, ") + (moore_penrose ? "Moore-Penrose" : "dynamically consistent") +
                       " projector: tip deviation while the elbow moves 0.5 rad",
        "mm | mrad | rad", {"t (s)", "tip position dev (mm)", "tip rotation dev (mrad)", "joint 3 - start (rad)"},

@@ -85,7 +85,9 @@ SelfMotion posture_move(int port, bool moore_penrose) {
   const std::string robot = "planar3";
   Stack stack(robot_path(robot), port);
   EXPECT_TRUE(enable_settled(stack)) << stack.logs();
-  if (moore_penrose) EXPECT_TRUE(stack.param("nullspace", "projector", 1).ok);
+  if (moore_penrose) {
+    EXPECT_TRUE(stack.param("nullspace", "projector", 1).ok);
+  }
   EXPECT_TRUE(stack.switch_to("nullspace", 0.05).ok);
   stack.run_until(stack.now() + 0.5);
   const auto before = stack.states().back();
@@ -112,7 +114,9 @@ SelfMotion posture_move(int port, bool moore_penrose) {
   plot(std::string("nullspace_planar3_") + (moore_penrose ? "moore_penrose" : "dyn_consistent"),
        std::string("planar3 posture move, ") + (moore_penrose ? "Moore-Penrose projector" : "N^T (dynamically consistent)"),
        "mm | rad", {"t (s)", "tip deviation (mm)", "q3 - q3(0) (rad)"}, {ts, dev, q3});
-  if (!moore_penrose) EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
+  if (!moore_penrose) {
+    EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
+  }
   return out;
 }
 
