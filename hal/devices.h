@@ -25,6 +25,8 @@ struct JointSample {
   double position = 0;   // rad
   double velocity = 0;   // rad/s
   double torque = 0;     // N·m, measured joint torque
+  double age_s = 0;      // s, how old the sample is when the cycle reads it (CAN: since the
+                         // SYNC it answers, ≈ one period when fresh; sim: 0)
 };
 
 class Drive {
@@ -33,6 +35,9 @@ class Drive {
   virtual const std::string& name() const = 0;
   virtual DriveState state() const = 0;
   virtual int32_t fault_code() const = 0;          // 0 = none (CiA 402: 0x603F)
+  /// Why the drive is in Fault, naming the device and the cause ("" when it is not, or
+  /// unknown). Off the real-time path: called when the HAL enters FAULT.
+  virtual std::string fault_message() const { return {}; }
   virtual void enable() = 0;                       // request; state() follows when the drive is on
   virtual void disable() = 0;                      // torque off
   virtual void quick_stop() = 0;                   // drive brakes itself (CiA 402 quick stop)
@@ -54,6 +59,21 @@ class ForceTorqueSensor {
   virtual const std::string& frame() const = 0;
   virtual WrenchSample read() const = 0;           // this cycle's sample
   virtual void tare() = 0;                         // bias := current reading
+  /// Why read().status is Fault, naming the sensor and the cause ("" otherwise).
+  virtual std::string fault_message() const { return {}; }
+};
+
+/// How the feedback kept up with the cycle (CAN: each drive's TPDO1 against the SYNC it
+/// answers, reference/can.md §5; sim: every sample is on time). Totals since start, over all
+/// drives.
+struct LinkStats {
+  int64_t on_time = 0;         // drive-cycles whose read had the answer to the last SYNC
+  int64_t late = 0;            // answers that came after their cycle had read (used a cycle late)
+  int64_t missing = 0;         // SYNCs a drive never answered
+  int32_t longest_streak = 0;  // most consecutive cycles one drive's sample was not fresh
+  double max_age_us = 0;       // oldest sample a cycle used since start
+  // SYNC period over the whole run (µs; 0 without a SYNC)
+  double sync_p50_us = 0, sync_p99_us = 0, sync_max_us = 0;
 };
 
 class Backend {
@@ -67,6 +87,11 @@ class Backend {
   /// Whether hold is done by the HAL as damping + gravity compensation torques (sim) or by
   /// the drives' own quick stop (hardware).
   virtual bool hold_by_torque() const = 0;
+  /// Feedback timing (see LinkStats). Off the real-time path (status rate).
+  virtual LinkStats link_stats() const { return {}; }
+  /// The HAL accepted a RESET: recover what can be recovered (CAN: re-run the bring-up of a
+  /// drive that rebooted, reopen a bus that went away). Not on the real-time path.
+  virtual void reset() {}
 };
 
 }  // namespace torquelab::hal

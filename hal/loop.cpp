@@ -46,6 +46,7 @@ constexpr double kHoldDampingMargin = 0.5;
 SafetyConfig safety_config(const RobotDescription& robot, const LoopOptions& o, bool hold_by_torque) {
   SafetyConfig c = SafetyConfig::from_robot(robot.config, 1.0 / o.rate, o.watchdog_timeout, hold_by_torque,
                                             o.mode == TimingMode::Lockstep);
+  c.max_sample_age = o.max_sample_age;
   if (!hold_by_torque) return c;
   Model model(robot);
   ModelData d = model.make_data();
@@ -155,8 +156,21 @@ void HalLoop::apply_mode(DriveMode mode) {
 }
 
 void HalLoop::supervise(int64_t now_ns) {
+  const HalState before = core_.state();
   core_.supervise(samples_, drive_states_, safety_time(now_ns));
-  if (ft_) core_.check_contact(contact_, wrench_.status);
+  if (ft_) {
+    if (core_.state() != HalState::Fault) core_.check_sensor(wrench_.status);
+    core_.check_contact(contact_, wrench_.status);
+  }
+  if (before == HalState::Fault || core_.state() != HalState::Fault) return;
+  // Entered FAULT: add the device's own words (node, cause) to the reason.
+  for (int i = 0; i < n_; ++i)
+    if (drive_states_[i] == DriveState::Fault) {
+      if (std::string m = drives_[i]->fault_message(); !m.empty()) core_.annotate(": " + m);
+      return;
+    }
+  if (ft_ && wrench_.status == FtStatus::Fault)
+    if (std::string m = ft_->fault_message(); !m.empty()) core_.annotate(": " + m);
 }
 
 void HalLoop::decide(bool write) {
@@ -204,6 +218,7 @@ void HalLoop::on_request(const hal_request_t& m) {
       r = {false, "tare refused: no F/T sensor on backend '" + backend_.name() + "'"};
     }
   }
+  if (r.ok && m.kind == hal_request_t::RESET) backend_.reset();  // CAN: fault reset, re-bring-up
   if (!r.ok) last_error_ = r.message;
   request_id_ = m.request_id;
   request_ok_ = r.ok;
@@ -241,6 +256,16 @@ void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
   s.rate_limited = c.rate_limited;
   s.contact_trips = c.contact_trips;
   s.overruns = timing_.overruns;
+  s.stale_feedback_trips = c.stale_feedback_trips;
+  const LinkStats link = backend_.link_stats();
+  s.tpdo_on_time = link.on_time;
+  s.tpdo_late = link.late;
+  s.tpdo_missing = link.missing;
+  s.tpdo_longest_streak = link.longest_streak;
+  s.sample_age_max_us = link.max_age_us;
+  s.sync_period_p50_us = link.sync_p50_us;
+  s.sync_period_p99_us = link.sync_p99_us;
+  s.sync_period_max_us = link.sync_max_us;
   if (!force) {  // statistics cover one status period; a request-triggered status leaves them
     s.period_p50_us = period_win_.percentile(0.5);
     s.period_p99_us = period_win_.percentile(0.99);

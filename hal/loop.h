@@ -63,6 +63,7 @@ struct LoopOptions {
   double status_rate = 20;          // Hz, 10–50
   bool realtime_setup = false;      // try SCHED_FIFO / mlockall / timer slack (warn on failure)
   int64_t max_steps = -1;           // stop after this many plant steps; -1 = until stop
+  double max_sample_age = 0;        // s, SafetyConfig::max_sample_age (0 = off)
 };
 
 /// Timing over the whole run (benchmarks, the exit summary).

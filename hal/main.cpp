@@ -142,6 +142,7 @@ int main(int argc, char** argv) {
   }
 
   std::unique_ptr<hal::Backend> backend;
+  double max_sample_age = 0;  // s, the HAL's stale-feedback limit (CAN only)
   if (cli.backend == "can") {
     namespace cm = can::master;
     const std::string file =
@@ -168,6 +169,8 @@ int main(int argc, char** argv) {
           throw Usage("--mode lockstep: bus '" + b.name + "' is a SocketCAN interface; lockstep is for the emulated "
                       "arm on hub buses (--can-hub, torquelab-arm-emulator --mode lockstep): a real arm runs in "
                       "real time, paced by its SYNC");
+      // The HAL's own backstop on stale feedback: twice the drives' silence limit.
+      max_sample_age = 2e-3 * static_cast<double>(cfg.tpdo_timeout_ms);
       auto can = std::make_unique<cm::CanBackend>(cfg);
       std::cerr << "torquelab-hal: CAN: " << cfg.buses.size() << " buses, " << cfg.joints.size() << " drives"
                 << (cfg.ft ? " + F/T" : "") << " (" << file << (cli.can_hub ? ", hub buses" : "")
@@ -215,6 +218,7 @@ int main(int argc, char** argv) {
     opt.watchdog_timeout = cli.watchdog_ms * 1e-3;
     opt.status_rate = cli.status_rate;
     opt.realtime_setup = cli.rt && opt.mode == hal::TimingMode::Realtime;
+    opt.max_sample_age = max_sample_age;
     hal::HalLoop loop(*backend, robot, lcm, opt);
     for (const auto& w : loop.realtime_warnings()) std::cerr << "torquelab-hal: warning: " << w << "\n";
     std::cerr << "torquelab-hal: robot '" << robot.config.name << "' (" << robot.config.num_joints()
@@ -227,6 +231,17 @@ int main(int argc, char** argv) {
       std::cerr << "; period p50 " << t.period_us.percentile(0.5) << " us, p99 " << t.period_us.percentile(0.99)
                 << " us, max " << t.period_us.max() << " us, overruns " << t.overruns;
     std::cerr << "\n";
+    if (backend->name() == "can") {
+      const hal::LinkStats l = backend->link_stats();
+      const double all = static_cast<double>(l.on_time + l.late + l.missing);
+      std::fprintf(stderr,
+                   "torquelab-hal: CAN feedback: %lld drive-cycles on time, %lld late (%.3f %%), %lld missing "
+                   "(%.3f %%), longest stale streak %d cycles, oldest sample %.0f us; SYNC period p50 %.0f us, "
+                   "p99 %.0f us, max %.0f us\n",
+                   static_cast<long long>(l.on_time), static_cast<long long>(l.late), all > 0 ? 100.0 * l.late / all : 0.0,
+                   static_cast<long long>(l.missing), all > 0 ? 100.0 * l.missing / all : 0.0, l.longest_streak,
+                   l.max_age_us, l.sync_p50_us, l.sync_p99_us, l.sync_max_us);
+    }
   } catch (const std::exception& e) {
     std::cerr << "torquelab-hal: " << e.what() << "\n";
     return 1;

@@ -230,7 +230,23 @@ void SafetyCore::supervise(std::span<const JointSample> samples, std::span<const
     ++counters_.watchdog_trips;
     enter(HalState::Hold, buf);
   }
+  if (state_ == HalState::Enabled && cfg_.max_sample_age > 0) {
+    for (int i = 0; i < n_ && i < static_cast<int>(samples.size()); ++i) {
+      if (samples[i].age_s <= cfg_.max_sample_age) continue;
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "stale feedback: the sample of %s is %.1f ms old (limit %.1f ms)",
+                    cfg_.joint_names[i].c_str(), samples[i].age_s * 1e3, cfg_.max_sample_age * 1e3);
+      ++counters_.stale_feedback_trips;
+      enter(HalState::Hold, buf);
+      return;
+    }
+  }
   if (state_ == HalState::Enabled) check_limits(samples);
+}
+
+void SafetyCore::check_sensor(FtStatus status) {
+  if (status != FtStatus::Fault || state_ == HalState::Fault || state_ == HalState::Estop) return;
+  enter(HalState::Fault, "F/T sensor fault");
 }
 
 void SafetyCore::check_contact(std::span<const double> contact, FtStatus status) {

@@ -79,6 +79,10 @@ struct SafetyConfig {
   /// Contact-force reflex: |contact wrench| per axis [fx fy fz tx ty tz] (N, N·m, sensor frame,
   /// tool weight removed) above which ENABLED → HOLD; empty = off (robot.yaml ft_limits.hal_*).
   std::vector<double> contact_limit;
+  /// Stale feedback: a sample older than this (JointSample::age_s) while ENABLED → HOLD; 0 =
+  /// off. The CAN backend's drives fault on their own silence (tpdo_timeout); this catches a
+  /// HAL that itself ran late, whose commands would act on an old state.
+  double max_sample_age = 0;
 
   int num_joints() const { return static_cast<int>(joint_names.size()); }
   /// Limits from robot.yaml (torque, velocity, position − margin, gains.damping; 10 N·m·s/rad
@@ -118,6 +122,7 @@ struct SafetyCounters {
   int64_t torque_saturations = 0;   // joint-cycles clipped to the torque limit
   int64_t rate_limited = 0;         // joint-cycles in which the rate limit cut the step
   int64_t contact_trips = 0;        // contact-force reflex → HOLD
+  int64_t stale_feedback_trips = 0; // a sample older than max_sample_age → HOLD
 };
 
 class SafetyCore {
@@ -161,6 +166,12 @@ class SafetyCore {
   /// sensor is no contact (the supervisor judges a faulty sensor under a force controller).
   /// Leaving HOLD needs ENABLE, as after every trip.
   void check_contact(std::span<const double> contact, FtStatus status);
+  /// The F/T sensor reports Fault (the board's status, no sample for too long, its bus
+  /// failed) → FAULT "F/T sensor fault" (from any state but ESTOP/FAULT; needs RESET).
+  void check_sensor(FtStatus status);
+  /// Appends `detail` to the reason of the current state (the loop adds the device's own
+  /// message — node, cause — to "drive fault: <joint>"). Allocates: off the fast path.
+  void annotate(std::string_view detail) { reason_ += detail; }
   /// The torque to apply this cycle into `tau_out` (size n), after saturation and rate limit;
   /// returns what the drives should do.
   DriveMode output(std::span<const JointSample> samples, std::span<double> tau_out);

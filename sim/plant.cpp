@@ -58,6 +58,7 @@ struct Plant::Impl {
   SimTK::Force::DiscreteForces discrete{arm.forces, arm.matter};
   std::unique_ptr<SimTK::Integrator> integ;
   long step_count = 0;
+  bool variable_steps = false;  // step_for() was used: time is no longer step_count · dt
 
   SimTK::MobilizedBodyIndex tip_body;
   SimTK::Vec3 tip_in_body;
@@ -317,8 +318,32 @@ void Plant::set_brakes(const bool* engaged) {
   m.step_count = k;
 }
 
+void Plant::step_for(double h) {
+  Impl& m = *impl_;
+  if (!(h > 0)) return;
+  m.variable_steps = true;
+  const int n = static_cast<int>(std::ceil(h / (1.5 * m.options.dt)));
+  const double sub = h / n;
+  m.integ->setFixedStepSize(sub);
+  for (int k = 0; k < n; ++k) {
+    const double target = m.integ->getTime() + sub;
+    for (int attempt = 0; attempt < 4 && m.integ->getTime() < target * (1 - 1e-15); ++attempt) m.integ->stepTo(target);
+    if (!(m.integ->getTime() >= target * (1 - 1e-12)))
+      throw std::runtime_error("sim: integrator did not reach t = " + num(target) + " s (stopped at " +
+                               num(m.integ->getTime()) + " s)");
+    ++m.step_count;
+  }
+  m.integ->setFixedStepSize(m.options.dt);
+  const SimTK::Vector& y = m.integ->getState().getY();
+  for (int i = 0; i < y.size(); ++i)
+    if (!std::isfinite(y[i]))
+      throw std::runtime_error("sim: state became non-finite at t = " + num(m.integ->getTime()) + " s");
+  m.draw_noise();
+}
+
 void Plant::step() {
   Impl& m = *impl_;
+  if (m.variable_steps) throw std::logic_error("sim: Plant::step() after step_for(): time is no longer steps · dt");
   const double target = static_cast<double>(m.step_count + 1) * m.options.dt;
   for (int attempt = 0; attempt < 4 && m.integ->getTime() < target; ++attempt) m.integ->stepTo(target);
   if (!(m.integ->getTime() >= target))

@@ -88,6 +88,11 @@ class Plant {
   void set_brakes(const bool* engaged);
   /// Advances the plant by dt. Throws std::runtime_error if the integrator fails.
   void step();
+  /// Advances the plant by h seconds instead (the real-time CAN emulator: a real arm moves for
+  /// the time that really passed between two SYNCs), in ceil(h / (1.5 dt)) equal fixed steps,
+  /// so no step is longer than 1.5 dt (the joint-limit stiffness is sized for dt). h ≤ 0 does
+  /// nothing. Once used, time is the sum of the steps: step() then throws std::logic_error.
+  void step_for(double h);
 
   /// Joint state as an encoder would report it: q quantised to sim.encoder_resolution when
   /// configured, q̇ exact (drives report a filtered velocity).

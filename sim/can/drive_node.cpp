@@ -73,6 +73,8 @@ void DriveNode::build_dictionary() {
   add(0x1000, 0, T::U32, A::Const, 0x00020192);  // CiA 402 servo drive
   add(0x1001, 0, T::U8, A::ReadOnly, 0);
   add(0x1005, 0, T::U32, A::ReadWrite, 0x80);
+  add(0x1006, 0, T::U32, A::ReadWrite, 0);  // communication cycle period µs (SYNC timeout 1.5×)
+  add(0x1007, 0, T::U32, A::ReadWrite, 0);  // synchronous window length µs, 0 = not used
   add(0x1014, 0, T::U32, A::ReadOnly, canopen::emcy_id(n));
   add(0x1016, 0, T::U8, A::Const, 1);
   add(0x1016, 1, T::U32, A::ReadWrite, 0);
@@ -248,6 +250,8 @@ void DriveNode::boot() {
   consumer_armed_ = false;
   rpdo_length_error_ = false;
   answer_pending_ = false;
+  sync_seen_ = false;
+  sync_timeout_sent_ = false;
 }
 
 void DriveNode::power_on() {
@@ -255,6 +259,7 @@ void DriveNode::power_on() {
   od_.reset(0x0000, 0xFFFF);
   rebuild_all_pdos();
   fresh_slave();
+  joint_.set_torque(0.0);  // a (re)booting drive applies no torque
   sample();
   boot();
 }
@@ -327,6 +332,13 @@ void DriveNode::on_rpdo(int k, const can_frame& f) {
     rpdo_length_error_ = false;
   }
   if (p.type <= 240) {
+    // CiA 301 §7.5.2.9: once the synchronous window after a SYNC has closed, synchronous
+    // RPDOs are discarded until the next SYNC (the last target stays).
+    const int64_t window_ns = od_.get(0x1007, 0) * 1000;
+    if (window_ns > 0 && sync_seen_ && now_ns_ - last_sync_ns_ > window_ns) {
+      ++outside_window_;
+      return;
+    }
     p.pending = true;
     p.last = f;
   } else {
@@ -351,10 +363,20 @@ void DriveNode::apply_rpdo(int k, const can_frame& f) {
 
 void DriveNode::on_sync() {
   if (!powered_ || nmt_ == NmtState::Stopped) return;
+  // The joint moves one interpolation period (0x60C2) per SYNC, or — real_time_motion, the arm
+  // emulator in real time — for the time since the previous SYNC as received here, within
+  // [¼, 20] periods (two SYNCs read at the same time: one period).
+  const double period = cycle_period_s();
+  const double since = real_time_motion_ && sync_seen_ && now_ns_ > last_sync_ns_
+                           ? std::clamp(static_cast<double>(now_ns_ - last_sync_ns_) * 1e-9, 0.25 * period, 20 * period)
+                           : period;
+  last_sync_ns_ = now_ns_;
+  sync_seen_ = true;
+  sync_timeout_sent_ = false;
   if (lockstep_) {
     if (answer_pending_) answer_sync();  // a SYNC before the last one's answer (bring-up): answer it as it is
   } else {
-    joint_.advance(cycle_period_s());
+    joint_.advance(since);
   }
   if (nmt_ == NmtState::Operational)
     for (int k = 0; k < 4; ++k)
@@ -407,6 +429,12 @@ void DriveNode::sample() {
 }
 
 void DriveNode::send_tpdos() {
+  // A synchronous TPDO that cannot go out within the window after its SYNC is not sent.
+  const int64_t window_ns = od_.get(0x1007, 0) * 1000;
+  if (window_ns > 0 && now_ns_ - last_sync_ns_ > window_ns) {
+    ++outside_window_;
+    return;
+  }
   for (auto& p : tpdo_) {
     if (!p.valid || p.layout.size() == 0) continue;
     std::array<int64_t, 8> values{};
@@ -457,16 +485,38 @@ void DriveNode::on_time(int64_t now_ns) {
   if (!powered_) return;
   const int64_t period_ns = od_.get(0x1017, 0) * 1'000'000;
   if (period_ns > 0 && now_ns >= next_heartbeat_ns_) {
-    sink_.send(canopen::heartbeat_frame(config_.node, nmt_));
+    if (!heartbeat_muted_) sink_.send(canopen::heartbeat_frame(config_.node, nmt_));
     next_heartbeat_ns_ += period_ns;
     if (next_heartbeat_ns_ <= now_ns) next_heartbeat_ns_ = now_ns + period_ns;  // no burst after a stall
   }
   const auto entry = static_cast<uint32_t>(od_.get(0x1016, 1));
   const int64_t timeout_ns = static_cast<int64_t>(entry & 0xFFFF) * 1'000'000;
+  const uint8_t comm_error = canopen::error_register::kGeneric | canopen::error_register::kCommunication;
   if (consumer_armed_ && timeout_ns > 0 && now_ns - consumer_last_ns_ > timeout_ns) {
     consumer_armed_ = false;  // re-armed by the next heartbeat
-    if (od_.get(0x6007, 0) >= 1) inject_fault(0x8130);
-    else send_emcy(0x8130, canopen::error_register::kGeneric | canopen::error_register::kCommunication);
+    // EMCY 0x8130, then the abort connection option 0x6007: 1 fault, 2 disable voltage, 3 quick stop.
+    switch (od_.get(0x6007, 0)) {
+      case 1: inject_fault(0x8130); break;  // sends the EMCY itself
+      case 2:
+        send_emcy(0x8130, comm_error);
+        slave_.local_disable_voltage();
+        joint_.set_torque(0.0);
+        sample();
+        break;
+      case 3:
+        send_emcy(0x8130, comm_error);
+        slave_.local_quick_stop();
+        joint_.set_torque(0.0);  // quick stop removes the torque (no ramp) [EDS]
+        sample();
+        break;
+      default: send_emcy(0x8130, comm_error); break;
+    }
+  }
+  // SYNC consumer: no SYNC for 1.5 × 0x1006 → EMCY 0x8100 (once; the next SYNC re-arms it).
+  const int64_t cycle_ns = od_.get(0x1006, 0) * 1000;
+  if (sync_seen_ && !sync_timeout_sent_ && cycle_ns > 0 && (now_ns - last_sync_ns_) * 2 > cycle_ns * 3) {
+    sync_timeout_sent_ = true;
+    send_emcy(0x8100, comm_error);
   }
   if (nmt_ != NmtState::Operational) return;
   for (int k = 0; k < 4; ++k) {
@@ -474,7 +524,7 @@ void DriveNode::on_time(int64_t now_ns) {
     const int64_t deadline_ns = od_.get(static_cast<uint16_t>(0x1400 + k), 5) * 1'000'000;
     if (p.valid && p.deadline_armed && deadline_ns > 0 && now_ns - p.last_rx_ns > deadline_ns) {
       p.deadline_armed = false;
-      send_emcy(0x8250, canopen::error_register::kGeneric | canopen::error_register::kCommunication);
+      send_emcy(0x8250, comm_error);  // RPDO timeout: reported only; the last target stays
     }
   }
 }

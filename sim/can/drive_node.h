@@ -7,8 +7,13 @@
 //               device's own refusals (abort codes in object_dictionary.h).
 //   Heartbeat   producer 0x1017 (ms, 0 = off) on on_time(); consumer 0x1016:1 — after the
 //               watched node's first heartbeat, a silence longer than the timeout sends EMCY
-//               0x8130 and, per 0x6007 (0 none, 1..3 fault [EDS: the emulator answers 2 and 3
-//               with the fault reaction too]), puts the drive into Fault.
+//               0x8130, then the 0x6007 reaction: 0 none, 1 Fault, 2 disable voltage (Switch on
+//               disabled), 3 quick stop (Quick stop active, torque off at once).
+//   SYNC        consumer: no SYNC for 1.5 × 0x1006 (µs, 0 = off) → EMCY 0x8100, once until the
+//               next SYNC. Window 0x1007 (µs, 0 = not used): a synchronous RPDO received after
+//               the window of the last SYNC closed is discarded (the last target stays), a
+//               TPDO that could not be sent within it is not sent (both counted,
+//               outside_window()). A missed RPDO keeps the last target.
 //   PDOs        RPDO1..4 / TPDO1..4 mapped as the master configures them. A mapping (sub0 or
 //               an entry) may be changed only while the PDO is disabled (COB-ID bit 31 set)
 //               and, for entries, while sub0 = 0 — otherwise abort 0x08000022; a valid PDO's
@@ -20,8 +25,9 @@
 //               not used; an RPDO event timer is its deadline: silence after the first
 //               reception → EMCY 0x8250, re-armed by the next RPDO; RTR types 252/253 are refused). RPDO shorter than its mapping → EMCY
 //               0x8210 and ignored; longer → EMCY 0x8220, leading bytes used.
-//   On SYNC     (0x1005): (1) the joint advances one interpolation period 0x60C2 under the
-//               torque set at the previous SYNC; (2) the RPDOs received since are latched;
+//   On SYNC     (0x1005): (1) the joint advances one interpolation period 0x60C2 (or, with
+//               set_real_time_motion, the time since the last SYNC) under the torque set at
+//               the previous SYNC; (2) the RPDOs received since are latched;
 //               (3) the CiA 402 state machine (canopen::Cia402Slave) steps on 0x6040;
 //               (4) the new torque is set; (5) feedback is sampled and, in operational, the
 //               TPDOs are sent. So a target torque sent after the TPDOs of SYNC k acts from
@@ -121,6 +127,10 @@ class DriveNode final : public EmulatedNode, private SdoWriteHooks {
 
   /// Lockstep mode (see the header comment). Configuration time.
   void set_lockstep(bool on) { lockstep_ = on; }
+  /// Real time: advance the joint at each SYNC by the time since the previous one (as
+  /// received), not by the interpolation period — a real arm moves for the time that passed,
+  /// so a late SYNC shows in the positions. Off by default (one 0x60C2 period per SYNC).
+  void set_real_time_motion(bool on) { real_time_motion_ = on; }
   bool lockstep() const { return lockstep_; }
   /// Lockstep: a SYNC has been latched and waits for its answer.
   bool answer_pending() const { return answer_pending_; }
@@ -136,6 +146,12 @@ class DriveNode final : public EmulatedNode, private SdoWriteHooks {
   canopen::NmtState nmt_state() const { return nmt_; }
   canopen::DriveState drive_state() const { return slave_.state(); }
   uint16_t statusword() const { return static_cast<uint16_t>(od_.get(0x6041, 0)); }
+  /// Synchronous PDOs dropped because the sync window (0x1007) had closed.
+  uint64_t outside_window() const { return outside_window_; }
+  /// Test hooks for the fault tests: stop producing heartbeats (a drive whose heartbeat is
+  /// lost), and reboot (power cycle: boot-up frame, dictionary back to defaults).
+  void set_heartbeat_muted(bool on) { heartbeat_muted_ = on; }
+  void reboot() { power_on(); }
   const ObjectDictionary& od() const { return od_; }
 
  private:
@@ -183,12 +199,19 @@ class DriveNode final : public EmulatedNode, private SdoWriteHooks {
   bool rpdo_length_error_ = false;
   bool lockstep_ = false;
   bool answer_pending_ = false;
+  bool heartbeat_muted_ = false;
+  bool real_time_motion_ = false;
   // time, from on_time()
   int64_t now_ns_ = 0;
   int64_t next_heartbeat_ns_ = 0;
   // heartbeat consumer (0x1016:1)
   bool consumer_armed_ = false;
   int64_t consumer_last_ns_ = 0;
+  // SYNC consumer (0x1006 timeout, 0x1007 window)
+  int64_t last_sync_ns_ = 0;
+  bool sync_seen_ = false;
+  bool sync_timeout_sent_ = false;
+  uint64_t outside_window_ = 0;
 };
 
 }  // namespace torquelab::can::emulator

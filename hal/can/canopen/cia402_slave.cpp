@@ -68,6 +68,31 @@ uint16_t Cia402Slave::step(uint16_t cw) {
   return statusword();
 }
 
+void Cia402Slave::local_quick_stop() {
+  n_transitions_ = 0;
+  using S = DriveState;
+  if (state_ == S::OperationEnabled) {
+    go(S::QuickStopActive, 11);
+    ramp_left_ = options_.quick_stop_steps < 1 ? 1 : options_.quick_stop_steps;
+  } else if (state_ == S::ReadyToSwitchOn) {
+    go(S::SwitchOnDisabled, 7);
+  } else if (state_ == S::SwitchedOn) {
+    go(S::SwitchOnDisabled, 10);
+  }
+}
+
+void Cia402Slave::local_disable_voltage() {
+  n_transitions_ = 0;
+  using S = DriveState;
+  switch (state_) {
+    case S::ReadyToSwitchOn: go(S::SwitchOnDisabled, 7); break;
+    case S::SwitchedOn: go(S::SwitchOnDisabled, 10); break;
+    case S::OperationEnabled: go(S::SwitchOnDisabled, 9); break;
+    case S::QuickStopActive: go(S::SwitchOnDisabled, 12); break;
+    default: break;
+  }
+}
+
 void Cia402Slave::inject_fault(uint16_t error_code, bool persists) {
   n_transitions_ = 0;
   error_code_ = error_code;

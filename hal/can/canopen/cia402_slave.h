@@ -38,6 +38,12 @@ class Cia402Slave {
   /// step (14). With `persists`, fault reset is refused until clear_fault_condition().
   void inject_fault(uint16_t error_code, bool persists = false);
   void clear_fault_condition() { fault_condition_ = false; }
+  /// The device's own command, not the controlword's (CiA 402 0x6007 abort connection option
+  /// 2 = disable voltage, 3 = quick stop): from Operation enabled, quick stop → Quick stop
+  /// active (11, then the ramp as for the controlword's), disable voltage → Switch on
+  /// disabled (9); from Ready to switch on / Switched on → Switch on disabled (7 / 10).
+  void local_quick_stop();
+  void local_disable_voltage();
 
   DriveState state() const { return state_; }
   uint16_t statusword() const;

@@ -17,8 +17,29 @@ hal::WrenchSample AtiFtSensor::read() const {
     w.torque[i] = v[3 + i];
   }
   const bool stale = cycles_without_sample_ > config_.max_missing_cycles;
-  w.status = canopen::ati_status_critical(s.status) || stale ? hal::FtStatus::Fault : hal::FtStatus::Ok;
+  w.status = latched_ || canopen::ati_status_critical(s.status) || stale ? hal::FtStatus::Fault : hal::FtStatus::Ok;
   return w;
+}
+
+std::string AtiFtSensor::fault_message() const {
+  char buf[200];
+  if (latched_) {
+    std::snprintf(buf, sizeof buf, "F/T sensor (base 0x%02X): ", config_.base_id);
+    return buf + latched_message_;
+  }
+  if (!have_sample_) return {};
+  const canopen::AtiSample& s = assembler_.sample();
+  if (canopen::ati_status_critical(s.status)) {
+    std::snprintf(buf, sizeof buf, "F/T sensor (base 0x%02X): the board reports status 0x%08X (critical bits set)",
+                  config_.base_id, static_cast<unsigned>(s.status));
+    return buf;
+  }
+  if (cycles_without_sample_ > config_.max_missing_cycles) {
+    std::snprintf(buf, sizeof buf, "F/T sensor (base 0x%02X): no sample for %d cycles (limit %d)", config_.base_id,
+                  cycles_without_sample_, config_.max_missing_cycles);
+    return buf;
+  }
+  return {};
 }
 
 void AtiFtSensor::tare() {

@@ -9,8 +9,10 @@
 //           0x3, 0x4); on_frame() takes the replies until calibrated(), or sets
 //           calibration_error() naming what was wrong. Until then the configured calibration
 //           (default identity, 1 count per unit) is used. Status: Absent before the first
-//           sample, Fault when the board's status has a critical bit (1–7, 11, 12) or the
-//           last sample is older than `max_missing_cycles`, else Ok.
+//           sample, Fault when the board's status has a critical bit (1–7, 11, 12), the
+//           last sample is older than `max_missing_cycles` (a late or missing answer before
+//           that is counted, not a fault), or the master latched a fault (its bus failed),
+//           else Ok. fault_message() says which.
 //   tare()  bias := the gauges of the last sample (software tare).
 #pragma once
 
@@ -28,7 +30,7 @@ struct AtiFtConfig {
   std::string frame = "ft_sensor";
   uint8_t base_id = canopen::kAtiDefaultBase;  // IDs base<<4 .. base<<4 | 0xF
   canopen::AtiCalibration calibration = identity_calibration();
-  int max_missing_cycles = 2;
+  int max_missing_cycles = 10;   // ≈ 10 ms at 1 kHz, as the drives' TPDO silence
 
   static canopen::AtiCalibration identity_calibration() {
     canopen::AtiCalibration c;
@@ -60,6 +62,17 @@ class AtiFtSensor final : public hal::ForceTorqueSensor {
   uint64_t samples() const { return samples_; }
   uint64_t lost_samples() const { return lost_; }
   const canopen::AtiSample& last_sample() const { return assembler_.sample(); }
+  std::string fault_message() const override;
+  void latch_fault(std::string why) {
+    if (!latched_) latched_message_ = std::move(why);
+    latched_ = true;
+  }
+  bool fault_latched() const { return latched_; }
+  /// HAL RESET: clears the latch and the staleness count (the board's status still counts).
+  void reset_fault() {
+    latched_ = false;
+    cycles_without_sample_ = 0;
+  }
 
  private:
   AtiFtConfig config_;
@@ -70,6 +83,8 @@ class AtiFtSensor final : public hal::ForceTorqueSensor {
   int cycles_without_sample_ = 0;
   uint64_t samples_ = 0;
   uint64_t lost_ = 0;
+  bool latched_ = false;
+  std::string latched_message_;
   // Calibration read at bring-up.
   bool on_calibration_frame(const can_frame& f);
   bool calibrating_ = false, calibrated_ = false;

@@ -136,6 +136,10 @@ void Bringup::build_steps() {
   // sequence well-formed if one slips through.
   add_write(0x60C2, 1, SdoData::u8(ip ? ip->first : 1), "interpolation period value");
   add_write(0x60C2, 2, SdoData::i8(ip ? ip->second : -3), "interpolation period exponent");
+  // CiA 301: 0x1006 communication cycle period (the drive's SYNC-timeout reference) and
+  // 0x1007 synchronous window length (0 = not used), both in µs.
+  add_write(0x1006, 0, SdoData::u32(static_cast<uint32_t>(config_.cycle_ns / 1000)), "communication cycle period us");
+  add_write(0x1007, 0, SdoData::u32(config_.sync_window_us), "synchronous window length us");
   add_write(od::kHeartbeatProducer, 0, SdoData::u16(config_.heartbeat_producer_ms), "heartbeat producer ms");
   add_write(od::kHeartbeatConsumer, 1,
             SdoData::u32(heartbeat_consumer_entry(config_.master_node, config_.master_heartbeat_timeout_ms)),

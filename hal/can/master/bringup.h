@@ -9,7 +9,7 @@
 //      0x6076 rated torque, 0x608F:1/2 encoder resolution, 0x6091:1/2 gear ratio, 0x6072 max
 //      torque. Where the config gives a value (non-zero), the drive's must match it.
 //   3. SDO writes: 0x6060 = 10 (CST); 0x60C2:1/2 = interpolation period (value, exponent) of
-//      the cycle; 0x1017 = heartbeat producer ms; 0x1016:1 = (m << 16) | consumer timeout ms;
+//      the cycle; 0x1006 = the cycle in µs; 0x1007 = sync window µs; 0x1017 = heartbeat producer ms; 0x1016:1 = (m << 16) | consumer timeout ms;
 //      0x6007 = abort-connection option; TPDO1 remap (read 0x1800:1, then pdo_remap_sequence);
 //      RPDO1 remap (read 0x1400:1, then pdo_remap_sequence). Layouts in cst_pdo.h.
 //   4. NMT start 000#01nn. From here on wants_sync(): the caller produces SYNC every cycle and
@@ -39,6 +39,7 @@ struct BringupConfig {
   uint16_t heartbeat_producer_ms = 100;  // 0x1017
   uint16_t master_heartbeat_timeout_ms = 200;  // 0x1016:1
   int16_t abort_connection_option = 3;   // 0x6007: 3 = quick stop [EDS]
+  uint32_t sync_window_us = 0;           // 0x1007, 0 = not used (see CanMasterConfig)
   int64_t boot_timeout_ns = 2'000'000'000;
   int64_t sdo_timeout_ns = 300'000'000;
   int64_t state_timeout_ns = 500'000'000;

@@ -2,6 +2,7 @@
 
 #include <poll.h>
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "hal/can/port/hub_port.h"
@@ -28,6 +29,22 @@ CanBackend::CanBackend(const CanBackendConfig& config, PortFactory ports, Clock 
   for (const auto& b : config.buses) opened.push_back(ports(b));
   master_ = std::make_unique<CanMaster>(std::move(mc), std::move(opened));
   for (size_t i = 0; i < master_->drive_count(); ++i) drives_.push_back(&master_->drive(i));
+}
+
+hal::LinkStats CanBackend::link_stats() const {
+  hal::LinkStats l;
+  const CanMasterStats& s = master_->stats();
+  for (const DriveLink& d : s.links) {
+    l.on_time += static_cast<int64_t>(d.on_time);
+    l.late += static_cast<int64_t>(d.late);
+    l.missing += static_cast<int64_t>(d.missing);
+    l.longest_streak = std::max(l.longest_streak, d.longest_streak);
+    l.max_age_us = std::max(l.max_age_us, static_cast<double>(d.max_age_ns) * 1e-3);
+  }
+  l.sync_p50_us = s.sync_intervals.percentile_us(0.5);
+  l.sync_p99_us = s.sync_intervals.percentile_us(0.99);
+  l.sync_max_us = s.sync_intervals.max_us();
+  return l;
 }
 
 void CanBackend::bring_up(std::chrono::milliseconds timeout) {

@@ -49,6 +49,8 @@ class CanBackend final : public hal::Backend {
   void read() override { master_->read(now()); }
   void write() override { master_->write(now()); }
   bool hold_by_torque() const override { return false; }
+  hal::LinkStats link_stats() const override;
+  void reset() override { master_->reset(now()); }
 
   CanMaster& master() { return *master_; }
   bool lockstep() const { return master_->config().lockstep; }

@@ -71,19 +71,33 @@ CanBackendConfig load_can_config(const std::filesystem::path& file) {
     throw CanConfigError(file.string() + ": cannot read as YAML: " + e.what());
   }
   only_keys(c, root, "",
-            {"cycle_hz", "master_node", "heartbeat_timeout_ms", "drive_heartbeat_ms", "rx_wait_us",
-             "velocity_estimate", "buses", "joints", "ft_sensor"});
+            {"cycle_hz", "master_node", "heartbeat_timeout_ms", "drive_heartbeat_ms", "master_heartbeat_ms",
+             "drive_watch_master_ms", "tpdo_timeout_ms", "sync_window_us", "rx_wait_us", "velocity_estimate",
+             "buses", "joints", "ft_sensor"});
   CanBackendConfig cfg;
   cfg.cycle_hz = get<double>(c, root, "", "cycle_hz", "a rate in Hz");
   check(c, cfg.cycle_hz > 0 && std::isfinite(cfg.cycle_hz), "", "cycle_hz", cfg.cycle_hz, "> 0");
   cfg.master_node = get_or<int>(c, root, "", "master_node", "a node-id 1..127", 1);
   check(c, cfg.master_node >= 1 && cfg.master_node <= 127, "", "master_node", cfg.master_node, "1..127");
-  const int hb = get_or<int>(c, root, "", "heartbeat_timeout_ms", "milliseconds", 250);
+  const int hb = get_or<int>(c, root, "", "heartbeat_timeout_ms", "milliseconds", 60);
   check(c, hb > 0 && hb <= 65535, "", "heartbeat_timeout_ms", hb, "1..65535 ms");
   cfg.heartbeat_timeout_ms = static_cast<uint16_t>(hb);
-  const int dhb = get_or<int>(c, root, "", "drive_heartbeat_ms", "milliseconds", 100);
+  const int dhb = get_or<int>(c, root, "", "drive_heartbeat_ms", "milliseconds", 20);
   check(c, dhb > 0 && dhb < hb, "", "drive_heartbeat_ms", dhb, "1 ms .. below heartbeat_timeout_ms");
   cfg.drive_heartbeat_ms = static_cast<uint16_t>(dhb);
+  const int mhb = get_or<int>(c, root, "", "master_heartbeat_ms", "milliseconds", 10);
+  check(c, mhb > 0 && mhb <= 65535, "", "master_heartbeat_ms", mhb, "1..65535 ms");
+  cfg.master_heartbeat_ms = static_cast<uint16_t>(mhb);
+  const int watch = get_or<int>(c, root, "", "drive_watch_master_ms", "milliseconds", 30);
+  const std::string watch_range = "above master_heartbeat_ms (" + std::to_string(mhb) + ") .. 65535 ms";
+  check(c, watch > mhb && watch <= 65535, "", "drive_watch_master_ms", watch, watch_range.c_str());
+  cfg.drive_watch_master_ms = static_cast<uint16_t>(watch);
+  cfg.tpdo_timeout_ms = get_or<int64_t>(c, root, "", "tpdo_timeout_ms", "milliseconds", 10);
+  check(c, cfg.tpdo_timeout_ms >= 2 && cfg.tpdo_timeout_ms <= 1000, "", "tpdo_timeout_ms", cfg.tpdo_timeout_ms,
+        "2..1000 ms");
+  const int64_t window = get_or<int64_t>(c, root, "", "sync_window_us", "microseconds", 0);
+  check(c, window >= 0 && window <= 0xFFFFFFFFLL, "", "sync_window_us", window, "0..4294967295 us");
+  cfg.sync_window_us = static_cast<uint32_t>(window);
   cfg.rx_wait_us = get_or<int64_t>(c, root, "", "rx_wait_us", "microseconds", 0);
   check(c, cfg.rx_wait_us >= 0, "", "rx_wait_us", cfg.rx_wait_us, ">= 0");
   cfg.velocity_estimate = get_or<std::string>(c, root, "", "velocity_estimate", "backward_difference | second_order",
@@ -154,6 +168,10 @@ CanMasterConfig to_master_config(const CanBackendConfig& c) {
   m.master_node = c.master_node;
   m.heartbeat_timeout_ms = c.heartbeat_timeout_ms;
   m.drive_heartbeat_ms = c.drive_heartbeat_ms;
+  m.master_heartbeat_ms = c.master_heartbeat_ms;
+  m.drive_watch_master_ms = c.drive_watch_master_ms;
+  m.tpdo_timeout_ns = c.tpdo_timeout_ms * 1'000'000;
+  m.sync_window_us = c.sync_window_us;
   m.rx_wait_ns = c.rx_wait_us * 1000;
   m.lockstep = c.lockstep;
   m.lockstep_guard_ns = c.lockstep_guard_ms * 1'000'000;

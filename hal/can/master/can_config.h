@@ -3,8 +3,15 @@
 //
 //   cycle_hz: 1000              # SYNC rate; 1 / cycle_hz must be 1..255 × 10^-3..10^-6 s
 //   master_node: 1              # the master's node-id (its heartbeat 0x701 is watched by drives)
-//   heartbeat_timeout_ms: 250   # optional: a drive silent longer → Fault (default 250)
-//   drive_heartbeat_ms: 100     # optional: 0x1017 written to each drive (default 100)
+//   heartbeat_timeout_ms: 60    # optional: a drive silent longer → Fault (default 60)
+//   drive_heartbeat_ms: 20      # optional: 0x1017 written to each drive (default 20)
+//   master_heartbeat_ms: 10     # optional: the master's heartbeat period (default 10)
+//   drive_watch_master_ms: 30   # optional: 0x1016:1 in each drive: the master silent longer →
+//                               #   EMCY 0x8130 and the 0x6007 reaction, quick stop (default 30:
+//                               #   a dead master's last torque acts at most ≈ 30 ms)
+//   tpdo_timeout_ms: 10         # optional: a drive owing its TPDO1 longer → Fault (default 10);
+//                               #   a late or missing TPDO1 before that is counted, not a fault
+//   sync_window_us: 0           # optional: 0x1007 (0 = not used; see CanMasterConfig)
 //   rx_wait_us: 0               # optional: read() waits at most this long for the TPDOs
 //   velocity_estimate: backward_difference  # optional: | second_order (cia402_drive.h, read())
 //   buses:
@@ -67,8 +74,12 @@ struct CanBackendConfig {
 
   double cycle_hz = 1000;
   int master_node = 1;
-  uint16_t heartbeat_timeout_ms = 250;
-  uint16_t drive_heartbeat_ms = 100;
+  uint16_t heartbeat_timeout_ms = 60;
+  uint16_t drive_heartbeat_ms = 20;
+  uint16_t master_heartbeat_ms = 10;
+  uint16_t drive_watch_master_ms = 30;
+  int64_t tpdo_timeout_ms = 10;
+  uint32_t sync_window_us = 0;
   int64_t rx_wait_us = 0;
   std::string velocity_estimate = "backward_difference";  // | "second_order"
   std::vector<Bus> buses;

@@ -2,6 +2,8 @@
 
 #include <poll.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <set>
 #include <stdexcept>
@@ -87,6 +89,7 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
     bc.cycle_ns = config_.cycle_ns;
     bc.heartbeat_producer_ms = config_.drive_heartbeat_ms;
     bc.master_heartbeat_timeout_ms = config_.drive_watch_master_ms;
+    bc.sync_window_us = config_.sync_window_us;
     bc.boot_timeout_ns = config_.boot_timeout_ns;
     bc.sdo_timeout_ns = config_.sdo_timeout_ns;
     bc.state_timeout_ns = config_.state_timeout_ns;
@@ -98,7 +101,17 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
   if (config_.ft) ft_ = std::make_unique<AtiFtSensor>(config_.ft->sensor);
   for (auto& p : ports_) sdo_.push_back(std::make_unique<SdoClient>(*p, config_.sdo_timeout_ns));
   last_heartbeat_ns_.assign(drives_.size(), 0);
-  stats_.missing_tpdo.assign(drives_.size(), 0);
+  bus_sync_.assign(ports_.size(), BusSync{});
+  answered_.assign(drives_.size(), 0);
+  owed_gap_.assign(drives_.size(), false);
+  rebooted_.assign(drives_.size(), false);
+  recovering_.assign(drives_.size(), false);
+  stats_.links.assign(drives_.size(), DriveLink{});
+  // Own frames tell which SYNC an answer follows; error frames tell of bus-off and restarts.
+  for (auto& p : ports_) {
+    p->set_recv_own(true);
+    p->set_error_mask(CAN_ERR_BUSOFF | CAN_ERR_RESTARTED | CAN_ERR_CRTL);
+  }
   stats_.tx_dropped.assign(ports_.size(), 0);
   stats_.bad_frames.assign(ports_.size(), 0);
 }
@@ -108,6 +121,46 @@ void CanMaster::send(size_t bus, const can_frame& f) {
 }
 void CanMaster::send_all(size_t bus, const std::vector<can_frame>& frames) {
   for (const can_frame& f : frames) send(bus, f);
+}
+
+void CanMaster::sent_sync(size_t bus, int64_t now_ns) {
+  BusSync& b = bus_sync_[bus];
+  ++b.sent;
+  b.sent_ns[b.sent % kSyncRing] = now_ns;
+  const bool out = ports_[bus]->send(sync_frame()).ok();
+  if (!out) ++stats_.tx_dropped[bus];
+  b.went_out[b.sent % kSyncRing] = out;  // a SYNC the port refused has no echo to wait for
+}
+
+void CanMaster::on_sync_echo(size_t bus) {
+  BusSync& b = bus_sync_[bus];
+  b.echoes = true;
+  uint64_t e = b.echoed + 1;
+  while (e <= b.sent && b.sent - e < kSyncRing && !b.went_out[e % kSyncRing]) ++e;
+  if (e <= b.sent) b.echoed = e;
+}
+
+bool CanMaster::fresh(size_t drive) const {
+  // An answer that skipped SYNCs may be the late answer to the first of them: not fresh yet.
+  return answered_[drive] >= bus_sync_[config_.drives[drive].bus].sent && !owed_gap_[drive];
+}
+
+void SyncIntervals::add(int64_t ns) {
+  if (ns < 0) return;
+  ++buckets_[std::min<int64_t>(ns / 10'000, kBuckets - 1)];
+  ++count_;
+  max_ns_ = std::max(max_ns_, ns);
+}
+
+double SyncIntervals::percentile_us(double p) const {
+  if (count_ == 0) return 0;
+  const auto rank = static_cast<uint64_t>(std::ceil(p * static_cast<double>(count_)));
+  uint64_t seen = 0;
+  for (int i = 0; i < kBuckets; ++i) {
+    seen += buckets_[i];
+    if (seen >= std::max<uint64_t>(rank, 1)) return i * 10.0 + 5.0;
+  }
+  return max_us();
 }
 
 void CanMaster::start_bringup(int64_t now_ns) {
@@ -131,7 +184,7 @@ bool CanMaster::bringup_quiet() const {
   if (ft_ && (ft_->calibrating() || (ft_first_requested_ && ft_->samples() == 0))) return false;
   for (size_t i = 0; i < bringups_.size(); ++i) {
     if (bringups_[i]->awaiting_frame()) return false;
-    if (bringups_[i]->done() && syncing_ && drives_[i]->cycles_since_tpdo() > 0) return false;
+    if (bringups_[i]->done() && syncing_ && !fresh(i)) return false;
   }
   return true;
 }
@@ -166,14 +219,12 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due)
     bool any = false;
     for (size_t bus = 0; bus < ports_.size(); ++bus) {
       if (!sync[bus]) continue;
-      send(bus, sync_frame());
+      sent_sync(bus, now_ns);
       any = true;
     }
     if (any) {
       ++syncs_;
       syncing_ = true;
-      for (size_t i = 0; i < drives_.size(); ++i)
-        if (bringups_[i]->done()) drives_[i]->cycle_sent();
       master_heartbeat(now_ns);
     }
   }
@@ -193,12 +244,91 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due)
   }
   operational_ = true;
   for (size_t i = 0; i < drives_.size(); ++i) last_heartbeat_ns_[i] = now_ns;  // fresh deadline
+  for (auto& b : bus_sync_) b.read_seq = b.sent > 0 ? b.sent - 1 : 0;  // no read judged the last SYNC yet
+  last_write_ns_ = -1;
   return BringupStatus::Done;
 }
 
-void CanMaster::dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool bringing_up) {
+namespace {
+// CiA 301 §7.2.7.1 codes a drive sends about the communication while it keeps running: a
+// warning for the master's log, not a drive fault (0x8130, heartbeat/life guard, is one: the
+// drive reacts to it with 0x6007).
+bool communication_warning(uint16_t code) {
+  switch (code) {
+    case 0x8100: case 0x8110: case 0x8120: case 0x8140:
+    case 0x8210: case 0x8220: case 0x8240: case 0x8250: return true;
+    default: return false;
+  }
+}
+}  // namespace
+
+void CanMaster::bus_fault(size_t bus, const std::string& why) {
+  for (size_t i = 0; i < drives_.size(); ++i)
+    if (config_.drives[i].bus == static_cast<int>(bus))
+      drives_[i]->latch_fault(0x8140, "node " + std::to_string(drives_[i]->node()) + " (" + drives_[i]->name() +
+                                          "): bus " + config_.buses[bus].name + ": " + why);
+  if (ft_ && config_.ft->bus == static_cast<int>(bus)) ft_->latch_fault("bus " + config_.buses[bus].name + ": " + why);
+}
+
+void CanMaster::on_answer(size_t di, const can_frame& f, size_t bus) {
+  // A drive answers every SYNC once, in order. The bus order says the answer follows the echo
+  // of SYNC s. Owing nothing before s: it answers s. Answered s already: this is the answer to
+  // s, and the one before (which followed the same echo) was the late answer to s − 1.
+  // Owing earlier SYNCs too: it answers s (those were missed) or the first owed one (late,
+  // its SYNC's answer crossed the next SYNC on the bus); the position is taken, the velocity
+  // kept until the next answer tells.
+  const BusSync& b = bus_sync_[bus];
+  const uint64_t s = answering(bus);
+  Cia402Drive& d = *drives_[di];
+  DriveLink& link = stats_.links[di];
+  if (b.sent - s >= kSyncRing - 1) {  // answers a SYNC whose time is gone: too old to use
+    ++link.late;
+    return;
+  }
+  const uint64_t before = answered_[di];
+  const bool counting = operational_ && before != 0;
+  if (before >= s) {  // a second answer after the same echo
+    if (before == s && s >= 1) {
+      d.reattribute(sync_time(bus, s - 1));
+      if (counting && link.missing > 0 && owed_gap_[di]) {
+        --link.missing;  // the gap was a late answer after all
+        ++link.late;
+      }
+      owed_gap_[di] = false;
+    }
+    if (!d.on_tpdo(f, sync_time(bus, s))) ++stats_.bad_frames[bus];
+    return;
+  }
+  const bool gap = before != 0 && s > before + 1;
+  if (!d.on_tpdo(f, sync_time(bus, s), gap)) {
+    ++stats_.bad_frames[bus];
+    return;
+  }
+  if (counting) {
+    if (gap) link.missing += s - before - 1;
+    if (s <= b.read_seq) ++link.late;  // its cycle has read: the sample is used one cycle late
+  }
+  owed_gap_[di] = gap;
+  answered_[di] = s;
+}
+
+void CanMaster::dispatch(size_t bus, const ReceivedFrame& rf, int64_t now_ns, bool bringing_up) {
+  const can_frame& f = rf.frame;
+  if (f.can_id & CAN_ERR_FLAG) {
+    if (f.can_id & CAN_ERR_BUSOFF) {
+      bus_sync_[bus].bus_off = true;
+      bus_fault(bus, "bus-off (error frame " + to_string(f) + "): the controller stopped sending");
+    } else if (f.can_id & CAN_ERR_RESTARTED) {
+      bus_sync_[bus].bus_off = false;
+    }
+    return;
+  }
   const auto id = standard_id(f);
   if (!id) return;
+  if (rf.own) {
+    if (*id == cob::kSync) on_sync_echo(bus);
+    return;
+  }
   if (ft_ && config_.ft->bus == static_cast<int>(bus) && (*id >> 4) == config_.ft->sensor.base_id) {
     ft_->on_frame(f);
     return;
@@ -208,11 +338,11 @@ void CanMaster::dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool br
   const int di = node_to_drive_[bus][info.node];
   if (di < 0) return;
   Cia402Drive& d = *drives_[di];
-  if (bringing_up && !bringups_[di]->done()) {
+  if ((bringing_up || recovering_[di]) && !bringups_[di]->done()) {
     Bringup& b = *bringups_[di];
     // The drive's sample follows the bring-up's TPDO1s too, so the first state the HAL
     // publishes is the arm's (a lockstep HAL publishes it before any further SYNC).
-    if (info.service == CobService::Tpdo && info.pdo_number == 1) d.on_tpdo(f);
+    if (info.service == CobService::Tpdo && info.pdo_number == 1) on_answer(di, f, bus);
     send_all(bus, b.on_frame(f, now_ns));
     if (info.service == CobService::Heartbeat) last_heartbeat_ns_[di] = now_ns;
     if (b.done()) d.set_bus_state(b.last_controlword(), b.statusword());
@@ -220,12 +350,21 @@ void CanMaster::dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool br
   }
   switch (info.service) {
     case CobService::Tpdo:
-      if (info.pdo_number == 1 && !d.on_tpdo(f)) ++stats_.bad_frames[bus];
+      if (info.pdo_number == 1) on_answer(di, f, bus);
       break;
     case CobService::Emcy: {
       const auto e = decode_emcy(f);
-      if (e) d.on_emcy(*e);
-      else ++stats_.bad_frames[bus];
+      if (!e) {
+        ++stats_.bad_frames[bus];
+      } else if (communication_warning(e->error_code)) {
+        ++stats_.emcy_warnings;
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "node %d (%s): EMCY 0x%04X %s (a warning: the drive runs on)", info.node,
+                      d.name().c_str(), e->error_code, emcy_code_text(e->error_code));
+        stats_.last_warning = buf;
+      } else {
+        d.on_emcy(*e);
+      }
       break;
     }
     case CobService::SdoResponse:
@@ -238,10 +377,11 @@ void CanMaster::dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool br
       if (!hb) {
         ++stats_.bad_frames[bus];
       } else if (operational_ && hb->state != NmtState::Operational) {
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "node %d: %s (heartbeat %s, NMT state %s)", info.node,
+        if (hb->boot_up()) rebooted_[di] = true;
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "node %d (%s): %s (heartbeat %s, NMT state %s)%s", info.node, d.name().c_str(),
                       hb->boot_up() ? "rebooted" : "left NMT operational", to_string(f).c_str(),
-                      to_string(hb->state));
+                      to_string(hb->state), hb->boot_up() ? "; RESET runs its bring-up again" : "");
         d.latch_fault(0x8130, buf);
       }
       break;
@@ -252,16 +392,31 @@ void CanMaster::dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool br
 
 void CanMaster::drain(int64_t now_ns, bool bringing_up) {
   for (size_t b = 0; b < ports_.size(); ++b) {
+    if (bus_sync_[b].failed) continue;
     ReceivedFrame rf;
-    while (ports_[b]->receive(rf).has_frame()) dispatch(b, rf.frame, now_ns, bringing_up);
+    for (;;) {
+      const ReceiveStatus st = ports_[b]->receive(rf);
+      if (st.has_frame()) {
+        dispatch(b, rf, now_ns, bringing_up);
+        continue;
+      }
+      if (st.result == ReceiveResult::error) {
+        bus_sync_[b].failed = true;
+        bus_fault(b, "port error: " + st.message() + " (bus gone? the hub or interface must be back before RESET)");
+      }
+      break;
+    }
   }
 }
 
 bool CanMaster::waiting_for_tpdos() const {
   if (!syncing_) return false;
-  for (const auto& d : drives_)
-    if (d->cycles_since_tpdo() > 0) return true;
-  return ft_ && ft_requested_ && !ft_->sample_this_cycle();
+  for (size_t i = 0; i < drives_.size(); ++i) {
+    const BusSync& b = bus_sync_[config_.drives[i].bus];
+    if (b.failed || b.bus_off || recovering_[i] || drives_[i]->fault_latched()) continue;
+    if (!fresh(i)) return true;
+  }
+  return ft_ && ft_requested_ && !ft_->sample_this_cycle() && !ft_->fault_latched();
 }
 
 void CanMaster::wait_lockstep(int64_t now_ns) {
@@ -274,7 +429,7 @@ void CanMaster::wait_lockstep(int64_t now_ns) {
     if (left <= 0) {
       std::string who;
       for (size_t i = 0; i < drives_.size(); ++i)
-        if (drives_[i]->cycles_since_tpdo() > 0)
+        if (!fresh(i))
           who += (who.empty() ? "" : ", ") + std::string("node ") + std::to_string(drives_[i]->node()) + " (" +
                  drives_[i]->name() + ") on bus " + config_.buses[config_.drives[i].bus].name + ": no TPDO1";
       if (ft_ && ft_requested_ && !ft_->sample_this_cycle())
@@ -310,33 +465,103 @@ void CanMaster::read(int64_t now_ns) {
   for (auto& c : sdo_) c->check_timeouts(now_ns);  // a lost 0x603F read leaves the code at 0
   for (size_t i = 0; i < drives_.size(); ++i) {
     Cia402Drive& d = *drives_[i];
-    if (d.take_fault_entered() && !sdo_[config_.drives[i].bus]->pending(d.node()))
-      sdo_[config_.drives[i].bus]->start(SdoRequest::upload(d.node(), 0x603F, 0, 2), now_ns, "error code");
-    if (syncing_ && d.cycles_since_tpdo() > 0) {
-      ++stats_.missing_tpdo[i];
-      if (d.cycles_since_tpdo() > config_.max_missing_tpdo_cycles) {
-        char buf[120];
-        std::snprintf(buf, sizeof buf, "node %d: no TPDO1 for %d cycles (limit %d)", d.node(),
-                      d.cycles_since_tpdo(), config_.max_missing_tpdo_cycles);
-        d.latch_fault(0x8100, buf);
+    const size_t bus = config_.drives[i].bus;
+    DriveLink& link = stats_.links[i];
+    if (d.take_fault_entered() && !sdo_[bus]->pending(d.node()))
+      sdo_[bus]->start(SdoRequest::upload(d.node(), 0x603F, 0, 2), now_ns, "error code");
+    if (recovering_[i]) continue;
+    const BusSync& b = bus_sync_[bus];
+    if (syncing_) {
+      if (fresh(i)) {
+        ++link.on_time;
+        link.streak = 0;
+      } else {
+        link.longest_streak = std::max(link.longest_streak, ++link.streak);
+      }
+      link.age_ns = d.has_sample() ? now_ns - d.sample_sync_ns() : 0;
+      link.max_age_ns = std::max(link.max_age_ns, link.age_ns);
+      d.set_sample_age(link.age_ns);
+      // Silence: how long the drive has owed an answer (since the first SYNC it did not
+      // answer) — not the sample's age, which also grows when the master itself is late.
+      if (!config_.lockstep && answered_[i] < b.sent && b.sent - answered_[i] < kSyncRing) {
+        const int64_t owed_ns = now_ns - sync_time(bus, answered_[i] + 1);
+        if (owed_ns > config_.tpdo_timeout_ns) {
+          char buf[200];
+          std::snprintf(buf, sizeof buf, "node %d (%s) on bus %s: no TPDO1 for %.1f ms (limit %.1f ms, %llu SYNCs unanswered)",
+                        d.node(), d.name().c_str(), config_.buses[bus].name.c_str(), owed_ns * 1e-6,
+                        config_.tpdo_timeout_ns * 1e-6, static_cast<unsigned long long>(b.sent - answered_[i]));
+          d.latch_fault(0x8100, buf);
+        }
       }
     }
     const int64_t silent_ns = now_ns - last_heartbeat_ns_[i];
     if (silent_ns > int64_t{config_.heartbeat_timeout_ms} * 1'000'000) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "node %d: heartbeat lost: silent for %lld ms (consumer timeout %u ms)",
-                    d.node(), static_cast<long long>(silent_ns / 1'000'000), config_.heartbeat_timeout_ms);
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "node %d (%s): heartbeat lost: silent for %lld ms (consumer timeout %u ms)",
+                    d.node(), d.name().c_str(), static_cast<long long>(silent_ns / 1'000'000),
+                    config_.heartbeat_timeout_ms);
       d.latch_fault(0x8130, buf);
     }
   }
+  for (auto& b : bus_sync_) b.read_seq = b.sent;
   if (ft_ && ft_requested_ && !ft_->sample_this_cycle()) ++stats_.ft_missing;
   ft_requested_ = false;
 }
 
+void CanMaster::reset(int64_t now_ns) {
+  for (size_t i = 0; i < drives_.size(); ++i) {
+    Cia402Drive& d = *drives_[i];
+    const size_t bus = config_.drives[i].bus;
+    if (bus_sync_[bus].failed) continue;  // the latch stays: the bus is gone
+    d.reset_fault();
+    last_heartbeat_ns_[i] = now_ns;
+    stats_.links[i].streak = 0;
+    answered_[i] = std::max(answered_[i], bus_sync_[bus].sent);  // owes nothing sent before the RESET
+    owed_gap_[i] = false;
+    if (!rebooted_[i] || recovering_[i]) continue;
+    // It lost its configuration with the reboot: the whole bring-up again, in the cycles.
+    rebooted_[i] = false;
+    BringupConfig bc = bringups_[i]->config();
+    bringups_[i] = std::make_unique<Bringup>(bc);
+    recovering_[i] = true;
+    d.set_recovering(true);
+    send_all(bus, bringups_[i]->start(now_ns));
+  }
+  if (ft_) ft_->reset_fault();
+}
+
+void CanMaster::step_recoveries(int64_t now_ns) {
+  for (size_t i = 0; i < drives_.size(); ++i) {
+    if (!recovering_[i]) continue;
+    Bringup& b = *bringups_[i];
+    const size_t bus = config_.drives[i].bus;
+    if (!b.done() && !b.failed()) send_all(bus, b.on_cycle(now_ns));
+    if (b.failed()) {
+      recovering_[i] = false;
+      drives_[i]->set_recovering(false);
+      drives_[i]->latch_fault(0x8130, "node " + std::to_string(drives_[i]->node()) + " (" + drives_[i]->name() +
+                                          "): bring-up after reboot failed: " + b.error());
+    } else if (b.done()) {
+      recovering_[i] = false;
+      drives_[i]->set_recovering(false);
+      drives_[i]->set_bus_state(b.last_controlword(), b.statusword());
+      drives_[i]->disable();  // the HAL decides when it is enabled again
+      answered_[i] = std::max(answered_[i], bus_sync_[bus].sent);
+      last_heartbeat_ns_[i] = now_ns;
+    }
+  }
+}
+
 void CanMaster::write(int64_t now_ns) {
-  for (size_t i = 0; i < drives_.size(); ++i) send(config_.drives[i].bus, drives_[i]->rpdo_frame());
-  for (size_t b = 0; b < ports_.size(); ++b) send(b, sync_frame());
-  for (auto& d : drives_) d->cycle_sent();
+  if (!config_.lockstep) {
+    if (last_write_ns_ >= 0) stats_.sync_intervals.add(now_ns - last_write_ns_);
+    last_write_ns_ = now_ns;
+  }
+  step_recoveries(now_ns);
+  for (size_t i = 0; i < drives_.size(); ++i)
+    if (!recovering_[i]) send(config_.drives[i].bus, drives_[i]->rpdo_frame());
+  for (size_t b = 0; b < ports_.size(); ++b)
+    if (!bus_sync_[b].failed) sent_sync(b, now_ns);
   if (ft_) {
     send(config_.ft->bus, ft_->request_frame());
     ft_requested_ = true;

@@ -12,18 +12,34 @@
 // The F/T sensor's calibration is read meanwhile (AtiFtSensor::calibration_requests), and its
 // first sample taken once the drives are up: Done has a sample of every device.
 //
+// Which SYNC a frame answers: every port receives its own frames (set_recv_own), and the echo
+// of a SYNC marks where that SYNC stood in the bus's order; a TPDO1 received after the echo of
+// the bus's SYNC s (and before the next echo) answers s. The master keeps the send time of its
+// last 64 SYNCs per bus: the sample's time is its SYNC's (velocity over the real interval,
+// Cia402Drive::on_tpdo), its age at a read is now − that time. A port that does not echo
+// (none seen yet on the bus) falls back to "the last SYNC sent".
+//
 // Cycle (the HAL protocol of hal/devices.h):
 //   read(now)   drain every bus (waiting at most rx_wait_ns for the TPDOs answered to the last
-//               SYNC); TPDO1 → drive, EMCY → drive fault with its text, heartbeat → consumer;
-//               then the watchdogs: a drive without TPDO1 this cycle is counted
-//               (missing_tpdo), more than max_missing_tpdo_cycles in a row latch a fault; a
-//               node silent longer than heartbeat_timeout_ms, or one that reports boot-up or
-//               leaves Operational, latches a fault (code 0x8130) naming the node and the time;
-//               a drive entering Fault gets an SDO read of 0x603F (its error code).
+//               SYNC); TPDO1 → drive, EMCY → drive fault with its text (communication warnings
+//               0x8100/0x8110/0x8120/0x8140/0x82x0, which a CiA 402 drive sends while it runs
+//               on, are counted and kept as the last warning, not a fault), heartbeat →
+//               consumer, an error frame (bus-off, controller problem) or a port error → fault
+//               of every drive on that bus. Then each drive is classified for this cycle
+//               (DriveLink): on time (its answer to the last SYNC is in), or not; an answer
+//               arriving after its cycle read counts late, a SYNC never answered (a later
+//               answer came first) counts missing — neither is a fault. Faults are latched
+//               (Cia402Drive::latch_fault, naming node and cause) for what real stacks fault
+//               on: EMCY; a statusword fault; boot-up or any NMT state but Operational in a
+//               heartbeat; heartbeat silence > heartbeat_timeout_ms; TPDO1 silence (sample
+//               age) > tpdo_timeout_ns; a bus error. A drive entering Fault gets an SDO read
+//               of 0x603F (its error code).
 //   write(now)  RPDO1 of every drive, then SYNC on every bus, then the F/T request; the master
 //               heartbeat when due. A full TX queue drops the frame (counted, never queued).
+//   reset(now)  (HAL RESET) a drive that rebooted runs its whole bring-up again, inside the
+//               cycles that follow (it stays in Fault until the bring-up is done).
 // Time is an argument (monotonic ns); read()/write() do not allocate except when a fault is
-// latched (its message).
+// latched (its message) or a recovery bring-up runs.
 //
 // Lockstep (config.lockstep; the emulated arm only — a real arm is always real time): the
 // same frames, but the waiting differs and the time is bus time.
@@ -37,7 +53,7 @@
 //   read()      waits until every drive's TPDO1 answering the last SYNC and the F/T sample are
 //               in. Still missing after lockstep_guard_ns of wall time: throws
 //               CanLockstepTimeout naming the silent nodes (not a drive fault: nothing is
-//               latched). The missing-TPDO watchdog has nothing to count in this mode.
+//               latched). Every answer is on time in this mode; there is no TPDO silence.
 
 #pragma once
 
@@ -76,11 +92,16 @@ struct CanMasterConfig {
   std::optional<FtEntry> ft;
   int64_t cycle_ns = 1'000'000;          // SYNC period
   int master_node = 1;
-  uint16_t drive_heartbeat_ms = 100;     // 0x1017 written to every drive
-  uint16_t heartbeat_timeout_ms = 250;   // master's consumer: a drive silent longer → Fault
-  uint16_t master_heartbeat_ms = 100;    // the master's own heartbeat period
-  uint16_t drive_watch_master_ms = 200;  // 0x1016:1 timeout in every drive
-  int max_missing_tpdo_cycles = 2;       // §9 step 8: TPDO missing > 2 cycles → fault
+  uint16_t drive_heartbeat_ms = 20;      // 0x1017 written to every drive
+  uint16_t heartbeat_timeout_ms = 60;    // master's consumer: a drive silent longer → Fault (3×)
+  uint16_t master_heartbeat_ms = 10;     // the master's own heartbeat period
+  // 0x1016:1 timeout in every drive: a dead master's last torque acts this long at most
+  // before the drive's 0x6007 reaction (quick stop), plus one heartbeat period.
+  uint16_t drive_watch_master_ms = 30;
+  int64_t tpdo_timeout_ns = 10'000'000;  // a drive's sample older than this → Fault
+  uint32_t sync_window_us = 0;           // 0x1007 written to every drive, 0 = not used: the
+                                         // RPDO1 goes out just before the SYNC that latches it,
+                                         // after any window of the previous SYNC
   int64_t rx_wait_ns = 0;                // read(): wait this long at most for the cycle's TPDOs
   int load_limit_percent = 80;
   int64_t boot_timeout_ns = 2'000'000'000;
@@ -99,12 +120,41 @@ class CanLockstepTimeout : public std::runtime_error {
 /// Configuration errors (empty = fine), bus budget included, each naming the value.
 std::vector<std::string> check_master_config(const CanMasterConfig& c);
 
+/// How one drive's TPDO1s kept up with the SYNCs (see the header comment).
+struct DriveLink {
+  uint64_t on_time = 0;     // reads that had the answer to the last SYNC
+  uint64_t late = 0;        // answers that arrived after their cycle had read
+  uint64_t missing = 0;     // SYNCs never answered
+  int streak = 0;           // consecutive reads without a fresh answer, now
+  int longest_streak = 0;
+  int64_t age_ns = 0;       // at the last read: now − the SYNC the sample answers
+  int64_t max_age_ns = 0;
+};
+
+/// SYNC send intervals, 10 µs buckets up to 20 ms (the last bucket takes the rest).
+class SyncIntervals {
+ public:
+  void add(int64_t ns);
+  uint64_t count() const { return count_; }
+  double percentile_us(double p) const;  // nearest rank, bucket centre; 0 when empty
+  double max_us() const { return static_cast<double>(max_ns_) * 1e-3; }
+
+ private:
+  static constexpr int kBuckets = 2000;
+  std::array<uint64_t, kBuckets> buckets_{};
+  uint64_t count_ = 0;
+  int64_t max_ns_ = 0;
+};
+
 struct CanMasterStats {
   uint64_t cycles = 0;
-  std::vector<uint64_t> missing_tpdo;   // per drive, cycles without its TPDO1
+  std::vector<DriveLink> links;         // per drive
   std::vector<uint64_t> tx_dropped;     // per bus, frames the port refused
   std::vector<uint64_t> bad_frames;     // per bus, frames of ours that did not decode
   uint64_t ft_missing = 0;              // cycles without a complete F/T sample
+  uint64_t emcy_warnings = 0;           // communication EMCYs that were not a fault
+  std::string last_warning;             // the last one's text
+  SyncIntervals sync_intervals;         // real time: between consecutive write()s
 };
 
 class CanMaster {
@@ -134,6 +184,12 @@ class CanMaster {
 
   void read(int64_t now_ns);
   void write(int64_t now_ns);
+  /// After a HAL RESET: re-run the bring-up of drives that rebooted (see the header comment).
+  void reset(int64_t now_ns);
+  /// A drive's recovery bring-up is running.
+  bool recovering(size_t drive) const { return recovering_[drive]; }
+  /// The drive has an answer to the last SYNC sent on its bus.
+  bool fresh(size_t drive) const;
 
   size_t drive_count() const { return drives_.size(); }
   Cia402Drive& drive(size_t i) { return *drives_[i]; }
@@ -146,10 +202,30 @@ class CanMaster {
   void send(size_t bus, const can_frame& f);
   void send_all(size_t bus, const std::vector<can_frame>& frames);
   void drain(int64_t now_ns, bool bringing_up);
-  void dispatch(size_t bus, const can_frame& f, int64_t now_ns, bool bringing_up);
+  void dispatch(size_t bus, const ReceivedFrame& rf, int64_t now_ns, bool bringing_up);
   bool waiting_for_tpdos() const;
   void wait_lockstep(int64_t now_ns);
   void master_heartbeat(int64_t now_ns);
+  void on_sync_echo(size_t bus);
+  void on_answer(size_t drive, const can_frame& f, size_t bus);
+  void bus_fault(size_t bus, const std::string& why);
+  void sent_sync(size_t bus, int64_t now_ns);
+  void step_recoveries(int64_t now_ns);
+  static constexpr size_t kSyncRing = 64;
+  struct BusSync {
+    uint64_t sent = 0;       // SYNCs sent on the bus
+    uint64_t echoed = 0;     // own SYNC echoes received
+    bool echoes = false;     // the port echoes (seen one)
+    uint64_t read_seq = 0;   // the SYNC the last read() judged
+    std::array<int64_t, kSyncRing> sent_ns{};
+    std::array<bool, kSyncRing> went_out{};
+    bool failed = false;     // a port error was latched
+    bool bus_off = false;
+  };
+  uint64_t answering(size_t bus) const {
+    return bus_sync_[bus].echoes ? bus_sync_[bus].echoed : bus_sync_[bus].sent;
+  }
+  int64_t sync_time(size_t bus, uint64_t seq) const { return bus_sync_[bus].sent_ns[seq % kSyncRing]; }
 
   CanMasterConfig config_;
   std::vector<std::unique_ptr<CanPort>> ports_;
@@ -159,6 +235,12 @@ class CanMaster {
   std::unique_ptr<AtiFtSensor> ft_;
   std::vector<std::array<int16_t, 128>> node_to_drive_;  // per bus, -1 = none
   std::vector<int64_t> last_heartbeat_ns_;                // per drive
+  std::vector<BusSync> bus_sync_;                         // per bus
+  std::vector<uint64_t> answered_;                        // per drive: SYNC seq of its last answer (0 none)
+  std::vector<bool> owed_gap_;                            // per drive: the last answer skipped SYNCs
+  std::vector<bool> rebooted_;                            // per drive: a boot-up was seen since enable
+  std::vector<bool> recovering_;                          // per drive: a recovery bring-up runs
+  int64_t last_write_ns_ = -1;
   std::string bringup_error_;
   int64_t next_cycle_ns_ = 0;
   int64_t next_master_heartbeat_ns_ = 0;

@@ -37,9 +37,10 @@ Cia402Drive::Cia402Drive(Cia402DriveConfig config) : config_(std::move(config)) 
 
 hal::DriveState Cia402Drive::state() const {
   if (latched_) return hal::DriveState::Fault;
+  if (recovering_) return hal::DriveState::Disabled;
   switch (cia402_state()) {
     case DriveState::Fault:
-    case DriveState::FaultReactionActive: return hal::DriveState::Fault;
+    case DriveState::FaultReactionActive: return resetting_ > 0 ? hal::DriveState::Disabled : hal::DriveState::Fault;
     case DriveState::OperationEnabled: return hal::DriveState::Enabled;
     case DriveState::QuickStopActive: return hal::DriveState::QuickStop;
     default: return hal::DriveState::Disabled;
@@ -69,6 +70,16 @@ void Cia402Drive::enable() {
   latched_code_ = 0;
   target_ = DriveTarget::OperationEnabled;
 }
+void Cia402Drive::reset_fault() {
+  latched_ = false;
+  latched_code_ = 0;
+  target_ = DriveTarget::SwitchOnDisabled;
+  staged_permille_ = 0;
+  residual_permille_ = 0;
+  const DriveState s = cia402_state();
+  resetting_ = (s == DriveState::Fault || s == DriveState::FaultReactionActive) ? kResetCycles : 0;
+}
+
 void Cia402Drive::disable() {
   target_ = DriveTarget::SwitchOnDisabled;
   staged_permille_ = 0;
@@ -100,7 +111,12 @@ void Cia402Drive::set_bus_state(uint16_t last_controlword, uint16_t statusword) 
   if (canopen::decode_statusword(statusword) == DriveState::OperationEnabled) target_ = DriveTarget::OperationEnabled;
 }
 
-bool Cia402Drive::on_tpdo(const can_frame& f) {
+void Cia402Drive::reattribute(int64_t sync_ns) {
+  sample_sync_ns_ = sync_ns;
+  if (have_previous_) previous_h_ = static_cast<double>(sync_ns - previous_sync_ns_) * 1e-9;
+}
+
+bool Cia402Drive::on_tpdo(const can_frame& f, int64_t sync_ns, bool hold_velocity) {
   int64_t v[3];
   if (canopen::unpack_pdo(cst_tpdo1_layout(), f, v) != canopen::PdoStatus::Ok) return false;
   const auto in_fault = [](DriveState s) { return s == DriveState::Fault || s == DriveState::FaultReactionActive; };
@@ -116,14 +132,24 @@ bool Cia402Drive::on_tpdo(const can_frame& f) {
   if (was_fault && !in_fault(cia402_state())) {
     last_emcy_code_ = 0;  // fault reset: the next fault reports its own code
     error_code_603F_ = 0;
+    last_emcy_text_.clear();
+    resetting_ = 0;
   }
   const double q = canopen::position_inc_to_rad(v[1], config_.inc_per_rev, config_.gear_ratio,
                                                 config_.position_offset_inc);
-  const int cycles = cycles_since_tpdo_ > 0 ? cycles_since_tpdo_ : 1;
-  const double T = config_.cycle_ns * 1e-9, h1 = cycles * T, h2 = previous_cycles_ * T;
+  sample_.torque = canopen::torque_permille_to_Nm(static_cast<int32_t>(v[2]), config_.rated_torque_mNm) *
+                   config_.gear_ratio * config_.efficiency;
+  const double h1 = have_sample_ ? static_cast<double>(sync_ns - sample_sync_ns_) * 1e-9 : 0.0;
+  if (have_sample_ && h1 <= 0) {  // the same SYNC answered again: position only
+    sample_.position = q;
+    return true;
+  }
+  const double h2 = previous_h_;
   if (!have_sample_) {
     sample_.velocity = 0.0;
-  } else if (config_.velocity == Cia402DriveConfig::Velocity::SecondOrder && have_previous_) {
+  } else if (hold_velocity) {
+    // keep the last velocity: the interval is not known yet
+  } else if (config_.velocity == Cia402DriveConfig::Velocity::SecondOrder && have_previous_ && h2 > 0) {
     sample_.velocity = (2 * h1 + h2) / (h1 * (h1 + h2)) * q - (h1 + h2) / (h1 * h2) * sample_.position +
                        h1 / (h2 * (h1 + h2)) * previous_q_;
   } else {
@@ -131,12 +157,11 @@ bool Cia402Drive::on_tpdo(const can_frame& f) {
   }
   have_previous_ = have_sample_;
   previous_q_ = sample_.position;
-  previous_cycles_ = cycles;
+  previous_h_ = h1;
+  previous_sync_ns_ = sample_sync_ns_;
   sample_.position = q;
-  sample_.torque = canopen::torque_permille_to_Nm(static_cast<int32_t>(v[2]), config_.rated_torque_mNm) *
-                   config_.gear_ratio * config_.efficiency;
+  sample_sync_ns_ = sync_ns;
   have_sample_ = true;
-  cycles_since_tpdo_ = 0;
   return true;
 }
 
@@ -161,6 +186,7 @@ void Cia402Drive::latch_fault(int32_t code, std::string message) {
 }
 
 can_frame Cia402Drive::rpdo_frame() {
+  if (resetting_ > 0) --resetting_;
   last_cw_ = canopen::next_controlword(cia402_state(), target_, last_cw_);
   const bool torque_on = !latched_ && target_ == DriveTarget::OperationEnabled &&
                          cia402_state() == DriveState::OperationEnabled;

@@ -3,13 +3,14 @@
 // cycle and sends the RPDO1 it builds, so the driver is testable on frames alone.
 //
 //   enable()     → target Operation enabled (faults are reset on the way: 0x0000, 0x0080)
+//   reset_fault() (HAL RESET) → clear the latch, fault reset to Switch on disabled
 //   disable()    → target Switch on disabled (disable voltage 0x0000), torque 0
 //   quick_stop() → quick stop 0x0002, torque 0
 //   state()      Fault when the statusword says Fault / Fault reaction active or the master
 //                latched a fault (heartbeat loss, EMCY, missing TPDOs); Enabled in Operation
 //                enabled; QuickStop in Quick stop active; Disabled otherwise.
-//   fault_code() the latched fault's code (EMCY code, 0x8130 heartbeat, 0x8100 for missing
-//                TPDOs), else — while the drive is in Fault — the last EMCY code or, without
+//   fault_code() the latched fault's code (EMCY code, 0x8130 heartbeat, 0x8100 for TPDO
+//                silence), else — while the drive is in Fault — the last EMCY code or, without
 //                one, 0x603F as the master read it by SDO on entering Fault; else 0.
 //   read()       TPDO1 in SI: q = pos_inc · 2π / (inc_per_rev · N) (cst_units.h), τ_joint =
 //                t‰ / 1000 · τ_rated · N · η, and q̇ from the positions (0x606C is not mapped
@@ -80,15 +81,24 @@ class Cia402Drive final : public hal::Drive {
   int node() const { return config_.node; }
   /// After bring-up: the controlword last sent and the statusword seen.
   void set_bus_state(uint16_t last_controlword, uint16_t statusword);
-  /// A TPDO1 of this node; false (and ignored) when its length does not match the mapping.
-  bool on_tpdo(const can_frame& f);
+  /// A TPDO1 of this node answering the SYNC sent at `sync_ns` (monotonic or bus time, ns);
+  /// false (and ignored) when its length does not match the mapping. An answer to the same
+  /// SYNC as the last one (sync_ns not later) updates the sample but not the velocity.
+  /// With hold_velocity (the master cannot yet tell which SYNC it answers), the position is
+  /// taken and the velocity kept; a later reattribute() + on_tpdo() computes it.
+  bool on_tpdo(const can_frame& f, int64_t sync_ns, bool hold_velocity = false);
+  /// The last sample answered the SYNC at `sync_ns` after all (an earlier one than on_tpdo
+  /// was told: a late answer, known once the answer to the next SYNC arrived).
+  void reattribute(int64_t sync_ns);
   /// An EMCY of this node: a non-zero code latches a fault with its text.
   void on_emcy(const canopen::Emcy& e);
   /// The RPDO1 to send this cycle (controlword one step toward the target, staged torque).
   can_frame rpdo_frame();
-  /// Starts a cycle's bookkeeping: called by the master after SYNC.
-  void cycle_sent() { ++cycles_since_tpdo_; }
-  int cycles_since_tpdo() const { return cycles_since_tpdo_; }
+  /// The SYNC time of the sample (on_tpdo's sync_ns); false before the first TPDO1.
+  bool has_sample() const { return have_sample_; }
+  int64_t sample_sync_ns() const { return sample_sync_ns_; }
+  /// The master's view of how old the sample is (now − its SYNC), set each cycle.
+  void set_sample_age(int64_t age_ns) { sample_.age_s = static_cast<double>(age_ns) * 1e-9; }
 
   /// 0x603F as read by SDO (the master reads it when the drive enters Fault).
   void set_error_code(uint16_t code) { error_code_603F_ = code; }
@@ -102,7 +112,14 @@ class Cia402Drive final : public hal::Drive {
   void latch_fault(int32_t code, std::string message);
   bool fault_latched() const { return latched_; }
   /// Why the drive is in Fault (empty when it is not).
-  std::string fault_message() const;
+  std::string fault_message() const override;
+  /// The HAL's RESET: clears the latch and, when the drive is in CiA 402 Fault, walks it to
+  /// Switch on disabled (fault reset edge 0x0080). Meanwhile state() says Disabled; a drive
+  /// still in Fault after kResetCycles cycles reports Fault again (the cause persists).
+  void reset_fault();
+  static constexpr int kResetCycles = 50;
+  /// A recovery bring-up runs (the master's): state() says Disabled, no torque.
+  void set_recovering(bool on) { recovering_ = on; }
 
   canopen::DriveState cia402_state() const { return canopen::decode_statusword(statusword_); }
   uint16_t statusword() const { return statusword_; }
@@ -120,8 +137,9 @@ class Cia402Drive final : public hal::Drive {
   bool have_sample_ = false;
   bool have_previous_ = false;      // a sample before the last (SecondOrder)
   double previous_q_ = 0;           // q_{k−1} as of the last sample
-  int previous_cycles_ = 1;         // the interval before the last, in cycles
-  int cycles_since_tpdo_ = 0;
+  double previous_h_ = 0;           // s, the interval before the last
+  int64_t sample_sync_ns_ = 0;      // the SYNC the sample answers
+  int64_t previous_sync_ns_ = 0;    // the SYNC the sample before answered
   bool latched_ = false;
   int32_t latched_code_ = 0;
   std::string latched_message_;
@@ -129,6 +147,8 @@ class Cia402Drive final : public hal::Drive {
   uint16_t error_code_603F_ = 0;
   bool fault_entered_ = false;
   std::string last_emcy_text_;
+  int resetting_ = 0;       // cycles left of a fault reset (reset_fault)
+  bool recovering_ = false;
 };
 
 }  // namespace torquelab::can::master

@@ -106,6 +106,7 @@ ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackend
     drives_.push_back(std::make_unique<DriveNode>(configs[i], joints_->joint(i), emu.sink()));
     DriveNode* d = drives_.back().get();
     d->set_lockstep(lockstep_);
+    d->set_real_time_motion(!lockstep_);  // the arm moves for the time that passed between SYNCs
     joints_->set_enabled_source(i, [d] { return d->drive_state() == canopen::DriveState::OperationEnabled; });
     emu.attach(*d);
   }

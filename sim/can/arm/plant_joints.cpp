@@ -16,7 +16,7 @@ class PlantJoints::Joint final : public JointPlant {
   double torque() const override { return owner_.tau_plant_[i_] / owner_.units_[i_].efficiency; }
   double position() const override { return owner_.q_[i_] + owner_.units_[i_].offset_rad; }
   double velocity() const override { return owner_.qd_[i_]; }
-  void advance(double) override { owner_.advance_from(i_); }
+  void advance(double dt_s) override { owner_.advance_from(i_, dt_s); }
 
  private:
   PlantJoints& owner_;
@@ -64,20 +64,20 @@ void PlantJoints::reset(const double* q, const double* qd) {
   refresh();
 }
 
-void PlantJoints::advance_from(int i) {
+void PlantJoints::advance_from(int i, double dt_s) {
   // advances_[i] = the plant step this joint last saw. Not yet seen the latest step: this
   // round has stepped already (a later SYNC of the round, or a joint that missed a SYNC and
   // catches up). Seen it: the first SYNC of a new round.
-  if (advances_[i] >= steps_) step();
+  if (advances_[i] >= steps_) step(dt_s);
   advances_[i] = steps_;
 }
 
 void PlantJoints::step_round() {
-  step();
+  step(0.0);
   for (auto& a : advances_) a = steps_;
 }
 
-void PlantJoints::step() {
+void PlantJoints::step(double dt_s) {
   bool changed = false, any_braked = false;
   for (int i = 0; i < n_; ++i) {
     const bool enabled = enabled_[i] ? enabled_[i]() : true;
@@ -89,7 +89,8 @@ void PlantJoints::step() {
   }
   if (changed) plant_->set_brakes(brakes_.get());
   plant_->set_torque(tau_plant_.data());
-  plant_->step();
+  if (dt_s > 0) plant_->step_for(dt_s);
+  else plant_->step();
   ++steps_;
   released_steps_ = any_braked ? 0 : released_steps_ + 1;
   refresh();

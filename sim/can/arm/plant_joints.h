@@ -8,8 +8,10 @@
 // saw (advances(i)): an advance() of a joint that has seen the latest step starts a new round
 // and steps; one that has not (the round already stepped) only catches up. Drives that miss
 // SYNCs (during bring-up, NMT resets) thus rejoin the rounds without stepping the plant twice. So all drives sample the same stepped state, whatever order the buses'
-// SYNCs arrive in. The plant's dt is fixed at construction (1 / cycle_hz of can.yaml); the
-// dt passed to advance() is not used (the master writes 0x60C2 from the same cycle_hz).
+// SYNCs arrive in. Lockstep (step_round): one fixed step of the plant's dt (1 / cycle_hz of
+// can.yaml). Real time (advance): the round's first drive passes the time since its previous
+// SYNC, and the plant advances by that (sim::Plant::step_for): a real arm moves for the time
+// that really passed, so a late SYNC shows in the positions as it would on the arm.
 //
 // Brakes (like sim/sim_backend.cpp's SimDrive): each joint has an "enabled" source (the
 // drive node's state == Operation enabled; no source = always enabled), sampled at the step.
@@ -81,8 +83,8 @@ class PlantJoints {
 
  private:
   class Joint;
-  void advance_from(int i);
-  void step();
+  void advance_from(int i, double dt_s);
+  void step(double dt_s);  // dt_s > 0: step_for(dt_s), else one fixed step
   void refresh();
 
   int n_ = 0;

@@ -57,10 +57,14 @@ TEST(AtiFtSensor, MissingSamplesTurnStaleIntoFault) {
   s.request_frame();
   s.on_frame(parse_frame("680#00000123FFFE03E8"));
   s.on_frame(parse_frame("681#FB2E00007FFF"));
-  for (int i = 0; i < 3; ++i) s.request_frame();  // no replies: 2 cycles tolerated
+  for (int i = 0; i < 11; ++i) s.request_frame();  // no replies: 10 cycles tolerated, counted
   EXPECT_EQ(s.read().status, hal::FtStatus::Ok);
+  EXPECT_EQ(s.fault_message(), "");
   s.request_frame();
   EXPECT_EQ(s.read().status, hal::FtStatus::Fault);
+  EXPECT_NE(s.fault_message().find("no sample for 11 cycles (limit 10)"), std::string::npos) << s.fault_message();
+  s.reset_fault();  // RESET: the count starts again
+  EXPECT_EQ(s.read().status, hal::FtStatus::Ok);
 }
 
 // An ATI board on the hub: answers every SG request with the §10 vectors, and the bring-up's

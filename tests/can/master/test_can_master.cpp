@@ -78,6 +78,7 @@ TEST(CanBackend, ConstantTorqueGivesTheClosedFormMotionOneCycleLate) {
   const double tau = 1.6, inertia = 0.5, a = tau / inertia, dt = 1e-3;
   const double rad_per_inc = 2 * M_PI / (65536.0 * 100);
   const int n = 300;
+  int64_t prev_sync_ns = 0;
   for (int i = 0; i < n; ++i) {
     rig.backend.read();
     const hal::JointSample s = rig.drive().read();
@@ -88,15 +89,21 @@ TEST(CanBackend, ConstantTorqueGivesTheClosedFormMotionOneCycleLate) {
     if (i >= 1) {
       ASSERT_NEAR(s.torque, tau, 1e-12) << "cycle " << i;
     }
+    // q̇ over the real SYNC interval (the master's send times; this loop is not paced): the
+    // closed-form positions' difference divided by it.
     if (i >= 3) {
-      ASSERT_NEAR(s.velocity, a * (i - 1.5) * dt, 2 * rad_per_inc / dt) << "cycle " << i;
+      const double t_prev = std::max(0, i - 2) * dt;
+      const double h = (rig.cia().sample_sync_ns() - prev_sync_ns) * 1e-9;
+      ASSERT_GT(h, 0) << "cycle " << i;
+      ASSERT_NEAR(s.velocity, 0.5 * a * (t * t - t_prev * t_prev) / h, 2 * rad_per_inc / h) << "cycle " << i;
     }
+    prev_sync_ns = rig.cia().sample_sync_ns();
     rig.drive().write_torque(tau);
     rig.backend.write();
   }
   EXPECT_EQ(rig.drive().state(), hal::DriveState::Enabled);
   const auto& st = rig.backend.master().stats();
-  EXPECT_EQ(st.missing_tpdo[0], 0u);
+  EXPECT_EQ(st.links[0].missing, 0u);
   EXPECT_EQ(st.tx_dropped[0], 0u);
   // Once the TPDO1 of the last SYNC is in, the node has integrated n cycles: one more than
   // the master had seen in its last cycle.
@@ -175,12 +182,12 @@ TEST(CanBackend, HeartbeatLossFaultsTheDriveWithAMessage) {
   const double silent_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(rig.drive().state(), hal::DriveState::Fault);
   EXPECT_EQ(rig.drive().fault_code(), 0x8130);
-  EXPECT_NE(rig.cia().fault_message().find("node 5: heartbeat lost: silent for"), std::string::npos)
+  EXPECT_NE(rig.cia().fault_message().find("node 5 (joint_a1): heartbeat lost: silent for"), std::string::npos)
       << rig.cia().fault_message();
-  EXPECT_NE(rig.cia().fault_message().find("consumer timeout 250 ms"), std::string::npos);
-  // The last heartbeat came ≤ 100 ms before silence began; the timeout is 250 ms.
-  EXPECT_GE(silent_s, 0.150);
-  EXPECT_LE(silent_s, 0.600);
+  EXPECT_NE(rig.cia().fault_message().find("consumer timeout 60 ms"), std::string::npos);
+  // The last heartbeat came ≤ 20 ms before silence began; the timeout is 60 ms.
+  EXPECT_GE(silent_s, 0.040);
+  EXPECT_LE(silent_s, 0.400);
   rig.cycle(0);
   EXPECT_EQ(rig.cia().last_controlword(), 0x0002);  // hold on hardware = quick stop
 }
@@ -227,22 +234,36 @@ TEST(CanBackend, FaultWithoutEmcyIsReportedWithTheCodeReadFrom603F) {
   EXPECT_EQ(rig.drive().fault_code(), 0);
 }
 
-TEST(CanBackend, MissingTpdosAreCountedThenFault) {
-  HubRig rig("tpdo", 50'000);
+// Real time over the hub: a node that stops answering SYNC is counted cycle by cycle (stale
+// streak), and faults once it has owed its TPDO1 for longer than tpdo_timeout (10 ms), not
+// before, naming the node.
+TEST(CanBackend, SilentTpdosAreCountedThenFaultAfterTheTimeout) {
+  HubRig rig("tpdo", 100);  // read() waits 0.1 ms at most for the TPDO1
   for (int i = 0; i < 5; ++i) rig.cycle(0);
-  ASSERT_EQ(rig.backend.master().stats().missing_tpdo[0], 0u);
+  ASSERT_EQ(rig.backend.master().stats().links[0].missing, 0u);
   rig.node.with([](FakeCstNode& f) {
     f.set_tpdo(false);
     return 0;
   });
-  rig.cycle(0);  // the read of this cycle still gets the last TPDO1 (sent before the switch)
-  for (int i = 0; i < 3; ++i) rig.cycle(0);
-  EXPECT_GE(rig.backend.master().stats().missing_tpdo[0], 2u);
-  rig.cycle(0);
-  rig.cycle(0);
-  EXPECT_EQ(rig.drive().state(), hal::DriveState::Fault);
-  EXPECT_NE(rig.cia().fault_message().find("node 5: no TPDO1 for 3 cycles (limit 2)"), std::string::npos)
+  const auto t0 = std::chrono::steady_clock::now();
+  auto ms_since = [&] {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
+  double faulted_at = -1;
+  while (ms_since() < 500) {
+    rig.cycle(0);
+    if (rig.drive().state() == hal::DriveState::Fault) {
+      faulted_at = ms_since();
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_GT(faulted_at, 0) << "no fault within 500 ms";
+  EXPECT_GE(faulted_at, 10.0);
+  EXPECT_GE(rig.backend.master().stats().links[0].longest_streak, 3);
+  EXPECT_NE(rig.cia().fault_message().find("node 5 (joint_a1) on bus " + rig.bus + ": no TPDO1 for"), std::string::npos)
       << rig.cia().fault_message();
+  EXPECT_EQ(rig.drive().fault_code(), 0x8100);
 }
 
 // Lockstep: the master waits for every answer (bus time: one cycle per SYNC); a node that
@@ -261,11 +282,12 @@ TEST(CanBackend, LockstepWaitsForEveryAnswerThenNamesTheSilentNode) {
   for (int i = 0; i < 20; ++i) {
     backend.write();
     backend.read();  // returns only with this SYNC's TPDO1
-    EXPECT_EQ(backend.master().drive(0).cycles_since_tpdo(), 0) << i;
+    EXPECT_TRUE(backend.master().fresh(0)) << i;
   }
   EXPECT_EQ(backend.master().syncs(), s0 + 20);
   EXPECT_EQ(backend.master().bus_time_ns(), static_cast<int64_t>(s0 + 20) * 1'000'000);
-  EXPECT_EQ(backend.master().stats().missing_tpdo[0], 0u);
+  EXPECT_EQ(backend.master().stats().links[0].missing, 0u);
+  EXPECT_EQ(backend.master().stats().links[0].late, 0u);
   node.with([](FakeCstNode& f) {
     f.set_tpdo(false);
     return 0;

@@ -1,5 +1,7 @@
 // CanMaster on an in-process port and virtual time, with the fake node wired frame by frame:
-// deterministic heartbeat timing and the full-TX-queue path (reference/can.md §6, §11).
+// deterministic heartbeat timing, the full-TX-queue path (reference/can.md §6, §11), and the
+// tie of each TPDO1 to the SYNC it answers (the port echoes the master's own frames, in bus
+// order, as the hub and SocketCAN with CAN_RAW_RECV_OWN_MSGS do).
 #include <gtest/gtest.h>
 
 #include <deque>
@@ -19,23 +21,31 @@ class WirePort final : public CanPort {
   SendStatus send(const can_frame& f) override {
     if (full) return {SendResult::tx_queue_full, 0, "send"};
     tx.push_back(f);
+    if (echo && recv_own) own.push_back(rx.size());  // the echo goes where the frame stands
+    if (echo && recv_own) rx.push_back(f);
     return {};
   }
   ReceiveStatus receive(ReceivedFrame& out) override {
     if (rx.empty()) return {ReceiveResult::empty, 0, ""};
     out.frame = rx.front();
+    out.own = !own.empty() && own.front() == 0;
+    if (out.own) own.pop_front();
+    for (auto& o : own) --o;
     rx.pop_front();
     return {ReceiveResult::frame, 0, ""};
   }
   int fd() const override { return -1; }
   void set_filters(const std::vector<can_filter>&, FilterMode) override {}
   void set_error_mask(can_err_mask_t) override {}
-  void set_recv_own(bool) override {}
+  void set_recv_own(bool on) override { recv_own = on; }
 
   std::string name_ = "wire";
   std::vector<can_frame> tx;
   std::deque<can_frame> rx;
+  std::deque<size_t> own;  // positions in rx of the echoes
   bool full = false;
+  bool echo = false;       // deliver own frames back (the master turns recv-own on)
+  bool recv_own = false;
 };
 
 constexpr int64_t kMs = 1'000'000;
@@ -47,7 +57,7 @@ struct Bench {
   int64_t now = 0;
   bool heartbeats = true;
 
-  Bench() {
+  explicit Bench(bool echo = false) {
     CanMasterConfig c;
     c.buses.push_back({"wire", 1'000'000});
     CanMasterConfig::DriveEntry e;
@@ -58,6 +68,7 @@ struct Bench {
     e.drive.rated_torque_mNm = 640;
     c.drives.push_back(e);
     auto p = std::make_unique<WirePort>();
+    p->echo = echo;
     port = p.get();
     std::vector<std::unique_ptr<CanPort>> ports;
     ports.push_back(std::move(p));
@@ -68,24 +79,37 @@ struct Bench {
   void pump() {
     std::vector<can_frame> sent;
     sent.swap(port->tx);
+    for (const can_frame& r : held) port->rx.push_back(r);  // a late answer, behind the new echoes
+    held.clear();
     for (const can_frame& f : sent)
-      for (const can_frame& r : node.on_frame(f)) port->rx.push_back(r);
+      for (const can_frame& r : node.on_frame(f)) {
+        if (hold) held.push_back(r);
+        else port->rx.push_back(r);
+      }
+    hold = false;
     if (heartbeats)
       if (auto hb = node.heartbeat(now * 1e-9)) port->rx.push_back(*hb);
   }
+  std::vector<can_frame> held;
+  bool hold = false;
+  bool fresh_at_read = false;  // the next pump's answers arrive one cycle late
   void bring_up() {
     master->start_bringup(now);
     for (int i = 0; i < 1000; ++i) {
       pump();
       const auto s = master->step_bringup(now);
       ASSERT_NE(s, CanMaster::BringupStatus::Failed) << master->bringup_error();
-      if (s == CanMaster::BringupStatus::Done) return;
+      if (s == CanMaster::BringupStatus::Done) {
+        pump();  // the answers to the bring-up's last SYNC, as a bus delivers them
+        return;
+      }
       now += kMs;
     }
     FAIL() << "bring-up did not finish";
   }
   void cycle() {
     master->read(now);
+    fresh_at_read = master->fresh(0);
     master->write(now);
     pump();
     now += kMs;
@@ -100,26 +124,90 @@ TEST(CanMasterFrames, HeartbeatTimeoutOnVirtualTime) {
   b.heartbeats = false;
   const int64_t silent_from = b.now;
   while (b.master->drive(0).state() != hal::DriveState::Fault && b.now - silent_from < 1000 * kMs) b.cycle();
-  // The last heartbeat came ≤ 100 ms before silence; the fault comes once 250 ms have passed
-  // since it, at the first read() after.
-  EXPECT_GT(b.now - silent_from, 150 * kMs);
-  EXPECT_LE(b.now - silent_from, 252 * kMs);
+  // The fake node's last heartbeat came ≤ 100 ms before silence; the fault comes once the
+  // consumer's 60 ms have passed since it, at the first read() after.
+  EXPECT_LE(b.now - silent_from, 62 * kMs);
   EXPECT_EQ(b.master->drive(0).fault_code(), 0x8130);
-  EXPECT_NE(b.master->drive(0).fault_message().find("silent for 251 ms (consumer timeout 250 ms)"), std::string::npos)
+  EXPECT_NE(b.master->drive(0).fault_message().find("silent for 61 ms (consumer timeout 60 ms)"), std::string::npos)
       << b.master->drive(0).fault_message();
 }
 
-TEST(CanMasterFrames, FullTxQueueDropsFramesCountsThemAndTheWatchdogFires) {
+TEST(CanMasterFrames, FullTxQueueDropsFramesCountsThemAndTheSilenceFaultFires) {
   Bench b;
   b.bring_up();
   for (int i = 0; i < 10; ++i) b.cycle();
   EXPECT_EQ(b.master->stats().tx_dropped[0], 0u);
   b.port->full = true;
-  for (int i = 0; i < 4; ++i) b.cycle();
-  EXPECT_GE(b.master->stats().tx_dropped[0], 8u);  // RPDO1 + SYNC each cycle, never queued
-  EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Fault);  // no SYNC → no TPDO1 > 2 cycles
-  EXPECT_NE(b.master->drive(0).fault_message().find("no TPDO1 for 3 cycles"), std::string::npos)
+  for (int i = 0; i < 10; ++i) b.cycle();  // 10 ms without SYNC going out: not yet a fault
+  EXPECT_GE(b.master->stats().tx_dropped[0], 20u);  // RPDO1 + SYNC each cycle, never queued
+  EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Enabled);
+  b.cycle();
+  b.cycle();
+  EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Fault);  // owed a TPDO1 for > 10 ms
+  EXPECT_NE(b.master->drive(0).fault_message().find("no TPDO1 for 11.0 ms (limit 10.0 ms"), std::string::npos)
       << b.master->drive(0).fault_message();
+}
+
+// A drive that answers SYNC k only after the master's SYNC k+1 went out (its TPDO1 follows the
+// echo of SYNC k+1 on the bus): the answer is counted late, the cycle that missed it counts a
+// stale streak, nothing faults, and the velocity is the twin's (an unhindered bench with the
+// same node): never half of it, which a nominal "cycles since the last TPDO" would give.
+TEST(CanMasterFrames, LateAnswerIsCountedNotAFaultAndTheVelocityStaysRight) {
+  Bench late(/*echo=*/true), twin(/*echo=*/true);
+  for (Bench* b : {&late, &twin}) {
+    b->bring_up();
+    b->master->drive(0).write_torque(2.0);  // 2 N·m: the fake joint accelerates
+    for (int i = 0; i < 20; ++i) {
+      b->master->drive(0).write_torque(2.0);
+      b->cycle();
+    }
+  }
+  ASSERT_GT(twin.master->drive(0).read().velocity, 0.01);
+  for (int i = 0; i < 40; ++i) {
+    if (i == 10 || i == 25) late.hold = true;
+    const double v_before = late.master->drive(0).read().velocity;
+    for (Bench* b : {&late, &twin}) {
+      b->master->drive(0).write_torque(2.0);
+      b->cycle();
+    }
+    const double v = late.master->drive(0).read().velocity, v_twin = twin.master->drive(0).read().velocity;
+    if (late.fresh_at_read) {
+      EXPECT_NEAR(v, v_twin, 1e-9) << "cycle " << i;
+      EXPECT_NEAR(late.master->drive(0).read().position, twin.master->drive(0).read().position, 1e-12) << i;
+    } else {
+      EXPECT_EQ(v, v_before) << "cycle " << i << ": a stale cycle keeps the last sample";
+    }
+  }
+  const DriveLink& l = late.master->stats().links[0];
+  EXPECT_EQ(l.late, 2u);
+  EXPECT_EQ(l.missing, 0u);
+  EXPECT_EQ(l.longest_streak, 1);
+  EXPECT_EQ(late.master->drive(0).state(), hal::DriveState::Enabled) << late.master->drive(0).fault_message();
+  EXPECT_EQ(twin.master->stats().links[0].late, 0u);
+  EXPECT_EQ(twin.master->stats().links[0].longest_streak, 0);
+}
+
+// TPDO silence: 9 cycles owed is counted, the 11th ms faults naming node, joint and bus.
+TEST(CanMasterFrames, TpdoSilenceFaultsAfterTheTimeoutNotBefore) {
+  Bench b(/*echo=*/true);
+  b.bring_up();
+  for (int i = 0; i < 10; ++i) b.cycle();
+  b.node.set_tpdo(false);
+  for (int i = 0; i < 10; ++i) b.cycle();
+  EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Enabled);
+  EXPECT_EQ(b.master->stats().links[0].streak, 9);
+  b.cycle();
+  b.cycle();
+  EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Fault);
+  EXPECT_EQ(b.master->drive(0).fault_code(), 0x8100);
+  EXPECT_NE(b.master->drive(0).fault_message().find("node 5 (j1) on bus wire: no TPDO1 for 11.0 ms"), std::string::npos)
+      << b.master->drive(0).fault_message();
+  // RESET: the latch clears; the drive answers again and stays up.
+  b.node.set_tpdo(true);
+  b.master->reset(b.now);
+  for (int i = 0; i < 5; ++i) b.cycle();
+  EXPECT_NE(b.master->drive(0).state(), hal::DriveState::Fault) << b.master->drive(0).fault_message();
+  EXPECT_TRUE(b.fresh_at_read);
 }
 
 }  // namespace

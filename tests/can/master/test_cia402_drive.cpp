@@ -24,60 +24,52 @@ Cia402DriveConfig example() {  // §8.6: 0x6076 = 640 mNm, 0x608F = {65536, 1}, 
 
 TEST(Cia402Drive, WorkedExampleTpdoInSiUnits) {
   Cia402Drive d(example());
-  ASSERT_TRUE(d.on_tpdo(parse_frame("185#3702C01DFEFFD6FF")));
+  ASSERT_TRUE(d.on_tpdo(parse_frame("185#3702C01DFEFFD6FF"), 0));
   EXPECT_EQ(d.state(), hal::DriveState::Enabled);  // sw 0x0237
   // q = −123456 · 2π / (65536 · 100); τ_joint = −42 ‰ · 0.640 N·m · 100.
   EXPECT_NEAR(d.read().position, -123456 * 2 * M_PI / (65536.0 * 100), 1e-12);
   EXPECT_NEAR(d.read().position, -0.118362, 1e-6);
   EXPECT_NEAR(d.read().torque, -0.042 * 0.640 * 100, 1e-12);
-  EXPECT_FALSE(d.on_tpdo(parse_frame("185#3702C01D")));  // shorter than the mapping: ignored
+  EXPECT_FALSE(d.on_tpdo(parse_frame("185#3702C01D"), 0));  // shorter than the mapping: ignored
 }
 
-TEST(Cia402Drive, VelocityIsTheBackwardDifferenceOverTheCyclesBetweenSamples) {
+constexpr int64_t kMs = 1'000'000;
+
+// q̇ is divided by the time between the SYNCs the samples answer (the master's send times),
+// not by a nominal period: a SYNC sent 0.3 ms late, or one whose answer was lost.
+TEST(Cia402Drive, VelocityIsTheBackwardDifferenceOverTheRealSyncInterval) {
   Cia402Drive d(example());
-  d.on_tpdo(parse_frame("185#3702000000000000"));   // 0 inc
-  d.cycle_sent();
-  d.on_tpdo(parse_frame("185#3702E80300000000"));  // 1000 inc
   const double rad_per_inc = 2 * M_PI / (65536.0 * 100);
+  d.on_tpdo(parse_frame("185#3702000000000000"), 0);   // 0 inc at SYNC t = 0
+  EXPECT_EQ(d.read().velocity, 0.0);                   // one sample: no velocity yet
+  d.on_tpdo(parse_frame("185#3702E80300000000"), 1 * kMs);  // 1000 inc at 1 ms
   EXPECT_NEAR(d.read().velocity, 1000 * rad_per_inc / 1e-3, 1e-9);
-  d.cycle_sent();
-  d.cycle_sent();  // one TPDO1 lost: the difference spans two cycles
-  d.on_tpdo(parse_frame("185#3702D00700000000"));  // 2000 inc
-  EXPECT_NEAR(d.read().velocity, 1000 * rad_per_inc / 2e-3, 1e-9);
+  d.on_tpdo(parse_frame("185#3702D00700000000"), 2'300'000);  // 2000 inc at 2.3 ms (late SYNC)
+  EXPECT_NEAR(d.read().velocity, 1000 * rad_per_inc / 1.3e-3, 1e-9);
+  d.on_tpdo(parse_frame("185#3702A00F00000000"), 4'300'000);  // 4000 inc; the 3.3 ms answer lost
+  EXPECT_NEAR(d.read().velocity, 2000 * rad_per_inc / 2e-3, 1e-9);
+  d.on_tpdo(parse_frame("185#3702A80F00000000"), 4'300'000);  // the same SYNC again: position only
+  EXPECT_NEAR(d.read().position, 4008 * rad_per_inc, 1e-12);
+  EXPECT_NEAR(d.read().velocity, 2000 * rad_per_inc / 2e-3, 1e-9);
 }
 
-// Constant acceleration, positions 1000·k² increments at SYNC k: the true velocity at SYNC k is
-// 2000·k increments per cycle. The backward difference gives the last interval's mean, 1000
-// increments per cycle (a·T/2) behind; the second-order estimate gives it exactly, also across
-// a lost TPDO1 (unequal intervals).
-TEST(Cia402Drive, SecondOrderVelocityHasNoLagUnderConstantAcceleration) {
-  auto tpdo = [](int32_t inc) {
-    can_frame f{};
-    f.can_id = 0x185;
-    f.len = 8;
-    f.data[0] = 0x37;
-    f.data[1] = 0x02;
-    for (int b = 0; b < 4; ++b) f.data[2 + b] = static_cast<uint8_t>(static_cast<uint32_t>(inc) >> (8 * b));
-    return f;
-  };
-  const double rad_per_inc = 2 * M_PI / (65536.0 * 100), T = 1e-3;
-  Cia402DriveConfig second = example();
-  second.velocity = Cia402DriveConfig::Velocity::SecondOrder;
-  Cia402Drive bd(example()), so(second);
-  for (int k = 0; k <= 10; ++k) {
-    if (k == 7) {  // SYNC 7's TPDO1 is lost: the next sample spans two cycles
-      bd.cycle_sent();
-      so.cycle_sent();
-      continue;
-    }
-    for (Cia402Drive* d : {&bd, &so}) {
-      d->on_tpdo(tpdo(1000 * k * k));
-      d->cycle_sent();
-    }
-    const double truth = 2000.0 * k * rad_per_inc / T;
-    if (k >= 2 && k != 8) EXPECT_NEAR(bd.read().velocity, truth - 1000 * rad_per_inc / T, 1e-9) << k;
-    if (k >= 2) EXPECT_NEAR(so.read().velocity, truth, 1e-9) << k;
-  }
+// The master could not tell which SYNC an answer followed (hold_velocity): the position is
+// taken, the velocity kept; once the next answer shows the first was for the SYNC before,
+// reattribute() fixes its time and the velocity comes out over the right interval — not the
+// half velocity of dividing one cycle's motion by two cycles.
+TEST(Cia402Drive, AnAnswerReattributedToTheEarlierSyncGivesTheRightVelocity) {
+  Cia402Drive d(example());
+  const double rad_per_inc = 2 * M_PI / (65536.0 * 100);
+  d.on_tpdo(parse_frame("185#3702000000000000"), 0);
+  d.on_tpdo(parse_frame("185#3702E80300000000"), 1 * kMs);  // 1000 inc/ms
+  const double v = d.read().velocity;
+  d.on_tpdo(parse_frame("185#3702D00700000000"), 3 * kMs, /*hold_velocity=*/true);  // SYNC 2's, late
+  EXPECT_EQ(d.read().velocity, v);
+  EXPECT_NEAR(d.read().position, 2000 * rad_per_inc, 1e-12);
+  d.reattribute(2 * kMs);
+  d.on_tpdo(parse_frame("185#3702B80B00000000"), 3 * kMs);  // SYNC 3's: 3000 inc
+  EXPECT_NEAR(d.read().velocity, 1000 * rad_per_inc / 1e-3, 1e-9);
+  EXPECT_EQ(d.sample_sync_ns(), 3 * kMs);
 }
 
 TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
@@ -132,20 +124,20 @@ TEST(Cia402Drive, CommandsMapToControlwordTargets) {
   d.write_torque(10);
   d.quick_stop();
   EXPECT_FRAME(d.rpdo_frame(), "205#02000000");  // §8.1 quick stop, torque 0
-  d.on_tpdo(parse_frame("185#1702000000000000"));  // quick stop active 0x0217
+  d.on_tpdo(parse_frame("185#1702000000000000"), 11 * kMs);  // quick stop active 0x0217
   EXPECT_EQ(d.state(), hal::DriveState::QuickStop);
   d.disable();
   EXPECT_FRAME(d.rpdo_frame(), "205#00000000");  // disable voltage
-  d.on_tpdo(parse_frame("185#5002000000000000"));  // switch on disabled 0x0250
+  d.on_tpdo(parse_frame("185#5002000000000000"), 12 * kMs);  // switch on disabled 0x0250
   EXPECT_EQ(d.state(), hal::DriveState::Disabled);
   d.enable();
   d.write_torque(10);
   EXPECT_FRAME(d.rpdo_frame(), "205#06000000");  // shutdown; no torque until enabled
-  d.on_tpdo(parse_frame("185#3102000000000000"));
+  d.on_tpdo(parse_frame("185#3102000000000000"), 13 * kMs);
   EXPECT_FRAME(d.rpdo_frame(), "205#07000000");
-  d.on_tpdo(parse_frame("185#3302000000000000"));
+  d.on_tpdo(parse_frame("185#3302000000000000"), 14 * kMs);
   EXPECT_FRAME(d.rpdo_frame(), "205#0F000000");
-  d.on_tpdo(parse_frame("185#3712000000000000"));  // 0x1237 operation enabled
+  d.on_tpdo(parse_frame("185#3712000000000000"), 15 * kMs);  // 0x1237 operation enabled
   EXPECT_FRAME(d.rpdo_frame(), "205#0F009C00");    // 10 N·m joint = 0.1 N·m motor = 156 ‰
 }
 
@@ -165,12 +157,12 @@ TEST(Cia402Drive, EmcyLatchesFaultWithItsTextAndEnableResets) {
   d.write_torque(10);
   EXPECT_FRAME(d.rpdo_frame(), "205#02000000");  // latched fault → quick stop, zero torque
   // The drive reports Fault (0x0218): enable() walks through the fault-reset edge.
-  d.on_tpdo(parse_frame("185#1802000000000000"));
+  d.on_tpdo(parse_frame("185#1802000000000000"), 16 * kMs);
   d.enable();
   EXPECT_EQ(d.state(), hal::DriveState::Fault);  // still in 402 Fault
   EXPECT_EQ(d.fault_code(), 0x2310);             // the last EMCY code, as 0x603F
   EXPECT_FRAME(d.rpdo_frame(), "205#80000000");  // bit 7 rising after 0x0002
-  d.on_tpdo(parse_frame("185#5002000000000000"));
+  d.on_tpdo(parse_frame("185#5002000000000000"), 17 * kMs);
   EXPECT_EQ(d.state(), hal::DriveState::Disabled);
   EXPECT_EQ(d.fault_code(), 0);
 }

@@ -344,6 +344,105 @@ TEST(DriveCst, CyclePathDoesNotAllocate) {
   EXPECT_GE(b.sink.frames.size(), 50u);
 }
 
+// Loss of the master's heartbeat with 0x6007 = 3 (what the CAN master writes): EMCY 0x8130,
+// then the drive's own quick stop — torque off at once, Quick stop active, not Fault — within
+// the consumer time (0x1016:1 = 30 ms) of the last heartbeat: a dead master's last torque acts
+// 30 ms at most.
+TEST(DriveHeartbeat, MasterLostWithOption3QuickStopsAndRemovesTheTorque) {
+  CstBench b;
+  b.node.on_time(0);
+  EXPECT_EQ(b.sdo("605#231610011E000100"), "585#6016100100000000");  // watch node 1, 30 ms
+  EXPECT_EQ(b.sdo("605#2B07600003000000"), "585#6007600000000000");  // 0x6007 = 3 quick stop
+  b.enable();
+  b.rpdo(0x0F, 500);
+  b.cycle();
+  b.send("701#05");  // the master's last heartbeat, t = 0
+  b.cycle();
+  EXPECT_DOUBLE_EQ(b.joint.torque(), 0.320);
+  b.node.on_time(30 * kMs);
+  EXPECT_TRUE(b.sink.take().empty());
+  b.node.on_time(31 * kMs);
+  const auto frames = b.sink.take();
+  ASSERT_EQ(frames.size(), 1u);
+  const auto e = canopen::decode_emcy(frames[0]);
+  ASSERT_TRUE(e.ok()) << e.error();
+  EXPECT_EQ(e->error_code, 0x8130);
+  EXPECT_EQ(b.joint.torque(), 0.0) << "quick stop removes the torque at once";
+  EXPECT_EQ(b.node.statusword(), 0x0217) << "Quick stop active, not Fault";
+  EXPECT_EQ(b.node.drive_state(), canopen::DriveState::QuickStopActive);
+}
+
+// 0x6007 = 2: disable voltage, straight to Switch on disabled.
+TEST(DriveHeartbeat, MasterLostWithOption2DisablesVoltage) {
+  CstBench b;
+  b.node.on_time(0);
+  EXPECT_EQ(b.sdo("605#231610011E000100"), "585#6016100100000000");
+  EXPECT_EQ(b.sdo("605#2B07600002000000"), "585#6007600000000000");
+  b.enable();
+  b.send("701#05");
+  b.node.on_time(31 * kMs);
+  EXPECT_EQ(b.node.drive_state(), canopen::DriveState::SwitchOnDisabled);
+  EXPECT_EQ(b.joint.torque(), 0.0);
+}
+
+// SYNC consumer: 0x1006 = 1000 µs; no SYNC for 1.5 ms → EMCY 0x8100 once (the drive runs on:
+// still Operation enabled, the last target kept), re-armed by the next SYNC.
+TEST(DriveSync, SyncTimeoutSendsEmcy8100OnceAndKeepsTheTarget) {
+  CstBench b;
+  b.node.on_time(0);
+  EXPECT_EQ(b.sdo("605#23061000E8030000"), "585#6006100000000000");  // 1000 µs
+  b.enable();
+  b.rpdo(0x0F, 250);
+  b.cycle();  // SYNC at t = 0
+  b.node.on_time(1'500'000);
+  EXPECT_TRUE(b.sink.take().empty());
+  b.node.on_time(1'501'000);
+  auto frames = b.sink.take();
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frame_text(frames[0]), "085#0081110000000000");  // 0x8100, generic | communication
+  b.node.on_time(50 * kMs);
+  EXPECT_TRUE(b.sink.take().empty()) << "once";
+  EXPECT_EQ(b.node.drive_state(), canopen::DriveState::OperationEnabled);
+  EXPECT_DOUBLE_EQ(b.joint.torque(), 0.160) << "the last target stays";
+  b.cycle();  // a SYNC re-arms it
+  b.node.on_time(52 * kMs);
+  frames = b.sink.take();
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frame_text(frames[0]), "085#0081110000000000");
+}
+
+// A missed RPDO keeps the last target: SYNCs with no RPDO between them apply the same torque.
+TEST(DriveCst, MissedRpdoKeepsTheLastTarget) {
+  CstBench b;
+  b.enable();
+  b.rpdo(0x0F, 400);
+  for (int k = 0; k < 5; ++k) {
+    const CstBench::Tpdo t = b.cycle();
+    EXPECT_EQ(t.torque, 400) << k;
+  }
+}
+
+// Sync window 0x1007 = 500 µs: an RPDO 400 µs after the SYNC is latched at the next SYNC; one
+// 600 µs after is discarded (CiA 301 §7.5.2.9), the last target stays, and it is counted.
+TEST(DriveSync, RpdoAfterTheSyncWindowIsDiscarded) {
+  CstBench b;
+  b.node.on_time(0);
+  EXPECT_EQ(b.sdo("605#23071000F4010000"), "585#6007100000000000");  // 500 µs
+  b.enable();
+  int64_t t = 10 * kMs;
+  b.node.on_time(t);
+  b.cycle();  // SYNC at t
+  b.node.on_time(t + 400'000);
+  b.rpdo(0x0F, 300);
+  b.node.on_time(t + kMs);
+  EXPECT_EQ(b.cycle().torque, 300);
+  b.node.on_time(t + kMs + 600'000);
+  b.rpdo(0x0F, 700);
+  b.node.on_time(t + 2 * kMs);
+  EXPECT_EQ(b.cycle().torque, 300) << "the RPDO outside the window is not applied";
+  EXPECT_EQ(b.node.outside_window(), 1u);
+}
+
 TEST(JointIntegrator, MatchesClosedFormIndependentOfStep) {
   // I q̈ = τ − b q̇ from rest: q̇(t) = (τ/b)(1 − e^(−bt/I)), q(t) = (τ/b)(t − (I/b)(1 − e^(−bt/I)))
   const double I = 0.02, bd = 0.05, tau = 0.3, t_end = 0.7;
