@@ -156,6 +156,9 @@ void HalLoop::apply_mode(DriveMode mode) {
 }
 
 void HalLoop::supervise(int64_t now_ns) {
+  // The drives' states now: a request handled since sample() (RESET: the fault reset) may
+  // have changed them.
+  for (int i = 0; i < n_; ++i) drive_states_[i] = drives_[i]->state();
   const HalState before = core_.state();
   core_.supervise(samples_, drive_states_, safety_time(now_ns));
   if (ft_) {

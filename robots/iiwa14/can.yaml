@@ -10,8 +10,14 @@
 # 0.004 N·m, joints 6–7 0.002 N·m. Position: 65536 counts/rev × gear 100 → ≈ 1e-6 rad.
 cycle_hz: 1000
 master_node: 1
-heartbeat_timeout_ms: 250
-drive_heartbeat_ms: 100
+# Faults are what real CANopen stacks fault on (hal/can/master/can_master.h): heartbeat loss,
+# EMCY, a statusword fault, an NMT state change, TPDO1 silence; a late or missing TPDO1 is
+# counted (hal_status_t.tpdo_late / tpdo_missing), never a fault by itself.
+drive_heartbeat_ms: 20       # 0x1017 of every drive
+heartbeat_timeout_ms: 60     # the master's consumer: 3 drive heartbeat periods
+master_heartbeat_ms: 10      # the master's own heartbeat
+drive_watch_master_ms: 30    # 0x1016:1: a dead master's last torque acts ≈ 30 ms, then quick stop (0x6007 = 3)
+tpdo_timeout_ms: 10          # a drive owing its TPDO1 longer than this → Fault
 rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the last SYNC
 # q̇ from the encoder counts: backward_difference (the default) or second_order (no half-cycle
 # lag, hal/can/master/cia402_drive.h). second_order follows the simulation closer over the demo

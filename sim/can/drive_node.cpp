@@ -156,6 +156,7 @@ uint32_t DriveNode::check_mapping_entry(bool rpdo, uint32_t entry) const {
 
 uint32_t DriveNode::validate_write(const OdEntry& e, int64_t v) {
   const uint16_t i = e.index;
+  if (refused_abort_ != 0 && i == refused_index_ && e.sub == refused_sub_) return refused_abort_;
   if (i == 0x1005) return (v & 0x60000000) ? abort_code::kInvalidValue : 0;  // no SYNC producer, 11-bit only
   if (i == 0x1016) return (v >> 24) != 0 ? abort_code::kInvalidValue : 0;
   if (is_comm(i)) {

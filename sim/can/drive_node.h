@@ -152,6 +152,13 @@ class DriveNode final : public EmulatedNode, private SdoWriteHooks {
   /// lost), and reboot (power cycle: boot-up frame, dictionary back to defaults).
   void set_heartbeat_muted(bool on) { heartbeat_muted_ = on; }
   void reboot() { power_on(); }
+  /// Test hook: SDO writes of index:sub are refused with `abort` (0 = accept again), as a
+  /// drive refuses a value it does not support.
+  void refuse_write(uint16_t index, uint8_t sub, uint32_t abort) {
+    refused_index_ = index;
+    refused_sub_ = sub;
+    refused_abort_ = abort;
+  }
   const ObjectDictionary& od() const { return od_; }
 
  private:
@@ -200,6 +207,9 @@ class DriveNode final : public EmulatedNode, private SdoWriteHooks {
   bool lockstep_ = false;
   bool answer_pending_ = false;
   bool heartbeat_muted_ = false;
+  uint16_t refused_index_ = 0;
+  uint8_t refused_sub_ = 0;
+  uint32_t refused_abort_ = 0;
   bool real_time_motion_ = false;
   // time, from on_time()
   int64_t now_ns_ = 0;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <thread>
 
 #include "hal/can/port/hub_port.h"
 #include "hal/can/port/socketcan_port.h"
@@ -45,6 +46,24 @@ hal::LinkStats CanBackend::link_stats() const {
   l.sync_p99_us = s.sync_intervals.percentile_us(0.99);
   l.sync_max_us = s.sync_intervals.max_us();
   return l;
+}
+
+void CanBackend::reset() {
+  master_->reset(now());
+  const int64_t deadline = clock_() + 5'000'000'000;
+  int64_t next = clock_();
+  while (master_->any_recovering()) {
+    if (clock_() > deadline) {
+      master_->abandon_recoveries("bring-up after reboot did not finish within 5 s");
+      return;
+    }
+    if (!lockstep()) {  // paced like the cycle
+      next += master_->config().cycle_ns;
+      while (clock_() < next) std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    master_->write(now());
+    master_->read(now());
+  }
 }
 
 void CanBackend::bring_up(std::chrono::milliseconds timeout) {

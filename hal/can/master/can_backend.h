@@ -50,7 +50,11 @@ class CanBackend final : public hal::Backend {
   void write() override { master_->write(now()); }
   bool hold_by_torque() const override { return false; }
   hal::LinkStats link_stats() const override;
-  void reset() override { master_->reset(now()); }
+  /// HAL RESET: CanMaster::reset, then — when a drive rebooted — its bring-up runs to its end
+  /// here, in cycles of its own (SYNC, RPDOs of the others, heartbeats: paced by the cycle in
+  /// real time, on bus time in lockstep), at most 5 s; a drive still not up is latched in
+  /// Fault with the bring-up's words. Blocks: off the real-time path (the HAL is DISABLED).
+  void reset() override;
 
   CanMaster& master() { return *master_; }
   bool lockstep() const { return master_->config().lockstep; }

@@ -479,7 +479,7 @@ void CanMaster::read(int64_t now_ns) {
         link.longest_streak = std::max(link.longest_streak, ++link.streak);
       }
       link.age_ns = d.has_sample() ? now_ns - d.sample_sync_ns() : 0;
-      link.max_age_ns = std::max(link.max_age_ns, link.age_ns);
+      if (stats_.cycles > 1) link.max_age_ns = std::max(link.max_age_ns, link.age_ns);  // not the bring-up's gap
       d.set_sample_age(link.age_ns);
       // Silence: how long the drive has owed an answer (since the first SYNC it did not
       // answer) — not the sample's age, which also grows when the master itself is late.
@@ -528,6 +528,22 @@ void CanMaster::reset(int64_t now_ns) {
     send_all(bus, bringups_[i]->start(now_ns));
   }
   if (ft_) ft_->reset_fault();
+}
+
+bool CanMaster::any_recovering() const {
+  for (bool r : recovering_)
+    if (r) return true;
+  return false;
+}
+
+void CanMaster::abandon_recoveries(const std::string& why) {
+  for (size_t i = 0; i < drives_.size(); ++i) {
+    if (!recovering_[i]) continue;
+    recovering_[i] = false;
+    drives_[i]->set_recovering(false);
+    drives_[i]->latch_fault(0x8130, "node " + std::to_string(drives_[i]->node()) + " (" + drives_[i]->name() +
+                                        "): " + why + " (step: " + bringups_[i]->step_name() + ")");
+  }
 }
 
 void CanMaster::step_recoveries(int64_t now_ns) {

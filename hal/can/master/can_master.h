@@ -188,6 +188,9 @@ class CanMaster {
   void reset(int64_t now_ns);
   /// A drive's recovery bring-up is running.
   bool recovering(size_t drive) const { return recovering_[drive]; }
+  bool any_recovering() const;
+  /// Ends every recovery still running: the drive is latched in Fault with `why`.
+  void abandon_recoveries(const std::string& why);
   /// The drive has an answer to the last SYNC sent on its bus.
   bool fresh(size_t drive) const;
 

@@ -7,10 +7,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstring>
 
 #include "hal/can/port/can_port.h"
+#include "hal/can/port/filter.h"
 #include "hal/can/port/hub_protocol.h"
 
 namespace torquelab::can {
@@ -27,6 +29,65 @@ constexpr int kBurst = 64;
 }
 
 }  // namespace
+
+struct Hub::Local {
+  static constexpr std::size_t kCapacity = 4096;
+  std::vector<can_frame> ring = std::vector<can_frame>(kCapacity);
+  std::vector<bool> own = std::vector<bool>(kCapacity);
+  std::size_t head = 0, size = 0;
+  uint64_t dropped = 0;
+  bool recv_own = false;
+  std::vector<can_filter> filters{can_filter{0, 0}};
+  FilterMode mode = FilterMode::any;
+  can_err_mask_t err_mask = 0;
+  void push(const can_frame& f, bool is_own) {
+    if (size == kCapacity) {  // drop the oldest, as a full socket queue drops the newest: counted
+      head = (head + 1) % kCapacity;
+      --size;
+      ++dropped;
+    }
+    const std::size_t at = (head + size) % kCapacity;
+    ring[at] = f;
+    own[at] = is_own;
+    ++size;
+  }
+};
+
+// The in-process client of a Hub serviced by its owner (hub.h).
+class LocalHubPort final : public CanPort {
+ public:
+  explicit LocalHubPort(Hub& hub) : hub_(hub), local_(*hub.local_) {}
+  const std::string& name() const override { return hub_.bus(); }
+  SendStatus send(const can_frame& frame) override {
+    hub_.forward_local(frame);
+    return {};
+  }
+  ReceiveStatus receive(ReceivedFrame& out) override {
+    while (local_.size > 0) {
+      out.frame = local_.ring[local_.head];
+      out.own = local_.own[local_.head];
+      local_.head = (local_.head + 1) % Hub::Local::kCapacity;
+      --local_.size;
+      if (out.own && !local_.recv_own) continue;
+      out.frame.__pad = 0;
+      if (!delivers(local_.filters, local_.mode, local_.err_mask, out.frame)) continue;
+      out.monotonic_stamp = monotonic_now();
+      return {ReceiveResult::frame, 0, ""};
+    }
+    return {ReceiveResult::empty, 0, ""};
+  }
+  int fd() const override { return hub_.listen_fd_; }  // poll Hub::poll_fds() instead
+  void set_filters(const std::vector<can_filter>& filters, FilterMode mode) override {
+    local_.filters = filters;
+    local_.mode = mode;
+  }
+  void set_error_mask(can_err_mask_t mask) override { local_.err_mask = mask; }
+  void set_recv_own(bool on) override { local_.recv_own = on; }
+
+ private:
+  Hub& hub_;
+  Hub::Local& local_;
+};
 
 Hub::Hub(std::string bus) : bus_(std::move(bus)) {
   const hub_protocol::Address address = hub_protocol::address_of(bus_);
@@ -79,6 +140,82 @@ std::vector<HubClientStats> Hub::stats() const {
   return stats_;
 }
 
+void Hub::poll_fds(std::vector<int>& out) const {
+  out.push_back(listen_fd_);
+  for (const Client& c : clients_)
+    if (c.fd >= 0) out.push_back(c.fd);
+}
+
+void Hub::service(bool accept_new) {
+  if (accept_new) accept_clients();
+  {
+    std::lock_guard lock(mutex_);
+    for (std::size_t i = 0; i < clients_.size(); ++i) {
+      if (clients_[i].fd < 0) continue;
+      if (!drain(i)) disconnect(i);
+    }
+  }
+  flush();
+}
+
+void Hub::flush() {
+  std::lock_guard lock(mutex_);
+  for (std::size_t to = 0; to < clients_.size(); ++to) {
+    Client& c = clients_[to];
+    if (c.out.empty()) continue;
+    if (c.fd < 0) {
+      c.out.clear();
+      continue;
+    }
+    constexpr std::size_t kMax = 256;
+    std::array<mmsghdr, kMax> msgs{};
+    std::array<iovec, kMax> iov{};
+    std::size_t done = 0;
+    while (done < c.out.size()) {
+      const std::size_t n = std::min(kMax, c.out.size() - done);
+      for (std::size_t k = 0; k < n; ++k) {
+        iov[k] = {&c.out[done + k], CAN_MTU};
+        msgs[k] = {};
+        msgs[k].msg_hdr.msg_iov = &iov[k];
+        msgs[k].msg_hdr.msg_iovlen = 1;
+      }
+      const int sent = ::sendmmsg(c.fd, msgs.data(), static_cast<unsigned>(n), MSG_DONTWAIT | MSG_NOSIGNAL);
+      if (sent < 0) {
+        if (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS) {
+          stats_[c.stats_index].frames_dropped += c.out.size() - done;  // the client's queue is full
+        } else {
+          disconnect(to);  // EPIPE, ECONNRESET: gone; not a drop
+        }
+        break;
+      }
+      stats_[c.stats_index].frames_delivered += static_cast<uint64_t>(sent);
+      done += static_cast<std::size_t>(sent);
+      if (static_cast<std::size_t>(sent) < n) {  // the rest did not fit
+        stats_[c.stats_index].frames_dropped += c.out.size() - done;
+        break;
+      }
+    }
+    c.out.clear();
+  }
+  remove_disconnected();
+}
+
+std::unique_ptr<CanPort> Hub::local_port() {
+  if (!local_) local_ = std::make_unique<Local>();
+  return std::make_unique<LocalHubPort>(*this);
+}
+
+void Hub::forward_local(const can_frame& f) {
+  can_frame frame = f;
+  frame.__pad = 0;
+  std::lock_guard lock(mutex_);  // flush() sends it
+  for (std::size_t to = 0; to < clients_.size(); ++to) {
+    if (clients_[to].fd < 0) continue;
+    if (!deliver(to, &frame)) ++stats_[clients_[to].stats_index].frames_dropped;
+  }
+  local_->push(frame, true);  // the echo
+}
+
 void Hub::loop() {
   std::vector<pollfd> fds;
   for (;;) {
@@ -93,12 +230,14 @@ void Hub::loop() {
     if (fds[0].revents) return;
     const std::size_t polled_clients = fds.size() - 2;  // accept below appends to clients_
     if (fds[1].revents & POLLIN) accept_clients();
-    for (std::size_t i = 0; i < polled_clients; ++i) {
-      if (fds[i + 2].revents == 0 || clients_[i].fd < 0) continue;
+    {
       std::lock_guard lock(mutex_);
-      if (!drain(i)) disconnect(i);
+      for (std::size_t i = 0; i < polled_clients; ++i) {
+        if (fds[i + 2].revents == 0 || clients_[i].fd < 0) continue;
+        if (!drain(i)) disconnect(i);
+      }
     }
-    remove_disconnected();
+    flush();
   }
 }
 
@@ -110,23 +249,36 @@ void Hub::accept_clients() {
     HubClientStats s;
     s.id = stats_.size();
     stats_.push_back(s);
-    clients_.push_back({fd, stats_.size() - 1});
+    clients_.push_back({fd, stats_.size() - 1, {}});
+    clients_.back().out.reserve(256);
   }
 }
 
 bool Hub::drain(std::size_t client) {
   // One byte more than CAN FD's MTU, so an oversized record is seen as such, not truncated to 16.
-  alignas(8) unsigned char record[CANFD_MTU + 1];
-  for (int k = 0; k < kBurst && clients_[client].fd >= 0; ++k) {
-    const ssize_t n = ::recv(clients_[client].fd, record, sizeof record, MSG_DONTWAIT);
-    if (n < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR;
-    if (n == 0) return false;  // end of connection
-    if (n != static_cast<ssize_t>(CAN_MTU)) {
+  struct Record {
+    alignas(8) unsigned char bytes[CANFD_MTU + 1];
+  };
+  std::array<Record, kBurst> records;
+  std::array<iovec, kBurst> iov;
+  std::array<mmsghdr, kBurst> msgs{};
+  for (int k = 0; k < kBurst; ++k) {
+    iov[k] = {records[k].bytes, sizeof records[k].bytes};
+    msgs[k].msg_hdr.msg_iov = &iov[k];
+    msgs[k].msg_hdr.msg_iovlen = 1;
+  }
+  const int n = ::recvmmsg(clients_[client].fd, msgs.data(), kBurst, MSG_DONTWAIT, nullptr);
+  if (n < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR;
+  if (n == 0) return false;
+  for (int k = 0; k < n && clients_[client].fd >= 0; ++k) {
+    const unsigned len = msgs[k].msg_len;
+    if (len == 0) return false;  // end of connection
+    if (len != CAN_MTU || (msgs[k].msg_hdr.msg_flags & MSG_TRUNC)) {
       ++stats_[clients_[client].stats_index].malformed;
       continue;
     }
     ++stats_[clients_[client].stats_index].frames_received;
-    forward(client, record);
+    forward(client, records[k].bytes);
   }
   return true;
 }
@@ -139,18 +291,17 @@ void Hub::forward(std::size_t from, const unsigned char* record) {
     if (to == from || clients_[to].fd < 0) continue;
     if (!deliver(to, &frame)) ++stats_[clients_[to].stats_index].frames_dropped;
   }
+  if (local_) local_->push(frame, false);
   frame.__pad = hub_protocol::kOwnEchoMarker;
   if (clients_[from].fd >= 0 && !deliver(from, &frame)) ++stats_[clients_[from].stats_index].echoes_dropped;
 }
 
 bool Hub::deliver(std::size_t to, const void* frame) {
-  const ssize_t n = ::send(clients_[to].fd, frame, CAN_MTU, MSG_DONTWAIT | MSG_NOSIGNAL);
-  if (n == static_cast<ssize_t>(CAN_MTU)) {
-    ++stats_[clients_[to].stats_index].frames_delivered;
-    return true;
-  }
-  if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)) return false;
-  disconnect(to);  // EPIPE, ECONNRESET: the client is gone; not a drop
+  Client& c = clients_[to];
+  if (c.out.size() >= 4096) return false;  // flush() has not run for long: the client's queue is full
+  can_frame f;
+  std::memcpy(&f, frame, sizeof f);
+  c.out.push_back(f);
   return true;
 }
 

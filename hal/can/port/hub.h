@@ -15,13 +15,24 @@
 // Threading: the loop runs on its own thread between start() and stop(). stats() and
 // client_count() may be called from any thread. A zero-length record reads as end of
 // connection (SEQPACKET cannot tell them apart), so the client is disconnected.
+//
+// Without its thread (never start()ed), the owner services the hub from its own loop:
+// poll the descriptors of poll_fds(), then service() (accept, relay what arrived). An owner
+// that is itself on the bus — the arm emulator — takes local_port(): a CanPort in the same
+// process that the hub relays to and from directly (a frame it sends goes to every socket
+// client, one from a socket client is queued for it; echoes as for any client), so the bus
+// costs no socket hop and no extra thread. local_port() and service() belong to the owner's
+// thread; a hub with a local port must not be start()ed.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "hal/can/port/can_port.h"
 
 namespace torquelab::can {
 
@@ -47,6 +58,19 @@ class Hub {
   void start();  // run the loop on an internal thread (no-op if running)
   void stop();   // idempotent; joins the thread. Connections stay open until destruction.
 
+  /// Descriptors to poll for POLLIN before service() (the listening socket and every client).
+  void poll_fds(std::vector<int>& out) const;
+  /// Accepts new clients (when `accept_new`: the listening socket was readable) and relays
+  /// what every client sent; never blocks. Frames for a client are sent in one batch
+  /// (sendmmsg) at the end, in order; so are the local port's: call flush() after sending on
+  /// it.
+  void service(bool accept_new = true);
+  /// Sends what is queued for the socket clients (what the local port sent since).
+  void flush();
+  /// The in-process client (one per hub; the hub keeps ownership of its queue, the port
+  /// must not outlive the hub). Queue: 4096 frames, the oldest dropped (counted) when full.
+  std::unique_ptr<CanPort> local_port();
+
   const std::string& bus() const { return bus_; }
   std::size_t client_count() const;          // currently connected
   std::vector<HubClientStats> stats() const;  // every client seen, in connection order
@@ -55,6 +79,7 @@ class Hub {
   struct Client {
     int fd = -1;
     std::size_t stats_index = 0;
+    std::vector<can_frame> out;  // queued for this client (copies and echoes, in order), sent by flush()
   };
   void loop();
   void accept_clients();
@@ -71,6 +96,11 @@ class Hub {
   std::vector<Client> clients_;  // loop thread only
   mutable std::mutex mutex_;     // guards stats_
   std::vector<HubClientStats> stats_;
+  // The local client (local_port): its receive ring and settings.
+  struct Local;
+  std::unique_ptr<Local> local_;
+  friend class LocalHubPort;
+  void forward_local(const can_frame& frame);  // from the local client to the socket clients
 };
 
 }  // namespace torquelab::can

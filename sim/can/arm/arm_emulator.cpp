@@ -1,6 +1,7 @@
 #include "sim/can/arm/arm_emulator.h"
 
 #include <poll.h>
+#include <time.h>
 
 #include <cerrno>
 #include <algorithm>
@@ -60,7 +61,7 @@ PlantJoints::JointUnits joint_units(const master::CanBackendConfig::Joint& j) {
 }
 
 ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackendConfig& can,
-                         sim::PlantOptions options, bool lockstep)
+                         sim::PlantOptions options, bool lockstep, PortOpener open_port)
     : lockstep_(lockstep) {
   const int n = robot.config.num_joints();
   if (static_cast<int>(can.joints.size()) != n)
@@ -98,7 +99,7 @@ ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackend
 
   for (const auto& b : can.buses) {
     bus_names_.push_back(b.name);
-    ports_.push_back(std::make_unique<HubPort>(b.name));
+    ports_.push_back(open_port ? open_port(b.name) : std::make_unique<HubPort>(b.name));
     emus_.push_back(std::make_unique<BusEmulator>(*ports_.back()));
   }
   for (int i = 0; i < n; ++i) {
@@ -190,6 +191,36 @@ bool ArmEmulator::serve(const std::atomic<bool>& stop, int poll_ms) {
         return false;
       }
     if (pump(monotonic_now().count()) < 0) return false;
+  }
+  return true;
+}
+
+bool ArmEmulator::serve_hubs(const std::vector<Hub*>& hubs, const std::atomic<bool>& stop, int64_t coalesce_ns) {
+  std::vector<int> fds;
+  std::vector<pollfd> polled;
+  std::vector<size_t> listen_at(hubs.size());
+  while (!stop.load(std::memory_order_relaxed)) {
+    fds.clear();
+    for (size_t k = 0; k < hubs.size(); ++k) {
+      listen_at[k] = fds.size();  // poll_fds() puts the listening socket first
+      hubs[k]->poll_fds(fds);
+    }
+    polled.clear();
+    for (int fd : fds) polled.push_back({fd, POLLIN, 0});
+    const int r = ::poll(polled.data(), polled.size(), 100);  // wake now and then for `stop`
+    if (r < 0 && errno != EINTR) {
+      last_error_ = "poll on the hub sockets failed";
+      return false;
+    }
+    if (r > 0 && !lockstep_ && coalesce_ns > 0) {
+      // The rest of the master's burst is on its way: take it in the same turn.
+      timespec ts{0, static_cast<long>(coalesce_ns)};
+      while (::clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, &ts) == EINTR) {}
+    }
+    for (size_t k = 0; k < hubs.size(); ++k) hubs[k]->service(polled[listen_at[k]].revents & POLLIN);
+    const int r2 = pump(monotonic_now().count());
+    for (Hub* h : hubs) h->flush();  // the answers, after the echoes the service queued
+    if (r2 < 0) return false;
   }
   return true;
 }

@@ -27,6 +27,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -35,6 +36,7 @@
 #include "sim/can/ati_node.h"
 #include "sim/can/bus_emulator.h"
 #include "sim/can/drive_node.h"
+#include "hal/can/port/hub.h"
 #include "hal/can/master/can_config.h"
 #include "model/robot.h"
 
@@ -53,8 +55,10 @@ class ArmEmulator {
   /// otherwise), builds the plant at the robot's home pose and the nodes. Throws
   /// std::invalid_argument for a joint count/name mismatch with the robot, a joint on an
   /// unknown bus, bad conversion parameters, an F/T sensor the robot does not have.
+  /// `open_port` (default: a HubPort on the bus) gives the port of each bus.
+  using PortOpener = std::function<std::unique_ptr<CanPort>(const std::string& bus)>;
   ArmEmulator(const RobotDescription& robot, const master::CanBackendConfig& can,
-              sim::PlantOptions options = {}, bool lockstep = false);
+              sim::PlantOptions options = {}, bool lockstep = false, PortOpener open_port = {});
   ~ArmEmulator();
 
   /// Powers every node on (boot-up frames).
@@ -72,6 +76,14 @@ class ArmEmulator {
   /// run() without the power_on(): serves the buses until `stop` (a test may stop it, touch
   /// the plant, and serve again).
   bool serve(const std::atomic<bool>& stop, int poll_ms = 1);
+  /// The program's loop (torquelab-arm-emulator): the emulator owns the hubs of its buses and
+  /// is their local client (Hub::local_port, passed as `open_port`), so one thread does it
+  /// all: poll every hub's sockets, service() them (relay), pump the nodes. Real time: after a
+  /// wake-up it waits `coalesce_ns` (default 100 µs) before servicing, so the master's burst
+  /// of a cycle — RPDOs, SYNCs, the F/T request, sent back to back — is handled in one go: one
+  /// or two wake-ups per cycle instead of one per frame (measured in bench/README.md).
+  /// Lockstep: no wait (nothing is late). power_on() first. False on a hub error.
+  bool serve_hubs(const std::vector<Hub*>& hubs, const std::atomic<bool>& stop, int64_t coalesce_ns = 100'000);
 
   PlantJoints& joints() { return *joints_; }
   sim::Plant& plant() { return joints_->plant(); }

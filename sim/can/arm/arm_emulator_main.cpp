@@ -2,10 +2,12 @@
 // the userspace CAN hub — one CiA 402 drive per joint and the wrist ATI F/T board, backed by
 // one Simbody plant (sim/plant.h) started at the robot's home pose — so the HAL's CAN backend
 // runs the real arm's code path on a machine without SocketCAN. Hosts one hub per bus of the
-// can.yaml itself (threads; refuses a bus another hub already serves), prints
+// can.yaml itself (refuses a bus another hub already serves), prints
 //   torquelab-arm-emulator: ready: buses can0,can1,…
-// to stderr once every hub listens, pumps every bus from one thread (the master's SYNC paces
-// the plant), and runs until SIGINT or SIGTERM, then prints its counters and exits 0.
+// to stderr once every hub listens, and serves everything from ONE thread: it is each hub's
+// in-process client (Hub::local_port) and relays for it (ArmEmulator::serve_hubs), waking once
+// or twice per cycle (the master's SYNC paces the plant); runs until SIGINT or SIGTERM, then
+// prints its counters and exits 0.
 // --mode lockstep (for torquelab-hal --backend can --mode lockstep): bus time, one plant step
 // per SYNC round, answers after the step (arm_emulator.h); it blocks on the buses and needs
 // no real-time priority.
@@ -74,9 +76,9 @@ int main(int argc, char** argv) {
   }
   const bool lockstep = mode == "lockstep";
 
-  // The emulator stands in for hardware, which answers a SYNC within microseconds: run it (and
-  // the hub threads started below, which inherit the policy) at SCHED_FIFO 85, above the HAL's
-  // 80, when permitted; a late TPDO would be a drive fault for the master.
+  // The emulator stands in for hardware, which answers a SYNC within microseconds: run it at
+  // SCHED_FIFO 85, above the HAL's 80, when permitted (a late TPDO is counted by the master,
+  // not a fault, but it is a cycle of stale feedback).
   if (!lockstep) {  // lockstep: nothing is late, the master waits for the answers
     sched_param sp{};
     sp.sched_priority = 85;
@@ -110,15 +112,23 @@ int main(int argc, char** argv) {
                      b.name.c_str(), e.what());
         return 1;
       }
-      hubs.back()->start();
       names += (names.empty() ? "" : ",") + b.name;
     }
-    can::emulator::arm::ArmEmulator emu(robot, can, {}, lockstep);
+    // The emulator is each hub's local client and services the hubs from its own thread.
+    std::vector<can::Hub*> hub_ptrs;
+    for (auto& h : hubs) hub_ptrs.push_back(h.get());
+    auto open_local = [&](const std::string& bus) -> std::unique_ptr<can::CanPort> {
+      for (auto& h : hubs)
+        if (h->bus() == bus) return h->local_port();
+      throw std::invalid_argument("no hub for bus " + bus);
+    };
+    can::emulator::arm::ArmEmulator emu(robot, can, {}, lockstep, open_local);
     std::fprintf(stderr, "torquelab-arm-emulator: ready: buses %s; %zu drives", names.c_str(), can.joints.size());
     if (can.ft) std::fprintf(stderr, ", F/T sensor on %s base 0x%02X", can.ft->bus.c_str(), can.ft->base_id);
     std::fprintf(stderr, ", plant dt %g s, %s\n", emu.plant().dt(), mode.c_str());
     std::fflush(stderr);
-    const bool ok = emu.run(g_stop);
+    emu.power_on(can::monotonic_now().count());
+    const bool ok = emu.serve_hubs(hub_ptrs, g_stop);
     unsigned long long rx = 0, tx = 0, dropped = 0, errors = 0;
     for (size_t b = 0; b < emu.buses().size(); ++b) {
       const auto& s = emu.stats(static_cast<int>(b));
@@ -132,6 +142,13 @@ int main(int argc, char** argv) {
                  "tx errors %llu\n",
                  ok ? "stopped" : emu.last_error().c_str(), static_cast<unsigned long long>(emu.joints().steps()), rx,
                  tx, dropped, errors);
+    for (const auto& h : hubs)
+      for (const auto& c : h->stats())
+        if (c.frames_dropped || c.echoes_dropped || c.malformed)
+          std::fprintf(stderr, "torquelab-arm-emulator: bus %s client %llu: %llu frames dropped (its queue was full), %llu malformed\n",
+                       h->bus().c_str(), static_cast<unsigned long long>(c.id),
+                       static_cast<unsigned long long>(c.frames_dropped + c.echoes_dropped),
+                       static_cast<unsigned long long>(c.malformed));
     return ok ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "torquelab-arm-emulator: %s\n", e.what());

@@ -2,3 +2,7 @@
 # hubs the test hosts, unique bus names per test) against the Simbody plant.
 torquelab_test(test_arm_emulator test_arm_emulator.cpp
   LIBS torquelab_arm_emulator torquelab_model TIMEOUT 120)
+# CAN faults end to end (the HAL loop in lockstep over the backend and the emulated arm; LCM
+# ports 7717–7722): each fault's status, timing in cycles, and recovery by RESET + ENABLE.
+torquelab_test(test_can_faults test_can_faults.cpp
+  LIBS torquelab_arm_emulator torquelab_hal torquelab_model TIMEOUT 300)
