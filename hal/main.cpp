@@ -143,6 +143,7 @@ int main(int argc, char** argv) {
 
   std::unique_ptr<hal::Backend> backend;
   double max_sample_age = 0;  // s, the HAL's stale-feedback limit (CAN only)
+  can::master::CanBackend* can_backend = nullptr;
   if (cli.backend == "can") {
     namespace cm = can::master;
     const std::string file =
@@ -175,7 +176,7 @@ int main(int argc, char** argv) {
       std::cerr << "torquelab-hal: CAN: " << cfg.buses.size() << " buses, " << cfg.joints.size() << " drives"
                 << (cfg.ft ? " + F/T" : "") << " (" << file << (cli.can_hub ? ", hub buses" : "")
                 << "): bringing up\n";
-      can->bring_up();
+      can_backend = can.get();  // brought up right before the loop runs (below)
       backend = std::move(can);
     } catch (const Usage& e) {
       std::cerr << "torquelab-hal: " << e.what() << "\n";
@@ -221,6 +222,16 @@ int main(int argc, char** argv) {
     opt.max_sample_age = max_sample_age;
     hal::HalLoop loop(*backend, robot, lcm, opt);
     for (const auto& w : loop.realtime_warnings()) std::cerr << "torquelab-hal: warning: " << w << "\n";
+    // The drives watch the master's heartbeat (30 ms by default): bring them up only once
+    // everything else is ready, so the loop's first cycle follows the bring-up's last at once.
+    if (can_backend) {
+      try {
+        can_backend->bring_up();
+      } catch (const std::exception& e) {
+        std::cerr << "torquelab-hal: CAN backend: " << e.what() << "\n";
+        return 1;
+      }
+    }
     std::cerr << "torquelab-hal: robot '" << robot.config.name << "' (" << robot.config.num_joints()
               << " joints), backend " << backend->name() << ", " << cli.mode << " " << cli.rate << " Hz, prefix "
               << cli.prefix << ", drives disabled; waiting for " << cli.prefix << "_HAL_REQUEST\n";

@@ -7,7 +7,8 @@ endif()
 # `torquelab experiment`: file checks, and a short run of the real stack.
 if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
   torquelab_test(test_experiment test_experiment.cpp LIBS torquelab_lcmtypes TIMEOUT 120)
-  add_dependencies(test_experiment torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
+  add_dependencies(test_experiment torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd
+                   torquelab-arm-emulator)
 endif()
 
 # The demo tour in lockstep (experiments/demo.yaml): two runs on sim and two on CAN with the
