@@ -27,7 +27,7 @@ void BusEmulator::tick(int64_t now_ns) {
 }
 
 int BusEmulator::pump(int64_t now_ns) {
-  for (EmulatedNode* n : nodes_) n->on_time(now_ns);  // frames below are stamped with this time
+  for (EmulatedNode* n : nodes_) n->set_time(now_ns);  // frames below are stamped with this time
   int count = 0;
   ReceivedFrame rx;
   for (;;) {
@@ -42,6 +42,7 @@ int BusEmulator::pump(int64_t now_ns) {
     if (rx.frame.can_id == canopen::cob::kSync && rx.frame.len <= 1) ++sink_.stats.syncs;
     for (EmulatedNode* n : nodes_) n->on_frame(rx.frame);
   }
+  for (EmulatedNode* n : nodes_) n->on_time(now_ns);  // then the timers (heartbeats, deadlines)
   return count;
 }
 

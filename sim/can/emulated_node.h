@@ -37,6 +37,10 @@ class EmulatedNode {
   virtual void on_frame(const can_frame& f) = 0;
   /// Time passes; now_ns is monotonic from any fixed origin (heartbeats, timeouts).
   virtual void on_time(int64_t now_ns) = 0;
+  /// The time the frames that follow are stamped with, without running the timers: the bus
+  /// hands a node what arrived before its timers look (a node woken late must not call a
+  /// heartbeat lost that is waiting in its queue).
+  virtual void set_time(int64_t now_ns) { (void)now_ns; }
 };
 
 }  // namespace torquelab::can::emulator
