@@ -384,12 +384,23 @@ void HalLoop::run(const std::atomic<bool>& stop) {
       last_wake_ns_ = w.wake_ns;
       if (w.overrun) ++timing_.overruns;
       timing_.skipped_slots = pacer.skipped_slots();
+      auto part = [&](RunTiming::Part p, int64_t& t) {
+        const int64_t now = monotonic_ns();
+        timing_.slowest_ns[p] = std::max(timing_.slowest_ns[p], now - t);
+        t = now;
+      };
+      int64_t t = monotonic_ns();
       sample();
+      part(RunTiming::Read, t);
       supervise(w.wake_ns);
       publish_state(w.wake_ns);
+      part(RunTiming::Publish, t);
       lcm_.drain();
+      part(RunTiming::Drain, t);
       decide(true);
+      part(RunTiming::Write, t);
       maybe_publish_status(monotonic_ns(), false);
+      part(RunTiming::Status, t);
     }
   }
   shutdown();

@@ -37,6 +37,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include <array>
 #include <atomic>
 #include <memory>
 #include <string>
@@ -72,6 +73,11 @@ struct RunTiming {
   Histogram lateness_us{20000};     // wake − deadline
   int64_t overruns = 0;
   int64_t skipped_slots = 0;
+  // Real time: the slowest of each part of a cycle over the run (ns) — where a late cycle's
+  // time went: backend read (CAN: drain + the TPDO wait), state publish, LCM drain (commands,
+  // requests), backend write, status.
+  enum Part { Read, Publish, Drain, Write, Status, kParts };
+  std::array<int64_t, kParts> slowest_ns{};
 };
 
 class HalLoop : private HalLcm::Sink {

@@ -242,6 +242,12 @@ int main(int argc, char** argv) {
       std::cerr << "; period p50 " << t.period_us.percentile(0.5) << " us, p99 " << t.period_us.percentile(0.99)
                 << " us, max " << t.period_us.max() << " us, overruns " << t.overruns;
     std::cerr << "\n";
+    if (opt.mode == hal::TimingMode::Realtime)
+      std::fprintf(stderr,
+                   "torquelab-hal: slowest parts of a cycle: read %.2f ms, publish %.2f ms, LCM drain %.2f ms, "
+                   "write %.2f ms, status %.2f ms\n",
+                   t.slowest_ns[0] * 1e-6, t.slowest_ns[1] * 1e-6, t.slowest_ns[2] * 1e-6, t.slowest_ns[3] * 1e-6,
+                   t.slowest_ns[4] * 1e-6);
     if (backend->name() == "can") {
       const hal::LinkStats l = backend->link_stats();
       const double all = static_cast<double>(l.on_time + l.late + l.missing);

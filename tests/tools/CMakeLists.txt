@@ -7,8 +7,21 @@ endif()
 # `torquelab experiment`: file checks, and a short run of the real stack.
 if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
   torquelab_test(test_experiment test_experiment.cpp LIBS torquelab_lcmtypes TIMEOUT 120)
-  add_dependencies(test_experiment torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd
-                   torquelab-arm-emulator)
+  add_dependencies(test_experiment torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
+endif()
+
+# The CAN path in real time, smoke (joint goal reached, no fault): alone (RUN_SERIAL), since
+# real time on a shared 2-core host is only fair with nothing else running.
+if(TARGET torquelab-hal AND TARGET torquelab-arm-emulator)
+  add_executable(test_can_realtime test_can_realtime.cpp)
+  target_include_directories(test_can_realtime PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
+  target_link_libraries(test_can_realtime PRIVATE torquelab_lcmtypes GTest::gtest GTest::gtest_main Threads::Threads)
+  target_compile_definitions(test_can_realtime PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                       TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  add_test(NAME RealtimeCanSmoke COMMAND test_can_realtime)
+  set_tests_properties(RealtimeCanSmoke PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  add_dependencies(test_can_realtime torquelab torquelab-hal torquelab-supervisor torquelab-arm-emulator
+                   torquelab_plugin_joint_pd)
 endif()
 
 # The demo tour in lockstep (experiments/demo.yaml): two runs on sim and two on CAN with the

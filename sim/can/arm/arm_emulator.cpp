@@ -207,7 +207,10 @@ bool ArmEmulator::serve_hubs(const std::vector<Hub*>& hubs, const std::atomic<bo
     }
     polled.clear();
     for (int fd : fds) polled.push_back({fd, POLLIN, 0});
+    const int64_t before_poll = monotonic_now().count();
     const int r = ::poll(polled.data(), polled.size(), 100);  // wake now and then for `stop`
+    const int64_t woke = monotonic_now().count();
+    if (r > 0) longest_wait_ns_ = std::max(longest_wait_ns_, woke - before_poll);
     if (r < 0 && errno != EINTR) {
       last_error_ = "poll on the hub sockets failed";
       return false;
@@ -221,6 +224,7 @@ bool ArmEmulator::serve_hubs(const std::vector<Hub*>& hubs, const std::atomic<bo
     const int r2 = pump(monotonic_now().count());
     for (Hub* h : hubs) h->flush();  // the answers, after the echoes the service queued
     if (r2 < 0) return false;
+    longest_turn_ns_ = std::max(longest_turn_ns_, monotonic_now().count() - woke);
   }
   return true;
 }

@@ -84,6 +84,10 @@ class ArmEmulator {
   /// or two wake-ups per cycle instead of one per frame (measured in bench/README.md).
   /// Lockstep: no wait (nothing is late). power_on() first. False on a hub error.
   bool serve_hubs(const std::vector<Hub*>& hubs, const std::atomic<bool>& stop, int64_t coalesce_ns = 100'000);
+  /// serve_hubs: the longest poll that ended with a frame, and the longest turn after a wake-up
+  /// (coalescing, relay, nodes, plant step), ns.
+  int64_t longest_wait_ns() const { return longest_wait_ns_; }
+  int64_t longest_turn_ns() const { return longest_turn_ns_; }
 
   PlantJoints& joints() { return *joints_; }
   sim::Plant& plant() { return joints_->plant(); }
@@ -109,6 +113,7 @@ class ArmEmulator {
   int64_t period_ns_ = 1'000'000;
   int ft_bus_ = -1;
   uint64_t rounds_ = 0;
+  int64_t longest_wait_ns_ = 0, longest_turn_ns_ = 0;
   void complete_rounds();
 };
 

@@ -142,6 +142,8 @@ int main(int argc, char** argv) {
                  "tx errors %llu\n",
                  ok ? "stopped" : emu.last_error().c_str(), static_cast<unsigned long long>(emu.joints().steps()), rx,
                  tx, dropped, errors);
+    std::fprintf(stderr, "torquelab-arm-emulator: longest wait for a frame %.1f ms, longest turn %.2f ms\n",
+                 emu.longest_wait_ns() * 1e-6, emu.longest_turn_ns() * 1e-6);
     for (const auto& h : hubs)
       for (const auto& c : h->stats())
         if (c.frames_dropped || c.echoes_dropped || c.malformed)
