@@ -51,22 +51,47 @@ SendStatus HubPort::send(const can_frame& frame) {
   return {SendResult::error, e, "send to hub"};
 }
 
+bool HubPort::refill(ReceiveStatus& status) {
+  // One recvmmsg takes everything queued (up to kBatch records): one system call per cycle
+  // instead of one per frame.
+  std::array<mmsghdr, kBatch> msgs{};
+  std::array<iovec, kBatch> iov{};
+  for (size_t k = 0; k < kBatch; ++k) {
+    iov[k] = {&batch_[k].bytes, sizeof batch_[k].bytes};
+    msgs[k].msg_hdr.msg_iov = &iov[k];
+    msgs[k].msg_hdr.msg_iovlen = 1;
+  }
+  const int n = ::recvmmsg(fd_, msgs.data(), kBatch, MSG_DONTWAIT, nullptr);
+  if (n < 0) {
+    const int e = errno;
+    status = (e == EAGAIN || e == EWOULDBLOCK) ? ReceiveStatus{ReceiveResult::empty, 0, ""}
+                                               : ReceiveStatus{ReceiveResult::error, e, "recvmmsg from hub"};
+    return false;
+  }
+  if (n == 0) {
+    status = {ReceiveResult::error, 0, "the hub closed the connection"};
+    return false;
+  }
+  for (int k = 0; k < n; ++k) {
+    batch_[k].len = msgs[k].msg_len;
+    batch_[k].truncated = (msgs[k].msg_hdr.msg_flags & MSG_TRUNC) != 0;
+  }
+  batch_size_ = static_cast<size_t>(n);
+  batch_next_ = 0;
+  return true;
+}
+
 ReceiveStatus HubPort::receive(ReceivedFrame& out) {
   for (;;) {
-    iovec iov{&out.frame, sizeof out.frame};
-    msghdr msg{};
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
-    if (n < 0) {
-      const int e = errno;
-      if (e == EAGAIN || e == EWOULDBLOCK) return {ReceiveResult::empty, 0, ""};
-      return {ReceiveResult::error, e, "recvmsg from hub"};
+    if (batch_next_ == batch_size_) {
+      ReceiveStatus st;
+      if (!refill(st)) return st;
     }
-    if (n == 0) return {ReceiveResult::error, 0, "the hub closed the connection"};
-    if (n != static_cast<ssize_t>(sizeof out.frame) || (msg.msg_flags & MSG_TRUNC))
+    const Record& r = batch_[batch_next_++];
+    if (r.len == 0) return {ReceiveResult::error, 0, "the hub closed the connection"};
+    if (r.len != sizeof out.frame || r.truncated)
       return {ReceiveResult::error, 0, "the hub sent a record that is not a 16-byte can_frame"};
-
+    std::memcpy(&out.frame, r.bytes, sizeof out.frame);
     const bool own = out.frame.__pad == hub_protocol::kOwnEchoMarker;
     if (own && !recv_own_) continue;
     out.frame.__pad = 0;

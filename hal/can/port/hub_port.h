@@ -4,6 +4,7 @@
 // the hub's own-frame echo unless recv-own is on. Frames are stamped with CLOCK_MONOTONIC.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,16 @@ class HubPort final : public CanPort {
   FilterMode mode_ = FilterMode::any;
   can_err_mask_t err_mask_ = 0;
   bool recv_own_ = false;
+  // Records read ahead by one recvmmsg (receive() hands them out one by one).
+  struct Record {
+    unsigned char bytes[CANFD_MTU + 1];  // one more than any valid record: oversize is seen
+    unsigned len = 0;
+    bool truncated = false;
+  };
+  static constexpr size_t kBatch = 64;
+  std::array<Record, kBatch> batch_{};
+  size_t batch_size_ = 0, batch_next_ = 0;
+  bool refill(ReceiveStatus& status);
 };
 
 }  // namespace torquelab::can

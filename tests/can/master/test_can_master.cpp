@@ -266,6 +266,33 @@ TEST(CanBackend, SilentTpdosAreCountedThenFaultAfterTheTimeout) {
   EXPECT_EQ(rig.drive().fault_code(), 0x8100);
 }
 
+// A bus that goes away (its hub exits: on SocketCAN, an interface that disappears): the next
+// read fails on that port, and every drive on it faults naming the bus and the error — the
+// HAL then holds; nothing is sent on the dead port any more, and the backend keeps running.
+TEST(CanBackend, BusGoneFaultsEveryDriveOnItNamingTheBus) {
+  const std::string bus = test::bus_name("gone");
+  auto hub = std::make_unique<Hub>(bus);
+  hub->start();
+  HubNode node(bus, 5);
+  CanBackend backend(one_joint(bus, 1000));
+  ASSERT_TRUE(test::wait_until([&] { return hub->client_count() == 2; }));
+  backend.bring_up(std::chrono::milliseconds(5000));
+  for (int i = 0; i < 5; ++i) {
+    backend.read();
+    backend.write();
+  }
+  ASSERT_EQ(backend.drives()[0]->state(), hal::DriveState::Enabled);
+  hub.reset();  // the bus is gone
+  for (int i = 0; i < 5; ++i) {
+    backend.read();
+    backend.write();
+  }
+  EXPECT_EQ(backend.drives()[0]->state(), hal::DriveState::Fault);
+  EXPECT_EQ(backend.drives()[0]->fault_code(), 0x8140);
+  const std::string m = backend.master().drive(0).fault_message();
+  EXPECT_NE(m.find("node 5 (joint_a1): bus " + bus + ": port error"), std::string::npos) << m;
+}
+
 // Lockstep: the master waits for every answer (bus time: one cycle per SYNC); a node that
 // stops answering is an error naming the node after the wall-clock guard, not a drive fault.
 TEST(CanBackend, LockstepWaitsForEveryAnswerThenNamesTheSilentNode) {
