@@ -40,6 +40,8 @@ int BusEmulator::pump(int64_t now_ns) {
     ++count;
     ++sink_.stats.received;
     if (rx.frame.can_id == canopen::cob::kSync && rx.frame.len <= 1) ++sink_.stats.syncs;
+    if (frame_stamps_)
+      for (EmulatedNode* n : nodes_) n->set_time(rx.monotonic_stamp.count());  // when it was put on the bus
     for (EmulatedNode* n : nodes_) n->on_frame(rx.frame);
   }
   for (EmulatedNode* n : nodes_) n->on_time(now_ns);  // then the timers (heartbeats, deadlines)

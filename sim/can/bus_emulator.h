@@ -54,7 +54,12 @@ class BusEmulator {
   const BusEmulatorStats& stats() const { return sink_.stats; }
   const std::string& last_error() const { return last_error_; }
 
+  /// Stamp each frame with its port's receive stamp (the hub's local port: when the sender put
+  /// it on the bus) instead of pump()'s time: a node then sees a SYNC at the time it was sent.
+  void set_frame_stamps(bool on) { frame_stamps_ = on; }
+
  private:
+  bool frame_stamps_ = false;
   struct PortSink final : FrameSink {
     explicit PortSink(CanPort& p) : port(p) {}
     void send(const can_frame& f) override;

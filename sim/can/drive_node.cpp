@@ -365,11 +365,11 @@ void DriveNode::apply_rpdo(int k, const can_frame& f) {
 void DriveNode::on_sync() {
   if (!powered_ || nmt_ == NmtState::Stopped) return;
   // The joint moves one interpolation period (0x60C2) per SYNC, or — real_time_motion, the arm
-  // emulator in real time — for the time since the previous SYNC as received here, within
-  // [¼, 20] periods (two SYNCs read at the same time: one period).
+  // emulator in real time — for the time since the previous SYNC (the bus's stamps: when the
+  // master sent them), at most 20 periods; no time known between them: one period.
   const double period = cycle_period_s();
   const double since = real_time_motion_ && sync_seen_ && now_ns_ > last_sync_ns_
-                           ? std::clamp(static_cast<double>(now_ns_ - last_sync_ns_) * 1e-9, 0.25 * period, 20 * period)
+                           ? std::min(static_cast<double>(now_ns_ - last_sync_ns_) * 1e-9, 20 * period)
                            : period;
   last_sync_ns_ = now_ns_;
   sync_seen_ = true;

@@ -103,7 +103,9 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
   last_heartbeat_ns_.assign(drives_.size(), 0);
   bus_sync_.assign(ports_.size(), BusSync{});
   answered_.assign(drives_.size(), 0);
-  owed_gap_.assign(drives_.size(), false);
+  answers_.assign(drives_.size(), 0);
+  lag_.assign(drives_.size(), 0);
+  steady_lag_.assign(drives_.size(), 0);
   rebooted_.assign(drives_.size(), false);
   recovering_.assign(drives_.size(), false);
   stats_.links.assign(drives_.size(), DriveLink{});
@@ -141,8 +143,7 @@ void CanMaster::on_sync_echo(size_t bus) {
 }
 
 bool CanMaster::fresh(size_t drive) const {
-  // An answer that skipped SYNCs may be the late answer to the first of them: not fresh yet.
-  return answered_[drive] >= bus_sync_[config_.drives[drive].bus].sent && !owed_gap_[drive];
+  return answered_[drive] >= bus_sync_[config_.drives[drive].bus].sent;
 }
 
 void SyncIntervals::add(int64_t ns) {
@@ -271,45 +272,35 @@ void CanMaster::bus_fault(size_t bus, const std::string& why) {
 }
 
 void CanMaster::on_answer(size_t di, const can_frame& f, size_t bus) {
-  // A drive answers every SYNC once, in order. The bus order says the answer follows the echo
-  // of SYNC s. Owing nothing before s: it answers s. Answered s already: this is the answer to
-  // s, and the one before (which followed the same echo) was the late answer to s − 1.
-  // Owing earlier SYNCs too: it answers s (those were missed) or the first owed one (late,
-  // its SYNC's answer crossed the next SYNC on the bus); the position is taken, the velocity
-  // kept until the next answer tells.
+  // A drive answers every SYNC it received once, in order (CAN delivers every frame or none
+  // to all), so its answers are numbered in order: the first after `answered` answers the
+  // next SYNC that went out — never one the bus order has not reached (the echo of SYNC s
+  // precedes its answers). A burst after a late drive thus gets its SYNCs one by one, each
+  // sample its own SYNC's time. A drive that really missed a SYNC shows as a steady lag; read()
+  // resynchronises it (counted missing).
   const BusSync& b = bus_sync_[bus];
   const uint64_t s = answering(bus);
   Cia402Drive& d = *drives_[di];
   DriveLink& link = stats_.links[di];
-  if (b.sent - s >= kSyncRing - 1) {  // answers a SYNC whose time is gone: too old to use
-    ++link.late;
-    return;
-  }
   const uint64_t before = answered_[di];
-  const bool counting = operational_ && before != 0;
-  if (before >= s) {  // a second answer after the same echo
-    if (before == s && s >= 1) {
-      d.reattribute(sync_time(bus, s - 1));
-      if (counting && link.missing > 0 && owed_gap_[di]) {
-        --link.missing;  // the gap was a late answer after all
-        ++link.late;
-      }
-      owed_gap_[di] = false;
-    }
-    if (!d.on_tpdo(f, sync_time(bus, s))) ++stats_.bad_frames[bus];
+  if (before >= s) {  // more answers than SYNCs on the bus: position only
+    if (!d.on_tpdo(f, d.sample_sync_ns())) ++stats_.bad_frames[bus];
     return;
   }
-  const bool gap = before != 0 && s > before + 1;
-  if (!d.on_tpdo(f, sync_time(bus, s), gap)) {
+  uint64_t target = before == 0 ? s : before + 1;
+  while (target < s && b.sent - target < kSyncRing && !b.went_out[target % kSyncRing]) ++target;
+  const bool counting = operational_ && before != 0;
+  if (b.sent - target >= kSyncRing - 1) {  // hopelessly behind: take the bus's SYNC
+    if (counting) link.missing += s - target;
+    target = s;
+  }
+  if (!d.on_tpdo(f, sync_time(bus, target))) {
     ++stats_.bad_frames[bus];
     return;
   }
-  if (counting) {
-    if (gap) link.missing += s - before - 1;
-    if (s <= b.read_seq) ++link.late;  // its cycle has read: the sample is used one cycle late
-  }
-  owed_gap_[di] = gap;
-  answered_[di] = s;
+  if (counting && target <= b.read_seq) ++link.late;  // its cycle has read: used a cycle late
+  answered_[di] = target;
+  ++answers_[di];
 }
 
 void CanMaster::dispatch(size_t bus, const ReceivedFrame& rf, int64_t now_ns, bool bringing_up) {
@@ -471,6 +462,21 @@ void CanMaster::read(int64_t now_ns) {
       sdo_[bus]->start(SdoRequest::upload(d.node(), 0x603F, 0, 2), now_ns, "error code");
     if (recovering_[i]) continue;
     const BusSync& b = bus_sync_[bus];
+    // A steady lag — the same number of SYNCs owed for 5 reads while one answer a cycle comes
+    // in — is a SYNC the drive never got: those are missing; its answers are the current ones.
+    if (!config_.lockstep && syncing_) {
+      const uint64_t lag = b.sent - answered_[i];
+      steady_lag_[i] = (lag > 0 && lag == lag_[i] && answers_[i] == 1) ? steady_lag_[i] + 1 : 0;
+      lag_[i] = lag;
+      if (steady_lag_[i] >= 5 && lag < kSyncRing) {
+        link.missing += lag;
+        answered_[i] = b.sent;
+        d.reattribute(sync_time(bus, b.sent));
+        steady_lag_[i] = 0;
+        lag_[i] = 0;
+      }
+    }
+    answers_[i] = 0;
     if (syncing_) {
       if (fresh(i)) {
         ++link.on_time;
@@ -517,7 +523,7 @@ void CanMaster::reset(int64_t now_ns) {
     last_heartbeat_ns_[i] = now_ns;
     stats_.links[i].streak = 0;
     answered_[i] = std::max(answered_[i], bus_sync_[bus].sent);  // owes nothing sent before the RESET
-    owed_gap_[i] = false;
+    steady_lag_[i] = 0;
     if (!rebooted_[i] || recovering_[i]) continue;
     // It lost its configuration with the reboot: the whole bring-up again, in the cycles.
     rebooted_[i] = false;

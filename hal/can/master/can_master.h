@@ -13,8 +13,10 @@
 // first sample taken once the drives are up: Done has a sample of every device.
 //
 // Which SYNC a frame answers: every port receives its own frames (set_recv_own), and the echo
-// of a SYNC marks where that SYNC stood in the bus's order; a TPDO1 received after the echo of
-// the bus's SYNC s (and before the next echo) answers s. The master keeps the send time of its
+// of a SYNC marks where that SYNC stood in the bus's order. A drive answers every SYNC once, in
+// order, so its answers are numbered in order, never beyond the SYNC whose echo they follow: a
+// late drive's burst gets its SYNCs one by one (a steady lag — a SYNC the drive never got —
+// is resynchronised after 5 reads and counted missing). The master keeps the send time of its
 // last 64 SYNCs per bus: the sample's time is its SYNC's (velocity over the real interval,
 // Cia402Drive::on_tpdo), its age at a read is now − that time. A port that does not echo
 // (none seen yet on the bus) falls back to "the last SYNC sent".
@@ -240,7 +242,9 @@ class CanMaster {
   std::vector<int64_t> last_heartbeat_ns_;                // per drive
   std::vector<BusSync> bus_sync_;                         // per bus
   std::vector<uint64_t> answered_;                        // per drive: SYNC seq of its last answer (0 none)
-  std::vector<bool> owed_gap_;                            // per drive: the last answer skipped SYNCs
+  std::vector<int> answers_;                              // per drive: answers since the last read
+  std::vector<uint64_t> lag_;                             // per drive: SYNCs owed at the last read
+  std::vector<int> steady_lag_;                           // per drive: reads with the same lag
   std::vector<bool> rebooted_;                            // per drive: a boot-up was seen since enable
   std::vector<bool> recovering_;                          // per drive: a recovery bring-up runs
   int64_t last_write_ns_ = -1;

@@ -4,6 +4,7 @@
 #include <poll.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -34,13 +35,14 @@ struct Hub::Local {
   static constexpr std::size_t kCapacity = 4096;
   std::vector<can_frame> ring = std::vector<can_frame>(kCapacity);
   std::vector<bool> own = std::vector<bool>(kCapacity);
+  std::vector<int64_t> stamp = std::vector<int64_t>(kCapacity);  // monotonic ns it was sent, −1 unknown
   std::size_t head = 0, size = 0;
   uint64_t dropped = 0;
   bool recv_own = false;
   std::vector<can_filter> filters{can_filter{0, 0}};
   FilterMode mode = FilterMode::any;
   can_err_mask_t err_mask = 0;
-  void push(const can_frame& f, bool is_own) {
+  void push(const can_frame& f, bool is_own, int64_t sent_ns) {
     if (size == kCapacity) {  // drop the oldest, as a full socket queue drops the newest: counted
       head = (head + 1) % kCapacity;
       --size;
@@ -49,6 +51,7 @@ struct Hub::Local {
     const std::size_t at = (head + size) % kCapacity;
     ring[at] = f;
     own[at] = is_own;
+    stamp[at] = sent_ns;
     ++size;
   }
 };
@@ -66,12 +69,14 @@ class LocalHubPort final : public CanPort {
     while (local_.size > 0) {
       out.frame = local_.ring[local_.head];
       out.own = local_.own[local_.head];
+      const int64_t sent = local_.stamp[local_.head];
       local_.head = (local_.head + 1) % Hub::Local::kCapacity;
       --local_.size;
       if (out.own && !local_.recv_own) continue;
       out.frame.__pad = 0;
       if (!delivers(local_.filters, local_.mode, local_.err_mask, out.frame)) continue;
-      out.monotonic_stamp = monotonic_now();
+      // When the sender put it on the bus (the kernel's stamp), else now.
+      out.monotonic_stamp = sent >= 0 ? std::chrono::nanoseconds(sent) : monotonic_now();
       return {ReceiveResult::frame, 0, ""};
     }
     return {ReceiveResult::empty, 0, ""};
@@ -213,7 +218,7 @@ void Hub::forward_local(const can_frame& f) {
     if (clients_[to].fd < 0) continue;
     if (!deliver(to, &frame)) ++stats_[clients_[to].stats_index].frames_dropped;
   }
-  local_->push(frame, true);  // the echo
+  local_->push(frame, true, monotonic_now().count());  // the echo
 }
 
 void Hub::loop() {
@@ -245,6 +250,10 @@ void Hub::accept_clients() {
   for (;;) {
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (fd < 0) return;  // EAGAIN: backlog empty; other errors: the client retries
+    // The kernel stamps each record when the client sends it: the local port hands frames on
+    // with the time they were put on the bus, not the time the hub got round to them.
+    const int on = 1;
+    ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
     std::lock_guard lock(mutex_);
     HubClientStats s;
     s.id = stats_.size();
@@ -258,6 +267,7 @@ bool Hub::drain(std::size_t client) {
   // One byte more than CAN FD's MTU, so an oversized record is seen as such, not truncated to 16.
   struct Record {
     alignas(8) unsigned char bytes[CANFD_MTU + 1];
+    alignas(cmsghdr) unsigned char control[CMSG_SPACE(sizeof(timespec))];
   };
   std::array<Record, kBurst> records;
   std::array<iovec, kBurst> iov;
@@ -266,10 +276,17 @@ bool Hub::drain(std::size_t client) {
     iov[k] = {records[k].bytes, sizeof records[k].bytes};
     msgs[k].msg_hdr.msg_iov = &iov[k];
     msgs[k].msg_hdr.msg_iovlen = 1;
+    msgs[k].msg_hdr.msg_control = records[k].control;
+    msgs[k].msg_hdr.msg_controllen = sizeof records[k].control;
   }
   const int n = ::recvmmsg(clients_[client].fd, msgs.data(), kBurst, MSG_DONTWAIT, nullptr);
   if (n < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR;
   if (n == 0) return false;
+  // SO_TIMESTAMPNS is CLOCK_REALTIME: to CLOCK_MONOTONIC with the offset of now.
+  timespec rt{}, mono{};
+  ::clock_gettime(CLOCK_REALTIME, &rt);
+  ::clock_gettime(CLOCK_MONOTONIC, &mono);
+  const int64_t offset = (int64_t{rt.tv_sec} - mono.tv_sec) * 1'000'000'000 + (rt.tv_nsec - mono.tv_nsec);
   for (int k = 0; k < n && clients_[client].fd >= 0; ++k) {
     const unsigned len = msgs[k].msg_len;
     if (len == 0) return false;  // end of connection
@@ -278,12 +295,19 @@ bool Hub::drain(std::size_t client) {
       continue;
     }
     ++stats_[clients_[client].stats_index].frames_received;
-    forward(client, records[k].bytes);
+    int64_t sent_ns = -1;
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msgs[k].msg_hdr); c; c = CMSG_NXTHDR(&msgs[k].msg_hdr, c))
+      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+        timespec ts;
+        std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+        sent_ns = int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec - offset;
+      }
+    forward(client, records[k].bytes, sent_ns);
   }
   return true;
 }
 
-void Hub::forward(std::size_t from, const unsigned char* record) {
+void Hub::forward(std::size_t from, const unsigned char* record, int64_t sent_ns) {
   can_frame frame;
   std::memcpy(&frame, record, sizeof frame);
   frame.__pad = 0;  // a client cannot forge the echo marker for the others
@@ -291,7 +315,7 @@ void Hub::forward(std::size_t from, const unsigned char* record) {
     if (to == from || clients_[to].fd < 0) continue;
     if (!deliver(to, &frame)) ++stats_[clients_[to].stats_index].frames_dropped;
   }
-  if (local_) local_->push(frame, false);
+  if (local_) local_->push(frame, false, sent_ns);
   frame.__pad = hub_protocol::kOwnEchoMarker;
   if (clients_[from].fd >= 0 && !deliver(from, &frame)) ++stats_[clients_[from].stats_index].echoes_dropped;
 }

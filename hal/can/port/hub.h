@@ -21,7 +21,9 @@
 // that is itself on the bus — the arm emulator — takes local_port(): a CanPort in the same
 // process that the hub relays to and from directly (a frame it sends goes to every socket
 // client, one from a socket client is queued for it; echoes as for any client), so the bus
-// costs no socket hop and no extra thread. local_port() and service() belong to the owner's
+// costs no socket hop and no extra thread. Its frames carry, as monotonic_stamp, the time the
+// sender put them on the bus (the kernel's SO_TIMESTAMPNS of the record), not the time the
+// owner got round to them: what a device on a real bus sees. local_port() and service() belong to the owner's
 // thread; a hub with a local port must not be start()ed.
 #pragma once
 
@@ -84,7 +86,7 @@ class Hub {
   void loop();
   void accept_clients();
   bool drain(std::size_t client);  // false: the client disconnected
-  void forward(std::size_t from, const unsigned char* record);
+  void forward(std::size_t from, const unsigned char* record, int64_t sent_ns);
   bool deliver(std::size_t to, const void* frame);  // false: the client's queue was full
   void disconnect(std::size_t client);
   void remove_disconnected();

@@ -101,6 +101,7 @@ ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackend
     bus_names_.push_back(b.name);
     ports_.push_back(open_port ? open_port(b.name) : std::make_unique<HubPort>(b.name));
     emus_.push_back(std::make_unique<BusEmulator>(*ports_.back()));
+    emus_.back()->set_frame_stamps(!lockstep_);  // real time: a SYNC at the time it was sent
   }
   for (int i = 0; i < n; ++i) {
     BusEmulator& emu = *emus_[joint_bus[i]];
