@@ -128,7 +128,12 @@ void CanMaster::send_all(size_t bus, const std::vector<can_frame>& frames) {
 void CanMaster::sent_sync(size_t bus, int64_t now_ns) {
   BusSync& b = bus_sync_[bus];
   ++b.sent;
-  b.sent_ns[b.sent % kSyncRing] = now_ns;
+  // Real time: the clock at the send itself, not the cycle's `now` — a thread held up between
+  // the two (seen: 9.6 ms inside a write() on this kernel) would date the SYNC too early, and
+  // the velocity of its answer would come out ten times too high.
+  // (The time elapsed since the cycle began is added to the caller's `now`, so a caller on
+  // virtual time keeps its clock.)
+  b.sent_ns[b.sent % kSyncRing] = config_.lockstep ? now_ns : now_ns + (monotonic_now().count() - cycle_mono_ns_);
   const bool out = ports_[bus]->send(sync_frame()).ok();
   if (!out) ++stats_.tx_dropped[bus];
   b.went_out[b.sent % kSyncRing] = out;  // a SYNC the port refused has no echo to wait for
@@ -191,6 +196,7 @@ bool CanMaster::bringup_quiet() const {
 }
 
 CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due) {
+  cycle_mono_ns_ = monotonic_now().count();
   drain(now_ns, true);
   for (const auto& b : bringups_) {
     if (b->failed()) {
@@ -575,6 +581,7 @@ void CanMaster::step_recoveries(int64_t now_ns) {
 }
 
 void CanMaster::write(int64_t now_ns) {
+  cycle_mono_ns_ = monotonic_now().count();
   if (!config_.lockstep) {
     if (last_write_ns_ >= 0) stats_.sync_intervals.add(now_ns - last_write_ns_);
     last_write_ns_ = now_ns;

@@ -248,6 +248,7 @@ class CanMaster {
   std::vector<bool> rebooted_;                            // per drive: a boot-up was seen since enable
   std::vector<bool> recovering_;                          // per drive: a recovery bring-up runs
   int64_t last_write_ns_ = -1;
+  int64_t cycle_mono_ns_ = 0;  // CLOCK_MONOTONIC when the current write()/bring-up cycle began
   std::string bringup_error_;
   int64_t next_cycle_ns_ = 0;
   int64_t next_master_heartbeat_ns_ = 0;
