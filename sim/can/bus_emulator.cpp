@@ -22,6 +22,30 @@ void BusEmulator::power_on(int64_t now_ns) {
   for (EmulatedNode* n : nodes_) n->power_on();
 }
 
+int BusEmulator::take(std::vector<ReceivedFrame>& out) {
+  int count = 0;
+  ReceivedFrame rx;
+  for (;;) {
+    const ReceiveStatus s = port_.receive(rx);
+    if (s.result == ReceiveResult::empty) break;
+    if (s.result == ReceiveResult::error) {
+      last_error_ = s.message();
+      return -1;
+    }
+    ++count;
+    ++sink_.stats.received;
+    if (rx.frame.can_id == canopen::cob::kSync && rx.frame.len <= 1) ++sink_.stats.syncs;
+    out.push_back(rx);
+  }
+  return count;
+}
+
+void BusEmulator::feed(const ReceivedFrame& rx) {
+  if (frame_stamps_)
+    for (EmulatedNode* n : nodes_) n->set_time(rx.monotonic_stamp.count());
+  for (EmulatedNode* n : nodes_) n->on_frame(rx.frame);
+}
+
 void BusEmulator::tick(int64_t now_ns) {
   for (EmulatedNode* n : nodes_) n->on_time(now_ns);
 }

@@ -47,6 +47,12 @@ class BusEmulator {
   int pump(int64_t now_ns);
   /// Lets time pass for every node without reading the port (lockstep: bus time moved on).
   void tick(int64_t now_ns);
+  /// pump() in two halves, for an owner that interleaves several buses in time order (the
+  /// arm emulator in real time): take() reads every queued frame into `out` (appended;
+  /// counted as pump() counts them; −1 on a port error), feed() hands one to the nodes (at its
+  /// stamp when set_frame_stamps), then tick(now).
+  int take(std::vector<ReceivedFrame>& out);
+  void feed(const ReceivedFrame& rx);
   /// power_on(), then pump() whenever the port is readable or every `tick`, until `stop` is
   /// set (e.g. by a signal handler). False on a port error (last_error()).
   bool run(const std::atomic<bool>& stop, std::chrono::milliseconds tick = std::chrono::milliseconds(1));

@@ -150,7 +150,8 @@ void ArmEmulator::complete_rounds() {
 }
 
 int ArmEmulator::pump(int64_t now_ns) {
-  if (lockstep_) now_ns = static_cast<int64_t>(rounds_) * period_ns_;
+  if (!lockstep_) return pump_in_time_order(now_ns);
+  now_ns = static_cast<int64_t>(rounds_) * period_ns_;
   int total = 0;
   for (auto& e : emus_) {
     const int r = e->pump(now_ns);
@@ -162,6 +163,30 @@ int ArmEmulator::pump(int64_t now_ns) {
   }
   if (lockstep_) complete_rounds();
   return total;
+}
+
+int ArmEmulator::pump_in_time_order(int64_t now_ns) {
+  // Real time: every bus's frames in the order they were sent (their stamps), so a late turn
+  // that holds two SYNC rounds steps the plant once per round — bus by bus, the second bus's
+  // first SYNC would find the round stepped twice already and sample the wrong state.
+  batch_.clear();
+  origin_.clear();
+  for (size_t b = 0; b < emus_.size(); ++b) {
+    const size_t before = batch_.size();
+    if (emus_[b]->take(batch_) < 0) {
+      last_error_ = emus_[b]->last_error();
+      return -1;
+    }
+    origin_.insert(origin_.end(), batch_.size() - before, b);
+  }
+  order_.resize(batch_.size());
+  for (size_t k = 0; k < order_.size(); ++k) order_[k] = k;
+  std::stable_sort(order_.begin(), order_.end(), [&](size_t a, size_t b) {
+    return batch_[a].monotonic_stamp < batch_[b].monotonic_stamp;
+  });
+  for (size_t k : order_) emus_[origin_[k]]->feed(batch_[k]);
+  for (auto& e : emus_) e->tick(now_ns);
+  return static_cast<int>(batch_.size());
 }
 
 std::vector<int> ArmEmulator::port_fds() const {

@@ -115,6 +115,9 @@ class ArmEmulator {
   uint64_t rounds_ = 0;
   int64_t longest_wait_ns_ = 0, longest_turn_ns_ = 0;
   void complete_rounds();
+  int pump_in_time_order(int64_t now_ns);
+  std::vector<ReceivedFrame> batch_;
+  std::vector<size_t> origin_, order_;
 };
 
 }  // namespace torquelab::can::emulator::arm

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <ctime>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "hal/can/port/hub.h"
@@ -424,6 +425,40 @@ TEST(HubPort, BadBusNamesAndFilterCountsAreRejectedByValue) {
   EXPECT_NO_THROW(port.set_filters(std::vector<can_filter>(512, can_filter{0, 0}), FilterMode::any));
   EXPECT_THROW(port.set_filters(std::vector<can_filter>(513, can_filter{0, 0}), FilterMode::any),
                std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace torquelab::can
+
+namespace torquelab::can {
+namespace {
+
+// The hub's local port (the arm emulator's side of its own hubs): a frame a socket client
+// sent is handed on with the time it was sent (the kernel's stamp), not the time the owner
+// got round to servicing the hub; the owner's frames reach the socket clients after flush().
+TEST(HubLocalPort, FramesCarryTheTimeTheirSenderPutThemOnTheBus) {
+  Hub hub(test::bus_name("local"));
+  auto local = hub.local_port();
+  HubPort client(hub.bus());
+  hub.service();  // accepts the client
+  can_frame f{};
+  f.can_id = 0x80;
+  const auto sent = monotonic_now();
+  ASSERT_TRUE(client.send(f).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the owner is late
+  hub.service();
+  ReceivedFrame rx;
+  ASSERT_TRUE(local->receive(rx).has_frame());
+  EXPECT_EQ(rx.frame.can_id, 0x80u);
+  EXPECT_LT(std::abs((rx.monotonic_stamp - sent).count()), 5'000'000) << "stamped at the send, not 30 ms later";
+  // The owner's answer reaches the client once flushed.
+  can_frame answer{};
+  answer.can_id = 0x185;
+  answer.len = 2;
+  ASSERT_TRUE(local->send(answer).ok());
+  hub.flush();
+  ASSERT_TRUE(test::wait_until([&] { return client.receive(rx).has_frame(); }));
+  EXPECT_EQ(rx.frame.can_id, 0x185u);
 }
 
 }  // namespace
