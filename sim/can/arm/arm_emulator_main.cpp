@@ -12,6 +12,7 @@
 // per SYNC round, answers after the step (arm_emulator.h); it blocks on the buses and needs
 // no real-time priority.
 #include <sched.h>
+#include <sys/mman.h>
 #include <signal.h>
 
 #include <atomic>
@@ -84,6 +85,10 @@ int main(int argc, char** argv) {
     sp.sched_priority = 85;
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
       std::fprintf(stderr, "torquelab-arm-emulator: warning: SCHED_FIFO refused: TPDOs may be late under load\n");
+    // Its pages stay in memory, as the HAL's do: a page the kernel took back (this kernel runs
+    // DAMON's reclaim) costs a fault on a cycle that must not wait.
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+      std::fprintf(stderr, "torquelab-arm-emulator: warning: mlockall refused: page faults may delay answers\n");
   }
   struct sigaction sa{};
   sa.sa_handler = on_signal;
