@@ -19,6 +19,13 @@ endfunction()
 # Shared test support: the allocation counter and the KDL second implementation.
 add_library(torquelab_alloc_guard STATIC support/alloc_guard.cpp)
 target_include_directories(torquelab_alloc_guard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The guard's own test, with a library it loads by dlopen as the supervisor loads plugins.
+add_library(torquelab_alloc_probe MODULE support/alloc_probe.cpp)
+target_link_libraries(torquelab_alloc_probe PRIVATE Eigen3::Eigen)
+torquelab_test(test_alloc_guard support/test_alloc_guard.cpp LIBS torquelab_alloc_guard Eigen3::Eigen ${CMAKE_DL_LIBS}
+  TIMEOUT 30)
+target_compile_definitions(test_alloc_guard PRIVATE TORQUELAB_ALLOC_PROBE="$<TARGET_FILE:torquelab_alloc_probe>")
+add_dependencies(test_alloc_guard torquelab_alloc_probe)
 add_library(torquelab_kdl_reference STATIC support/kdl_reference.cpp)
 target_include_directories(torquelab_kdl_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(torquelab_kdl_reference PUBLIC torquelab_model Eigen3::Eigen PRIVATE torquelab_kdl)

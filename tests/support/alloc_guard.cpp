@@ -3,8 +3,21 @@
 #include <execinfo.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
 #include <new>
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define TORQUELAB_SANITIZER_ALLOCATOR 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define TORQUELAB_SANITIZER_ALLOCATOR 1
+#endif
+#endif
+
+#ifdef TORQUELAB_SANITIZER_ALLOCATOR
+#include <sanitizer/allocator_interface.h>
+#endif
 
 namespace {
 thread_local std::size_t g_allocations = 0;
@@ -25,24 +38,111 @@ void maybe_trace() {
   backtrace_symbols_fd(frames, n, 2);
   g_in_trace = false;
 }
-}  // namespace
 
-void* operator new(std::size_t size) {
+void counted() {
   ++g_allocations;
   maybe_trace();
-  if (void* p = std::malloc(size ? size : 1)) return p;
+}
+}  // namespace
+
+#ifdef TORQUELAB_SANITIZER_ALLOCATOR
+
+// The sanitizer runtime replaces malloc and operator new itself; a second replacement here would
+// bypass its allocator. Its allocation hook sees every allocation (new, malloc, calloc, realloc,
+// aligned forms), so that is what counts.
+namespace {
+void on_sanitizer_malloc(const volatile void*, std::size_t) { counted(); }
+void on_sanitizer_free(const volatile void*) {}
+[[maybe_unused]] const int g_hook_installed = __sanitizer_install_malloc_and_free_hooks(on_sanitizer_malloc, on_sanitizer_free);
+}  // namespace
+
+#else
+
+// glibc's own allocator under its exported internal names: the replacements below count, then
+// forward, so every block still comes from (and returns to) the one glibc heap.
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t count, std::size_t size);
+void* __libc_realloc(void* p, std::size_t size);
+void* __libc_memalign(std::size_t alignment, std::size_t size);
+void __libc_free(void* p);
+}
+
+extern "C" {
+void* malloc(std::size_t size) {
+  counted();
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t count, std::size_t size) {
+  counted();
+  return __libc_calloc(count, size);
+}
+void* realloc(void* p, std::size_t size) {
+  counted();
+  return __libc_realloc(p, size);
+}
+void free(void* p) { __libc_free(p); }
+void* memalign(std::size_t alignment, std::size_t size) {
+  counted();
+  return __libc_memalign(alignment, size);
+}
+void* aligned_alloc(std::size_t alignment, std::size_t size) {
+  counted();
+  return __libc_memalign(alignment, size);
+}
+int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
+  if (alignment % sizeof(void*) != 0 || (alignment & (alignment - 1)) != 0) return EINVAL;
+  counted();
+  void* p = __libc_memalign(alignment, size);
+  if (!p) return ENOMEM;
+  *out = p;
+  return 0;
+}
+}
+
+namespace {
+void* new_block(std::size_t size) {
+  counted();
+  if (void* p = __libc_malloc(size ? size : 1)) return p;
   throw std::bad_alloc();
 }
-void* operator new[](std::size_t size) { return operator new(size); }
+void* new_aligned(std::size_t size, std::align_val_t a) {
+  counted();
+  if (void* p = __libc_memalign(static_cast<std::size_t>(a), size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+}  // namespace
+
+void* operator new(std::size_t size) { return new_block(size); }
+void* operator new[](std::size_t size) { return new_block(size); }
 void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  ++g_allocations;
-  return std::malloc(size ? size : 1);
+  counted();
+  return __libc_malloc(size ? size : 1);
 }
 void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept { return operator new(size, t); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void* operator new(std::size_t size, std::align_val_t a) { return new_aligned(size, a); }
+void* operator new[](std::size_t size, std::align_val_t a) { return new_aligned(size, a); }
+void* operator new(std::size_t size, std::align_val_t a, const std::nothrow_t&) noexcept {
+  counted();
+  return __libc_memalign(static_cast<std::size_t>(a), size ? size : 1);
+}
+void* operator new[](std::size_t size, std::align_val_t a, const std::nothrow_t& t) noexcept {
+  return operator new(size, a, t);
+}
+void operator delete(void* p) noexcept { __libc_free(p); }
+void operator delete[](void* p) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { __libc_free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { __libc_free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { __libc_free(p); }
+
+#endif
 
 namespace torquelab::testing {
 AllocationGuard::AllocationGuard() : start_(g_allocations) { ++g_active_guards; }
