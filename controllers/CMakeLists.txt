@@ -29,7 +29,7 @@ target_link_libraries(torquelab_supervisor_core PUBLIC torquelab_controller torq
                       ${CMAKE_DL_LIBS} Threads::Threads)
 
 # The thin LCM layer and the executable (build/bin/torquelab-supervisor).
-add_library(torquelab_supervisor_lcm STATIC supervisor/lcm_node.cpp)
+add_library(torquelab_supervisor_lcm STATIC supervisor/lcm_node.cpp supervisor/messages.cpp)
 target_link_libraries(torquelab_supervisor_lcm PUBLIC torquelab_supervisor_core torquelab_lcmtypes)
 add_executable(torquelab-supervisor supervisor/main.cpp)
 target_link_libraries(torquelab-supervisor PRIVATE torquelab_supervisor_lcm)

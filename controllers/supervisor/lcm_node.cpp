@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "controllers/supervisor/messages.h"
 #include "lcmtypes/channels.h"
 #include "torquelab/hal_request_t.hpp"
 #include "torquelab/hal_status_t.hpp"
@@ -108,9 +109,7 @@ struct Node::Impl {
       bad_state.fetch_add(1);
       return;
     }
-    const int n = core.num_joints();
-    if (state_scratch.num_joints != n || static_cast<int>(state_scratch.position.size()) != n ||
-        static_cast<int>(state_scratch.velocity.size()) != n) {  // never displaces the newest good state
+    if (!state_fits(state_scratch, core.num_joints())) {  // never displaces the newest good state
       bad_content_joints.store(state_scratch.num_joints);
       bad_content.fetch_add(1);
       return;
@@ -163,30 +162,23 @@ struct Node::Impl {
       last_state_ns.store(state_received.time_since_epoch().count());
       const WrenchReading* ftp = nullptr;
       if (have_ft) {
-        for (int i = 0; i < 3; ++i) ft.wrench[i] = ft_msg.force[i], ft.wrench[3 + i] = ft_msg.torque[i];
-        ft.status = static_cast<WrenchReading::Status>(ft_msg.status);
-        ft.seq = ft_msg.seq;
+        ft = wrench_reading(ft_msg);
         ftp = &ft;
       }
-      const int sn = state_msg.num_joints;
-      const bool full = static_cast<int>(state_msg.torque_applied.size()) == sn &&
-                        static_cast<int>(state_msg.torque_measured.size()) == sn;
       // A disabled HAL applies nothing (brakes hold the arm): the first command after enable must
       // start from gravity compensation, not ramp up from zero at the rate limit while the arm sags.
       // torque_applied is what the step *into* this state applied, under the previous state: the
       // first state published as ENABLED still carries the disabled step's zeros, while the HAL
       // engages its drives from g(q). Seeding from those zeros would ramp the arm down from 0.
-      const bool applied_meaningful = full && state_msg.hal_state != hal_status_t::STATE_DISABLED &&
+      const bool applied_meaningful = state_msg.hal_state != hal_status_t::STATE_DISABLED &&
                                       prev_hal_state != hal_status_t::STATE_DISABLED;
       prev_hal_state = state_msg.hal_state;
-      JointStateView v{state_msg.utime, state_msg.seq, sn, state_msg.position.data(), state_msg.velocity.data(),
-                       full ? state_msg.torque_measured.data() : nullptr,
-                       applied_meaningful ? state_msg.torque_applied.data() : nullptr};
+      const JointStateView v = state_view(state_msg, applied_meaningful);
       const bool commanding_now = commanding.load();
       const CycleResult r = core.cycle(v, ftp, !commanded_last);
       commanded_last = false;
       if (r == CycleResult::kBadState) {
-        bad_content_joints.store(sn);
+        bad_content_joints.store(v.num_joints);
         bad_content.fetch_add(1);
       }
       if (r != CycleResult::kOk || !commanding_now) continue;
@@ -482,20 +474,8 @@ struct Node::Impl {
         const setpoint_t sp = setpoints.front();
         setpoints.pop_front();
         Setpoint g;
-        g.kind = static_cast<Setpoint::Kind>(sp.kind);
-        g.duration = sp.duration;
-        g.num_values = static_cast<int>(sp.values.size());
-        g.force_mask = static_cast<uint8_t>(sp.force_mask);
-        Reply rr;
-        if (sp.kind < setpoint_t::JOINT || sp.kind > setpoint_t::POSTURE) {
-          rr = {false, "unknown set-point kind " + std::to_string(sp.kind)};
-        } else if (g.num_values > Setpoint::kMaxValues) {
-          rr = {false, "set-point has " + std::to_string(g.num_values) + " values, at most 16"};
-        } else {
-          for (int i = 0; i < g.num_values; ++i) g.values[i] = sp.values[i];
-          rr = core.set_goal(g);
-        }
-        reply(sp.request_id, rr);
+        std::string why;
+        reply(sp.request_id, to_setpoint(sp, g, why) ? core.set_goal(g) : Reply{false, why});
       }
       if (since(last_status) >= status_period) {
         last_status = Clock::now();
