@@ -12,6 +12,25 @@ add_compile_options(-Wall -Wextra)
 # code, or dlclose becomes a no-op for every plugin that links a project library (DESIGN §5).
 add_compile_options(-fno-gnu-unique)
 
+# Sanitizer builds (scripts/test-sanitizers): `address` = AddressSanitizer + UndefinedBehavior-
+# Sanitizer (every UB report is fatal), `thread` = ThreadSanitizer. Applied to every target —
+# libraries, programs, plugins and test plugins — so a library loaded with dlopen runs under the
+# same runtime as the process. Use a separate build folder (build-asan/, build-tsan/).
+set(TORQUELAB_SANITIZE "" CACHE STRING "Sanitizers: address (ASan+UBSan), thread (TSan), or empty for none")
+set_property(CACHE TORQUELAB_SANITIZE PROPERTY STRINGS "" address thread)
+if(TORQUELAB_SANITIZE STREQUAL "address")
+  set(TORQUELAB_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+elseif(TORQUELAB_SANITIZE STREQUAL "thread")
+  set(TORQUELAB_SANITIZER_FLAGS -fsanitize=thread -fno-omit-frame-pointer)
+elseif(NOT TORQUELAB_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "TORQUELAB_SANITIZE='${TORQUELAB_SANITIZE}': expected address, thread or empty")
+endif()
+if(TORQUELAB_SANITIZER_FLAGS)
+  message(STATUS "torquelab: sanitizers ${TORQUELAB_SANITIZER_FLAGS}")
+  add_compile_options(${TORQUELAB_SANITIZER_FLAGS})
+  add_link_options(${TORQUELAB_SANITIZER_FLAGS})
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(TorquelabDeps)
 
@@ -23,5 +42,8 @@ add_subdirectory(sim)
 add_subdirectory(hal)
 add_subdirectory(plugins)
 add_subdirectory(tools)
-add_subdirectory(bench)
+option(TORQUELAB_BUILD_BENCH "Build the benchmarks in bench/ (sanitizer builds skip them)" ON)
+if(TORQUELAB_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
 add_subdirectory(tests)

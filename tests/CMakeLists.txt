@@ -2,9 +2,24 @@
 # TORQUELAB_SOURCE_DIR environment variable (robots/, tests/data) and its own LCM port.
 include(GoogleTest)
 
-# torquelab_test(NAME src... LIBS lib...): one gtest executable, registered test by test.
+# Sanitizer builds run slower: every test's timeout is scaled (ASan+UBSan ×3, TSan ×5).
+set(TORQUELAB_TIMEOUT_SCALE 1)
+if(TORQUELAB_SANITIZE STREQUAL "address")
+  set(TORQUELAB_TIMEOUT_SCALE 3)
+elseif(TORQUELAB_SANITIZE STREQUAL "thread")
+  set(TORQUELAB_TIMEOUT_SCALE 5)
+endif()
+# torquelab_timeout(VAR seconds): the test timeout for this build.
+function(torquelab_timeout var seconds)
+  math(EXPR t "${seconds} * ${TORQUELAB_TIMEOUT_SCALE}")
+  set(${var} ${t} PARENT_SCOPE)
+endfunction()
+
+# torquelab_test(NAME src... LIBS lib... [TIMEOUT s] [LABELS label...]): one gtest executable,
+# registered test by test. Label `threads`: the suite runs several threads or processes at once
+# (scripts/test-sanitizers runs these under ThreadSanitizer).
 function(torquelab_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT" "LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main Threads::Threads)
@@ -13,7 +28,13 @@ function(torquelab_test name)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT})
+  torquelab_timeout(T_TIMEOUT ${T_TIMEOUT})
+  torquelab_timeout(discovery 60)
+  set(labels "")
+  if(T_LABELS)
+    set(labels LABELS "${T_LABELS}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT ${discovery} PROPERTIES TIMEOUT ${T_TIMEOUT} ${labels})
 endfunction()
 
 # Shared test support: the allocation counter and the KDL second implementation.

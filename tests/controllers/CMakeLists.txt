@@ -12,6 +12,8 @@ target_link_libraries(test_task_space PRIVATE torquelab_model torquelab_lcmtypes
   torquelab_controller torquelab_sim GTest::gtest GTest::gtest_main Threads::Threads)
 target_compile_definitions(test_task_space PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                    TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
-gtest_discover_tests(test_task_space DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+torquelab_timeout(timeout 300)
+torquelab_timeout(discovery 60)
+gtest_discover_tests(test_task_space DISCOVERY_TIMEOUT ${discovery} PROPERTIES TIMEOUT ${timeout} RUN_SERIAL TRUE)
 add_dependencies(test_task_space torquelab-hal torquelab-supervisor torquelab_plugin_computed_torque
   torquelab_plugin_nullspace torquelab_plugin_hybrid_force_position torquelab_plugin_joint_pd)

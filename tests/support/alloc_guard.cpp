@@ -16,7 +16,9 @@
 #endif
 
 #ifdef TORQUELAB_SANITIZER_ALLOCATOR
-#include <sanitizer/allocator_interface.h>
+// From <sanitizer/allocator_interface.h> (compiler-rt; gcc ships the function, not the header).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
 #endif
 
 namespace {

@@ -1,12 +1,12 @@
 # The stack as processes through the CLI (needs the HAL with the sim backend).
 if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
-  torquelab_test(test_stack test_stack.cpp LIBS torquelab_lcmtypes TIMEOUT 90)
+  torquelab_test(test_stack test_stack.cpp LIBS torquelab_lcmtypes TIMEOUT 90 LABELS threads)
   add_dependencies(test_stack torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
 endif()
 
 # `torquelab experiment`: file checks, and a short run of the real stack.
 if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
-  torquelab_test(test_experiment test_experiment.cpp LIBS torquelab_lcmtypes TIMEOUT 120)
+  torquelab_test(test_experiment test_experiment.cpp LIBS torquelab_lcmtypes TIMEOUT 120 LABELS threads)
   add_dependencies(test_experiment torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
 endif()
 
@@ -21,7 +21,8 @@ if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM AND TARGET torquelab-arm-emul
                                                      TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
   # One ctest for the whole executable (not one per TEST): its four tests share the four runs.
   add_test(NAME LockstepTour COMMAND test_sim_vs_can)
-  set_tests_properties(LockstepTour PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+  torquelab_timeout(timeout 600)
+  set_tests_properties(LockstepTour PROPERTIES TIMEOUT ${timeout} RUN_SERIAL TRUE)
   add_dependencies(test_sim_vs_can torquelab torquelab-hal torquelab-supervisor torquelab-arm-emulator
                    torquelab_plugin_joint_pd torquelab_plugin_computed_torque torquelab_plugin_hybrid_force_position
                    torquelab_plugin_nullspace)

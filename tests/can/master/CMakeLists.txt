@@ -9,4 +9,4 @@ torquelab_test(test_can_master
   test_can_config.cpp
   test_ati_ft_sensor.cpp
   test_can_master_frames.cpp
-  LIBS torquelab_can_master torquelab_alloc_guard TIMEOUT 120)
+  LIBS torquelab_can_master torquelab_alloc_guard TIMEOUT 120 LABELS threads)

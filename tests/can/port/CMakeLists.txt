@@ -1,8 +1,8 @@
 # Tests of hal/can/port (reference/can.md §11, §12). Hub tests use a distinct bus name per
 # test (pid + tag), so they run in parallel.
 torquelab_test(test_can_filter test_filter.cpp LIBS torquelab_can_port TIMEOUT 30)
-torquelab_test(test_can_hub_port test_hub_port.cpp LIBS torquelab_can_port TIMEOUT 60)
-torquelab_test(test_can_hub_process test_hub_process.cpp LIBS torquelab_can_port TIMEOUT 60)
+torquelab_test(test_can_hub_port test_hub_port.cpp LIBS torquelab_can_port TIMEOUT 60 LABELS threads)
+torquelab_test(test_can_hub_process test_hub_process.cpp LIBS torquelab_can_port TIMEOUT 60 LABELS threads)
 add_dependencies(test_can_hub_process torquelab-can-hub)
 torquelab_test(test_can_socketcan_open test_socketcan_open.cpp LIBS torquelab_can_port TIMEOUT 30)
 
