@@ -140,9 +140,8 @@ void Supervisor::fall_back(const char* what, const char* name, const char* detai
   incoming_ = nullptr;
   blend_progress_.store(0);
   publish_slots();
-  const int64_t k = reason_count_.load(std::memory_order_relaxed);
-  reasons_[k % kReasons].set("%s%s%s", what, name, detail);
-  reason_count_.store(k + 1, std::memory_order_release);
+  reason_.back().set("%s%s%s", what, name, detail);
+  reason_.publish();
   fallbacks_.fetch_add(1);
   fallback_cycle_.store(cycles_.load(std::memory_order_relaxed));
   consecutive_overruns_ = 0;
@@ -628,11 +627,7 @@ Status Supervisor::status() {
   st.active = act ? act->name() : "";
   st.blending_to = inc ? inc->name() : "";
   st.blend_progress = inc ? blend_progress_.load() : 0;
-  const int64_t k = reason_count_.load(std::memory_order_acquire);
-  if (k != reasons_seen_) {
-    last_reason_ = reasons_[(k - 1) % kReasons].text;
-    reasons_seen_ = k;
-  }
+  if (const Message* m = reason_.take()) last_reason_ = m->text;
   st.fallback_reason = last_reason_;
   for (const auto& [name, s] : slots_) {
     PluginStatus p;

@@ -15,6 +15,8 @@
 //     status, collect_garbage). These may allocate, load libraries and configure/start
 //     controllers; what must reach the control thread is posted in a one-slot mailbox that
 //     cycle() applies at its start, and the service call waits (bounded) for the answer.
+//     What comes back: counters in atomics, the newest fallback reason through a LatestValue
+//     (triple buffer: the control thread never writes the text status() is reading).
 #pragma once
 
 #include <atomic>
@@ -28,6 +30,7 @@
 #include "controllers/controller.h"
 #include "controllers/plugin_loader.h"
 #include "controllers/supervisor/hold.h"
+#include "controllers/supervisor/latest_value.h"
 #include "controllers/supervisor/stats.h"
 #include "model/tool_load.h"
 
@@ -210,9 +213,7 @@ class Supervisor {
   std::atomic<bool> reflex_tripped_{false};
   std::atomic<int> mail_{kIdle};
   Command* mail_cmd_ = nullptr;
-  static constexpr int kReasons = 8;
-  std::array<Message, kReasons> reasons_;
-  std::atomic<int64_t> reason_count_{0};
+  LatestValue<Message> reason_;           // the newest fallback reason, control → service thread
   std::atomic<int> pending_fallback_{0};  // 0 idle, 1 writing, 2 pending, 3 taking
   Message pending_reason_;
   std::atomic<int> snap_{0};             // 0 idle, 1 requested, 2 ready
@@ -227,7 +228,6 @@ class Supervisor {
   std::map<std::string, std::shared_ptr<Slot>> slots_;  // newest generation per name, hold included
   std::vector<std::shared_ptr<Slot>> retired_;          // older generations, freed when unused
   std::string last_reason_;
-  int64_t reasons_seen_ = 0;
 };
 
 }  // namespace torquelab::supervisor

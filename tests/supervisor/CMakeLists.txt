@@ -17,5 +17,5 @@ endforeach()
 set(test_plugins torquelab_plugin_faulty torquelab_plugin_configure_throws torquelab_plugin_needs_sensor
     torquelab_plugin_no_factory torquelab_plugin_bad_abi test_plugin_versioned_v1 test_plugin_versioned_v2
     torquelab_plugin_joint_pd)
-torquelab_test(test_supervisor test_supervisor.cpp LIBS torquelab_supervisor_core torquelab_alloc_guard TIMEOUT 120 LABELS threads)
+torquelab_test(test_supervisor test_supervisor.cpp test_latest_value.cpp LIBS torquelab_supervisor_core torquelab_alloc_guard TIMEOUT 120 LABELS threads)
 add_dependencies(test_supervisor ${test_plugins})

@@ -272,6 +272,35 @@ TEST(SupervisorFallback, StaleStateRequestMakesHoldTakeOver) {
   EXPECT_EQ(st.fallback_reason, "stale state: no joint state for 120 ms");
 }
 
+// The control thread may fall back on its own cycle after cycle: here hold itself faults every
+// cycle (a finite but huge velocity makes its damping torque overflow to ±inf). The service
+// thread reading the fallback reason meanwhile must only ever see whole reasons, and never read
+// the text the control thread is writing (a data race under ThreadSanitizer before the reason
+// was handed over through LatestValue: scripts/test-sanitizers runs this suite under TSan).
+TEST(SupervisorFallback, ReasonReadWhileTheControlThreadFallsBackEveryCycle) {
+  const RobotDescription robot = load_robot(source_path("robots/planar2/robot.yaml"));
+  supervisor::Supervisor sup(robot);
+  const int n = robot.config.num_joints();
+  constexpr int64_t kCycles = 3000;
+  std::vector<double> q(robot.config.home), qd(n, 1e308), tau(n, 0.0);
+  std::atomic<bool> done{false};
+  std::thread control([&] {
+    for (int64_t seq = 0; seq < kCycles; ++seq) {
+      const supervisor::JointStateView v{1000 * (seq + 1), seq, n, q.data(), qd.data(), tau.data(), tau.data()};
+      // Hold's torque is not finite: a fallback (to hold) in every cycle, and no command.
+      EXPECT_EQ(sup.cycle(v, nullptr, false), CycleResult::kBadState);
+    }
+    done = true;
+  });
+  std::set<std::string> seen;
+  while (!done) seen.insert(sup.status().fallback_reason);
+  control.join();
+  seen.insert(sup.status().fallback_reason);
+  for (const std::string& r : seen)
+    if (!r.empty()) EXPECT_EQ(r, "non-finite torque from hold (joint 1: -inf)");
+  EXPECT_EQ(sup.status().fallbacks, kCycles);
+}
+
 size_t mapped_copies(const std::string& stem) {
   std::ifstream maps("/proc/self/maps");
   std::set<std::string> files;
