@@ -2,9 +2,24 @@
 # TORQUELAB_SOURCE_DIR environment variable (robots/, tests/data) and its own LCM port.
 include(GoogleTest)
 
-# torquelab_test(NAME src... LIBS lib...): one gtest executable, registered test by test.
+# Sanitizer builds run slower: every test's timeout is scaled (ASan+UBSan ×3, TSan ×5).
+set(TORQUELAB_TIMEOUT_SCALE 1)
+if(TORQUELAB_SANITIZE STREQUAL "address")
+  set(TORQUELAB_TIMEOUT_SCALE 3)
+elseif(TORQUELAB_SANITIZE STREQUAL "thread")
+  set(TORQUELAB_TIMEOUT_SCALE 5)
+endif()
+# torquelab_timeout(VAR seconds): the test timeout for this build.
+function(torquelab_timeout var seconds)
+  math(EXPR t "${seconds} * ${TORQUELAB_TIMEOUT_SCALE}")
+  set(${var} ${t} PARENT_SCOPE)
+endfunction()
+
+# torquelab_test(NAME src... LIBS lib... [TIMEOUT s] [LABELS label...]): one gtest executable,
+# registered test by test. Label `threads`: the suite runs several threads or processes at once
+# (scripts/test-sanitizers runs these under ThreadSanitizer).
 function(torquelab_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT" "LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main Threads::Threads)
@@ -13,12 +28,25 @@ function(torquelab_test name)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT})
+  torquelab_timeout(T_TIMEOUT ${T_TIMEOUT})
+  torquelab_timeout(discovery 60)
+  set(labels "")
+  if(T_LABELS)
+    set(labels LABELS "${T_LABELS}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT ${discovery} PROPERTIES TIMEOUT ${T_TIMEOUT} ${labels})
 endfunction()
 
 # Shared test support: the allocation counter and the KDL second implementation.
 add_library(torquelab_alloc_guard STATIC support/alloc_guard.cpp)
 target_include_directories(torquelab_alloc_guard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The guard's own test, with a library it loads by dlopen as the supervisor loads plugins.
+add_library(torquelab_alloc_probe MODULE support/alloc_probe.cpp)
+target_link_libraries(torquelab_alloc_probe PRIVATE Eigen3::Eigen)
+torquelab_test(test_alloc_guard support/test_alloc_guard.cpp LIBS torquelab_alloc_guard Eigen3::Eigen ${CMAKE_DL_LIBS}
+  TIMEOUT 30)
+target_compile_definitions(test_alloc_guard PRIVATE TORQUELAB_ALLOC_PROBE="$<TARGET_FILE:torquelab_alloc_probe>")
+add_dependencies(test_alloc_guard torquelab_alloc_probe)
 add_library(torquelab_kdl_reference STATIC support/kdl_reference.cpp)
 target_include_directories(torquelab_kdl_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(torquelab_kdl_reference PUBLIC torquelab_model Eigen3::Eigen PRIVATE torquelab_kdl)
