@@ -22,27 +22,31 @@ void BusEmulator::power_on(int64_t now_ns) {
   for (EmulatedNode* n : nodes_) n->power_on();
 }
 
+int BusEmulator::next(ReceivedFrame& rx) {
+  const ReceiveStatus s = port_.receive(rx);
+  if (s.result == ReceiveResult::empty) return 0;
+  if (s.result == ReceiveResult::error) {
+    last_error_ = s.message();
+    return -1;
+  }
+  ++sink_.stats.received;
+  if (rx.frame.can_id == canopen::cob::kSync && rx.frame.len <= 1) ++sink_.stats.syncs;
+  return 1;
+}
+
 int BusEmulator::take(std::vector<ReceivedFrame>& out) {
-  int count = 0;
+  int count = 0, r;
   ReceivedFrame rx;
-  for (;;) {
-    const ReceiveStatus s = port_.receive(rx);
-    if (s.result == ReceiveResult::empty) break;
-    if (s.result == ReceiveResult::error) {
-      last_error_ = s.message();
-      return -1;
-    }
+  while ((r = next(rx)) > 0) {
     ++count;
-    ++sink_.stats.received;
-    if (rx.frame.can_id == canopen::cob::kSync && rx.frame.len <= 1) ++sink_.stats.syncs;
     out.push_back(rx);
   }
-  return count;
+  return r < 0 ? -1 : count;
 }
 
 void BusEmulator::feed(const ReceivedFrame& rx) {
   if (frame_stamps_)
-    for (EmulatedNode* n : nodes_) n->set_time(rx.monotonic_stamp.count());
+    for (EmulatedNode* n : nodes_) n->set_time(rx.monotonic_stamp.count());  // when it was put on the bus
   for (EmulatedNode* n : nodes_) n->on_frame(rx.frame);
 }
 
@@ -52,23 +56,14 @@ void BusEmulator::tick(int64_t now_ns) {
 
 int BusEmulator::pump(int64_t now_ns) {
   for (EmulatedNode* n : nodes_) n->set_time(now_ns);  // frames below are stamped with this time
-  int count = 0;
+  int count = 0, r;
   ReceivedFrame rx;
-  for (;;) {
-    const ReceiveStatus s = port_.receive(rx);
-    if (s.result == ReceiveResult::empty) break;
-    if (s.result == ReceiveResult::error) {
-      last_error_ = s.message();
-      return -1;
-    }
+  while ((r = next(rx)) > 0) {
     ++count;
-    ++sink_.stats.received;
-    if (rx.frame.can_id == canopen::cob::kSync && rx.frame.len <= 1) ++sink_.stats.syncs;
-    if (frame_stamps_)
-      for (EmulatedNode* n : nodes_) n->set_time(rx.monotonic_stamp.count());  // when it was put on the bus
-    for (EmulatedNode* n : nodes_) n->on_frame(rx.frame);
+    feed(rx);
   }
-  for (EmulatedNode* n : nodes_) n->on_time(now_ns);  // then the timers (heartbeats, deadlines)
+  if (r < 0) return -1;
+  tick(now_ns);  // then the timers (heartbeats, deadlines)
   return count;
 }
 

@@ -65,6 +65,7 @@ class BusEmulator {
   void set_frame_stamps(bool on) { frame_stamps_ = on; }
 
  private:
+  int next(ReceivedFrame& rx);  // one frame, counted: 1, 0 when none is queued, −1 on an error
   bool frame_stamps_ = false;
   struct PortSink final : FrameSink {
     explicit PortSink(CanPort& p) : port(p) {}
