@@ -20,6 +20,15 @@ set(TORQUELAB_SANITIZE "" CACHE STRING "Sanitizers: address (ASan+UBSan), thread
 set_property(CACHE TORQUELAB_SANITIZE PROPERTY STRINGS "" address thread)
 if(TORQUELAB_SANITIZE STREQUAL "address")
   set(TORQUELAB_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 10-12's -fsanitize=vptr mis-instruments calls through a pointer to member function
+    # ((obj->*method)(...)): it checks, and may dereference, a wrong address as the object's vptr,
+    # on objects that are fine. LCM's C++ subscriptions (lcm-cpp-impl.hpp cb_func) call handlers
+    # that way, so every subscribed handler "fails" (or crashes in the check). Reproduced with a
+    # 20-line program that clang's vptr check passes; also dotnet/runtime#73927. The fuzz build
+    # (clang) keeps the vptr check.
+    list(APPEND TORQUELAB_SANITIZER_FLAGS -fno-sanitize=vptr)
+  endif()
 elseif(TORQUELAB_SANITIZE STREQUAL "thread")
   set(TORQUELAB_SANITIZER_FLAGS -fsanitize=thread -fno-omit-frame-pointer)
 elseif(NOT TORQUELAB_SANITIZE STREQUAL "")
