@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "lcmtypes/channels.h"
+#include "support/sanitized.h"
 #include "torquelab/joint_state_t.hpp"
 
 namespace torquelab::test {
@@ -128,8 +129,10 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
       ++commands;
     }
   }
-  EXPECT_GT(states, 2000) << "the recording should hold the whole run (> 2 s at 1 kHz)";
-  EXPECT_GT(commands, 1500) << "commands recorded while enabled (some states go unanswered on a loaded host)";
+  // Wall-clock throughput: a sanitizer build's HAL does not keep 1 kHz (support/sanitized.h).
+  EXPECT_GT(states, 2000 * torquelab::testing::kThroughputShare) << "the recording should hold the whole run (> 2 s at 1 kHz)";
+  EXPECT_GT(commands, 1500 * torquelab::testing::kThroughputShare)
+      << "commands recorded while enabled (some states go unanswered on a loaded host)";
   ASSERT_EQ(last.num_joints, 7);
   EXPECT_GT(last_commanded_t - first_t, 2.0) << "enabled through the goal and the 2 s wait";
   for (int i = 0; i < 7; ++i) EXPECT_NEAR(last.position[i], goal[i], 0.01) << "joint " << i + 1;

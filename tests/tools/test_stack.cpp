@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "lcmtypes/channels.h"
+#include "support/sanitized.h"
 #include "torquelab/hal_status_t.hpp"
 #include "torquelab/joint_state_t.hpp"
 #include "torquelab/supervisor_status_t.hpp"
@@ -56,12 +57,17 @@ struct Reaper {
   }
 };
 std::string g_mode = "realtime";  // the HAL's timing mode for the next start_hal()
+// The HAL's command watchdog (its default, 20 ms) and the supervisor's stale-state timeout; both
+// ×5 in a sanitizer build, whose processes run several times slower (support/sanitized.h).
+const int kWatchdogMs = 20 * torquelab::testing::kWallClockFactor;
+const int kStaleMs = 100 * torquelab::testing::kWallClockFactor;
 pid_t start_hal() {
   return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", g_mode,
-                "--lcm-url", kUrl, "--no-rt"});
+                "--lcm-url", kUrl, "--no-rt", "--watchdog-ms", std::to_string(kWatchdogMs)});
 }
 pid_t start_supervisor() {
-  return spawn({kBin + "/bin/torquelab-supervisor", "--robot", kRobot, "--lcm-url", kUrl, "--stale-ms", "100"});
+  return spawn({kBin + "/bin/torquelab-supervisor", "--robot", kRobot, "--lcm-url", kUrl, "--stale-ms",
+                std::to_string(kStaleMs)});
 }
 
 /// Runs the CLI; returns exit code, output in `out`.
@@ -98,7 +104,7 @@ struct Listener {
 };
 
 // In both timing modes: the watchdog runs on the wall clock in lockstep too (a HAL waiting for
-// an answer that never comes holds after the same 20 ms).
+// an answer that never comes holds after the same kWatchdogMs).
 class StackProcessesIn : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(StackProcessesIn, KillAndRestartEitherProcessRecoversWithExplicitEnable) {
@@ -120,7 +126,7 @@ TEST_P(StackProcessesIn, KillAndRestartEitherProcessRecoversWithExplicitEnable) 
   EXPECT_EQ(cli("switch nope", &out), 1);
   ASSERT_TRUE(l.wait([&] { return l.hal.state == hal_status_t::STATE_ENABLED && l.sup.commanding; }, 3));
 
-  // Kill the supervisor: the HAL's watchdog (20 ms) sends it to hold.
+  // Kill the supervisor: the HAL's watchdog (kWatchdogMs) sends it to hold.
   const int64_t trips = l.hal.watchdog_trips;
   kill_and_reap(sup, SIGKILL);
   EXPECT_TRUE(l.wait([&] { return l.hal.state == hal_status_t::STATE_HOLD && l.hal.watchdog_trips > trips; }, 2))
@@ -130,8 +136,8 @@ TEST_P(StackProcessesIn, KillAndRestartEitherProcessRecoversWithExplicitEnable) 
   double age_ms = 0;
   ASSERT_EQ(std::sscanf(l.hal.state_reason.c_str(), "watchdog: no command for %lf ms", &age_ms), 1)
       << l.hal.state_reason;
-  EXPECT_GE(age_ms, 20.0) << l.hal.state_reason;
-  EXPECT_LT(age_ms, 20.0 + 15.0) << l.hal.state_reason;
+  EXPECT_GE(age_ms, kWatchdogMs) << l.hal.state_reason;
+  EXPECT_LT(age_ms, kWatchdogMs + 15.0 * torquelab::testing::kWallClockFactor) << l.hal.state_reason;
 
   // Restart it: it comes up in hold, not commanding, until an explicit enable.
   sup = start_supervisor();
