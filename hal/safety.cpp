@@ -283,8 +283,10 @@ DriveMode SafetyCore::output(std::span<const JointSample> samples, std::span<dou
   }
   if (mode == DriveMode::Torque && torque_off_) {
     // Drives engaging after off/quick stop: the brakes held the arm, so the rate limit starts
-    // from the holding torque g(q) — ramping up from zero would let the arm sag for ~60 ms.
+    // from the holding torque g(q) — ramping up from zero would let the arm sag for ~60 ms —
+    // saturated like every output (the rate limit steps from it, so it bounds the output).
     hold_torque(samples, previous_);
+    for (int i = 0; i < n_; ++i) previous_[i] = std::clamp(previous_[i], -cfg_.torque_limit[i], cfg_.torque_limit[i]);
     torque_off_ = false;
   }
   if (mode != DriveMode::Torque) {

@@ -178,6 +178,22 @@ TEST_F(Fixture, HoldTorqueIsGravityPlusDamping) {
   EXPECT_NEAR(tau[1], 0.5 * std::cos(-0.2) + 4 * 0.05, 1e-12);
 }
 
+// Drives engaging (here: HOLD from DISABLED) start the rate limit from the holding torque, and
+// that seed obeys the torque limit too: joint 1 moving at 10 rad/s asks for a damping torque of
+// −20 N·m, twice its ±10 N·m limit; the output is −10 from the first cycle on, never beyond.
+// (Found by tests/fuzz/fuzz_hal_messages: the seed was the unsaturated hold torque, so the first
+// ten outputs were −19, −18, … N·m.)
+TEST_F(Fixture, EngagingDrivesNeverExceedTheTorqueLimit) {
+  acquire();
+  s[0] = {0, 10, 0};
+  EXPECT_TRUE(core.on_request({9, int8_t(RequestKind::Hold), "cli", 0}, t).ok);
+  for (int k = 0; k < 15; ++k) {
+    ASSERT_EQ(step(), DriveMode::Torque);
+    EXPECT_EQ(tau[0], -10) << "cycle " << k;
+    EXPECT_LE(std::abs(tau[1]), 5) << "cycle " << k;
+  }
+}
+
 TEST_F(Fixture, HoldByQuickStopWhenTheBackendCannotHoldByTorque) {
   SafetyConfig c = two_joints();
   c.hold_by_torque = false;
