@@ -6,10 +6,18 @@ foreach(f ${TORQUELAB_LCM_FILES})
   get_filename_component(stem ${f} NAME_WE)
   list(APPEND headers ${gen_dir}/torquelab/${stem}.hpp)
 endforeach()
+# Each generated decoder is then hardened against lengths the buffer cannot hold
+# (harden_decoders.cmake says why): a malformed message must be dropped, not allocate gigabytes
+# or throw out of an LCM handler.
+set(harden)
+foreach(h ${headers})
+  list(APPEND harden COMMAND ${CMAKE_COMMAND} -Dheader=${h} -P ${CMAKE_CURRENT_SOURCE_DIR}/harden_decoders.cmake)
+endforeach()
 add_custom_command(OUTPUT ${headers}
   COMMAND ${LCM_GEN} -x --cpp-hpath ${gen_dir} ${TORQUELAB_LCM_FILES}
-  DEPENDS ${TORQUELAB_LCM_FILES}
-  COMMENT "lcm-gen: C++ headers for torquelab types")
+  ${harden}
+  DEPENDS ${TORQUELAB_LCM_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/harden_decoders.cmake
+  COMMENT "lcm-gen: C++ headers for torquelab types (decoders hardened)")
 add_custom_target(torquelab_lcmtypes_gen DEPENDS ${headers})
 add_library(torquelab_lcmtypes INTERFACE)
 add_dependencies(torquelab_lcmtypes torquelab_lcmtypes_gen)

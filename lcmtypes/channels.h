@@ -18,12 +18,14 @@ inline std::string supervisor_request(const std::string& p) { return p + "_SUPER
 inline std::string setpoint(const std::string& p) { return p + "_SETPOINT"; }
 
 /// Decodes an LCM buffer into T. Returns nullopt when the buffer is short, truncated,
-/// has another type's fingerprint, or does not consume exactly `size` bytes. Never reads past
-/// the end: lcm-gen's decoders check every length against `size`.
+/// has another type's fingerprint, claims an array or string longer than the bytes left, or
+/// does not consume exactly `size` bytes. Never reads past the end, never throws, and allocates
+/// no more than the buffer's contents need: the generated decoders are hardened at build time
+/// (harden_decoders.cmake; lcm-gen's own trusted the lengths).
 template <typename T>
 std::optional<T> decode(const void* data, int64_t size) {
   if (!data || size <= 0 || size > INT32_MAX) return std::nullopt;
-  T msg;
+  T msg{};  // value-initialised: a failed decode leaves no indeterminate field behind
   const int n = msg.decode(data, 0, static_cast<int>(size));
   if (n < 0 || n != size) return std::nullopt;
   return msg;

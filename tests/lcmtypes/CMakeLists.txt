@@ -1,1 +1,1 @@
-torquelab_test(test_lcmtypes test_lcmtypes.cpp LIBS torquelab_lcmtypes)
+torquelab_test(test_lcmtypes test_lcmtypes.cpp LIBS torquelab_lcmtypes torquelab_alloc_guard)

@@ -3,10 +3,14 @@
 // here are exact-size heap copies, so a read past the end is caught under ASan/valgrind).
 #include <gtest/gtest.h>
 
+#include <climits>
+#include <optional>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "lcmtypes/channels.h"
+#include "support/alloc_guard.h"
 #include "torquelab/hal_request_t.hpp"
 #include "torquelab/hal_status_t.hpp"
 #include "torquelab/joint_command_t.hpp"
@@ -142,6 +146,111 @@ TEST(LcmTypes, RandomBytesNeverDecodeAsState) {
     EXPECT_FALSE(channels::decode<joint_state_t>(junk.data(), static_cast<int64_t>(junk.size())).has_value());
     EXPECT_FALSE(channels::decode<joint_command_t>(junk.data(), static_cast<int64_t>(junk.size())).has_value());
   }
+}
+
+// A length field (array count or string length) the buffer cannot hold is refused like any
+// malformed buffer: no exception out of decode (it would unwind through LCM's C dispatch and
+// terminate the HAL or the supervisor) and nothing allocated for it (lcm-gen sizes an array from
+// its count before reading it). `make(k)` builds a message whose field is k long; the field is
+// found as the first byte where the encodings for k = 1 and k = 2 differ (big-endian int32).
+// Found by tests/fuzz (fuzz_supervisor_messages: a wrench_t whose frame length is 0 threw
+// std::length_error); lcmtypes/harden_decoders.cmake is the fix.
+template <typename T, typename Make>
+void refuses_impossible_length(Make make, const char* field, bool is_string) {
+  const auto a = encode(make(1)), b = encode(make(2));
+  size_t i = 0;
+  while (i < a.size() && a[i] == b[i]) ++i;
+  ASSERT_GE(i, 3u) << T::getTypeName() << "." << field;
+  const size_t at = i - 3;
+  const auto left = static_cast<int32_t>(a.size() - (at + 4));  // bytes after the length field
+  std::vector<int32_t> bad = {-1, INT32_MIN, left + 1, 1 << 24};
+  if (is_string) bad.push_back(0);  // a string's length counts its NUL: at least 1
+  for (const int32_t v : bad) {
+    auto buf = a;
+    for (int k = 0; k < 4; ++k) buf[at + k] = static_cast<uint8_t>(static_cast<uint32_t>(v) >> (24 - 8 * k));
+    std::optional<T> m;
+    std::size_t allocated = 0;
+    {
+      torquelab::testing::AllocationGuard guard;
+      EXPECT_NO_THROW(m = channels::decode<T>(buf.data(), static_cast<int64_t>(buf.size())))
+          << T::getTypeName() << "." << field << " = " << v;
+      allocated = guard.count();
+    }
+    EXPECT_FALSE(m.has_value()) << T::getTypeName() << "." << field << " = " << v << " accepted";
+    EXPECT_EQ(allocated, 0u) << T::getTypeName() << "." << field << " = " << v << ": allocated for it";
+  }
+}
+
+TEST(LcmTypes, HalChannelsRefuseLengthsTheBufferCannotHold) {
+  refuses_impossible_length<joint_command_t>(
+      [](int k) {
+        joint_command_t c{};
+        c.num_joints = k;
+        c.torque.assign(k, 1.0);
+        return c;
+      },
+      "num_joints", false);
+  refuses_impossible_length<hal_request_t>(
+      [](int k) {
+        hal_request_t r{};
+        r.requester = std::string(k, 's');
+        return r;
+      },
+      "requester", true);
+}
+
+TEST(LcmTypes, SupervisorChannelsRefuseLengthsTheBufferCannotHold) {
+  refuses_impossible_length<joint_state_t>(
+      [](int k) {
+        joint_state_t s{};
+        s.num_joints = k;
+        s.position.assign(k, 0.5);
+        s.velocity.assign(k, 0.0);
+        s.torque_measured.assign(k, 0.0);
+        s.torque_applied.assign(k, 0.0);
+        return s;
+      },
+      "num_joints", false);
+  refuses_impossible_length<wrench_t>(
+      [](int k) {
+        wrench_t w{};
+        w.frame = std::string(k, 'f');
+        return w;
+      },
+      "frame", true);
+  refuses_impossible_length<setpoint_t>(
+      [](int k) {
+        setpoint_t p{};
+        p.kind = setpoint_t::JOINT;
+        p.num_values = k;
+        p.values.assign(k, 0.1);
+        return p;
+      },
+      "num_values", false);
+  refuses_impossible_length<supervisor_request_t>(
+      [](int k) {
+        supervisor_request_t r{};
+        r.controller = std::string(k, 'c');
+        return r;
+      },
+      "controller", true);
+  refuses_impossible_length<hal_status_t>(
+      [](int k) {
+        hal_status_t h{};
+        h.backend = "sim";
+        h.num_joints = k;
+        h.drive_state.assign(k, 1);
+        h.drive_fault.assign(k, 0);
+        return h;
+      },
+      "num_joints", false);
+  refuses_impossible_length<hal_status_t>(
+      [](int k) {
+        hal_status_t h{};
+        h.state_reason = std::string(k, 'r');
+        return h;
+      },
+      "state_reason", true);
 }
 
 }  // namespace
