@@ -1,3 +1,6 @@
+# The experiment-file parser alone.
+torquelab_test(test_experiment_file test_experiment_file.cpp LIBS torquelab_experiment_file TIMEOUT 30)
+
 # The stack as processes through the CLI (needs the HAL with the sim backend).
 if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
   torquelab_test(test_stack test_stack.cpp LIBS torquelab_lcmtypes TIMEOUT 90 LABELS threads)

@@ -47,9 +47,16 @@ std::string format_number(double v) {
 
 namespace {
 
+/// A map key as text; a key that is not a plain scalar (null, a list, a map) is refused here,
+/// naming `where`, rather than escaping as yaml-cpp's bad conversion.
+std::string key_text(const YAML::Node& key, const std::string& where) {
+  if (!key.IsScalar()) bad(where, "a key that is not a plain name (expected e.g. 'switch:' or 'duration:')");
+  return key.Scalar();
+}
+
 void only_keys(const YAML::Node& m, const std::string& where, std::initializer_list<const char*> keys) {
   for (const auto& kv : m) {
-    const std::string k = kv.first.as<std::string>();
+    const std::string k = key_text(kv.first, where);
     bool known = false;
     std::string list;
     for (const char* key : keys) {
@@ -74,7 +81,7 @@ Step parse_step(const YAML::Node& item, int number_1) {
   }
   if (!item.IsMap() || item.size() != 1) bad(where, "expected one command per step, e.g. '- switch: joint_pd'");
   const auto kv = *item.begin();
-  s.kind = kv.first.as<std::string>();
+  s.kind = key_text(kv.first, where);
   const YAML::Node v = kv.second;
   const std::string at = where + " (" + s.kind + ")";
   if (s.kind == "say") {
