@@ -121,7 +121,9 @@ bool Hub::drain(std::size_t client) {
     const ssize_t n = ::recv(clients_[client].fd, record, sizeof record, MSG_DONTWAIT);
     if (n < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR;
     if (n == 0) return false;  // end of connection
-    if (n != static_cast<ssize_t>(CAN_MTU)) {
+    // A classical frame is 16 bytes with len ≤ 8: the kernel refuses to send any other
+    // (EINVAL), so a bus never carries one, and no port may hand one to a codec.
+    if (n != static_cast<ssize_t>(CAN_MTU) || reinterpret_cast<const can_frame*>(record)->len > CAN_MAX_DLEN) {
       ++stats_[clients_[client].stats_index].malformed;
       continue;
     }

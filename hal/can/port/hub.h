@@ -7,6 +7,8 @@
 //   - echoes it to the sender with __pad = kOwnEchoMarker (HubPort keeps it only with recv-own);
 //   - never blocks: a client whose receive queue is full loses the record, and the loss is
 //     counted for that client (frames_dropped / echoes_dropped).
+// A record that is not 16 bytes, or whose len is above 8 (a frame the kernel would refuse to
+// send), is dropped and counted as malformed.
 // Error frames (CAN_ERR_FLAG) are records like any other, so a test "controller" client injects
 // them and every client sees them; HubPort applies its error mask. Filtering happens in the
 // port, so a client that does not drain also loses frames it would have filtered out.
@@ -32,7 +34,7 @@ struct HubClientStats {
   uint64_t frames_delivered = 0;   // records queued to this client (copies and echoes)
   uint64_t frames_dropped = 0;     // other clients' frames lost: this client's queue was full
   uint64_t echoes_dropped = 0;     // own echoes lost: this client's queue was full
-  uint64_t malformed = 0;          // records from this client that were not 16 bytes
+  uint64_t malformed = 0;          // records from this client that were not 16 bytes, or len > 8
 };
 
 class Hub {

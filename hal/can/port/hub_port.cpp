@@ -42,6 +42,7 @@ HubPort::~HubPort() {
 }
 
 SendStatus HubPort::send(const can_frame& frame) {
+  if (frame.len > CAN_MAX_DLEN) return {SendResult::error, EINVAL, "send to hub"};  // as PF_CAN refuses it
   const ssize_t n = ::send(fd_, &frame, sizeof frame, MSG_DONTWAIT | MSG_NOSIGNAL);
   if (n == static_cast<ssize_t>(sizeof frame)) return {};
   if (n >= 0) return {SendResult::error, 0, "short send of a CAN frame to the hub"};

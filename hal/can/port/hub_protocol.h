@@ -6,7 +6,8 @@
 //   Delivery   the hub copies every record from a client to every other client of the bus
 //              with __pad = 0, and echoes it to the sender with __pad = kOwnEchoMarker; the
 //              client drops the echo unless recv-own is on, and then reports it as own with
-//              __pad zeroed. Records of any other size are discarded and counted by the hub.
+//              __pad zeroed. Records of any other size, or with len > 8, are discarded and
+//              counted by the hub (HubPort refuses to send the latter, as SocketCAN does).
 //   Back-pressure  the hub never blocks: a record for a client whose queue is full is dropped
 //              and counted for that client. A client whose own queue to the hub is full gets
 //              EAGAIN, which the port reports as tx_queue_full (the kernel's ENOBUFS).

@@ -131,6 +131,36 @@ TEST(HubPort, ReceiveTimestampIsMonotonicClockAtDequeue) {
   EXPECT_LE(r.monotonic_stamp.count(), ns(after));
 }
 
+// A 16-byte record whose len is above 8 is no CAN frame (the kernel refuses to send one): the
+// hub drops and counts it, and HubPort refuses to send it, so no port hands one to a codec.
+// (Found by tests/fuzz/fuzz_can_hub: a raw client's len-33 record reached the other port.)
+TEST(HubPort, AFrameLongerThanEightBytesIsNeitherSentNorDelivered) {
+  Hub hub(bus_name("len9"));
+  hub.start();
+  auto a = join(hub, 1), b = join(hub, 2);
+  const auto address = hub_protocol::address_of(hub.bus());
+  const int raw = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+  ASSERT_GE(raw, 0);
+  ASSERT_EQ(::connect(raw, reinterpret_cast<const sockaddr*>(&address.addr), address.length), 0);
+  ASSERT_TRUE(wait_until([&] { return hub.client_count() == 3; }));
+
+  can_frame too_long = frame(0x181, {1, 2, 3, 4, 5, 6, 7, 8});
+  too_long.len = 33;
+  const SendStatus st = a->send(too_long);
+  EXPECT_EQ(st.result, SendResult::error);
+  EXPECT_EQ(st.error_number, EINVAL);
+  ASSERT_EQ(::send(raw, &too_long, sizeof too_long, 0), 16);
+  const can_frame good = frame(0x42, {0x42});
+  ASSERT_EQ(::send(raw, &good, sizeof good, 0), 16);
+  ReceivedFrame r;
+  ASSERT_TRUE(receive_within(*b, r));
+  EXPECT_TRUE(same_bytes(r.frame, good)) << "the len-33 record was delivered";
+  EXPECT_FALSE(b->receive(r).has_frame());
+  EXPECT_EQ(hub.stats()[2].malformed, 1u);
+  EXPECT_EQ(hub.stats()[2].frames_received, 1u);
+  ::close(raw);
+}
+
 TEST(HubPort, RecordsAreSixteenByteFramesPreservedByteForByte) {
   Hub hub(bus_name("records"));
   hub.start();
