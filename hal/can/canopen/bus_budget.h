@@ -59,7 +59,8 @@ struct BusCheck {
   std::string message;  // on refusal: the computed worst-case load and the limit
 };
 /// Refuses (ok = false) when worst-case bits per cycle exceed load_limit_percent of
-/// bitrate · T; also refuses a non-positive bitrate or period. Exact integer arithmetic.
+/// bitrate · T; also refuses a non-positive bitrate or period and a limit outside 0..100 %.
+/// Exact integer arithmetic (128-bit: no overflow for any int64 rate and period).
 BusCheck check_bus_budget(const BusConfig& c);
 
 /// drives = ⌊(limit · bitrate · T − SYNC) / bits_per_drive⌋ for identical drives (no F/T),

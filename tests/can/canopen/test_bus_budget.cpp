@@ -119,5 +119,34 @@ TEST(BusBudget, SyncCounterCostsOneByte) {
   EXPECT_EQ(bus_load(c).bits.worst, 65);
 }
 
+// Any int64 rate and period give an exact answer, not an overflow (UBSan: signed overflow in
+// bitrate · T before; found by tests/fuzz/fuzz_canopen). A 1 Mbit/s bus with a 2.5-hour cycle
+// (can.yaml cycle_hz: 0.0001) carries three drives easily; the product 1e6 · 9.2e12 · 80 wrapped
+// and refused it.
+TEST(BusBudget, ExactForAnyRateAndPeriodWithoutOverflow) {
+  BusConfig c;
+  c.bitrate_bps = 1'000'000;
+  c.cycle_ns = 9'200'000'000'000;
+  c.drives.assign(3, DrivePdoSet{{2}, {8}});
+  BusCheck r = check_bus_budget(c);
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_LT(r.load.load_worst, 1e-6);
+  EXPECT_EQ(r.load.capacity_bits, 9'200'000'000);  // 1e6 bit/s · 9200 s
+  c.bitrate_bps = c.cycle_ns = INT64_MAX;
+  r = check_bus_budget(c);
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(max_drives_per_bus(c.drives[0], INT64_MAX, INT64_MAX, 80, true), INT32_MAX);
+  EXPECT_EQ(max_drives_per_bus(c.drives[0], -1, INT64_MAX, 80, true), 0);
+  c.bitrate_bps = INT64_MIN;
+  r = check_bus_budget(c);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("must be positive"), std::string::npos) << r.message;
+  c.bitrate_bps = 1'000'000;
+  c.load_limit_percent = 1 << 30;
+  r = check_bus_budget(c);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("expected 0..100"), std::string::npos) << r.message;
+}
+
 }  // namespace
 }  // namespace torquelab::canopen
