@@ -16,9 +16,18 @@ namespace {
   throw RobotConfigError(file.string() + ": " + what);
 }
 
+/// node[key] of a mapping (an empty section reads as an empty mapping); a scalar or a list
+/// where the mapping belongs is refused naming `ctx` (yaml-cpp would throw BadSubscript).
+YAML::Node child(const YAML::Node& node, const char* key, const std::filesystem::path& file, const std::string& ctx) {
+  if (!node.IsMap() && !node.IsNull())
+    fail(file, ctx + "expected a mapping with '" + key + "' (line " + std::to_string(node.Mark().line + 1) +
+                   "), got " + (node.IsScalar() ? "'" + node.Scalar() + "'" : "a list"));
+  return node[key];
+}
+
 template <typename T>
 T get(const YAML::Node& node, const char* key, const std::filesystem::path& file, const std::string& ctx) {
-  const YAML::Node v = node[key];
+  const YAML::Node v = child(node, key, file, ctx);
   if (!v) fail(file, ctx + "missing key '" + key + "'");
   try {
     return v.as<T>();
@@ -32,7 +41,7 @@ T get(const YAML::Node& node, const char* key, const std::filesystem::path& file
 template <typename T>
 T get_or(const YAML::Node& node, const char* key, T fallback, const std::filesystem::path& file,
          const std::string& ctx) {
-  return node[key] ? get<T>(node, key, file, ctx) : fallback;
+  return child(node, key, file, ctx) ? get<T>(node, key, file, ctx) : fallback;
 }
 
 std::vector<double> get_vector(const YAML::Node& node, const char* key, size_t expected,
@@ -132,7 +141,10 @@ RobotConfig parse_yaml(const std::filesystem::path& file) {
   const size_t n = c.joints.size();
   if (const YAML::Node locked = root["locked_joints"]) {
     if (!locked.IsMap()) fail(file, "'locked_joints' must map joint names to angles");
-    for (const auto& kv : locked) c.locked_joints.emplace_back(kv.first.as<std::string>(), kv.second.as<double>());
+    for (const auto& kv : locked) {
+      if (!kv.first.IsScalar()) fail(file, "locked_joints: a key that is not a joint name");
+      c.locked_joints.emplace_back(kv.first.Scalar(), get<double>(locked, kv.first.Scalar().c_str(), file, "locked_joints: "));
+    }
   }
   c.soft_limit_margin = get_or<double>(root, "soft_limit_margin", 0.05, file, "");
   if (!(c.soft_limit_margin >= 0)) fail(file, "soft_limit_margin must be >= 0");

@@ -112,6 +112,27 @@ TEST_F(RobotConfigTest, BadLimitsAndValues) {
   EXPECT_NE(load_error().find("key 'height' has a value of the wrong type"), std::string::npos);
 }
 
+// A section or entry of the wrong kind — a scalar or a list where a mapping belongs, a key that
+// is not a name — is refused with a RobotConfigError naming it, not yaml-cpp's BadSubscript or bad
+// conversion escaping load_robot (found by tests/fuzz/fuzz_robot_yaml: `sim` given a scalar).
+TEST_F(RobotConfigTest, SectionsOfTheWrongKindAreRefusedNamingThem) {
+  const std::string base = yaml_;
+  const std::string head = base.substr(0, base.find("\nsim:") + 1);  // sim: is the last section
+  const std::pair<std::string, std::string> cases[] = {
+      {head + "sim: 5\n", "sim: expected a mapping with 'joint_damping'"},
+      {head + "sim:\n  table: [1, 2]\n", "sim.table: expected a mapping"},
+      {std::regex_replace(base, std::regex("\ngains:"), "\ngains: [1, 2]\ngains_was:"), "gains: expected a mapping"},
+      {std::regex_replace(base, std::regex("\njoints:\n"), "\njoints: [5, 6]\njoints_was:\n"), "joints[0]: expected a mapping"},
+      {base + "locked_joints: {[a]: 1}\n", "locked_joints: a key that is not a joint name"},
+      {base + "locked_joints: {iiwa_joint_3: abc}\n", "locked_joints: key 'iiwa_joint_3' has a value of the wrong type"},
+  };
+  for (const auto& [text, expected] : cases) {
+    yaml_ = text;
+    const std::string why = load_error();
+    EXPECT_NE(why.find(expected), std::string::npos) << "expected '" << expected << "', got '" << why << "'";
+  }
+}
+
 TEST_F(RobotConfigTest, FtLimitsAreCheckedAxisByAxis) {
   const std::string good = yaml_;
   EXPECT_EQ(load_error(), "");
