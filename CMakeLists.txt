@@ -10,7 +10,8 @@ endif()
 add_compile_options(-Wall -Wextra)
 # Plugins are unloaded and reloaded (hot reload): no STB_GNU_UNIQUE symbols anywhere in our
 # code, or dlclose becomes a no-op for every plugin that links a project library (DESIGN §5).
-add_compile_options(-fno-gnu-unique)
+# (GCC only: clang never emits STB_GNU_UNIQUE and has no such flag; the fuzz build uses clang.)
+add_compile_options($<$<CXX_COMPILER_ID:GNU>:-fno-gnu-unique>)
 
 # Sanitizer builds (scripts/test-sanitizers): `address` = AddressSanitizer + UndefinedBehavior-
 # Sanitizer (every UB report is fatal), `thread` = ThreadSanitizer. Applied to every target —
@@ -34,6 +35,19 @@ elseif(TORQUELAB_SANITIZE STREQUAL "thread")
 elseif(NOT TORQUELAB_SANITIZE STREQUAL "")
   message(FATAL_ERROR "TORQUELAB_SANITIZE='${TORQUELAB_SANITIZE}': expected address, thread or empty")
 endif()
+# Fuzzing (tests/fuzz, scripts/test-fuzz, bench/fuzz): libFuzzer needs clang. Every target gets
+# coverage instrumentation and ASan + UBSan; the fuzz targets link libFuzzer's main.
+option(TORQUELAB_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
+if(TORQUELAB_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TORQUELAB_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  if(TORQUELAB_SANITIZE)
+    message(FATAL_ERROR "TORQUELAB_FUZZ brings its own sanitizers: leave TORQUELAB_SANITIZE empty")
+  endif()
+  set(TORQUELAB_SANITIZER_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+      -fno-sanitize-recover=undefined)
+endif()
 if(TORQUELAB_SANITIZER_FLAGS)
   message(STATUS "torquelab: sanitizers ${TORQUELAB_SANITIZER_FLAGS}")
   add_compile_options(${TORQUELAB_SANITIZER_FLAGS})
@@ -56,3 +70,6 @@ if(TORQUELAB_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 add_subdirectory(tests)
+if(TORQUELAB_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()

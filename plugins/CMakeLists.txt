@@ -18,7 +18,7 @@ function(torquelab_plugin name)
   add_library(${target} MODULE ${P_UNPARSED_ARGUMENTS})
   # torquelab_model: the model's free functions (rpy/quaternion maps, ...) linked in statically.
   target_link_libraries(${target} PRIVATE torquelab_controller torquelab_model ${P_LIBS})
-  target_compile_options(${target} PRIVATE -fno-gnu-unique)
+  target_compile_options(${target} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-gnu-unique>)
   set_target_properties(${target} PROPERTIES OUTPUT_NAME ${name} PREFIX "lib"
                         LIBRARY_OUTPUT_DIRECTORY ${P_OUTPUT_DIR}
                         CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)

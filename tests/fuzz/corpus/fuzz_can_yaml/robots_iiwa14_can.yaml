@@ -1,0 +1,38 @@
+# The iiwa14's CAN side for `torquelab-hal --backend can` (format: hal/can/master/can_config.h).
+# 1 kHz SYNC, 1 Mbit/s: 3 drives per bus at worst-case stuffing (reference/can.md §13), so the
+# 7 joints take three buses (3 + 3 + 1) and the wrist F/T sensor has a fourth to itself.
+# On the lab PC these are SocketCAN interfaces; with `--can-hub` (the emulator) hub buses of
+# the same names. [EDS] values below are this stack's emulated drives': take the real ones
+# from the drives' EDS files before the first run on the arm.
+#
+# Units: joint torque = permille/1000 · rated_torque · gear_ratio · efficiency, so joints 1–4
+# resolve 0.01 N·m (10 N·m joint-side rated) and reach 320 N·m at 32000 ‰; joint 5 resolves
+# 0.004 N·m, joints 6–7 0.002 N·m. Position: 65536 counts/rev × gear 100 → ≈ 1e-6 rad.
+cycle_hz: 1000
+master_node: 1
+heartbeat_timeout_ms: 250
+drive_heartbeat_ms: 100
+rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the last SYNC
+# q̇ from the encoder counts: backward_difference (the default) or second_order (no half-cycle
+# lag, hal/can/master/cia402_drive.h). second_order follows the simulation closer over the demo
+# tour (0.1 mrad instead of about 1 mrad), but it amplifies the count noise 4x, and the task-space
+# and hybrid laws turn that into torque: on the demo tour over the emulator the supervisor's rate
+# limiter cut 1693 of 19568 cycles with it, 204 with backward_difference (35 on the simulation).
+velocity_estimate: backward_difference
+buses:
+  - {name: can0, kind: socketcan, bitrate: 1000000}
+  - {name: can1, kind: socketcan, bitrate: 1000000}
+  - {name: can2, kind: socketcan, bitrate: 1000000}
+  - {name: can3, kind: socketcan, bitrate: 1000000}
+joints:
+  - {name: iiwa_joint_1, bus: can0, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 32000}
+  - {name: iiwa_joint_2, bus: can0, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 32000}
+  - {name: iiwa_joint_3, bus: can0, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 17600}
+  - {name: iiwa_joint_4, bus: can1, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 17600}
+  - {name: iiwa_joint_5, bus: can1, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 40, max_torque_permille: 27500}
+  - {name: iiwa_joint_6, bus: can1, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000}
+  - {name: iiwa_joint_7, bus: can2, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000}
+ft_sensor:
+  bus: can3
+  base_id: 0x68
+  frame: ft_sensor

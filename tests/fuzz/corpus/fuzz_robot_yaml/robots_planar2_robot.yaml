@@ -1,0 +1,28 @@
+# Two-link planar arm with closed-form dynamics (analytic tests). No F/T sensor.
+name: planar2
+urdf: planar2.urdf
+base_frame: base
+tip_frame: tip
+task_axes: [0, 1]                # the task is the tip position in the plane (x, y)
+gravity: [0.0, -9.81, 0.0]
+joints:
+  - {name: joint1, position: [-3.1, 3.1], velocity: 5.0, torque: 50}
+  - {name: joint2, position: [-3.1, 3.1], velocity: 5.0, torque: 50}
+soft_limit_margin: 0.05
+torque_rate_limit: 1000.0
+home: [0.3, 0.6]
+gains:
+  stiffness: [100, 50]
+  damping: [20, 10]
+sim:
+  joint_damping: 0.0
+  coulomb_friction: 0.0
+  friction_velocity: 0.05
+  stop_stiffness: 20000.0
+  stop_dissipation: 1.0
+  tip_radius: 0.01
+  table: {enabled: false, height: 0.0, stiffness: 1.0e8, dissipation: 1.0, static_friction: 0.5, dynamic_friction: 0.4, transition_velocity: 0.01}
+  ft_noise: 0.0
+  ft_bias: [0, 0, 0, 0, 0, 0]
+  encoder_resolution: 0.0
+  seed: 1

@@ -1,0 +1,30 @@
+# Three-link planar arm with closed-form dynamics: redundant for the task x, y (n = 3 > m = 2),
+# so computed torque, the null space and Moore–Penrose vs Nᵀ can be checked by hand. No F/T sensor.
+name: planar3
+urdf: planar3.urdf
+base_frame: base
+tip_frame: tip
+task_axes: [0, 1]                # the task is the tip position in the plane (x, y)
+gravity: [0.0, -9.81, 0.0]
+joints:
+  - {name: joint1, position: [-3.1, 3.1], velocity: 5.0, torque: 50}
+  - {name: joint2, position: [-3.1, 3.1], velocity: 5.0, torque: 30}
+  - {name: joint3, position: [-3.1, 3.1], velocity: 5.0, torque: 20}
+soft_limit_margin: 0.05
+torque_rate_limit: 1000.0
+home: [0.3, 1.0, 1.0]
+gains:
+  stiffness: [100, 60, 30]
+  damping: [20, 12, 4]
+sim:
+  joint_damping: 0.0
+  coulomb_friction: 0.0
+  friction_velocity: 0.05
+  stop_stiffness: 20000.0
+  stop_dissipation: 1.0
+  tip_radius: 0.01
+  table: {enabled: false, height: 0.0, stiffness: 1.0e8, dissipation: 1.0, static_friction: 0.5, dynamic_friction: 0.4, transition_velocity: 0.01}
+  ft_noise: 0.0
+  ft_bias: [0, 0, 0, 0, 0, 0]
+  encoder_resolution: 0.0
+  seed: 1
