@@ -26,7 +26,8 @@ std::string text_of(const YAML::Node& v) {
 void only_keys(const Ctx& c, const YAML::Node& node, const std::string& path, std::set<std::string> allowed) {
   if (!node.IsMap()) c.fail(path, "must be a mapping, got '" + text_of(node) + "'");
   for (const auto& kv : node) {
-    const std::string k = kv.first.as<std::string>();
+    if (!kv.first.IsScalar()) c.fail(path, "has a key that is not a plain name: '" + text_of(kv.first) + "'");
+    const std::string k = kv.first.Scalar();
     if (!allowed.count(k)) {
       std::string list;
       for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;

@@ -70,5 +70,14 @@ TEST(CanConfig, ErrorsNameTheKeyAndTheValue) {
   EXPECT_NE(e.find(".yaml: "), std::string::npos) << e;  // names the file
 }
 
+// A key that is not a plain name (a list, a map, a null) is a CanConfigError naming where, not
+// yaml-cpp's bad conversion escaping load_can_config (found by tests/fuzz/fuzz_can_yaml).
+TEST(CanConfig, AKeyThatIsNotAPlainNameIsRefusedNamingWhere) {
+  std::string e = error_of(std::string(kBase) + "joints: [{name: j1, [bus]: can0, node: 2}]\n");
+  EXPECT_NE(e.find("key 'joints[0]' has a key that is not a plain name"), std::string::npos) << e;
+  e = error_of(std::string(kBase) + "? {a: 1}\n: 2\n");
+  EXPECT_NE(e.find("has a key that is not a plain name"), std::string::npos) << e;
+}
+
 }  // namespace
 }  // namespace torquelab::can::master
