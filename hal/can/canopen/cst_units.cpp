@@ -13,7 +13,9 @@ double torque_permille_to_Nm(int32_t permille, double rated_torque_mNm) {
 int16_t torque_Nm_to_permille(double tau, double rated_torque_mNm, uint16_t max_torque_permille) {
   if (!std::isfinite(tau) || !(rated_torque_mNm > 0)) return 0;
   const double limit = std::min<double>(max_torque_permille, 32767);
-  const double t = std::round(tau / (rated_torque_mNm * 1e-3) * 1000.0);
+  // τ / (rated · 1e-3 N·m) · 1000 ‰, divided once: rated · 1e-3 underflows to 0 for a denormal
+  // rated torque, and 0 / 0 would be NaN (its cast to int16 undefined).
+  const double t = std::round(tau / rated_torque_mNm * 1e6);
   return static_cast<int16_t>(std::clamp(t, -limit, limit));
 }
 

@@ -249,6 +249,11 @@ TEST(Cia402, TorqueCommandIsClampedAndSafe) {  // §8.6 command formula
   EXPECT_EQ(torque_Nm_to_permille(0.1, 0.0), 0);
   EXPECT_EQ(torque_Nm_to_permille(0.00033, kRated), 1);  // nearest count
   EXPECT_EQ(torque_Nm_to_permille(-0.00031, kRated), 0);
+  // A positive but denormal rated torque (rated · 1e-3 underflows to 0): no torque is 0 ‰, any
+  // torque saturates — no NaN cast to int16 (UBSan reported one; found by tests/fuzz/fuzz_canopen).
+  EXPECT_EQ(torque_Nm_to_permille(0.0, 1e-322), 0);
+  EXPECT_EQ(torque_Nm_to_permille(1.0, 1e-322), 32767);
+  EXPECT_EQ(torque_Nm_to_permille(-1.0, 1e-322, 1000), -1000);
 }
 
 TEST(Cia402, VelocityUnits) {  // §8.5 0x60A9, §8.6 velocity rules
