@@ -29,6 +29,9 @@ if(TORQUELAB_SANITIZE STREQUAL "address")
     # 20-line program that clang's vptr check passes; also dotnet/runtime#73927. The fuzz build
     # (clang) keeps the vptr check.
     list(APPEND TORQUELAB_SANITIZER_FLAGS -fno-sanitize=vptr)
+    # gcc leaves this out of -fsanitize=undefined (clang has it in): a NaN or out-of-range double
+    # converted to an integer is undefined behaviour, and torque and position codecs do that.
+    list(APPEND TORQUELAB_SANITIZER_FLAGS -fsanitize=float-cast-overflow)
   endif()
 elseif(TORQUELAB_SANITIZE STREQUAL "thread")
   set(TORQUELAB_SANITIZER_FLAGS -fsanitize=thread -fno-omit-frame-pointer)
