@@ -11,13 +11,15 @@
 // frames echoed back):
 //   - B receives exactly the 16-byte records (from A and from C) that its filters and error mask
 //     accept, each once, with __pad = 0 and not marked own;
-//   - every other record from A is counted by the hub as malformed;
+//   - every other record from A (not 16 bytes, or len > 8) is counted by the hub as malformed,
+//     and HubPort refuses to send a frame with len > 8 (EINVAL, as SocketCAN);
 //   - every frame B yields is one a SocketCAN socket could deliver: len ≤ 8;
 //   - a bus name is accepted exactly when it is 1..64 characters of [A-Za-z0-9_.-].
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstring>
 #include <memory>
 #include <stdexcept>
@@ -37,6 +39,16 @@ using torquelab::fuzz::Input;
 constexpr const char* kTarget = "fuzz_can_hub";
 constexpr canid_t kSentinelA = 0x7FF, kSentinelC = 0x7FE;
 
+/// The sentinel frame of one input: its id and a serial number in the data, so a fuzzed frame
+/// with the same id is not taken for it.
+can_frame sentinel(canid_t id, uint64_t serial) {
+  can_frame f{};
+  f.can_id = id;
+  f.len = 8;
+  std::memcpy(f.data, &serial, sizeof serial);
+  return f;
+}
+
 struct Bus {
   std::string name = "fuzz-hub-" + std::to_string(::getpid());
   Hub hub{name};
@@ -54,26 +66,26 @@ struct Bus {
     c->set_recv_own(true);
   }
 
-  /// Waits (up to 2 s) until A reads back the echo of its sentinel; drops what else A reads.
-  void settle_a() {
+  /// Waits (up to 2 s) until A reads back the echo of `s`; drops what else A reads.
+  void settle_a(const can_frame& s) {
     for (int i = 0; i < 2000; ++i) {
       pollfd p{a, POLLIN, 0};
       if (::poll(&p, 1, 1) <= 0) continue;
       can_frame f{};
-      if (::recv(a, &f, sizeof f, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof f) && f.can_id == kSentinelA &&
-          f.__pad == hub_protocol::kOwnEchoMarker)
+      if (::recv(a, &f, sizeof f, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof f) && f.can_id == s.can_id &&
+          f.__pad == hub_protocol::kOwnEchoMarker && std::memcmp(f.data, s.data, 8) == 0)
         return;
     }
     fail(kTarget, "the hub did not echo client A's sentinel within 2 s");
   }
-  /// Waits until C receives its own sentinel back.
-  void settle_c() {
+  /// Waits until C receives its own `s` back.
+  void settle_c(const can_frame& s) {
     for (int i = 0; i < 2000; ++i) {
       pollfd p{c->fd(), POLLIN, 0};
       if (::poll(&p, 1, 1) <= 0) continue;
       ReceivedFrame r;
       while (c->receive(r).has_frame())
-        if (r.own && r.frame.can_id == kSentinelC) return;
+        if (r.own && r.frame.can_id == s.can_id && std::memcmp(r.frame.data, s.data, 8) == 0) return;
     }
     fail(kTarget, "the hub did not echo port C's sentinel within 2 s");
   }
@@ -125,12 +137,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       std::memcpy(record, bytes.data(), bytes.size());
       if (n == 0) continue;  // a zero-length record reads as end of connection (hub.h)
       if (::send(w.a, record, n, MSG_NOSIGNAL) != static_cast<ssize_t>(n)) fail(kTarget, "send from A failed");
-      if (n != CAN_MTU) {
+      can_frame f;
+      std::memcpy(&f, record, sizeof f);
+      if (n != CAN_MTU || f.len > CAN_MAX_DLEN) {  // hub.h: not a CAN frame, counted as malformed
         ++malformed_sent;
         continue;
       }
-      can_frame f;
-      std::memcpy(&f, record, sizeof f);
       f.__pad = 0;
       if (delivers(filters, mode, err_mask, f)) expected.push_back(f);
     } else {
@@ -138,19 +150,26 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       f.can_id = in.u32();
       f.len = in.u8();
       for (auto& x : f.data) x = in.u8();
-      if (!w.c->send(f).ok()) fail(kTarget, "send from C failed");
+      const SendStatus st = w.c->send(f);
+      if (f.len > CAN_MAX_DLEN) {  // no CAN frame: refused as PF_CAN refuses it
+        if (st.ok() || st.error_number != EINVAL) fail(kTarget, "HubPort sent a frame with len > 8");
+        continue;
+      }
+      if (!st.ok()) fail(kTarget, "send from C failed");
       f.__pad = 0;
       if (delivers(filters, mode, err_mask, f)) expected.push_back(f);
     }
   }
   // Settle both senders: each sentinel is echoed only after the hub forwarded what came before.
-  can_frame sa{}, sc{};
-  sa.can_id = kSentinelA;
-  sc.can_id = kSentinelC;
+  static uint64_t serial = 0;
+  ++serial;
+  const can_frame sa = sentinel(kSentinelA, serial), sc = sentinel(kSentinelC, serial);
   if (::send(w.a, &sa, sizeof sa, MSG_NOSIGNAL) != static_cast<ssize_t>(sizeof sa)) fail(kTarget, "sentinel A");
   if (!w.c->send(sc).ok()) fail(kTarget, "sentinel C");
-  w.settle_a();
-  w.settle_c();
+  for (const can_frame& f : {sa, sc})
+    if (delivers(filters, mode, err_mask, f)) expected.push_back(f);
+  w.settle_a(sa);
+  w.settle_c(sc);
 
   // B's records from A and from C interleave in an order of the hub's choosing: compare as sets.
   std::vector<can_frame> got;
@@ -160,7 +179,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (r.frame.__pad != 0) fail(kTarget, "port B delivered a frame with __pad set");
     if (r.frame.len > CAN_MAX_DLEN)
       fail(kTarget, "port B delivered a frame with len " + std::to_string(r.frame.len) + " (SocketCAN: at most 8)");
-    if (r.frame.can_id != kSentinelA && r.frame.can_id != kSentinelC) got.push_back(r.frame);
+    got.push_back(r.frame);
   }
   std::vector<bool> used(expected.size(), false);
   for (const can_frame& g : got) {

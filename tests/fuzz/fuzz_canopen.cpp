@@ -26,8 +26,10 @@ using torquelab::fuzz::fail;
 using torquelab::fuzz::Input;
 constexpr const char* kTarget = "fuzz_canopen";
 
+/// Same 11-bit data frame, DLC and data bytes (a received id may carry bits above the 11 the
+/// codecs read; frame.h standard_id() ignores them).
 bool same_frame(const can_frame& a, const can_frame& b) {
-  if (a.can_id != b.can_id || a.len != b.len) return false;
+  if (standard_id(a) != standard_id(b) || a.len != b.len) return false;
   for (int i = 0; i < a.len; ++i)
     if (a.data[i] != b.data[i]) return false;
   return true;
@@ -202,7 +204,7 @@ void units(Input& in) {
   if (std::abs(static_cast<int>(t)) > std::min<int>(max, 32767)) fail(kTarget, "torque permille beyond its limit");
   (void)torque_permille_to_Nm(static_cast<int32_t>(in.u32()), rated);
   // Positions and velocities as the drive driver converts them: 0x6064 / 0x606C are INTEGER32.
-  const double inc_per_rev = 1 + in.u32(), gear = 1 + in.u16() / 16.0;
+  const double inc_per_rev = 1.0 + in.u32(), gear = 1.0 + in.u16() / 16.0;  // > 0, as can.yaml demands
   const auto pos = static_cast<int32_t>(in.u32()), vel = static_cast<int32_t>(in.u32());
   const int64_t offset = static_cast<int32_t>(in.u32());
   const double q = position_inc_to_rad(pos, inc_per_rev, gear, offset);
