@@ -24,7 +24,8 @@ add_dependencies(torquelab_lcmtypes torquelab_lcmtypes_gen)
 target_include_directories(torquelab_lcmtypes INTERFACE ${gen_dir} ${PROJECT_SOURCE_DIR})
 target_link_libraries(torquelab_lcmtypes INTERFACE PkgConfig::LCM)
 
-if(Java_Development_FOUND AND EXISTS /usr/share/java/lcm.jar)
+option(TORQUELAB_BUILD_JAR "Build torquelab_lcmtypes.jar for lcm-spy (sanitizer and fuzz builds skip it)" ON)
+if(TORQUELAB_BUILD_JAR AND Java_Development_FOUND AND EXISTS /usr/share/java/lcm.jar)
   set(jdir ${CMAKE_CURRENT_BINARY_DIR}/java)
   set(jar ${CMAKE_CURRENT_BINARY_DIR}/torquelab_lcmtypes.jar)
   add_custom_command(OUTPUT ${jar}
