@@ -31,6 +31,12 @@ class FuzzFile {
     fs::create_symlink(robots / "iiwa14/iiwa14.urdf", root_ / "iiwa14/iiwa14.urdf", ec);
     path_ = root_ / "fuzz" / name;
   }
+  ~FuzzFile() {
+    std::error_code ec;
+    std::filesystem::remove_all(root_, ec);
+  }
+  FuzzFile(const FuzzFile&) = delete;
+  FuzzFile& operator=(const FuzzFile&) = delete;
   /// Writes the input and returns its path.
   const std::filesystem::path& write(const uint8_t* data, size_t size) {
     std::ofstream out(path_, std::ios::binary | std::ios::trunc);
