@@ -6,17 +6,26 @@ foreach(f ${TORQUELAB_LCM_FILES})
   get_filename_component(stem ${f} NAME_WE)
   list(APPEND headers ${gen_dir}/torquelab/${stem}.hpp)
 endforeach()
+# Each generated decoder is then hardened against lengths the buffer cannot hold
+# (harden_decoders.cmake says why): a malformed message must be dropped, not allocate gigabytes
+# or throw out of an LCM handler.
+set(harden)
+foreach(h ${headers})
+  list(APPEND harden COMMAND ${CMAKE_COMMAND} -Dheader=${h} -P ${CMAKE_CURRENT_SOURCE_DIR}/harden_decoders.cmake)
+endforeach()
 add_custom_command(OUTPUT ${headers}
   COMMAND ${LCM_GEN} -x --cpp-hpath ${gen_dir} ${TORQUELAB_LCM_FILES}
-  DEPENDS ${TORQUELAB_LCM_FILES}
-  COMMENT "lcm-gen: C++ headers for torquelab types")
+  ${harden}
+  DEPENDS ${TORQUELAB_LCM_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/harden_decoders.cmake
+  COMMENT "lcm-gen: C++ headers for torquelab types (decoders hardened)")
 add_custom_target(torquelab_lcmtypes_gen DEPENDS ${headers})
 add_library(torquelab_lcmtypes INTERFACE)
 add_dependencies(torquelab_lcmtypes torquelab_lcmtypes_gen)
 target_include_directories(torquelab_lcmtypes INTERFACE ${gen_dir} ${PROJECT_SOURCE_DIR})
 target_link_libraries(torquelab_lcmtypes INTERFACE PkgConfig::LCM)
 
-if(Java_Development_FOUND AND EXISTS /usr/share/java/lcm.jar)
+option(TORQUELAB_BUILD_JAR "Build torquelab_lcmtypes.jar for lcm-spy (sanitizer and fuzz builds skip it)" ON)
+if(TORQUELAB_BUILD_JAR AND Java_Development_FOUND AND EXISTS /usr/share/java/lcm.jar)
   set(jdir ${CMAKE_CURRENT_BINARY_DIR}/java)
   set(jar ${CMAKE_CURRENT_BINARY_DIR}/torquelab_lcmtypes.jar)
   add_custom_command(OUTPUT ${jar}

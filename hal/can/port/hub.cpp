@@ -62,6 +62,7 @@ class LocalHubPort final : public CanPort {
   explicit LocalHubPort(Hub& hub) : hub_(hub), local_(*hub.local_) {}
   const std::string& name() const override { return hub_.bus(); }
   SendStatus send(const can_frame& frame) override {
+    if (frame.len > CAN_MAX_DLEN) return {SendResult::error, EINVAL, "send to hub"};  // as PF_CAN refuses it
     hub_.forward_local(frame);
     return {};
   }
@@ -290,7 +291,10 @@ bool Hub::drain(std::size_t client) {
   for (int k = 0; k < n && clients_[client].fd >= 0; ++k) {
     const unsigned len = msgs[k].msg_len;
     if (len == 0) return false;  // end of connection
-    if (len != CAN_MTU || (msgs[k].msg_hdr.msg_flags & MSG_TRUNC)) {
+    // A classical frame is 16 bytes with len ≤ 8: the kernel refuses to send any other
+    // (EINVAL), so a bus never carries one, and no port may hand one to a codec.
+    if (len != CAN_MTU || (msgs[k].msg_hdr.msg_flags & MSG_TRUNC) ||
+        reinterpret_cast<const can_frame*>(records[k].bytes)->len > CAN_MAX_DLEN) {
       ++stats_[clients_[client].stats_index].malformed;
       continue;
     }
