@@ -57,7 +57,7 @@ if(TORQUELAB_SANITIZER_FLAGS)
   add_link_options(${TORQUELAB_SANITIZER_FLAGS})
 endif()
 
-list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/tools/cmake)
 include(TorquelabDeps)
 
 enable_testing()
