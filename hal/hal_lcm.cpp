@@ -5,10 +5,11 @@
 #include <stdexcept>
 
 #include "lcmtypes/channels.h"
+#include "lcmtypes/owner.h"
 
 namespace torquelab::hal {
 
-HalLcm::HalLcm(lcm::LCM& lcm, const std::string& prefix, Sink& sink)
+HalLcm::HalLcm(lcm::LCM& lcm, const std::string& prefix, Sink& sink, int64_t instance)
     : lcm_(lcm),
       sink_(sink),
       state_channel_(channels::joint_state(prefix)),
@@ -20,11 +21,27 @@ HalLcm::HalLcm(lcm::LCM& lcm, const std::string& prefix, Sink& sink)
   // Requests and commands must not be lost in a burst; the loop drains every cycle anyway.
   command_sub_->setQueueCapacity(1000);
   request_sub_->setQueueCapacity(1000);
+  status_sub_ = lcm_.subscribe(status_channel_, &HalLcm::on_status_raw, this);
+  instance_ = instance;
 }
 
 HalLcm::~HalLcm() {
   lcm_.unsubscribe(command_sub_);
   lcm_.unsubscribe(request_sub_);
+  lcm_.unsubscribe(status_sub_);
+}
+
+void HalLcm::on_status_raw(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  if (owner::peek_instance<hal_status_t>(rbuf->data, rbuf->data_size) == instance_) return;  // our own
+  auto m = channels::decode<hal_status_t>(rbuf->data, rbuf->data_size);
+  if (!m) {
+    ++malformed_request_;
+    last_error_ = "malformed message on " + channel + " (" + std::to_string(rbuf->data_size) +
+                  " bytes, not a torquelab.hal_status_t of this version) dropped";
+    sink_.on_malformed(last_error_);
+    return;
+  }
+  sink_.on_other_hal(*m);
 }
 
 void HalLcm::on_command_raw(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {

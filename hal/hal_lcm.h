@@ -26,10 +26,14 @@ class HalLcm {
     virtual void on_command(const joint_command_t& command) = 0;
     virtual void on_request(const hal_request_t& request) = 0;
     virtual void on_malformed(const std::string& /*what*/) {}
+    /// A status on <P>_HAL_STATUS from another HAL (not `instance`).
+    virtual void on_other_hal(const hal_status_t& /*status*/) {}
   };
 
+  /// Also listens on <P>_HAL_STATUS for another HAL's: a status whose instance is not
+  /// `instance` (this HAL's own, looped back by LCM, are recognised without decoding).
   /// Throws std::runtime_error when the LCM instance is not good (bad URL, no multicast route).
-  HalLcm(lcm::LCM& lcm, const std::string& prefix, Sink& sink);
+  HalLcm(lcm::LCM& lcm, const std::string& prefix, Sink& sink, int64_t instance = 0);
   ~HalLcm();
   HalLcm(const HalLcm&) = delete;
   HalLcm& operator=(const HalLcm&) = delete;
@@ -53,6 +57,7 @@ class HalLcm {
  private:
   void on_command_raw(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void on_request_raw(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_status_raw(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   bool wait_fd(int64_t timeout_ns);
 
   lcm::LCM& lcm_;
@@ -60,6 +65,8 @@ class HalLcm {
   std::string state_channel_, ft_channel_, status_channel_;
   lcm::Subscription* command_sub_ = nullptr;
   lcm::Subscription* request_sub_ = nullptr;
+  lcm::Subscription* status_sub_ = nullptr;
+  int64_t instance_ = 0;
   int64_t malformed_command_ = 0, malformed_request_ = 0;
   std::string last_error_;
 };

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "model/model.h"
@@ -59,6 +60,11 @@ SafetyConfig safety_config(const RobotDescription& robot, const LoopOptions& o, 
   return c;
 }
 
+LoopOptions with_identity(LoopOptions o) {
+  if (o.identity.instance == 0) o.identity = owner::make_identity();
+  return o;
+}
+
 int8_t drive_code(DriveState s) { return static_cast<int8_t>(s); }  // DriveState == DRIVE_* values
 }  // namespace
 
@@ -67,12 +73,12 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
       drives_(backend.drives()),
       ft_(backend.ft_sensor()),
       robot_name_(robot.config.name),
-      opt_(std::move(options)),
+      opt_(with_identity(std::move(options))),
       period_ns_(static_cast<int64_t>(std::llround(1e9 / opt_.rate))),
       rt_warnings_(opt_.realtime_setup ? setup_realtime().warnings : std::vector<std::string>{}),
       model_(std::make_unique<ArmModel>(robot)),  // engage from g(q) on every backend; hold by torque in sim
       core_(safety_config(robot, opt_, backend.hold_by_torque()), model_.get()),
-      lcm_(lcm, opt_.prefix, *this),
+      lcm_(lcm, opt_.prefix, *this, opt_.identity.instance),
       n_(robot.config.num_joints()),
       period_win_(4096),
       jitter_win_(4096),
@@ -89,6 +95,9 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
                   &state_msg_.torque_applied})
     v->assign(n_, 0.0);
   ft_msg_.frame = ft_ ? ft_->frame() : "";
+  status_.instance = opt_.identity.instance;
+  status_.host = opt_.identity.host;
+  status_.pid = opt_.identity.pid;
   status_.backend = backend.name();
   status_.robot = robot_name_;
   status_.num_joints = n_;
@@ -231,6 +240,16 @@ void HalLoop::on_request(const hal_request_t& m) {
 
 void HalLoop::on_malformed(const std::string& what) { last_error_ = what; }
 
+void HalLoop::on_other_hal(const hal_status_t& m) {
+  const bool first = core_.counters().other_owner_heard == 0;
+  core_.on_other_owner(owner::describe(m), safety_time(monotonic_ns()));
+  if (first)
+    std::fprintf(stderr, "torquelab-hal: another HAL publishes on %s (%s): holding, ENABLE refused while it is heard; "
+                 "stop one of them, or run them on different --prefix or LCM ports\n",
+                 channels::hal_status(opt_.prefix).c_str(), core_.other_owner().c_str());
+  maybe_publish_status(monotonic_ns(), true);
+}
+
 void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
   if (!force && now_ns < next_status_ns_) return;
   const auto& c = core_.counters();
@@ -260,6 +279,8 @@ void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
   s.contact_trips = c.contact_trips;
   s.overruns = timing_.overruns;
   s.stale_feedback_trips = c.stale_feedback_trips;
+  s.other_owner_heard = c.other_owner_heard;
+  s.other_owner = core_.other_owner();
   const LinkStats link = backend_.link_stats();
   s.tpdo_on_time = link.on_time;
   s.tpdo_late = link.late;

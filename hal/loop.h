@@ -47,6 +47,7 @@
 #include "hal/hal_lcm.h"
 #include "hal/safety.h"
 #include "hal/timing.h"
+#include "lcmtypes/owner.h"
 
 namespace torquelab {
 struct RobotDescription;
@@ -65,6 +66,7 @@ struct LoopOptions {
   bool realtime_setup = false;      // try SCHED_FIFO / mlockall / timer slack (warn on failure)
   int64_t max_steps = -1;           // stop after this many plant steps; -1 = until stop
   double max_sample_age = 0;        // s, SafetyConfig::max_sample_age (0 = off)
+  owner::Identity identity;         // in <P>_HAL_STATUS; instance 0 = draw one (owner::make_identity)
 };
 
 /// Timing over the whole run (benchmarks, the exit summary).
@@ -103,6 +105,7 @@ class HalLoop : private HalLcm::Sink {
   void on_command(const joint_command_t& m) override;
   void on_request(const hal_request_t& m) override;
   void on_malformed(const std::string& what) override;
+  void on_other_hal(const hal_status_t& m) override;
 
   void sample();
   void publish_state(int64_t now_ns);

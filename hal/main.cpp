@@ -4,7 +4,7 @@
 //                 [--status-rate HZ] [--no-rt]
 //   torquelab-hal --backend can --robot robots/iiwa14/robot.yaml [--can CAN.yaml] [--can-hub] …
 // Exit: 0 after SIGINT/SIGTERM (drives disabled), 2 bad usage / bad robot config /
-// backend not available, 1 runtime failure (e.g. LCM could not start).
+// backend not available / another HAL heard on the prefix's channels, 1 runtime failure (e.g. LCM could not start).
 #include <csignal>
 #include <cmath>
 #include <cstdio>
@@ -20,6 +20,7 @@
 
 #include "hal/can/master/can_backend.h"
 #include "hal/loop.h"
+#include "lcmtypes/owner.h"
 #include "model/robot.h"
 
 #ifdef TORQUELAB_HAL_HAVE_SIM
@@ -39,6 +40,7 @@ const char* kHelp =
     "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep]\n"
     "                     [--rate HZ] [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS]\n"
     "                     [--status-rate HZ] [--no-rt] [--can CAN.yaml] [--can-hub]\n"
+    "                     [--bus-check-ms MS]\n"
     "  --backend      sim (Simbody plant, default) or can (CANopen CiA 402 drives + ATI F/T)\n"
     "  --can          can: the bus and drive configuration (default: can.yaml next to ROBOT.yaml)\n"
     "  --can-hub      can: every bus is a userspace hub bus of that name (torquelab-can-hub,\n"
@@ -51,7 +53,9 @@ const char* kHelp =
     "  --lcm-url      LCM URL (default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)\n"
     "  --watchdog-ms  no valid command for this long while enabled -> hold (default 20)\n"
     "  --status-rate  <P>_HAL_STATUS rate, Hz (default 20, 10..50)\n"
-    "  --no-rt        do not try SCHED_FIFO / mlockall / timer slack\n";
+    "  --no-rt        do not try SCHED_FIFO / mlockall / timer slack\n"
+    "  --bus-check-ms listen this long before starting for another HAL on the prefix's channels\n"
+    "                 and refuse to start if one is heard (default 300; 0 = do not listen)\n";
 
 double number(const std::string& opt, const std::string& text, double lo, double hi) {
   char* end = nullptr;
@@ -66,7 +70,7 @@ double number(const std::string& opt, const std::string& text, double lo, double
 struct Cli {
   std::string backend = "sim", robot, mode = "realtime", prefix = "ARM", lcm_url, can_file;
   bool can_hub = false;
-  double rate = 1000, watchdog_ms = 20, status_rate = 20;
+  double rate = 1000, watchdog_ms = 20, status_rate = 20, bus_check_ms = 300;
   bool rt = true;
 };
 
@@ -88,7 +92,7 @@ Cli parse(int argc, char** argv) {
       continue;
     }
     static const char* with_value[] = {"backend", "robot", "mode", "rate", "prefix", "lcm-url", "watchdog-ms",
-                                       "status-rate", "can"};
+                                       "status-rate", "can", "bus-check-ms"};
     bool known = false;
     for (const char* name : with_value) {
       if (a == std::string("--") + name) {
@@ -110,6 +114,7 @@ Cli parse(int argc, char** argv) {
   if (v.count("rate")) c.rate = number("rate", v["rate"], 1, 10000);
   if (v.count("watchdog-ms")) c.watchdog_ms = number("watchdog-ms", v["watchdog-ms"], 1, 10000);
   if (v.count("status-rate")) c.status_rate = number("status-rate", v["status-rate"], 10, 50);
+  if (v.count("bus-check-ms")) c.bus_check_ms = number("bus-check-ms", v["bus-check-ms"], 0, 10000);
   if (v.count("prefix")) c.prefix = v["prefix"];
   if (c.prefix.empty() || c.prefix.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_") !=
                               std::string::npos)
@@ -139,6 +144,22 @@ int main(int argc, char** argv) {
   } catch (const RobotConfigError& e) {
     std::cerr << "torquelab-hal: --robot: " << e.what() << "\n";
     return 2;
+  }
+
+  // One HAL per arm on a prefix: before touching a drive (a CAN bring-up resets every node on
+  // the bus), listen for another one.
+  if (cli.bus_check_ms > 0) {
+    try {
+      const std::string heard = owner::listen_for_hal(cli.lcm_url, cli.prefix, cli.bus_check_ms * 1e-3);
+      if (!heard.empty()) {
+        std::cerr << "torquelab-hal: refusing to start: heard " << heard << ". One HAL owns an arm on a prefix: "
+                  << "stop the other one, or start this one with another --prefix or another --lcm-url port\n";
+        return 2;
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "torquelab-hal: " << e.what() << "\n";
+      return 1;
+    }
   }
 
   std::unique_ptr<hal::Backend> backend;

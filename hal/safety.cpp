@@ -108,6 +108,11 @@ RequestResult SafetyCore::on_request(const RequestView& r, double now) {
     case RequestKind::Enable:
       if (latched)
         return refuse(std::string("enable refused: in ") + to_string(state_) + ", RESET first");
+      // Before the lease: with two HALs on the channels, the other's lease is not ours either,
+      // and "not the current lease" would say nothing of why.
+      if (!other_owner_.empty() && now - other_owner_time_ < cfg_.other_owner_window)
+        return refuse("enable refused: another HAL publishes on these channels (" + other_owner_ +
+                      "): stop it, or run this one on another --prefix or LCM port");
       if (lease_ == 0 || r.lease != lease_)
         return refuse("enable refused: lease " + std::to_string(r.lease) +
                       " is not the current lease (ACQUIRE first, pass its id)");
@@ -242,6 +247,13 @@ void SafetyCore::supervise(std::span<const JointSample> samples, std::span<const
     }
   }
   if (state_ == HalState::Enabled) check_limits(samples);
+}
+
+void SafetyCore::on_other_owner(std::string_view who, double now) {
+  ++counters_.other_owner_heard;
+  other_owner_.assign(who);
+  other_owner_time_ = now;
+  if (state_ == HalState::Enabled) enter(HalState::Hold, "another HAL on these channels: " + other_owner_);
 }
 
 void SafetyCore::check_sensor(FtStatus status) {

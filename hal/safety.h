@@ -83,6 +83,8 @@ struct SafetyConfig {
   /// off. The CAN backend's drives fault on their own silence (tpdo_timeout); this catches a
   /// HAL that itself ran late, whose commands would act on an old state.
   double max_sample_age = 0;
+  /// s after the last status of another HAL during which ENABLE is refused.
+  double other_owner_window = 1.0;
 
   int num_joints() const { return static_cast<int>(joint_names.size()); }
   /// Limits from robot.yaml (torque, velocity, position − margin, gains.damping; 10 N·m·s/rad
@@ -123,6 +125,7 @@ struct SafetyCounters {
   int64_t rate_limited = 0;         // joint-cycles in which the rate limit cut the step
   int64_t contact_trips = 0;        // contact-force reflex → HOLD
   int64_t stale_feedback_trips = 0; // a sample older than max_sample_age → HOLD
+  int64_t other_owner_heard = 0;    // statuses of another HAL on these channels
 };
 
 class SafetyCore {
@@ -169,6 +172,11 @@ class SafetyCore {
   /// The F/T sensor reports Fault (the board's status, no sample for too long, its bus
   /// failed) → FAULT "F/T sensor fault" (from any state but ESTOP/FAULT; needs RESET).
   void check_sensor(FtStatus status);
+  /// Another HAL's status heard on this HAL's channels at `now` (`who` names it: robot,
+  /// backend, host, pid): ENABLED → HOLD "another HAL on these channels: <who>" (from DISABLED
+  /// and HOLD the state stays); ENABLE is refused while one was heard within
+  /// other_owner_window (checked before the lease). Allocates: called only when such a status arrives.
+  void on_other_owner(std::string_view who, double now);
   /// Appends `detail` to the reason of the current state (the loop adds the device's own
   /// message — node, cause — to "drive fault: <joint>"). Allocates: off the fast path.
   void annotate(std::string_view detail) { reason_ += detail; }
@@ -190,6 +198,7 @@ class SafetyCore {
   const SafetyCounters& counters() const { return counters_; }
   const std::string& limit_joint() const { return limit_joint_; }
   const std::string& last_error() const { return last_error_; }
+  const std::string& other_owner() const { return other_owner_; }
   int64_t last_accepted_seq() const { return last_accepted_seq_; }
   const SafetyConfig& config() const { return cfg_; }
 
@@ -211,6 +220,8 @@ class SafetyCore {
   SafetyCounters counters_;
   std::string limit_joint_, last_error_;
   int64_t published_seq_ = -1;
+  std::string other_owner_;         // the last other HAL heard, "" if none
+  double other_owner_time_ = 0;
   int64_t last_accepted_seq_ = -1;
   double last_command_time_ = 0;
   bool have_command_ = false;        // an accepted command since the last ENABLE

@@ -19,6 +19,7 @@
 
 #include "controllers/supervisor/messages.h"
 #include "lcmtypes/channels.h"
+#include "lcmtypes/owner.h"
 #include "torquelab/hal_request_t.hpp"
 #include "torquelab/hal_status_t.hpp"
 #include "torquelab/joint_command_t.hpp"
@@ -50,6 +51,7 @@ struct Node::Impl {
   Supervisor& core;
   NodeOptions opt;
   std::string requester;
+  owner::Identity id = owner::make_identity();  // in <P>_SUPERVISOR_STATUS
 
   // shared between the two threads
   std::atomic<bool> commanding{false};
@@ -62,7 +64,7 @@ struct Node::Impl {
   // thread decodes and acts on them. (One receiving LCM per process: LCM 1.3 runs a receive
   // thread per subscribed instance, and every instance wakes for every message on the group,
   // so a second receiver would wake twice more per joint state and compete with the cycle.)
-  enum class Inbound { Request, Setpoint, HalStatus };
+  enum class Inbound { Request, Setpoint, HalStatus, SupervisorStatus };
   struct Raw {
     Inbound kind;
     std::vector<uint8_t> data;
@@ -81,6 +83,11 @@ struct Node::Impl {
   void on_request_raw(const lcm::ReceiveBuffer* rb, const std::string&) { to_service(Inbound::Request, rb); }
   void on_setpoint_raw(const lcm::ReceiveBuffer* rb, const std::string&) { to_service(Inbound::Setpoint, rb); }
   void on_hal_raw(const lcm::ReceiveBuffer* rb, const std::string&) { to_service(Inbound::HalStatus, rb); }
+  // Our own status comes back from LCM: told apart by its instance id, not decoded.
+  void on_supervisor_raw(const lcm::ReceiveBuffer* rb, const std::string&) {
+    if (owner::peek_instance<supervisor_status_t>(rb->data, rb->data_size) == id.instance) return;
+    to_service(Inbound::SupervisorStatus, rb);
+  }
 
   // ---- control thread ----
   std::optional<lcm::LCM> ctl;
@@ -151,6 +158,7 @@ struct Node::Impl {
     ctl->subscribe(channels::supervisor_request(opt.prefix), &Impl::on_request_raw, this)->setQueueCapacity(1000);
     ctl->subscribe(channels::setpoint(opt.prefix), &Impl::on_setpoint_raw, this)->setQueueCapacity(1000);
     ctl->subscribe(channels::hal_status(opt.prefix), &Impl::on_hal_raw, this)->setQueueCapacity(1000);
+    ctl->subscribe(channels::supervisor_status(opt.prefix), &Impl::on_supervisor_raw, this);
     while (!stop.load()) {
       // Block until one message is handled (never spin on a readable descriptor: at SCHED_FIFO
       // that would starve the ordinary threads of this core), then drain to the newest state.
@@ -242,6 +250,12 @@ struct Node::Impl {
           else on_hal(&m);
           break;
         }
+        case Inbound::SupervisorStatus: {
+          supervisor_status_t m;
+          if (m.decode(r.data.data(), 0, size) != size) bad(channels::supervisor_status(opt.prefix), "supervisor_status_t");
+          else on_other_supervisor(m);
+          break;
+        }
       }
     }
   }
@@ -301,6 +315,29 @@ struct Node::Impl {
   }
   int8_t prev_hal_status_state = -1;
 
+  // Another supervisor on this prefix: both would command the HAL under one lease (the HAL
+  // grants it to the same requester name). Stop commanding, say why, refuse ENABLE while it is
+  // heard (kOtherOwnerWindow after its last status).
+  static constexpr double kOtherOwnerWindow = 1.0;  // s
+  int64_t other_owner_heard = 0;
+  std::string other_owner;
+  Clock::time_point other_owner_time;
+  bool other_owner_recent() const { return other_owner_heard > 0 && since(other_owner_time) < kOtherOwnerWindow; }
+  void on_other_supervisor(const supervisor_status_t& m) {
+    const bool first = other_owner_heard++ == 0;
+    other_owner = owner::describe(m);
+    other_owner_time = Clock::now();
+    const std::string what = "another supervisor on " + channels::supervisor_status(opt.prefix) + " (" + other_owner + ")";
+    if (commanding.exchange(false)) {
+      note = what + ": stopped commanding; stop one of them, then enable again";
+      core.fallback(note);
+      std::fprintf(stderr, "torquelab-supervisor: %s\n", note.c_str());
+    } else if (first) {
+      std::fprintf(stderr, "torquelab-supervisor: %s: enable refused while it is heard; stop one of them, or run "
+                   "them on different --prefix or LCM ports\n", what.c_str());
+    }
+  }
+
   /// Sends a HAL request and waits (handling LCM) for its echo. nullopt = no echo in time.
   std::optional<std::pair<bool, std::string>> hal_call(int8_t kind, int64_t lease_arg = 0) {
     hal_request_t r;
@@ -319,6 +356,9 @@ struct Node::Impl {
   }
 
   Reply enable() {
+    if (other_owner_recent())
+      return {false, "another supervisor publishes on " + channels::supervisor_status(opt.prefix) + " (" + other_owner +
+                         "): stop it, or run this one on another --prefix or LCM port"};
     const bool mine = hal && hal->lease != 0 && hal->lease_holder == requester && hal->lease == lease.load();
     if (!mine) {
       auto a = hal_call(hal_request_t::ACQUIRE);
@@ -386,6 +426,9 @@ struct Node::Impl {
   void publish_status() {
     const Status st = core.status();
     supervisor_status_t m;
+    m.instance = id.instance;
+    m.host = id.host;
+    m.pid = id.pid;
     m.utime = wall_us();
     m.robot = core.robot().config.name;
     m.commanding = commanding.load();
@@ -437,6 +480,8 @@ struct Node::Impl {
     m.request_ok = reply_ok;
     m.request_message = reply_msg;
     m.request_utime = reply_utime;
+    m.other_owner_heard = other_owner_heard;
+    m.other_owner = other_owner;
     svc->publish(channels::supervisor_status(opt.prefix), &m);
   }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "controllers/supervisor/lcm_node.h"
+#include "lcmtypes/owner.h"
 
 #ifndef TORQUELAB_PLUGIN_DIR
 #define TORQUELAB_PLUGIN_DIR ""
@@ -25,11 +26,13 @@ int usage(const char* msg) {
   std::fprintf(stderr,
                "torquelab-supervisor: %s\nusage: torquelab-supervisor --robot robots/iiwa14/robot.yaml "
                "[--plugins DIR]... [--prefix ARM] [--lcm-url URL] [--blend-ms N] [--deadline-us N] "
-               "[--max-overruns N] [--stale-ms N] [--rt-priority N | --no-rt]\n"
+               "[--max-overruns N] [--stale-ms N] [--rt-priority N | --no-rt] [--bus-check-ms MS]\n"
                "  --rt-priority  SCHED_FIFO priority of the control thread and its LCM receive thread, 1-79 (the HAL\n"
                "                 runs at 80); default: ordinary scheduling. Refused without the privilege: a\n"
                "                 warning, then ordinary scheduling\n"
-               "  --no-rt        ordinary scheduling (the default)\n",
+               "  --no-rt        ordinary scheduling (the default)\n"
+               "  --bus-check-ms listen this long before starting for another supervisor on the prefix and\n"
+               "                 refuse to start if one is heard (default 300; 0 = do not listen)\n",
                msg);
   return 2;
 }
@@ -49,6 +52,7 @@ int main(int argc, char** argv) {
   std::vector<fs::path> plugin_dirs;
   supervisor::Options opt;
   supervisor::NodeOptions node_opt;
+  double bus_check_ms = 300;
   node_opt.rt_priority = 0;  // measured: SCHED_FIFO raised the latency on this 2-vCPU VM (bench/README)
   try {
     for (int i = 1; i < argc; ++i) {
@@ -68,6 +72,7 @@ int main(int argc, char** argv) {
       else if (name == "deadline-us") opt.deadline = number(name, v) * 1e-6;
       else if (name == "max-overruns") opt.max_overruns = static_cast<int>(number(name, v));
       else if (name == "stale-ms") node_opt.stale_timeout = number(name, v) * 1e-3;
+      else if (name == "bus-check-ms") bus_check_ms = number(name, v);
       else if (name == "rt-priority") {
         const double p = number(name, v);
         if (p < 1 || p > 79 || p != static_cast<int>(p))
@@ -83,6 +88,15 @@ int main(int argc, char** argv) {
   if (plugin_dirs.empty() && *TORQUELAB_PLUGIN_DIR) plugin_dirs.push_back(TORQUELAB_PLUGIN_DIR);
 
   try {
+    if (bus_check_ms > 0) {  // one supervisor per prefix
+      const std::string heard = owner::listen_for_supervisor(node_opt.lcm_url, node_opt.prefix, bus_check_ms * 1e-3);
+      if (!heard.empty()) {
+        std::fprintf(stderr, "torquelab-supervisor: refusing to start: heard %s. One supervisor commands an arm on "
+                     "a prefix: stop the other one, or start this one with another --prefix or another --lcm-url "
+                     "port\n", heard.c_str());
+        return 2;
+      }
+    }
     const RobotDescription robot = load_robot(robot_file);
     if (robot.config.has_ft_sensor() && !robot.config.ft_limits.enabled)
       std::fprintf(stderr, "torquelab-supervisor: warning: %s has an F/T sensor but no ft_limits: the contact-force "

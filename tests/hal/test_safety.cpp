@@ -299,6 +299,38 @@ TEST_F(Fixture, DriveFaultLatchesUntilReset) {
   EXPECT_EQ(core.state(), HalState::Disabled);
 }
 
+TEST_F(Fixture, AnotherHalHeardHoldsAndBlocksEnableForTheWindowThenEnableWorks) {
+  const int64_t lease = acquire();
+  enable();
+  step();
+  ASSERT_EQ(send({0.1, 0.1}, lease, seq), Rejection::None);
+  core.on_other_owner("robot 'r', backend sim, host h, pid 7", t);
+  EXPECT_EQ(core.state(), HalState::Hold);
+  EXPECT_EQ(core.state_reason(), "another HAL on these channels: robot 'r', backend sim, host h, pid 7");
+  EXPECT_EQ(core.counters().other_owner_heard, 1);
+  EXPECT_EQ(step(), DriveMode::Torque);  // holds by torque like every other trip
+  // Refused until the rival has been silent for other_owner_window (1 s): just before, refused.
+  t += 0.999;
+  auto r = core.on_request({3, int8_t(RequestKind::Enable), "sup", lease}, t);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("another HAL publishes on these channels (robot 'r', backend sim, host h, pid 7)"),
+            std::string::npos) << r.message;
+  EXPECT_EQ(core.state(), HalState::Hold);
+  t += 0.002;
+  EXPECT_TRUE(core.on_request({4, int8_t(RequestKind::Enable), "sup", lease}, t).ok);
+  EXPECT_EQ(core.state(), HalState::Enabled);
+}
+
+TEST_F(Fixture, AnotherHalHeardWhileDisabledLeavesTheStateButStillBlocksEnable) {
+  const int64_t lease = acquire();
+  core.on_other_owner("x", t);
+  EXPECT_EQ(core.state(), HalState::Disabled);
+  EXPECT_FALSE(core.on_request({3, int8_t(RequestKind::Enable), "sup", lease}, t + 0.5).ok);
+  core.on_other_owner("x", t + 0.9);  // heard again: the window restarts from its last status
+  EXPECT_FALSE(core.on_request({4, int8_t(RequestKind::Enable), "sup", lease}, t + 1.5).ok);
+  EXPECT_TRUE(core.on_request({5, int8_t(RequestKind::Enable), "sup", lease}, t + 1.91).ok);
+}
+
 TEST(SafetyLockstep, OnlyTheCurrentStateMayBeAnswered) {
   SafetyConfig c = two_joints();
   c.lockstep = true;

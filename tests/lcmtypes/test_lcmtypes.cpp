@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "lcmtypes/channels.h"
+#include "lcmtypes/owner.h"
 #include "support/alloc_guard.h"
 #include "torquelab/hal_request_t.hpp"
 #include "torquelab/hal_status_t.hpp"
@@ -109,6 +110,30 @@ TEST(LcmTypes, HalRequestAndStatusRoundTrip) {
   s.limit_joint = "iiwa_joint_4";
   s.request_message = "granted";
   check(s);
+}
+
+// A process tells its own status (looped back by LCM) from another's by the first 16 bytes.
+TEST(LcmTypes, TheInstanceIdIsReadWithoutDecodingAndOnlyFromItsOwnType) {
+  hal_status_t h{};
+  h.instance = -0x0123456789abcdefLL;  // every byte distinct, the sign bit set
+  h.host = "lab-pc";
+  h.pid = 4242;
+  h.robot = "iiwa14";
+  const auto hb = encode(h);
+  EXPECT_EQ(owner::peek_instance<hal_status_t>(hb.data(), int64_t(hb.size())), h.instance);
+  EXPECT_EQ(owner::peek_instance<hal_status_t>(hb.data(), 16), h.instance);
+  EXPECT_EQ(owner::peek_instance<hal_status_t>(hb.data(), 15), std::nullopt);
+  EXPECT_EQ(owner::peek_instance<supervisor_status_t>(hb.data(), int64_t(hb.size())), std::nullopt)
+      << "another type's fingerprint";
+  supervisor_status_t s{};
+  s.instance = 77;
+  const auto sb = encode(s);
+  EXPECT_EQ(owner::peek_instance<supervisor_status_t>(sb.data(), int64_t(sb.size())), 77);
+  EXPECT_EQ(owner::describe(h), "robot 'iiwa14', backend , host lab-pc, pid 4242");
+  const owner::Identity a = owner::make_identity(), b = owner::make_identity();
+  EXPECT_NE(a.instance, 0);
+  EXPECT_NE(a.instance, b.instance);
+  EXPECT_EQ(a.pid, int32_t(::getpid()));
 }
 
 TEST(LcmTypes, SupervisorMessagesRoundTrip) {

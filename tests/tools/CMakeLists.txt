@@ -7,6 +7,12 @@ if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
   add_dependencies(test_stack torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
 endif()
 
+# One owner per arm on the bus: second HAL / supervisor / `up` refused, rivals that missed each other hold.
+if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
+  torquelab_test(test_owner test_owner.cpp LIBS torquelab_lcmtypes TIMEOUT 120 LABELS threads)
+  add_dependencies(test_owner torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
+endif()
+
 # `torquelab experiment`: file checks, and a short run of the real stack.
 if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
   torquelab_test(test_experiment test_experiment.cpp LIBS torquelab_lcmtypes TIMEOUT 120 LABELS threads)

@@ -302,7 +302,28 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
     EXPECT_NEAR(a.duration, b.duration, 0.0011) << a.controller;
     EXPECT_EQ(a.has_force, b.has_force) << a.controller;
     if (a.has_force && b.has_force) {
-      EXPECT_NEAR(a.force_mean, b.force_mean, 1.0 / 32) << a.controller;
+      // The summary's in-contact means are over the samples each recording holds, and the
+      // logger may drop some under load (a lift-off transient then moves one mean by a few
+      // hundredths of a newton): compare the readings of the same cycles instead. The CAN
+      // sensor's force resolution is 1/32 N (robots/iiwa14/can.yaml counts_per_force).
+      double diff[3] = {0, 0, 0};
+      int common = 0, in_phase = 0;
+      for (const auto& [seq, ws] : r.sim_a.wrenches) {
+        const double t = ws.utime * 1e-6;
+        if (t < a.start || t >= a.start + a.duration) continue;
+        ++in_phase;
+        auto wc = r.can_a.wrenches.find(seq);
+        if (wc == r.can_a.wrenches.end()) continue;
+        ++common;
+        for (int k = 0; k < 3; ++k) diff[k] += wc->second.force[k] - ws.force[k];
+      }
+      ASSERT_GT(common, in_phase * 9 / 10) << a.controller << ": too few F/T readings in both recordings";
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(diff[k] / common, 0.0, 1.0 / 32) << a.controller << ": mean F/T difference, axis " << k;
+      std::printf("sim vs can: %s phase: mean F/T difference (%.4f, %.4f, %.4f) N over %d common cycles; "
+                  "summary in-contact means %.3f / %.3f N\n",
+                  a.controller.c_str(), diff[0] / common, diff[1] / common, diff[2] / common, common, a.force_mean,
+                  b.force_mean);
     }
   }
   auto phase_of = [&](double t) -> const Phase* {

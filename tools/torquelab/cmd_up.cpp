@@ -20,6 +20,7 @@
 #include <fstream>
 #include <set>
 
+#include "lcmtypes/owner.h"
 #include "torquelab/args.h"
 #include "torquelab/commands.h"
 
@@ -89,17 +90,42 @@ std::vector<std::string> can_buses(const std::string& file) {
   return names;
 }
 
-/// True when every bus has a hub listening (abstract AF_UNIX names "@torquelab-<bus>").
-bool hubs_listening(const std::vector<std::string>& buses) {
+/// The hub buses being served (abstract AF_UNIX names "@torquelab-<bus>").
+std::set<std::string> hub_buses() {
   std::ifstream in("/proc/net/unix");
   std::set<std::string> seen;
   for (std::string line; std::getline(in, line);) {
     const auto at = line.find("@torquelab-");
     if (at != std::string::npos) seen.insert(line.substr(at + 11));
   }
+  return seen;
+}
+
+/// True when every bus has a hub listening.
+bool hubs_listening(const std::vector<std::string>& buses) {
+  const std::set<std::string> seen = hub_buses();
   for (const auto& b : buses)
     if (!seen.count(b)) return false;
   return true;
+}
+
+/// Before anything starts: another stack on this prefix and URL, or another emulator serving
+/// these hub buses? Returns what was heard and what to do, "" if the bus is free.
+std::string another_stack(const std::string& url, const std::string& prefix, const std::vector<std::string>& buses) {
+  std::string heard;
+  const std::string hal = owner::listen_for_hal(url, prefix, 0.3);
+  if (!hal.empty()) heard += "\n  " + hal;
+  const std::string sup = owner::listen_for_supervisor(url, prefix, 0.3);
+  if (!sup.empty()) heard += "\n  " + sup;
+  const std::set<std::string> served = hub_buses();
+  for (const auto& b : buses)
+    if (served.count(b)) heard += "\n  hub bus '" + b + "' already served (another torquelab-arm-emulator or torquelab-can-hub)";
+  if (heard.empty()) return "";
+  const std::string where = "prefix " + prefix + " on " + (url.empty() ? std::string("the default LCM URL") : url);
+  return "another stack is running on " + where + ":" + heard +
+         "\nStop it (Ctrl-C in its terminal, or kill the pids above), or start this one on another prefix "
+         "(--prefix ARM2) or LCM port (--lcm-url 'udpm://239.255.76.67:7668?ttl=0')" +
+         (buses.empty() ? "" : "; an emulated arm also needs its own bus names (can.yaml buses[].name)");
 }
 
 }  // namespace
@@ -138,6 +164,13 @@ int cmd_up(const Args& args) {
   // Lockstep: the plant (and so the joint state) may wait for a client between steps
   // (`torquelab experiment` holds it while it sends a request); that is not a stale state.
   if (opt.get("mode").value_or("realtime") == "lockstep") sup.insert(sup.end(), {"--stale-ms", "10000"});
+
+  // One stack per arm: look before starting anything.
+  if (const std::string other = another_stack(opt.get("lcm-url").value_or(""), opt.get("prefix").value_or("ARM"), buses);
+      !other.empty()) {
+    std::fprintf(stderr, "torquelab up: %s\n", other.c_str());
+    return 2;
+  }
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
