@@ -133,7 +133,8 @@ void CanMaster::sent_sync(size_t bus, int64_t now_ns) {
   // the velocity of its answer would come out ten times too high.
   // (The time elapsed since the cycle began is added to the caller's `now`, so a caller on
   // virtual time keeps its clock.)
-  b.sent_ns[b.sent % kSyncRing] = config_.lockstep ? now_ns : now_ns + (monotonic_now().count() - cycle_mono_ns_);
+  b.sent_ns[b.sent % kSyncRing] =
+      config_.lockstep || !config_.date_sync_at_send ? now_ns : now_ns + (monotonic_now().count() - cycle_mono_ns_);
   const bool out = ports_[bus]->send(sync_frame()).ok();
   if (!out) ++stats_.tx_dropped[bus];
   b.went_out[b.sent % kSyncRing] = out;  // a SYNC the port refused has no echo to wait for

@@ -111,6 +111,11 @@ struct CanMasterConfig {
   int64_t state_timeout_ns = 500'000'000;
   bool lockstep = false;                   // see the header comment
   int64_t lockstep_guard_ns = 5'000'000'000;  // wall time a lockstep read() waits at most
+  /// Real time: each SYNC is dated `now` + the time elapsed since the cycle began, read from
+  /// the clock at its send (a thread held up inside write() would otherwise date it too early).
+  /// false: dated at the caller's `now` alone — a caller on virtual time whose clock must be
+  /// the only one (the frame-level tests).
+  bool date_sync_at_send = true;
 };
 
 /// A lockstep read() whose answers did not all arrive within the guard (names the nodes).

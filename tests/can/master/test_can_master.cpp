@@ -239,13 +239,16 @@ TEST(CanBackend, FaultWithoutEmcyIsReportedWithTheCodeReadFrom603F) {
 // before, naming the node.
 TEST(CanBackend, SilentTpdosAreCountedThenFaultAfterTheTimeout) {
   HubRig rig("tpdo", 100);  // read() waits 0.1 ms at most for the TPDO1
-  for (int i = 0; i < 5; ++i) rig.cycle(0);
+  // The first SYNC left unanswered may be the last one sent before the node falls silent (its
+  // answer still in flight when set_tpdo(false) runs): time the silence from that cycle.
+  for (int i = 0; i < 4; ++i) rig.cycle(0);
+  const auto t0 = std::chrono::steady_clock::now();
+  rig.cycle(0);
   ASSERT_EQ(rig.backend.master().stats().links[0].missing, 0u);
   rig.node.with([](FakeCstNode& f) {
     f.set_tpdo(false);
     return 0;
   });
-  const auto t0 = std::chrono::steady_clock::now();
   auto ms_since = [&] {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   };

@@ -60,6 +60,7 @@ struct Bench {
   explicit Bench(bool echo = false) {
     CanMasterConfig c;
     c.buses.push_back({"wire", 1'000'000});
+    c.date_sync_at_send = false;  // virtual time only: a loaded host's µs in write() are not the bench's
     CanMasterConfig::DriveEntry e;
     e.drive.name = "j1";
     e.drive.node = 5;
@@ -172,8 +173,7 @@ TEST(CanMasterFrames, LateAnswerIsCountedNotAFaultAndTheVelocityStaysRight) {
     }
     const double v = late.master->drive(0).read().velocity, v_twin = twin.master->drive(0).read().velocity;
     if (late.fresh_at_read) {
-      // (SYNC times include the µs a write() takes on the real clock: equal to 2 %, not half)
-      EXPECT_NEAR(v, v_twin, 0.02 * std::abs(v_twin)) << "cycle " << i;
+      EXPECT_NEAR(v, v_twin, 1e-9 * std::abs(v_twin)) << "cycle " << i << ": the twin's, not half of it";
       EXPECT_NEAR(late.master->drive(0).read().position, twin.master->drive(0).read().position, 1e-12) << i;
     } else {
       EXPECT_EQ(v, v_before) << "cycle " << i << ": a stale cycle keeps the last sample";
