@@ -71,6 +71,9 @@ nlohmann::json to_json(const supervisor_status_t& s, const std::optional<hal_sta
   j["commands_published"] = s.commands_published;
   j["malformed_messages"] = s.malformed_messages;
   j["last_error"] = s.last_error;
+  j["host"] = s.host;
+  j["pid"] = s.pid;
+  j["other_owner"] = s.other_owner;
   j["compute_us"] = {{"p50", s.compute_p50_us}, {"p99", s.compute_p99_us}, {"max", s.compute_max_us}};
   j["latency_us"] = {{"p50", s.latency_p50_us}, {"p99", s.latency_p99_us}, {"max", s.latency_max_us}};
   j["max_torque_step"] = s.max_torque_step;
@@ -90,6 +93,10 @@ nlohmann::json to_json(const supervisor_status_t& s, const std::optional<hal_sta
     j["hal"] = {{"state", hal_state_name(hal->state)}, {"state_reason", hal->state_reason}, {"backend", hal->backend},
                 {"lease", hal->lease}, {"lease_holder", hal->lease_holder}, {"cycles", hal->cycles},
                 {"commands_accepted", hal->commands_accepted}, {"watchdog_trips", hal->watchdog_trips},
+                {"overruns", hal->overruns}, {"limit_trips", hal->limit_trips}, {"contact_trips", hal->contact_trips},
+                {"stale_feedback_trips", hal->stale_feedback_trips}, {"malformed_messages", hal->malformed_messages},
+                {"period_us", {{"p50", hal->period_p50_us}, {"p99", hal->period_p99_us}, {"max", hal->period_max_us}}},
+                {"host", hal->host}, {"pid", hal->pid}, {"other_owner", hal->other_owner},
                 {"cmd_latency_us", {{"p50", hal->cmd_latency_p50_us}, {"p99", hal->cmd_latency_p99_us},
                                     {"max", hal->cmd_latency_max_us}}}};
   return j;
