@@ -46,6 +46,7 @@ TEST(Switching, EveryOrderDuringMotionStaysWithinTorqueRateLimit) {
   std::vector<bool> seen(25, false);
   double sign = 1;
   std::vector<double> ts, steps;
+  int hard_cut = 0;  // hard switches whose step the limiter cut: the detector below can see a cut
   for (size_t k = 1; k < order.size(); ++k) {
     const std::string& from = names[order[k - 1]];
     const std::string& to = names[order[k]];
@@ -64,6 +65,14 @@ TEST(Switching, EveryOrderDuringMotionStaysWithinTorqueRateLimit) {
     steps.push_back(step);
     EXPECT_LE(step, kRateStep) << from << " -> " << to << " (blend " << blend << " s): |Δτ| " << step
                                << " N·m at t = " << at;
+    // The bound above holds by construction (the supervisor's limiter clamps every command to
+    // it). A cross-fade must not need the limiter at all: no command step reaches the limit,
+    // where a cut cycle's step sits exactly.
+    if (blend == 0 && step >= kRateStep - 1e-6) ++hard_cut;
+    if (blend > 0) {
+      EXPECT_LT(step, kRateStep - 1e-6) << from << " -> " << to << ": the cross-fade reached the torque-rate limit "
+                                        << "(the limiter cut) at t = " << at;
+    }
     const auto st = stack.supervisor_status();
     // The status is published at a wall-clock rate: a cross-fade may still show as under way.
     EXPECT_TRUE(st.active == to || st.blending_to == to) << from << " -> " << to << ": active " << st.active;
@@ -75,6 +84,7 @@ TEST(Switching, EveryOrderDuringMotionStaysWithinTorqueRateLimit) {
       if (a != b) {
         EXPECT_TRUE(seen[a * 5 + b]) << names[a] << " -> " << names[b] << " not exercised";
       }
+  EXPECT_GT(hard_cut, 0) << "no hard switch reached the limit: a cut would not be seen either";
   // Over the whole run, not just the switch windows.
   EXPECT_LE(max_command_step(stack, 0, stack.now()), kRateStep);
   EXPECT_EQ(stack.hal_status().watchdog_trips, 0);

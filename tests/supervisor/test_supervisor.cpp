@@ -161,6 +161,9 @@ TEST(SupervisorSwitch, BumplessJointPdHoldJointPdDuringJointGoal) {
   ASSERT_TRUE(g.ok) << g.message;
   const int64_t goal_cycle = g.cycle;
   rig.wait_cycles(500);
+  // The bound below holds by construction on the commands (the limiter clamps them); what the
+  // claim needs is that the limiter had nothing to cut: the blends alone are smooth enough.
+  const int64_t cut_before = sup.status().rate_limited_cycles;
   const Reply s1 = sup.switch_to("hold", 0.2);
   ASSERT_TRUE(s1.ok) << s1.message;
   rig.wait_cycles(400);
@@ -169,6 +172,7 @@ TEST(SupervisorSwitch, BumplessJointPdHoldJointPdDuringJointGoal) {
   rig.wait_cycles(400);
   EXPECT_EQ(sup.status().active, "joint_pd");
   const int64_t end = rig.cycles();
+  EXPECT_EQ(sup.status().rate_limited_cycles, cut_before) << "the torque-rate limiter cut during a blended switch";
 
   EXPECT_TRUE(all_ok_and_finite(rig, goal_cycle, end));
   const double rate_step = rig.robot().config.torque_rate_limit * 1e-3;
