@@ -72,10 +72,8 @@ TEST(ShippedPlugins, StartHoldsAtRestAndUpdateAllocatesNothing) {
     c.controller->start(f.in);
     c.controller->update(f.in, f.out);
     // Holding where it started: at rest, the first output is gravity compensation (q̈ = 0).
-    if (!std::getenv("TORQUELAB_SKIP_HOLD_CHECK")) {
-      EXPECT_LT((f.out.tau - f.data.g).cwiseAbs().maxCoeff(), 1e-6)
-          << c.info.name << ": first output at rest is not g(q), the arm would move on a switch";
-    }
+    EXPECT_LT((f.out.tau - f.data.g).cwiseAbs().maxCoeff(), 1e-6)
+        << c.info.name << ": first output at rest is not g(q), the arm would move on a switch";
     Setpoint sp;
     sp.kind = Setpoint::Kind::Joint;
     sp.duration = 1;

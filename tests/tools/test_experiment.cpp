@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -177,12 +178,30 @@ TEST(Experiment, Planar3TourRunsInLockstepAndMeetsItsClaims) {
   fs::remove_all(d);
 }
 
-// The one word: `backend: can` talks SocketCAN; on this kernel (no CAN) the HAL cannot open the
-// bus, and the experiment stops cleanly with the reason in the stack log.
+// The one word: `backend: can` talks SocketCAN; when the HAL cannot open the bus (here: no
+// CAN in the kernel; on a lab PC: an interface that does not exist), the experiment stops
+// cleanly with the reason in the stack log. The robot's can.yaml is copied with its buses
+// renamed to interfaces no machine has, so on a lab PC with can0 this test never touches the
+// arm's bus.
 TEST(Experiment, BackendCanWithoutKernelCanStopsCleanlyWithTheReason) {
   const fs::path d = scratch("can");
-  std::string body = kHead + "steps:\n  - enable\n";
-  body.replace(body.find("backend: sim"), 12, "backend: can");
+  fs::create_directories(d / "robot");
+  for (const char* f : {"robot.yaml", "iiwa14.urdf"})
+    fs::create_symlink(kSrc + "/robots/iiwa14/" + f, d / "robot" / f);
+  {
+    std::ifstream in(kSrc + "/robots/iiwa14/can.yaml");
+    std::string can((std::istreambuf_iterator<char>(in)), {});
+    std::string out;
+    for (size_t i = 0; i < can.size(); ++i) {  // "can0".."can3" → "tlnocan0".."tlnocan3"
+      if (can.compare(i, 3, "can") == 0 && i + 3 < can.size() && std::isdigit(static_cast<unsigned char>(can[i + 3])) &&
+          (i == 0 || !std::isalnum(static_cast<unsigned char>(can[i - 1])))) {
+        out += "tlno";
+      }
+      out += can[i];
+    }
+    std::ofstream(d / "robot" / "can.yaml") << out;
+  }
+  std::string body = "name: t\nrobot: " + (d / "robot" / "robot.yaml").string() + "\nbackend: can\nsteps:\n  - enable\n";
   const fs::path f = write(d, "can.yaml", body);
   const CliRun r = torquelab("experiment " + f.string() + " --no-rt --runs " + (d / "runs").string() +
                           " --lcm-url 'udpm://239.255.76.67:7875?ttl=0'");
@@ -194,7 +213,7 @@ TEST(Experiment, BackendCanWithoutKernelCanStopsCleanlyWithTheReason) {
       std::ifstream in(e.path());
       stack_log.assign(std::istreambuf_iterator<char>(in), {});
     }
-  EXPECT_NE(stack_log.find("can0"), std::string::npos) << stack_log;
+  EXPECT_NE(stack_log.find("tlnocan0"), std::string::npos) << "names the bus: " << stack_log;
   EXPECT_NE(stack_log.find("torquelab-hal: CAN backend"), std::string::npos) << stack_log;
   fs::remove_all(d);
 }
