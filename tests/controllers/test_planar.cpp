@@ -64,8 +64,8 @@ TEST_P(PlanarComputedTorque, PositionStepFollowsTheClosedForm) {
   std::printf("%s x-y step: RMS deviation from the closed form %.3f %% of the step, cross-axis max %.3f %%\n",
               robot.c_str(), 100 * rms / step, 100 * max_other / step);
   ASSERT_GT(count, 1000);
-  EXPECT_LE(rms, 0.02 * step);
-  EXPECT_LE(max_other, 0.01 * step);
+  EXPECT_LE(rms, 0.002 * step) << "measured 0.05 % (planar2), 0.03 % (planar3)";
+  EXPECT_LE(max_other, 0.001 * step) << "measured 0.008 %, 0.001 %";
   const auto st = stack.supervisor_status();
   EXPECT_EQ(st.active, "computed_torque");
   EXPECT_EQ(st.fallback_reason, "");

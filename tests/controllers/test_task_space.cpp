@@ -13,14 +13,22 @@ namespace {
 
 struct StepResult {
   double rms_dev, max_other;
+  double max_rot = 0;          // position steps: largest orientation error (rad)
+  int64_t rate_limited = 0;    // supervisor cycles whose torque step the rate limiter scaled down
+};
+
+struct Gains {
+  double k = 100, d = 20;      // k_pos/k_rot, d_pos/d_rot (the plugin's defaults)
 };
 
 // A step of the pose goal along `axis` (0..2 position, 3..5 orientation about `rot_axis`) by
 // `step`; the task error along the step direction is compared with the closed form.
 StepResult step_response(const std::string& robot, int port, bool rotation, const Eigen::Vector3d& dir,
-                         double step, const std::string& plot_name) {
+                         double step, const std::string& plot_name, Gains g = {}) {
   Stack stack(robot_path(robot), port);
   EXPECT_TRUE(enable_settled(stack)) << stack.logs();
+  for (const char* k : {"k_pos", "k_rot"}) EXPECT_TRUE(stack.param("computed_torque", k, g.k).ok);
+  for (const char* d : {"d_pos", "d_rot"}) EXPECT_TRUE(stack.param("computed_torque", d, g.d).ok);
   auto r = stack.switch_to("computed_torque");
   EXPECT_TRUE(r.ok) << r.message;
   stack.run_until(stack.now() + 0.5);
@@ -36,14 +44,15 @@ StepResult step_response(const std::string& robot, int port, bool rotation, cons
   const double t_goal = stack.now();
   r = stack.goal(setpoint_t::POSE, {p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z()}, 0.0);
   EXPECT_TRUE(r.ok) << r.message;
+  const int64_t cut_before = stack.supervisor_status().rate_limited_cycles;
   stack.run_until(t_goal + 1.5);
   const double t0 = effect_time(stack, t_goal - 0.01, 0.05);
   EXPECT_EQ(stack.supervisor_status().fallback_reason, "") << "the run fell back to hold";
   EXPECT_EQ(stack.hal_status().watchdog_trips, 0) << "the HAL held a step for want of a command";
   const auto states = stack.states();
   const TipTrack tr = tip_track(robot, states);
-  const double K = 100, D = 20;
-  double sq = 0, max_other = 0;
+  const double K = g.k, D = g.d;
+  double sq = 0, max_other = 0, max_rot = 0;
   int count = 0;
   std::vector<double> ts, meas, ref;
   std::vector<std::vector<double>> axes(6);
@@ -62,6 +71,7 @@ StepResult step_response(const std::string& robot, int port, bool rotation, cons
     sq += (a - cf) * (a - cf);
     ++count;
     max_other = std::max({max_other, (along - a * u).norm(), other.norm()});
+    if (!rotation) max_rot = std::max(max_rot, other.norm());
     ts.push_back(t);
     for (int k = 0; k < 6; ++k) axes[k].push_back(e[k]);
     meas.push_back(a);
@@ -71,16 +81,21 @@ StepResult step_response(const std::string& robot, int port, bool rotation, cons
        rotation ? "error (rad)" : "error (m)", {"t (s)", "measured", "closed form"}, {ts, meas, ref});
   plot(plot_name + "_axes", robot + ": all six task error components", "m | rad",
        {"t (s)", "x", "y", "z", "rx", "ry", "rz"}, {ts, axes[0], axes[1], axes[2], axes[3], axes[4], axes[5]});
-  return {std::sqrt(sq / std::max(count, 1)), max_other};
+  StepResult res{std::sqrt(sq / std::max(count, 1)), max_other, max_rot};
+  stack.run_until(stack.now() + 0.2);  // a status after the window (published at a wall-clock rate)
+  res.rate_limited = stack.supervisor_status().rate_limited_cycles - cut_before;
+  return res;
 }
 
 TEST(ComputedTorque, PositionStepFollowsClosedFormOnSixJointArm) {
   const StepResult r = step_response("iiwa14_6dof", 7901, false, Eigen::Vector3d::UnitX(), 0.05, "ct_step_x_6dof");
-  EXPECT_LE(r.rms_dev, 0.05 * 0.05) << "RMS deviation from the closed form";
-  // Measured 0.10 %. The 5 % once seen here had two causes, neither in the HAL or the
-  // supervisor's timing: the step started while the arm still swung from the enable sag (now
+  // Measured 0.60 % (2026-12-17; the step's first ~20 ms are spread by the torque-rate limit),
+  // bound 1 %: the 5 % once seen here had two causes, neither in the HAL or the supervisor's
+  // timing: the step started while the arm still swung from the enable sag (now
   // enable_settled), and the viscous-friction compensation b q̇ ignored that q̇ changes during
-  // the 1 ms hold (now b (q̇ + ½ dt q̈), task_space.h add_viscous_friction).
+  // the 1 ms hold (now b (q̇ + ½ dt q̈), task_space.h add_viscous_friction). Either back
+  // would fail here.
+  EXPECT_LE(r.rms_dev, 0.01 * 0.05) << "RMS deviation from the closed form";
   EXPECT_LE(r.max_other, 0.01 * 0.05) << "other task axes (issue 5: < 1 % of the step)";
   std::printf("6dof x step: RMS deviation %.3f %% of the step, other axes max %.3f %%\n", 100 * r.rms_dev / 0.05,
               100 * r.max_other / 0.05);
@@ -91,7 +106,7 @@ TEST(ComputedTorque, PositionStepFollowsClosedFormOnRedundantArm) {
   const StepResult r = step_response("iiwa14", 7902, false, Eigen::Vector3d::UnitX(), 0.05, "ct_step_x_iiwa14");
   std::printf("iiwa14 x step: RMS deviation %.3f %% of the step, other axes max %.3f %%\n", 100 * r.rms_dev / 0.05,
               100 * r.max_other / 0.05);
-  EXPECT_LE(r.rms_dev, 0.05 * 0.05) << "RMS deviation from the closed form";
+  EXPECT_LE(r.rms_dev, 0.01 * 0.05) << "RMS deviation from the closed form (measured 0.60 %)";
   EXPECT_LE(r.max_other, 0.01 * 0.05) << "other task axes (issue 5: < 1 % of the step)";
 }
 
@@ -100,7 +115,7 @@ TEST(ComputedTorque, OrientationStepAboutTiltedAxisFollowsClosedForm) {
   const StepResult r = step_response("iiwa14", 7903, true, axis, 0.3, "ct_step_rot_iiwa14");
   std::printf("iiwa14 0.3 rad step: RMS deviation %.3f %% of the step, other axes max %.3f %% (m or rad per rad)\n",
               100 * r.rms_dev / 0.3, 100 * r.max_other / 0.3);
-  EXPECT_LE(r.rms_dev, 0.05 * 0.3) << "RMS deviation from the closed form";
+  EXPECT_LE(r.rms_dev, 0.015 * 0.3) << "RMS deviation from the closed form (measured 0.61 %)";
   // Other axes: orientation error off the step axis (rad) and the position error (m), each
   // against 1 % of the 0.3 rad step. Measured 0.36 % (2.3 % before the viscous-friction
   // compensation got its half-period lead, task_space.h add_viscous_friction).
@@ -112,8 +127,35 @@ TEST(ComputedTorque, OrientationStepAboutTiltedAxisOnSixJointArm) {
   const StepResult r = step_response("iiwa14_6dof", 7904, true, axis, 0.3, "ct_step_rot_6dof");
   std::printf("6dof 0.3 rad step: RMS deviation %.3f %% of the step, other axes max %.3f %%\n", 100 * r.rms_dev / 0.3,
               100 * r.max_other / 0.3);
-  EXPECT_LE(r.rms_dev, 0.05 * 0.3) << "RMS deviation from the closed form";
+  EXPECT_LE(r.rms_dev, 0.015 * 0.3) << "RMS deviation from the closed form (measured 0.94 %)";
   EXPECT_LE(r.max_other, 0.01 * 0.3) << "other task axes (issue 5: < 1 % of the step)";
+}
+
+// A position step with underdamped gains (k 400, d 8: ζ = 0.2) that drives the torque change
+// past the rate limit (1 N·m per cycle) for a dozen cycles. Why the tool then turns: the
+// supervisor scales each cycle's torque change as a whole (direction kept), but what it keeps
+// of the previous torque was computed for the previous configuration (its Jᵀ F, g(q), μ), and
+// while the limit binds that stale share acts at configurations it was not computed for. The
+// orientation error per cm of step, measured 2026-12-17 (iiwa14, x step):
+//     5 mm: 0.012 mrad/cm (3 limited cycles);  20 mm: 0.138 mrad/cm (15 limited cycles)
+//     the same steps with the rate limit off (robot.yaml torque_rate_limit 1e6): 0.0094 mrad/cm
+// (40 mm reaches joint 4's velocity limit: the HAL holds.) Bounded here, not fixed: the fix is to
+// slow the task acceleration command, not the joint torque, so every applied torque is a
+// decoupled one for the current state (issue 14's note).
+TEST(ComputedTorque, UnderdampedStepThroughTheRateLimitBoundsOrientationCouplingPerCm) {
+  const Gains under{400, 8};
+  int port = 7905;
+  for (double step : {0.005, 0.02}) {
+    const StepResult r = step_response("iiwa14", port++, false, Eigen::Vector3d::UnitX(), step,
+                                       "ct_step_under_" + std::to_string(int(step * 1000)) + "mm", under);
+    const double per_cm = r.max_rot / (step * 100);
+    std::printf("iiwa14 %.0f mm x step, k 400, d 8: RMS deviation %.3f %% of the step, orientation max %.3f mrad "
+                "(%.3f mrad/cm), rate-limited cycles %lld\n",
+                step * 1e3, 100 * r.rms_dev / step, r.max_rot * 1e3, per_cm * 1e3, static_cast<long long>(r.rate_limited));
+    EXPECT_GT(r.rate_limited, 0) << "the " << step << " m step must reach the limit";
+    EXPECT_LE(r.rms_dev, (step >= 0.02 ? 0.05 : 0.015) * step) << step << " m (measured 3.3 %, 0.68 %)";
+    EXPECT_LE(per_cm, (step >= 0.02 ? 0.25e-3 : 0.03e-3)) << "rad of orientation error per cm of a " << step << " m step";
+  }
 }
 
 }  // namespace
