@@ -5,6 +5,8 @@
 // or position axes only: TaskSpace). With an exact model the closed loop is ë + D ė + K e = 0
 // per task axis. The null-space damping keeps the self-motion of a
 // redundant arm from drifting; it cannot disturb the task (Nᵀ is dynamically consistent).
+// A command whose torque would change faster than robot.yaml's torque_rate_limit is met by a
+// slower task acceleration (RateShaper), so the axes stay decoupled through a large step.
 #include "controllers/task_space.h"
 
 namespace {
@@ -22,9 +24,11 @@ class ComputedTorque : public Controller {
     load_viscous_friction(ctx, friction_);
     headroom_.configure(ctx);
     goal_.configure(ctx.robot, TaskSpace::from(ctx.robot.config, "computed_torque"));
+    shaper_.configure(ctx);
   }
   void start(const ControlInput& in) override {
     goal_.hold(in.model->tip_position, in.model->tip_rotation, in.t);
+    shaper_.reset();
   }
   bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override { return goal_.set(sp, in.t, why); }
   void update(const ControlInput& in, ControlOutput& out) override {
@@ -39,8 +43,12 @@ class ComputedTorque : public Controller {
     // Null space (n > m): Jᵀ(μ + p) compensates only the task-space part of c + g; Nᵀ(c + g)
     // adds the rest, so the self-motion neither sags under gravity nor drifts, then is damped.
     tau0_ = m.c + m.g - in.params[kNullDamping] * m.qd;
-    task_torque(m, goal_.task(), guard, a_, nullptr, tau0_, scratch_, out.tau);  // τ = Jᵀ F + Nᵀ τ₀
-    add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau);
+    auto torque_at = [&](const VectorT& a, VectorN& tau) {
+      task_torque(m, goal_.task(), guard, a, nullptr, tau0_, scratch_, tau);  // τ = Jᵀ F + Nᵀ τ₀
+      add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, tau);
+    };
+    torque_at(a_, out.tau);
+    shaper_.shape(a_, out.tau, torque_at);  // within the torque-rate limit by a slower task acceleration
   }
 
  private:
@@ -52,6 +60,7 @@ class ComputedTorque : public Controller {
   VectorN tau0_;
   JointHeadroom headroom_;
   TaskTorqueScratch scratch_;
+  RateShaper shaper_;
 };
 
 }  // namespace

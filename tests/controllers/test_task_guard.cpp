@@ -93,3 +93,52 @@ TEST(TaskGuardRate, FallsToZeroAtTheLimitsAndOnlyTowardThem) {
 
 }  // namespace
 }  // namespace torquelab::testing
+
+// RateShaper: the shaped torque is the law's torque at a task acceleration between the last
+// applied one and the commanded one (checked against a second computation of τ at that
+// acceleration), within the per-cycle step of the previous output, and the largest such: one
+// joint sits exactly at the step. A change within the step passes untouched.
+namespace torquelab::testing {
+namespace {
+TEST(RateShaper, SlowsTheTaskAccelerationToTheLargestTorqueWithinTheStep) {
+  Law L;
+  VectorN q(7), qd = VectorN::Zero(7), tau0 = VectorN::Zero(7);
+  for (int i = 0; i < 7; ++i) q[i] = L.robot.config.home[i];
+  L.model.compute(q, qd, L.d);
+  TaskGuard guard;
+  auto torque_at = [&](const VectorT& a, VectorN& tau) {
+    task_torque(L.d, L.task, guard, a, nullptr, tau0, L.scratch, tau);
+  };
+  RateShaper shaper;
+  shaper.step = 1.0;
+  shaper.a_prev.setZero(6);
+  shaper.tau_prev.setZero(7);
+  shaper.tau_keep.setZero(7);
+  VectorT a0 = VectorT::Zero(6);
+  VectorN tau(7);
+  torque_at(a0, tau);
+  EXPECT_EQ(shaper.shape(a0, tau, torque_at), 1.0);  // first output: the reference, as it is
+  const VectorN start = tau;
+
+  VectorT a(6);
+  a << 8, 0, 0, 0, 0, 0;  // a position step's acceleration, far beyond one cycle's torque change
+  torque_at(a, tau);
+  ASSERT_GT((tau - start).cwiseAbs().maxCoeff(), 1.0);
+  const double beta = shaper.shape(a, tau, torque_at);
+  EXPECT_GT(beta, 0);
+  EXPECT_LT(beta, 1);
+  EXPECT_NEAR((tau - start).cwiseAbs().maxCoeff(), 1.0, 1e-9) << "the largest: one joint at the step";
+  VectorN expect(7);
+  torque_at(beta * a, expect);
+  EXPECT_LT((tau - expect).cwiseAbs().maxCoeff(), 1e-9) << "the law's own torque at β a: no other task axis";
+  EXPECT_LT((shaper.a_prev - beta * a).norm(), 1e-12);
+
+  VectorT small = shaper.a_prev;  // within the step now: untouched
+  small[0] += 1e-3;
+  torque_at(small, tau);
+  const VectorN want = tau;
+  EXPECT_EQ(shaper.shape(small, tau, torque_at), 1.0);
+  EXPECT_EQ(tau, want);
+}
+}  // namespace
+}  // namespace torquelab::testing

@@ -15,6 +15,7 @@ struct StepResult {
   double rms_dev, max_other;
   double max_rot = 0;          // position steps: largest orientation error (rad)
   int64_t rate_limited = 0;    // supervisor cycles whose torque step the rate limiter scaled down
+  double max_step = 0;         // N·m, largest per-cycle command change over the response
 };
 
 struct Gains {
@@ -82,6 +83,7 @@ StepResult step_response(const std::string& robot, int port, bool rotation, cons
   plot(plot_name + "_axes", robot + ": all six task error components", "m | rad",
        {"t (s)", "x", "y", "z", "rx", "ry", "rz"}, {ts, axes[0], axes[1], axes[2], axes[3], axes[4], axes[5]});
   StepResult res{std::sqrt(sq / std::max(count, 1)), max_other, max_rot};
+  res.max_step = max_command_step(stack, t_goal, t_goal + 1.2);
   stack.run_until(stack.now() + 0.2);  // a status after the window (published at a wall-clock rate)
   res.rate_limited = stack.supervisor_status().rate_limited_cycles - cut_before;
   return res;
@@ -89,7 +91,7 @@ StepResult step_response(const std::string& robot, int port, bool rotation, cons
 
 TEST(ComputedTorque, PositionStepFollowsClosedFormOnSixJointArm) {
   const StepResult r = step_response("iiwa14_6dof", 7901, false, Eigen::Vector3d::UnitX(), 0.05, "ct_step_x_6dof");
-  // Measured 0.60 % (2026-12-17; the step's first ~20 ms are spread by the torque-rate limit),
+  // Measured 0.64 % (2026-12-17; the step's first ~20 ms are slowed to the torque-rate limit),
   // bound 1 %: the 5 % once seen here had two causes, neither in the HAL or the supervisor's
   // timing: the step started while the arm still swung from the enable sag (now
   // enable_settled), and the viscous-friction compensation b q̇ ignored that q̇ changes during
@@ -106,7 +108,7 @@ TEST(ComputedTorque, PositionStepFollowsClosedFormOnRedundantArm) {
   const StepResult r = step_response("iiwa14", 7902, false, Eigen::Vector3d::UnitX(), 0.05, "ct_step_x_iiwa14");
   std::printf("iiwa14 x step: RMS deviation %.3f %% of the step, other axes max %.3f %%\n", 100 * r.rms_dev / 0.05,
               100 * r.max_other / 0.05);
-  EXPECT_LE(r.rms_dev, 0.01 * 0.05) << "RMS deviation from the closed form (measured 0.60 %)";
+  EXPECT_LE(r.rms_dev, 0.01 * 0.05) << "RMS deviation from the closed form (measured 0.64 %)";
   EXPECT_LE(r.max_other, 0.01 * 0.05) << "other task axes (issue 5: < 1 % of the step)";
 }
 
@@ -115,10 +117,11 @@ TEST(ComputedTorque, OrientationStepAboutTiltedAxisFollowsClosedForm) {
   const StepResult r = step_response("iiwa14", 7903, true, axis, 0.3, "ct_step_rot_iiwa14");
   std::printf("iiwa14 0.3 rad step: RMS deviation %.3f %% of the step, other axes max %.3f %% (m or rad per rad)\n",
               100 * r.rms_dev / 0.3, 100 * r.max_other / 0.3);
-  EXPECT_LE(r.rms_dev, 0.015 * 0.3) << "RMS deviation from the closed form (measured 0.61 %)";
+  EXPECT_LE(r.rms_dev, 0.015 * 0.3) << "RMS deviation from the closed form (measured 0.50 %)";
   // Other axes: orientation error off the step axis (rad) and the position error (m), each
-  // against 1 % of the 0.3 rad step. Measured 0.36 % (2.3 % before the viscous-friction
-  // compensation got its half-period lead, task_space.h add_viscous_friction).
+  // against 1 % of the 0.3 rad step. Measured 0.07 % (0.36 % before the task acceleration
+  // was rate-shaped, RateShaper; 2.3 % before the viscous-friction compensation got its
+  // half-period lead, task_space.h add_viscous_friction).
   EXPECT_LE(r.max_other, 0.01 * 0.3) << "other task axes (issue 5: < 1 % of the step)";
 }
 
@@ -127,34 +130,35 @@ TEST(ComputedTorque, OrientationStepAboutTiltedAxisOnSixJointArm) {
   const StepResult r = step_response("iiwa14_6dof", 7904, true, axis, 0.3, "ct_step_rot_6dof");
   std::printf("6dof 0.3 rad step: RMS deviation %.3f %% of the step, other axes max %.3f %%\n", 100 * r.rms_dev / 0.3,
               100 * r.max_other / 0.3);
-  EXPECT_LE(r.rms_dev, 0.015 * 0.3) << "RMS deviation from the closed form (measured 0.94 %)";
+  EXPECT_LE(r.rms_dev, 0.015 * 0.3) << "RMS deviation from the closed form (measured 0.73 %)";
   EXPECT_LE(r.max_other, 0.01 * 0.3) << "other task axes (issue 5: < 1 % of the step)";
 }
 
-// A position step with underdamped gains (k 400, d 8: ζ = 0.2) that drives the torque change
-// past the rate limit (1 N·m per cycle) for a dozen cycles. Why the tool then turns: the
-// supervisor scales each cycle's torque change as a whole (direction kept), but what it keeps
-// of the previous torque was computed for the previous configuration (its Jᵀ F, g(q), μ), and
-// while the limit binds that stale share acts at configurations it was not computed for. The
-// orientation error per cm of step, measured 2026-12-17 (iiwa14, x step):
-//     5 mm: 0.012 mrad/cm (3 limited cycles);  20 mm: 0.138 mrad/cm (15 limited cycles)
-//     the same steps with the rate limit off (robot.yaml torque_rate_limit 1e6): 0.0094 mrad/cm
-// (40 mm reaches joint 4's velocity limit: the HAL holds.) Bounded here, not fixed: the fix is to
-// slow the task acceleration command, not the joint torque, so every applied torque is a
-// decoupled one for the current state (issue 14's note).
-TEST(ComputedTorque, UnderdampedStepThroughTheRateLimitBoundsOrientationCouplingPerCm) {
+// A position step with underdamped gains (k 400, d 8: ζ = 0.2) whose torque change reaches the
+// torque-rate limit (1 N·m per cycle). The supervisor's limiter scales the joint torque change
+// as a whole; while it binds it keeps a share of the previous configuration's torque (its Jᵀ F,
+// g(q), μ), which acts where it was not computed for and turns the tool. Measured 2026-12-17,
+// iiwa14, 20 mm x step: 0.138 mrad/cm of orientation error over 15 limited cycles, against
+// 0.0094 mrad/cm with the rate limit off (robot.yaml torque_rate_limit 1e6). computed_torque now
+// slows its task acceleration instead (task_space.h RateShaper): at the limit, no cycle left for
+// the supervisor to cut, and 0.009 mrad/cm. (40 mm reaches joint 4's velocity limit: the HAL holds.)
+TEST(ComputedTorque, UnderdampedStepThroughTheRateLimitStaysDecoupledPerCm) {
   const Gains under{400, 8};
   int port = 7905;
   for (double step : {0.005, 0.02}) {
     const StepResult r = step_response("iiwa14", port++, false, Eigen::Vector3d::UnitX(), step,
                                        "ct_step_under_" + std::to_string(int(step * 1000)) + "mm", under);
     const double per_cm = r.max_rot / (step * 100);
-    std::printf("iiwa14 %.0f mm x step, k 400, d 8: RMS deviation %.3f %% of the step, orientation max %.3f mrad "
-                "(%.3f mrad/cm), rate-limited cycles %lld\n",
-                step * 1e3, 100 * r.rms_dev / step, r.max_rot * 1e3, per_cm * 1e3, static_cast<long long>(r.rate_limited));
-    EXPECT_GT(r.rate_limited, 0) << "the " << step << " m step must reach the limit";
-    EXPECT_LE(r.rms_dev, (step >= 0.02 ? 0.05 : 0.015) * step) << step << " m (measured 3.3 %, 0.68 %)";
-    EXPECT_LE(per_cm, (step >= 0.02 ? 0.25e-3 : 0.03e-3)) << "rad of orientation error per cm of a " << step << " m step";
+    std::printf("iiwa14 %.0f mm x step, k 400, d 8: RMS deviation %.3f %% of the step, orientation max %.4f mrad "
+                "(%.4f mrad/cm), largest torque step %.3f N·m, supervisor-limited cycles %lld\n",
+                step * 1e3, 100 * r.rms_dev / step, r.max_rot * 1e3, per_cm * 1e3, r.max_step,
+                static_cast<long long>(r.rate_limited));
+    if (step >= 0.02) {
+      EXPECT_GE(r.max_step, 0.9) << "the " << step << " m step must reach the rate limit";
+    }
+    EXPECT_EQ(r.rate_limited, 0) << "the supervisor's limiter had to cut (the plugin's shaping did not hold)";
+    EXPECT_LE(r.rms_dev, (step >= 0.02 ? 0.05 : 0.015) * step) << step << " m (measured 3.6 %, 0.73 %)";
+    EXPECT_LE(per_cm, 0.02e-3) << "rad of orientation error per cm of a " << step << " m step";
   }
 }
 

@@ -300,8 +300,11 @@ TEST(SupervisorFallback, ReasonReadWhileTheControlThreadFallsBackEveryCycle) {
   while (!done) seen.insert(sup.status().fallback_reason);
   control.join();
   seen.insert(sup.status().fallback_reason);
-  for (const std::string& r : seen)
-    if (!r.empty()) EXPECT_EQ(r, "non-finite torque from hold (joint 1: -inf)");
+  for (const std::string& r : seen) {
+    if (!r.empty()) {
+      EXPECT_EQ(r, "non-finite torque from hold (joint 1: -inf)");
+    }
+  }
   EXPECT_EQ(sup.status().fallbacks, kCycles);
 }
 
