@@ -8,6 +8,12 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 add_compile_options(-Wall -Wextra)
+# CI builds with warnings as errors (.ci/run sets TORQUELAB_WERROR=ON for scripts/setup): a new
+# warning fails the change that brings it, not a later reader.
+option(TORQUELAB_WERROR "Treat compiler warnings as errors" OFF)
+if(TORQUELAB_WERROR)
+  add_compile_options(-Werror)
+endif()
 # Plugins are unloaded and reloaded (hot reload): no STB_GNU_UNIQUE symbols anywhere in our
 # code, or dlclose becomes a no-op for every plugin that links a project library (DESIGN §5).
 # (GCC only: clang never emits STB_GNU_UNIQUE and has no such flag; the fuzz build uses clang.)
