@@ -63,19 +63,19 @@ struct ParamSpec {
 };
 
 struct ControllerInfo {
-  std::string name;                  // used by `torquelab switch NAME`; [a-z0-9_]+
-  std::string version;               // the plugin's own version string
-  std::vector<ParamSpec> params;     // order = index into ControlInput::params
-  uint32_t needs = kNeedNone;        // Need bits
+  std::string name;               // used by `torquelab switch NAME`; [a-z0-9_]+
+  std::string version;            // the plugin's own version string
+  std::vector<ParamSpec> params;  // order = index into ControlInput::params
+  uint32_t needs = kNeedNone;     // Need bits
 };
 
 /// What configure() gets: the robot and the model it will be handed every cycle.
 struct ControllerContext {
-  const RobotDescription& robot;     // robot.yaml + URDF (gains, limits, frames)
-  const Model& model;                // const: only sizes, robot(); the supervisor computes it
-  int num_joints = 0;                // n
-  int task_dim = 0;                  // m (robot.yaml task_axes)
-  double period = 1e-3;              // s, nominal control period
+  const RobotDescription& robot;  // robot.yaml + URDF (gains, limits, frames)
+  const Model& model;             // const: only sizes, robot(); the supervisor computes it
+  int num_joints = 0;             // n
+  int task_dim = 0;               // m (robot.yaml task_axes)
+  double period = 1e-3;           // s, nominal control period
   bool has_ft_sensor = false;
   Eigen::Isometry3d tip_to_sensor = Eigen::Isometry3d::Identity();  // X_tip_sensor (rigid), if a sensor
 };
@@ -85,7 +85,7 @@ struct WrenchReading {
   enum Status : int8_t { kOk = 0, kSaturated = 1, kFault = 2, kAbsent = 3 };
   Vector6 wrench = Vector6::Zero();  // [fx fy fz tx ty tz], N / N·m, in the sensor frame, bias removed
   Status status = kAbsent;
-  int64_t seq = -1;                  // joint_state seq it belongs to, -1 = never received
+  int64_t seq = -1;  // joint_state seq it belongs to, -1 = never received
 };
 
 /// A goal for the active controller (setpoint_t, same kinds and value layouts).
@@ -93,10 +93,10 @@ struct Setpoint {
   enum class Kind : int8_t { Joint = 1, Pose = 2, PoseRpy = 3, Wrench = 4, Posture = 5 };
   static constexpr int kMaxValues = 16;
   Kind kind = Kind::Joint;
-  double duration = 0;               // s; 0 = streamed / immediate
+  double duration = 0;  // s; 0 = streamed / immediate
   int num_values = 0;
   std::array<double, kMaxValues> values{};
-  uint8_t force_mask = 0;            // WRENCH: bit i = task axis i (x y z rx ry rz) force-controlled
+  uint8_t force_mask = 0;  // WRENCH: bit i = task axis i (x y z rx ry rz) force-controlled
   /// values[0..num_values) as an Eigen vector.
   Eigen::Map<const Eigen::VectorXd> vector() const { return {values.data(), num_values}; }
 };
@@ -114,18 +114,18 @@ struct Message {
 
 /// One cycle's input, read-only.
 struct ControlInput {
-  double t = 0;                      // s, state time (joint_state_t.utime), monotonic
-  double dt = 1e-3;                  // s, since the previous cycle (nominal period on the first)
-  const ModelData* model = nullptr;  // q, q̇, pose, J, J̇q̇, M, c, g, Λ, J̄, μ, p, Nᵀ at this state
+  double t = 0;                              // s, state time (joint_state_t.utime), monotonic
+  double dt = 1e-3;                          // s, since the previous cycle (nominal period on the first)
+  const ModelData* model = nullptr;          // q, q̇, pose, J, J̇q̇, M, c, g, Λ, J̄, μ, p, Nᵀ at this state
   const VectorN* torque_measured = nullptr;  // N·m, per joint
   const WrenchReading* ft = nullptr;         // status kAbsent when the robot has no sensor
-  std::span<const double> params;    // this controller's values, ControllerInfo::params order
+  std::span<const double> params;            // this controller's values, ControllerInfo::params order
   const VectorN& q() const { return model->q; }
   const VectorN& qd() const { return model->qd; }
 };
 
 struct ControlOutput {
-  VectorN tau;                       // N·m, joint torque (presized to n by the supervisor)
+  VectorN tau;  // N·m, joint torque (presized to n by the supervisor)
 };
 
 class Controller {
@@ -152,10 +152,10 @@ using ControllerFactory = std::unique_ptr<Controller>();
 
 /// The one export line of a plugin: the factory (BOOST_DLL_ALIAS "torquelab_controller_factory")
 /// and the ABI version ("torquelab_controller_abi"), the two symbols the loader looks up.
-#define TORQUELAB_CONTROLLER(Class)                                                         \
-  namespace torquelab_plugin_export {                                                      \
+#define TORQUELAB_CONTROLLER(Class)                                                       \
+  namespace torquelab_plugin_export {                                                     \
   std::unique_ptr<::torquelab::Controller> create() { return std::make_unique<Class>(); } \
-  const int abi_version = TORQUELAB_EXPORTED_ABI_VERSION;                                  \
-  }                                                                                        \
-  BOOST_DLL_ALIAS(torquelab_plugin_export::create, torquelab_controller_factory)           \
+  const int abi_version = TORQUELAB_EXPORTED_ABI_VERSION;                                 \
+  }                                                                                       \
+  BOOST_DLL_ALIAS(torquelab_plugin_export::create, torquelab_controller_factory)          \
   BOOST_DLL_ALIAS(torquelab_plugin_export::abi_version, torquelab_controller_abi)

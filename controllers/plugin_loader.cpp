@@ -56,10 +56,16 @@ LoadedController PluginLoader::load(const fs::path& file, const ControllerContex
   fs::remove(copy, ec);
 
   if (!lib.has("torquelab_controller_factory"))
-    throw PluginLoadError(who + "no controller factory (symbol '" "torquelab_controller_factory" "'; "
+    throw PluginLoadError(who +
+                          "no controller factory (symbol '"
+                          "torquelab_controller_factory"
+                          "'; "
                           "a plugin ends with TORQUELAB_CONTROLLER(Class))");
   if (!lib.has("torquelab_controller_abi"))
-    throw PluginLoadError(who + "no controller ABI version (symbol '" "torquelab_controller_abi" "')");
+    throw PluginLoadError(who +
+                          "no controller ABI version (symbol '"
+                          "torquelab_controller_abi"
+                          "')");
   const int abi = lib.get_alias<const int>("torquelab_controller_abi");
   if (abi != kControllerAbiVersion)
     throw PluginLoadError(who + "controller ABI mismatch: built against version " + std::to_string(abi) +

@@ -66,8 +66,10 @@ struct Workspace {
     if (n >= 2) {
       const JointSpec& j1 = robot.joints[robot.actuated[0]];
       const JointSpec& j2 = robot.joints[robot.actuated[1]];
-      const Vector3d a1 = local.frame_pose(VectorN::Zero(n), j1.child).linear() * Vector3d(j1.axis[0], j1.axis[1], j1.axis[2]);
-      const Vector3d a2 = local.frame_pose(VectorN::Zero(n), j2.child).linear() * Vector3d(j2.axis[0], j2.axis[1], j2.axis[2]);
+      const Vector3d a1 =
+          local.frame_pose(VectorN::Zero(n), j1.child).linear() * Vector3d(j1.axis[0], j1.axis[1], j1.axis[2]);
+      const Vector3d a2 =
+          local.frame_pose(VectorN::Zero(n), j2.child).linear() * Vector3d(j2.axis[0], j2.axis[1], j2.axis[2]);
       if (a1.cross(a2).norm() > 1e-9) shoulder = j2.child;
     }
     centre = local.frame_pose(VectorN::Zero(n), shoulder).translation();
@@ -84,7 +86,7 @@ struct Workspace {
 struct TaskSpace {
   int m = 6;
   std::array<int, 6> axes{0, 1, 2, 3, 4, 5};
-  bool full = true;  // all six axes
+  bool full = true;                        // all six axes
   char label[32] = "x, y, z, rx, ry, rz";  // the declared axes by name (no allocation when refusing)
   /// From the robot's task_axes; throws std::runtime_error naming `plugin` and the axes when
   /// they are neither all six nor position-only.
@@ -99,8 +101,9 @@ struct TaskSpace {
     t.full = t.m == 6;
     std::snprintf(t.label, sizeof t.label, "%s", t.names().c_str());
     if (!t.full && !position_only)
-      throw std::runtime_error(std::string(plugin) + " needs task_axes of all six axes or of position axes only (x, y, z); robot '" +
-                               c.name + "' declares " + t.names());
+      throw std::runtime_error(std::string(plugin) +
+                               " needs task_axes of all six axes or of position axes only (x, y, z); robot '" + c.name +
+                               "' declares " + t.names());
     return t;
   }
   /// "x, y" — the declared axes by name.
@@ -180,8 +183,10 @@ class PoseGoal {
       return false;
     }
     if (!workspace_.contains(p))
-      return why.set("goal position (%.3f, %.3f, %.3f) m is outside the workspace (%.3f m from the shoulder, "
-                     "reach %.3f m)", p.x(), p.y(), p.z(), (p - workspace_.centre).norm(), workspace_.radius),
+      return why.set(
+                 "goal position (%.3f, %.3f, %.3f) m is outside the workspace (%.3f m from the shoulder, "
+                 "reach %.3f m)",
+                 p.x(), p.y(), p.z(), (p - workspace_.centre).norm(), workspace_.radius),
              false;
     p0_ = now.p;
     R0_ = now.R;
@@ -232,8 +237,10 @@ class PoseGoal {
     const Vector3d rpy(sp.values[3], sp.values[4], sp.values[5]);
     Matrix3d J_R;
     if (!rpy_rate_map(rpy, J_R, 1e-3))
-      return why.set("RPY goal with pitch %.4f rad is at the RPY singularity (pitch = ±90°): "
-                     "give the orientation as a quaternion", rpy[1]),
+      return why.set(
+                 "RPY goal with pitch %.4f rad is at the RPY singularity (pitch = ±90°): "
+                 "give the orientation as a quaternion",
+                 rpy[1]),
              false;
     R = rotation_from_rpy(rpy);
     return true;
@@ -288,8 +295,8 @@ inline std::vector<ParamSpec> with_task_gains(std::vector<ParamSpec> more) {
                "share of a joint's velocity limit where the task reference starts slowing (stops at +0.2; 1 = off)"});
   p.push_back({"singular_margin", 0.05, 0, 1, "1",
                "smallest singular value of J_task below which the task inertia is damped (0 = never)"});
-  p.push_back({"max_task_mass", 200, 1, 1e4, "kg",
-               "bound of the damped task inertia at the singularity itself (1/lambda^2)"});
+  p.push_back(
+      {"max_task_mass", 200, 1, 1e4, "kg", "bound of the damped task inertia at the singularity itself (1/lambda^2)"});
   p.push_back({"max_error_pos", 0.1, 0.001, 10, "m", "bound of the position error the law acts on"});
   p.push_back({"max_error_rot", 0.5, 0.001, 3.15, "rad", "bound of the orientation error the law acts on"});
   return p;
@@ -438,8 +445,10 @@ struct RateShaper {
       beta = (tau_keep - tau_prev).cwiseAbs().maxCoeff() > step ? 0.0 : 1.0;
       for (int i = 0; i < tau_full.size() && beta > 0; ++i) {
         const double k = tau_keep[i] - tau_prev[i], d = tau_full[i] - tau_keep[i];
-        if (d > 0) beta = std::min(beta, (step - k) / d);
-        else if (d < 0) beta = std::min(beta, (-step - k) / d);
+        if (d > 0)
+          beta = std::min(beta, (step - k) / d);
+        else if (d < 0)
+          beta = std::min(beta, (-step - k) / d);
       }
       beta = std::clamp(beta, 0.0, 1.0);
       tau_full = tau_keep + beta * (tau_full - tau_keep);

@@ -35,9 +35,7 @@ class JointGoal {
     }
   }
   /// Hold q from t on.
-  void hold(const VectorN& q, double t) {
-    q0_ = q, q1_ = q, t0_ = t, T_ = 0;
-  }
+  void hold(const VectorN& q, double t) { q0_ = q, q1_ = q, t0_ = t, T_ = 0; }
   /// Accept a JOINT set-point at time t, starting from the current desired position.
   bool set(const Setpoint& sp, double t, Message& why) {
     const int n = static_cast<int>(q0_.size());
@@ -53,8 +51,9 @@ class JointGoal {
         return why.set("joint %d goal %g rad outside the soft limits [%g, %g]", i + 1, v, lo_[i], hi_[i]), false;
       const double peak = kQuinticPeakRate * std::abs(v - now[i]) / std::max(sp.duration, 1e-9);
       if (peak > vmax_[i])
-        return why.set("joint %d would peak at %.3g rad/s > limit %.3g rad/s: use a longer duration", i + 1,
-                       peak, vmax_[i]), false;
+        return why.set("joint %d would peak at %.3g rad/s > limit %.3g rad/s: use a longer duration", i + 1, peak,
+                       vmax_[i]),
+               false;
     }
     q0_ = now, q1_ = sp.vector(), t0_ = t, T_ = sp.duration;
     return true;

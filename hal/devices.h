@@ -22,11 +22,11 @@ namespace torquelab::hal {
 enum class DriveState : int8_t { Disabled = 0, Enabled = 1, Fault = 2, QuickStop = 3 };
 
 struct JointSample {
-  double position = 0;   // rad
-  double velocity = 0;   // rad/s
-  double torque = 0;     // N·m, measured joint torque
-  double age_s = 0;      // s, how old the sample is when the cycle reads it (CAN: since the
-                         // SYNC it answers, ≈ one period when fresh; sim: 0)
+  double position = 0;  // rad
+  double velocity = 0;  // rad/s
+  double torque = 0;    // N·m, measured joint torque
+  double age_s = 0;     // s, how old the sample is when the cycle reads it (CAN: since the
+                        // SYNC it answers, ≈ one period when fresh; sim: 0)
 };
 
 class Drive {
@@ -34,22 +34,22 @@ class Drive {
   virtual ~Drive() = default;
   virtual const std::string& name() const = 0;
   virtual DriveState state() const = 0;
-  virtual int32_t fault_code() const = 0;          // 0 = none (CiA 402: 0x603F)
+  virtual int32_t fault_code() const = 0;  // 0 = none (CiA 402: 0x603F)
   /// Why the drive is in Fault, naming the device and the cause ("" when it is not, or
   /// unknown). Off the real-time path: called when the HAL enters FAULT.
   virtual std::string fault_message() const { return {}; }
-  virtual void enable() = 0;                       // request; state() follows when the drive is on
-  virtual void disable() = 0;                      // torque off
-  virtual void quick_stop() = 0;                   // drive brakes itself (CiA 402 quick stop)
-  virtual JointSample read() const = 0;            // this cycle's sample
-  virtual void write_torque(double torque) = 0;    // N·m, staged for backend.write()
+  virtual void enable() = 0;                     // request; state() follows when the drive is on
+  virtual void disable() = 0;                    // torque off
+  virtual void quick_stop() = 0;                 // drive brakes itself (CiA 402 quick stop)
+  virtual JointSample read() const = 0;          // this cycle's sample
+  virtual void write_torque(double torque) = 0;  // N·m, staged for backend.write()
 };
 
 enum class FtStatus : int8_t { Ok = 0, Saturated = 1, Fault = 2, Absent = 3 };
 
 struct WrenchSample {
-  std::array<double, 3> force{0, 0, 0};            // N, sensor frame, bias removed
-  std::array<double, 3> torque{0, 0, 0};           // N·m
+  std::array<double, 3> force{0, 0, 0};   // N, sensor frame, bias removed
+  std::array<double, 3> torque{0, 0, 0};  // N·m
   FtStatus status = FtStatus::Ok;
 };
 
@@ -57,8 +57,8 @@ class ForceTorqueSensor {
  public:
   virtual ~ForceTorqueSensor() = default;
   virtual const std::string& frame() const = 0;
-  virtual WrenchSample read() const = 0;           // this cycle's sample
-  virtual void tare() = 0;                         // bias := current reading
+  virtual WrenchSample read() const = 0;  // this cycle's sample
+  virtual void tare() = 0;                // bias := current reading
   /// Why read().status is Fault, naming the sensor and the cause ("" otherwise).
   virtual std::string fault_message() const { return {}; }
 };
@@ -79,9 +79,9 @@ struct LinkStats {
 class Backend {
  public:
   virtual ~Backend() = default;
-  virtual std::string name() const = 0;            // "sim" | "can"
-  virtual std::vector<Drive*> drives() = 0;        // robot.yaml joint order
-  virtual ForceTorqueSensor* ft_sensor() = 0;      // nullptr when the robot has none
+  virtual std::string name() const = 0;        // "sim" | "can"
+  virtual std::vector<Drive*> drives() = 0;    // robot.yaml joint order
+  virtual ForceTorqueSensor* ft_sensor() = 0;  // nullptr when the robot has none
   virtual void read() = 0;
   virtual void write() = 0;
   /// Whether hold is done by the HAL as damping + gravity compensation torques (sim) or by

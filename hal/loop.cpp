@@ -91,8 +91,7 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
   tau_.assign(n_, 0.0);
   applied_.assign(n_, 0.0);
   state_msg_.num_joints = n_;
-  for (auto* v : {&state_msg_.position, &state_msg_.velocity, &state_msg_.torque_measured,
-                  &state_msg_.torque_applied})
+  for (auto* v : {&state_msg_.position, &state_msg_.velocity, &state_msg_.torque_measured, &state_msg_.torque_applied})
     v->assign(n_, 0.0);
   ft_msg_.frame = ft_ ? ft_->frame() : "";
   status_.instance = opt_.identity.instance;
@@ -124,9 +123,7 @@ void HalLoop::sample() {
 }
 
 void HalLoop::publish_state(int64_t now_ns) {
-  const int64_t utime = opt_.mode == TimingMode::Lockstep
-                            ? steps_ * period_ns_ / 1000
-                            : (now_ns - start_ns_) / 1000;
+  const int64_t utime = opt_.mode == TimingMode::Lockstep ? steps_ * period_ns_ / 1000 : (now_ns - start_ns_) / 1000;
   state_msg_.utime = utime;
   state_msg_.seq = steps_;
   for (int i = 0; i < n_; ++i) {
@@ -244,7 +241,8 @@ void HalLoop::on_other_hal(const hal_status_t& m) {
   const bool first = core_.counters().other_owner_heard == 0;
   core_.on_other_owner(owner::describe(m), safety_time(monotonic_ns()));
   if (first)
-    std::fprintf(stderr, "torquelab-hal: another HAL publishes on %s (%s): holding, ENABLE refused while it is heard; "
+    std::fprintf(stderr,
+                 "torquelab-hal: another HAL publishes on %s (%s): holding, ENABLE refused while it is heard; "
                  "stop one of them, or run them on different --prefix or LCM ports\n",
                  channels::hal_status(opt_.prefix).c_str(), core_.other_owner().c_str());
   maybe_publish_status(monotonic_ns(), true);
@@ -357,10 +355,9 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
   lcm_.drain();  // a command answering this seq may already be queued (re-published state)
   if (enabled_at_publish && core_.state() == HalState::Enabled) {
     auto done = [&] { return answered_ || core_.state() != HalState::Enabled || stop.load(); };
-    if (!done())
-      lcm_.wait_until(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);
+    if (!done()) lcm_.wait_until(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);
     if (stop.load()) return;
-    supervise(monotonic_ns());  // no answer in time: the watchdog trips → a HOLD step
+    supervise(monotonic_ns());          // no answer in time: the watchdog trips → a HOLD step
     if (answered_) wait_at_gate(stop);  // answered: no watchdog while the gate holds the plant
     if (stop.load()) return;
     decide(gate_open() || core_.state() != HalState::Enabled);

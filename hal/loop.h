@@ -60,19 +60,19 @@ enum class TimingMode { Realtime, Lockstep };
 struct LoopOptions {
   std::string prefix = "ARM";
   TimingMode mode = TimingMode::Realtime;
-  double rate = 1000;               // Hz, cycle rate (lockstep: the real-time pace when not stepping)
-  double watchdog_timeout = 0.02;   // s
-  double status_rate = 20;          // Hz, 10–50
-  bool realtime_setup = false;      // try SCHED_FIFO / mlockall / timer slack (warn on failure)
-  int64_t max_steps = -1;           // stop after this many plant steps; -1 = until stop
-  double max_sample_age = 0;        // s, SafetyConfig::max_sample_age (0 = off)
-  owner::Identity identity;         // in <P>_HAL_STATUS; instance 0 = draw one (owner::make_identity)
+  double rate = 1000;              // Hz, cycle rate (lockstep: the real-time pace when not stepping)
+  double watchdog_timeout = 0.02;  // s
+  double status_rate = 20;         // Hz, 10–50
+  bool realtime_setup = false;     // try SCHED_FIFO / mlockall / timer slack (warn on failure)
+  int64_t max_steps = -1;          // stop after this many plant steps; -1 = until stop
+  double max_sample_age = 0;       // s, SafetyConfig::max_sample_age (0 = off)
+  owner::Identity identity;        // in <P>_HAL_STATUS; instance 0 = draw one (owner::make_identity)
 };
 
 /// Timing over the whole run (benchmarks, the exit summary).
 struct RunTiming {
   Histogram period_us{20000};
-  Histogram lateness_us{20000};     // wake − deadline
+  Histogram lateness_us{20000};  // wake − deadline
   int64_t overruns = 0;
   int64_t skipped_slots = 0;
   // Real time: the slowest of each part of a cycle over the run (ns) — where a late cycle's
@@ -139,9 +139,9 @@ class HalLoop : private HalLcm::Sink {
   bool mode_applied_ = false;
   int64_t steps_ = 0;
   int64_t start_ns_ = 0;
-  bool answered_ = false;            // lockstep: the current state has an accepted answer
-  int64_t run_to_ = -1;              // lockstep gate (RUN_TO), −1 = none
-  bool paused_ = false;              // lockstep: waiting at the gate
+  bool answered_ = false;  // lockstep: the current state has an accepted answer
+  int64_t run_to_ = -1;    // lockstep gate (RUN_TO), −1 = none
+  bool paused_ = false;    // lockstep: waiting at the gate
   bool gate_open() const { return run_to_ < 0 || steps_ < run_to_; }
   void wait_at_gate(const std::atomic<bool>& stop);
   // The safety core's clock (s): monotonic time without the time spent at the gate, so the

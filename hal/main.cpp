@@ -60,8 +60,7 @@ const char* kHelp =
 double number(const std::string& opt, const std::string& text, double lo, double hi) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0' || !std::isfinite(v))
-    throw Usage("--" + opt + ": '" + text + "' is not a number");
+  if (text.empty() || *end != '\0' || !std::isfinite(v)) throw Usage("--" + opt + ": '" + text + "' is not a number");
   if (v < lo || v > hi)
     throw Usage("--" + opt + ": " + text + " is out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
   return v;
@@ -91,8 +90,8 @@ Cli parse(int argc, char** argv) {
       c.can_hub = true;
       continue;
     }
-    static const char* with_value[] = {"backend", "robot", "mode", "rate", "prefix", "lcm-url", "watchdog-ms",
-                                       "status-rate", "can", "bus-check-ms"};
+    static const char* with_value[] = {"backend", "robot",       "mode",        "rate", "prefix",
+                                       "lcm-url", "watchdog-ms", "status-rate", "can",  "bus-check-ms"};
     bool known = false;
     for (const char* name : with_value) {
       if (a == std::string("--") + name) {
@@ -116,13 +115,12 @@ Cli parse(int argc, char** argv) {
   if (v.count("status-rate")) c.status_rate = number("status-rate", v["status-rate"], 10, 50);
   if (v.count("bus-check-ms")) c.bus_check_ms = number("bus-check-ms", v["bus-check-ms"], 0, 10000);
   if (v.count("prefix")) c.prefix = v["prefix"];
-  if (c.prefix.empty() || c.prefix.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_") !=
-                              std::string::npos)
+  if (c.prefix.empty() || c.prefix.find_first_not_of(
+                              "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_") != std::string::npos)
     throw Usage("--prefix: '" + c.prefix + "' must be letters, digits or '_'");
   if (v.count("lcm-url")) c.lcm_url = v["lcm-url"];
   if (v.count("can")) c.can_file = v["can"];
-  if (c.backend != "can" && (v.count("can") || c.can_hub))
-    throw Usage("--can / --can-hub: only with --backend can");
+  if (c.backend != "can" && (v.count("can") || c.can_hub)) throw Usage("--can / --can-hub: only with --backend can");
   return c;
 }
 
@@ -188,15 +186,15 @@ int main(int argc, char** argv) {
       cfg.lockstep = cli.mode == "lockstep";
       for (const auto& b : cfg.buses)
         if (cfg.lockstep && b.kind != "hub")
-          throw Usage("--mode lockstep: bus '" + b.name + "' is a SocketCAN interface; lockstep is for the emulated "
+          throw Usage("--mode lockstep: bus '" + b.name +
+                      "' is a SocketCAN interface; lockstep is for the emulated "
                       "arm on hub buses (--can-hub, torquelab-arm-emulator --mode lockstep): a real arm runs in "
                       "real time, paced by its SYNC");
       // The HAL's own backstop on stale feedback: twice the drives' silence limit.
       max_sample_age = 2e-3 * static_cast<double>(cfg.tpdo_timeout_ms);
       auto can = std::make_unique<cm::CanBackend>(cfg);
       std::cerr << "torquelab-hal: CAN: " << cfg.buses.size() << " buses, " << cfg.joints.size() << " drives"
-                << (cfg.ft ? " + F/T" : "") << " (" << file << (cli.can_hub ? ", hub buses" : "")
-                << "): bringing up\n";
+                << (cfg.ft ? " + F/T" : "") << " (" << file << (cli.can_hub ? ", hub buses" : "") << "): bringing up\n";
       can_backend = can.get();  // brought up right before the loop runs (below)
       backend = std::move(can);
     } catch (const Usage& e) {
@@ -276,9 +274,10 @@ int main(int argc, char** argv) {
                    "torquelab-hal: CAN feedback: %lld drive-cycles on time, %lld late (%.3f %%), %lld missing "
                    "(%.3f %%), longest stale streak %d cycles, oldest sample %.0f us; SYNC period p50 %.0f us, "
                    "p99 %.0f us, max %.0f us\n",
-                   static_cast<long long>(l.on_time), static_cast<long long>(l.late), all > 0 ? 100.0 * l.late / all : 0.0,
-                   static_cast<long long>(l.missing), all > 0 ? 100.0 * l.missing / all : 0.0, l.longest_streak,
-                   l.max_age_us, l.sync_p50_us, l.sync_p99_us, l.sync_max_us);
+                   static_cast<long long>(l.on_time), static_cast<long long>(l.late),
+                   all > 0 ? 100.0 * l.late / all : 0.0, static_cast<long long>(l.missing),
+                   all > 0 ? 100.0 * l.missing / all : 0.0, l.longest_streak, l.max_age_us, l.sync_p50_us,
+                   l.sync_p99_us, l.sync_max_us);
     }
   } catch (const std::exception& e) {
     std::cerr << "torquelab-hal: " << e.what() << "\n";

@@ -48,7 +48,8 @@ SafetyConfig SafetyConfig::from_robot(const RobotConfig& robot, double period, d
   c.torque_rate_limit = robot.torque_rate_limit;
   if (robot.ft_limits.enabled) {
     const FtLimits& L = robot.ft_limits;
-    c.contact_limit = {L.hal_force[0], L.hal_force[1], L.hal_force[2], L.hal_torque[0], L.hal_torque[1], L.hal_torque[2]};
+    c.contact_limit = {L.hal_force[0],  L.hal_force[1],  L.hal_force[2],
+                       L.hal_torque[0], L.hal_torque[1], L.hal_torque[2]};
   }
   c.period = period;
   c.watchdog_timeout = watchdog_timeout;
@@ -59,8 +60,8 @@ SafetyConfig SafetyConfig::from_robot(const RobotConfig& robot, double period, d
 
 SafetyCore::SafetyCore(SafetyConfig config, GravitySource* gravity, uint64_t lease_seed)
     : cfg_(std::move(config)), gravity_(gravity), n_(cfg_.num_joints()) {
-  lease_state_ = lease_seed ? lease_seed
-                            : static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+  lease_state_ =
+      lease_seed ? lease_seed : static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
   for (auto* v : {&command_, &previous_, &desired_, &g_, &q_, &upper_, &lower_}) v->assign(n_, 0.0);
   upper_ = cfg_.soft_max;
   lower_ = cfg_.soft_min;
@@ -91,8 +92,7 @@ RequestResult SafetyCore::on_request(const RequestView& r, double now) {
   const std::string who = r.requester.empty() ? std::string("(anonymous)") : std::string(r.requester);
   switch (static_cast<RequestKind>(r.kind)) {
     case RequestKind::Acquire:
-      if (lease_ != 0 && lease_holder_ != who)
-        return refuse("acquire refused: lease held by '" + lease_holder_ + "'");
+      if (lease_ != 0 && lease_holder_ != who) return refuse("acquire refused: lease held by '" + lease_holder_ + "'");
       if (lease_ == 0) {
         lease_ = new_lease();
         lease_holder_ = who;
@@ -106,8 +106,7 @@ RequestResult SafetyCore::on_request(const RequestView& r, double now) {
       if (state_ == HalState::Enabled) enter(HalState::Hold, "lease released while enabled");
       return {true, "lease released"};
     case RequestKind::Enable:
-      if (latched)
-        return refuse(std::string("enable refused: in ") + to_string(state_) + ", RESET first");
+      if (latched) return refuse(std::string("enable refused: in ") + to_string(state_) + ", RESET first");
       // Before the lease: with two HALs on the channels, the other's lease is not ours either,
       // and "not the current lease" would say nothing of why.
       if (!other_owner_.empty() && now - other_owner_time_ < cfg_.other_owner_window)
@@ -138,8 +137,7 @@ RequestResult SafetyCore::on_request(const RequestView& r, double now) {
       if (!latched) return {true, std::string("nothing to reset (") + to_string(state_) + ")"};
       enter(HalState::Disabled, "reset by '" + who + "'");
       return {true, "reset: drives disabled, ENABLE to continue"};
-    case RequestKind::Tare:
-      return {true, "tare"};
+    case RequestKind::Tare: return {true, "tare"};
   }
   return refuse("unknown request kind " + std::to_string(r.kind));
 }
@@ -208,8 +206,7 @@ bool SafetyCore::check_limits(std::span<const JointSample> s) {
       what = "velocity limit", value = s[i].velocity, bound = cfg_.velocity_limit[i];
     }
     if (what) {
-      std::snprintf(buf, sizeof buf, "%s: %s at %.4f (bound %.4f)", what, cfg_.joint_names[i].c_str(), value,
-                    bound);
+      std::snprintf(buf, sizeof buf, "%s: %s at %.4f (bound %.4f)", what, cfg_.joint_names[i].c_str(), value, bound);
       limit_joint_ = cfg_.joint_names[i];
       ++counters_.limit_trips;
       enter(HalState::Hold, buf);
@@ -221,8 +218,7 @@ bool SafetyCore::check_limits(std::span<const JointSample> s) {
   return true;
 }
 
-void SafetyCore::supervise(std::span<const JointSample> samples, std::span<const DriveState> drive_states,
-                           double now) {
+void SafetyCore::supervise(std::span<const JointSample> samples, std::span<const DriveState> drive_states, double now) {
   for (int i = 0; i < n_ && i < static_cast<int>(drive_states.size()); ++i) {
     if (drive_states[i] == DriveState::Fault && state_ != HalState::Fault && state_ != HalState::Estop) {
       enter(HalState::Fault, "drive fault: " + cfg_.joint_names[i]);

@@ -51,7 +51,14 @@ const char* to_string(Rejection r);
 
 /// hal_request_t.kind values (kept equal to the .lcm constants).
 enum class RequestKind : int8_t {
-  Enable = 1, Disable = 2, Acquire = 3, Release = 4, Reset = 5, Estop = 6, Tare = 7, Hold = 8
+  Enable = 1,
+  Disable = 2,
+  Acquire = 3,
+  Release = 4,
+  Reset = 5,
+  Estop = 6,
+  Tare = 7,
+  Hold = 8
 };
 
 /// What the drives should do this cycle.
@@ -66,15 +73,15 @@ class GravitySource {
 
 struct SafetyConfig {
   std::vector<std::string> joint_names;
-  std::vector<double> torque_limit;     // N·m, |τ| ≤ this
-  std::vector<double> velocity_limit;   // rad/s, |q̇| above it → hold
+  std::vector<double> torque_limit;        // N·m, |τ| ≤ this
+  std::vector<double> velocity_limit;      // rad/s, |q̇| above it → hold
   std::vector<double> soft_min, soft_max;  // rad, hard limits shrunk by soft_limit_margin
-  std::vector<double> hold_damping;     // N·m·s/rad, D in the hold torque
-  double torque_rate_limit = 1000;      // N·m/s per joint
-  double period = 1e-3;                 // s, nominal cycle (rate limit per cycle = rate · period)
-  double watchdog_timeout = 0.02;       // s without an accepted command while ENABLED → hold
-  bool hold_by_torque = true;           // backend.hold_by_torque()
-  bool lockstep = false;                // commands must answer exactly the current state
+  std::vector<double> hold_damping;        // N·m·s/rad, D in the hold torque
+  double torque_rate_limit = 1000;         // N·m/s per joint
+  double period = 1e-3;                    // s, nominal cycle (rate limit per cycle = rate · period)
+  double watchdog_timeout = 0.02;          // s without an accepted command while ENABLED → hold
+  bool hold_by_torque = true;              // backend.hold_by_torque()
+  bool lockstep = false;                   // commands must answer exactly the current state
   double limit_recovery_tolerance = 0.01;  // rad, see SafetyCore::cycle
   /// Contact-force reflex: |contact wrench| per axis [fx fy fz tx ty tz] (N, N·m, sensor frame,
   /// tool weight removed) above which ENABLED → HOLD; empty = off (robot.yaml ft_limits.hal_*).
@@ -89,8 +96,8 @@ struct SafetyConfig {
   int num_joints() const { return static_cast<int>(joint_names.size()); }
   /// Limits from robot.yaml (torque, velocity, position − margin, gains.damping; 10 N·m·s/rad
   /// per joint when the config gives no damping gains).
-  static SafetyConfig from_robot(const RobotConfig& robot, double period, double watchdog_timeout,
-                                 bool hold_by_torque, bool lockstep);
+  static SafetyConfig from_robot(const RobotConfig& robot, double period, double watchdog_timeout, bool hold_by_torque,
+                                 bool lockstep);
 };
 
 struct CommandView {
@@ -121,11 +128,11 @@ struct SafetyCounters {
   int64_t rejected_not_enabled = 0;
   int64_t watchdog_trips = 0;
   int64_t limit_trips = 0;
-  int64_t torque_saturations = 0;   // joint-cycles clipped to the torque limit
-  int64_t rate_limited = 0;         // joint-cycles in which the rate limit cut the step
-  int64_t contact_trips = 0;        // contact-force reflex → HOLD
-  int64_t stale_feedback_trips = 0; // a sample older than max_sample_age → HOLD
-  int64_t other_owner_heard = 0;    // statuses of another HAL on these channels
+  int64_t torque_saturations = 0;    // joint-cycles clipped to the torque limit
+  int64_t rate_limited = 0;          // joint-cycles in which the rate limit cut the step
+  int64_t contact_trips = 0;         // contact-force reflex → HOLD
+  int64_t stale_feedback_trips = 0;  // a sample older than max_sample_age → HOLD
+  int64_t other_owner_heard = 0;     // statuses of another HAL on these channels
 };
 
 class SafetyCore {
@@ -184,8 +191,8 @@ class SafetyCore {
   /// returns what the drives should do.
   DriveMode output(std::span<const JointSample> samples, std::span<double> tau_out);
   /// supervise() then output().
-  DriveMode cycle(std::span<const JointSample> samples, std::span<const DriveState> drive_states,
-                  double now, std::span<double> tau_out) {
+  DriveMode cycle(std::span<const JointSample> samples, std::span<const DriveState> drive_states, double now,
+                  std::span<double> tau_out) {
     supervise(samples, drive_states, now);
     return output(samples, tau_out);
   }
@@ -220,12 +227,12 @@ class SafetyCore {
   SafetyCounters counters_;
   std::string limit_joint_, last_error_;
   int64_t published_seq_ = -1;
-  std::string other_owner_;         // the last other HAL heard, "" if none
+  std::string other_owner_;  // the last other HAL heard, "" if none
   double other_owner_time_ = 0;
   int64_t last_accepted_seq_ = -1;
   double last_command_time_ = 0;
-  bool have_command_ = false;        // an accepted command since the last ENABLE
-  bool limits_armed_ = false;        // recovery bounds need seeding at the first ENABLED cycle
+  bool have_command_ = false;  // an accepted command since the last ENABLE
+  bool limits_armed_ = false;  // recovery bounds need seeding at the first ENABLED cycle
   std::vector<double> command_, previous_, desired_, g_, q_, upper_, lower_;
   bool torque_off_ = true;  // drives were off (or quick-stopped) last cycle
 };

@@ -23,16 +23,15 @@ RealtimeSetup setup_realtime(int priority) {
   if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
     r.mlockall = true;
   } else {
-    r.warnings.push_back(std::string("mlockall failed (") + std::strerror(errno) +
-                         "): page faults may delay cycles");
+    r.warnings.push_back(std::string("mlockall failed (") + std::strerror(errno) + "): page faults may delay cycles");
   }
   sched_param sp{};
   sp.sched_priority = priority;
   if (sched_setscheduler(0, SCHED_FIFO, &sp) == 0) {
     r.sched_fifo = true;
   } else {
-    r.warnings.push_back(std::string("SCHED_FIFO ") + std::to_string(priority) + " refused (" +
-                         std::strerror(errno) + "): running with the default scheduler");
+    r.warnings.push_back(std::string("SCHED_FIFO ") + std::to_string(priority) + " refused (" + std::strerror(errno) +
+                         "): running with the default scheduler");
   }
   if (prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0) == 0) {
     r.timer_slack = true;
@@ -63,8 +62,7 @@ Pacer::Wake Pacer::wait() {
 
 double Window::percentile(double p) {
   if (samples_.empty()) return 0;
-  const size_t k = std::min(samples_.size() - 1, static_cast<size_t>(std::ceil(p * samples_.size())) -
-                                                     (p > 0 ? 1 : 0));
+  const size_t k = std::min(samples_.size() - 1, static_cast<size_t>(std::ceil(p * samples_.size())) - (p > 0 ? 1 : 0));
   std::nth_element(samples_.begin(), samples_.begin() + k, samples_.end());
   return samples_[k];
 }

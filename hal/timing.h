@@ -20,7 +20,7 @@ inline double monotonic_s() { return static_cast<double>(monotonic_ns()) * 1e-9;
 /// What real-time setup achieved: each step is tried, a failure is reported, not fatal.
 struct RealtimeSetup {
   bool mlockall = false, sched_fifo = false, timer_slack = false;
-  std::vector<std::string> warnings;   // one line per step that failed and why
+  std::vector<std::string> warnings;  // one line per step that failed and why
 };
 /// mlockall(MCL_CURRENT|MCL_FUTURE), SCHED_FIFO at `priority` for the calling thread,
 /// PR_SET_TIMERSLACK 1 ns.
@@ -32,9 +32,9 @@ class Pacer {
   /// First deadline = now + one period.
   void start();
   struct Wake {
-    int64_t deadline_ns;   // the deadline this cycle was scheduled for
-    int64_t wake_ns;       // when it actually started
-    bool overrun;          // wake − deadline > period
+    int64_t deadline_ns;  // the deadline this cycle was scheduled for
+    int64_t wake_ns;      // when it actually started
+    bool overrun;         // wake − deadline > period
   };
   /// Sleeps to the next deadline (returns at once when it already passed).
   Wake wait();
@@ -78,7 +78,7 @@ class Histogram {
   void add(double us);
   int64_t count() const { return count_; }
   double max() const { return max_; }
-  double percentile(double p) const;   // µs, bin resolution
+  double percentile(double p) const;  // µs, bin resolution
 
  private:
   std::vector<int64_t> bins_;

@@ -68,16 +68,16 @@ struct Plant::Impl {
   bool has_sensor = false;
   SimTK::MobilizedBodyIndex tool_body;
   SimTK::MobilizedBodyIndex sensor_body;
-  SimTK::Transform X_BS;  // sensor frame on its body
-  std::array<double, 6> bias{};        // configured bias, N, N·m
-  std::array<double, 6> tare_offset{}; // subtracted from every reading
-  double noise_sigma = 0;              // N (torques 0.1 × this)
+  SimTK::Transform X_BS;                // sensor frame on its body
+  std::array<double, 6> bias{};         // configured bias, N, N·m
+  std::array<double, 6> tare_offset{};  // subtracted from every reading
+  double noise_sigma = 0;               // N (torques 0.1 × this)
   std::mt19937_64 rng;
   std::normal_distribution<double> normal{0.0, 1.0};
-  std::array<double, 6> noise{};       // this step's sample
+  std::array<double, 6> noise{};  // this step's sample
 
   double encoder_resolution = 0;
-  SimTK::Vector tau;                   // applied, preallocated
+  SimTK::Vector tau;  // applied, preallocated
   std::vector<bool> brakes;
   std::vector<double> stop_stiffness;  // N·m/rad per joint, as used
 
@@ -116,8 +116,7 @@ std::array<double, 6> Plant::Impl::physical_wrench() const {
   return {f_S[0], f_S[1], f_S[2], m_S[0], m_S[1], m_S[2]};
 }
 
-Plant::Plant(const RobotDescription& robot, const PlantOptions& options)
-    : impl_(std::make_unique<Impl>()) {
+Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.robot = robot;
   m.options = options;
@@ -137,8 +136,7 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options)
     probe.system.realizeTopology();
     SimTK::State s = probe.system.getDefaultState();
     const std::vector<double>& home = robot.config.home;
-    for (int i = 0; i < m.n; ++i)
-      probe.joints[i].setOneQ(s, 0, static_cast<int>(home.size()) == m.n ? home[i] : 0.0);
+    for (int i = 0; i < m.n; ++i) probe.joints[i].setOneQ(s, 0, static_cast<int>(home.size()) == m.n ? home[i] : 0.0);
     probe.system.realize(s, SimTK::Stage::Position);
     SimTK::Matrix Minv;
     probe.matter.calcMInv(s, Minv);
@@ -165,9 +163,9 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options)
     }
     if (options.friction && sc.coulomb_friction > 0)
       check_rate(sc.coulomb_friction / sc.friction_velocity,
-                 "sim.coulomb_friction = " + num(sc.coulomb_friction) + " N·m with sim.friction_velocity = " +
-                     num(sc.friction_velocity) + " rad/s (slope " + num(sc.coulomb_friction / sc.friction_velocity) +
-                     " N·m·s/rad)");
+                 "sim.coulomb_friction = " + num(sc.coulomb_friction) +
+                     " N·m with sim.friction_velocity = " + num(sc.friction_velocity) + " rad/s (slope " +
+                     num(sc.coulomb_friction / sc.friction_velocity) + " N·m·s/rad)");
     if (options.joint_stops) {
       if (!(sc.stop_stiffness > 0) || sc.stop_dissipation < 0)
         config_error(robot, "sim.stop_stiffness = " + num(sc.stop_stiffness) + ", sim.stop_dissipation = " +
@@ -196,8 +194,8 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options)
                               " m/s (smaller values make friction chatter at fixed steps)");
     if (t.dissipation < 0) config_error(robot, "sim.table.dissipation = " + num(t.dissipation) + ", expected >= 0");
     if (t.static_friction < 0 || t.dynamic_friction < 0)
-      config_error(robot, "sim.table friction coefficients " + num(t.static_friction) + ", " +
-                              num(t.dynamic_friction) + ": expected >= 0");
+      config_error(robot, "sim.table friction coefficients " + num(t.static_friction) + ", " + num(t.dynamic_friction) +
+                              ": expected >= 0");
     if (tip.body == SimTK::GroundIndex)
       config_error(robot, "tip_frame '" + robot.config.tip_frame + "' is fixed to the base: it cannot touch the table");
     const SimTK::ContactMaterial material(t.stiffness, t.dissipation, t.static_friction, t.dynamic_friction, 0.0);
@@ -206,8 +204,7 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options)
         SimTK::Transform(SimTK::Rotation(SimTK::Pi / 2, SimTK::YAxis), SimTK::Vec3(0, 0, t.height)),
         SimTK::ContactSurface(SimTK::ContactGeometry::HalfSpace(), material));
     m.arm.matter.updMobilizedBody(tip.body).updBody().addContactSurface(
-        SimTK::Transform(tip.X_BF.p()),
-        SimTK::ContactSurface(SimTK::ContactGeometry::Sphere(sc.tip_radius), material));
+        SimTK::Transform(tip.X_BF.p()), SimTK::ContactSurface(SimTK::ContactGeometry::Sphere(sc.tip_radius), material));
     m.contact.setTransitionVelocity(t.transition_velocity);
   }
 
@@ -215,7 +212,8 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options)
   if (m.has_sensor) {
     const std::string& tool_name = robot.config.tool_frame;
     if (tool_name.empty())
-      config_error(robot, "sensor_frame '" + robot.config.sensor_frame + "' needs a tool_frame (the body welded to it)");
+      config_error(robot,
+                   "sensor_frame '" + robot.config.sensor_frame + "' needs a tool_frame (the body welded to it)");
     const simbody::FrameOnBody& tool = m.arm.frame(tool_name);
     const SimTK::MobilizedBody& tool_mb = m.arm.matter.getMobilizedBody(tool.body);
     // A massive link on a fixed joint is its own Weld body with the link frame as body frame.
@@ -245,8 +243,7 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options)
   m.tau = 0;
   m.brakes.assign(m.n, false);
   const std::vector<double>& home = robot.config.home;
-  for (int i = 0; i < m.n; ++i)
-    m.arm.joints[i].setOneQ(s, 0, static_cast<int>(home.size()) == m.n ? home[i] : 0.0);
+  for (int i = 0; i < m.n; ++i) m.arm.joints[i].setOneQ(s, 0, static_cast<int>(home.size()) == m.n ? home[i] : 0.0);
 
   switch (options.integrator) {
     case Integrator::RungeKutta3: m.integ = std::make_unique<SimTK::RungeKutta3Integrator>(m.arm.system); break;
@@ -351,8 +348,7 @@ void Plant::step() {
                              num(m.integ->getTime()) + " s)");
   const SimTK::Vector& y = m.integ->getState().getY();
   for (int i = 0; i < y.size(); ++i)
-    if (!std::isfinite(y[i]))
-      throw std::runtime_error("sim: state became non-finite at t = " + num(target) + " s");
+    if (!std::isfinite(y[i])) throw std::runtime_error("sim: state became non-finite at t = " + num(target) + " s");
   ++m.step_count;
   m.draw_noise();
 }

@@ -42,13 +42,13 @@ enum class Integrator {
 };
 
 struct PlantOptions {
-  double dt = 1e-3;              // s, fixed step, > 0
+  double dt = 1e-3;  // s, fixed step, > 0
   Integrator integrator = Integrator::RungeKutta3;
-  bool damping = true;           // sim.joint_damping viscous damping (if > 0)
-  bool friction = true;          // sim.coulomb_friction (if > 0)
+  bool damping = true;   // sim.joint_damping viscous damping (if > 0)
+  bool friction = true;  // sim.coulomb_friction (if > 0)
   bool joint_stops = true;
-  bool table = true;             // sim.table.enabled && this
-  bool sensor_noise = true;      // sim.ft_noise / ft_bias (if non-zero)
+  bool table = true;                 // sim.table.enabled && this
+  bool sensor_noise = true;          // sim.ft_noise / ft_bias (if non-zero)
   bool encoder_quantisation = true;  // sim.encoder_resolution (if > 0)
 };
 
@@ -72,10 +72,10 @@ class Plant {
 
   int num_joints() const;
   double dt() const;
-  double stop_stiffness(int joint) const;            // N·m/rad, as used (after the cap)
-  double time() const;                               // s since construction / last reset
+  double stop_stiffness(int joint) const;  // N·m/rad, as used (after the cap)
+  double time() const;                     // s since construction / last reset
   bool has_ft_sensor() const;
-  const std::string& sensor_frame() const;           // "" when the robot has none
+  const std::string& sensor_frame() const;  // "" when the robot has none
 
   /// Puts the arm at (q, q̇) at time t = 0, torques zero, brakes kept as they are
   /// (a braked joint gets q̇ = 0), noise generator re-seeded. Re-initialises the integrator.
@@ -109,13 +109,13 @@ class Plant {
   void tare();
 
   // ---- for tests and diagnostics ----
-  double kinetic_energy() const;                     // J
-  double potential_energy() const;                   // J, gravity only (zero at base origin)
-  std::array<double, 3> tip_position() const;        // m, base frame (config tip_frame)
-  std::array<double, 3> contact_force() const;       // N, force of the table on the tool, base frame
+  double kinetic_energy() const;                // J
+  double potential_energy() const;              // J, gravity only (zero at base origin)
+  std::array<double, 3> tip_position() const;   // m, base frame (config tip_frame)
+  std::array<double, 3> contact_force() const;  // N, force of the table on the tool, base frame
   bool in_contact() const;
-  std::array<double, 9> sensor_rotation() const;     // R_base_sensor, row-major
-  std::array<double, 3> sensor_position() const;     // m, base frame
+  std::array<double, 9> sensor_rotation() const;  // R_base_sensor, row-major
+  std::array<double, 3> sensor_position() const;  // m, base frame
 
  private:
   struct Impl;

@@ -54,7 +54,7 @@ class SimDrive : public hal::Drive {
 
  private:
   JointLimits limits_;
-  double max_step_;          // N·m per cycle, 0 = no firmware limits
+  double max_step_;  // N·m per cycle, 0 = no firmware limits
   hal::DriveState state_ = hal::DriveState::Disabled;
   int32_t fault_code_ = 0;
   double staged_ = 0, applied_ = 0;

@@ -34,7 +34,7 @@ namespace torquelab::sim {
 
 struct SimBackendOptions {
   PlantOptions plant;
-  bool drive_limits = true;   // firmware-like torque saturation and rate limit in the drives
+  bool drive_limits = true;  // firmware-like torque saturation and rate limit in the drives
 };
 
 class SimDrive;
@@ -50,7 +50,7 @@ class SimBackend : public hal::Backend {
 
   std::string name() const override { return "sim"; }
   std::vector<hal::Drive*> drives() override;
-  hal::ForceTorqueSensor* ft_sensor() override;   // nullptr when the robot has none
+  hal::ForceTorqueSensor* ft_sensor() override;  // nullptr when the robot has none
   void read() override;
   void write() override;
   bool hold_by_torque() const override { return true; }
@@ -73,7 +73,7 @@ class SimBackend : public hal::Backend {
   std::vector<double> q_, qd_, tau_;
   std::unique_ptr<bool[]> brakes_;
   std::string last_error_;
-  bool pending_ = false;   // write() latched torques; read() steps the plant under them
+  bool pending_ = false;  // write() latched torques; read() steps the plant under them
   void step_pending();
 };
 

@@ -97,8 +97,8 @@ int main(int argc, char** argv) {
   }
   stop = true;
   server.join();
-  std::printf("CAN master cycle (write + read), %zu drives + F/T on %zu buses, %d cycles:\n",
-              backend.drives().size(), cfg.buses.size(), cycles);
+  std::printf("CAN master cycle (write + read), %zu drives + F/T on %zu buses, %d cycles:\n", backend.drives().size(),
+              cfg.buses.size(), cycles);
   std::printf("  HAL thread CPU  p50 %.1f us  p99 %.1f us  max %.1f us\n", pct(cpu_us, 0.5), pct(cpu_us, 0.99),
               pct(cpu_us, 1.0));
   std::printf("  wall (incl. the emulator's plant step and the wait)  p50 %.1f us  p99 %.1f us\n", pct(wall_us, 0.5),

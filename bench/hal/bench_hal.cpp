@@ -37,7 +37,8 @@ int realtime(double seconds) {
   std::atomic<bool> stop{false};
   loop.run(stop);
   const RunTiming& t = loop.timing();
-  std::printf("realtime %.0f s at 1 kHz (sim backend, drives disabled): %ld cycles\n", seconds, (long)t.period_us.count());
+  std::printf("realtime %.0f s at 1 kHz (sim backend, drives disabled): %ld cycles\n", seconds,
+              (long)t.period_us.count());
   std::printf("  period  p50 %.0f us  p99 %.0f us  max %.0f us\n", t.period_us.percentile(0.5),
               t.period_us.percentile(0.99), t.period_us.max());
   std::printf("  wake lateness p50 %.0f us  p99 %.0f us  max %.0f us\n", t.lateness_us.percentile(0.5),
@@ -69,26 +70,28 @@ double lockstep_loop(Backend& backend, const RobotDescription& robot, int64_t st
     ctx.model.emplace(robot);
     ctx.data.emplace(ctx.model->make_data());
   }
-  cl.subscribeFunction(channels::hal_status("BENCH"),
-                       +[](const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, Ctx* c) { c->status = *m; }, &ctx);
-  cl.subscribeFunction(channels::joint_state("BENCH"),
-                       +[](const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, Ctx* c) {
-                         c->last_seq = m->seq;
-                         if (!c->lease) return;
-                         joint_command_t cmd{};
-                         cmd.state_seq = m->seq;
-                         cmd.lease = c->lease;
-                         cmd.num_joints = m->num_joints;
-                         cmd.torque = m->torque_applied;  // echo
-                         if (c->model) {
-                           VectorN q(m->num_joints), qd = VectorN::Zero(m->num_joints);
-                           for (int i = 0; i < m->num_joints; ++i) q[i] = m->position[i];
-                           c->model->compute(q, qd, *c->data);
-                           for (int i = 0; i < m->num_joints; ++i) cmd.torque[i] = c->data->g[i] - 2.0 * m->velocity[i];
-                         }
-                         c->lcm->publish(channels::joint_command("BENCH"), &cmd);
-                       },
-                       &ctx);
+  cl.subscribeFunction(
+      channels::hal_status("BENCH"),
+      +[](const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, Ctx* c) { c->status = *m; }, &ctx);
+  cl.subscribeFunction(
+      channels::joint_state("BENCH"),
+      +[](const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, Ctx* c) {
+        c->last_seq = m->seq;
+        if (!c->lease) return;
+        joint_command_t cmd{};
+        cmd.state_seq = m->seq;
+        cmd.lease = c->lease;
+        cmd.num_joints = m->num_joints;
+        cmd.torque = m->torque_applied;  // echo
+        if (c->model) {
+          VectorN q(m->num_joints), qd = VectorN::Zero(m->num_joints);
+          for (int i = 0; i < m->num_joints; ++i) q[i] = m->position[i];
+          c->model->compute(q, qd, *c->data);
+          for (int i = 0; i < m->num_joints; ++i) cmd.torque[i] = c->data->g[i] - 2.0 * m->velocity[i];
+        }
+        c->lcm->publish(channels::joint_command("BENCH"), &cmd);
+      },
+      &ctx);
   std::thread th([&] { loop.run(stop); });
   auto request = [&](int8_t kind, int64_t id) {
     hal_request_t r{};
@@ -110,9 +113,10 @@ double lockstep_loop(Backend& backend, const RobotDescription& robot, int64_t st
   stop = true;
   th.join();
   if (ctx.status.state == hal_status_t::STATE_HOLD)
-    std::printf("  (HAL went to hold: %s; accepted %ld, stale %ld, lease %ld, not enabled %ld, err %s)\n", ctx.status.state_reason.c_str(),
-                (long)ctx.status.commands_accepted, (long)ctx.status.rejected_stale, (long)ctx.status.rejected_foreign_lease,
-                (long)ctx.status.rejected_not_enabled, ctx.status.last_error.c_str());
+    std::printf("  (HAL went to hold: %s; accepted %ld, stale %ld, lease %ld, not enabled %ld, err %s)\n",
+                ctx.status.state_reason.c_str(), (long)ctx.status.commands_accepted, (long)ctx.status.rejected_stale,
+                (long)ctx.status.rejected_foreign_lease, (long)ctx.status.rejected_not_enabled,
+                ctx.status.last_error.c_str());
   return rate;
 }
 
@@ -128,18 +132,24 @@ double raw_pingpong(int64_t n, int num_joints) {
     lcm::LCM* lcm;
     int n;
   } echo{&b, num_joints};
-  b.subscribeFunction("PING_STATE", +[](const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, Echo* e) {
-    joint_command_t c{};
-    c.state_seq = m->seq;
-    c.num_joints = e->n;
-    c.torque = m->torque_applied;
-    e->lcm->publish("PING_COMMAND", &c);
-  }, &echo);
-  std::thread th([&] { while (!stop) b.handleTimeout(10); });
+  b.subscribeFunction(
+      "PING_STATE",
+      +[](const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, Echo* e) {
+        joint_command_t c{};
+        c.state_seq = m->seq;
+        c.num_joints = e->n;
+        c.torque = m->torque_applied;
+        e->lcm->publish("PING_COMMAND", &c);
+      },
+      &echo);
+  std::thread th([&] {
+    while (!stop) b.handleTimeout(10);
+  });
   int64_t answered = -1;
-  a.subscribeFunction("PING_COMMAND", +[](const lcm::ReceiveBuffer*, const std::string&, const joint_command_t* m, int64_t* s) {
-    *s = m->state_seq;
-  }, &answered);
+  a.subscribeFunction(
+      "PING_COMMAND",
+      +[](const lcm::ReceiveBuffer*, const std::string&, const joint_command_t* m, int64_t* s) { *s = m->state_seq; },
+      &answered);
   const double t0 = now_s();
   for (int64_t k = 0; k < n; ++k) {
     st.seq = k;
@@ -162,9 +172,10 @@ int lockstep(int64_t steps) {
   const double sim_rate = lockstep_loop(sim, robot, steps, true);
   std::printf("lockstep over udpm, %ld steps, 7 joints\n", (long)steps);
   std::printf("  raw LCM ping-pong (state+ft -> command)  %8.0f round trips/s\n", raw);
-  std::printf("  HAL lockstep, fake backend, echo client   %8.0f cycles/s  (ratio to raw %.2f)\n", fake_rate, fake_rate / raw);
-  std::printf("  HAL lockstep, sim backend, g(q) client    %8.0f cycles/s  (ratio to raw %.2f, %.1fx real time)\n", sim_rate,
-              sim_rate / raw, sim_rate / 1000.0);
+  std::printf("  HAL lockstep, fake backend, echo client   %8.0f cycles/s  (ratio to raw %.2f)\n", fake_rate,
+              fake_rate / raw);
+  std::printf("  HAL lockstep, sim backend, g(q) client    %8.0f cycles/s  (ratio to raw %.2f, %.1fx real time)\n",
+              sim_rate, sim_rate / raw, sim_rate / 1000.0);
   return 0;
 }
 }  // namespace

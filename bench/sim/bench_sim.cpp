@@ -65,7 +65,8 @@ void BM_PlantStep(benchmark::State& state) {
   }
   plant->set_torque(tau.data());
   for (auto _ : state) plant->step();
-  state.counters["steps_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["steps_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["in_contact"] = plant->in_contact() ? 1 : 0;
   state.counters["contact_N"] = plant->contact_force()[2];
   state.SetLabel(std::string(state.range(0) == 0 ? "RK3" : "RKMerson") + (contact ? ", contact" : ", free"));
@@ -98,7 +99,8 @@ void BM_SimBackendCycle(benchmark::State& state) {
     backend.write();
   }
   benchmark::DoNotOptimize(fz);
-  state.counters["cycles_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["cycles_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["in_contact"] = backend.plant().in_contact() ? 1 : 0;
   state.counters["contact_N"] = backend.plant().contact_force()[2];
 }

@@ -18,9 +18,7 @@ using namespace torquelab::testing;
 
 namespace {
 
-double now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
@@ -120,8 +118,10 @@ int main(int argc, char** argv) {
   int sup_priority = 0;  // torquelab-supervisor's default (ordinary); the HAL runs at SCHED_FIFO 80
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--sup-rt" && i + 1 < argc) sup_priority = std::atoi(argv[++i]);
-    else seconds = std::atof(argv[i]);
+    if (a == "--sup-rt" && i + 1 < argc)
+      sup_priority = std::atoi(argv[++i]);
+    else
+      seconds = std::atof(argv[i]);
   }
   std::vector<std::string> sup_extra = sup_priority > 0
                                            ? std::vector<std::string>{"--rt-priority", std::to_string(sup_priority)}
@@ -131,69 +131,72 @@ int main(int argc, char** argv) {
   double stack_p50 = 0;
   int64_t cycles = 0;
   {
-  Stack stack("robots/iiwa14/robot.yaml", 7898, "realtime", /*record=*/false, sup_extra);
-  if (!stack.enable().ok || !stack.switch_to("joint_pd").ok) {
-    std::fprintf(stderr, "stack did not come up:\n%s", stack.logs().c_str());
-    return 1;
-  }
-  std::vector<double> p50, p99, sup_p50, sup_compute_p50;
-  double worst = 0;
-  int64_t last_cycles = -1;
-  const double t_start = now_s();
-  const hal_status_t h0 = stack.hal_status();
-  bool switched = false, reloaded = false;
-  int64_t overruns_at_switch = 0, overruns_after_switch = 0, overruns_at_reload = 0, overruns_after_reload = 0;
-  while (now_s() - t_start < seconds) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(25));
-    const hal_status_t h = stack.hal_status();
-    if (h.cycles != last_cycles && h.cmd_latency_p50_us > 0) {
-      p50.push_back(h.cmd_latency_p50_us);
-      p99.push_back(h.cmd_latency_p99_us);
-      worst = std::max(worst, h.cmd_latency_max_us);
-      last_cycles = h.cycles;
-      const supervisor_status_t ss = stack.supervisor_status();
-      sup_p50.push_back(ss.latency_p50_us);
-      sup_compute_p50.push_back(ss.compute_p50_us);
+    Stack stack("robots/iiwa14/robot.yaml", 7898, "realtime", /*record=*/false, sup_extra);
+    if (!stack.enable().ok || !stack.switch_to("joint_pd").ok) {
+      std::fprintf(stderr, "stack did not come up:\n%s", stack.logs().c_str());
+      return 1;
     }
-    const double t = now_s() - t_start;
-    if (!switched && t > seconds / 3) {
-      overruns_at_switch = h.overruns;
-      stack.switch_to("hold", 0.1);
-      stack.switch_to("joint_pd", 0.1);
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));
-      overruns_after_switch = stack.hal_status().overruns;
-      switched = true;
+    std::vector<double> p50, p99, sup_p50, sup_compute_p50;
+    double worst = 0;
+    int64_t last_cycles = -1;
+    const double t_start = now_s();
+    const hal_status_t h0 = stack.hal_status();
+    bool switched = false, reloaded = false;
+    int64_t overruns_at_switch = 0, overruns_after_switch = 0, overruns_at_reload = 0, overruns_after_reload = 0;
+    while (now_s() - t_start < seconds) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(25));
+      const hal_status_t h = stack.hal_status();
+      if (h.cycles != last_cycles && h.cmd_latency_p50_us > 0) {
+        p50.push_back(h.cmd_latency_p50_us);
+        p99.push_back(h.cmd_latency_p99_us);
+        worst = std::max(worst, h.cmd_latency_max_us);
+        last_cycles = h.cycles;
+        const supervisor_status_t ss = stack.supervisor_status();
+        sup_p50.push_back(ss.latency_p50_us);
+        sup_compute_p50.push_back(ss.compute_p50_us);
+      }
+      const double t = now_s() - t_start;
+      if (!switched && t > seconds / 3) {
+        overruns_at_switch = h.overruns;
+        stack.switch_to("hold", 0.1);
+        stack.switch_to("joint_pd", 0.1);
+        std::this_thread::sleep_for(std::chrono::milliseconds(500));
+        overruns_after_switch = stack.hal_status().overruns;
+        switched = true;
+      }
+      if (!reloaded && t > 2 * seconds / 3) {
+        overruns_at_reload = h.overruns;
+        stack.request(supervisor_request_t::RELOAD, "joint_pd", 0.1);
+        std::this_thread::sleep_for(std::chrono::milliseconds(500));
+        overruns_after_reload = stack.hal_status().overruns;
+        reloaded = true;
+      }
     }
-    if (!reloaded && t > 2 * seconds / 3) {
-      overruns_at_reload = h.overruns;
-      stack.request(supervisor_request_t::RELOAD, "joint_pd", 0.1);
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));
-      overruns_after_reload = stack.hal_status().overruns;
-      reloaded = true;
-    }
-  }
-  const hal_status_t h1 = stack.hal_status();
-  cycles = h1.cycles - h0.cycles;
-  stack_p50 = percentile(p50, 0.5);
-  std::printf("stack: %.0f s realtime 1 kHz, %lld HAL cycles, state %d (%s), watchdog trips %lld\n", seconds,
-              (long long)cycles, h1.state, h1.state_reason.c_str(), (long long)h1.watchdog_trips);
-  std::printf("  state->command latency at the HAL: p50 %.1f us (median of %zu status windows), p99 %.1f us "
-              "(median window; worst window %.1f), max %.1f us\n",
-              percentile(p50, 0.5), p50.size(), percentile(p99, 0.5), percentile(p99, 1.0), worst);
-  std::printf("  inside the supervisor: state received -> command published p50 %.1f us, of which the cycle "
-              "computes p50 %.1f us; so the two LCM hops take p50 ~%.1f us\n",
-              percentile(sup_p50, 0.5), percentile(sup_compute_p50, 0.5), percentile(p50, 0.5) - percentile(sup_p50, 0.5));
-  const double per_window = 0.5 * static_cast<double>(h1.overruns - h0.overruns) / seconds;
-  std::printf("  HAL overruns: %lld in the run (%.2f per 0.5 s on average); %lld in the 0.5 s after a switch (hold "
-              "and back), %lld in the 0.5 s after a reload\n",
-              (long long)(h1.overruns - h0.overruns), per_window,
-              (long long)(overruns_after_switch - overruns_at_switch),
-              (long long)(overruns_after_reload - overruns_at_reload));
+    const hal_status_t h1 = stack.hal_status();
+    cycles = h1.cycles - h0.cycles;
+    stack_p50 = percentile(p50, 0.5);
+    std::printf("stack: %.0f s realtime 1 kHz, %lld HAL cycles, state %d (%s), watchdog trips %lld\n", seconds,
+                (long long)cycles, h1.state, h1.state_reason.c_str(), (long long)h1.watchdog_trips);
+    std::printf(
+        "  state->command latency at the HAL: p50 %.1f us (median of %zu status windows), p99 %.1f us "
+        "(median window; worst window %.1f), max %.1f us\n",
+        percentile(p50, 0.5), p50.size(), percentile(p99, 0.5), percentile(p99, 1.0), worst);
+    std::printf(
+        "  inside the supervisor: state received -> command published p50 %.1f us, of which the cycle "
+        "computes p50 %.1f us; so the two LCM hops take p50 ~%.1f us\n",
+        percentile(sup_p50, 0.5), percentile(sup_compute_p50, 0.5), percentile(p50, 0.5) - percentile(sup_p50, 0.5));
+    const double per_window = 0.5 * static_cast<double>(h1.overruns - h0.overruns) / seconds;
+    std::printf(
+        "  HAL overruns: %lld in the run (%.2f per 0.5 s on average); %lld in the 0.5 s after a switch (hold "
+        "and back), %lld in the 0.5 s after a reload\n",
+        (long long)(h1.overruns - h0.overruns), per_window, (long long)(overruns_after_switch - overruns_at_switch),
+        (long long)(overruns_after_reload - overruns_at_reload));
   }  // the stack stops: the ping-pong runs on the same, otherwise idle machine
   const RawStats raw = raw_pingpong(std::min<int64_t>(cycles, 60000), 80, sup_priority);
-  std::printf("raw LCM ping-pong (wrench+state -> command, same sizes, priorities and listeners, 1 kHz): p50 %.1f us, "
-              "p99 %.1f us, max %.1f us\n",
-              raw.p50, raw.p99, raw.max);
+  std::printf(
+      "raw LCM ping-pong (wrench+state -> command, same sizes, priorities and listeners, 1 kHz): p50 %.1f us, "
+      "p99 %.1f us, max %.1f us\n",
+      raw.p50, raw.p99, raw.max);
   std::printf("ratio p50 stack/raw: %.2f\n", stack_p50 / raw.p50);
   return 0;
 }

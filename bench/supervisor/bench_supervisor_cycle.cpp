@@ -38,7 +38,8 @@ int main(int argc, char** argv) {
   }
   if (!service.get() || sup.status().active != "joint_pd") return 1;
   std::sort(us.begin(), us.end());
-  std::printf("supervisor cycle (iiwa14, joint_pd, model set incl.), %d cycles: p50 %.2f us  p99 %.2f us  max %.2f us\n",
-              N, us[us.size() / 2], us[us.size() * 99 / 100], us.back());
+  std::printf(
+      "supervisor cycle (iiwa14, joint_pd, model set incl.), %d cycles: p50 %.2f us  p99 %.2f us  max %.2f us\n", N,
+      us[us.size() / 2], us[us.size() * 99 / 100], us.back());
   return 0;
 }

@@ -149,9 +149,7 @@ bool rpy_rate_map(const Eigen::Vector3d& rpy, Eigen::Matrix3d& J_R, double tol) 
   const double cb = std::cos(rpy[1]), sb = std::sin(rpy[1]);
   const double ca = std::cos(rpy[2]), sa = std::sin(rpy[2]);
   if (std::abs(cb) < tol) return false;
-  J_R << ca / cb, sa / cb, 0,
-         -sa, ca, 0,
-         ca * sb / cb, sa * sb / cb, 1;
+  J_R << ca / cb, sa / cb, 0, -sa, ca, 0, ca * sb / cb, sa * sb / cb, 1;
   return true;
 }
 
@@ -159,10 +157,7 @@ Eigen::Matrix<double, 4, 3> quaternion_rate_map(const Eigen::Quaterniond& q) {
   // λ̇ = ½ ω ⊗ λ (ω in the base frame).
   Eigen::Matrix<double, 4, 3> J;
   const double w = q.w(), x = q.x(), y = q.y(), z = q.z();
-  J << -x, -y, -z,
-        w,  z, -y,
-       -z,  w,  x,
-        y, -x,  w;
+  J << -x, -y, -z, w, z, -y, -z, w, x, y, -x, w;
   return 0.5 * J;
 }
 

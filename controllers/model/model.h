@@ -27,29 +27,29 @@ using Matrix6N = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, kMaxJoints>;
 using MatrixTN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints>;  // m×n
 using MatrixNT = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxJoints, 6>;  // n×m
 using MatrixT = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;            // m×m
-using VectorT = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;                          // m
+using VectorT = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;                         // m
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 using Matrix6 = Eigen::Matrix<double, 6, 6>;
 
 /// Everything the model computes for one (q, q̇). Task quantities use the robot's task axes.
 struct ModelData {
   VectorN q, qd;
-  Eigen::Vector3d tip_position;          // m, base frame
-  Eigen::Matrix3d tip_rotation;          // R_base_tip
-  Eigen::Quaterniond tip_quaternion;     // same rotation, w ≥ 0
-  Matrix6N J;                            // 6×n [v; ω]
-  Vector6 Jdot_qd;                       // J̇ q̇, [v̇; ω̇]
-  Vector6 tip_twist;                     // J q̇, [v; ω]
-  MatrixN M, M_inv;                      // joint inertia and its inverse
-  VectorN c, g;                          // N·m
-  MatrixTN J_task;                       // rows task_axes of J
-  MatrixT task_inertia;                  // Λ
-  MatrixNT dyn_consistent_inverse;       // J̄
-  VectorT task_coriolis;                 // μ
-  VectorT task_gravity;                  // p
-  MatrixN nullspace_projector;           // Nᵀ
-  double task_min_singular_value = 0;    // smallest singular value of J_task (0 = singular)
-  bool task_singular = false;            // Λ⁻¹ not invertible: Λ, J̄, μ, p, Nᵀ not valid
+  Eigen::Vector3d tip_position;        // m, base frame
+  Eigen::Matrix3d tip_rotation;        // R_base_tip
+  Eigen::Quaterniond tip_quaternion;   // same rotation, w ≥ 0
+  Matrix6N J;                          // 6×n [v; ω]
+  Vector6 Jdot_qd;                     // J̇ q̇, [v̇; ω̇]
+  Vector6 tip_twist;                   // J q̇, [v; ω]
+  MatrixN M, M_inv;                    // joint inertia and its inverse
+  VectorN c, g;                        // N·m
+  MatrixTN J_task;                     // rows task_axes of J
+  MatrixT task_inertia;                // Λ
+  MatrixNT dyn_consistent_inverse;     // J̄
+  VectorT task_coriolis;               // μ
+  VectorT task_gravity;                // p
+  MatrixN nullspace_projector;         // Nᵀ
+  double task_min_singular_value = 0;  // smallest singular value of J_task (0 = singular)
+  bool task_singular = false;          // Λ⁻¹ not invertible: Λ, J̄, μ, p, Nᵀ not valid
 
   void resize(int n, int m);
 };

@@ -21,10 +21,10 @@ inline constexpr int kMaxJoints = 8;
 /// Raw per-cycle results, row-major. Convention M q̈ + c + g = τ; J rows [v; ω] in the base
 /// frame at the tip origin.
 struct RawKinematics {
-  double position[3];            // m, tip origin in the base frame
-  double rotation[9];            // R_base_tip, row-major
-  double J[6 * kMaxJoints];      // 6×n row-major, [v; ω]
-  double Jdot_qd[6];             // [v̇; ω̇] bias, m/s², rad/s²
+  double position[3];        // m, tip origin in the base frame
+  double rotation[9];        // R_base_tip, row-major
+  double J[6 * kMaxJoints];  // 6×n row-major, [v; ω]
+  double Jdot_qd[6];         // [v̇; ω̇] bias, m/s², rad/s²
 };
 struct RawDynamics {
   double M[kMaxJoints * kMaxJoints];  // n×n row-major

@@ -21,7 +21,7 @@ Eigen::Isometry3d to_isometry(const Pose& p) {
 }
 
 struct FrameRef {
-  int body = -1;                                      // -1 = the base (fixed)
+  int body = -1;                                        // -1 = the base (fixed)
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();  // frame in its body's frame
 };
 
@@ -29,12 +29,12 @@ struct FrameRef {
 struct Body {
   int parent = -1;
   Eigen::Isometry3d X_parent_joint = Eigen::Isometry3d::Identity();  // joint frame at q = 0 in parent body
-  Vec3 axis = Vec3::UnitZ();                                          // in the joint (= body) frame
+  Vec3 axis = Vec3::UnitZ();                                         // in the joint (= body) frame
   double mass = 0;
-  Vec3 mass_moment = Vec3::Zero();  // Σ m c, body frame (while merging)
+  Vec3 mass_moment = Vec3::Zero();     // Σ m c, body frame (while merging)
   Mat3 inertia_origin = Mat3::Zero();  // about the body origin, body frame (while merging)
-  Vec3 com = Vec3::Zero();          // body frame
-  Mat3 inertia_com = Mat3::Zero();  // about the COM, body frame
+  Vec3 com = Vec3::Zero();             // body frame
+  Mat3 inertia_com = Mat3::Zero();     // about the COM, body frame
 };
 
 Mat3 skew_sq(const Vec3& c) { return c.squaredNorm() * Mat3::Identity() - c * c.transpose(); }
@@ -147,7 +147,8 @@ class RecursiveEngine final : public ModelEngine {
     }
     // Symmetrise the round-off.
     for (int i = 0; i < n_; ++i)
-      for (int j = 0; j < i; ++j) dyn->M[i * n_ + j] = dyn->M[j * n_ + i] = 0.5 * (dyn->M[i * n_ + j] + dyn->M[j * n_ + i]);
+      for (int j = 0; j < i; ++j)
+        dyn->M[i * n_ + j] = dyn->M[j * n_ + i] = 0.5 * (dyn->M[i * n_ + j] + dyn->M[j * n_ + i]);
   }
 
   void frame_pose(const double* q, const std::string& frame, double position[3], double rotation[9]) override {

@@ -31,8 +31,8 @@ SimbodyEngine::SimbodyEngine(const RobotDescription& robot, const std::string& t
   simbody::build_arm(robot, m.arm);
   m.n = static_cast<int>(m.arm.joints.size());
   if (m.n > kMaxJoints)
-    throw RobotConfigError(robot.config.config_file.string() + ": " + std::to_string(m.n) +
-                           " joints, at most " + std::to_string(kMaxJoints) + " supported");
+    throw RobotConfigError(robot.config.config_file.string() + ": " + std::to_string(m.n) + " joints, at most " +
+                           std::to_string(kMaxJoints) + " supported");
   m.arm.system.realizeTopology();
   m.state = m.arm.system.getDefaultState();
   const simbody::FrameOnBody& tip = m.arm.frame(tip_frame);

@@ -20,8 +20,8 @@ namespace {
 /// where the mapping belongs is refused naming `ctx` (yaml-cpp would throw BadSubscript).
 YAML::Node child(const YAML::Node& node, const char* key, const std::filesystem::path& file, const std::string& ctx) {
   if (!node.IsMap() && !node.IsNull())
-    fail(file, ctx + "expected a mapping with '" + key + "' (line " + std::to_string(node.Mark().line + 1) +
-                   "), got " + (node.IsScalar() ? "'" + node.Scalar() + "'" : "a list"));
+    fail(file, ctx + "expected a mapping with '" + key + "' (line " + std::to_string(node.Mark().line + 1) + "), got " +
+                   (node.IsScalar() ? "'" + node.Scalar() + "'" : "a list"));
   return node[key];
 }
 
@@ -48,8 +48,7 @@ std::vector<double> get_vector(const YAML::Node& node, const char* key, size_t e
                                const std::filesystem::path& file, const std::string& ctx) {
   auto v = get<std::vector<double>>(node, key, file, ctx);
   if (expected && v.size() != expected)
-    fail(file, ctx + "'" + key + "' has " + std::to_string(v.size()) + " values, expected " +
-                   std::to_string(expected));
+    fail(file, ctx + "'" + key + "' has " + std::to_string(v.size()) + " values, expected " + std::to_string(expected));
   for (double x : v)
     if (!std::isfinite(x)) fail(file, ctx + "'" + key + "' contains a non-finite value");
   return v;
@@ -130,8 +129,7 @@ RobotConfig parse_yaml(const std::filesystem::path& file) {
     const auto pos = get_vector(joints[i], "position", 2, file, ctx);
     j.position_min = pos[0];
     j.position_max = pos[1];
-    if (!(j.position_min < j.position_max))
-      fail(file, ctx + j.name + ": position limits [min, max] need min < max");
+    if (!(j.position_min < j.position_max)) fail(file, ctx + j.name + ": position limits [min, max] need min < max");
     j.velocity = get<double>(joints[i], "velocity", file, ctx);
     j.torque = get<double>(joints[i], "torque", file, ctx);
     require_positive(j.velocity, file, ctx + j.name + ": velocity limit");
@@ -143,7 +141,8 @@ RobotConfig parse_yaml(const std::filesystem::path& file) {
     if (!locked.IsMap()) fail(file, "'locked_joints' must map joint names to angles");
     for (const auto& kv : locked) {
       if (!kv.first.IsScalar()) fail(file, "locked_joints: a key that is not a joint name");
-      c.locked_joints.emplace_back(kv.first.Scalar(), get<double>(locked, kv.first.Scalar().c_str(), file, "locked_joints: "));
+      c.locked_joints.emplace_back(kv.first.Scalar(),
+                                   get<double>(locked, kv.first.Scalar().c_str(), file, "locked_joints: "));
     }
   }
   c.soft_limit_margin = get_or<double>(root, "soft_limit_margin", 0.05, file, "");
@@ -185,8 +184,8 @@ RobotConfig parse_yaml(const std::filesystem::path& file) {
       }
     }
     static const char* axis[] = {"x", "y", "z"};
-    auto check = [&](const char* hal, const char* sup, const std::array<double, 3>& h,
-                     const std::array<double, 3>& l, const char* unit) {
+    auto check = [&](const char* hal, const char* sup, const std::array<double, 3>& h, const std::array<double, 3>& l,
+                     const char* unit) {
       for (int i = 0; i < 3; ++i)
         if (h[i] < l[i]) {
           std::ostringstream m;
@@ -285,8 +284,8 @@ RobotDescription load_robot(const std::filesystem::path& robot_yaml) {
       if (link->name != c.base_frame) {
         require_positive(ls.mass, urdf_path, "link '" + ls.name + "' mass");
         if (!inertia_valid(ls.inertia))
-          fail(urdf_path, "link '" + ls.name +
-                              "': inertia is not positive definite (or violates the triangle inequality)");
+          fail(urdf_path,
+               "link '" + ls.name + "': inertia is not positive definite (or violates the triangle inequality)");
       }
     }
     d.links.push_back(ls);
@@ -321,8 +320,8 @@ RobotDescription load_robot(const std::filesystem::path& robot_yaml) {
 
   for (const auto* frame : {&c.tip_frame, &c.sensor_frame, &c.tool_frame})
     if (!frame->empty() && !d.find_link(*frame))
-      fail(robot_yaml, "frame '" + *frame + "' is not a link below base_frame '" + c.base_frame + "' in " +
-                           urdf_path.string());
+      fail(robot_yaml,
+           "frame '" + *frame + "' is not a link below base_frame '" + c.base_frame + "' in " + urdf_path.string());
 
   // The actuated joints are the movable ones on the path base → tip, in order.
   std::vector<const JointSpec*> path;
@@ -340,9 +339,9 @@ RobotDescription load_robot(const std::filesystem::path& robot_yaml) {
   if (movable_off_path > 0)
     fail(robot_yaml, "the URDF has movable joints off the base→tip chain; lock them in locked_joints");
   if (static_cast<int>(d.actuated.size()) != c.num_joints())
-    fail(robot_yaml, "joint count mismatch: 'joints' lists " + std::to_string(c.num_joints()) +
-                         ", the URDF chain " + c.base_frame + " → " + c.tip_frame + " has " +
-                         std::to_string(d.actuated.size()) + " movable joints");
+    fail(robot_yaml, "joint count mismatch: 'joints' lists " + std::to_string(c.num_joints()) + ", the URDF chain " +
+                         c.base_frame + " → " + c.tip_frame + " has " + std::to_string(d.actuated.size()) +
+                         " movable joints");
   for (size_t i = 0; i < d.actuated.size(); ++i)
     if (d.joints[d.actuated[i]].name != c.joints[i].name)
       fail(robot_yaml, "joints[" + std::to_string(i) + "] is '" + c.joints[i].name + "', the URDF chain has '" +
@@ -351,9 +350,11 @@ RobotDescription load_robot(const std::filesystem::path& robot_yaml) {
     for (int idx : d.actuated) d.config.viscous_friction.push_back(d.joints[idx].damping);
   if (c.has_ft_sensor()) {
     const JointSpec* tj = d.joint_to(c.tool_frame);
-    if (!tj || tj->type != JointSpec::Type::Fixed) fail(robot_yaml, "tool_frame '" + c.tool_frame + "' must hang on a fixed joint");
+    if (!tj || tj->type != JointSpec::Type::Fixed)
+      fail(robot_yaml, "tool_frame '" + c.tool_frame + "' must hang on a fixed joint");
     const LinkSpec* tool = d.find_link(c.tool_frame);
-    if (!tool->has_inertial) fail(robot_yaml, "tool_frame '" + c.tool_frame + "' needs an <inertial> (the sensor carries its weight)");
+    if (!tool->has_inertial)
+      fail(robot_yaml, "tool_frame '" + c.tool_frame + "' needs an <inertial> (the sensor carries its weight)");
   }
   return d;
 }

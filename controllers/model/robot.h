@@ -28,9 +28,9 @@ struct Pose {
 struct LinkSpec {
   std::string name;
   bool has_inertial = false;
-  double mass = 0;                                 // kg
-  std::array<double, 3> com{0, 0, 0};              // m, in the link frame
-  std::array<double, 6> inertia{0, 0, 0, 0, 0, 0}; // kg·m², about the COM, link axes
+  double mass = 0;                                  // kg
+  std::array<double, 3> com{0, 0, 0};               // m, in the link frame
+  std::array<double, 6> inertia{0, 0, 0, 0, 0, 0};  // kg·m², about the COM, link axes
 };
 
 /// One URDF joint on the base → tip chain (revolute or fixed; a locked revolute is fixed
@@ -40,41 +40,41 @@ struct JointSpec {
   std::string name;
   Type type = Type::Fixed;
   std::string parent, child;
-  Pose origin;                                     // parent link frame → joint frame at q = 0
-  std::array<double, 3> axis{0, 0, 1};             // unit, joint frame
+  Pose origin;                          // parent link frame → joint frame at q = 0
+  std::array<double, 3> axis{0, 0, 1};  // unit, joint frame
   bool locked = false;
-  double locked_value = 0;                         // rad
-  double damping = 0;                              // N·m·s/rad (URDF <dynamics damping>)
+  double locked_value = 0;  // rad
+  double damping = 0;       // N·m·s/rad (URDF <dynamics damping>)
 };
 
 /// Per actuated joint limits (robot.yaml), base to tip.
 struct JointLimits {
   std::string name;
-  double position_min = 0, position_max = 0;       // rad, hard limits
-  double velocity = 0;                             // rad/s, |q̇| limit
-  double torque = 0;                               // N·m, |τ| limit
+  double position_min = 0, position_max = 0;  // rad, hard limits
+  double velocity = 0;                        // rad/s, |q̇| limit
+  double torque = 0;                          // N·m, |τ| limit
 };
 
 struct TableConfig {
   bool enabled = false;
-  double height = 0;                               // m, surface z in the base frame
-  double stiffness = 1e8;                          // Pa
-  double dissipation = 1.0;                        // s/m
+  double height = 0;         // m, surface z in the base frame
+  double stiffness = 1e8;    // Pa
+  double dissipation = 1.0;  // s/m
   double static_friction = 0.5, dynamic_friction = 0.4;
-  double transition_velocity = 0.01;               // m/s
+  double transition_velocity = 0.01;  // m/s
 };
 
 struct SimConfig {
-  double joint_damping = 0.5;                      // N·m·s/rad
-  double coulomb_friction = 0;                     // N·m
-  double friction_velocity = 0.05;                 // rad/s
-  double stop_stiffness = 2e4;                     // N·m/rad
-  double stop_dissipation = 1.0;                   // s/rad
-  double tip_radius = 0.01;                        // m
+  double joint_damping = 0.5;       // N·m·s/rad
+  double coulomb_friction = 0;      // N·m
+  double friction_velocity = 0.05;  // rad/s
+  double stop_stiffness = 2e4;      // N·m/rad
+  double stop_dissipation = 1.0;    // s/rad
+  double tip_radius = 0.01;         // m
   TableConfig table;
-  double ft_noise = 0;                             // N (torques: 0.1 × this, N·m)
+  double ft_noise = 0;  // N (torques: 0.1 × this, N·m)
   std::array<double, 6> ft_bias{0, 0, 0, 0, 0, 0};
-  double encoder_resolution = 0;                   // rad per count, 0 = exact
+  double encoder_resolution = 0;  // rad per count, 0 = exact
   unsigned seed = 1;
 };
 
@@ -83,30 +83,30 @@ struct SimConfig {
 /// supervisor hands control to `hold` within the cycle; above `hal_force`/`hal_torque` (each ≥
 /// the supervisor's) the HAL holds by itself, so one failing process is covered.
 struct FtLimits {
-  bool enabled = false;                            // false: no ft_limits in robot.yaml (reflex off)
-  std::array<double, 3> force{0, 0, 0};            // N, |f_x|, |f_y|, |f_z|
-  std::array<double, 3> torque{0, 0, 0};           // N·m, |t_x|, |t_y|, |t_z|
-  std::array<double, 3> hal_force{0, 0, 0};        // N
-  std::array<double, 3> hal_torque{0, 0, 0};       // N·m
+  bool enabled = false;                       // false: no ft_limits in robot.yaml (reflex off)
+  std::array<double, 3> force{0, 0, 0};       // N, |f_x|, |f_y|, |f_z|
+  std::array<double, 3> torque{0, 0, 0};      // N·m, |t_x|, |t_y|, |t_z|
+  std::array<double, 3> hal_force{0, 0, 0};   // N
+  std::array<double, 3> hal_torque{0, 0, 0};  // N·m
 };
 
 struct RobotConfig {
   std::string name;
-  std::filesystem::path config_file;               // the robot.yaml
-  std::filesystem::path urdf_file;                 // resolved against the yaml's folder
+  std::filesystem::path config_file;                            // the robot.yaml
+  std::filesystem::path urdf_file;                              // resolved against the yaml's folder
   std::string base_frame, tip_frame, sensor_frame, tool_frame;  // sensor/tool "" = no F/T sensor
-  std::array<double, 3> gravity{0, 0, -9.81};      // m/s², base frame
-  std::vector<JointLimits> joints;                 // actuated joints, base to tip
-  std::vector<std::pair<std::string, double>> locked_joints;  // URDF revolute joints fixed at a value
-  double soft_limit_margin = 0.05;                 // rad
-  double torque_rate_limit = 1000;                 // N·m/s
-  std::vector<double> home;                        // rad
-  std::vector<double> stiffness, damping;          // default joint gains
+  std::array<double, 3> gravity{0, 0, -9.81};                   // m/s², base frame
+  std::vector<JointLimits> joints;                              // actuated joints, base to tip
+  std::vector<std::pair<std::string, double>> locked_joints;    // URDF revolute joints fixed at a value
+  double soft_limit_margin = 0.05;                              // rad
+  double torque_rate_limit = 1000;                              // N·m/s
+  std::vector<double> home;                                     // rad
+  std::vector<double> stiffness, damping;                       // default joint gains
   /// The controllers' model of joint viscous friction τ_f = b q̇ (N·m·s/rad per joint): the
   /// `viscous_friction` list, else the URDF <dynamics damping>. On hardware: identified values.
   std::vector<double> viscous_friction;
-  std::vector<int> task_axes{0, 1, 2, 3, 4, 5};    // rows of [v; ω] that form the task space
-  FtLimits ft_limits;                              // only with a sensor
+  std::vector<int> task_axes{0, 1, 2, 3, 4, 5};  // rows of [v; ω] that form the task space
+  FtLimits ft_limits;                            // only with a sensor
   SimConfig sim;
 
   bool has_ft_sensor() const { return !sensor_frame.empty(); }
@@ -117,10 +117,10 @@ struct RobotConfig {
 /// reachable from base_frame. `chain` lists the joints from base_frame to tip_frame.
 struct RobotDescription {
   RobotConfig config;
-  std::string root_link;                           // == config.base_frame
-  std::vector<LinkSpec> links;                     // every link of the URDF tree below root
-  std::vector<JointSpec> joints;                   // every joint below root, parents before children
-  std::vector<int> actuated;                       // indices into joints of the actuated joints, base to tip
+  std::string root_link;          // == config.base_frame
+  std::vector<LinkSpec> links;    // every link of the URDF tree below root
+  std::vector<JointSpec> joints;  // every joint below root, parents before children
+  std::vector<int> actuated;      // indices into joints of the actuated joints, base to tip
 
   const LinkSpec* find_link(const std::string& name) const;
   const JointSpec* joint_to(const std::string& child_link) const;

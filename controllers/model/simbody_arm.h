@@ -26,9 +26,9 @@ struct Arm {
   SimTK::SimbodyMatterSubsystem matter{system};
   SimTK::GeneralForceSubsystem forces{system};
   SimTK::Force::Gravity gravity;
-  std::vector<SimTK::MobilizedBody::Pin> joints;   // actuated joints, base to tip (robot.yaml order)
-  std::vector<SimTK::MobilizedBody> welded;        // bodies on fixed (or locked) joints, by link name below
-  std::map<std::string, FrameOnBody> frames;       // every URDF link → its frame on a mobilized body
+  std::vector<SimTK::MobilizedBody::Pin> joints;  // actuated joints, base to tip (robot.yaml order)
+  std::vector<SimTK::MobilizedBody> welded;       // bodies on fixed (or locked) joints, by link name below
+  std::map<std::string, FrameOnBody> frames;      // every URDF link → its frame on a mobilized body
 
   const FrameOnBody& frame(const std::string& link) const;
   /// X_GF of a named frame (state realized to Position).

@@ -18,11 +18,11 @@
 namespace torquelab {
 
 struct ToolLoad {
-  double mass = 0;                                          // kg
-  Eigen::Vector3d com_sensor = Eigen::Vector3d::Zero();     // m, tool COM in the sensor frame
-  Eigen::Vector3d tip_sensor = Eigen::Vector3d::Zero();     // m, the tip (task point) in the sensor frame
+  double mass = 0;                                             // kg
+  Eigen::Vector3d com_sensor = Eigen::Vector3d::Zero();        // m, tool COM in the sensor frame
+  Eigen::Vector3d tip_sensor = Eigen::Vector3d::Zero();        // m, the tip (task point) in the sensor frame
   Eigen::Matrix3d R_tip_sensor = Eigen::Matrix3d::Identity();  // sensor axes in tip axes (rigid)
-  Eigen::Vector3d gravity = Eigen::Vector3d::Zero();        // m/s², base frame
+  Eigen::Vector3d gravity = Eigen::Vector3d::Zero();           // m/s², base frame
 
   /// From robot.yaml + URDF (tool_frame's link mass and COM, sensor_frame, tip). Call off the
   /// control path (builds a model). A robot without a sensor gives a zero load.

@@ -3,9 +3,11 @@
 namespace torquelab::supervisor {
 
 ControllerInfo HoldController::info() const {
-  return {"hold", "builtin-1",
-          {{"stiffness_scale", 0.5, 0, 1, "1", "multiplies robot.yaml gains.stiffness about the pose where hold took over"},
-           {"damping_scale", 1, 0.1, 3, "1", "multiplies robot.yaml gains.damping"}}};
+  return {
+      "hold",
+      "builtin-1",
+      {{"stiffness_scale", 0.5, 0, 1, "1", "multiplies robot.yaml gains.stiffness about the pose where hold took over"},
+       {"damping_scale", 1, 0.1, 3, "1", "multiplies robot.yaml gains.damping"}}};
 }
 
 void HoldController::configure(const ControllerContext& ctx) {

@@ -33,8 +33,8 @@ class LatestValue {
  private:
   static constexpr int kIndex = 3, kFresh = 4;  // middle_ = slot index | kFresh when unread
   std::array<T, 3> slots_{};
-  int back_ = 0;                 // writer only
-  int front_ = 1;                // reader only
+  int back_ = 0;   // writer only
+  int front_ = 1;  // reader only
   std::atomic<int> middle_{2};
 };
 

@@ -56,7 +56,7 @@ struct Node::Impl {
   // shared between the two threads
   std::atomic<bool> commanding{false};
   std::atomic<int64_t> lease{0};
-  std::atomic<int64_t> last_state_ns{0};   // steady clock of the newest state received, 0 = never
+  std::atomic<int64_t> last_state_ns{0};  // steady clock of the newest state received, 0 = never
   std::atomic<int64_t> published{0};
   SampleWindow latency_us;
 
@@ -106,9 +106,9 @@ struct Node::Impl {
   // the control path).
   std::atomic<int64_t> bad_state{0}, bad_ft{0};
   std::atomic<int> bad_state_size{0}, bad_ft_size{0};
-  std::atomic<int64_t> bad_content{0};     // decoded, but wrong joint count or non-finite
+  std::atomic<int64_t> bad_content{0};  // decoded, but wrong joint count or non-finite
   std::atomic<int> bad_content_joints{0};
-  joint_state_t state_scratch;              // decoded into first: a bad message never touches state_msg
+  joint_state_t state_scratch;  // decoded into first: a bad message never touches state_msg
   wrench_t ft_scratch;
   void on_state(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (state_scratch.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
@@ -150,8 +150,10 @@ struct Node::Impl {
       sp.sched_priority = opt.rt_priority;
       const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
       if (e != 0)
-        std::fprintf(stderr, "torquelab-supervisor: warning: SCHED_FIFO %d for the control thread refused (%s): "
-                     "running with the default scheduler\n", opt.rt_priority, std::strerror(e));
+        std::fprintf(stderr,
+                     "torquelab-supervisor: warning: SCHED_FIFO %d for the control thread refused (%s): "
+                     "running with the default scheduler\n",
+                     opt.rt_priority, std::strerror(e));
     }
     ctl->subscribe(channels::joint_state(opt.prefix), &Impl::on_state, this);
     ctl->subscribe(channels::ft(opt.prefix), &Impl::on_ft, this);
@@ -178,8 +180,8 @@ struct Node::Impl {
       // torque_applied is what the step *into* this state applied, under the previous state: the
       // first state published as ENABLED still carries the disabled step's zeros, while the HAL
       // engages its drives from g(q). Seeding from those zeros would ramp the arm down from 0.
-      const bool applied_meaningful = state_msg.hal_state != hal_status_t::STATE_DISABLED &&
-                                      prev_hal_state != hal_status_t::STATE_DISABLED;
+      const bool applied_meaningful =
+          state_msg.hal_state != hal_status_t::STATE_DISABLED && prev_hal_state != hal_status_t::STATE_DISABLED;
       prev_hal_state = state_msg.hal_state;
       const JointStateView v = state_view(state_msg, applied_meaningful);
       const bool commanding_now = commanding.load();
@@ -204,18 +206,18 @@ struct Node::Impl {
   }
 
   // ---- service thread ----
-  std::optional<lcm::LCM> svc;   // publish only: never subscribed, so it has no receive thread
+  std::optional<lcm::LCM> svc;  // publish only: never subscribed, so it has no receive thread
   std::deque<supervisor_request_t> requests;
   std::deque<setpoint_t> setpoints;
   std::optional<hal_status_t> hal;
-  int64_t hal_seq = 0;   // +1 per HAL status received
+  int64_t hal_seq = 0;  // +1 per HAL status received
   int64_t next_hal_id = 0;
   int64_t reply_id = 0;
   bool reply_ok = true;
   std::string reply_msg;
   int64_t reply_utime = -1;
   bool stale = false;
-  std::string note;      // node-side reason (stale state, lease lost), shown as fallback reason
+  std::string note;  // node-side reason (stale state, lease lost), shown as fallback reason
 
   /// Decodes and dispatches what the control thread handed over; waits up to `timeout_ms` for
   /// something to arrive. A malformed message is reported and dropped.
@@ -228,32 +230,38 @@ struct Node::Impl {
     }
     for (const Raw& r : got) {
       const int size = static_cast<int>(r.data.size());
-      auto bad = [&](const std::string& channel, const char* type) {
-        malformed(channel, size, type);
-      };
+      auto bad = [&](const std::string& channel, const char* type) { malformed(channel, size, type); };
       switch (r.kind) {
         case Inbound::Request: {
-          supervisor_request_t m;
-          if (m.decode(r.data.data(), 0, size) != size) bad(channels::supervisor_request(opt.prefix), "supervisor_request_t");
-          else requests.push_back(std::move(m));
+          supervisor_request_t m{};
+          if (m.decode(r.data.data(), 0, size) != size)
+            bad(channels::supervisor_request(opt.prefix), "supervisor_request_t");
+          else
+            requests.push_back(std::move(m));
           break;
         }
         case Inbound::Setpoint: {
-          setpoint_t m;
-          if (m.decode(r.data.data(), 0, size) != size) bad(channels::setpoint(opt.prefix), "setpoint_t");
-          else setpoints.push_back(std::move(m));
+          setpoint_t m{};
+          if (m.decode(r.data.data(), 0, size) != size)
+            bad(channels::setpoint(opt.prefix), "setpoint_t");
+          else
+            setpoints.push_back(std::move(m));
           break;
         }
         case Inbound::HalStatus: {
-          hal_status_t m;
-          if (m.decode(r.data.data(), 0, size) != size) bad(channels::hal_status(opt.prefix), "hal_status_t");
-          else on_hal(&m);
+          hal_status_t m{};
+          if (m.decode(r.data.data(), 0, size) != size)
+            bad(channels::hal_status(opt.prefix), "hal_status_t");
+          else
+            on_hal(&m);
           break;
         }
         case Inbound::SupervisorStatus: {
-          supervisor_status_t m;
-          if (m.decode(r.data.data(), 0, size) != size) bad(channels::supervisor_status(opt.prefix), "supervisor_status_t");
-          else on_other_supervisor(m);
+          supervisor_status_t m{};
+          if (m.decode(r.data.data(), 0, size) != size)
+            bad(channels::supervisor_status(opt.prefix), "supervisor_status_t");
+          else
+            on_other_supervisor(m);
           break;
         }
       }
@@ -306,7 +314,9 @@ struct Node::Impl {
     prev_hal_status_state = m->state;
     if (commanding.load() && left) {
       commanding.store(false);
-      const char* what = m->state == hal_status_t::STATE_ESTOP ? "e-stop" : m->state == hal_status_t::STATE_FAULT ? "fault" : "hold";
+      const char* what = m->state == hal_status_t::STATE_ESTOP   ? "e-stop"
+                         : m->state == hal_status_t::STATE_FAULT ? "fault"
+                                                                 : "hold";
       note = "HAL in " + std::string(what) + " (" + m->state_reason + "): stopped commanding" +
              (m->state == hal_status_t::STATE_HOLD ? "; enable again" : "");
       core.fallback(note);
@@ -327,20 +337,23 @@ struct Node::Impl {
     const bool first = other_owner_heard++ == 0;
     other_owner = owner::describe(m);
     other_owner_time = Clock::now();
-    const std::string what = "another supervisor on " + channels::supervisor_status(opt.prefix) + " (" + other_owner + ")";
+    const std::string what =
+        "another supervisor on " + channels::supervisor_status(opt.prefix) + " (" + other_owner + ")";
     if (commanding.exchange(false)) {
       note = what + ": stopped commanding; stop one of them, then enable again";
       core.fallback(note);
       std::fprintf(stderr, "torquelab-supervisor: %s\n", note.c_str());
     } else if (first) {
-      std::fprintf(stderr, "torquelab-supervisor: %s: enable refused while it is heard; stop one of them, or run "
-                   "them on different --prefix or LCM ports\n", what.c_str());
+      std::fprintf(stderr,
+                   "torquelab-supervisor: %s: enable refused while it is heard; stop one of them, or run "
+                   "them on different --prefix or LCM ports\n",
+                   what.c_str());
     }
   }
 
   /// Sends a HAL request and waits (handling LCM) for its echo. nullopt = no echo in time.
   std::optional<std::pair<bool, std::string>> hal_call(int8_t kind, int64_t lease_arg = 0) {
-    hal_request_t r;
+    hal_request_t r{};
     r.utime = wall_us();
     r.request_id = ++next_hal_id;
     r.kind = kind;
@@ -362,7 +375,9 @@ struct Node::Impl {
     const bool mine = hal && hal->lease != 0 && hal->lease_holder == requester && hal->lease == lease.load();
     if (!mine) {
       auto a = hal_call(hal_request_t::ACQUIRE);
-      if (!a) return {false, "no answer from the HAL on " + channels::hal_request(opt.prefix) + " (is torquelab-hal running?)"};
+      if (!a)
+        return {false,
+                "no answer from the HAL on " + channels::hal_request(opt.prefix) + " (is torquelab-hal running?)"};
       if (!a->first) return {false, "HAL refused the lease: " + a->second};
       if (!hal || hal->lease == 0) return {false, "HAL granted no lease"};
       lease.store(hal->lease);
@@ -425,7 +440,7 @@ struct Node::Impl {
 
   void publish_status() {
     const Status st = core.status();
-    supervisor_status_t m;
+    supervisor_status_t m{};
     m.instance = id.instance;
     m.host = id.host;
     m.pid = id.pid;
@@ -438,16 +453,18 @@ struct Node::Impl {
     m.blend_progress = st.blend_progress;
     m.fallback_reason = !note.empty() && st.fallback_reason.empty() ? note : st.fallback_reason;
     m.state_stale = stale;
+    m.plugins.reserve(st.plugins.size());
     for (const PluginStatus& p : st.plugins) {
-      plugin_info_t pi;
+      plugin_info_t& pi = m.plugins.emplace_back();  // filled in place (gcc 12 -O3 saw a copy's int as uninitialised)
       pi.name = p.name;
       pi.version = p.version;
       pi.load_generation = p.generation;
       pi.path = p.path;
       pi.needs = p.needs;
       pi.unavailable = p.unavailable;
+      pi.params.reserve(p.params.size());
       for (const ParamStatus& ps : p.params) {
-        param_info_t q;
+        param_info_t& q = pi.params.emplace_back();
         q.name = ps.spec.name;
         q.value = ps.value;
         q.default_value = ps.spec.default_value;
@@ -455,10 +472,8 @@ struct Node::Impl {
         q.max_value = ps.spec.max_value;
         q.unit = ps.spec.unit;
         q.description = ps.spec.description;
-        pi.params.push_back(q);
       }
       pi.num_params = static_cast<int32_t>(pi.params.size());
-      m.plugins.push_back(pi);
     }
     m.num_plugins = static_cast<int32_t>(m.plugins.size());
     m.cycles = st.cycles;
@@ -529,7 +544,7 @@ struct Node::Impl {
     }
     if (lease.load() != 0 && hal && hal->lease == lease.load()) {  // let another supervisor take over
       commanding.store(false);
-      hal_request_t r;
+      hal_request_t r{};
       r.utime = wall_us();
       r.request_id = ++next_hal_id;
       r.kind = hal_request_t::RELEASE;

@@ -21,12 +21,12 @@ namespace torquelab::supervisor {
 
 struct NodeOptions {
   std::string prefix = "ARM";
-  std::string lcm_url;                 // "" = LCM default (LCM_DEFAULT_URL or udpm ttl=0)
-  double status_rate = 20;             // Hz
-  double stale_timeout = 0.1;          // s without a joint state → stale: stop commanding, hold
-  double hal_reply_timeout = 2.0;      // s to wait for the HAL's request echo
-  int rt_priority = 0;                 // SCHED_FIFO priority of the control thread (and its LCM
-                                       // receive thread); 0 = ordinary scheduling. Below the HAL's 80.
+  std::string lcm_url;             // "" = LCM default (LCM_DEFAULT_URL or udpm ttl=0)
+  double status_rate = 20;         // Hz
+  double stale_timeout = 0.1;      // s without a joint state → stale: stop commanding, hold
+  double hal_reply_timeout = 2.0;  // s to wait for the HAL's request echo
+  int rt_priority = 0;             // SCHED_FIFO priority of the control thread (and its LCM
+                                   // receive thread); 0 = ordinary scheduling. Below the HAL's 80.
 };
 
 class Node {

@@ -40,7 +40,8 @@ int usage(const char* msg) {
 double number(const std::string& opt, const std::string& text) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end || !(v >= 0)) throw std::invalid_argument("--" + opt + ": '" + text + "' is not a number >= 0");
+  if (text.empty() || *end || !(v >= 0))
+    throw std::invalid_argument("--" + opt + ": '" + text + "' is not a number >= 0");
   return v;
 }
 }  // namespace
@@ -64,22 +65,31 @@ int main(int argc, char** argv) {
       }
       if (a.rfind("--", 0) != 0 || i + 1 >= argc) return usage(("unexpected argument '" + a + "'").c_str());
       const std::string v = argv[++i], name = a.substr(2);
-      if (name == "robot") robot_file = v;
-      else if (name == "plugins") plugin_dirs.push_back(v);
-      else if (name == "prefix") node_opt.prefix = v;
-      else if (name == "lcm-url") node_opt.lcm_url = v;
-      else if (name == "blend-ms") opt.default_blend_time = number(name, v) * 1e-3;
-      else if (name == "deadline-us") opt.deadline = number(name, v) * 1e-6;
-      else if (name == "max-overruns") opt.max_overruns = static_cast<int>(number(name, v));
-      else if (name == "stale-ms") node_opt.stale_timeout = number(name, v) * 1e-3;
-      else if (name == "bus-check-ms") bus_check_ms = number(name, v);
+      if (name == "robot")
+        robot_file = v;
+      else if (name == "plugins")
+        plugin_dirs.push_back(v);
+      else if (name == "prefix")
+        node_opt.prefix = v;
+      else if (name == "lcm-url")
+        node_opt.lcm_url = v;
+      else if (name == "blend-ms")
+        opt.default_blend_time = number(name, v) * 1e-3;
+      else if (name == "deadline-us")
+        opt.deadline = number(name, v) * 1e-6;
+      else if (name == "max-overruns")
+        opt.max_overruns = static_cast<int>(number(name, v));
+      else if (name == "stale-ms")
+        node_opt.stale_timeout = number(name, v) * 1e-3;
+      else if (name == "bus-check-ms")
+        bus_check_ms = number(name, v);
       else if (name == "rt-priority") {
         const double p = number(name, v);
         if (p < 1 || p > 79 || p != static_cast<int>(p))
           throw std::invalid_argument("--rt-priority: '" + v + "' is not an integer in 1..79 (the HAL runs at 80)");
         node_opt.rt_priority = static_cast<int>(p);
-      }
-      else return usage(("unknown option " + a).c_str());
+      } else
+        return usage(("unknown option " + a).c_str());
     }
   } catch (const std::exception& e) {
     return usage(e.what());
@@ -91,16 +101,20 @@ int main(int argc, char** argv) {
     if (bus_check_ms > 0) {  // one supervisor per prefix
       const std::string heard = owner::listen_for_supervisor(node_opt.lcm_url, node_opt.prefix, bus_check_ms * 1e-3);
       if (!heard.empty()) {
-        std::fprintf(stderr, "torquelab-supervisor: refusing to start: heard %s. One supervisor commands an arm on "
+        std::fprintf(stderr,
+                     "torquelab-supervisor: refusing to start: heard %s. One supervisor commands an arm on "
                      "a prefix: stop the other one, or start this one with another --prefix or another --lcm-url "
-                     "port\n", heard.c_str());
+                     "port\n",
+                     heard.c_str());
         return 2;
       }
     }
     const RobotDescription robot = load_robot(robot_file);
     if (robot.config.has_ft_sensor() && !robot.config.ft_limits.enabled)
-      std::fprintf(stderr, "torquelab-supervisor: warning: %s has an F/T sensor but no ft_limits: the contact-force "
-                   "reflex is off\n", robot_file.c_str());
+      std::fprintf(stderr,
+                   "torquelab-supervisor: warning: %s has an F/T sensor but no ft_limits: the contact-force "
+                   "reflex is off\n",
+                   robot_file.c_str());
     supervisor::Supervisor core(robot, opt);
     for (const fs::path& dir : plugin_dirs) {
       std::error_code ec;

@@ -9,7 +9,8 @@ bool state_fits(const joint_state_t& m, int num_joints) {
 
 JointStateView state_view(const joint_state_t& m, bool seed_from_applied) {
   const int n = m.num_joints;
-  const bool torques = static_cast<int>(m.torque_applied.size()) == n && static_cast<int>(m.torque_measured.size()) == n;
+  const bool torques =
+      static_cast<int>(m.torque_applied.size()) == n && static_cast<int>(m.torque_measured.size()) == n;
   return {m.utime,
           m.seq,
           n,

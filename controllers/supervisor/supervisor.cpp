@@ -49,8 +49,8 @@ Supervisor::Supervisor(const RobotDescription& robot, Options options)
   if (robot_.config.has_ft_sensor()) {
     // The sensor sits rigidly beyond the last joint: X_tip_sensor is the same at any q.
     const VectorN q0 = VectorN::Zero(n_);
-    tip_to_sensor_ = model_->frame_pose(q0, robot_.config.tip_frame).inverse() *
-                     model_->frame_pose(q0, robot_.config.sensor_frame);
+    tip_to_sensor_ =
+        model_->frame_pose(q0, robot_.config.tip_frame).inverse() * model_->frame_pose(q0, robot_.config.sensor_frame);
     tool_ = ToolLoad::from_robot(robot_);
   }
   data_ = model_->make_data();
@@ -208,9 +208,7 @@ void Supervisor::apply_command() {
         publish_slots();
       }
       break;
-    case Command::kSetParam:
-      c.target->params[c.param_index] = c.param_value;
-      break;
+    case Command::kSetParam: c.target->params[c.param_index] = c.param_value; break;
     case Command::kGoal: {
       Slot* s = incoming_ ? incoming_ : active_;
       c.target = s;
@@ -276,8 +274,7 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
 
   if (consecutive_overruns_ >= opt_.max_overruns && (active_ != hold_.get() || incoming_)) {
     Message m;
-    m.set("overrun: %d consecutive cycles over the %.0f us deadline in ", consecutive_overruns_,
-          opt_.deadline * 1e6);
+    m.set("overrun: %d consecutive cycles over the %.0f us deadline in ", consecutive_overruns_, opt_.deadline * 1e6);
     fall_back(m.text, (incoming_ ? incoming_ : active_)->name().c_str(), "");
   }
   int pending = 2;
@@ -380,8 +377,7 @@ bool Supervisor::take_snapshot(Message& why) {
     if (seconds_since(t0) > opt_.request_timeout) {
       int expected = 1;
       if (snap_.compare_exchange_strong(expected, 0)) {
-        why.set("no joint state within %.1f s: cannot start a controller at the measured pose",
-                opt_.request_timeout);
+        why.set("no joint state within %.1f s: cannot start a controller at the measured pose", opt_.request_timeout);
         return false;
       }
     }
@@ -404,10 +400,11 @@ bool Supervisor::in_use(const Slot* s) const {
 std::string Supervisor::needs_unmet(const Slot& s) const {
   const uint32_t needs = s.loaded.info.needs;
   if ((needs & kNeedFtSensor) && !robot_.config.has_ft_sensor())
-    return s.name() + " needs a wrist F/T sensor, robot '" + robot_.config.name + "' has none (robot.yaml sensor_frame)";
+    return s.name() + " needs a wrist F/T sensor, robot '" + robot_.config.name +
+           "' has none (robot.yaml sensor_frame)";
   if ((needs & kNeedRedundant) && !(n_ > model_->task_dim()))
-    return s.name() + " needs a redundant arm (n > m), robot '" + robot_.config.name + "' has n = " +
-           std::to_string(n_) + ", m = " + std::to_string(model_->task_dim());
+    return s.name() + " needs a redundant arm (n > m), robot '" + robot_.config.name +
+           "' has n = " + std::to_string(n_) + ", m = " + std::to_string(model_->task_dim());
   return "";
 }
 
@@ -438,8 +435,8 @@ Reply Supervisor::load(const fs::path& file) {
   const std::string name = loaded.info.name;
   if (auto known = find(name); known && !known->unavailable.empty()) slots_.erase(name);  // now it can run
   if (find(name))
-    return {false, "plugin '" + file.string() + "': a controller named '" + name +
-                       "' is already loaded (from " + find(name)->path + "); use reload " + name};
+    return {false, "plugin '" + file.string() + "': a controller named '" + name + "' is already loaded (from " +
+                       find(name)->path + "); use reload " + name};
   auto slot = std::make_shared<Slot>();
   slot->loaded = std::move(loaded);
   slot->path = fs::absolute(file).string();
@@ -467,8 +464,7 @@ Reply Supervisor::start_and_switch(const std::shared_ptr<Slot>& slot, double ble
   if (blend_time < 0) blend_time = opt_.default_blend_time;
   if (!std::isfinite(blend_time) || blend_time > 60)
     return {false, "blend time " + std::to_string(blend_time) + " s: expected 0..60 s"};
-  if (const Slot* inc = incoming_pub_.load())
-    return {false, "a switch to " + inc->name() + " is in progress"};
+  if (const Slot* inc = incoming_pub_.load()) return {false, "a switch to " + inc->name() + " is in progress"};
   if (slot.get() == active_pub_.load()) return {true, slot->name() + " is already active"};
   if (slot != hold_) {  // off the control path, at the newest state (hold starts in-cycle)
     Message why;
@@ -488,8 +484,8 @@ Reply Supervisor::start_and_switch(const std::shared_ptr<Slot>& slot, double ble
   cmd.blend_time = blend_time;
   Reply r = post(cmd);
   if (r.ok && r.message.empty()) {
-    r.message = "switching to " + slot->name() + " (generation " + std::to_string(slot->generation) +
-                "), blend " + std::to_string(static_cast<int>(std::lround(blend_time * 1000))) + " ms";
+    r.message = "switching to " + slot->name() + " (generation " + std::to_string(slot->generation) + "), blend " +
+                std::to_string(static_cast<int>(std::lround(blend_time * 1000))) + " ms";
     if (slot != hold_) last_reason_.clear();
   }
   return r;
@@ -505,8 +501,8 @@ Reply Supervisor::switch_to(const std::string& name, double blend_time) {
   if (!slot->unavailable.empty()) return {false, "refused: " + unavailable_text(*slot)};
   if (const std::string why = needs_unmet(*slot); !why.empty()) return {false, "refused: " + why};
   if (slot != hold_ && reflex_tripped())
-    return {false, "refused: the contact-force reflex tripped (" + status().fallback_reason +
-                       "); enable again, then switch"};
+    return {false,
+            "refused: the contact-force reflex tripped (" + status().fallback_reason + "); enable again, then switch"};
   return start_and_switch(slot, blend_time);
 }
 
@@ -520,8 +516,8 @@ Reply Supervisor::reload(const std::string& name, double blend_time) {
   try {
     loaded = loader_->load(old->loaded.library->source(), context());
   } catch (const PluginLoadError& e) {
-    return {false, std::string(e.what()) + "; " + name + " generation " + std::to_string(old->generation) +
-                       " stays in force"};
+    return {false,
+            std::string(e.what()) + "; " + name + " generation " + std::to_string(old->generation) + " stays in force"};
   }
   if (loaded.info.name != name)
     return {false, "reload of " + name + ": the library now declares '" + loaded.info.name + "'"};
@@ -565,8 +561,8 @@ Reply Supervisor::set_param(const std::string& name, const std::string& key, dou
   if (!std::isfinite(value) || value < p.min_value || value > p.max_value) {
     char buf[256];
     const std::string unit = p.unit == "1" ? "" : " " + p.unit;
-    std::snprintf(buf, sizeof buf, "%s.%s = %g refused: outside the bounds [%g, %g]%s; %g stays in force",
-                  name.c_str(), key.c_str(), value, p.min_value, p.max_value, unit.c_str(), slot->params[index]);
+    std::snprintf(buf, sizeof buf, "%s.%s = %g refused: outside the bounds [%g, %g]%s; %g stays in force", name.c_str(),
+                  key.c_str(), value, p.min_value, p.max_value, unit.c_str(), slot->params[index]);
     return {false, buf};
   }
   char buf[256];
@@ -637,7 +633,8 @@ Status Supervisor::status() {
     p.needs = needs_text(s->loaded.info.needs);
     p.generation = s->generation;
     p.unavailable = s->unavailable;
-    for (size_t i = 0; i < s->loaded.info.params.size(); ++i) p.params.push_back({s->loaded.info.params[i], s->params[i]});
+    for (size_t i = 0; i < s->loaded.info.params.size(); ++i)
+      p.params.push_back({s->loaded.info.params[i], s->params[i]});
     st.plugins.push_back(std::move(p));
   }
   st.cycles = cycles_.load();

@@ -36,26 +36,42 @@
 
 namespace torquelab::supervisor {
 
+// A sanitizer build (scripts/test-sanitizers, the fuzz build) runs the control code several times
+// slower (instrumentation, shadow memory touched for the first time): its default compute budget
+// is 5x, so the overrun rule judges a controller at that build's own speed (measured: under ASan
+// hybrid_force_position's first cycles after a switch took over 500 us of CPU). Release: 500 us.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+inline constexpr double kBuildSlowdown = 5;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+inline constexpr double kBuildSlowdown = 5;
+#else
+inline constexpr double kBuildSlowdown = 1;
+#endif
+#else
+inline constexpr double kBuildSlowdown = 1;
+#endif
+
 struct Options {
-  double period = 1e-3;                  // s, nominal control period (first cycle's dt; rate-limit step)
-  double torque_rate_limit = -1;         // N·m/s per joint; < 0 = robot.yaml torque_rate_limit
-  double default_blend_time = 0.2;       // s, cross-fade when a request asks for the default
-  double deadline = 0.5e-3;              // s, compute-time budget of one cycle, in the control thread's
-                                         // own CPU time (CLOCK_THREAD_CPUTIME_ID): a controller that
-                                         // computes too long is a fault, a thread preempted by other
-                                         // processes is not (hold would not help a starved process)
-  int max_overruns = 3;                  // consecutive cycles over the deadline → hold
-  double request_timeout = 1.0;          // s, how long a service call waits for the control thread
-  std::filesystem::path private_dir;     // plugin copies; "" = /tmp/torquelab-plugins-<pid>
+  double period = 1e-3;               // s, nominal control period (first cycle's dt; rate-limit step)
+  double torque_rate_limit = -1;      // N·m/s per joint; < 0 = robot.yaml torque_rate_limit
+  double default_blend_time = 0.2;    // s, cross-fade when a request asks for the default
+  double deadline = 0.5e-3 * kBuildSlowdown;  // s, compute-time budget of one cycle, in the control thread's
+                                      // own CPU time (CLOCK_THREAD_CPUTIME_ID): a controller that
+                                      // computes too long is a fault, a thread preempted by other
+                                      // processes is not (hold would not help a starved process)
+  int max_overruns = 3;               // consecutive cycles over the deadline → hold
+  double request_timeout = 1.0;       // s, how long a service call waits for the control thread
+  std::filesystem::path private_dir;  // plugin copies; "" = /tmp/torquelab-plugins-<pid>
 };
 
 /// One joint state, as plain arrays of num_joints entries.
 struct JointStateView {
-  int64_t utime = 0;                     // µs, HAL clock
+  int64_t utime = 0;  // µs, HAL clock
   int64_t seq = 0;
   int num_joints = 0;
-  const double* position = nullptr;      // rad
-  const double* velocity = nullptr;      // rad/s
+  const double* position = nullptr;         // rad
+  const double* velocity = nullptr;         // rad/s
   const double* torque_measured = nullptr;  // N·m
   const double* torque_applied = nullptr;   // N·m (rate-limit seed when reseeding)
 };
@@ -64,8 +80,8 @@ struct JointStateView {
 struct Reply {
   bool ok = false;
   std::string message;
-  int64_t cycle = -1;                    // control cycle at whose start it took effect (-1: not via the cycle)
-  int64_t utime = -1;                    // µs, that cycle's state time (joint_state_t.utime)
+  int64_t cycle = -1;  // control cycle at whose start it took effect (-1: not via the cycle)
+  int64_t utime = -1;  // µs, that cycle's state time (joint_state_t.utime)
 };
 
 struct ParamStatus {
@@ -76,22 +92,22 @@ struct PluginStatus {
   std::string name, version, path, needs;
   int generation = 0;
   std::vector<ParamStatus> params;
-  std::string unavailable;               // "" = can run; else why not on this robot (configure refused)
+  std::string unavailable;  // "" = can run; else why not on this robot (configure refused)
 };
 struct Status {
   std::string active, blending_to, fallback_reason;
   double blend_progress = 0;
   std::vector<PluginStatus> plugins;
   int64_t cycles = 0, overruns = 0, fallbacks = 0;
-  int64_t rate_limited_cycles = 0;       // cycles in which the torque-rate limit scaled the step down
-  int64_t fallback_cycle = -1;           // cycle in which hold last took over after a fault
-  Summary compute_us;                    // per-cycle compute time since the last status()
-  double max_torque_step = 0;            // N·m, largest per-cycle |Δτ| since the last status()
+  int64_t rate_limited_cycles = 0;  // cycles in which the torque-rate limit scaled the step down
+  int64_t fallback_cycle = -1;      // cycle in which hold last took over after a fault
+  Summary compute_us;               // per-cycle compute time since the last status()
+  double max_torque_step = 0;       // N·m, largest per-cycle |Δτ| since the last status()
 };
 
 enum class CycleResult {
-  kOk,                 // torque() holds a finite, rate-limited command
-  kBadState,           // wrong joint count or non-finite state: nothing to publish
+  kOk,        // torque() holds a finite, rate-limited command
+  kBadState,  // wrong joint count or non-finite state: nothing to publish
 };
 
 class Supervisor {
@@ -141,11 +157,11 @@ class Supervisor {
 
  private:
   struct Slot {
-    LoadedController loaded;             // library (null for hold) + controller + info
-    std::vector<double> params;          // values in force, info.params order
+    LoadedController loaded;     // library (null for hold) + controller + info
+    std::vector<double> params;  // values in force, info.params order
     std::string path;
     int generation = 1;
-    std::string unavailable;             // configure() refused the robot: listed, never run (no controller)
+    std::string unavailable;  // configure() refused the robot: listed, never run (no controller)
     Controller* ctrl() const { return loaded.controller.get(); }
     const std::string& name() const { return loaded.info.name; }
   };
@@ -184,12 +200,12 @@ class Supervisor {
   RobotDescription robot_;
   Options opt_;
   int n_;
-  double rate_step_;                     // N·m per cycle
+  double rate_step_;  // N·m per cycle
   VectorN tau_limit_;
   std::unique_ptr<Model> model_;
   std::unique_ptr<PluginLoader> loader_;
   Eigen::Isometry3d tip_to_sensor_ = Eigen::Isometry3d::Identity();
-  ToolLoad tool_;                        // the tool's weight on the sensor (reflex compensation)
+  ToolLoad tool_;  // the tool's weight on the sensor (reflex compensation)
 
   // control-thread state
   ModelData data_;
@@ -216,7 +232,7 @@ class Supervisor {
   LatestValue<Message> reason_;           // the newest fallback reason, control → service thread
   std::atomic<int> pending_fallback_{0};  // 0 idle, 1 writing, 2 pending, 3 taking
   Message pending_reason_;
-  std::atomic<int> snap_{0};             // 0 idle, 1 requested, 2 ready
+  std::atomic<int> snap_{0};  // 0 idle, 1 requested, 2 ready
   ModelData snap_data_;
   VectorN snap_tau_meas_;
   WrenchReading snap_ft_;

@@ -40,23 +40,46 @@ using namespace torquelab;
 
 class HybridForcePosition : public Controller {
  public:
-  enum { kKPos, kDPos, kKRot, kDRot, kKF, kKI, kCutoff, kApproach, kThreshold, kRamp, kNullDamping, kFrictionComp,
-         kForceMass, kForceDamping, kMotionComp, kLectureLaw };
+  enum {
+    kKPos,
+    kDPos,
+    kKRot,
+    kDRot,
+    kKF,
+    kKI,
+    kCutoff,
+    kApproach,
+    kThreshold,
+    kRamp,
+    kNullDamping,
+    kFrictionComp,
+    kForceMass,
+    kForceDamping,
+    kMotionComp,
+    kLectureLaw
+  };
   ControllerInfo info() const override {
-    return {"hybrid_force_position", "1.0",
-            with_task_gains({{"k_f", 0.004, 0, 0.1, "s", "K_F, force-rate gain"},
+    return {
+        "hybrid_force_position", "1.0",
+        with_task_gains(
+            {{"k_f", 0.004, 0, 0.1, "s", "K_F, force-rate gain"},
              {"k_i", 0, 0, 200, "1/s", "integral gain on the force error (0 = off)"},
              {"force_cutoff_hz", 100, 0, 500, "Hz", "first-order low-pass on F_ext (0 = off)"},
              {"approach_speed", 0.02, 0.001, 0.1, "m/s", "approach speed along the force axes"},
              {"contact_threshold", 1.0, 0.1, 50, "N", "|F_ext| on a force axis that means contact"},
              {"force_ramp", 0.5, 0, 5, "s", "time to ramp F_Rd from contact to the goal"},
              {"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
-             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"},
+             {"friction_comp", 1, 0, 1.5, "1",
+              "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"},
              {"force_mass", 10, 0.1, 100, "kg", "m_F: force axes follow x_R'' = (F_R - F_ext)/m_F (lecture's law: 1)"},
-             {"force_damping", 2000, 0, 10000, "N*s/m", "D_F: velocity damping on the force axes, F_R -= D_F x_R' (lecture's law: 0)"},
-             {"motion_ext_comp", 1, 0, 1, "1", "share of the measured F_ext added on the motion axes (surface friction; lecture's law: 0)"},
-             {"lecture_law", 0, 0, 1, "1", "1 = the lecture's exact law: force_mass 1, force_damping 0, motion_ext_comp 0 (chatters on a stiff surface)"}}),
-            kNeedFtSensor};
+             {"force_damping", 2000, 0, 10000, "N*s/m",
+              "D_F: velocity damping on the force axes, F_R -= D_F x_R' (lecture's law: 0)"},
+             {"motion_ext_comp", 1, 0, 1, "1",
+              "share of the measured F_ext added on the motion axes (surface friction; lecture's law: 0)"},
+             {"lecture_law", 0, 0, 1, "1",
+              "1 = the lecture's exact law: force_mass 1, force_damping 0, motion_ext_comp 0 (chatters on a stiff "
+              "surface)"}}),
+        kNeedFtSensor};
   }
 
   void configure(const ControllerContext& ctx) override {
@@ -91,7 +114,8 @@ class HybridForcePosition : public Controller {
     for (int i = 0; i < 6; ++i)
       if (!std::isfinite(sp.values[i])) return why.set("wrench goal value %d is not finite", i), false;
     if (sp.force_mask == 0) return why.set("wrench goal selects no force axis (mask 0)"), false;
-    if (sp.force_mask & ~0x3f) return why.set("wrench goal mask 0x%x has bits beyond the 6 task axes", sp.force_mask), false;
+    if (sp.force_mask & ~0x3f)
+      return why.set("wrench goal mask 0x%x has bits beyond the 6 task axes", sp.force_mask), false;
     uint8_t declared = 0;
     for (int i = 0; i < task_.m; ++i) declared |= 1 << task_.axes[i];
     if (sp.force_mask & ~declared)
@@ -186,7 +210,7 @@ class HybridForcePosition : public Controller {
   // sensor reading minus the tool's weight (static compensation), negated, shifted, rotated.
   void raw_external(const ControlInput& in, Vector6& F) const {
     const Matrix3d R_s = tool_.sensor_rotation(in.model->tip_rotation);
-    const Vector6 c = tool_.contact_at_sensor(in.ft->wrench, R_s);  // environment on tool, sensor frame
+    const Vector6 c = tool_.contact_at_sensor(in.ft->wrench, R_s);             // environment on tool, sensor frame
     const Vector3d t_tip = c.tail<3>() - tool_.tip_sensor.cross(c.head<3>());  // about the tip
     F << -(R_s * c.head<3>()), -(R_s * t_tip);
   }

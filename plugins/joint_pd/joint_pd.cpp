@@ -11,7 +11,8 @@ class JointPd : public Controller {
  public:
   enum { kStiffnessScale, kDampingScale };
   ControllerInfo info() const override {
-    return {"joint_pd", "1.0",
+    return {"joint_pd",
+            "1.0",
             {{"stiffness_scale", 1, 0, 3, "1", "multiplies robot.yaml gains.stiffness (K)"},
              {"damping_scale", 1, 0, 3, "1", "multiplies robot.yaml gains.damping (D)"}}};
   }
@@ -21,9 +22,7 @@ class JointPd : public Controller {
     goal_.configure(ctx.robot.config);
   }
   void start(const ControlInput& in) override { goal_.hold(in.q(), in.t); }
-  bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override {
-    return goal_.set(sp, in.t, why);
-  }
+  bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override { return goal_.set(sp, in.t, why); }
   void update(const ControlInput& in, ControlOutput& out) override {
     goal_.sample(in.t, q_d_, qd_d_);
     out.tau = in.params[kStiffnessScale] * K_.cwiseProduct(q_d_ - in.q()) +

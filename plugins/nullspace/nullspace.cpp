@@ -14,14 +14,16 @@ class Nullspace : public Controller {
  public:
   enum { kKPos, kDPos, kKRot, kDRot, kKPosture, kDPosture, kLimitGain, kLimitZone, kProjector, kFrictionComp };
   ControllerInfo info() const override {
-    return {"nullspace", "1.0",
-            with_task_gains({{"k_posture", 50, 0, 1000, "N*m/rad", "posture stiffness K_P"},
-             {"d_posture", 10, 0, 200, "N*m*s/rad", "posture damping D_P"},
-             {"limit_gain", 0, 0, 1000, "N*m/rad", "joint-limit avoidance stiffness (0 = off)"},
-             {"limit_zone", 0.2, 0.01, 1, "rad", "distance from the soft limit where avoidance starts"},
-             {"projector", 0, 0, 1, "1", "0 = dynamically consistent N^T; 1 = Moore-Penrose (test only)"},
-             {"friction_comp", 1, 0, 1.5, "1", "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}}),
-            kNeedRedundant};
+    return {
+        "nullspace", "1.0",
+        with_task_gains({{"k_posture", 50, 0, 1000, "N*m/rad", "posture stiffness K_P"},
+                         {"d_posture", 10, 0, 200, "N*m*s/rad", "posture damping D_P"},
+                         {"limit_gain", 0, 0, 1000, "N*m/rad", "joint-limit avoidance stiffness (0 = off)"},
+                         {"limit_zone", 0.2, 0.01, 1, "rad", "distance from the soft limit where avoidance starts"},
+                         {"projector", 0, 0, 1, "1", "0 = dynamically consistent N^T; 1 = Moore-Penrose (test only)"},
+                         {"friction_comp", 1, 0, 1.5, "1",
+                          "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}}),
+        kNeedRedundant};
   }
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);

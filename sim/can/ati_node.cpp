@@ -13,7 +13,8 @@ using canopen::put_be32;
 namespace op = canopen::ati_op;
 
 AtiNode::AtiNode(const AtiConfig& config, FrameSink& sink) : config_(config), sink_(sink) {
-  if (config.base > 0x7F) throw std::invalid_argument("AtiNode: base id must be 0x00..0x7F, got " + std::to_string(config.base));
+  if (config.base > 0x7F)
+    throw std::invalid_argument("AtiNode: base id must be 0x00..0x7F, got " + std::to_string(config.base));
   if (config.counts_per_force == 0 || config.counts_per_torque == 0)
     throw std::invalid_argument("AtiNode: counts per force / torque must be > 0");
   if (!(config.force_per_gauge > 0) || !(config.torque_per_gauge > 0))

@@ -12,9 +12,12 @@ BusEmulator::BusEmulator(CanPort& port) : port_(port), sink_(port) {}
 
 void BusEmulator::PortSink::send(const can_frame& f) {
   const SendStatus s = port.send(f);
-  if (s.ok()) ++stats.sent;
-  else if (s.result == SendResult::tx_queue_full) ++stats.tx_dropped;
-  else ++stats.tx_errors;
+  if (s.ok())
+    ++stats.sent;
+  else if (s.result == SendResult::tx_queue_full)
+    ++stats.tx_dropped;
+  else
+    ++stats.tx_errors;
 }
 
 void BusEmulator::power_on(int64_t now_ns) {

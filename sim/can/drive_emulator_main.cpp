@@ -73,8 +73,10 @@ int main(int argc, char** argv) {
     }
     const std::string value = argv[++i];
     --i;
-    if (arg == "--bus") bus = value;
-    else if (arg == "--socketcan") iface = value;
+    if (arg == "--bus")
+      bus = value;
+    else if (arg == "--socketcan")
+      iface = value;
     else if (arg == "--nodes") {
       size_t start = 0;
       while (start <= value.size()) {
@@ -105,7 +107,7 @@ int main(int argc, char** argv) {
   }
   if (bus.empty() == iface.empty() || (nodes.empty() && ati_base < 0)) return usage(argv[0]);
 
-  struct sigaction sa{};
+  struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
@@ -113,8 +115,10 @@ int main(int argc, char** argv) {
 
   try {
     std::unique_ptr<CanPort> port;
-    if (!bus.empty()) port = std::make_unique<HubPort>(bus);
-    else port = std::make_unique<SocketCanPort>(iface);
+    if (!bus.empty())
+      port = std::make_unique<HubPort>(bus);
+    else
+      port = std::make_unique<SocketCanPort>(iface);
     emulator::BusEmulator emu(*port);
     std::vector<std::unique_ptr<emulator::Integrator1Dof>> joints;
     std::vector<std::unique_ptr<emulator::DriveNode>> drives;

@@ -54,16 +54,25 @@ DriveNode::DriveNode(const DriveConfig& config, JointPlant& joint, FrameSink& si
 
 void DriveNode::build_dictionary() {
   const int n = config_.node;
-  auto add = [this](uint16_t index, uint8_t sub, OdType type, OdAccess access, int64_t def,
-                    OdPdo pdo = OdPdo::None, std::optional<int64_t> lo = {}, std::optional<int64_t> hi = {}) {
+  auto add = [this](uint16_t index, uint8_t sub, OdType type, OdAccess access, int64_t def, OdPdo pdo = OdPdo::None,
+                    std::optional<int64_t> lo = {}, std::optional<int64_t> hi = {}) {
     int64_t tmin = 0, tmax = 0;
     switch (type) {
       case OdType::U8: tmax = 0xFF; break;
-      case OdType::I8: tmin = -128; tmax = 127; break;
+      case OdType::I8:
+        tmin = -128;
+        tmax = 127;
+        break;
       case OdType::U16: tmax = 0xFFFF; break;
-      case OdType::I16: tmin = -32768; tmax = 32767; break;
+      case OdType::I16:
+        tmin = -32768;
+        tmax = 32767;
+        break;
       case OdType::U32: tmax = kU32Max; break;
-      case OdType::I32: tmin = std::numeric_limits<int32_t>::min(); tmax = std::numeric_limits<int32_t>::max(); break;
+      case OdType::I32:
+        tmin = std::numeric_limits<int32_t>::min();
+        tmax = std::numeric_limits<int32_t>::max();
+        break;
     }
     od_.add({index, sub, type, access, pdo, lo.value_or(tmin), hi.value_or(tmax), def, def});
   };
@@ -196,12 +205,18 @@ uint32_t DriveNode::validate_write(const OdEntry& e, int64_t v) {
 
 void DriveNode::after_write(const OdEntry& e) {
   const uint16_t i = e.index;
-  if (i == 0x1017) next_heartbeat_ns_ = now_ns_ + e.value * 1'000'000;
-  else if (i == 0x1016) consumer_armed_ = false;
-  else if (is_comm(i)) rebuild_pdo(is_rpdo_object(i), pdo_slot(i));
-  else if (is_map(i)) rebuild_pdo(is_rpdo_object(i), pdo_slot(i));
-  else if (i == 0x6060) od_.set(0x6061, 0, e.value);
-  else if (i == 0x605A) fresh_slave();
+  if (i == 0x1017)
+    next_heartbeat_ns_ = now_ns_ + e.value * 1'000'000;
+  else if (i == 0x1016)
+    consumer_armed_ = false;
+  else if (is_comm(i))
+    rebuild_pdo(is_rpdo_object(i), pdo_slot(i));
+  else if (is_map(i))
+    rebuild_pdo(is_rpdo_object(i), pdo_slot(i));
+  else if (i == 0x6060)
+    od_.set(0x6061, 0, e.value);
+  else if (i == 0x605A)
+    fresh_slave();
 }
 
 void DriveNode::rebuild_pdo(bool rpdo, int k) {
@@ -419,14 +434,16 @@ void DriveNode::sample() {
   if (od_.get(0x6061, 0) != canopen::kModeCst) sw &= static_cast<uint16_t>(~canopen::statusword::kFollowsCommand);
   od_.set(0x6041, 0, sw);
   const int64_t pos = canopen::position_rad_to_inc(joint_.position(), inc_per_rev(), gear_ratio());
-  const auto pos32 = static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(pos)));  // wraps like a 32-bit counter
+  const auto pos32 =
+      static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(pos)));  // wraps like a 32-bit counter
   od_.set(0x6063, 0, pos32);
   od_.set(0x6064, 0, pos32);
   const double milli_rpm = joint_.velocity() * gear_ratio() * 60.0 / (2.0 * std::numbers::pi) * 1000.0;
   const double lim = static_cast<double>(std::numeric_limits<int32_t>::max());
   od_.set(0x606C, 0, std::isfinite(milli_rpm) ? std::llround(std::clamp(milli_rpm, -lim, lim)) : 0);
-  od_.set(0x6077, 0,
-          canopen::torque_Nm_to_permille(joint_.torque() / gear_ratio(), static_cast<double>(config_.rated_torque_mNm)));
+  od_.set(
+      0x6077, 0,
+      canopen::torque_Nm_to_permille(joint_.torque() / gear_ratio(), static_cast<double>(config_.rated_torque_mNm)));
 }
 
 void DriveNode::send_tpdos() {

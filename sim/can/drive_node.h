@@ -102,13 +102,13 @@
 namespace torquelab::can::emulator {
 
 struct DriveConfig {
-  int node = 1;                      // 1..127
-  uint32_t rated_torque_mNm = 640;   // 0x6076
+  int node = 1;                         // 1..127
+  uint32_t rated_torque_mNm = 640;      // 0x6076
   uint16_t max_torque_permille = 3000;  // 0x6072 default
   uint32_t encoder_increments = 65536;  // 0x608F:1 [EDS] (per 0x608F:2 = 1 motor revolution)
-  uint32_t gear_motor_revs = 1;      // 0x6091:1 (N = sub1 / sub2)
-  uint32_t gear_shaft_revs = 1;      // 0x6091:2
-  uint32_t vendor_id = 0x00000000;   // 0x1018:1..4
+  uint32_t gear_motor_revs = 1;         // 0x6091:1 (N = sub1 / sub2)
+  uint32_t gear_shaft_revs = 1;         // 0x6091:2
+  uint32_t vendor_id = 0x00000000;      // 0x1018:1..4
   uint32_t product_code = 0x00000402;
   uint32_t revision = 0x00010000;
   uint32_t serial = 0;

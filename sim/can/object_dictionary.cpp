@@ -9,9 +9,7 @@
 namespace torquelab::can::emulator {
 namespace {
 
-bool key_less(const OdEntry& e, uint32_t key) {
-  return ((static_cast<uint32_t>(e.index) << 8) | e.sub) < key;
-}
+bool key_less(const OdEntry& e, uint32_t key) { return ((static_cast<uint32_t>(e.index) << 8) | e.sub) < key; }
 uint32_t key_of(uint16_t index, uint8_t sub) { return (static_cast<uint32_t>(index) << 8) | sub; }
 
 std::string name_of(uint16_t index, uint8_t sub) {
@@ -29,9 +27,12 @@ std::string name_of(uint16_t index, uint8_t sub) {
 
 int od_size(OdType t) {
   switch (t) {
-    case OdType::U8: case OdType::I8: return 1;
-    case OdType::U16: case OdType::I16: return 2;
-    case OdType::U32: case OdType::I32: return 4;
+    case OdType::U8:
+    case OdType::I8: return 1;
+    case OdType::U16:
+    case OdType::I16: return 2;
+    case OdType::U32:
+    case OdType::I32: return 4;
   }
   return 4;
 }
@@ -56,8 +57,8 @@ void ObjectDictionary::add(OdEntry e) {
   const std::string name = name_of(e.index, e.sub);
   if (e.min > e.max) throw std::invalid_argument("object " + name + ": empty value range");
   if (e.default_value < e.min || e.default_value > e.max)
-    throw std::invalid_argument("object " + name + ": default " + std::to_string(e.default_value) +
-                                " outside [" + std::to_string(e.min) + ", " + std::to_string(e.max) + "]");
+    throw std::invalid_argument("object " + name + ": default " + std::to_string(e.default_value) + " outside [" +
+                                std::to_string(e.min) + ", " + std::to_string(e.max) + "]");
   const uint32_t key = key_of(e.index, e.sub);
   auto it = std::lower_bound(entries_.begin(), entries_.end(), key, key_less);
   if (it != entries_.end() && it->index == e.index && it->sub == e.sub)
@@ -104,8 +105,7 @@ uint32_t ObjectDictionary::check_read(uint16_t index, uint8_t sub) const {
   return 0;
 }
 
-uint32_t ObjectDictionary::check_write(uint16_t index, uint8_t sub, uint32_t raw, int size,
-                                       int64_t& value) const {
+uint32_t ObjectDictionary::check_write(uint16_t index, uint8_t sub, uint32_t raw, int size, int64_t& value) const {
   const OdEntry* e = find(index, sub);
   if (!e) return has_index(index) ? abort_code::kNoSubindex : abort_code::kNoObject;
   if (e->access == OdAccess::ReadOnly || e->access == OdAccess::Const) return abort_code::kWriteOfReadOnly;

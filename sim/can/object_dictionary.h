@@ -21,7 +21,7 @@ enum class OdAccess : uint8_t {
   ReadOnly,   // the device updates it; SDO write → 0x06010002
   WriteOnly,  // SDO read → 0x06010001
   ReadWrite,
-  Const,      // never changes; SDO write → 0x06010002
+  Const,  // never changes; SDO write → 0x06010002
 };
 
 /// Whether an object may be mapped into a PDO, and into which direction.

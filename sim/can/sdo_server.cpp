@@ -21,8 +21,7 @@ can_frame sdo_server_abort(int node, uint16_t index, uint8_t sub, uint32_t code)
   return f;
 }
 
-std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks* hooks,
-                                   const can_frame& rq) {
+std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks* hooks, const can_frame& rq) {
   if (rq.len != 8) return std::nullopt;
   const uint8_t b0 = rq.data[0];
   const uint16_t index = get_le16(rq.data + 1);

@@ -32,8 +32,7 @@ class SdoWriteHooks {
 
 /// The response to `request` (an SDO request of server `node`, ID already matched), or
 /// nullopt when none is due (client abort, DLC ≠ 8). `hooks` may be null.
-std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks* hooks,
-                                   const can_frame& request);
+std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks* hooks, const can_frame& request);
 
 /// The server's abort frame for (index, sub).
 can_frame sdo_server_abort(int node, uint16_t index, uint8_t sub, uint32_t code);

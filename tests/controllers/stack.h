@@ -36,10 +36,10 @@ extern char** environ;
 namespace torquelab::testing {
 
 struct StateSample {
-  double t;                          // s, HAL time
+  double t;  // s, HAL time
   int64_t seq;
-  std::vector<double> q, qd, tau;    // tau = torque the HAL applied
-  int8_t hal_state = 0;              // hal_status_t.STATE_* when it was published
+  std::vector<double> q, qd, tau;  // tau = torque the HAL applied
+  int8_t hal_state = 0;            // hal_status_t.STATE_* when it was published
 };
 struct WrenchSample {
   double t;
@@ -63,8 +63,8 @@ class Stack {
     if (!lcm_.good()) throw std::runtime_error("LCM init failed on " + url_);
     const std::string src = TORQUELAB_SOURCE_DIR, bin = TORQUELAB_BINARY_DIR;
     const std::string robot_yaml = robot[0] == '/' ? robot : src + "/" + robot;
-    log_dir_ = std::filesystem::temp_directory_path() / ("torquelab_stack_" + std::to_string(getpid()) + "_" +
-                                                         std::to_string(port));
+    log_dir_ = std::filesystem::temp_directory_path() /
+               ("torquelab_stack_" + std::to_string(getpid()) + "_" + std::to_string(port));
     std::filesystem::create_directories(log_dir_);
     if (record) {
       lcm_.subscribe(channels::joint_state("ARM"), &Stack::on_state, this);
@@ -82,10 +82,10 @@ class Stack {
     // nothing about the control claims these tests check; on a loaded 2-core host a descheduled
     // process trips them (seen: one watchdog trip in the switching run, one stale-state
     // fallback). Widened here so a trip means a real stall; tests/hal covers the bounds.
-    std::vector<std::string> hal_args = {bin + "/hal/torquelab-hal", "--backend", "sim", "--robot", robot_yaml,
-                                         "--mode", hal_mode, "--lcm-url", url_};
-    std::vector<std::string> sup_args = {bin + "/bin/torquelab-supervisor", "--robot", robot_yaml, "--plugins",
-                                         bin + "/plugins", "--lcm-url", url_};
+    std::vector<std::string> hal_args = {
+        bin + "/hal/torquelab-hal", "--backend", "sim", "--robot", robot_yaml, "--mode", hal_mode, "--lcm-url", url_};
+    std::vector<std::string> sup_args = {
+        bin + "/bin/torquelab-supervisor", "--robot", robot_yaml, "--plugins", bin + "/plugins", "--lcm-url", url_};
     if (hal_mode == "lockstep") {
       hal_args.insert(hal_args.end(), {"--watchdog-ms", "250"});
       sup_args.insert(sup_args.end(), {"--stale-ms", "500", "--max-overruns", "50"});
@@ -125,7 +125,9 @@ class Stack {
     return await(r.request_id);
   }
   Reply enable() { return request(supervisor_request_t::ENABLE); }
-  Reply switch_to(const std::string& name, double blend = -1) { return request(supervisor_request_t::SWITCH, name, blend); }
+  Reply switch_to(const std::string& name, double blend = -1) {
+    return request(supervisor_request_t::SWITCH, name, blend);
+  }
   Reply param(const std::string& c, const std::string& k, double v) {
     return request(supervisor_request_t::SET_PARAM, c, -1, k, v);
   }
@@ -223,8 +225,8 @@ class Stack {
   }
   void on_ft(const lcm::ReceiveBuffer*, const std::string&, const wrench_t* m) {
     std::lock_guard<std::mutex> l(m_);
-    wrenches_.push_back({m->utime * 1e-6, m->seq, {m->force[0], m->force[1], m->force[2]},
-                         {m->torque[0], m->torque[1], m->torque[2]}});
+    wrenches_.push_back(
+        {m->utime * 1e-6, m->seq, {m->force[0], m->force[1], m->force[2]}, {m->torque[0], m->torque[1], m->torque[2]}});
   }
   void on_command(const lcm::ReceiveBuffer*, const std::string&, const joint_command_t* m) {
     std::lock_guard<std::mutex> l(m_);

@@ -140,8 +140,9 @@ inline double max_command_step(Stack& stack, double t0, double t1, double* at = 
 class ContactForce {
  public:
   explicit ContactForce(const std::string& robot)
-      : desc_(robot_description(robot)), model_(desc_), g_(desc_.config.gravity[0], desc_.config.gravity[1],
-                                                              desc_.config.gravity[2]) {
+      : desc_(robot_description(robot)),
+        model_(desc_),
+        g_(desc_.config.gravity[0], desc_.config.gravity[1], desc_.config.gravity[2]) {
     mass_ = desc_.find_link(desc_.config.tool_frame)->mass;
   }
   double tool_mass() const { return mass_; }

@@ -42,7 +42,8 @@ double rate_limited_share(Stack& stack, double t0, double t1, double step_bound)
     auto it = t_of.find(cmds[i].state_seq);
     if (it == t_of.end() || it->second < t0 || it->second > t1) continue;
     double worst = 0;
-    for (size_t j = 0; j < cmds[i].tau.size(); ++j) worst = std::max(worst, std::abs(cmds[i].tau[j] - cmds[i - 1].tau[j]));
+    for (size_t j = 0; j < cmds[i].tau.size(); ++j)
+      worst = std::max(worst, std::abs(cmds[i].tau[j] - cmds[i - 1].tau[j]));
     ++total;
     if (worst >= step_bound * (1 - 1e-9)) ++cut;
   }
@@ -154,20 +155,17 @@ TEST_P(Defaults, StableWithShippedParameters) {
 
 INSTANTIATE_TEST_SUITE_P(
     EveryPluginEveryRobot, Defaults,
-    ::testing::Values(Case{"iiwa14", "joint_pd", 7950, nullptr}, Case{"iiwa14", "computed_torque", 7951, nullptr},
-                      Case{"iiwa14", "nullspace", 7952, nullptr},
-                      Case{"iiwa14", "hybrid_force_position", 7953, nullptr},
-                      Case{"iiwa14_6dof", "joint_pd", 7954, nullptr},
-                      Case{"iiwa14_6dof", "computed_torque", 7955, nullptr},
-                      Case{"iiwa14_6dof", "nullspace", 7956, "needs a redundant arm"},
-                      Case{"iiwa14_6dof", "hybrid_force_position", 7957, nullptr},
-                      Case{"planar2", "joint_pd", 7958, nullptr},
-                      Case{"planar2", "computed_torque", 7959, nullptr},
-                      Case{"planar2", "nullspace", 7960, "needs a redundant arm"},
-                      Case{"planar2", "hybrid_force_position", 7961, "needs a wrist F/T sensor"},
-                      Case{"planar3", "joint_pd", 7966, nullptr}, Case{"planar3", "computed_torque", 7967, nullptr},
-                      Case{"planar3", "nullspace", 7968, nullptr},
-                      Case{"planar3", "hybrid_force_position", 7969, "needs a wrist F/T sensor"}),
+    ::testing::Values(
+        Case{"iiwa14", "joint_pd", 7950, nullptr}, Case{"iiwa14", "computed_torque", 7951, nullptr},
+        Case{"iiwa14", "nullspace", 7952, nullptr}, Case{"iiwa14", "hybrid_force_position", 7953, nullptr},
+        Case{"iiwa14_6dof", "joint_pd", 7954, nullptr}, Case{"iiwa14_6dof", "computed_torque", 7955, nullptr},
+        Case{"iiwa14_6dof", "nullspace", 7956, "needs a redundant arm"},
+        Case{"iiwa14_6dof", "hybrid_force_position", 7957, nullptr}, Case{"planar2", "joint_pd", 7958, nullptr},
+        Case{"planar2", "computed_torque", 7959, nullptr}, Case{"planar2", "nullspace", 7960, "needs a redundant arm"},
+        Case{"planar2", "hybrid_force_position", 7961, "needs a wrist F/T sensor"},
+        Case{"planar3", "joint_pd", 7966, nullptr}, Case{"planar3", "computed_torque", 7967, nullptr},
+        Case{"planar3", "nullspace", 7968, nullptr},
+        Case{"planar3", "hybrid_force_position", 7969, "needs a wrist F/T sensor"}),
     [](const auto& info) {
       std::string s = std::string(info.param.robot) + "_" + info.param.plugin;
       for (char& ch : s)

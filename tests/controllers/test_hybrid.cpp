@@ -73,7 +73,7 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
       const double u = (w.t - t_slide) / slide_T;
       const Eigen::Vector3d ref = p0 + quintic(u).s * (p1 - p0);
       e_path = (d.tip_position - ref).head<2>().norm();  // motion axes x, y
-      min_f = std::min(min_f, f);  // from the first cycle of the slide: never lifted off
+      min_f = std::min(min_f, f);                        // from the first cycle of the slide: never lifted off
       if (w.t >= t_slide + settle) {
         sq += (f - F_goal) * (f - F_goal);
         ++count;
@@ -89,8 +89,10 @@ TEST(Hybrid, PressAndSlideOnTheTable) {
     tr.push_back(rotation_distance(d.tip_rotation, home.R[0]) * 1e3);
   }
   const double rms = std::sqrt(sq / std::max(count, 1));
-  std::printf("hybrid: free-air |F| %.3f N; sliding: force RMS error %.3f N, min force %.2f N, path error max %.3f mm "
-              "(%d samples)\n", max_free, rms, min_f, max_path * 1e3, count);
+  std::printf(
+      "hybrid: free-air |F| %.3f N; sliding: force RMS error %.3f N, min force %.2f N, path error max %.3f mm "
+      "(%d samples)\n",
+      max_free, rms, min_f, max_path * 1e3, count);
   plot("hybrid_force", "hybrid_force_position: normal contact force (tool on table) vs goal", "N",
        {"t since WRENCH goal (s)", "measured (F/T minus tool weight)", "goal"}, {ts, fz, goal});
   plot("hybrid_path", "hybrid_force_position: path error on the motion axes (x, y)", "mm",
@@ -156,14 +158,16 @@ TEST(Hybrid, LectureLawChattersOnTheStiffTableAndTheReflexStopsIt) {
 // null space, orientation free): it presses 10 N on the table as on the six-axis task. The
 // robot file is iiwa14's with only task_axes changed.
 TEST(Hybrid, PressesOnAPositionOnlyTaskSpace) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("torquelab_xyz_" + std::to_string(getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("torquelab_xyz_" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   {
     std::ifstream in(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
     std::stringstream text;
     text << in.rdbuf();
     std::string yaml = text.str();
-    yaml.replace(yaml.find("urdf: iiwa14.urdf"), 17, std::string("urdf: ") + TORQUELAB_SOURCE_DIR + "/robots/iiwa14/iiwa14.urdf");
+    yaml.replace(yaml.find("urdf: iiwa14.urdf"), 17,
+                 std::string("urdf: ") + TORQUELAB_SOURCE_DIR + "/robots/iiwa14/iiwa14.urdf");
     yaml += "\ntask_axes: [0, 1, 2]\n";
     std::ofstream(dir / "robot.yaml") << yaml;
   }

@@ -82,8 +82,9 @@ Deviation elbow_motion(int port, bool moore_penrose, const std::string& plot_nam
   if (!moore_penrose) {
     EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
   }
-  plot(plot_name, std::string("nullspace, ") + (moore_penrose ? "Moore-Penrose" : "dynamically consistent") +
-                      " projector: tip deviation while the elbow moves 0.5 rad",
+  plot(plot_name,
+       std::string("nullspace, ") + (moore_penrose ? "Moore-Penrose" : "dynamically consistent") +
+           " projector: tip deviation while the elbow moves 0.5 rad",
        "mm | mrad | rad", {"t (s)", "tip position dev (mm)", "tip rotation dev (mrad)", "joint 3 - start (rad)"},
        {ts, dp, dr, q3});
   return dev;
@@ -92,8 +93,10 @@ Deviation elbow_motion(int port, bool moore_penrose, const std::string& plot_nam
 TEST(Nullspace, ElbowMovesWithoutDisturbingTheTip) {
   const Deviation dc = elbow_motion(7930, false, "nullspace_dc");
   const Deviation mp = elbow_motion(7931, true, "nullspace_moore_penrose");
-  std::printf("nullspace: N^T tip dev %.3f mm %.4f rad (elbow moved %.3f rad); Moore-Penrose %.3f mm %.4f rad "
-              "(elbow %.3f rad)\n", dc.pos * 1e3, dc.rot, dc.elbow_moved, mp.pos * 1e3, mp.rot, mp.elbow_moved);
+  std::printf(
+      "nullspace: N^T tip dev %.3f mm %.4f rad (elbow moved %.3f rad); Moore-Penrose %.3f mm %.4f rad "
+      "(elbow %.3f rad)\n",
+      dc.pos * 1e3, dc.rot, dc.elbow_moved, mp.pos * 1e3, mp.rot, mp.elbow_moved);
   EXPECT_GE(dc.elbow_moved, 0.45) << "the elbow moved through the null space";
   EXPECT_LE(dc.pos, 1e-3) << "tip position deviation";
   EXPECT_LE(dc.rot, 0.01) << "tip orientation deviation";

@@ -112,7 +112,8 @@ SelfMotion posture_move(int port, bool moore_penrose) {
     q3.push_back(s.q[2] - before.q[2]);
   }
   plot(std::string("nullspace_planar3_") + (moore_penrose ? "moore_penrose" : "dyn_consistent"),
-       std::string("planar3 posture move, ") + (moore_penrose ? "Moore-Penrose projector" : "N^T (dynamically consistent)"),
+       std::string("planar3 posture move, ") +
+           (moore_penrose ? "Moore-Penrose projector" : "N^T (dynamically consistent)"),
        "mm | rad", {"t (s)", "tip deviation (mm)", "q3 - q3(0) (rad)"}, {ts, dev, q3});
   if (!moore_penrose) {
     EXPECT_EQ(stack.supervisor_status().fallback_reason, "");
@@ -123,8 +124,10 @@ SelfMotion posture_move(int port, bool moore_penrose) {
 TEST(PlanarNullspace, PostureMovesTheElbowTheTipStaysAndMoorePenroseDoesNot) {
   const SelfMotion dc = posture_move(7964, false);
   const SelfMotion mp = posture_move(7965, true);
-  std::printf("planar3 posture move: N^T joint 3 %.3f rad, tip deviation %.4f mm; Moore-Penrose joint 3 %.3f rad, tip "
-              "deviation %.3f mm\n", dc.joint_moved, dc.tip_dev * 1e3, mp.joint_moved, mp.tip_dev * 1e3);
+  std::printf(
+      "planar3 posture move: N^T joint 3 %.3f rad, tip deviation %.4f mm; Moore-Penrose joint 3 %.3f rad, tip "
+      "deviation %.3f mm\n",
+      dc.joint_moved, dc.tip_dev * 1e3, mp.joint_moved, mp.tip_dev * 1e3);
   EXPECT_GE(dc.joint_moved, 0.3) << "the posture moved through the null space";
   EXPECT_LE(dc.tip_dev, 0.5e-3) << "N^T: the tip stays";
   EXPECT_GE(mp.joint_moved, 0.2);

@@ -31,7 +31,8 @@ class SensorContact {
     const Eigen::Vector3d com_s = X_s.inverse() * (X_t * Eigen::Vector3d(tool_->com[0], tool_->com[1], tool_->com[2]));
     const Eigen::Vector3d weight_s = X_s.linear().transpose() * (tool_->mass * g_);
     Vector6 c;
-    c << Eigen::Vector3d(w.f[0], w.f[1], w.f[2]) - weight_s, Eigen::Vector3d(w.m[0], w.m[1], w.m[2]) - com_s.cross(weight_s);
+    c << Eigen::Vector3d(w.f[0], w.f[1], w.f[2]) - weight_s,
+        Eigen::Vector3d(w.m[0], w.m[1], w.m[2]) - com_s.cross(weight_s);
     return c;
   }
 
@@ -56,7 +57,8 @@ TEST(Reflex, PoseGoalBelowTheTableTripsTheSupervisorReflexBeforeTheHalLimit) {
   const double surface = desc.config.sim.table.height + desc.config.sim.tip_radius;
   // 1 cm above the table, then a goal 10 cm into it over 3 s: contact at ≈ 7 mm/s, then the
   // controller's push grows as its reference sinks (Λ K e: about 8 kg · 100 1/s² · e).
-  auto r = stack.goal(setpoint_t::POSE, {home.p[0].x(), home.p[0].y(), surface + 0.01, q.w(), q.x(), q.y(), q.z()}, 1.0);
+  auto r =
+      stack.goal(setpoint_t::POSE, {home.p[0].x(), home.p[0].y(), surface + 0.01, q.w(), q.x(), q.y(), q.z()}, 1.0);
   ASSERT_TRUE(r.ok) << r.message;
   stack.run_until(stack.now() + 1.3);
   const double t_goal = stack.now();
@@ -69,8 +71,8 @@ TEST(Reflex, PoseGoalBelowTheTableTripsTheSupervisorReflexBeforeTheHalLimit) {
   EXPECT_EQ(st.active, "hold");
   EXPECT_NE(st.fallback_reason.find("contact-force reflex: "), std::string::npos) << st.fallback_reason;
   EXPECT_NE(st.fallback_reason.find("robot.yaml ft_limits"), std::string::npos) << st.fallback_reason;
-  EXPECT_EQ(hal.state, int(hal_status_t::STATE_ENABLED)) << "the HAL's own reflex should not have been needed: "
-                                                    << hal.state_reason;
+  EXPECT_EQ(hal.state, int(hal_status_t::STATE_ENABLED))
+      << "the HAL's own reflex should not have been needed: " << hal.state_reason;
   EXPECT_EQ(hal.contact_trips, 0);
 
   // Independently: the largest contact component per axis, and the first sample over a limit.
@@ -89,12 +91,13 @@ TEST(Reflex, PoseGoalBelowTheTableTripsTheSupervisorReflexBeforeTheHalLimit) {
       if (std::abs(c[i]) > (i < 3 ? L.force[i] : L.torque[i - 3])) t_over = w.t;
     t_last = w.t;
   }
-  std::printf("REFLEX collision: first over the supervisor limit %.3f s after the goal; peak |contact| at the sensor "
-              "fx %.1f fy %.1f fz %.1f N, tx %.2f ty %.2f tz %.2f N*m (supervisor limits %.0f/%.0f/%.0f N, "
-              "%.0f/%.0f/%.0f N*m; HAL %.0f/%.0f/%.0f N, %.0f/%.0f/%.0f N*m)\n",
-              t_over - t_goal, peak[0], peak[1], peak[2], peak[3], peak[4], peak[5], L.force[0], L.force[1],
-              L.force[2], L.torque[0], L.torque[1], L.torque[2], L.hal_force[0], L.hal_force[1], L.hal_force[2],
-              L.hal_torque[0], L.hal_torque[1], L.hal_torque[2]);
+  std::printf(
+      "REFLEX collision: first over the supervisor limit %.3f s after the goal; peak |contact| at the sensor "
+      "fx %.1f fy %.1f fz %.1f N, tx %.2f ty %.2f tz %.2f N*m (supervisor limits %.0f/%.0f/%.0f N, "
+      "%.0f/%.0f/%.0f N*m; HAL %.0f/%.0f/%.0f N, %.0f/%.0f/%.0f N*m)\n",
+      t_over - t_goal, peak[0], peak[1], peak[2], peak[3], peak[4], peak[5], L.force[0], L.force[1], L.force[2],
+      L.torque[0], L.torque[1], L.torque[2], L.hal_force[0], L.hal_force[1], L.hal_force[2], L.hal_torque[0],
+      L.hal_torque[1], L.hal_torque[2]);
   ASSERT_GT(t_over, 0) << "the collision never exceeded the supervisor's limit: the test does not test the reflex";
   EXPECT_GT(t_last, t_over + 0.5);
   for (int i = 0; i < 3; ++i) {

@@ -43,10 +43,11 @@ TEST(Singularity, StretchedArmGoalIsReachedOrStoppedShortWithoutALimitTrip) {
   const Eigen::Vector3d end = tip_track(robot, {states.back()}).p[0];
   const auto st = stack.supervisor_status();
   const auto hal = stack.hal_status();
-  std::printf("singular goal: end %.1f mm from the goal, smallest singular value of J %.4f, peak |qd|/limit %.2f, "
-              "end |qd| max %.4f rad/s, HAL %s, supervisor %s '%s'\n",
-              (end - goal).norm() * 1e3, sigma_min, vmax_ratio, end_speed, hal.state_reason.c_str(), st.active.c_str(),
-              st.fallback_reason.c_str());
+  std::printf(
+      "singular goal: end %.1f mm from the goal, smallest singular value of J %.4f, peak |qd|/limit %.2f, "
+      "end |qd| max %.4f rad/s, HAL %s, supervisor %s '%s'\n",
+      (end - goal).norm() * 1e3, sigma_min, vmax_ratio, end_speed, hal.state_reason.c_str(), st.active.c_str(),
+      st.fallback_reason.c_str());
   EXPECT_FALSE(left_enabled) << "the HAL left ENABLED: " << hal.state_reason;
   EXPECT_EQ(hal.limit_trips, 0);
   EXPECT_EQ(st.fallback_reason, "");

@@ -35,8 +35,7 @@ void start_motion(Stack& stack, const std::string& robot, const std::string& nam
 
 TEST(Switching, EveryOrderDuringMotionStaysWithinTorqueRateLimit) {
   const std::string robot = "iiwa14";
-  const std::vector<std::string> names = {"hold", "joint_pd", "computed_torque", "hybrid_force_position",
-                                          "nullspace"};
+  const std::vector<std::string> names = {"hold", "joint_pd", "computed_torque", "hybrid_force_position", "nullspace"};
   // An Eulerian circuit of the complete directed graph on the five controllers: every ordered
   // pair (a → b, a ≠ b) exactly once, 20 switches.
   const std::vector<int> order = {0, 4, 3, 4, 2, 4, 1, 4, 0, 3, 2, 3, 1, 3, 0, 2, 1, 2, 0, 1, 0};
@@ -53,7 +52,7 @@ TEST(Switching, EveryOrderDuringMotionStaysWithinTorqueRateLimit) {
     seen[order[k - 1] * 5 + order[k]] = true;
     start_motion(stack, robot, from, sign);
     sign = -sign;
-    stack.run_until(stack.now() + 0.25);  // mid-goal: the arm is moving
+    stack.run_until(stack.now() + 0.25);       // mid-goal: the arm is moving
     const double blend = (k % 2) ? 0.0 : 0.1;  // a hard switch and a cross-fade, alternately
     const double t_switch = stack.now();
     const auto r = stack.switch_to(to, blend);

@@ -13,19 +13,19 @@ namespace {
 
 struct StepResult {
   double rms_dev, max_other;
-  double max_rot = 0;          // position steps: largest orientation error (rad)
-  int64_t rate_limited = 0;    // supervisor cycles whose torque step the rate limiter scaled down
-  double max_step = 0;         // N·m, largest per-cycle command change over the response
+  double max_rot = 0;        // position steps: largest orientation error (rad)
+  int64_t rate_limited = 0;  // supervisor cycles whose torque step the rate limiter scaled down
+  double max_step = 0;       // N·m, largest per-cycle command change over the response
 };
 
 struct Gains {
-  double k = 100, d = 20;      // k_pos/k_rot, d_pos/d_rot (the plugin's defaults)
+  double k = 100, d = 20;  // k_pos/k_rot, d_pos/d_rot (the plugin's defaults)
 };
 
 // A step of the pose goal along `axis` (0..2 position, 3..5 orientation about `rot_axis`) by
 // `step`; the task error along the step direction is compared with the closed form.
-StepResult step_response(const std::string& robot, int port, bool rotation, const Eigen::Vector3d& dir,
-                         double step, const std::string& plot_name, Gains g = {}) {
+StepResult step_response(const std::string& robot, int port, bool rotation, const Eigen::Vector3d& dir, double step,
+                         const std::string& plot_name, Gains g = {}) {
   Stack stack(robot_path(robot), port);
   EXPECT_TRUE(enable_settled(stack)) << stack.logs();
   for (const char* k : {"k_pos", "k_rot"}) EXPECT_TRUE(stack.param("computed_torque", k, g.k).ok);
@@ -149,10 +149,11 @@ TEST(ComputedTorque, UnderdampedStepThroughTheRateLimitStaysDecoupledPerCm) {
     const StepResult r = step_response("iiwa14", port++, false, Eigen::Vector3d::UnitX(), step,
                                        "ct_step_under_" + std::to_string(int(step * 1000)) + "mm", under);
     const double per_cm = r.max_rot / (step * 100);
-    std::printf("iiwa14 %.0f mm x step, k 400, d 8: RMS deviation %.3f %% of the step, orientation max %.4f mrad "
-                "(%.4f mrad/cm), largest torque step %.3f N·m, supervisor-limited cycles %lld\n",
-                step * 1e3, 100 * r.rms_dev / step, r.max_rot * 1e3, per_cm * 1e3, r.max_step,
-                static_cast<long long>(r.rate_limited));
+    std::printf(
+        "iiwa14 %.0f mm x step, k 400, d 8: RMS deviation %.3f %% of the step, orientation max %.4f mrad "
+        "(%.4f mrad/cm), largest torque step %.3f N·m, supervisor-limited cycles %lld\n",
+        step * 1e3, 100 * r.rms_dev / step, r.max_rot * 1e3, per_cm * 1e3, r.max_step,
+        static_cast<long long>(r.rate_limited));
     if (step >= 0.02) {
       EXPECT_GE(r.max_step, 0.9) << "the " << step << " m step must reach the rate limit";
     }

@@ -99,8 +99,8 @@ Bus& bus() {
 bool valid_name(const std::string& s) {
   if (s.empty() || s.size() > hub_protocol::kMaxBusName) return false;
   for (char ch : s)
-    if (!((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '_' ||
-          ch == '-' || ch == '.'))
+    if (!((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '_' || ch == '-' ||
+          ch == '.'))
       return false;
   return true;
 }

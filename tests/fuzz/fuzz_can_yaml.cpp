@@ -22,7 +22,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   try {
     const CanMasterConfig m = to_master_config(c);
-    if (m.cycle_ns <= 0) torquelab::fuzz::fail("fuzz_can_yaml", "accepted with a cycle of " + std::to_string(m.cycle_ns) + " ns");
+    if (m.cycle_ns <= 0)
+      torquelab::fuzz::fail("fuzz_can_yaml", "accepted with a cycle of " + std::to_string(m.cycle_ns) + " ns");
   } catch (const std::invalid_argument&) {
   }
   return 0;

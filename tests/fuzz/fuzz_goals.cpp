@@ -100,7 +100,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       c.update(w.input(k, t), out);
       for (int i = 0; i < out.tau.size(); ++i)
         if (!std::isfinite(out.tau[i]))
-          fail(kTarget, w.plugins[k].info.name + ": non-finite torque " + std::to_string(i + 1) + " after an accepted goal");
+          fail(kTarget,
+               w.plugins[k].info.name + ": non-finite torque " + std::to_string(i + 1) + " after an accepted goal");
     }
   }
   return 0;

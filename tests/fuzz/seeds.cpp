@@ -31,8 +31,8 @@ void write(const std::string& target, std::string name, const std::vector<uint8_
     if (c == '#') c = '_';
   const fs::path d = g_dir / target;
   fs::create_directories(d);
-  std::ofstream(d / name, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
-                                                 static_cast<std::streamsize>(bytes.size()));
+  std::ofstream(d / name, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
 }
 
 template <class T>
@@ -75,7 +75,8 @@ void copy_files(const std::string& target, const std::vector<std::string>& files
 void canopen_seeds() {
   // Selector byte = the codec (fuzz_canopen.cpp), then its parameters and frames.
   const char* heartbeats[] = {"705#7F", "705#05", "705#00", "705#85", "77F#04"};
-  for (const char* h : heartbeats) write("fuzz_canopen", std::string("heartbeat_") + h, Output().u8(0).frame(frame(h)).bytes());
+  for (const char* h : heartbeats)
+    write("fuzz_canopen", std::string("heartbeat_") + h, Output().u8(0).frame(frame(h)).bytes());
   write("fuzz_canopen", "nmt_start_5", Output().u8(1).u8(0).u8(5).u32(0x585).bytes());
   struct Sdo {
     int node;
@@ -85,10 +86,11 @@ void canopen_seeds() {
     const char* reply;
   };
   // mode bit 0: upload; upload: (mode >> 1) = expected size; download: (mode >> 1) % 4 + 1 = size.
-  const Sdo sdos[] = {{2, 0x1018, 1, 1, 0, "582#4318100104000000"},      {2, 0x1017, 0, 2, 4000, "582#6017100000000000"},
-                      {5, 0x6041, 0, 5, 0, "585#4B41600037020000"},      {5, 0x6061, 0, 3, 0, "585#4F6160000A000000"},
-                      {5, 0x6076, 0, 9, 0, "585#4376600080020000"},      {5, 0x6060, 0, 0, 10, "585#8060600011000906"},
-                      {5, 0x1A00, 1, 6, 0x60410010, "585#80001A0122000008"}, {5, 0x6064, 0, 9, 0, "585#4164600004000000"}};
+  const Sdo sdos[] = {
+      {2, 0x1018, 1, 1, 0, "582#4318100104000000"},          {2, 0x1017, 0, 2, 4000, "582#6017100000000000"},
+      {5, 0x6041, 0, 5, 0, "585#4B41600037020000"},          {5, 0x6061, 0, 3, 0, "585#4F6160000A000000"},
+      {5, 0x6076, 0, 9, 0, "585#4376600080020000"},          {5, 0x6060, 0, 0, 10, "585#8060600011000906"},
+      {5, 0x1A00, 1, 6, 0x60410010, "585#80001A0122000008"}, {5, 0x6064, 0, 9, 0, "585#4164600004000000"}};
   int k = 0;
   for (const Sdo& s : sdos) {
     Output o;
@@ -99,7 +101,15 @@ void canopen_seeds() {
   // TPDO1 of the CST drive: statusword u16, position i32, torque i16 (tests/can/canopen/test_pdo.cpp).
   {
     Output o;
-    o.u8(3).u8(3).u32(0x60410010).u8(0).u32(0x60640020).u8(1).u32(0x60770010).u8(1).frame(frame("185#3702C01DFEFFD6FF"));
+    o.u8(3)
+        .u8(3)
+        .u32(0x60410010)
+        .u8(0)
+        .u32(0x60640020)
+        .u8(1)
+        .u32(0x60770010)
+        .u8(1)
+        .frame(frame("185#3702C01DFEFFD6FF"));
     write("fuzz_canopen", "pdo_tpdo1", o.bytes());
     Output r;
     r.u8(3).u8(2).u32(0x60400010).u8(0).u32(0x60710010).u8(1).frame(frame("205#0F00F401"));
@@ -107,7 +117,8 @@ void canopen_seeds() {
   }
   const char* emcys[] = {"085#1023010000000000", "085#3081110000000000", "085#0000000000000000", "085#103201"};
   k = 0;
-  for (const char* e : emcys) write("fuzz_canopen", "emcy_" + std::to_string(k++), Output().u8(4).frame(frame(e)).u16(0x8130).u8(0x11).bytes());
+  for (const char* e : emcys)
+    write("fuzz_canopen", "emcy_" + std::to_string(k++), Output().u8(4).frame(frame(e)).u16(0x8130).u8(0x11).bytes());
   // CiA 402: statusword, transition, options, then a walk to operation enabled and a fault.
   {
     Output o;
@@ -120,7 +131,10 @@ void canopen_seeds() {
   // ATI Net CAN OEM replies (tests/can/canopen/test_ati_ft.cpp), base 0x68.
   {
     Output o;
-    o.u8(6).u8(0x68).frame(frame("680#00000123FFFE03E8")).frame(frame("682#3F800000BF800000"))
+    o.u8(6)
+        .u8(0x68)
+        .frame(frame("680#00000123FFFE03E8"))
+        .frame(frame("682#3F800000BF800000"))
         .frame(frame("683#3F0000003E800000"));
     for (int i = 0; i < 36; ++i) o.u16(i % 7 == 0 ? 256 : 0);
     o.u16(32).u16(1000).u8(1).u8(0).frame(frame("680#00000123FFFE03E8")).u8(0).frame(frame("681#FB2E00007FFF"));
@@ -129,8 +143,20 @@ void canopen_seeds() {
     write("fuzz_canopen", "ati_units", Output().u8(6).u8(0x68).frame(frame("688#0203")).bytes());
   }
   // CST units: 1 N·m at 640 mNm rated; position 2^16 increments per rev, gear 100; rpm unit.
-  write("fuzz_canopen", "units", Output().u8(7).f64(640).f64(1.0).u16(3000).u32(100).u32(65535).u16(1584)
-                                     .u32(123456).u32(1000).u32(0).u32(0x00B44700).bytes());
+  write("fuzz_canopen", "units",
+        Output()
+            .u8(7)
+            .f64(640)
+            .f64(1.0)
+            .u16(3000)
+            .u32(100)
+            .u32(65535)
+            .u16(1584)
+            .u32(123456)
+            .u32(1000)
+            .u32(0)
+            .u32(0x00B44700)
+            .bytes());
   // Bus budget: 1 Mbit/s, 1 ms, 3 CST drives (RPDO 2+2+... bytes) and the F/T sensor.
   {
     Output o;
@@ -147,7 +173,7 @@ void hub_seeds() {
   o.u8(1).u32(0).u32(0).u8(0).u32(0).u8(0).u8(4);
   const can_frame sync = frame("080#"), tpdo = frame("185#3702C01DFEFFD6FF");
   o.u8(0).u8(CAN_MTU).raw(std::span(reinterpret_cast<const uint8_t*>(&sync), sizeof sync));  // a raw record
-  o.u8(1).frame(tpdo);                                                                      // through HubPort
+  o.u8(1).frame(tpdo);                                                                       // through HubPort
   o.u8(0).u8(8).u64(0);  // an 8-byte record: malformed
   o.u8(1).frame(frame("701#05"));
   o.u8(5).raw(std::vector<uint8_t>{'c', 'a', 'n', '0', '1'});
@@ -301,12 +327,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   g_dir = argv[1];
-  const torquelab::RobotDescription iiwa = torquelab::load_robot(fs::path(TORQUELAB_SOURCE_DIR) / "robots/iiwa14/robot.yaml");
+  const torquelab::RobotDescription iiwa =
+      torquelab::load_robot(fs::path(TORQUELAB_SOURCE_DIR) / "robots/iiwa14/robot.yaml");
   canopen_seeds();
   hub_seeds();
   lcm_seeds(iiwa.config);
-  copy_files("fuzz_robot_yaml", {"robots/iiwa14/robot.yaml", "robots/iiwa14_6dof/robot.yaml", "robots/planar2/robot.yaml",
-                                 "robots/planar3/robot.yaml"});
+  copy_files("fuzz_robot_yaml", {"robots/iiwa14/robot.yaml", "robots/iiwa14_6dof/robot.yaml",
+                                 "robots/planar2/robot.yaml", "robots/planar3/robot.yaml"});
   copy_files("fuzz_can_yaml", {"robots/iiwa14/can.yaml", "tests/can/master/data/can.yaml"});
   copy_files("fuzz_experiment", {"experiments/demo.yaml", "experiments/planar3.yaml"});
   std::cout << "fuzz_seeds: wrote " << g_dir.string() << "/<target>/\n";

@@ -55,9 +55,9 @@ struct SimHal {
 /// A supervisor stand-in: answers every state with `law(state)`.
 struct Client {
   lcm::LCM lcm;
-  std::map<int64_t, joint_state_t> states;      // first state published per seq while ENABLED
-  std::vector<joint_state_t> stream;            // every state received
-  std::map<int64_t, wrench_t> wrenches;         // F/T by seq
+  std::map<int64_t, joint_state_t> states;  // first state published per seq while ENABLED
+  std::vector<joint_state_t> stream;        // every state received
+  std::map<int64_t, wrench_t> wrenches;     // F/T by seq
   std::optional<hal_status_t> status;
   std::function<std::optional<std::vector<double>>(const joint_state_t&)> law;
   int64_t lease = 0;
@@ -183,7 +183,8 @@ TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
     return tau;
   };
   client.acquire_and_enable();
-  ASSERT_TRUE(client.pump([&] { return !client.states.empty() && client.states.rbegin()->second.velocity[0] > 0.35; }, 10))
+  ASSERT_TRUE(
+      client.pump([&] { return !client.states.empty() && client.states.rbegin()->second.velocity[0] > 0.35; }, 10))
       << "joint 1 did not reach speed";
   client.pump([] { return false; }, 0.1);
   commanding = false;
@@ -225,7 +226,7 @@ TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
     if (v300 < 0 && s.utime >= hold->utime + 300000) v300 = speed(s);
   }
   EXPECT_GT(v0, 0.3);
-  EXPECT_LT(v100, v0);        // decaying under hold damping (rate-limited onset)
+  EXPECT_LT(v100, v0);  // decaying under hold damping (rate-limited onset)
   EXPECT_LT(v300, 0.2 * v0);
 }
 
@@ -279,7 +280,8 @@ TEST(HalSim, LockstepRunsAreBitIdentical) {
 RobotDescription low_torque_iiwa() {
   std::ifstream in(kRobot);
   std::string y((std::istreambuf_iterator<char>(in)), {});
-  y.replace(y.find("urdf: iiwa14.urdf"), 17, "urdf: " + std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/iiwa14.urdf");
+  y.replace(y.find("urdf: iiwa14.urdf"), 17,
+            "urdf: " + std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/iiwa14.urdf");
   y.replace(y.find("torque: 320}"), 12, "torque: 5}");
   const std::string path = ::testing::TempDir() + "/iiwa14_low_torque.yaml";
   std::ofstream(path) << y;
@@ -297,8 +299,8 @@ TEST(HalSim, TorqueIsSaturatedAndStepsAreRateLimitedInThePublishedStream) {
     if (s.hal_state != hal_status_t::STATE_ENABLED) return std::nullopt;
     std::vector<double> tau = g(s);
     for (int i = 1; i < s.num_joints; ++i) tau[i] -= std::min(10.0, g.damping(i)) * s.velocity[i];
-    tau[0] = 50.0;   // 10× the lowered limit of joint 1
-    tau[2] += 6.5;   // a 6.5 N·m step on joint 3 on top of gravity
+    tau[0] = 50.0;  // 10× the lowered limit of joint 1
+    tau[2] += 6.5;  // a 6.5 N·m step on joint 3 on top of gravity
     sent[s.seq] = tau;
     return tau;
   };
@@ -317,9 +319,9 @@ TEST(HalSim, TorqueIsSaturatedAndStepsAreRateLimitedInThePublishedStream) {
       const double lim = robot.config.joints[i].torque;
       const double want = std::clamp(cmd[i], -lim, lim);
       const double expect = prev[i] + std::clamp(want - prev[i], -1.0, 1.0);
-      ASSERT_NEAR(next.torque_applied[i], expect, 1e-9) << "joint " << i + 1 << " after state " << k
-                                                         << " (first " << first << ", command " << cmd[i]
-                                                         << ", previous " << prev[i] << ")";
+      ASSERT_NEAR(next.torque_applied[i], expect, 1e-9)
+          << "joint " << i + 1 << " after state " << k << " (first " << first << ", command " << cmd[i] << ", previous "
+          << prev[i] << ")";
       prev[i] = next.torque_applied[i];
     }
     if (next.torque_applied[0] == 5.0) ++saturated_cycles;
@@ -431,7 +433,8 @@ TEST(HalSim, ContactReflexHoldsInTheCycleTheWrenchPassesTheHalLimit) {
     bool over = false;
     for (int i = 0; i < 3; ++i) over = over || std::abs(f[i]) > L.hal_force[i] || std::abs(m[i]) > L.hal_torque[i];
     if (!over) {
-      EXPECT_EQ(s.hal_state, int(hal_status_t::STATE_ENABLED)) << "seq " << s.seq << ": held before any wrench over the limit";
+      EXPECT_EQ(s.hal_state, int(hal_status_t::STATE_ENABLED))
+          << "seq " << s.seq << ": held before any wrench over the limit";
       if (s.hal_state != hal_status_t::STATE_ENABLED) break;
       continue;
     }

@@ -132,10 +132,10 @@ TEST_F(LoopFixture, RejectedCommandsAreNotAppliedAndCountedByReason) {
   ASSERT_EQ(backend.own_[1].applied, -0.5);
 
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  command({0.9, 0.9}, lease + 1, state->seq);      // foreign lease
-  command({0.9, 0.9, 0.9}, lease, state->seq);     // wrong joint count (3)
-  command({nan, 0.9}, lease, state->seq);          // non-finite
-  command({0.9, 0.9}, lease, state->seq - 5);      // stale
+  command({0.9, 0.9}, lease + 1, state->seq);   // foreign lease
+  command({0.9, 0.9, 0.9}, lease, state->seq);  // wrong joint count (3)
+  command({nan, 0.9}, lease, state->seq);       // non-finite
+  command({0.9, 0.9}, lease, state->seq - 5);   // stale
   cycle();
   EXPECT_EQ(backend.own_[0].applied, 0.5);
   EXPECT_EQ(backend.own_[1].applied, -0.5);

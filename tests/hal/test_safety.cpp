@@ -42,7 +42,9 @@ struct Fixture : ::testing::Test {
   double t = 0;
   int64_t seq = 0;
   // g(q) = [0, 0] at s: hold torque 0 until a test moves q.
-  explicit Fixture(SafetyConfig config = two_joints()) : core(std::move(config), &gravity, 42) { s[1].position = M_PI / 2; }
+  explicit Fixture(SafetyConfig config = two_joints()) : core(std::move(config), &gravity, 42) {
+    s[1].position = M_PI / 2;
+  }
 
   int64_t acquire(const char* who = "sup") {
     auto r = core.on_request({1, int8_t(RequestKind::Acquire), who, 0}, t);
@@ -100,11 +102,11 @@ TEST_F(Fixture, EveryRejectionReasonIsNotAppliedAndCounted) {
 
   EXPECT_EQ(send({0.9, 0.9}, lease + 1, seq), Rejection::ForeignLease);
   EXPECT_EQ(send({0.9, 0.9, 0.9}, lease, seq), Rejection::JointCount);
-  EXPECT_EQ(send({0.9, 0.9}, lease, seq, 3), Rejection::JointCount);   // header says 3, array has 2
+  EXPECT_EQ(send({0.9, 0.9}, lease, seq, 3), Rejection::JointCount);  // header says 3, array has 2
   EXPECT_EQ(send({0.9, nan}, lease, seq), Rejection::NonFinite);
   EXPECT_EQ(send({-inf, 0.9}, lease, seq), Rejection::NonFinite);
-  EXPECT_EQ(send({0.9, 0.9}, lease, seq - 2), Rejection::Stale);        // older than last accepted
-  EXPECT_EQ(send({0.9, 0.9}, lease, seq + 5), Rejection::Stale);        // a state never published
+  EXPECT_EQ(send({0.9, 0.9}, lease, seq - 2), Rejection::Stale);  // older than last accepted
+  EXPECT_EQ(send({0.9, 0.9}, lease, seq + 5), Rejection::Stale);  // a state never published
   step();
   EXPECT_EQ(tau, applied);
   const auto& c = core.counters();
@@ -157,8 +159,8 @@ TEST_F(Fixture, RateLimitSpreadsAStepWithTheExactPerCycleBound) {
   step();
   ASSERT_EQ(send({7.5, -2.5}, lease, seq), Rejection::None);
   // bound = torque_rate_limit · period = 1000 N·m/s · 1 ms = 1 N·m per cycle
-  const std::vector<std::vector<double>> expected = {
-      {1, -1}, {2, -2}, {3, -2.5}, {4, -2.5}, {5, -2.5}, {6, -2.5}, {7, -2.5}, {7.5, -2.5}, {7.5, -2.5}};
+  const std::vector<std::vector<double>> expected = {{1, -1},   {2, -2},   {3, -2.5},   {4, -2.5},  {5, -2.5},
+                                                     {6, -2.5}, {7, -2.5}, {7.5, -2.5}, {7.5, -2.5}};
   for (const auto& e : expected) {
     step();
     EXPECT_NEAR(tau[0], e[0], 1e-12);
@@ -314,7 +316,8 @@ TEST_F(Fixture, AnotherHalHeardHoldsAndBlocksEnableForTheWindowThenEnableWorks) 
   auto r = core.on_request({3, int8_t(RequestKind::Enable), "sup", lease}, t);
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.message.find("another HAL publishes on these channels (robot 'r', backend sim, host h, pid 7)"),
-            std::string::npos) << r.message;
+            std::string::npos)
+      << r.message;
   EXPECT_EQ(core.state(), HalState::Hold);
   t += 0.002;
   EXPECT_TRUE(core.on_request({4, int8_t(RequestKind::Enable), "sup", lease}, t).ok);

@@ -105,7 +105,11 @@ TEST(LcmTypes, HalRequestAndStatusRoundTrip) {
   s.state = hal_status_t::STATE_HOLD;
   s.state_reason = "watchdog: no command for 20.0 ms";
   s.num_joints = 7;
-  s.drive_state.assign(7, int8_t{hal_status_t::DRIVE_ENABLED});  // a copy: assign() takes a reference, and lcm-gen defines no storage for the constant
+  s.drive_state.assign(
+      7,
+      int8_t{
+          hal_status_t::
+              DRIVE_ENABLED});  // a copy: assign() takes a reference, and lcm-gen defines no storage for the constant
   s.drive_fault.assign(7, 0x2310);
   s.limit_joint = "iiwa_joint_4";
   s.request_message = "granted";

@@ -118,7 +118,7 @@ struct Planar3ClosedForm {
     double th = 0;
     std::array<double, 3> theta{};
     for (int i = 0; i < 3; ++i) theta[i] = th += q[i];
-    for (int j = 0; j < 3; ++j)        // ∂/∂q_j: every segment at or beyond joint j turns
+    for (int j = 0; j < 3; ++j)  // ∂/∂q_j: every segment at or beyond joint j turns
       for (int i = j; i <= k; ++i) {
         const double len = i == k ? r : l[i];
         J(0, j) -= len * std::sin(theta[i]);
@@ -189,8 +189,12 @@ TEST_P(EngineTest, Iiwa14MatchesKdlAtRandomStates) {
     random_state(robot.config, rng, q, qd, 1.5);
     model.compute(q, qd, d);
     kdl.compute(q, qd, ref);
-    const double e[6] = {rel_err(d.M, ref.M), rel_err(d.g, ref.g), rel_err(d.c, ref.c),
-                         rel_err(d.J, ref.J), rel_err(d.Jdot_qd, ref.Jdot_qd), rel_err(d.tip_position, ref.position)};
+    const double e[6] = {rel_err(d.M, ref.M),
+                         rel_err(d.g, ref.g),
+                         rel_err(d.c, ref.c),
+                         rel_err(d.J, ref.J),
+                         rel_err(d.Jdot_qd, ref.Jdot_qd),
+                         rel_err(d.tip_position, ref.position)};
     for (int i = 0; i < 6; ++i) worst[i] = std::max(worst[i], e[i]);
     EXPECT_LT(rel_err(d.tip_rotation, ref.rotation), 1e-12);
   }
@@ -232,8 +236,8 @@ TEST_F(ModelTest, Iiwa14BareArmMatchesPublicRegressionValues) {
   std::ifstream in(source_dir() / "robots/iiwa14/iiwa14.urdf");
   std::stringstream ss;
   ss << in.rdbuf();
-  std::string urdf = std::regex_replace(ss.str(), std::regex(R"((<link name="tool">)[\s\S]*?(</link>))"),
-                                        "<link name=\"tool\"/>");
+  std::string urdf =
+      std::regex_replace(ss.str(), std::regex(R"((<link name="tool">)[\s\S]*?(</link>))"), "<link name=\"tool\"/>");
   ASSERT_EQ(urdf.find("value=\"0.5\""), std::string::npos);
   const auto dir = std::filesystem::temp_directory_path() / ("torquelab_bare_" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
@@ -261,9 +265,11 @@ TEST_F(ModelTest, Iiwa14BareArmMatchesPublicRegressionValues) {
   };
   const Row rows[] = {
       {v7({0, 0, 0, 0, 0, 0, 0}), {0, 0, 1.3060}, v7({0, 0.0221, 0, -0.0034, 0, 0, 0})},
-      {v7({0, M_PI / 4, 0, -M_PI / 2, 0, M_PI / 4, 0}), {0.5798, 0, 0.2481},
+      {v7({0, M_PI / 4, 0, -M_PI / 2, 0, M_PI / 4, 0}),
+       {0.5798, 0, 0.2481},
        v7({0, -56.1187, -0.6020, 16.2777, -0.5049, 0, 0})},
-      {v7({0.3, 0.5, 0, -1.2, 0.4, 0.8, -0.2}), {0.6338, 0.2329, 0.5832},
+      {v7({0.3, 0.5, 0, -1.2, 0.4, 0.8, -0.2}),
+       {0.6338, 0.2329, 0.5832},
        v7({0, -50.5213, -0.2211, 23.5161, -0.3211, -0.6525, 0})},
   };
   for (const Row& r : rows) {
@@ -379,8 +385,8 @@ TEST_F(ModelTest, DynamicallyConsistentInverseAndProjector) {
     if (d.task_min_singular_value < 0.05) continue;
     ++checked;
     const Matrix6 I6 = Matrix6::Identity();
-    EXPECT_LT((d.J * d.dyn_consistent_inverse - I6).cwiseAbs().maxCoeff(), 1e-8);                  // J J̄ = I
-    EXPECT_LT((d.nullspace_projector * d.J.transpose()).cwiseAbs().maxCoeff(), 1e-8);              // Nᵀ Jᵀ = 0
+    EXPECT_LT((d.J * d.dyn_consistent_inverse - I6).cwiseAbs().maxCoeff(), 1e-8);      // J J̄ = I
+    EXPECT_LT((d.nullspace_projector * d.J.transpose()).cwiseAbs().maxCoeff(), 1e-8);  // Nᵀ Jᵀ = 0
     EXPECT_LT((d.nullspace_projector * d.nullspace_projector - d.nullspace_projector).cwiseAbs().maxCoeff(), 1e-8);
     // Dynamic consistency: a null-space torque causes no task acceleration, J M⁻¹ Nᵀ = 0.
     EXPECT_LT((d.J * d.M_inv * d.nullspace_projector).cwiseAbs().maxCoeff(), 1e-8);

@@ -60,8 +60,8 @@ TEST(ModelCli, JsonAgreesWithKdl) {
     const CliRun r = run_cli("model --robot " + yaml.string() + " --q " + csv(q) + " --qd " + csv(qd) + " --json");
     ASSERT_EQ(r.status, 0) << r.out;
     const auto j = nlohmann::json::parse(r.out);
-    for (const char* key : {"gravity", "tip_frame", "q", "qd", "pose", "J", "Jdot_qd", "M", "c", "g", "Lambda", "mu",
-                            "p", "Jbar", "N_T"})
+    for (const char* key :
+         {"gravity", "tip_frame", "q", "qd", "pose", "J", "Jdot_qd", "M", "c", "g", "Lambda", "mu", "p", "Jbar", "N_T"})
       EXPECT_TRUE(j.contains(key)) << key;
     kdl.compute(q, qd, ref);
     EXPECT_LT(rel_err(matrix(j["M"]), ref.M), 1e-8);

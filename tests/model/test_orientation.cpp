@@ -38,7 +38,8 @@ TEST(Orientation, RpyRateMapMatchesFiniteDifference) {
     const Eigen::Vector3d rpy(u(rng), p(rng), u(rng)), omega(w(rng), w(rng), w(rng));
     const Eigen::Matrix3d R0 = rotation_from_rpy(rpy);
     const double h = 1e-6;  // R(t) = exp([ω] t) R0: ω in the base frame
-    Eigen::Vector3d fd = (rpy_from_rotation(exp_so3(omega * h) * R0) - rpy_from_rotation(exp_so3(-omega * h) * R0)) / (2 * h);
+    Eigen::Vector3d fd =
+        (rpy_from_rotation(exp_so3(omega * h) * R0) - rpy_from_rotation(exp_so3(-omega * h) * R0)) / (2 * h);
     Eigen::Matrix3d J_R;
     ASSERT_TRUE(rpy_rate_map(rpy, J_R));
     EXPECT_LT((J_R * omega - fd).norm(), 1e-6 * std::max(1.0, fd.norm()));

@@ -20,9 +20,8 @@ std::string slurp(const std::filesystem::path& p) {
 class RobotConfigTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("torquelab_cfg_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = std::filesystem::temp_directory_path() / ("torquelab_cfg_" + std::to_string(getpid()) + "_" +
+                                                     ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::create_directories(dir_);
     yaml_ = slurp(robot_yaml("iiwa14"));
     urdf_ = slurp(source_dir() / "robots/iiwa14/iiwa14.urdf");
@@ -40,8 +39,12 @@ class RobotConfigTest : public ::testing::Test {
     }
     return "";
   }
-  void edit_yaml(const std::string& re, const std::string& with) { yaml_ = std::regex_replace(yaml_, std::regex(re), with); }
-  void edit_urdf(const std::string& re, const std::string& with) { urdf_ = std::regex_replace(urdf_, std::regex(re), with); }
+  void edit_yaml(const std::string& re, const std::string& with) {
+    yaml_ = std::regex_replace(yaml_, std::regex(re), with);
+  }
+  void edit_urdf(const std::string& re, const std::string& with) {
+    urdf_ = std::regex_replace(urdf_, std::regex(re), with);
+  }
 
   std::filesystem::path dir_;
   std::string yaml_, urdf_;
@@ -90,7 +93,7 @@ TEST_F(RobotConfigTest, InertiaViolatingTriangleInequality) {
 TEST_F(RobotConfigTest, JointCountMismatch) {
   edit_yaml(R"(\n  - \{name: iiwa_joint_7[^\n]*)", "");
   edit_yaml(R"(\nhome:[^\n]*)", "");                   // optional per-joint arrays: drop them so
-  edit_yaml(R"(\ngains:[^\n]*\n[^\n]*\n[^\n]*)", "");   // the URDF comparison is what fails
+  edit_yaml(R"(\ngains:[^\n]*\n[^\n]*\n[^\n]*)", "");  // the URDF comparison is what fails
   const std::string e = load_error();
   EXPECT_NE(e.find("joint count mismatch: 'joints' lists 6"), std::string::npos) << e;
   EXPECT_NE(e.find("has 7 movable joints"), std::string::npos) << e;
@@ -122,9 +125,11 @@ TEST_F(RobotConfigTest, SectionsOfTheWrongKindAreRefusedNamingThem) {
       {head + "sim: 5\n", "sim: expected a mapping with 'joint_damping'"},
       {head + "sim:\n  table: [1, 2]\n", "sim.table: expected a mapping"},
       {std::regex_replace(base, std::regex("\ngains:"), "\ngains: [1, 2]\ngains_was:"), "gains: expected a mapping"},
-      {std::regex_replace(base, std::regex("\njoints:\n"), "\njoints: [5, 6]\njoints_was:\n"), "joints[0]: expected a mapping"},
+      {std::regex_replace(base, std::regex("\njoints:\n"), "\njoints: [5, 6]\njoints_was:\n"),
+       "joints[0]: expected a mapping"},
       {base + "locked_joints: {[a]: 1}\n", "locked_joints: a key that is not a joint name"},
-      {base + "locked_joints: {iiwa_joint_3: abc}\n", "locked_joints: key 'iiwa_joint_3' has a value of the wrong type"},
+      {base + "locked_joints: {iiwa_joint_3: abc}\n",
+       "locked_joints: key 'iiwa_joint_3' has a value of the wrong type"},
   };
   for (const auto& [text, expected] : cases) {
     yaml_ = text;

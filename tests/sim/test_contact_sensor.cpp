@@ -28,8 +28,8 @@ void expected_wrench(Model& model, const RobotDescription& r, const VectorN& q, 
   const Eigen::Vector3d com = X_GT * Eigen::Vector3d(tool.com[0], tool.com[1], tool.com[2]);
   const Eigen::Vector3d weight = tool.mass * kGravity;
   const Eigen::Vector3d f_G = contact + weight;
-  const Eigen::Vector3d m_G = (contact_point - X_GS.translation()).cross(contact) +
-                              (com - X_GS.translation()).cross(weight);
+  const Eigen::Vector3d m_G =
+      (contact_point - X_GS.translation()).cross(contact) + (com - X_GS.translation()).cross(weight);
   f_S = X_GS.linear().transpose() * f_G;
   m_S = X_GS.linear().transpose() * m_G;
 }
@@ -102,8 +102,8 @@ TEST(PlantSensor, SeesToolInertiaWhenAccelerating) {
   expected_wrench(model, r, q, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), f_exp, m_unused);
   f_exp -= model.frame_pose(q, r.config.sensor_frame).linear().transpose() * (tool.mass * a);
   const WrenchReading w = plant.ft();
-  EXPECT_LT((vec(w.force) - f_exp).norm(), 1e-3 * f_exp.norm()) << "read " << vec(w.force).transpose()
-                                                                 << ", expected " << f_exp.transpose();
+  EXPECT_LT((vec(w.force) - f_exp).norm(), 1e-3 * f_exp.norm())
+      << "read " << vec(w.force).transpose() << ", expected " << f_exp.transpose();
 }
 
 TEST(PlantSensor, NoiseBiasAndTare) {

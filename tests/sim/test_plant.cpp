@@ -106,8 +106,8 @@ TEST(PlantPlanar2, InitialAccelerationMatchesClosedForm) {
   struct Case {
     std::array<double, 2> q, qd, tau;
   };
-  const Case cases[] = {{{0.3, -0.7}, {0, 0}, {0, 0}},            // released from rest
-                        {{0.3, -0.7}, {0.5, 1.2}, {1.0, -0.5}},    // moving, with torque
+  const Case cases[] = {{{0.3, -0.7}, {0, 0}, {0, 0}},           // released from rest
+                        {{0.3, -0.7}, {0.5, 1.2}, {1.0, -0.5}},  // moving, with torque
                         {{-1.1, 2.4}, {0.7, -0.3}, {3.0, 0.2}}};
   for (const Case& c : cases) {
     plant.reset(c.q.data(), c.qd.data());
@@ -205,7 +205,7 @@ TEST(PlantElements, ViscousDampingIsMinusCTimesVelocity) {
   const std::array<double, 7> q{0, 0.5, 0, -1.0, 0, 0.5, 0}, qd{1.0, 0, 0, 0, 0, 0, 0};
   plant.reset(q.data(), qd.data());
   const double T0 = plant.kinetic_energy();
-  const double I = 2 * T0 / 1.0;  // T = ½ I q̇²
+  const double I = 2 * T0 / 1.0;                // T = ½ I q̇²
   for (int k = 0; k < 1000; ++k) plant.step();  // 0.1 s
   double qs[7], qds[7];
   plant.true_joint_state(qs, qds);
@@ -290,7 +290,7 @@ Trace run_trace(const RobotDescription& r) {
 
 TEST(PlantDeterminism, TwoIdenticalRunsAreBitIdentical) {
   RobotDescription r = robot("iiwa14");
-  r.config.sim.ft_noise = 0.5;            // noise with its fixed seed is part of the stream
+  r.config.sim.ft_noise = 0.5;  // noise with its fixed seed is part of the stream
   r.config.sim.encoder_resolution = 1e-6;
   r.config.sim.coulomb_friction = 0.05;  // within the joint-7 stability bound
   const Trace a = run_trace(r), b = run_trace(r);

@@ -51,8 +51,7 @@ TEST(SimBackend, DrivesStartDisabledAndBrakesHoldTheArm) {
   }
   // The sensor of a braked, still arm reads the tool weight.
   const auto w = b.ft_sensor()->read();
-  EXPECT_NEAR(std::sqrt(w.force[0] * w.force[0] + w.force[1] * w.force[1] + w.force[2] * w.force[2]), 0.5 * 9.81,
-              1e-6);
+  EXPECT_NEAR(std::sqrt(w.force[0] * w.force[0] + w.force[1] * w.force[1] + w.force[2] * w.force[2]), 0.5 * 9.81, 1e-6);
 }
 
 TEST(SimBackend, EnabledDriveAppliesStagedTorqueWithFirmwareLimits) {

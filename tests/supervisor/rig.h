@@ -26,7 +26,7 @@ struct CycleLog {
   double t = 0;
   supervisor::CycleResult result{};
   VectorN tau, q, qd;
-  WrenchReading ft;                      // what the cycle was given (status kAbsent: none)
+  WrenchReading ft;  // what the cycle was given (status kAbsent: none)
 };
 
 class Rig {

@@ -238,9 +238,11 @@ INSTANTIATE_TEST_SUITE_P(Modes, SupervisorFallback,
                          ::testing::Values(std::make_pair(1, "exception from faulty: faulty plugin: thrown on purpose"),
                                            std::make_pair(2, "non-finite torque from faulty"),
                                            std::make_pair(3, "overrun: 3 consecutive cycles over the 500 us deadline")),
-                         [](const auto& info) { return std::string(info.param.first == 1   ? "Throw"
-                                                                   : info.param.first == 2 ? "NaN"
-                                                                                           : "Overrun"); });
+                         [](const auto& info) {
+                           return std::string(info.param.first == 1   ? "Throw"
+                                              : info.param.first == 2 ? "NaN"
+                                                                      : "Overrun");
+                         });
 
 // The deadline judges the controller's own CPU time: a controller thread that is blocked or
 // preempted for 2 ms per cycle (wall time passes, it computes nothing) is no fault — falling
@@ -409,7 +411,8 @@ struct ReflexReading {
     const LinkSpec& tool = *robot.find_link(c.tool_frame);
     const Eigen::Isometry3d X_s = model.frame_pose(q, c.sensor_frame), X_t = model.frame_pose(q, c.tool_frame);
     const Eigen::Vector3d com_s = X_s.inverse() * (X_t * Eigen::Vector3d(tool.com[0], tool.com[1], tool.com[2]));
-    const Eigen::Vector3d weight_s = R_s.transpose() * (tool.mass * Eigen::Vector3d(c.gravity[0], c.gravity[1], c.gravity[2]));
+    const Eigen::Vector3d weight_s =
+        R_s.transpose() * (tool.mass * Eigen::Vector3d(c.gravity[0], c.gravity[1], c.gravity[2]));
     Vector6 r = contact_s;
     r.head<3>() += weight_s;
     r.tail<3>() += com_s.cross(weight_s);

@@ -55,7 +55,8 @@ void counted() {
 namespace {
 void on_sanitizer_malloc(const volatile void*, std::size_t) { counted(); }
 void on_sanitizer_free(const volatile void*) {}
-[[maybe_unused]] const int g_hook_installed = __sanitizer_install_malloc_and_free_hooks(on_sanitizer_malloc, on_sanitizer_free);
+[[maybe_unused]] const int g_hook_installed =
+    __sanitizer_install_malloc_and_free_hooks(on_sanitizer_malloc, on_sanitizer_free);
 }  // namespace
 
 #else

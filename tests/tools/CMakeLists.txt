@@ -28,7 +28,7 @@ if(TARGET torquelab-hal AND TARGET torquelab-arm-emulator)
   target_compile_definitions(test_can_realtime PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                        TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
   add_test(NAME RealtimeCanSmoke COMMAND test_can_realtime)
-  set_tests_properties(RealtimeCanSmoke PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  set_tests_properties(RealtimeCanSmoke PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS realtime)
   add_dependencies(test_can_realtime torquelab torquelab-hal torquelab-supervisor torquelab-arm-emulator
                    torquelab_plugin_joint_pd)
 endif()

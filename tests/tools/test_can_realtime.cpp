@@ -60,8 +60,8 @@ TEST(RealtimeCan, SmokeReachesAJointGoalWithoutAFault) {
                      "  - wait: 2\n  - status\n  - disable\n";
   body.replace(body.find("backend: sim"), 12, "backend: can");
   const fs::path f = write(d, "reach-can.yaml", body);
-  const CliRun r = torquelab("experiment " + f.string() + " --emulate --runs " + (d / "runs").string() +
-                             " --plots " + (d / "plots").string() + " --lcm-url 'udpm://239.255.76.67:7877?ttl=0'");
+  const CliRun r = torquelab("experiment " + f.string() + " --emulate --runs " + (d / "runs").string() + " --plots " +
+                             (d / "plots").string() + " --lcm-url 'udpm://239.255.76.67:7877?ttl=0'");
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("experiment done"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("fallbacks 0"), std::string::npos) << r.out;

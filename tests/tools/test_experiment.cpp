@@ -73,7 +73,8 @@ TEST(Experiment, BadFilesAreRefusedWholeNamingTheStepAndWhatWasExpected) {
     EXPECT_EQ(r.rc, 2) << cases[i].body << r.out;
     EXPECT_NE(r.out.find(cases[i].expect), std::string::npos) << "expected '" << cases[i].expect << "' in:\n" << r.out;
   }
-  const fs::path wrong_backend = write(d, "backend.yaml", "name: t\nrobot: r.yaml\nbackend: hardware\nsteps: [enable]\n");
+  const fs::path wrong_backend =
+      write(d, "backend.yaml", "name: t\nrobot: r.yaml\nbackend: hardware\nsteps: [enable]\n");
   const CliRun r = torquelab("experiment " + wrong_backend.string() + " --check");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find("'hardware' (expected sim or can)"), std::string::npos) << r.out;
@@ -95,13 +96,14 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   const std::vector<double> goal = {0.2, 0.6, 0.0, -1.6, 0.0, 0.8, 0.0};
   // A 100 ms watchdog: with --no-rt on a host busy with parallel tests, the default 20 ms
   // trips now and then (tests/hal checks the watchdog itself).
-  const fs::path f = write(d, "reach.yaml", kHead + "hal: {watchdog_ms: 100}\n" +
-                                                "steps:\n  - enable\n  - switch: {to: joint_pd, blend_ms: 100}\n"
-                                                "  - goal: {joint: [0.2, 0.6, 0, -1.6, 0, 0.8, 0], duration: 1}\n"
-                                                "  - wait: 2\n  - status\n  - disable\n");
+  const fs::path f = write(d, "reach.yaml",
+                           kHead + "hal: {watchdog_ms: 100}\n" +
+                               "steps:\n  - enable\n  - switch: {to: joint_pd, blend_ms: 100}\n"
+                               "  - goal: {joint: [0.2, 0.6, 0, -1.6, 0, 0.8, 0], duration: 1}\n"
+                               "  - wait: 2\n  - status\n  - disable\n");
   const std::string url = "udpm://239.255.76.67:7874?ttl=0";
   const CliRun r = torquelab("experiment " + f.string() + " --no-rt --runs " + (d / "runs").string() + " --plots " +
-                          (d / "plots").string() + " --lcm-url '" + url + "'");
+                             (d / "plots").string() + " --lcm-url '" + url + "'");
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("experiment done"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("joint_pd"), std::string::npos) << r.out;
@@ -131,7 +133,8 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
     }
   }
   // Wall-clock throughput: a sanitizer build's HAL does not keep 1 kHz (support/sanitized.h).
-  EXPECT_GT(states, 2000 * torquelab::testing::kThroughputShare) << "the recording should hold the whole run (> 2 s at 1 kHz)";
+  EXPECT_GT(states, 2000 * torquelab::testing::kThroughputShare)
+      << "the recording should hold the whole run (> 2 s at 1 kHz)";
   EXPECT_GT(commands, 1500 * torquelab::testing::kThroughputShare)
       << "commands recorded while enabled (some states go unanswered on a loaded host)";
   ASSERT_EQ(last.num_joints, 7);
@@ -156,8 +159,8 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
 TEST(Experiment, Planar3TourRunsInLockstepAndMeetsItsClaims) {
   const fs::path d = scratch("planar3");
   const CliRun r = torquelab("experiment " + kSrc + "/experiments/planar3.yaml --mode lockstep --no-rt --runs " +
-                             (d / "runs").string() + " --plots " + (d / "plots").string() +
-                             " --lcm-url 'udpm://239.255.76.67:7876?ttl=0'",
+                                 (d / "runs").string() + " --plots " + (d / "plots").string() +
+                                 " --lcm-url 'udpm://239.255.76.67:7876?ttl=0'",
                              kSrc);  // the file names its robot relative to the tree, as the demo does
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("experiment done"), std::string::npos) << r.out;
@@ -167,8 +170,10 @@ TEST(Experiment, Planar3TourRunsInLockstepAndMeetsItsClaims) {
   std::istringstream lines(r.out);
   for (std::string line; std::getline(lines, line);) {
     double start, dur, travel, err;
-    if (std::sscanf(line.c_str(), "computed_torque %lf %lf %lfm %lfmm", &start, &dur, &travel, &err) == 4) ct_error = err;
-    if (std::sscanf(line.c_str(), "nullspace %lf %lf %lfm", &start, &dur, &travel) == 3) ns_travel = travel, ns_duration = dur;
+    if (std::sscanf(line.c_str(), "computed_torque %lf %lf %lfm %lfmm", &start, &dur, &travel, &err) == 4)
+      ct_error = err;
+    if (std::sscanf(line.c_str(), "nullspace %lf %lf %lfm", &start, &dur, &travel) == 3)
+      ns_travel = travel, ns_duration = dur;
   }
   ASSERT_GE(ct_error, 0) << r.out;
   ASSERT_GE(ns_travel, 0) << r.out;
@@ -186,8 +191,7 @@ TEST(Experiment, Planar3TourRunsInLockstepAndMeetsItsClaims) {
 TEST(Experiment, BackendCanWithoutKernelCanStopsCleanlyWithTheReason) {
   const fs::path d = scratch("can");
   fs::create_directories(d / "robot");
-  for (const char* f : {"robot.yaml", "iiwa14.urdf"})
-    fs::create_symlink(kSrc + "/robots/iiwa14/" + f, d / "robot" / f);
+  for (const char* f : {"robot.yaml", "iiwa14.urdf"}) fs::create_symlink(kSrc + "/robots/iiwa14/" + f, d / "robot" / f);
   {
     std::ifstream in(kSrc + "/robots/iiwa14/can.yaml");
     std::string can((std::istreambuf_iterator<char>(in)), {});
@@ -201,10 +205,11 @@ TEST(Experiment, BackendCanWithoutKernelCanStopsCleanlyWithTheReason) {
     }
     std::ofstream(d / "robot" / "can.yaml") << out;
   }
-  std::string body = "name: t\nrobot: " + (d / "robot" / "robot.yaml").string() + "\nbackend: can\nsteps:\n  - enable\n";
+  std::string body =
+      "name: t\nrobot: " + (d / "robot" / "robot.yaml").string() + "\nbackend: can\nsteps:\n  - enable\n";
   const fs::path f = write(d, "can.yaml", body);
   const CliRun r = torquelab("experiment " + f.string() + " --no-rt --runs " + (d / "runs").string() +
-                          " --lcm-url 'udpm://239.255.76.67:7875?ttl=0'");
+                             " --lcm-url 'udpm://239.255.76.67:7875?ttl=0'");
   EXPECT_EQ(r.rc, 1) << r.out;
   EXPECT_NE(r.out.find("did not come up"), std::string::npos) << r.out;
   std::string stack_log;

@@ -35,7 +35,8 @@ TEST(ExperimentFile, AKeyThatIsNotAPlainNameIsRefusedNamingTheStep) {
 }
 
 TEST(ExperimentFile, AGoodFileGivesTheCommands) {
-  const Experiment x = parse_experiment(kHead + "  - enable\n  - switch: {to: joint_pd, blend_ms: 100}\n  - wait: 1\n", "t.yaml");
+  const Experiment x =
+      parse_experiment(kHead + "  - enable\n  - switch: {to: joint_pd, blend_ms: 100}\n  - wait: 1\n", "t.yaml");
   ASSERT_EQ(x.steps.size(), 3u);
   EXPECT_EQ(x.steps[1].shown(), "switch joint_pd --blend-ms 100");
   EXPECT_EQ(x.steps[2].seconds, 1.0);

@@ -71,13 +71,14 @@ int run(const std::string& cmd, std::string* out) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 std::vector<std::string> hal_args(const std::string& u, std::vector<std::string> extra = {}) {
-  std::vector<std::string> a = {kHal, "--backend", "sim", "--robot", kRobot, "--lcm-url", u, "--no-rt",
-                                "--watchdog-ms", std::to_string(int(20 * kSlow))};
+  std::vector<std::string> a = {kHal,        "--backend", "sim",     "--robot",       kRobot,
+                                "--lcm-url", u,           "--no-rt", "--watchdog-ms", std::to_string(int(20 * kSlow))};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
 std::vector<std::string> sup_args(const std::string& u, std::vector<std::string> extra = {}) {
-  std::vector<std::string> a = {kSup, "--robot", kRobot, "--lcm-url", u, "--stale-ms", std::to_string(int(100 * kSlow))};
+  std::vector<std::string> a = {
+      kSup, "--robot", kRobot, "--lcm-url", u, "--stale-ms", std::to_string(int(100 * kSlow))};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
@@ -210,10 +211,12 @@ TEST(OneOwner, TwoHalsThatMissedEachOtherHoldAndRefuseEnableUntilOneStops) {
 
   // A second HAL that did not listen first (as if both started at the same instant).
   rival = spawn(hal_args(u, {"--bus-check-ms", "0"}));
-  ASSERT_TRUE(l.wait([&] {
-    return l.hal_by_pid.count(hal) && l.hal_by_pid[hal].state == hal_status_t::STATE_HOLD &&
-           l.hal_by_pid.count(rival) && l.hal_by_pid[rival].other_owner_heard > 0;
-  }, 10));
+  ASSERT_TRUE(l.wait(
+      [&] {
+        return l.hal_by_pid.count(hal) && l.hal_by_pid[hal].state == hal_status_t::STATE_HOLD &&
+               l.hal_by_pid.count(rival) && l.hal_by_pid[rival].other_owner_heard > 0;
+      },
+      10));
   const hal_status_t mine = l.hal_by_pid[hal];
   EXPECT_NE(mine.state_reason.find("another HAL on these channels: robot 'iiwa14', backend sim"), std::string::npos)
       << mine.state_reason;
@@ -265,7 +268,8 @@ TEST(OneOwner, ASecondUpRefusesBeforeStartingAnythingAndSaysWhatToDo) {
   Reaper r{{&up}};
   ASSERT_TRUE(l.wait([&] { return l.hal_count > 2 && l.sup_count > 2; }, 15)) << "the first stack did not come up";
   std::string out;
-  EXPECT_EQ(run(kBin + "/tools/torquelab up --backend sim --robot '" + kRobot + "' --no-rt --lcm-url '" + u + "'", &out), 2)
+  EXPECT_EQ(
+      run(kBin + "/tools/torquelab up --backend sim --robot '" + kRobot + "' --no-rt --lcm-url '" + u + "'", &out), 2)
       << out;
   EXPECT_NE(out.find("another stack is running on prefix ARM on " + u), std::string::npos) << out;
   EXPECT_NE(out.find("a HAL on ARM_HAL_STATUS (robot 'iiwa14', backend sim"), std::string::npos) << out;

@@ -56,7 +56,7 @@ struct Run {
   std::map<int64_t, wrench_t> wrenches;      // seq → F/T reading published with that state
   std::vector<Goal> goals;
   int64_t last_seq = -1;
-  std::vector<Phase> phases;                 // `torquelab summarize`, in order
+  std::vector<Phase> phases;  // `torquelab summarize`, in order
 };
 
 std::string run_command(const std::string& cmd, int* rc) {
@@ -95,8 +95,9 @@ void read_recording(const fs::path& dir, Run& r) {
       waiting.clear();
     }
     int rc = 0;
-    const std::string sum = run_command(kBin + "/tools/torquelab summarize " + e.path().string() + " --robot " + kSrc +
-                                            "/robots/iiwa14/robot.yaml", &rc);
+    const std::string sum = run_command(
+        kBin + "/tools/torquelab summarize " + e.path().string() + " --robot " + kSrc + "/robots/iiwa14/robot.yaml",
+        &rc);
     EXPECT_EQ(rc, 0) << sum;
     // Rows after the header: name, start s, dur s, travel m, goal error (mm or --), …, then the force mean.
     std::istringstream in(sum);
@@ -125,12 +126,13 @@ void read_recording(const fs::path& dir, Run& r) {
 
 Run run_demo(const std::string& backend, int port, const fs::path& dir) {
   Run r;
-  r.out = run_command("cd " + kSrc + " && " + kBin +
-                          "/tools/torquelab experiment experiments/demo.yaml --mode lockstep --no-rt --watchdog-ms 1000 "
-                          "--backend " + backend + (backend == "can" ? " --emulate" : "") + " --runs " + dir.string() +
-                          " --plots " + (dir / "plots").string() + " --lcm-url 'udpm://239.255.76.67:" +
-                          std::to_string(port) + "?ttl=0'",
-                      &r.rc);
+  r.out =
+      run_command("cd " + kSrc + " && " + kBin +
+                      "/tools/torquelab experiment experiments/demo.yaml --mode lockstep --no-rt --watchdog-ms 1000 "
+                      "--backend " +
+                      backend + (backend == "can" ? " --emulate" : "") + " --runs " + dir.string() + " --plots " +
+                      (dir / "plots").string() + " --lcm-url 'udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0'",
+                  &r.rc);
   read_recording(dir, r);
   return r;
 }
@@ -183,11 +185,11 @@ size_t expect_identical(const Run& a, const Run& b) {
     if (it == b.enabled.end()) continue;
     ++compared;
     const joint_state_t& t = it->second;
-    const bool same = s.utime == t.utime && s.position.size() == t.position.size() &&
-                      std::memcmp(s.position.data(), t.position.data(), s.position.size() * sizeof(double)) == 0 &&
-                      std::memcmp(s.velocity.data(), t.velocity.data(), s.velocity.size() * sizeof(double)) == 0 &&
-                      std::memcmp(s.torque_applied.data(), t.torque_applied.data(),
-                                  s.torque_applied.size() * sizeof(double)) == 0;
+    const bool same =
+        s.utime == t.utime && s.position.size() == t.position.size() &&
+        std::memcmp(s.position.data(), t.position.data(), s.position.size() * sizeof(double)) == 0 &&
+        std::memcmp(s.velocity.data(), t.velocity.data(), s.velocity.size() * sizeof(double)) == 0 &&
+        std::memcmp(s.torque_applied.data(), t.torque_applied.data(), s.torque_applied.size() * sizeof(double)) == 0;
     if (!same && differing++ == 0) ADD_FAILURE() << "first differing joint state: seq " << seq;
   }
   EXPECT_EQ(differing, 0u);
@@ -320,10 +322,11 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
       ASSERT_GT(common, in_phase * 9 / 10) << a.controller << ": too few F/T readings in both recordings";
       for (int k = 0; k < 3; ++k)
         EXPECT_NEAR(diff[k] / common, 0.0, 1.0 / 32) << a.controller << ": mean F/T difference, axis " << k;
-      std::printf("sim vs can: %s phase: mean F/T difference (%.4f, %.4f, %.4f) N over %d common cycles; "
-                  "summary in-contact means %.3f / %.3f N\n",
-                  a.controller.c_str(), diff[0] / common, diff[1] / common, diff[2] / common, common, a.force_mean,
-                  b.force_mean);
+      std::printf(
+          "sim vs can: %s phase: mean F/T difference (%.4f, %.4f, %.4f) N over %d common cycles; "
+          "summary in-contact means %.3f / %.3f N\n",
+          a.controller.c_str(), diff[0] / common, diff[1] / common, diff[2] / common, common, a.force_mean,
+          b.force_mean);
     }
   }
   auto phase_of = [&](double t) -> const Phase* {
@@ -399,11 +402,14 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   }
   std::printf("sim vs can: joint PD phase: largest joint difference %.3e rad (%.0f%% of its bound)\n", worst_pd,
               100 * worst_pd_ratio);
-  std::printf("sim vs can: task-space phases: largest tip difference %.3e m (%.0f%% of its bound; bounds up to "
-              "%.3e m)\n", worst_tip, 100 * worst_tip_ratio, max_b_tip);
-  std::printf("sim vs can: whole tour: largest joint difference %.3e rad, joint %d at t = %.3f s (%.0f%% of its "
-              "bound; self-motion over %.1f s of null-damped phases)\n",
-              worst, worst_joint, worst_t, 100 * worst_ratio, T_N);
+  std::printf(
+      "sim vs can: task-space phases: largest tip difference %.3e m (%.0f%% of its bound; bounds up to "
+      "%.3e m)\n",
+      worst_tip, 100 * worst_tip_ratio, max_b_tip);
+  std::printf(
+      "sim vs can: whole tour: largest joint difference %.3e rad, joint %d at t = %.3f s (%.0f%% of its "
+      "bound; self-motion over %.1f s of null-damped phases)\n",
+      worst, worst_joint, worst_t, 100 * worst_ratio, T_N);
   for (int i = 0; i < n; ++i) {
     const double K = robot.config.stiffness[i], D = robot.config.damping[i];
     std::printf("  joint %d: c %.3e rad, r %.3e N m, v %.3e (PD phase %.3e) rad/s: bound (a) %.3e rad, (c) %.3e rad\n",
@@ -480,8 +486,10 @@ TEST(LockstepTour, HybridPressOverCanMeetsTheSimsBound) {
   expect_complete(r.sim_a, "sim run");
   expect_complete(r.can_a, "CAN run");
   const Press sim = hybrid_press(r.sim_a), can = hybrid_press(r.can_a);
-  std::printf("hybrid press, sliding: force RMS error sim %.3f N, can %.3f N; path error max sim %.3f mm, can %.3f mm "
-              "(%d / %d samples)\n", sim.rms, can.rms, sim.max_path * 1e3, can.max_path * 1e3, sim.samples, can.samples);
+  std::printf(
+      "hybrid press, sliding: force RMS error sim %.3f N, can %.3f N; path error max sim %.3f mm, can %.3f mm "
+      "(%d / %d samples)\n",
+      sim.rms, can.rms, sim.max_path * 1e3, can.max_path * 1e3, sim.samples, can.samples);
   EXPECT_GT(sim.samples, 3000);
   EXPECT_GT(can.samples, 3000);
   EXPECT_LE(sim.rms, 0.5);

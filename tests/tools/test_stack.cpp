@@ -62,8 +62,8 @@ std::string g_mode = "realtime";  // the HAL's timing mode for the next start_ha
 const int kWatchdogMs = 20 * torquelab::testing::kWallClockFactor;
 const int kStaleMs = 100 * torquelab::testing::kWallClockFactor;
 pid_t start_hal() {
-  return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", g_mode,
-                "--lcm-url", kUrl, "--no-rt", "--watchdog-ms", std::to_string(kWatchdogMs)});
+  return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", g_mode, "--lcm-url", kUrl,
+                "--no-rt", "--watchdog-ms", std::to_string(kWatchdogMs)});
 }
 pid_t start_supervisor() {
   return spawn({kBin + "/bin/torquelab-supervisor", "--robot", kRobot, "--lcm-url", kUrl, "--stale-ms",
@@ -113,7 +113,8 @@ TEST_P(StackProcessesIn, KillAndRestartEitherProcessRecoversWithExplicitEnable) 
   Listener l;
   pid_t hal = start_hal(), sup = start_supervisor();
   Reaper reaper{{&hal, &sup}};
-  ASSERT_TRUE(l.wait([&] { return l.sup_count > 2 && l.hal_count > 2 && l.sup.cycles > 0; }, 10)) << "stack did not come up";
+  ASSERT_TRUE(l.wait([&] { return l.sup_count > 2 && l.hal_count > 2 && l.sup.cycles > 0; }, 10))
+      << "stack did not come up";
 
   std::string out;
   ASSERT_EQ(cli("enable", &out), 0) << out;
@@ -178,7 +179,8 @@ TEST(StackProcesses, SupervisorDropsMalformedInputAndKeepsCommanding) {
   Listener l;
   pid_t hal = start_hal(), sup = start_supervisor();
   Reaper reaper{{&hal, &sup}};
-  ASSERT_TRUE(l.wait([&] { return l.sup_count > 2 && l.hal_count > 2 && l.sup.cycles > 0; }, 10)) << "stack did not come up";
+  ASSERT_TRUE(l.wait([&] { return l.sup_count > 2 && l.hal_count > 2 && l.sup.cycles > 0; }, 10))
+      << "stack did not come up";
   std::string out;
   ASSERT_EQ(cli("enable", &out), 0) << out;
   ASSERT_EQ(cli("switch joint_pd --blend-ms 50", &out), 0) << out;
@@ -199,7 +201,8 @@ TEST(StackProcesses, SupervisorDropsMalformedInputAndKeepsCommanding) {
   wrong.num_joints = 3;
   for (auto* v : {&wrong.position, &wrong.velocity, &wrong.torque_measured, &wrong.torque_applied}) v->assign(3, 0.0);
   l.lcm.publish(channels::joint_state("ARM"), &wrong);
-  ASSERT_TRUE(l.wait([&] { return l.sup.last_error.find("with 3 joints") != std::string::npos; }, 3)) << l.sup.last_error;
+  ASSERT_TRUE(l.wait([&] { return l.sup.last_error.find("with 3 joints") != std::string::npos; }, 3))
+      << l.sup.last_error;
   EXPECT_NE(l.sup.last_error.find("expected 7"), std::string::npos) << l.sup.last_error;
 
   // Still in control: commanding, the HAL enabled, requests answered.

@@ -28,10 +28,10 @@ namespace torquelab::cli {
 namespace {
 
 struct Sample {
-  double t;                    // s, HAL time
-  Eigen::Vector3d tip;         // m, base frame
-  Eigen::Matrix3d R_sensor;    // base ← sensor
-  std::vector<double> tau;     // N·m, HAL applied torque
+  double t;                  // s, HAL time
+  Eigen::Vector3d tip;       // m, base frame
+  Eigen::Matrix3d R_sensor;  // base ← sensor
+  std::vector<double> tau;   // N·m, HAL applied torque
 };
 
 struct Phase {
@@ -40,7 +40,7 @@ struct Phase {
   double max_step = 0, switch_step = 0, travel = 0;
   double force_sum = 0, force_min = 1e9, force_max = -1e9;
   int force_n = 0;
-  bool has_goal = false;             // a pose goal was given during this phase
+  bool has_goal = false;  // a pose goal was given during this phase
   Eigen::Vector3d goal = Eigen::Vector3d::Zero(), tip_end = Eigen::Vector3d::Zero();
   Eigen::Vector3d goal_axes = Eigen::Vector3d::Ones();  // position axes the goal names (1) or leaves free (0)
 };
@@ -105,7 +105,8 @@ int cmd_summarize(const Args& args) {
       if (commands.size() > 1 && !phases.empty()) {
         const auto& a = commands[commands.size() - 2].second;
         double step = 0;
-        for (size_t j = 0; j < a.size() && j < m->torque.size(); ++j) step = std::max(step, std::abs(m->torque[j] - a[j]));
+        for (size_t j = 0; j < a.size() && j < m->torque.size(); ++j)
+          step = std::max(step, std::abs(m->torque[j] - a[j]));
         Phase& p = phases.back();
         p.max_step = std::max(p.max_step, step);
         if (commands.back().first - p.t0 < 0.05) p.switch_step = std::max(p.switch_step, step);
@@ -156,8 +157,9 @@ int cmd_summarize(const Args& args) {
         continue;
       }
       // A phase begins when the switch to it begins (cross-fade under way).
-      const std::string a = !m->commanding ? std::string("(not commanding)")
-                            : !m->blending_to.empty() ? m->blending_to : m->active;
+      const std::string a = !m->commanding            ? std::string("(not commanding)")
+                            : !m->blending_to.empty() ? m->blending_to
+                                                      : m->active;
       if (a != active) {
         active = a;
         Phase p;
@@ -177,12 +179,14 @@ int cmd_summarize(const Args& args) {
   for (const Phase& p : phases) {
     char goal_error[32] = "      --";
     if (p.has_goal)
-      std::snprintf(goal_error, sizeof goal_error, "%8.2fmm", 1e3 * (p.goal - p.tip_end).cwiseProduct(p.goal_axes).norm());
+      std::snprintf(goal_error, sizeof goal_error, "%8.2fmm",
+                    1e3 * (p.goal - p.tip_end).cwiseProduct(p.goal_axes).norm());
     std::printf("%-24s %8.2f %8.2f %9.3fm %12s %10.3fNm %10.3fNm", p.controller.c_str(), p.t0 - samples.front().t,
                 p.t1 - p.t0, p.travel, goal_error, p.max_step, p.switch_step);
     if (sensor && p.force_max >= p.force_min)
-      std::printf("  %s [%.2f, %.2f]", p.force_n ? std::to_string(p.force_sum / p.force_n).substr(0, 6).c_str() : "  --  ",
-                  p.force_min, p.force_max);
+      std::printf("  %s [%.2f, %.2f]",
+                  p.force_n ? std::to_string(p.force_sum / p.force_n).substr(0, 6).c_str() : "  --  ", p.force_min,
+                  p.force_max);
     std::printf("\n");
   }
 
@@ -193,13 +197,16 @@ int cmd_summarize(const Args& args) {
     auto render = [&](const std::string& name, const std::string& title, const std::string& ylabel) {
       const std::string cmd = "/usr/bin/python3 '" + script + "' '" + *dir + "/" + name + ".csv' --title '" + title +
                               "' --ylabel '" + ylabel + "' > /dev/null";
-      if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "torquelab summarize: plotting %s failed\n", name.c_str());
-      else std::printf("plot: %s/%s.png\n", dir->c_str(), name.c_str());
+      if (std::system(cmd.c_str()) != 0)
+        std::fprintf(stderr, "torquelab summarize: plotting %s failed\n", name.c_str());
+      else
+        std::printf("plot: %s/%s.png\n", dir->c_str(), name.c_str());
     };
     {
       std::ofstream f(*dir + "/" + stem + "_tip.csv");
       f << "t (s),x,y,z\n";
-      for (const Sample& s : samples) f << s.t - samples.front().t << "," << s.tip.x() << "," << s.tip.y() << "," << s.tip.z() << "\n";
+      for (const Sample& s : samples)
+        f << s.t - samples.front().t << "," << s.tip.x() << "," << s.tip.y() << "," << s.tip.z() << "\n";
     }
     render(stem + "_tip", "tip position (base frame)", "m");
     {

@@ -16,7 +16,8 @@ int cmd_spy(const Args& args) {
   const std::string jar = std::string(TORQUELAB_BINARY_DIR) + "/lcmtypes/torquelab_lcmtypes.jar";
   for (const std::string& f : {std::string("/usr/share/java/lcm.jar"), jar})
     if (!std::filesystem::exists(f)) {
-      std::fprintf(stderr, "torquelab spy: %s missing (liblcm-java, or a build with a JDK: scripts/setup)\n", f.c_str());
+      std::fprintf(stderr, "torquelab spy: %s missing (liblcm-java, or a build with a JDK: scripts/setup)\n",
+                   f.c_str());
       return 1;
     }
   std::string cp = "/usr/share/java/lcm.jar:" + jar;

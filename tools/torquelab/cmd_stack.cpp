@@ -82,23 +82,43 @@ nlohmann::json to_json(const supervisor_status_t& s, const std::optional<hal_sta
   for (const auto& p : s.plugins) {
     nlohmann::json params = nlohmann::json::array();
     for (const auto& q : p.params)
-      params.push_back({{"name", q.name}, {"value", q.value}, {"default", q.default_value}, {"min", q.min_value},
-                        {"max", q.max_value}, {"unit", q.unit}, {"description", q.description}});
-    plugins.push_back({{"name", p.name}, {"version", p.version}, {"generation", p.load_generation},
-                       {"path", p.path}, {"needs", p.needs}, {"unavailable", p.unavailable},
+      params.push_back({{"name", q.name},
+                        {"value", q.value},
+                        {"default", q.default_value},
+                        {"min", q.min_value},
+                        {"max", q.max_value},
+                        {"unit", q.unit},
+                        {"description", q.description}});
+    plugins.push_back({{"name", p.name},
+                       {"version", p.version},
+                       {"generation", p.load_generation},
+                       {"path", p.path},
+                       {"needs", p.needs},
+                       {"unavailable", p.unavailable},
                        {"params", params}});
   }
   j["plugins"] = plugins;
   if (hal)
-    j["hal"] = {{"state", hal_state_name(hal->state)}, {"state_reason", hal->state_reason}, {"backend", hal->backend},
-                {"lease", hal->lease}, {"lease_holder", hal->lease_holder}, {"cycles", hal->cycles},
-                {"commands_accepted", hal->commands_accepted}, {"watchdog_trips", hal->watchdog_trips},
-                {"overruns", hal->overruns}, {"limit_trips", hal->limit_trips}, {"contact_trips", hal->contact_trips},
-                {"stale_feedback_trips", hal->stale_feedback_trips}, {"malformed_messages", hal->malformed_messages},
-                {"period_us", {{"p50", hal->period_p50_us}, {"p99", hal->period_p99_us}, {"max", hal->period_max_us}}},
-                {"host", hal->host}, {"pid", hal->pid}, {"other_owner", hal->other_owner},
-                {"cmd_latency_us", {{"p50", hal->cmd_latency_p50_us}, {"p99", hal->cmd_latency_p99_us},
-                                    {"max", hal->cmd_latency_max_us}}}};
+    j["hal"] = {
+        {"state", hal_state_name(hal->state)},
+        {"state_reason", hal->state_reason},
+        {"backend", hal->backend},
+        {"lease", hal->lease},
+        {"lease_holder", hal->lease_holder},
+        {"cycles", hal->cycles},
+        {"commands_accepted", hal->commands_accepted},
+        {"watchdog_trips", hal->watchdog_trips},
+        {"overruns", hal->overruns},
+        {"limit_trips", hal->limit_trips},
+        {"contact_trips", hal->contact_trips},
+        {"stale_feedback_trips", hal->stale_feedback_trips},
+        {"malformed_messages", hal->malformed_messages},
+        {"period_us", {{"p50", hal->period_p50_us}, {"p99", hal->period_p99_us}, {"max", hal->period_max_us}}},
+        {"host", hal->host},
+        {"pid", hal->pid},
+        {"other_owner", hal->other_owner},
+        {"cmd_latency_us",
+         {{"p50", hal->cmd_latency_p50_us}, {"p99", hal->cmd_latency_p99_us}, {"max", hal->cmd_latency_max_us}}}};
   return j;
 }
 
@@ -115,9 +135,10 @@ void print_status(const supervisor_status_t& s, const std::optional<hal_status_t
   if (s.malformed_messages)
     std::printf("  malformed input %lld, newest: %s\n", static_cast<long long>(s.malformed_messages),
                 s.last_error.c_str());
-  std::printf("  compute p50/p99/max %.1f/%.1f/%.1f us  state->command p50/p99/max %.1f/%.1f/%.1f us  max dtau %.3f Nm\n",
-              s.compute_p50_us, s.compute_p99_us, s.compute_max_us, s.latency_p50_us, s.latency_p99_us,
-              s.latency_max_us, s.max_torque_step);
+  std::printf(
+      "  compute p50/p99/max %.1f/%.1f/%.1f us  state->command p50/p99/max %.1f/%.1f/%.1f us  max dtau %.3f Nm\n",
+      s.compute_p50_us, s.compute_p99_us, s.compute_max_us, s.latency_p50_us, s.latency_p99_us, s.latency_max_us,
+      s.max_torque_step);
   if (s.request_id)
     std::printf("  last request %lld %s: %s\n", static_cast<long long>(s.request_id), s.request_ok ? "ok" : "refused",
                 s.request_message.c_str());
@@ -146,7 +167,8 @@ Client::Client(const Options& opt)
     : prefix_(opt.get("prefix").value_or("ARM")),
       timeout_(opt.get("timeout") ? parse_number(*opt.get("timeout"), "timeout") : 5.0),
       lcm_(opt.get("lcm-url").value_or("")) {
-  if (!lcm_.good()) throw std::runtime_error("cannot initialise LCM at '" + opt.get("lcm-url").value_or("default") + "'");
+  if (!lcm_.good())
+    throw std::runtime_error("cannot initialise LCM at '" + opt.get("lcm-url").value_or("default") + "'");
   lcm_.subscribe(channels::supervisor_status(prefix_), &Client::on_status, this);
   lcm_.subscribe(channels::hal_status(prefix_), &Client::on_hal, this);
 }
@@ -181,8 +203,10 @@ int Client::wait_reply(int64_t id, const char* what) {
       return status_->request_ok ? 0 : 1;
     }
   }
-  std::fprintf(stderr, "torquelab: no reply from torquelab-supervisor on %s within %.1f s (is it running, same --prefix/--lcm-url?)\n",
-               channels::supervisor_status(prefix_).c_str(), timeout_);
+  std::fprintf(
+      stderr,
+      "torquelab: no reply from torquelab-supervisor on %s within %.1f s (is it running, same --prefix/--lcm-url?)\n",
+      channels::supervisor_status(prefix_).c_str(), timeout_);
   return 1;
 }
 
@@ -371,10 +395,12 @@ const std::map<std::string, GoalKind>& goal_kinds() {
       {"pose",
        {"goal pose x,y,z (--quat w,x,y,z | --rpy r,p,y) --duration S   (m, base frame; RPY at pitch ±90° refused;\n"
         "   a position-only task space, e.g. planar2's x, y: goal pose x,y --duration S)",
-        {"quat", "rpy"}, parse_pose_goal}},
+        {"quat", "rpy"},
+        parse_pose_goal}},
       {"wrench",
        {"goal wrench fx,fy,fz,tx,ty,tz --axes z --duration S   (N, N·m the tool applies; base axes at the tip)",
-        {"axes"}, parse_wrench_goal}},
+        {"axes"},
+        parse_wrench_goal}},
       {"posture", {"goal posture q1,...,qn --duration S   (rad; null-space posture)", {}, parse_posture_goal}},
   };
   return kinds;

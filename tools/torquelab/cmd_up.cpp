@@ -119,7 +119,8 @@ std::string another_stack(const std::string& url, const std::string& prefix, con
   if (!sup.empty()) heard += "\n  " + sup;
   const std::set<std::string> served = hub_buses();
   for (const auto& b : buses)
-    if (served.count(b)) heard += "\n  hub bus '" + b + "' already served (another torquelab-arm-emulator or torquelab-can-hub)";
+    if (served.count(b))
+      heard += "\n  hub bus '" + b + "' already served (another torquelab-arm-emulator or torquelab-can-hub)";
   if (heard.empty()) return "";
   const std::string where = "prefix " + prefix + " on " + (url.empty() ? std::string("the default LCM URL") : url);
   return "another stack is running on " + where + ":" + heard +
@@ -147,7 +148,12 @@ int cmd_up(const Args& args) {
     if (opt.flag("emulate")) {
       buses = can_buses(can);
       hal.push_back("--can-hub");
-      emulator = {find_program("torquelab-arm-emulator").string(), "--robot", robot, "--can", can, "--mode",
+      emulator = {find_program("torquelab-arm-emulator").string(),
+                  "--robot",
+                  robot,
+                  "--can",
+                  can,
+                  "--mode",
                   opt.get("mode").value_or("realtime")};
     }
   }
@@ -166,7 +172,8 @@ int cmd_up(const Args& args) {
   if (opt.get("mode").value_or("realtime") == "lockstep") sup.insert(sup.end(), {"--stale-ms", "10000"});
 
   // One stack per arm: look before starting anything.
-  if (const std::string other = another_stack(opt.get("lcm-url").value_or(""), opt.get("prefix").value_or("ARM"), buses);
+  if (const std::string other =
+          another_stack(opt.get("lcm-url").value_or(""), opt.get("prefix").value_or("ARM"), buses);
       !other.empty()) {
     std::fprintf(stderr, "torquelab up: %s\n", other.c_str());
     return 2;
@@ -197,8 +204,8 @@ int cmd_up(const Args& args) {
   }
   const pid_t hal_pid = spawn(hal);
   const pid_t sup_pid = spawn(sup);
-  std::fprintf(stderr, "torquelab up: torquelab-hal pid %d, torquelab-supervisor pid %d; Ctrl-C stops both\n",
-               hal_pid, sup_pid);
+  std::fprintf(stderr, "torquelab up: torquelab-hal pid %d, torquelab-supervisor pid %d; Ctrl-C stops both\n", hal_pid,
+               sup_pid);
   int rc = 0;
   pid_t hal_left = hal_pid, sup_left = sup_pid;
   while (!g_signal) {

@@ -11,9 +11,7 @@
 namespace torquelab::cli {
 namespace {
 
-[[noreturn]] void bad(const std::string& where, const std::string& what) {
-  throw UsageError{where + ": " + what};
-}
+[[noreturn]] void bad(const std::string& where, const std::string& what) { throw UsageError{where + ": " + what}; }
 
 std::string scalar(const YAML::Node& n, const std::string& where) {
   if (!n || !n.IsScalar()) bad(where, "expected a single value");
@@ -76,8 +74,9 @@ Step parse_step(const YAML::Node& item, int number_1) {
     s.kind = item.Scalar();
     for (const char* k : kSimple)
       if (s.kind == k) return s;
-    bad(where, "'" + s.kind + "' is not a step (expected enable, disable, status, estop, reset, or a map such as "
-                              "switch: NAME, goal: {...}, param: {...}, wait: S, say: TEXT, load: PATH, reload: NAME)");
+    bad(where, "'" + s.kind +
+                   "' is not a step (expected enable, disable, status, estop, reset, or a map such as "
+                   "switch: NAME, goal: {...}, param: {...}, wait: S, say: TEXT, load: PATH, reload: NAME)");
   }
   if (!item.IsMap() || item.size() != 1) bad(where, "expected one command per step, e.g. '- switch: joint_pd'");
   const auto kv = *item.begin();
@@ -96,7 +95,8 @@ Step parse_step(const YAML::Node& item, int number_1) {
       const char* name_key = s.kind == "switch" ? "to" : "name";
       only_keys(v, at, {name_key, "blend_ms"});
       s.args = {scalar(v[name_key], at + "." + name_key)};
-      if (v["blend_ms"]) s.args.insert(s.args.end(), {"--blend-ms", format_number(number(v["blend_ms"], at + ".blend_ms"))});
+      if (v["blend_ms"])
+        s.args.insert(s.args.end(), {"--blend-ms", format_number(number(v["blend_ms"], at + ".blend_ms"))});
     } else {
       bad(at, "expected a controller name or a map");
     }
@@ -123,8 +123,9 @@ Step parse_step(const YAML::Node& item, int number_1) {
     if (v["rpy"]) s.args.insert(s.args.end(), {"--rpy", numbers(v["rpy"], at + ".rpy")});
     if (v["axes"]) s.args.insert(s.args.end(), {"--axes", scalar(v["axes"], at + ".axes")});
   } else {
-    bad(where, "'" + s.kind + "' is not a step (expected say, wait, switch, param, goal, load, reload, enable, "
-                              "disable, status, estop, reset)");
+    bad(where, "'" + s.kind +
+                   "' is not a step (expected say, wait, switch, param, goal, load, reload, enable, "
+                   "disable, status, estop, reset)");
   }
   return s;
 }

@@ -13,11 +13,11 @@ namespace torquelab::cli {
 
 /// One step, checked and turned into the CLI command it stands for.
 struct Step {
-  int number = 0;          // 1-based, as the user counts them
-  std::string kind;        // say, wait, or a CLI command name
-  Args args;               // the CLI command's arguments (without COMMON options)
-  std::string text;        // say
-  double seconds = 0;      // wait
+  int number = 0;      // 1-based, as the user counts them
+  std::string kind;    // say, wait, or a CLI command name
+  Args args;           // the CLI command's arguments (without COMMON options)
+  std::string text;    // say
+  double seconds = 0;  // wait
   std::string shown() const {
     std::string s = kind;
     for (const auto& a : args) s += " " + a;

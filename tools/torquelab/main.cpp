@@ -28,12 +28,14 @@ const Command kCommands[] = {
     {"param", torquelab::cli::cmd_param, "param NAME KEY VALUE [COMMON]"},
     {"goal", torquelab::cli::cmd_goal,
      "goal joint|pose|wrench|posture VALUES --duration S [--quat w,x,y,z | --rpy r,p,y] [--axes z] [COMMON]"},
-    {"enable", torquelab::cli::cmd_enable, "enable [COMMON]   (supervisor takes the HAL lease, enables, commands hold)"},
+    {"enable", torquelab::cli::cmd_enable,
+     "enable [COMMON]   (supervisor takes the HAL lease, enables, commands hold)"},
     {"disable", torquelab::cli::cmd_disable, "disable [COMMON]"},
     {"estop", torquelab::cli::cmd_estop, "estop [COMMON]   (straight to the HAL, then the supervisor)"},
     {"reset", torquelab::cli::cmd_reset, "reset [COMMON]"},
     {"summarize", torquelab::cli::cmd_summarize,
-     "summarize LOG.lcmlog --robot ROBOT.yaml [--prefix ARM] [--plots DIR]   (phases, torque steps, contact force, plots)"},
+     "summarize LOG.lcmlog --robot ROBOT.yaml [--prefix ARM] [--plots DIR]   (phases, torque steps, contact force, "
+     "plots)"},
     {"experiment", torquelab::cli::cmd_experiment,
      "experiment FILE.yaml [--backend sim|can] [--emulate] [--mode realtime|lockstep] [--watchdog-ms MS] [--check]\n"
      "     [--runs DIR] [--plots DIR] [--no-rt] [--lcm-url URL]   (stack up, record, run the steps, summarize;\n"

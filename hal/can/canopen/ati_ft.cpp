@@ -16,8 +16,7 @@ Decoded<T> check(uint8_t base, const can_frame& f, uint8_t opcode, int dlc, cons
     return Decoded<T>::failure(msg);
   }
   if (f.len != dlc) {
-    std::snprintf(msg, sizeof msg, "ATI %s: frame %s has DLC %d, expected %d", what,
-                  to_string(f).c_str(), f.len, dlc);
+    std::snprintf(msg, sizeof msg, "ATI %s: frame %s has DLC %d, expected %d", what, to_string(f).c_str(), f.len, dlc);
     return Decoded<T>::failure(msg);
   }
   return T{};
@@ -82,8 +81,7 @@ Decoded<std::array<float, 6>> decode_ati_matrix_row(uint8_t base, std::span<cons
   return row;
 }
 
-std::array<double, 6> ati_wrench(const AtiCalibration& cal, const AtiSample& s,
-                                 const std::array<double, 6>& bias) {
+std::array<double, 6> ati_wrench(const AtiCalibration& cal, const AtiSample& s, const std::array<double, 6>& bias) {
   std::array<double, 6> w{};
   for (int i = 0; i < 6; ++i) {
     double acc = 0;

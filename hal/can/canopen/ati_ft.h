@@ -21,10 +21,9 @@ namespace torquelab::canopen {
 inline constexpr uint8_t kAtiDefaultBase = 0x68;
 
 namespace ati_op {
-inline constexpr uint8_t kReadSg = 0x0, kSgSecond = 0x1, kMatrixRow = 0x2, kSerial = 0x5,
-                         kSetCalibration = 0x6, kCountsPerUnit = 0x7, kUnitCodes = 0x8,
-                         kDiagnosticAdc = 0x9, kReset = 0xC, kSetBaseId = 0xD, kSetBitRate = 0xE,
-                         kFirmware = 0xF;
+inline constexpr uint8_t kReadSg = 0x0, kSgSecond = 0x1, kMatrixRow = 0x2, kSerial = 0x5, kSetCalibration = 0x6,
+                         kCountsPerUnit = 0x7, kUnitCodes = 0x8, kDiagnosticAdc = 0x9, kReset = 0xC, kSetBaseId = 0xD,
+                         kSetBitRate = 0xE, kFirmware = 0xF;
 }  // namespace ati_op
 
 /// (base << 4) | opcode. Pre: base ≤ 0x7F, opcode ≤ 0xF (extra bits are masked off).
@@ -90,8 +89,7 @@ struct AtiCalibration {
   uint32_t counts_per_torque = 1;
 };
 /// [Fx Fy Fz Tx Ty Tz] = M · (sg − bias) / counts, in the sensor's configured units.
-std::array<double, 6> ati_wrench(const AtiCalibration& cal, const AtiSample& s,
-                                 const std::array<double, 6>& bias);
+std::array<double, 6> ati_wrench(const AtiCalibration& cal, const AtiSample& s, const std::array<double, 6>& bias);
 
 /// Pairs the two SG replies of one request into a sample and reports a lost or reordered
 /// frame. Call on_request() when a request is sent and on_frame() for every received frame.

@@ -20,9 +20,7 @@ using Wide = __int128;
 constexpr Wide kWideMax = ~(Wide{1} << 127);
 /// a · b for a, b ≥ 0, saturated at kWideMax.
 Wide mul_sat(Wide a, Wide b) { return a == 0 || b == 0 ? 0 : a > kWideMax / b ? kWideMax : a * b; }
-int64_t to_int64_sat(Wide v) {
-  return v > INT64_MAX ? INT64_MAX : v < INT64_MIN ? INT64_MIN : static_cast<int64_t>(v);
-}
+int64_t to_int64_sat(Wide v) { return v > INT64_MAX ? INT64_MAX : v < INT64_MIN ? INT64_MIN : static_cast<int64_t>(v); }
 
 }  // namespace
 
@@ -48,7 +46,8 @@ BusLoad bus_load(const BusConfig& c) {
     l.bits.nominal += b.nominal;
     l.bits.worst += b.worst;
   }
-  l.capacity_bits = c.bitrate_bps > 0 && c.cycle_ns > 0 ? to_int64_sat(mul_sat(c.bitrate_bps, c.cycle_ns) / kNsPerS) : 0;
+  l.capacity_bits =
+      c.bitrate_bps > 0 && c.cycle_ns > 0 ? to_int64_sat(mul_sat(c.bitrate_bps, c.cycle_ns) / kNsPerS) : 0;
   const double cap = static_cast<double>(c.bitrate_bps) * static_cast<double>(c.cycle_ns) / kNsPerS;
   if (cap > 0) {
     l.load_nominal = static_cast<double>(l.bits.nominal) / cap;
@@ -90,8 +89,8 @@ BusCheck check_bus_budget(const BusConfig& c) {
   return r;
 }
 
-int max_drives_per_bus(const DrivePdoSet& drive, int64_t bitrate_bps, int64_t cycle_ns,
-                       int load_limit_percent, bool worst_case, int sync_bytes) {
+int max_drives_per_bus(const DrivePdoSet& drive, int64_t bitrate_bps, int64_t cycle_ns, int load_limit_percent,
+                       bool worst_case, int sync_bytes) {
   const FrameBits d = drive_bits(drive);
   const int64_t per_drive = worst_case ? d.worst : d.nominal;
   const int64_t sync = worst_case ? frame_bits_worst(sync_bytes) : frame_bits_nominal(sync_bytes);

@@ -16,12 +16,8 @@
 namespace torquelab::canopen {
 
 /// Pre: 0 ≤ n ≤ 8 data bytes.
-inline constexpr int frame_bits_nominal(int n, bool extended_id = false) {
-  return (extended_id ? 67 : 47) + 8 * n;
-}
-inline constexpr int frame_bits_worst(int n, bool extended_id = false) {
-  return (extended_id ? 80 : 55) + 10 * n;
-}
+inline constexpr int frame_bits_nominal(int n, bool extended_id = false) { return (extended_id ? 67 : 47) + 8 * n; }
+inline constexpr int frame_bits_worst(int n, bool extended_id = false) { return (extended_id ? 80 : 55) + 10 * n; }
 
 /// Bits of a list of frames (data lengths in bytes), 11-bit IDs.
 struct FrameBits {
@@ -41,8 +37,8 @@ struct BusConfig {
   int64_t cycle_ns = 1'000'000;  // SYNC period T
   int sync_bytes = 0;            // 0, or 1 with a SYNC counter (0x1019 ≥ 2)
   std::vector<DrivePdoSet> drives;
-  bool ati_ft = false;           // ATI Net CAN OEM sample: DLC-0 request + 8-byte + 6-byte reply
-  int load_limit_percent = 80;   // keep the rest for SDO, EMCY, heartbeats, retransmissions
+  bool ati_ft = false;          // ATI Net CAN OEM sample: DLC-0 request + 8-byte + 6-byte reply
+  int load_limit_percent = 80;  // keep the rest for SDO, EMCY, heartbeats, retransmissions
 };
 
 struct BusLoad {
@@ -65,7 +61,7 @@ BusCheck check_bus_budget(const BusConfig& c);
 
 /// drives = ⌊(limit · bitrate · T − SYNC) / bits_per_drive⌋ for identical drives (no F/T),
 /// with the worst-case or nominal bit counts.
-int max_drives_per_bus(const DrivePdoSet& drive, int64_t bitrate_bps, int64_t cycle_ns,
-                       int load_limit_percent, bool worst_case, int sync_bytes = 0);
+int max_drives_per_bus(const DrivePdoSet& drive, int64_t bitrate_bps, int64_t cycle_ns, int load_limit_percent,
+                       bool worst_case, int sync_bytes = 0);
 
 }  // namespace torquelab::canopen

@@ -48,11 +48,17 @@ uint16_t controlword(DriveCommand c) {
 
 std::optional<uint16_t> controlword_for_transition(int number) {
   switch (number) {
-    case 2: case 6: case 8: return controlword(DriveCommand::Shutdown);
+    case 2:
+    case 6:
+    case 8: return controlword(DriveCommand::Shutdown);
     case 3: return controlword(DriveCommand::SwitchOn);
-    case 4: case 16: return controlword(DriveCommand::EnableOperation);
+    case 4:
+    case 16: return controlword(DriveCommand::EnableOperation);
     case 5: return controlword(DriveCommand::DisableOperation);
-    case 7: case 9: case 10: case 12: return controlword(DriveCommand::DisableVoltage);
+    case 7:
+    case 9:
+    case 10:
+    case 12: return controlword(DriveCommand::DisableVoltage);
     case 11: return controlword(DriveCommand::QuickStop);
     case 15: return controlword(DriveCommand::FaultReset);
     default: return std::nullopt;

@@ -27,9 +27,8 @@ const char* to_string(DriveState s);
 DriveState decode_statusword(uint16_t statusword);
 
 namespace statusword {
-inline constexpr uint16_t kReadyToSwitchOn = 1u << 0, kSwitchedOn = 1u << 1,
-                          kOperationEnabled = 1u << 2, kFault = 1u << 3,
-                          kVoltageEnabled = 1u << 4, kQuickStop = 1u << 5,  // 1 = NOT in quick stop
+inline constexpr uint16_t kReadyToSwitchOn = 1u << 0, kSwitchedOn = 1u << 1, kOperationEnabled = 1u << 2,
+                          kFault = 1u << 3, kVoltageEnabled = 1u << 4, kQuickStop = 1u << 5,  // 1 = NOT in quick stop
     kSwitchOnDisabled = 1u << 6, kWarning = 1u << 7, kRemote = 1u << 9, kTargetReached = 1u << 10,
                           kInternalLimit = 1u << 11,
                           kFollowsCommand = 1u << 12;  // CSx: target value is being used

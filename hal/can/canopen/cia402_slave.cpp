@@ -33,26 +33,37 @@ uint16_t Cia402Slave::step(uint16_t cw) {
       if (c == Cmd::Shutdown) go(S::ReadyToSwitchOn, 2);
       break;
     case S::ReadyToSwitchOn:
-      if (c == Cmd::SwitchOn) go(S::SwitchedOn, 3);
-      else if (c == Cmd::EnableOperation) { go(S::SwitchedOn, 3); go(S::OperationEnabled, 4); }
-      else if (c == Cmd::DisableVoltage || c == Cmd::QuickStop) go(S::SwitchOnDisabled, 7);
+      if (c == Cmd::SwitchOn)
+        go(S::SwitchedOn, 3);
+      else if (c == Cmd::EnableOperation) {
+        go(S::SwitchedOn, 3);
+        go(S::OperationEnabled, 4);
+      } else if (c == Cmd::DisableVoltage || c == Cmd::QuickStop)
+        go(S::SwitchOnDisabled, 7);
       break;
     case S::SwitchedOn:
-      if (c == Cmd::EnableOperation) go(S::OperationEnabled, 4);
-      else if (c == Cmd::Shutdown) go(S::ReadyToSwitchOn, 6);
-      else if (c == Cmd::DisableVoltage || c == Cmd::QuickStop) go(S::SwitchOnDisabled, 10);
+      if (c == Cmd::EnableOperation)
+        go(S::OperationEnabled, 4);
+      else if (c == Cmd::Shutdown)
+        go(S::ReadyToSwitchOn, 6);
+      else if (c == Cmd::DisableVoltage || c == Cmd::QuickStop)
+        go(S::SwitchOnDisabled, 10);
       break;
     case S::OperationEnabled:
-      if (c == Cmd::SwitchOn) go(S::SwitchedOn, 5);
-      else if (c == Cmd::Shutdown) go(S::ReadyToSwitchOn, 8);
-      else if (c == Cmd::DisableVoltage) go(S::SwitchOnDisabled, 9);
+      if (c == Cmd::SwitchOn)
+        go(S::SwitchedOn, 5);
+      else if (c == Cmd::Shutdown)
+        go(S::ReadyToSwitchOn, 8);
+      else if (c == Cmd::DisableVoltage)
+        go(S::SwitchOnDisabled, 9);
       else if (c == Cmd::QuickStop) {
         go(S::QuickStopActive, 11);
         ramp_left_ = options_.quick_stop_steps < 1 ? 1 : options_.quick_stop_steps;
       }
       break;
     case S::QuickStopActive:
-      if (c == Cmd::DisableVoltage) go(S::SwitchOnDisabled, 12);
+      if (c == Cmd::DisableVoltage)
+        go(S::SwitchOnDisabled, 12);
       else if (options_.quick_stop_option >= 5) {
         if (c == Cmd::EnableOperation) go(S::OperationEnabled, 16);
       } else if (--ramp_left_ <= 0) {

@@ -13,15 +13,15 @@
 namespace torquelab::canopen {
 
 namespace cob {
-inline constexpr uint16_t kNmt = 0x000;             // master → nodes, DLC 2
-inline constexpr uint16_t kSync = 0x080;            // master → all, DLC 0 (1 with counter)
-inline constexpr uint16_t kEmcyBase = 0x080;        // + node, DLC 8
+inline constexpr uint16_t kNmt = 0x000;       // master → nodes, DLC 2
+inline constexpr uint16_t kSync = 0x080;      // master → all, DLC 0 (1 with counter)
+inline constexpr uint16_t kEmcyBase = 0x080;  // + node, DLC 8
 inline constexpr uint16_t kTime = 0x100;
 inline constexpr uint16_t kTpdoBase[4] = {0x180, 0x280, 0x380, 0x480};  // + node, drive → master
 inline constexpr uint16_t kRpdoBase[4] = {0x200, 0x300, 0x400, 0x500};  // + node, master → drive
-inline constexpr uint16_t kSdoResponseBase = 0x580;  // + node, server → client
-inline constexpr uint16_t kSdoRequestBase = 0x600;   // + node, client → server
-inline constexpr uint16_t kHeartbeatBase = 0x700;    // + node, NMT error control, DLC 1
+inline constexpr uint16_t kSdoResponseBase = 0x580;                     // + node, server → client
+inline constexpr uint16_t kSdoRequestBase = 0x600;                      // + node, client → server
+inline constexpr uint16_t kHeartbeatBase = 0x700;                       // + node, NMT error control, DLC 1
 inline constexpr uint16_t kLssMasterToSlave = 0x7E5;
 inline constexpr uint16_t kLssSlaveToMaster = 0x7E4;
 }  // namespace cob
@@ -46,17 +46,11 @@ inline constexpr int pdo_slot(int number) {
 /// EMCY of `node`: 0x080 + node.
 inline constexpr uint16_t emcy_id(int node) { return cob::kEmcyBase + detail::node_offset(node); }
 /// SDO request (client → server) to `node`: 0x600 + node.
-inline constexpr uint16_t sdo_request_id(int node) {
-  return cob::kSdoRequestBase + detail::node_offset(node);
-}
+inline constexpr uint16_t sdo_request_id(int node) { return cob::kSdoRequestBase + detail::node_offset(node); }
 /// SDO response (server → client) from `node`: 0x580 + node.
-inline constexpr uint16_t sdo_response_id(int node) {
-  return cob::kSdoResponseBase + detail::node_offset(node);
-}
+inline constexpr uint16_t sdo_response_id(int node) { return cob::kSdoResponseBase + detail::node_offset(node); }
 /// Heartbeat / boot-up of `node`: 0x700 + node.
-inline constexpr uint16_t heartbeat_id(int node) {
-  return cob::kHeartbeatBase + detail::node_offset(node);
-}
+inline constexpr uint16_t heartbeat_id(int node) { return cob::kHeartbeatBase + detail::node_offset(node); }
 /// TPDO`number` (1..4, sent by the drive) of `node`.
 inline constexpr uint16_t tpdo_id(int number, int node) {
   return cob::kTpdoBase[detail::pdo_slot(number)] + detail::node_offset(node);
@@ -67,9 +61,7 @@ inline constexpr uint16_t rpdo_id(int number, int node) {
 }
 
 /// What a received 11-bit ID is in the predefined connection set.
-enum class CobService : uint8_t {
-  Nmt, Sync, Emcy, Time, Tpdo, Rpdo, SdoResponse, SdoRequest, Heartbeat, Lss, Other
-};
+enum class CobService : uint8_t { Nmt, Sync, Emcy, Time, Tpdo, Rpdo, SdoResponse, SdoRequest, Heartbeat, Lss, Other };
 struct CobInfo {
   CobService service = CobService::Other;
   int node = 0;        // 1..127 for per-node services, else 0

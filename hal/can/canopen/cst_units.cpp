@@ -34,8 +34,7 @@ std::optional<VelocityScale> velocity_scale_from_si_unit(uint32_t si) {
 
 double velocity_to_rad_s(int64_t v, VelocityScale s, double inc_per_rev, double gear) {
   const double x = static_cast<double>(v);
-  if (s.unit == VelocityUnit::IncrementsPerSecond)
-    return x * (2 * std::numbers::pi) / (inc_per_rev * gear);
+  if (s.unit == VelocityUnit::IncrementsPerSecond) return x * (2 * std::numbers::pi) / (inc_per_rev * gear);
   return x * std::pow(10.0, s.prefix) * (2 * std::numbers::pi / 60.0) / gear;
 }
 

@@ -20,17 +20,14 @@ double torque_permille_to_Nm(int32_t permille, double rated_torque_mNm);
 
 /// t‰ = clamp(round(τ_motor / τ_rated · 1000), ±min(max_torque_permille, 32767)). A non-finite
 /// τ or a non-positive rated torque gives 0 (no torque), never garbage.
-int16_t torque_Nm_to_permille(double tau_motor_Nm, double rated_torque_mNm,
-                              uint16_t max_torque_permille = 32767);
+int16_t torque_Nm_to_permille(double tau_motor_Nm, double rated_torque_mNm, uint16_t max_torque_permille = 32767);
 
 /// q [rad] = (pos_inc − offset_inc) · 2π / (inc_per_rev · N): joint angle from 0x6064.
-double position_inc_to_rad(int64_t pos_inc, double inc_per_rev, double gear_ratio,
-                           int64_t offset_inc = 0);
+double position_inc_to_rad(int64_t pos_inc, double inc_per_rev, double gear_ratio, int64_t offset_inc = 0);
 
 /// Inverse of position_inc_to_rad, rounded to the nearest increment (for CSP targets and
 /// for the drive emulator).
-int64_t position_rad_to_inc(double q_rad, double inc_per_rev, double gear_ratio,
-                            int64_t offset_inc = 0);
+int64_t position_rad_to_inc(double q_rad, double inc_per_rev, double gear_ratio, int64_t offset_inc = 0);
 
 /// Unit of 0x606C velocity actual value, per 0x60A9.
 enum class VelocityUnit : uint8_t {

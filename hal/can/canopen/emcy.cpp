@@ -27,9 +27,8 @@ Decoded<Emcy> decode_emcy(const can_frame& f) {
 }
 
 can_frame encode_emcy(const Emcy& e) {
-  can_frame f = make_frame(emcy_id(e.node), {0, 0, e.error_register, e.manufacturer[0],
-                                             e.manufacturer[1], e.manufacturer[2],
-                                             e.manufacturer[3], e.manufacturer[4]});
+  can_frame f = make_frame(emcy_id(e.node), {0, 0, e.error_register, e.manufacturer[0], e.manufacturer[1],
+                                             e.manufacturer[2], e.manufacturer[3], e.manufacturer[4]});
   put_le16(f.data, e.error_code);
   return f;
 }
@@ -90,9 +89,8 @@ const char* emcy_code_text(uint16_t code) {
 }
 
 std::string error_register_text(uint8_t reg) {
-  static constexpr const char* kBits[8] = {"generic", "current", "voltage", "temperature",
-                                           "communication", "device profile", "reserved",
-                                           "manufacturer"};
+  static constexpr const char* kBits[8] = {"generic",       "current",        "voltage",  "temperature",
+                                           "communication", "device profile", "reserved", "manufacturer"};
   std::string s;
   for (int b = 0; b < 8; ++b) {
     if (!(reg & (1u << b))) continue;

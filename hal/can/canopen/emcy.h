@@ -40,8 +40,8 @@ const char* emcy_code_text(uint16_t code);
 std::string error_register_text(uint8_t reg);
 
 namespace error_register {
-inline constexpr uint8_t kGeneric = 0x01, kCurrent = 0x02, kVoltage = 0x04, kTemperature = 0x08,
-                         kCommunication = 0x10, kDeviceProfile = 0x20, kManufacturer = 0x80;
+inline constexpr uint8_t kGeneric = 0x01, kCurrent = 0x02, kVoltage = 0x04, kTemperature = 0x08, kCommunication = 0x10,
+                         kDeviceProfile = 0x20, kManufacturer = 0x80;
 }
 
 }  // namespace torquelab::canopen

@@ -6,9 +6,8 @@ namespace torquelab::canopen {
 
 std::string to_string(const can_frame& f) {
   char buf[64];
-  int n = (f.can_id & CAN_EFF_FLAG)
-              ? std::snprintf(buf, sizeof buf, "%08X#", f.can_id & CAN_EFF_MASK)
-              : std::snprintf(buf, sizeof buf, "%03X#", f.can_id & CAN_SFF_MASK);
+  int n = (f.can_id & CAN_EFF_FLAG) ? std::snprintf(buf, sizeof buf, "%08X#", f.can_id & CAN_EFF_MASK)
+                                    : std::snprintf(buf, sizeof buf, "%03X#", f.can_id & CAN_SFF_MASK);
   if (f.can_id & CAN_RTR_FLAG) {
     std::snprintf(buf + n, sizeof buf - n, "R");
     return buf;

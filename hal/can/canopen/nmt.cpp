@@ -41,8 +41,7 @@ Decoded<Heartbeat> decode_heartbeat(const can_frame& f) {
   const auto id = standard_id(f);
   const CobInfo info = classify_cob_id(id.value_or(0));
   if (!id || info.service != CobService::Heartbeat) {
-    std::snprintf(msg, sizeof msg, "heartbeat: frame %s is not on 0x701..0x77F",
-                  to_string(f).c_str());
+    std::snprintf(msg, sizeof msg, "heartbeat: frame %s is not on 0x701..0x77F", to_string(f).c_str());
     return Decoded<Heartbeat>::failure(msg);
   }
   if (f.len != 1) {
@@ -51,8 +50,7 @@ Decoded<Heartbeat> decode_heartbeat(const can_frame& f) {
   }
   const uint8_t s = f.data[0] & 0x7F;
   if (s != 0x00 && s != 0x04 && s != 0x05 && s != 0x7F) {
-    std::snprintf(msg, sizeof msg,
-                  "heartbeat of node %d: state 0x%02X is not an NMT state (expected 00, 04, 05 or 7F)",
+    std::snprintf(msg, sizeof msg, "heartbeat of node %d: state 0x%02X is not an NMT state (expected 00, 04, 05 or 7F)",
                   info.node, s);
     return Decoded<Heartbeat>::failure(msg);
   }

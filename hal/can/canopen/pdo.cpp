@@ -23,14 +23,13 @@ uint16_t default_pdo_cob_id(PdoId pdo, int node) {
 
 PdoLayout::PdoLayout(std::span<const PdoField> fields) {
   if (fields.size() > fields_.size())
-    throw std::invalid_argument("PDO mapping: " + std::to_string(fields.size()) +
-                                " objects, at most 8 can be mapped");
+    throw std::invalid_argument("PDO mapping: " + std::to_string(fields.size()) + " objects, at most 8 can be mapped");
   int bits = 0;
   for (const PdoField& f : fields) {
     const int b = f.entry.bits;
     if (b == 0 || b > 64 || b % 8 != 0)
-      throw std::invalid_argument("PDO mapping entry " + hex32(f.entry.value()) + ": bit length " +
-                                  std::to_string(b) + ", expected a multiple of 8 in 8..64");
+      throw std::invalid_argument("PDO mapping entry " + hex32(f.entry.value()) + ": bit length " + std::to_string(b) +
+                                  ", expected a multiple of 8 in 8..64");
     bits += b;
     if (bits > 64)
       throw std::invalid_argument("PDO mapping: " + std::to_string(bits) + " bit up to entry " +
@@ -40,8 +39,8 @@ PdoLayout::PdoLayout(std::span<const PdoField> fields) {
   bytes_ = bits / 8;
 }
 
-std::vector<SdoRequest> pdo_remap_sequence(int node, PdoId pdo, const PdoLayout& layout,
-                                           uint8_t transmission_type, uint32_t current_cob_id) {
+std::vector<SdoRequest> pdo_remap_sequence(int node, PdoId pdo, const PdoLayout& layout, uint8_t transmission_type,
+                                           uint32_t current_cob_id) {
   const uint16_t comm = pdo.communication_index();
   const uint16_t map = pdo.mapping_index();
   std::vector<SdoRequest> seq;
@@ -75,9 +74,8 @@ PdoStatus pack_pdo(const PdoLayout& layout, std::span<const int64_t> values, can
     const int b = f.entry.bits;
     if (b == 64) continue;
     const int64_t v = values[i];
-    const bool fits = f.sign == Signedness::Signed
-                          ? v >= -(int64_t{1} << (b - 1)) && v < (int64_t{1} << (b - 1))
-                          : v >= 0 && v < (int64_t{1} << b);
+    const bool fits = f.sign == Signedness::Signed ? v >= -(int64_t{1} << (b - 1)) && v < (int64_t{1} << (b - 1))
+                                                   : v >= 0 && v < (int64_t{1} << b);
     if (!fits) return PdoStatus::OutOfRange;
   }
   int pos = 0;
@@ -100,8 +98,7 @@ PdoStatus unpack_pdo(const PdoLayout& layout, const can_frame& f, std::span<int6
     const int b = field.entry.bits;
     uint64_t raw = 0;
     for (int k = 0; k < b / 8 && pos < CAN_MAX_DLEN; ++k) raw |= static_cast<uint64_t>(f.data[pos++]) << (8 * k);
-    if (field.sign == Signedness::Signed && b < 64 && (raw >> (b - 1)) & 1)
-      raw |= ~uint64_t{0} << b;  // sign-extend
+    if (field.sign == Signedness::Signed && b < 64 && (raw >> (b - 1)) & 1) raw |= ~uint64_t{0} << b;  // sign-extend
     values[i] = static_cast<int64_t>(raw);
   }
   return f.len > layout.byte_length() ? PdoStatus::TooLong : PdoStatus::Ok;

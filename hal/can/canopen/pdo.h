@@ -93,8 +93,8 @@ class PdoLayout {
 /// clear. `current_cob_id` is the value read from 0x14xx/0x18xx:1 beforehand: only bit 31 is
 /// changed (some devices reject a write that changes bit 30). Send them one at a time, in
 /// NMT pre-operational, and check every response.
-std::vector<SdoRequest> pdo_remap_sequence(int node, PdoId pdo, const PdoLayout& layout,
-                                           uint8_t transmission_type, uint32_t current_cob_id);
+std::vector<SdoRequest> pdo_remap_sequence(int node, PdoId pdo, const PdoLayout& layout, uint8_t transmission_type,
+                                           uint32_t current_cob_id);
 
 enum class PdoStatus : uint8_t {
   Ok,

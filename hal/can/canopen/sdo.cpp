@@ -14,15 +14,14 @@ can_frame sdo_frame(int node, uint8_t cs, uint16_t index, uint8_t sub, uint32_t 
   return f;
 }
 
-SdoResult malformed(const SdoRequest& r, const can_frame& reply, uint32_t client_abort,
-                    const char* fmt_what, const std::string& detail) {
+SdoResult malformed(const SdoRequest& r, const can_frame& reply, uint32_t client_abort, const char* fmt_what,
+                    const std::string& detail) {
   SdoResult res;
   res.outcome = SdoOutcome::Malformed;
   res.abort_code = client_abort;
   char buf[256];
-  std::snprintf(buf, sizeof buf, "SDO %s 0x%04X:%02X of node %d: reply %s %s%s",
-                r.is_upload ? "upload" : "download", r.index, r.subindex, r.node,
-                to_string(reply).c_str(), fmt_what, detail.c_str());
+  std::snprintf(buf, sizeof buf, "SDO %s 0x%04X:%02X of node %d: reply %s %s%s", r.is_upload ? "upload" : "download",
+                r.index, r.subindex, r.node, to_string(reply).c_str(), fmt_what, detail.c_str());
   res.error = buf;
   return res;
 }
@@ -87,8 +86,7 @@ SdoResult decode_sdo_response(const SdoRequest& r, const can_frame& reply) {
   res.subindex = sub;
 
   if (cs == 0x80) {
-    if (reply.len < 8)
-      return malformed(r, reply, 0, "is a truncated abort", fmt(": DLC %u, expected 8", reply.len));
+    if (reply.len < 8) return malformed(r, reply, 0, "is a truncated abort", fmt(": DLC %u, expected 8", reply.len));
     res.outcome = SdoOutcome::Aborted;
     res.abort_code = get_le32(reply.data + 4);
     const char* text = sdo_abort_text(res.abort_code);
@@ -204,8 +202,8 @@ std::optional<SdoTransfer::Event> SdoTransfer::check_timeout(int64_t now_ns) {
   e.result.abort_code = sdo_abort::kTimeout;
   char buf[160];
   std::snprintf(buf, sizeof buf, "SDO %s 0x%04X:%02X of node %d: no reply within %lld ms",
-                request_.is_upload ? "upload" : "download", request_.index, request_.subindex,
-                request_.node, static_cast<long long>(timeout_ns_ / 1'000'000));
+                request_.is_upload ? "upload" : "download", request_.index, request_.subindex, request_.node,
+                static_cast<long long>(timeout_ns_ / 1'000'000));
   e.result.error = buf;
   e.send = sdo_abort_frame(request_, sdo_abort::kTimeout);
   return e;

@@ -42,8 +42,8 @@ struct SdoRequest {
   int node = 0;  // 1..127
   uint16_t index = 0;
   uint8_t subindex = 0;
-  bool is_upload = false;  // true: read; false: write `data`
-  SdoData data{};          // download only
+  bool is_upload = false;     // true: read; false: write `data`
+  SdoData data{};             // download only
   uint8_t expected_size = 0;  // upload only: the OD type's size in bytes (1..4), 0 = accept any
 
   static constexpr SdoRequest download(int node, uint16_t index, uint8_t sub, SdoData d) {
@@ -70,14 +70,14 @@ const char* to_string(SdoOutcome o);
 
 struct SdoResult {
   SdoOutcome outcome = SdoOutcome::Malformed;
-  uint16_t index = 0;    // as echoed by the reply
+  uint16_t index = 0;  // as echoed by the reply
   uint8_t subindex = 0;
-  uint32_t value = 0;    // Uploaded: raw bits, zero-extended
-  uint8_t size = 0;      // Uploaded: data length in bytes
+  uint32_t value = 0;  // Uploaded: raw bits, zero-extended
+  uint8_t size = 0;    // Uploaded: data length in bytes
   /// Aborted: the server's code. Malformed / TimedOut: the code the client sends in its own
   /// abort (0 = send nothing: the frame was not a reply of this server at all).
   uint32_t abort_code = 0;
-  std::string error;     // Aborted / Malformed / TimedOut: human-readable reason
+  std::string error;  // Aborted / Malformed / TimedOut: human-readable reason
 
   bool ok() const { return outcome == SdoOutcome::Uploaded || outcome == SdoOutcome::Downloaded; }
   /// Uploaded value sign-extended from `size` bytes (for INTEGER8/16/32 objects).

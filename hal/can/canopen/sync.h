@@ -11,10 +11,10 @@
 namespace torquelab::canopen {
 
 namespace od {
-inline constexpr uint16_t kSyncCobId = 0x1005;             // UNSIGNED32, bit 30 = producer
+inline constexpr uint16_t kSyncCobId = 0x1005;                 // UNSIGNED32, bit 30 = producer
 inline constexpr uint16_t kCommunicationCyclePeriod = 0x1006;  // UNSIGNED32, µs
-inline constexpr uint16_t kSyncWindowLength = 0x1007;      // UNSIGNED32, µs
-inline constexpr uint16_t kSyncCounterOverflow = 0x1019;   // UNSIGNED8: 0 → DLC 0, 2..240 → counter
+inline constexpr uint16_t kSyncWindowLength = 0x1007;          // UNSIGNED32, µs
+inline constexpr uint16_t kSyncCounterOverflow = 0x1019;       // UNSIGNED8: 0 → DLC 0, 2..240 → counter
 }  // namespace od
 
 /// SYNC without counter (0x1019 = 0): `080#`.

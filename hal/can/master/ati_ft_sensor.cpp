@@ -60,7 +60,8 @@ std::vector<can_frame> AtiFtSensor::calibration_requests() {
   calibration_error_.clear();
   have_counts_ = have_units_ = false;
   rows_ = row_part_ = 0;
-  std::vector<can_frame> out = {canopen::ati_counts_request(config_.base_id), canopen::ati_units_request(config_.base_id)};
+  std::vector<can_frame> out = {canopen::ati_counts_request(config_.base_id),
+                                canopen::ati_units_request(config_.base_id)};
   for (uint8_t axis = 0; axis < 6; ++axis) out.push_back(canopen::ati_matrix_row_request(config_.base_id, axis));
   return out;
 }
@@ -97,8 +98,8 @@ bool AtiFtSensor::on_calibration_frame(const can_frame& f) {
     have_units_ = true;
   } else if (opcode >= op::kMatrixRow && opcode <= op::kMatrixRow + 2 && f.len == 8) {
     if (rows_ >= 6) return true;
-    if (opcode != op::kMatrixRow + row_part_) return fail("matrix row " + std::to_string(rows_) + ": reply " +
-                                                          canopen::to_string(f) + " out of order");
+    if (opcode != op::kMatrixRow + row_part_)
+      return fail("matrix row " + std::to_string(rows_) + ": reply " + canopen::to_string(f) + " out of order");
     row_parts_[row_part_++] = f;
     if (row_part_ == 3) {
       const auto row = canopen::decode_ati_matrix_row(base, std::span<const can_frame, 3>(row_parts_));

@@ -30,7 +30,7 @@ struct AtiFtConfig {
   std::string frame = "ft_sensor";
   uint8_t base_id = canopen::kAtiDefaultBase;  // IDs base<<4 .. base<<4 | 0xF
   canopen::AtiCalibration calibration = identity_calibration();
-  int max_missing_cycles = 10;   // ≈ 10 ms at 1 kHz, as the drives' TPDO silence
+  int max_missing_cycles = 10;  // ≈ 10 ms at 1 kHz, as the drives' TPDO silence
 
   static canopen::AtiCalibration identity_calibration() {
     canopen::AtiCalibration c;

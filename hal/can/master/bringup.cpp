@@ -30,9 +30,7 @@ std::optional<std::pair<uint8_t, int8_t>> interpolation_period(int64_t cycle_ns)
   return std::nullopt;
 }
 
-Bringup::Bringup(BringupConfig config) : config_(std::move(config)), sdo_(config_.sdo_timeout_ns) {
-  build_steps();
-}
+Bringup::Bringup(BringupConfig config) : config_(std::move(config)), sdo_(config_.sdo_timeout_ns) { build_steps(); }
 
 void Bringup::add_read(uint16_t index, uint8_t sub, uint8_t size, std::string purpose,
                        std::function<std::string(const SdoResult&)> on_result) {
@@ -99,8 +97,7 @@ void Bringup::build_steps() {
   }
   add_read(0x6502, 0, 4, "supported drive modes", [&p](const SdoResult& r) {
     p.supported_modes = r.value;
-    if (!(r.value & (1u << 9)))
-      return "supported drive modes 0x6502 = " + hex(r.value, 8) + " lack CST (bit 9)";
+    if (!(r.value & (1u << 9))) return "supported drive modes 0x6502 = " + hex(r.value, 8) + " lack CST (bit 9)";
     return std::string{};
   });
   add_read(0x6076, 0, 4, "rated torque", [this, &p](const SdoResult& r) {
@@ -151,8 +148,7 @@ void Bringup::build_steps() {
   steps_.push_back({Kind::Walk, {}, "controlword walk to Switched on", {}, DriveState::SwitchedOn});
   add_read(0x6061, 0, 1, "mode display", [](const SdoResult& r) {
     if (r.as_signed() != kModeCst)
-      return "modes of operation display 0x6061 = " + std::to_string(r.as_signed()) +
-             ", expected 10 (CST)";
+      return "modes of operation display 0x6061 = " + std::to_string(r.as_signed()) + ", expected 10 (CST)";
     return std::string{};
   });
   steps_.push_back({Kind::Walk, {}, "controlword walk to Operation enabled", {}, DriveState::OperationEnabled});
@@ -217,8 +213,8 @@ std::vector<can_frame> Bringup::handle_sdo(SdoCompletion&& c, int64_t now_ns) {
   if (on_result) {
     std::string why = on_result(c.result);
     if (!why.empty()) {
-      fail("node " + std::to_string(config_.node) + ": " + why + " [sent " + to_string(c.sent) +
-           ", got " + to_string(*c.reply) + "]");
+      fail("node " + std::to_string(config_.node) + ": " + why + " [sent " + to_string(c.sent) + ", got " +
+           to_string(*c.reply) + "]");
       return out;
     }
   }
@@ -281,9 +277,8 @@ std::vector<can_frame> Bringup::on_cycle(int64_t now_ns) {
     case Kind::WaitBoot:
       if (now_ns - step_started_ns_ >= config_.boot_timeout_ns) {
         fail("node " + std::to_string(config_.node) + ": no boot-up " +
-             to_string(heartbeat_frame(config_.node, NmtState::BootUp)) + " within " +
-             ms(config_.boot_timeout_ns) + " after NMT reset communication " +
-             to_string(nmt_command(NmtCommand::ResetCommunication, config_.node)));
+             to_string(heartbeat_frame(config_.node, NmtState::BootUp)) + " within " + ms(config_.boot_timeout_ns) +
+             " after NMT reset communication " + to_string(nmt_command(NmtCommand::ResetCommunication, config_.node)));
         return out;
       }
       break;
@@ -297,8 +292,8 @@ std::vector<can_frame> Bringup::on_cycle(int64_t now_ns) {
       if (now_ns - step_started_ns_ >= config_.state_timeout_ns) {
         const DriveState target = s.walk_until;
         fail("node " + std::to_string(config_.node) + ": " + s.purpose + ": stuck in " +
-             to_string(have_statusword_ ? decode_statusword(statusword_) : DriveState::Unknown) +
-             " for " + ms(config_.state_timeout_ns) + " (statusword " + hex(statusword_, 4) +
+             to_string(have_statusword_ ? decode_statusword(statusword_) : DriveState::Unknown) + " for " +
+             ms(config_.state_timeout_ns) + " (statusword " + hex(statusword_, 4) +
              (have_statusword_ ? "" : ", no TPDO1 received") + ", last controlword " + hex(last_cw_, 4) +
              "), waiting for " + to_string(target));
         return out;

@@ -33,13 +33,13 @@
 namespace torquelab::can::master {
 
 struct BringupConfig {
-  int node = 0;                          // 1..127
-  int master_node = 1;                   // the master's own node-id (its heartbeat is watched)
-  int64_t cycle_ns = 1'000'000;          // SYNC period → 0x60C2
-  uint16_t heartbeat_producer_ms = 100;  // 0x1017
+  int node = 0;                                // 1..127
+  int master_node = 1;                         // the master's own node-id (its heartbeat is watched)
+  int64_t cycle_ns = 1'000'000;                // SYNC period → 0x60C2
+  uint16_t heartbeat_producer_ms = 100;        // 0x1017
   uint16_t master_heartbeat_timeout_ms = 200;  // 0x1016:1
-  int16_t abort_connection_option = 3;   // 0x6007: 3 = quick stop [EDS]
-  uint32_t sync_window_us = 0;           // 0x1007, 0 = not used (see CanMasterConfig)
+  int16_t abort_connection_option = 3;         // 0x6007: 3 = quick stop [EDS]
+  uint32_t sync_window_us = 0;                 // 0x1007, 0 = not used (see CanMasterConfig)
   int64_t boot_timeout_ns = 2'000'000'000;
   int64_t sdo_timeout_ns = 300'000'000;
   int64_t state_timeout_ns = 500'000'000;
@@ -58,9 +58,7 @@ struct DriveParameters {
   uint32_t encoder_increments = 0, encoder_revolutions = 0;  // 0x608F:1 / :2
   uint32_t gear_motor_revs = 0, gear_shaft_revs = 0;         // 0x6091:1 / :2
   uint16_t max_torque_permille = 0;                          // 0x6072
-  double inc_per_rev() const {
-    return encoder_revolutions ? double(encoder_increments) / encoder_revolutions : 0;
-  }
+  double inc_per_rev() const { return encoder_revolutions ? double(encoder_increments) / encoder_revolutions : 0; }
   double gear_ratio() const { return gear_shaft_revs ? double(gear_motor_revs) / gear_shaft_revs : 0; }
 };
 

@@ -95,7 +95,8 @@ void CanBackend::bring_up(std::chrono::milliseconds timeout) {
     }
     switch (st) {
       case CanMaster::BringupStatus::Done: return;
-      case CanMaster::BringupStatus::Failed: throw std::runtime_error("CAN bring-up failed: " + master_->bringup_error());
+      case CanMaster::BringupStatus::Failed:
+        throw std::runtime_error("CAN bring-up failed: " + master_->bringup_error());
       case CanMaster::BringupStatus::Running: break;
     }
     if (wall > deadline) {
@@ -105,8 +106,9 @@ void CanBackend::bring_up(std::chrono::milliseconds timeout) {
           where += (where.empty() ? "" : ", ") + std::string("node ") + std::to_string(master_->drive(i).node()) +
                    " at " + master_->bringup(i).step_name();
       if (master_->ft() && !master_->ft()->calibrated())
-        where += (where.empty() ? "" : ", ") + std::string("the F/T sensor: its calibration (counts per unit, units, "
-                                                          "matrix rows; ATI opcodes 0x7, 0x8, 0x2) was not read");
+        where += (where.empty() ? "" : ", ") + std::string(
+                                                   "the F/T sensor: its calibration (counts per unit, units, "
+                                                   "matrix rows; ATI opcodes 0x7, 0x8, 0x2) was not read");
       throw std::runtime_error("CAN bring-up did not finish within " + std::to_string(timeout.count()) +
                                " ms: " + where);
     }

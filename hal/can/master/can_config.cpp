@@ -73,8 +73,8 @@ CanBackendConfig load_can_config(const std::filesystem::path& file) {
   }
   only_keys(c, root, "",
             {"cycle_hz", "master_node", "heartbeat_timeout_ms", "drive_heartbeat_ms", "master_heartbeat_ms",
-             "drive_watch_master_ms", "tpdo_timeout_ms", "sync_window_us", "rx_wait_us", "velocity_estimate",
-             "buses", "joints", "ft_sensor"});
+             "drive_watch_master_ms", "tpdo_timeout_ms", "sync_window_us", "rx_wait_us", "velocity_estimate", "buses",
+             "joints", "ft_sensor"});
   CanBackendConfig cfg;
   cfg.cycle_hz = get<double>(c, root, "", "cycle_hz", "a rate in Hz");
   check(c, cfg.cycle_hz > 0 && std::isfinite(cfg.cycle_hz), "", "cycle_hz", cfg.cycle_hz, "> 0");
@@ -126,8 +126,8 @@ CanBackendConfig load_can_config(const std::filesystem::path& file) {
   for (size_t i = 0; i < joints.size(); ++i) {
     const std::string p = "joints[" + std::to_string(i) + "]";
     only_keys(c, joints[i], p,
-              {"name", "bus", "node", "encoder_counts_per_rev", "gear_ratio", "rated_torque_mNm",
-               "max_torque_permille", "efficiency", "position_offset_inc"});
+              {"name", "bus", "node", "encoder_counts_per_rev", "gear_ratio", "rated_torque_mNm", "max_torque_permille",
+               "efficiency", "position_offset_inc"});
     CanBackendConfig::Joint j;
     j.name = get<std::string>(c, joints[i], p, "name", "the robot.yaml joint name");
     j.bus = get<std::string>(c, joints[i], p, "bus", "one of buses[].name");
@@ -164,7 +164,8 @@ CanBackendConfig load_can_config(const std::filesystem::path& file) {
 
 CanMasterConfig to_master_config(const CanBackendConfig& c) {
   CanMasterConfig m;
-  if (!(c.cycle_hz > 0)) throw std::invalid_argument("CAN backend: cycle_hz " + std::to_string(c.cycle_hz) + " must be > 0");
+  if (!(c.cycle_hz > 0))
+    throw std::invalid_argument("CAN backend: cycle_hz " + std::to_string(c.cycle_hz) + " must be > 0");
   m.cycle_ns = std::llround(1e9 / c.cycle_hz);
   m.master_node = c.master_node;
   m.heartbeat_timeout_ms = c.heartbeat_timeout_ms;

@@ -148,9 +148,7 @@ void CanMaster::on_sync_echo(size_t bus) {
   if (e <= b.sent) b.echoed = e;
 }
 
-bool CanMaster::fresh(size_t drive) const {
-  return answered_[drive] >= bus_sync_[config_.drives[drive].bus].sent;
-}
+bool CanMaster::fresh(size_t drive) const { return answered_[drive] >= bus_sync_[config_.drives[drive].bus].sent; }
 
 void SyncIntervals::add(int64_t ns) {
   if (ns < 0) return;
@@ -252,7 +250,7 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due)
   }
   operational_ = true;
   for (size_t i = 0; i < drives_.size(); ++i) last_heartbeat_ns_[i] = now_ns;  // fresh deadline
-  for (auto& b : bus_sync_) b.read_seq = b.sent > 0 ? b.sent - 1 : 0;  // no read judged the last SYNC yet
+  for (auto& b : bus_sync_) b.read_seq = b.sent > 0 ? b.sent - 1 : 0;          // no read judged the last SYNC yet
   last_write_ns_ = -1;
   return BringupStatus::Done;
 }
@@ -263,8 +261,14 @@ namespace {
 // drive reacts to it with 0x6007).
 bool communication_warning(uint16_t code) {
   switch (code) {
-    case 0x8100: case 0x8110: case 0x8120: case 0x8140:
-    case 0x8210: case 0x8220: case 0x8240: case 0x8250: return true;
+    case 0x8100:
+    case 0x8110:
+    case 0x8120:
+    case 0x8140:
+    case 0x8210:
+    case 0x8220:
+    case 0x8240:
+    case 0x8250: return true;
     default: return false;
   }
 }
@@ -378,8 +382,8 @@ void CanMaster::dispatch(size_t bus, const ReceivedFrame& rf, int64_t now_ns, bo
         if (hb->boot_up()) rebooted_[di] = true;
         char buf[200];
         std::snprintf(buf, sizeof buf, "node %d (%s): %s (heartbeat %s, NMT state %s)%s", info.node, d.name().c_str(),
-                      hb->boot_up() ? "rebooted" : "left NMT operational", to_string(f).c_str(),
-                      to_string(hb->state), hb->boot_up() ? "; RESET runs its bring-up again" : "");
+                      hb->boot_up() ? "rebooted" : "left NMT operational", to_string(f).c_str(), to_string(hb->state),
+                      hb->boot_up() ? "; RESET runs its bring-up again" : "");
         d.latch_fault(0x8130, buf);
       }
       break;
@@ -500,8 +504,9 @@ void CanMaster::read(int64_t now_ns) {
         const int64_t owed_ns = now_ns - sync_time(bus, answered_[i] + 1);
         if (owed_ns > config_.tpdo_timeout_ns) {
           char buf[200];
-          std::snprintf(buf, sizeof buf, "node %d (%s) on bus %s: no TPDO1 for %.1f ms (limit %.1f ms, %llu SYNCs unanswered)",
-                        d.node(), d.name().c_str(), config_.buses[bus].name.c_str(), owed_ns * 1e-6,
+          std::snprintf(buf, sizeof buf,
+                        "node %d (%s) on bus %s: no TPDO1 for %.1f ms (limit %.1f ms, %llu SYNCs unanswered)", d.node(),
+                        d.name().c_str(), config_.buses[bus].name.c_str(), owed_ns * 1e-6,
                         config_.tpdo_timeout_ns * 1e-6, static_cast<unsigned long long>(b.sent - answered_[i]));
           d.latch_fault(0x8100, buf);
         }

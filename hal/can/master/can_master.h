@@ -77,12 +77,12 @@ namespace torquelab::can::master {
 
 struct CanMasterConfig {
   struct Bus {
-    std::string name;                 // interface (SocketCAN) or hub bus name
+    std::string name;  // interface (SocketCAN) or hub bus name
     int64_t bitrate_bps = 1'000'000;
   };
   struct DriveEntry {
-    Cia402DriveConfig drive;          // drive.cycle_ns is overwritten with cycle_ns
-    int bus = 0;                      // index into buses
+    Cia402DriveConfig drive;  // drive.cycle_ns is overwritten with cycle_ns
+    int bus = 0;              // index into buses
   };
   struct FtEntry {
     AtiFtConfig sensor;
@@ -92,11 +92,11 @@ struct CanMasterConfig {
   std::vector<Bus> buses;
   std::vector<DriveEntry> drives;
   std::optional<FtEntry> ft;
-  int64_t cycle_ns = 1'000'000;          // SYNC period
+  int64_t cycle_ns = 1'000'000;  // SYNC period
   int master_node = 1;
-  uint16_t drive_heartbeat_ms = 20;      // 0x1017 written to every drive
-  uint16_t heartbeat_timeout_ms = 60;    // master's consumer: a drive silent longer → Fault (3×)
-  uint16_t master_heartbeat_ms = 10;     // the master's own heartbeat period
+  uint16_t drive_heartbeat_ms = 20;    // 0x1017 written to every drive
+  uint16_t heartbeat_timeout_ms = 60;  // master's consumer: a drive silent longer → Fault (3×)
+  uint16_t master_heartbeat_ms = 10;   // the master's own heartbeat period
   // 0x1016:1 timeout in every drive: a dead master's last torque acts this long at most
   // before the drive's 0x6007 reaction (quick stop), plus one heartbeat period.
   uint16_t drive_watch_master_ms = 30;
@@ -109,7 +109,7 @@ struct CanMasterConfig {
   int64_t boot_timeout_ns = 2'000'000'000;
   int64_t sdo_timeout_ns = 300'000'000;
   int64_t state_timeout_ns = 500'000'000;
-  bool lockstep = false;                   // see the header comment
+  bool lockstep = false;                      // see the header comment
   int64_t lockstep_guard_ns = 5'000'000'000;  // wall time a lockstep read() waits at most
   /// Real time: each SYNC is dated `now` + the time elapsed since the cycle began, read from
   /// the clock at its send (a thread held up inside write() would otherwise date it too early).
@@ -129,12 +129,12 @@ std::vector<std::string> check_master_config(const CanMasterConfig& c);
 
 /// How one drive's TPDO1s kept up with the SYNCs (see the header comment).
 struct DriveLink {
-  uint64_t on_time = 0;     // reads that had the answer to the last SYNC
-  uint64_t late = 0;        // answers that arrived after their cycle had read
-  uint64_t missing = 0;     // SYNCs never answered
-  int streak = 0;           // consecutive reads without a fresh answer, now
+  uint64_t on_time = 0;  // reads that had the answer to the last SYNC
+  uint64_t late = 0;     // answers that arrived after their cycle had read
+  uint64_t missing = 0;  // SYNCs never answered
+  int streak = 0;        // consecutive reads without a fresh answer, now
   int longest_streak = 0;
-  int64_t age_ns = 0;       // at the last read: now − the SYNC the sample answers
+  int64_t age_ns = 0;  // at the last read: now − the SYNC the sample answers
   int64_t max_age_ns = 0;
 };
 
@@ -155,13 +155,13 @@ class SyncIntervals {
 
 struct CanMasterStats {
   uint64_t cycles = 0;
-  std::vector<DriveLink> links;         // per drive
-  std::vector<uint64_t> tx_dropped;     // per bus, frames the port refused
-  std::vector<uint64_t> bad_frames;     // per bus, frames of ours that did not decode
-  uint64_t ft_missing = 0;              // cycles without a complete F/T sample
-  uint64_t emcy_warnings = 0;           // communication EMCYs that were not a fault
-  std::string last_warning;             // the last one's text
-  SyncIntervals sync_intervals;         // real time: between consecutive write()s
+  std::vector<DriveLink> links;      // per drive
+  std::vector<uint64_t> tx_dropped;  // per bus, frames the port refused
+  std::vector<uint64_t> bad_frames;  // per bus, frames of ours that did not decode
+  uint64_t ft_missing = 0;           // cycles without a complete F/T sample
+  uint64_t emcy_warnings = 0;        // communication EMCYs that were not a fault
+  std::string last_warning;          // the last one's text
+  SyncIntervals sync_intervals;      // real time: between consecutive write()s
 };
 
 class CanMaster {
@@ -223,35 +223,33 @@ class CanMaster {
   void step_recoveries(int64_t now_ns);
   static constexpr size_t kSyncRing = 64;
   struct BusSync {
-    uint64_t sent = 0;       // SYNCs sent on the bus
-    uint64_t echoed = 0;     // own SYNC echoes received
-    bool echoes = false;     // the port echoes (seen one)
-    uint64_t read_seq = 0;   // the SYNC the last read() judged
+    uint64_t sent = 0;      // SYNCs sent on the bus
+    uint64_t echoed = 0;    // own SYNC echoes received
+    bool echoes = false;    // the port echoes (seen one)
+    uint64_t read_seq = 0;  // the SYNC the last read() judged
     std::array<int64_t, kSyncRing> sent_ns{};
     std::array<bool, kSyncRing> went_out{};
-    bool failed = false;     // a port error was latched
+    bool failed = false;  // a port error was latched
     bool bus_off = false;
   };
-  uint64_t answering(size_t bus) const {
-    return bus_sync_[bus].echoes ? bus_sync_[bus].echoed : bus_sync_[bus].sent;
-  }
+  uint64_t answering(size_t bus) const { return bus_sync_[bus].echoes ? bus_sync_[bus].echoed : bus_sync_[bus].sent; }
   int64_t sync_time(size_t bus, uint64_t seq) const { return bus_sync_[bus].sent_ns[seq % kSyncRing]; }
 
   CanMasterConfig config_;
   std::vector<std::unique_ptr<CanPort>> ports_;
   std::vector<std::unique_ptr<Cia402Drive>> drives_;
-  std::vector<std::unique_ptr<SdoClient>> sdo_;           // per bus, runtime reads (0x603F)
+  std::vector<std::unique_ptr<SdoClient>> sdo_;  // per bus, runtime reads (0x603F)
   std::vector<std::unique_ptr<Bringup>> bringups_;
   std::unique_ptr<AtiFtSensor> ft_;
   std::vector<std::array<int16_t, 128>> node_to_drive_;  // per bus, -1 = none
-  std::vector<int64_t> last_heartbeat_ns_;                // per drive
-  std::vector<BusSync> bus_sync_;                         // per bus
-  std::vector<uint64_t> answered_;                        // per drive: SYNC seq of its last answer (0 none)
-  std::vector<int> answers_;                              // per drive: answers since the last read
-  std::vector<uint64_t> lag_;                             // per drive: SYNCs owed at the last read
-  std::vector<int> steady_lag_;                           // per drive: reads with the same lag
-  std::vector<bool> rebooted_;                            // per drive: a boot-up was seen since enable
-  std::vector<bool> recovering_;                          // per drive: a recovery bring-up runs
+  std::vector<int64_t> last_heartbeat_ns_;               // per drive
+  std::vector<BusSync> bus_sync_;                        // per bus
+  std::vector<uint64_t> answered_;                       // per drive: SYNC seq of its last answer (0 none)
+  std::vector<int> answers_;                             // per drive: answers since the last read
+  std::vector<uint64_t> lag_;                            // per drive: SYNCs owed at the last read
+  std::vector<int> steady_lag_;                          // per drive: reads with the same lag
+  std::vector<bool> rebooted_;                           // per drive: a boot-up was seen since enable
+  std::vector<bool> recovering_;                         // per drive: a recovery bring-up runs
   int64_t last_write_ns_ = -1;
   int64_t cycle_mono_ns_ = 0;  // CLOCK_MONOTONIC when the current write()/bring-up cycle began
   std::string bringup_error_;

@@ -19,8 +19,7 @@ namespace {
 void require(bool ok, const Cia402DriveConfig& c, const char* what, double value) {
   if (ok) return;
   char buf[200];
-  std::snprintf(buf, sizeof buf, "CiA 402 drive '%s' (node %d): %s, got %g", c.name.c_str(), c.node, what,
-                value);
+  std::snprintf(buf, sizeof buf, "CiA 402 drive '%s' (node %d): %s, got %g", c.name.c_str(), c.node, what, value);
   throw std::invalid_argument(buf);
 }
 }  // namespace
@@ -57,9 +56,8 @@ std::string Cia402Drive::fault_message() const {
   if (latched_) return latched_message_;
   if (state() == hal::DriveState::Fault) {
     char buf[128];
-    std::snprintf(buf, sizeof buf, "node %d: drive in %s (statusword 0x%04X, error code 0x%04X)",
-                  config_.node, canopen::to_string(cia402_state()), statusword_,
-                  static_cast<unsigned>(fault_code()));
+    std::snprintf(buf, sizeof buf, "node %d: drive in %s (statusword 0x%04X, error code 0x%04X)", config_.node,
+                  canopen::to_string(cia402_state()), statusword_, static_cast<unsigned>(fault_code()));
     return last_emcy_text_.empty() ? std::string(buf) : std::string(buf) + ", " + last_emcy_text_;
   }
   return {};
@@ -135,8 +133,8 @@ bool Cia402Drive::on_tpdo(const can_frame& f, int64_t sync_ns, bool hold_velocit
     last_emcy_text_.clear();
     resetting_ = 0;
   }
-  const double q = canopen::position_inc_to_rad(v[1], config_.inc_per_rev, config_.gear_ratio,
-                                                config_.position_offset_inc);
+  const double q =
+      canopen::position_inc_to_rad(v[1], config_.inc_per_rev, config_.gear_ratio, config_.position_offset_inc);
   sample_.torque = canopen::torque_permille_to_Nm(static_cast<int32_t>(v[2]), config_.rated_torque_mNm) *
                    config_.gear_ratio * config_.efficiency;
   const double h1 = have_sample_ ? static_cast<double>(sync_ns - sample_sync_ns_) * 1e-9 : 0.0;
@@ -169,8 +167,8 @@ void Cia402Drive::on_emcy(const canopen::Emcy& e) {
   if (e.is_reset()) return;  // the error cleared on the drive; a latched fault stays until enable()
   last_emcy_code_ = e.error_code;
   char buf[200];
-  std::snprintf(buf, sizeof buf, "node %d: EMCY 0x%04X %s (error register 0x%02X: %s)", config_.node,
-                e.error_code, canopen::emcy_code_text(e.error_code), e.error_register,
+  std::snprintf(buf, sizeof buf, "node %d: EMCY 0x%04X %s (error register 0x%02X: %s)", config_.node, e.error_code,
+                canopen::emcy_code_text(e.error_code), e.error_register,
                 canopen::error_register_text(e.error_register).c_str());
   last_emcy_text_ = buf;
   latch_fault(e.error_code, buf);
@@ -188,8 +186,8 @@ void Cia402Drive::latch_fault(int32_t code, std::string message) {
 can_frame Cia402Drive::rpdo_frame() {
   if (resetting_ > 0) --resetting_;
   last_cw_ = canopen::next_controlword(cia402_state(), target_, last_cw_);
-  const bool torque_on = !latched_ && target_ == DriveTarget::OperationEnabled &&
-                         cia402_state() == DriveState::OperationEnabled;
+  const bool torque_on =
+      !latched_ && target_ == DriveTarget::OperationEnabled && cia402_state() == DriveState::OperationEnabled;
   if (!torque_on) residual_permille_ = 0;  // nothing applied: nothing to carry
   can_frame r{};
   r.can_id = canopen::rpdo_id(1, config_.node);

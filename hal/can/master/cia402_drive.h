@@ -48,15 +48,15 @@
 namespace torquelab::can::master {
 
 struct Cia402DriveConfig {
-  std::string name;                 // joint name (robot.yaml)
-  int node = 0;                     // 1..127
-  double inc_per_rev = 0;           // encoder increments per motor revolution (0x608F)
-  double gear_ratio = 1;            // N, motor rev per joint rev (0x6091)
-  double rated_torque_mNm = 0;      // 0x6076
+  std::string name;                      // joint name (robot.yaml)
+  int node = 0;                          // 1..127
+  double inc_per_rev = 0;                // encoder increments per motor revolution (0x608F)
+  double gear_ratio = 1;                 // N, motor rev per joint rev (0x6091)
+  double rated_torque_mNm = 0;           // 0x6076
   uint16_t max_torque_permille = 32767;  // 0x6072
-  double efficiency = 1;            // η of the gearbox, τ_joint = τ_motor · N · η
-  int64_t cycle_ns = 1'000'000;     // SYNC period, for q̇
-  int64_t position_offset_inc = 0;  // increments at q = 0
+  double efficiency = 1;                 // η of the gearbox, τ_joint = τ_motor · N · η
+  int64_t cycle_ns = 1'000'000;          // SYNC period, for q̇
+  int64_t position_offset_inc = 0;       // increments at q = 0
   enum class Velocity : uint8_t { BackwardDifference, SecondOrder };
   Velocity velocity = Velocity::BackwardDifference;  // how q̇ is derived from the positions (read())
 };
@@ -135,11 +135,11 @@ class Cia402Drive final : public hal::Drive {
   double residual_permille_ = 0;  // error feedback of the torque rounding (write_torque)
   hal::JointSample sample_{};
   bool have_sample_ = false;
-  bool have_previous_ = false;      // a sample before the last (SecondOrder)
-  double previous_q_ = 0;           // q_{k−1} as of the last sample
-  double previous_h_ = 0;           // s, the interval before the last
-  int64_t sample_sync_ns_ = 0;      // the SYNC the sample answers
-  int64_t previous_sync_ns_ = 0;    // the SYNC the sample before answered
+  bool have_previous_ = false;    // a sample before the last (SecondOrder)
+  double previous_q_ = 0;         // q_{k−1} as of the last sample
+  double previous_h_ = 0;         // s, the interval before the last
+  int64_t sample_sync_ns_ = 0;    // the SYNC the sample answers
+  int64_t previous_sync_ns_ = 0;  // the SYNC the sample before answered
   bool latched_ = false;
   int32_t latched_code_ = 0;
   std::string latched_message_;
@@ -147,7 +147,7 @@ class Cia402Drive final : public hal::Drive {
   uint16_t error_code_603F_ = 0;
   bool fault_entered_ = false;
   std::string last_emcy_text_;
-  int resetting_ = 0;       // cycles left of a fault reset (reset_fault)
+  int resetting_ = 0;  // cycles left of a fault reset (reset_fault)
   bool recovering_ = false;
 };
 

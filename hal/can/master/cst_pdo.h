@@ -13,8 +13,7 @@ namespace torquelab::can::master {
 
 inline const canopen::PdoLayout& cst_rpdo1_layout() {
   using namespace canopen;
-  static const PdoLayout l{{map402::kControlword, Signedness::Unsigned},
-                           {map402::kTargetTorque, Signedness::Signed}};
+  static const PdoLayout l{{map402::kControlword, Signedness::Unsigned}, {map402::kTargetTorque, Signedness::Signed}};
   return l;
 }
 inline const canopen::PdoLayout& cst_tpdo1_layout() {

@@ -40,8 +40,8 @@ std::string sdo_failure_message(const SdoRequest& r, const SdoResult& res, const
     case SdoOutcome::TimedOut: m += " timed out: " + res.error; break;
     default: m += " failed, malformed reply: " + res.error; break;
   }
-  m += " [sent " + canopen::to_string(sent) + ", got " +
-       (reply ? canopen::to_string(*reply) : std::string("nothing")) + "]";
+  m += " [sent " + canopen::to_string(sent) + ", got " + (reply ? canopen::to_string(*reply) : std::string("nothing")) +
+       "]";
   return m;
 }
 
@@ -77,19 +77,17 @@ std::optional<SdoCompletion> SdoChannel::check_timeout(int64_t now_ns) {
 
 std::optional<std::string> SdoClient::start(const SdoRequest& r, int64_t now_ns, std::string purpose) {
   if (!canopen::valid_node_id(r.node))
-    return "SDO " + describe_sdo_request(r, purpose) + ": node-id " + std::to_string(r.node) +
-           " is not 1..127";
+    return "SDO " + describe_sdo_request(r, purpose) + ": node-id " + std::to_string(r.node) + " is not 1..127";
   auto it = channels_.try_emplace(r.node, timeout_ns_).first;
   if (it->second.pending())
-    return "node " + std::to_string(r.node) + ": " + describe_sdo_request(r, purpose) +
-           " not started: a transfer (" + describe_sdo_request(it->second.request(), {}) +
-           ") is still pending";
+    return "node " + std::to_string(r.node) + ": " + describe_sdo_request(r, purpose) + " not started: a transfer (" +
+           describe_sdo_request(it->second.request(), {}) + ") is still pending";
   const can_frame f = it->second.start(r, now_ns, std::move(purpose));
   const SendStatus s = port_.send(f);
   if (!s.ok()) {
     it->second = SdoChannel(timeout_ns_);  // nothing went out: nothing is pending
-    return "node " + std::to_string(r.node) + ": " + describe_sdo_request(r, {}) + " not sent on " +
-           port_.name() + ": " + s.message();
+    return "node " + std::to_string(r.node) + ": " + describe_sdo_request(r, {}) + " not sent on " + port_.name() +
+           ": " + s.message();
   }
   return std::nullopt;
 }

@@ -40,9 +40,8 @@ struct SdoCompletion {
 std::string describe_sdo_request(const canopen::SdoRequest& r, const std::string& purpose);
 
 /// The failure message of a completed transfer (see the header comment); empty when ok.
-std::string sdo_failure_message(const canopen::SdoRequest& r, const canopen::SdoResult& res,
-                                const std::string& purpose, const can_frame& sent,
-                                const std::optional<can_frame>& reply);
+std::string sdo_failure_message(const canopen::SdoRequest& r, const canopen::SdoResult& res, const std::string& purpose,
+                                const can_frame& sent, const std::optional<can_frame>& reply);
 
 /// One outstanding transfer to one server. Times: monotonic ns from any origin.
 class SdoChannel {
@@ -69,13 +68,11 @@ class SdoChannel {
 /// SdoChannels over a port, one per node, created on first use.
 class SdoClient {
  public:
-  explicit SdoClient(CanPort& port, int64_t timeout_ns = 300'000'000)
-      : port_(port), timeout_ns_(timeout_ns) {}
+  explicit SdoClient(CanPort& port, int64_t timeout_ns = 300'000'000) : port_(port), timeout_ns_(timeout_ns) {}
 
   /// Sends `r`. Returns an error message (naming node and object) when a transfer to the node
   /// is already pending or the port refuses the frame; nullopt when sent.
-  std::optional<std::string> start(const canopen::SdoRequest& r, int64_t now_ns,
-                                   std::string purpose = {});
+  std::optional<std::string> start(const canopen::SdoRequest& r, int64_t now_ns, std::string purpose = {});
   bool pending(int node) const;
   /// Offers a received frame; returns the completion it caused (and sends the client abort a
   /// malformed reply calls for).

@@ -39,22 +39,22 @@ enum class FilterMode : uint8_t { any = 0, join = 1 };
 
 enum class SendResult : uint8_t {
   ok = 0,
-  tx_queue_full = 1,   // ENOBUFS from the kernel, EAGAIN from the hub: frame not sent
-  error = 2,           // anything else: see error_number / message()
+  tx_queue_full = 1,  // ENOBUFS from the kernel, EAGAIN from the hub: frame not sent
+  error = 2,          // anything else: see error_number / message()
 };
 
 struct SendStatus {
   SendResult result = SendResult::ok;
-  int error_number = 0;             // errno of the failing call, 0 if not from a call
-  const char* operation = "";       // static text naming what failed, e.g. "write"
+  int error_number = 0;        // errno of the failing call, 0 if not from a call
+  const char* operation = "";  // static text naming what failed, e.g. "write"
   bool ok() const { return result == SendResult::ok; }
-  std::string message() const;      // for logs and status messages (allocates)
+  std::string message() const;  // for logs and status messages (allocates)
 };
 
 enum class ReceiveResult : uint8_t {
-  frame = 0,    // `out` holds a frame
-  empty = 1,    // nothing (more) to read now
-  error = 2,    // see error_number / message(); the port is probably unusable
+  frame = 0,  // `out` holds a frame
+  empty = 1,  // nothing (more) to read now
+  error = 2,  // see error_number / message(); the port is probably unusable
 };
 
 struct ReceiveStatus {
@@ -66,9 +66,9 @@ struct ReceiveStatus {
 };
 
 struct ReceivedFrame {
-  can_frame frame{};                          // __pad/__res0 are 0, as the kernel delivers them
+  can_frame frame{};                            // __pad/__res0 are 0, as the kernel delivers them
   std::chrono::nanoseconds monotonic_stamp{0};  // CLOCK_MONOTONIC when dequeued
-  bool own = false;                           // sent by this very port (needs recv-own on)
+  bool own = false;                             // sent by this very port (needs recv-own on)
 };
 
 // Opening or configuring a port failed. The message names the port, the errno text and what

@@ -23,8 +23,8 @@ namespace {
 constexpr int kBurst = 64;
 
 [[noreturn]] void throw_hub_error(const std::string& bus, const char* call, int e) {
-  std::string text = "CAN hub bus '" + bus + "' at " + hub_protocol::printable_address(bus) + ": " +
-                     call + " failed: " + std::strerror(e);
+  std::string text = "CAN hub bus '" + bus + "' at " + hub_protocol::printable_address(bus) + ": " + call +
+                     " failed: " + std::strerror(e);
   if (e == EADDRINUSE) text += "; another hub already serves this bus: use it, stop it, or pick another bus name";
   throw CanPortError(bus, e, text);
 }

@@ -41,13 +41,13 @@
 namespace torquelab::can {
 
 struct HubClientStats {
-  uint64_t id = 0;                 // 0, 1, 2 … in order of connection, never reused
+  uint64_t id = 0;  // 0, 1, 2 … in order of connection, never reused
   bool connected = true;
-  uint64_t frames_received = 0;    // valid records this client sent to the hub
-  uint64_t frames_delivered = 0;   // records queued to this client (copies and echoes)
-  uint64_t frames_dropped = 0;     // other clients' frames lost: this client's queue was full
-  uint64_t echoes_dropped = 0;     // own echoes lost: this client's queue was full
-  uint64_t malformed = 0;          // records from this client that were not 16 bytes, or len > 8
+  uint64_t frames_received = 0;   // valid records this client sent to the hub
+  uint64_t frames_delivered = 0;  // records queued to this client (copies and echoes)
+  uint64_t frames_dropped = 0;    // other clients' frames lost: this client's queue was full
+  uint64_t echoes_dropped = 0;    // own echoes lost: this client's queue was full
+  uint64_t malformed = 0;         // records from this client that were not 16 bytes, or len > 8
 };
 
 class Hub {
@@ -76,7 +76,7 @@ class Hub {
   std::unique_ptr<CanPort> local_port();
 
   const std::string& bus() const { return bus_; }
-  std::size_t client_count() const;          // currently connected
+  std::size_t client_count() const;           // currently connected
   std::vector<HubClientStats> stats() const;  // every client seen, in connection order
 
  private:
@@ -95,7 +95,7 @@ class Hub {
 
   std::string bus_;
   int listen_fd_ = -1;
-  int wake_fd_ = -1;     // eventfd: stop() wakes the loop
+  int wake_fd_ = -1;  // eventfd: stop() wakes the loop
   std::thread thread_;
   std::vector<Client> clients_;  // loop thread only
   mutable std::mutex mutex_;     // guards stats_

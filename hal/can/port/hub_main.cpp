@@ -60,8 +60,8 @@ int main(int argc, char** argv) {
       std::printf("  client %llu: sent %llu, delivered %llu, dropped %llu, echoes dropped %llu, malformed %llu\n",
                   static_cast<unsigned long long>(s.id), static_cast<unsigned long long>(s.frames_received),
                   static_cast<unsigned long long>(s.frames_delivered),
-                  static_cast<unsigned long long>(s.frames_dropped),
-                  static_cast<unsigned long long>(s.echoes_dropped), static_cast<unsigned long long>(s.malformed));
+                  static_cast<unsigned long long>(s.frames_dropped), static_cast<unsigned long long>(s.echoes_dropped),
+                  static_cast<unsigned long long>(s.malformed));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "torquelab-can-hub: %s\n", e.what());
     return 1;

@@ -18,16 +18,16 @@ HubPort::HubPort(std::string bus) : bus_(std::move(bus)), filters_(default_filte
   fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd_ < 0) {
     const int e = errno;
-    throw CanPortError(bus_, e, "CAN hub bus '" + bus_ + "': socket(AF_UNIX, SOCK_SEQPACKET) failed: " +
-                                    std::strerror(e));
+    throw CanPortError(bus_, e,
+                       "CAN hub bus '" + bus_ + "': socket(AF_UNIX, SOCK_SEQPACKET) failed: " + std::strerror(e));
   }
   // A non-blocking AF_UNIX connect completes at once or fails; EAGAIN means the hub's accept
   // backlog is full (the hub is stuck), which must not hang the caller.
   if (::connect(fd_, reinterpret_cast<const sockaddr*>(&address.addr), address.length) < 0) {
     const int e = errno;
     ::close(fd_);
-    std::string text = "CAN hub bus '" + bus_ + "': cannot connect to " + hub_protocol::printable_address(bus_) +
-                       ": " + std::strerror(e);
+    std::string text = "CAN hub bus '" + bus_ + "': cannot connect to " + hub_protocol::printable_address(bus_) + ": " +
+                       std::strerror(e);
     if (e == EAGAIN)
       text += "; the hub is not accepting connections (backlog full): restart it";
     else
@@ -106,8 +106,8 @@ ReceiveStatus HubPort::receive(ReceivedFrame& out) {
 
 void HubPort::set_filters(const std::vector<can_filter>& filters, FilterMode mode) {
   if (filters.size() > CAN_RAW_FILTER_MAX)
-    throw std::invalid_argument("CAN hub bus '" + bus_ + "': " + std::to_string(filters.size()) +
-                                " filters, at most " + std::to_string(CAN_RAW_FILTER_MAX));
+    throw std::invalid_argument("CAN hub bus '" + bus_ + "': " + std::to_string(filters.size()) + " filters, at most " +
+                                std::to_string(CAN_RAW_FILTER_MAX));
   filters_ = filters;
   mode_ = mode;
 }

@@ -12,11 +12,11 @@ constexpr char kPrefix[] = "torquelab-";
 void check_bus_name(const std::string& bus) {
   bool ok = !bus.empty() && bus.size() <= kMaxBusName;
   for (char c : bus)
-    ok = ok && ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                c == '_' || c == '-' || c == '.');
+    ok = ok && ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
+                c == '.');
   if (!ok)
-    throw std::invalid_argument("CAN hub bus name '" + bus + "': expected 1 to " +
-                                std::to_string(kMaxBusName) + " characters of [A-Za-z0-9_.-]");
+    throw std::invalid_argument("CAN hub bus name '" + bus + "': expected 1 to " + std::to_string(kMaxBusName) +
+                                " characters of [A-Za-z0-9_.-]");
 }
 
 Address address_of(const std::string& bus) {

@@ -21,7 +21,7 @@
 
 namespace torquelab::can::hub_protocol {
 
-inline constexpr uint8_t kOwnEchoMarker = 1;   // in can_frame::__pad of the sender's echo
+inline constexpr uint8_t kOwnEchoMarker = 1;  // in can_frame::__pad of the sender's echo
 inline constexpr std::size_t kMaxBusName = 64;
 
 // Throws std::invalid_argument unless `bus` is 1..kMaxBusName characters of [A-Za-z0-9_.-].

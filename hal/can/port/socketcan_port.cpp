@@ -19,26 +19,23 @@ std::string advice(int error_number, const std::string& interface) {
     case EAFNOSUPPORT:
     case EPROTONOSUPPORT:
       return "this kernel has no SocketCAN support (CONFIG_CAN / can-raw module); on a machine "
-             "without kernel CAN start the userspace hub (torquelab-can-hub --bus " + interface +
-             ") and use the hub port instead";
+             "without kernel CAN start the userspace hub (torquelab-can-hub --bus " +
+             interface + ") and use the hub port instead";
     case ENODEV:
       return "no such network interface: check `ip link show`, bring up the adapter, or create a "
              "virtual bus (`ip link add dev vcan0 type vcan && ip link set up vcan0`); without "
              "kernel CAN use torquelab-can-hub";
-    case ENETDOWN:
-      return "the interface is down: `ip link set " + interface + " up type can bitrate 1000000`";
+    case ENETDOWN: return "the interface is down: `ip link set " + interface + " up type can bitrate 1000000`";
     case EACCES:
-    case EPERM:
-      return "permission denied opening a raw CAN socket";
-    default:
-      return "see the errno text";
+    case EPERM: return "permission denied opening a raw CAN socket";
+    default: return "see the errno text";
   }
 }
 
 [[noreturn]] void throw_open_error(const std::string& interface, const char* call, int error_number) {
   throw CanPortError(interface, error_number,
-                     "CAN interface '" + interface + "': " + call + " failed: " +
-                         std::strerror(error_number) + "; " + advice(error_number, interface));
+                     "CAN interface '" + interface + "': " + call + " failed: " + std::strerror(error_number) + "; " +
+                         advice(error_number, interface));
 }
 
 }  // namespace
@@ -103,8 +100,7 @@ void SocketCanPort::set_option(int option, const void* value, unsigned size, con
   if (::setsockopt(fd_, SOL_CAN_RAW, option, value, size) < 0) {
     const int e = errno;
     throw CanPortError(interface_, e,
-                       "CAN interface '" + interface_ + "': setsockopt(" + what + ") failed: " +
-                           std::strerror(e));
+                       "CAN interface '" + interface_ + "': setsockopt(" + what + ") failed: " + std::strerror(e));
   }
 }
 

@@ -22,7 +22,8 @@ std::string joint_what(const master::CanBackendConfig::Joint& j) { return "arm e
 
 DriveConfig drive_config(const master::CanBackendConfig::Joint& j) {
   DriveConfig c;
-  if (j.node < 1 || j.node > 127) throw std::invalid_argument(joint_what(j) + "node " + std::to_string(j.node) + " not in 1..127");
+  if (j.node < 1 || j.node > 127)
+    throw std::invalid_argument(joint_what(j) + "node " + std::to_string(j.node) + " not in 1..127");
   c.node = j.node;
   const double inc = j.encoder_counts_per_rev;
   if (!(inc >= 1 && inc <= 4294967295.0) || inc != std::floor(inc))
@@ -55,13 +56,13 @@ DriveConfig drive_config(const master::CanBackendConfig::Joint& j) {
 PlantJoints::JointUnits joint_units(const master::CanBackendConfig::Joint& j) {
   PlantJoints::JointUnits u;
   u.efficiency = j.efficiency;
-  u.offset_rad = static_cast<double>(j.position_offset_inc) * 2.0 * std::numbers::pi /
-                 (j.encoder_counts_per_rev * j.gear_ratio);
+  u.offset_rad =
+      static_cast<double>(j.position_offset_inc) * 2.0 * std::numbers::pi / (j.encoder_counts_per_rev * j.gear_ratio);
   return u;
 }
 
-ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackendConfig& can,
-                         sim::PlantOptions options, bool lockstep, PortOpener open_port)
+ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackendConfig& can, sim::PlantOptions options,
+                         bool lockstep, PortOpener open_port)
     : lockstep_(lockstep) {
   const int n = robot.config.num_joints();
   if (static_cast<int>(can.joints.size()) != n)
@@ -181,9 +182,8 @@ int ArmEmulator::pump_in_time_order(int64_t now_ns) {
   }
   order_.resize(batch_.size());
   for (size_t k = 0; k < order_.size(); ++k) order_[k] = k;
-  std::stable_sort(order_.begin(), order_.end(), [&](size_t a, size_t b) {
-    return batch_[a].monotonic_stamp < batch_[b].monotonic_stamp;
-  });
+  std::stable_sort(order_.begin(), order_.end(),
+                   [&](size_t a, size_t b) { return batch_[a].monotonic_stamp < batch_[b].monotonic_stamp; });
   for (size_t k : order_) emus_[origin_[k]]->feed(batch_[k]);
   for (auto& e : emus_) e->tick(now_ns);
   return static_cast<int>(batch_.size());
@@ -244,7 +244,8 @@ bool ArmEmulator::serve_hubs(const std::vector<Hub*>& hubs, const std::atomic<bo
     if (r > 0 && !lockstep_ && coalesce_ns > 0) {
       // The rest of the master's burst is on its way: take it in the same turn.
       timespec ts{0, static_cast<long>(coalesce_ns)};
-      while (::clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, &ts) == EINTR) {}
+      while (::clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, &ts) == EINTR) {
+      }
     }
     for (size_t k = 0; k < hubs.size(); ++k) hubs[k]->service(polled[listen_at[k]].revents & POLLIN);
     const int r2 = pump(monotonic_now().count());

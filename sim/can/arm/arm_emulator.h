@@ -57,8 +57,8 @@ class ArmEmulator {
   /// unknown bus, bad conversion parameters, an F/T sensor the robot does not have.
   /// `open_port` (default: a HubPort on the bus) gives the port of each bus.
   using PortOpener = std::function<std::unique_ptr<CanPort>(const std::string& bus)>;
-  ArmEmulator(const RobotDescription& robot, const master::CanBackendConfig& can,
-              sim::PlantOptions options = {}, bool lockstep = false, PortOpener open_port = {});
+  ArmEmulator(const RobotDescription& robot, const master::CanBackendConfig& can, sim::PlantOptions options = {},
+              bool lockstep = false, PortOpener open_port = {});
   ~ArmEmulator();
 
   /// Powers every node on (boot-up frames).

@@ -62,9 +62,12 @@ int main(int argc, char** argv) {
       return usage(argv[0]);
     }
     const std::string value = argv[++i];
-    if (arg == "--robot") robot_file = value;
-    else if (arg == "--can") can_file = value;
-    else if (arg == "--mode") mode = value;
+    if (arg == "--robot")
+      robot_file = value;
+    else if (arg == "--can")
+      can_file = value;
+    else if (arg == "--mode")
+      mode = value;
     else {
       std::fprintf(stderr, "torquelab-arm-emulator: unknown argument '%s'\n", arg.c_str());
       return usage(argv[0]);
@@ -90,7 +93,7 @@ int main(int argc, char** argv) {
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
       std::fprintf(stderr, "torquelab-arm-emulator: warning: mlockall refused: page faults may delay answers\n");
   }
-  struct sigaction sa{};
+  struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
@@ -152,10 +155,12 @@ int main(int argc, char** argv) {
     for (const auto& h : hubs)
       for (const auto& c : h->stats())
         if (c.frames_dropped || c.echoes_dropped || c.malformed)
-          std::fprintf(stderr, "torquelab-arm-emulator: bus %s client %llu: %llu frames dropped (its queue was full), %llu malformed\n",
-                       h->bus().c_str(), static_cast<unsigned long long>(c.id),
-                       static_cast<unsigned long long>(c.frames_dropped + c.echoes_dropped),
-                       static_cast<unsigned long long>(c.malformed));
+          std::fprintf(
+              stderr,
+              "torquelab-arm-emulator: bus %s client %llu: %llu frames dropped (its queue was full), %llu malformed\n",
+              h->bus().c_str(), static_cast<unsigned long long>(c.id),
+              static_cast<unsigned long long>(c.frames_dropped + c.echoes_dropped),
+              static_cast<unsigned long long>(c.malformed));
     return ok ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "torquelab-arm-emulator: %s\n", e.what());

@@ -10,9 +10,7 @@ namespace torquelab::can::emulator::arm {
 class PlantJoints::Joint final : public JointPlant {
  public:
   Joint(PlantJoints& owner, int i) : owner_(owner), i_(i) {}
-  void set_torque(double tau_Nm) override {
-    owner_.tau_plant_[i_] = owner_.units_[i_].efficiency * tau_Nm;
-  }
+  void set_torque(double tau_Nm) override { owner_.tau_plant_[i_] = owner_.units_[i_].efficiency * tau_Nm; }
   double torque() const override { return owner_.tau_plant_[i_] / owner_.units_[i_].efficiency; }
   double position() const override { return owner_.q_[i_] + owner_.units_[i_].offset_rad; }
   double velocity() const override { return owner_.qd_[i_]; }
@@ -23,8 +21,7 @@ class PlantJoints::Joint final : public JointPlant {
   int i_;
 };
 
-PlantJoints::PlantJoints(const RobotDescription& robot, const sim::PlantOptions& options,
-                         std::vector<JointUnits> units)
+PlantJoints::PlantJoints(const RobotDescription& robot, const sim::PlantOptions& options, std::vector<JointUnits> units)
     : plant_(std::make_unique<sim::Plant>(robot, options)), units_(std::move(units)) {
   n_ = plant_->num_joints();
   if (static_cast<int>(units_.size()) != n_)
@@ -89,8 +86,10 @@ void PlantJoints::step(double dt_s) {
   }
   if (changed) plant_->set_brakes(brakes_.get());
   plant_->set_torque(tau_plant_.data());
-  if (dt_s > 0) plant_->step_for(dt_s);
-  else plant_->step();
+  if (dt_s > 0)
+    plant_->step_for(dt_s);
+  else
+    plant_->step();
   ++steps_;
   released_steps_ = any_braked ? 0 : released_steps_ + 1;
   refresh();

@@ -47,8 +47,8 @@ class PlantJoints {
  public:
   /// Per-joint conversion between the drive's view and the plant's (see above).
   struct JointUnits {
-    double efficiency = 1.0;      // η in (0, 1]
-    double offset_rad = 0.0;      // added to q in what the drive reports
+    double efficiency = 1.0;  // η in (0, 1]
+    double offset_rad = 0.0;  // added to q in what the drive reports
   };
 
   /// Builds the plant at the robot's home pose with `options` (dt = options.dt). Brakes start
@@ -93,10 +93,10 @@ class PlantJoints {
   std::vector<std::unique_ptr<Joint>> joints_;
   std::vector<std::function<bool()>> enabled_;
   std::vector<uint64_t> advances_;
-  std::vector<int> enabled_steps_;   // consecutive steps the drive was seen enabled
+  std::vector<int> enabled_steps_;  // consecutive steps the drive was seen enabled
   std::unique_ptr<bool[]> brakes_;
-  std::vector<double> tau_plant_;    // N·m, set by the drives, applied at the next step
-  std::vector<double> q_, qd_;       // state after the last step
+  std::vector<double> tau_plant_;  // N·m, set by the drives, applied at the next step
+  std::vector<double> q_, qd_;     // state after the last step
   uint64_t steps_ = 0;
   uint64_t released_steps_ = 0;
 };

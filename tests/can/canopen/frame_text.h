@@ -57,11 +57,9 @@ inline ::testing::AssertionResult FrameIs(const char* actual_expr, const char*, 
   bool same = actual.can_id == e.can_id && actual.len == e.len;
   for (int i = 0; same && i < e.len; ++i) same = actual.data[i] == e.data[i];
   if (same) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << actual_expr << " is " << frame_text(actual) << ", expected "
-                                       << expected_text;
+  return ::testing::AssertionFailure() << actual_expr << " is " << frame_text(actual) << ", expected " << expected_text;
 }
 
 }  // namespace torquelab::canopen::test
 
-#define EXPECT_FRAME(actual, text) \
-  EXPECT_PRED_FORMAT2(::torquelab::canopen::test::FrameIs, actual, text)
+#define EXPECT_FRAME(actual, text) EXPECT_PRED_FORMAT2(::torquelab::canopen::test::FrameIs, actual, text)

@@ -39,8 +39,7 @@ TEST(AtiFt, GoldenSgFramesBigEndian) {
 }
 
 TEST(AtiFt, GoldenMatrixRowCountsAndUnits) {
-  const std::array<can_frame, 3> row_frames{parse_frame("682#3F800000BF800000"),
-                                            parse_frame("683#3F0000003E800000"),
+  const std::array<can_frame, 3> row_frames{parse_frame("682#3F800000BF800000"), parse_frame("683#3F0000003E800000"),
                                             parse_frame("684#C00000003A83126F")};
   const auto row = decode_ati_matrix_row(kBase, row_frames);
   ASSERT_TRUE(row.ok()) << row.error();
@@ -65,8 +64,7 @@ TEST(AtiFt, DecodersRejectWrongIdAndLength) {
   const auto wrong = decode_ati_sg_first(kBase, parse_frame("690#00000123FFFE03E8"));
   ASSERT_FALSE(wrong.ok());
   EXPECT_NE(wrong.error().find("expected ID 0x680"), std::string::npos) << wrong.error();
-  const std::array<can_frame, 3> swapped{parse_frame("683#3F0000003E800000"),
-                                         parse_frame("682#3F800000BF800000"),
+  const std::array<can_frame, 3> swapped{parse_frame("683#3F0000003E800000"), parse_frame("682#3F800000BF800000"),
                                          parse_frame("684#C00000003A83126F")};
   EXPECT_FALSE(decode_ati_matrix_row(kBase, swapped).ok());
 }

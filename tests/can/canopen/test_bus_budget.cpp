@@ -10,8 +10,9 @@ namespace torquelab::canopen {
 namespace {
 
 TEST(BusBudget, BitsPerFrameTable) {
-  const struct { int n, nominal, worst; } rows[] = {
-      {0, 47, 55}, {1, 55, 65}, {2, 63, 75}, {4, 79, 95}, {6, 95, 115}, {8, 111, 135}};
+  const struct {
+    int n, nominal, worst;
+  } rows[] = {{0, 47, 55}, {1, 55, 65}, {2, 63, 75}, {4, 79, 95}, {6, 95, 115}, {8, 111, 135}};
   for (auto r : rows) {
     EXPECT_EQ(frame_bits_nominal(r.n), r.nominal) << r.n;
     EXPECT_EQ(frame_bits_worst(r.n), r.worst) << r.n;

@@ -17,16 +17,16 @@ namespace {
 using S = DriveState;
 
 // §8.2 state-decode table, as written: mask, value, state, example statuswords.
-struct StateRow { uint16_t mask, value; S state; std::vector<uint16_t> examples; };
+struct StateRow {
+  uint16_t mask, value;
+  S state;
+  std::vector<uint16_t> examples;
+};
 const std::vector<StateRow> kStateTable = {
-    {0x4F, 0x00, S::NotReadyToSwitchOn, {0x0000}},
-    {0x4F, 0x40, S::SwitchOnDisabled, {0x0250}},
-    {0x6F, 0x21, S::ReadyToSwitchOn, {0x0231}},
-    {0x6F, 0x23, S::SwitchedOn, {0x0233}},
-    {0x6F, 0x27, S::OperationEnabled, {0x0237, 0x1237}},
-    {0x6F, 0x07, S::QuickStopActive, {0x0217}},
-    {0x4F, 0x0F, S::FaultReactionActive, {0x021F}},
-    {0x4F, 0x08, S::Fault, {0x0218, 0x0208}},
+    {0x4F, 0x00, S::NotReadyToSwitchOn, {0x0000}},       {0x4F, 0x40, S::SwitchOnDisabled, {0x0250}},
+    {0x6F, 0x21, S::ReadyToSwitchOn, {0x0231}},          {0x6F, 0x23, S::SwitchedOn, {0x0233}},
+    {0x6F, 0x27, S::OperationEnabled, {0x0237, 0x1237}}, {0x6F, 0x07, S::QuickStopActive, {0x0217}},
+    {0x4F, 0x0F, S::FaultReactionActive, {0x021F}},      {0x4F, 0x08, S::Fault, {0x0218, 0x0208}},
 };
 
 TEST(Cia402, StatuswordExamplesDecode) {
@@ -39,7 +39,10 @@ TEST(Cia402, StatuswordDecodeFollowsTheMaskTableForEveryWord) {
     int matches = 0;
     S expected = S::Unknown;
     for (const StateRow& r : kStateTable)
-      if ((sw & r.mask) == r.value) { ++matches; expected = r.state; }
+      if ((sw & r.mask) == r.value) {
+        ++matches;
+        expected = r.state;
+      }
     ASSERT_LE(matches, 1) << "table rows overlap at " << std::hex << sw;
     ASSERT_EQ(decode_statusword(static_cast<uint16_t>(sw)), expected) << std::hex << sw;
   }
@@ -76,7 +79,11 @@ Cia402Slave slave_in(S s, int quick_stop_option = 2) {
 }
 
 TEST(Cia402, EveryCommandedTransitionOfTheTable) {  // §8.3 with controlword_for_transition
-  struct Row { int number; S from, to; int qs_option; };
+  struct Row {
+    int number;
+    S from, to;
+    int qs_option;
+  };
   const Row rows[] = {
       {2, S::SwitchOnDisabled, S::ReadyToSwitchOn, 2},
       {3, S::ReadyToSwitchOn, S::SwitchedOn, 2},
@@ -187,8 +194,7 @@ TEST(Cia402, NextControlwordWalksEnableQuickStopFaultAndBack) {
   // Steady state: keep sending enable operation.
   EXPECT_EQ(next_controlword(S::OperationEnabled, DriveTarget::OperationEnabled, last), 0x000F);
   // Emergency: quick stop (11), the stop completes (12, 0x605A = 2) → switch on disabled.
-  EXPECT_EQ(walk(d, DriveTarget::QuickStop, S::SwitchOnDisabled, last),
-            (std::vector<uint16_t>{0x0002, 0x0002}));
+  EXPECT_EQ(walk(d, DriveTarget::QuickStop, S::SwitchOnDisabled, last), (std::vector<uint16_t>{0x0002, 0x0002}));
   EXPECT_EQ(walk(d, DriveTarget::OperationEnabled, S::OperationEnabled, last),
             (std::vector<uint16_t>{0x0006, 0x0007, 0x000F}));
   // Fault while enabled: wait out the reaction, then 0x0000 before 0x0080 (§9), then enable.
@@ -196,8 +202,7 @@ TEST(Cia402, NextControlwordWalksEnableQuickStopFaultAndBack) {
   EXPECT_EQ(walk(d, DriveTarget::OperationEnabled, S::OperationEnabled, last),
             (std::vector<uint16_t>{0x0000, 0x0080, 0x0006, 0x0007, 0x000F}));
   // Disable.
-  EXPECT_EQ(walk(d, DriveTarget::SwitchOnDisabled, S::SwitchOnDisabled, last),
-            (std::vector<uint16_t>{0x0000}));
+  EXPECT_EQ(walk(d, DriveTarget::SwitchOnDisabled, S::SwitchOnDisabled, last), (std::vector<uint16_t>{0x0000}));
 }
 
 TEST(Cia402, PersistentFaultGetsARepeatedRisingEdge) {
@@ -239,8 +244,8 @@ TEST(Cia402, SiConversionWorkedExample) {
   EXPECT_NEAR(position_inc_to_rad(6553600 + 1000, kIncPerRev, kGear, 1000), 2 * std::numbers::pi, 1e-12);
 }
 
-TEST(Cia402, TorqueCommandIsClampedAndSafe) {  // §8.6 command formula
-  EXPECT_EQ(torque_Nm_to_permille(10.0, kRated, 1000), 1000);    // 0x6072 = 100 %
+TEST(Cia402, TorqueCommandIsClampedAndSafe) {                  // §8.6 command formula
+  EXPECT_EQ(torque_Nm_to_permille(10.0, kRated, 1000), 1000);  // 0x6072 = 100 %
   EXPECT_EQ(torque_Nm_to_permille(-10.0, kRated, 1000), -1000);
   EXPECT_EQ(torque_Nm_to_permille(1e9, kRated), 32767);
   EXPECT_EQ(torque_Nm_to_permille(-1e9, kRated, 40000), -32767);

@@ -42,22 +42,45 @@ TEST(CanopenEmcy, ManufacturerBytes) {
 }
 
 TEST(CanopenEmcy, CodeClassesOfTheReference) {  // §7 class table
-  const struct { uint16_t code; const char* words; } rows[] = {
-      {0x0000, "no error"},      {0x1000, "generic"},          {0x2110, "input side"},
-      {0x2200, "inside"},        {0x2345, "output side"},      {0x3110, "mains"},
-      {0x3300, "output"},        {0x4100, "ambient"},          {0x4299, "device"},
-      {0x5000, "hardware"},      {0x6100, "internal"},         {0x6200, "user"},
-      {0x6300, "data set"},      {0x7000, "additional modules"}, {0x8110, "CAN overrun"},
-      {0x8120, "error passive"}, {0x8130, "heartbeat"},        {0x8140, "bus-off"},
-      {0x8150, "collision"},     {0x8210, "length"},           {0x8220, "exceeded"},
-      {0x8240, "SYNC"},          {0x8250, "RPDO timeout"},     {0x9000, "external"},
-      {0xF000, "additional functions"}, {0xFF01, "device specific"},
-      {0x3210, "over-voltage"},  {0x3220, "under-voltage"},    {0x4210, "over-temperature"},
-      {0x7121, "motor blocked"}, {0x7305, "sensor"},           {0x8611, "following error"},
+  const struct {
+    uint16_t code;
+    const char* words;
+  } rows[] = {
+      {0x0000, "no error"},
+      {0x1000, "generic"},
+      {0x2110, "input side"},
+      {0x2200, "inside"},
+      {0x2345, "output side"},
+      {0x3110, "mains"},
+      {0x3300, "output"},
+      {0x4100, "ambient"},
+      {0x4299, "device"},
+      {0x5000, "hardware"},
+      {0x6100, "internal"},
+      {0x6200, "user"},
+      {0x6300, "data set"},
+      {0x7000, "additional modules"},
+      {0x8110, "CAN overrun"},
+      {0x8120, "error passive"},
+      {0x8130, "heartbeat"},
+      {0x8140, "bus-off"},
+      {0x8150, "collision"},
+      {0x8210, "length"},
+      {0x8220, "exceeded"},
+      {0x8240, "SYNC"},
+      {0x8250, "RPDO timeout"},
+      {0x9000, "external"},
+      {0xF000, "additional functions"},
+      {0xFF01, "device specific"},
+      {0x3210, "over-voltage"},
+      {0x3220, "under-voltage"},
+      {0x4210, "over-temperature"},
+      {0x7121, "motor blocked"},
+      {0x7305, "sensor"},
+      {0x8611, "following error"},
   };
   for (auto r : rows)
-    EXPECT_TRUE(contains(emcy_code_text(r.code), r.words)) << std::hex << r.code << ": "
-                                                           << emcy_code_text(r.code);
+    EXPECT_TRUE(contains(emcy_code_text(r.code), r.words)) << std::hex << r.code << ": " << emcy_code_text(r.code);
 }
 
 TEST(CanopenEmcy, RejectionsNameTheProblem) {

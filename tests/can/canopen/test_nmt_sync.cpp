@@ -57,12 +57,15 @@ TEST(CanopenNmt, CommandFramesOfTheReference) {  // §2 examples and cs table
 }
 
 TEST(CanopenNmt, HeartbeatDecodeWithStateNames) {  // §2 state bytes, §6
-  struct Row { const char* frame; int node; NmtState state; const char* name; };
+  struct Row {
+    const char* frame;
+    int node;
+    NmtState state;
+    const char* name;
+  };
   const Row rows[] = {
-      {"705#00", 5, NmtState::BootUp, "boot-up"},
-      {"705#05", 5, NmtState::Operational, "operational"},
-      {"704#04", 4, NmtState::Stopped, "stopped"},
-      {"77F#7F", 127, NmtState::PreOperational, "pre-operational"},
+      {"705#00", 5, NmtState::BootUp, "boot-up"},          {"705#05", 5, NmtState::Operational, "operational"},
+      {"704#04", 4, NmtState::Stopped, "stopped"},         {"77F#7F", 127, NmtState::PreOperational, "pre-operational"},
       {"705#85", 5, NmtState::Operational, "operational"},  // bit 7 (guarding toggle) ignored
   };
   for (const Row& r : rows) {

@@ -45,8 +45,7 @@ TEST(CanopenPdo, ObjectIndicesAndDefaultCobIds) {  // §4 objects, §1
 const PdoLayout kTpdo1{{map402::kStatusword, Signedness::Unsigned},
                        {map402::kPositionActual, Signedness::Signed},
                        {map402::kTorqueActual, Signedness::Signed}};
-const PdoLayout kRpdo1{{map402::kControlword, Signedness::Unsigned},
-                       {map402::kTargetTorque, Signedness::Signed}};
+const PdoLayout kRpdo1{{map402::kControlword, Signedness::Unsigned}, {map402::kTargetTorque, Signedness::Signed}};
 
 void expect_sequence(const std::vector<SdoRequest>& seq, const std::vector<const char*>& golden) {
   ASSERT_EQ(seq.size(), golden.size());
@@ -55,16 +54,14 @@ void expect_sequence(const std::vector<SdoRequest>& seq, const std::vector<const
 
 TEST(CanopenPdo, RemapTpdo1GoldenSequence) {  // §4.1 left column
   expect_sequence(pdo_remap_sequence(5, {PdoKind::Tpdo, 1}, kTpdo1, 1, 0x00000185),
-                  {"605#2300180185010080", "605#2F001A0000000000", "605#23001A0110004160",
-                   "605#23001A0220006460", "605#23001A0310007760", "605#2F001A0003000000",
-                   "605#2F00180201000000", "605#2300180185010000"});
+                  {"605#2300180185010080", "605#2F001A0000000000", "605#23001A0110004160", "605#23001A0220006460",
+                   "605#23001A0310007760", "605#2F001A0003000000", "605#2F00180201000000", "605#2300180185010000"});
 }
 
 TEST(CanopenPdo, RemapRpdo1GoldenSequence) {  // §4.1 right column
   expect_sequence(pdo_remap_sequence(5, {PdoKind::Rpdo, 1}, kRpdo1, 1, 0x00000205),
-                  {"605#2300140105020080", "605#2F00160000000000", "605#2300160110004060",
-                   "605#2300160210007160", "605#2F00160002000000", "605#2F00140201000000",
-                   "605#2300140105020000"});
+                  {"605#2300140105020080", "605#2F00160000000000", "605#2300160110004060", "605#2300160210007160",
+                   "605#2F00160002000000", "605#2F00140201000000", "605#2300140105020000"});
 }
 
 TEST(CanopenPdo, RemapChangesOnlyBit31OfTheCurrentCobId) {  // §4.1: keep bit 30 as read

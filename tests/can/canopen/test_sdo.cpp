@@ -27,40 +27,36 @@ struct Golden {
   const char* request_frame;   // nullptr: not in the table
   const char* response_frame;  // nullptr: not in the table
   SdoOutcome outcome;
-  uint32_t value;              // Uploaded: value; Aborted: code
+  uint32_t value;  // Uploaded: value; Aborted: code
   uint8_t size;
 };
 
 // §3.1, row by row.
 const Golden kGolden[] = {
-    {SdoRequest::upload(2, 0x1018, 1), "602#4018100100000000", "582#4318100104000000",
-     SdoOutcome::Uploaded, 4, 4},
-    {SdoRequest::download(2, 0x1017, 0, SdoData::u16(4000)), "602#2B171000A00F0000",
-     "582#6017100000000000", SdoOutcome::Downloaded, 0, 0},
-    {SdoRequest::download(5, 0x6060, 0, SdoData::i8(10)), "605#2F6060000A000000",
-     "585#6060600000000000", SdoOutcome::Downloaded, 0, 0},
-    {SdoRequest::download(5, 0x1017, 0, SdoData::u16(100)), "605#2B17100064000000",
-     "585#6017100000000000", SdoOutcome::Downloaded, 0, 0},
-    {SdoRequest::download(5, 0x1016, 1, SdoData::u32(heartbeat_consumer_entry(1, 200))),
-     "605#23161001C8000100", "585#6016100100000000", SdoOutcome::Downloaded, 0, 0},
-    {SdoRequest::download(5, 0x60C2, 1, SdoData::u8(1)), "605#2FC2600101000000", nullptr,
+    {SdoRequest::upload(2, 0x1018, 1), "602#4018100100000000", "582#4318100104000000", SdoOutcome::Uploaded, 4, 4},
+    {SdoRequest::download(2, 0x1017, 0, SdoData::u16(4000)), "602#2B171000A00F0000", "582#6017100000000000",
      SdoOutcome::Downloaded, 0, 0},
-    {SdoRequest::download(5, 0x60C2, 2, SdoData::i8(-3)), "605#2FC26002FD000000", nullptr,
+    {SdoRequest::download(5, 0x6060, 0, SdoData::i8(10)), "605#2F6060000A000000", "585#6060600000000000",
      SdoOutcome::Downloaded, 0, 0},
-    {SdoRequest::download(5, 0x6007, 0, SdoData::i16(3)), "605#2B07600003000000", nullptr,
+    {SdoRequest::download(5, 0x1017, 0, SdoData::u16(100)), "605#2B17100064000000", "585#6017100000000000",
      SdoOutcome::Downloaded, 0, 0},
-    {SdoRequest::upload(5, 0x6041, 0, 2), "605#4041600000000000", "585#4B41600037020000",
-     SdoOutcome::Uploaded, 0x0237, 2},
-    {SdoRequest::upload(5, 0x6061, 0, 1), "605#4061600000000000", "585#4F6160000A000000",
-     SdoOutcome::Uploaded, 10, 1},
-    {SdoRequest::upload(5, 0x1000, 0, 4), "605#4000100000000000", "585#4300100092010200",
-     SdoOutcome::Uploaded, 0x00020192, 4},
-    {SdoRequest::upload(5, 0x6076, 0, 4), "605#4076600000000000", "585#4376600080020000",
-     SdoOutcome::Uploaded, 640, 4},
-    {SdoRequest::download(5, 0x6060, 0, SdoData::i8(10)), nullptr, "585#8060600011000906",
-     SdoOutcome::Aborted, 0x06090011, 0},
-    {SdoRequest::download(5, 0x1A00, 1, SdoData::u32(0x60410010)), nullptr, "585#80001A0122000008",
-     SdoOutcome::Aborted, 0x08000022, 0},
+    {SdoRequest::download(5, 0x1016, 1, SdoData::u32(heartbeat_consumer_entry(1, 200))), "605#23161001C8000100",
+     "585#6016100100000000", SdoOutcome::Downloaded, 0, 0},
+    {SdoRequest::download(5, 0x60C2, 1, SdoData::u8(1)), "605#2FC2600101000000", nullptr, SdoOutcome::Downloaded, 0, 0},
+    {SdoRequest::download(5, 0x60C2, 2, SdoData::i8(-3)), "605#2FC26002FD000000", nullptr, SdoOutcome::Downloaded, 0,
+     0},
+    {SdoRequest::download(5, 0x6007, 0, SdoData::i16(3)), "605#2B07600003000000", nullptr, SdoOutcome::Downloaded, 0,
+     0},
+    {SdoRequest::upload(5, 0x6041, 0, 2), "605#4041600000000000", "585#4B41600037020000", SdoOutcome::Uploaded, 0x0237,
+     2},
+    {SdoRequest::upload(5, 0x6061, 0, 1), "605#4061600000000000", "585#4F6160000A000000", SdoOutcome::Uploaded, 10, 1},
+    {SdoRequest::upload(5, 0x1000, 0, 4), "605#4000100000000000", "585#4300100092010200", SdoOutcome::Uploaded,
+     0x00020192, 4},
+    {SdoRequest::upload(5, 0x6076, 0, 4), "605#4076600000000000", "585#4376600080020000", SdoOutcome::Uploaded, 640, 4},
+    {SdoRequest::download(5, 0x6060, 0, SdoData::i8(10)), nullptr, "585#8060600011000906", SdoOutcome::Aborted,
+     0x06090011, 0},
+    {SdoRequest::download(5, 0x1A00, 1, SdoData::u32(0x60410010)), nullptr, "585#80001A0122000008", SdoOutcome::Aborted,
+     0x08000022, 0},
 };
 
 TEST(CanopenSdo, GoldenRequestsEncodeByteForByte) {
@@ -87,8 +83,8 @@ TEST(CanopenSdo, GoldenResponsesDecode) {
 }
 
 TEST(CanopenSdo, AbortMessagesCarryCodeAndText) {
-  const SdoResult r = decode_sdo_response(SdoRequest::download(5, 0x1A00, 1, SdoData::u32(0)),
-                                          parse_frame("585#80001A0122000008"));
+  const SdoResult r =
+      decode_sdo_response(SdoRequest::download(5, 0x1A00, 1, SdoData::u32(0)), parse_frame("585#80001A0122000008"));
   ASSERT_EQ(r.outcome, SdoOutcome::Aborted);
   EXPECT_TRUE(contains(r.error, "0x08000022")) << r.error;
   EXPECT_TRUE(contains(r.error, "present device state")) << r.error;
@@ -97,7 +93,10 @@ TEST(CanopenSdo, AbortMessagesCarryCodeAndText) {
 }
 
 TEST(CanopenSdo, DownloadCommandSpecifierFollowsSize) {  // §3 table: 23 / 27 / 2B / 2F
-  const struct { uint8_t size; uint8_t cs; } rows[] = {{4, 0x23}, {3, 0x27}, {2, 0x2B}, {1, 0x2F}};
+  const struct {
+    uint8_t size;
+    uint8_t cs;
+  } rows[] = {{4, 0x23}, {3, 0x27}, {2, 0x2B}, {1, 0x2F}};
   for (auto row : rows) {
     const can_frame f = encode(SdoRequest::download(5, 0x2000, 0, SdoData{0xFFFFFFFF, row.size}));
     EXPECT_EQ(f.data[0], row.cs) << int(row.size);
@@ -128,7 +127,10 @@ TEST(CanopenSdo, UploadSizeVariants) {  // §3 response parsing rules
 }
 
 TEST(CanopenSdo, EveryAbortCodeOfTheReferenceHasItsText) {  // §3 abort table
-  const struct { uint32_t code; const char* words; } rows[] = {
+  const struct {
+    uint32_t code;
+    const char* words;
+  } rows[] = {
       {0x05030000, "toggle bit not alternated"},
       {0x05040000, "timed out"},
       {0x05040001, "command specifier"},
@@ -175,28 +177,54 @@ struct Bad {
   uint32_t client_abort;
 };
 const Bad kBad[] = {
-    {"wrong COB-ID", SdoRequest::upload(5, 0x6041, 0, 2), "586#4B41600037020000",
-     {"586#", "0x585"}, 0},
-    {"index mismatch", SdoRequest::upload(5, 0x6041, 0, 2), "585#4B61600037020000",
-     {"0x6061:00", "expected 0x6041:00"}, 0x06040043},
-    {"sub-index mismatch", SdoRequest::download(5, 0x1016, 1, SdoData::u32(0)),
-     "585#6016100200000000", {"0x1016:02", "expected 0x1016:01"}, 0x06040043},
-    {"wrong size", SdoRequest::upload(5, 0x6041, 0, 2), "585#4341600037020000",
-     {"4 data bytes", "expected 2"}, 0x06070010},
-    {"DLC too short for data", SdoRequest::upload(5, 0x6041, 0, 2), "585#4B416000",
-     {"DLC 4", "expected at least 6"}, 0x06070010},
+    {"wrong COB-ID", SdoRequest::upload(5, 0x6041, 0, 2), "586#4B41600037020000", {"586#", "0x585"}, 0},
+    {"index mismatch",
+     SdoRequest::upload(5, 0x6041, 0, 2),
+     "585#4B61600037020000",
+     {"0x6061:00", "expected 0x6041:00"},
+     0x06040043},
+    {"sub-index mismatch",
+     SdoRequest::download(5, 0x1016, 1, SdoData::u32(0)),
+     "585#6016100200000000",
+     {"0x1016:02", "expected 0x1016:01"},
+     0x06040043},
+    {"wrong size",
+     SdoRequest::upload(5, 0x6041, 0, 2),
+     "585#4341600037020000",
+     {"4 data bytes", "expected 2"},
+     0x06070010},
+    {"DLC too short for data",
+     SdoRequest::upload(5, 0x6041, 0, 2),
+     "585#4B416000",
+     {"DLC 4", "expected at least 6"},
+     0x06070010},
     {"DLC below 4", SdoRequest::upload(5, 0x6041, 0), "585#4B41", {"DLC 2", "at least 4"}, 0x05040001},
-    {"download answered by upload response", SdoRequest::download(5, 0x6060, 0, SdoData::i8(10)),
-     "585#4F6060000A000000", {"upload response", "expected 0x60"}, 0x05040001},
-    {"upload answered by download response", SdoRequest::upload(5, 0x6041, 0),
-     "585#6041600000000000", {"download response", "expected an upload response"}, 0x05040001},
-    {"invalid command specifier", SdoRequest::upload(5, 0x6041, 0), "585#E041600000000000",
-     {"0xE0", "expected"}, 0x05040001},
-    {"segmented upload", SdoRequest::upload(5, 0x1008, 0), "585#4108100010000000",
-     {"segmented", "expedited"}, 0x05040001},
+    {"download answered by upload response",
+     SdoRequest::download(5, 0x6060, 0, SdoData::i8(10)),
+     "585#4F6060000A000000",
+     {"upload response", "expected 0x60"},
+     0x05040001},
+    {"upload answered by download response",
+     SdoRequest::upload(5, 0x6041, 0),
+     "585#6041600000000000",
+     {"download response", "expected an upload response"},
+     0x05040001},
+    {"invalid command specifier",
+     SdoRequest::upload(5, 0x6041, 0),
+     "585#E041600000000000",
+     {"0xE0", "expected"},
+     0x05040001},
+    {"segmented upload",
+     SdoRequest::upload(5, 0x1008, 0),
+     "585#4108100010000000",
+     {"segmented", "expedited"},
+     0x05040001},
     {"truncated abort", SdoRequest::upload(5, 0x6041, 0), "585#80416000", {"abort", "expected 8"}, 0},
-    {"29-bit frame", SdoRequest::upload(5, 0x6041, 0), "00000585#4B41600037020000",
-     {"standard data frame", "0x585"}, 0},
+    {"29-bit frame",
+     SdoRequest::upload(5, 0x6041, 0),
+     "00000585#4B41600037020000",
+     {"standard data frame", "0x585"},
+     0},
 };
 
 TEST(CanopenSdo, MalformedRepliesAreRejectedWithAReason) {

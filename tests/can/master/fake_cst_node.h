@@ -31,7 +31,7 @@
 namespace torquelab::can::test {
 
 struct FakeJoint {
-  double inertia = 0.5;        // kg·m², joint side
+  double inertia = 0.5;  // kg·m², joint side
   double rated_torque_mNm = 640;
   double inc_per_rev = 65536;  // motor encoder
   double gear_ratio = 100;     // motor rev per joint rev
@@ -172,7 +172,7 @@ class FakeCstNode {
 
   static canopen::Signedness sign_of(uint16_t index) {
     return (index == 0x6064 || index == 0x6071 || index == 0x6077) ? canopen::Signedness::Signed
-                                                                    : canopen::Signedness::Unsigned;
+                                                                   : canopen::Signedness::Unsigned;
   }
   canopen::PdoLayout layout_of(uint16_t mapping_index) const {
     std::vector<canopen::PdoField> fields;

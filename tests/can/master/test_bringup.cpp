@@ -43,8 +43,7 @@ struct Wire {
     for (int k = 0; k < max_cycles && master.status() == Bringup::Status::Running; ++k) {
       now += kMs;
       deliver(master.on_cycle(now));
-      if (master.wants_sync() && master.status() == Bringup::Status::Running)
-        deliver({parse_frame("080#")});
+      if (master.wants_sync() && master.status() == Bringup::Status::Running) deliver({parse_frame("080#")});
     }
   }
   std::vector<std::string> sent_text(bool with_sync = false) const {
@@ -72,33 +71,50 @@ TEST(Bringup, SendsExactlyTheReferenceSequenceAndReachesOperationEnabled) {
   ASSERT_TRUE(b.done()) << b.error() << " at " << b.step_name();
 
   const std::vector<std::string> expected = {
-      "000#8205",                                   // §2 reset communication
-      "605#4000100000000000",                       // §3.1 read 0x1000
-      "605#4018100100000000", "605#4018100200000000", "605#4018100300000000", "605#4018100400000000",
-      "605#4002650000000000",                       // 0x6502
-      "605#4076600000000000",                       // §3.1 read 0x6076
-      "605#408F600100000000", "605#408F600200000000",
-      "605#4091600100000000", "605#4091600200000000",
+      "000#8205",              // §2 reset communication
+      "605#4000100000000000",  // §3.1 read 0x1000
+      "605#4018100100000000",
+      "605#4018100200000000",
+      "605#4018100300000000",
+      "605#4018100400000000",
+      "605#4002650000000000",  // 0x6502
+      "605#4076600000000000",  // §3.1 read 0x6076
+      "605#408F600100000000",
+      "605#408F600200000000",
+      "605#4091600100000000",
+      "605#4091600200000000",
       "605#4072600000000000",
-      "605#2F6060000A000000",                       // §3.1 0x6060 = 10
-      "605#2FC2600101000000", "605#2FC26002FD000000",  // §3.1 0x60C2 = {1, -3}
-      "605#23061000E8030000",                       // CiA 301 0x1006 = 1000 µs (the SYNC period)
-      "605#2307100000000000",                       // CiA 301 0x1007 = 0 (no sync window)
-      "605#2B17100064000000",                       // §3.1 0x1017 = 100 ms
-      "605#23161001C8000100",                       // §3.1 0x1016:1 = node 1, 200 ms
-      "605#2B07600003000000",                       // §3.1 0x6007 = 3
-      "605#4000180100000000",                       // read TPDO1 COB-ID
-      "605#2300180185010080", "605#2F001A0000000000", "605#23001A0110004160", "605#23001A0220006460",
-      "605#23001A0310007760", "605#2F001A0003000000", "605#2F00180201000000", "605#2300180185010000",
-      "605#4000140100000000",                       // read RPDO1 COB-ID
-      "605#2300140105020080", "605#2F00160000000000", "605#2300160110004060", "605#2300160210007160",
-      "605#2F00160002000000", "605#2F00140201000000", "605#2300140105020000",
-      "000#0105",                                   // §2 start node 5
-      "205#00000000",                               // first cycle: no statusword yet
-      "205#06000000",                               // Shutdown (SOD → ready)
-      "205#07000000",                               // Switch on (ready → switched on)
-      "605#4061600000000000",                       // confirm 0x6061 == 10
-      "205#0F000000",                               // Enable operation
+      "605#2F6060000A000000",  // §3.1 0x6060 = 10
+      "605#2FC2600101000000",
+      "605#2FC26002FD000000",  // §3.1 0x60C2 = {1, -3}
+      "605#23061000E8030000",  // CiA 301 0x1006 = 1000 µs (the SYNC period)
+      "605#2307100000000000",  // CiA 301 0x1007 = 0 (no sync window)
+      "605#2B17100064000000",  // §3.1 0x1017 = 100 ms
+      "605#23161001C8000100",  // §3.1 0x1016:1 = node 1, 200 ms
+      "605#2B07600003000000",  // §3.1 0x6007 = 3
+      "605#4000180100000000",  // read TPDO1 COB-ID
+      "605#2300180185010080",
+      "605#2F001A0000000000",
+      "605#23001A0110004160",
+      "605#23001A0220006460",
+      "605#23001A0310007760",
+      "605#2F001A0003000000",
+      "605#2F00180201000000",
+      "605#2300180185010000",
+      "605#4000140100000000",  // read RPDO1 COB-ID
+      "605#2300140105020080",
+      "605#2F00160000000000",
+      "605#2300160110004060",
+      "605#2300160210007160",
+      "605#2F00160002000000",
+      "605#2F00140201000000",
+      "605#2300140105020000",
+      "000#0105",              // §2 start node 5
+      "205#00000000",          // first cycle: no statusword yet
+      "205#06000000",          // Shutdown (SOD → ready)
+      "205#07000000",          // Switch on (ready → switched on)
+      "605#4061600000000000",  // confirm 0x6061 == 10
+      "205#0F000000",          // Enable operation
   };
   EXPECT_EQ(w.sent_text(), expected);
   EXPECT_EQ(node.state(), canopen::DriveState::OperationEnabled);
@@ -171,8 +187,7 @@ TEST(Bringup, RatedTorqueDifferentFromTheConfigurationIsRefused) {
   Wire w{b, node};
   w.run(100);
   ASSERT_TRUE(b.failed());
-  EXPECT_NE(b.error().find("rated torque 0x6076 [mNm] is 500 on the drive but 640"), std::string::npos)
-      << b.error();
+  EXPECT_NE(b.error().find("rated torque 0x6076 [mNm] is 500 on the drive but 640"), std::string::npos) << b.error();
 }
 
 TEST(Bringup, DriveInFaultIsResetOnTheWay) {

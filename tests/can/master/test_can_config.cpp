@@ -50,13 +50,18 @@ buses: [{name: can0, kind: hub}]
 )";
 
 TEST(CanConfig, ErrorsNameTheKeyAndTheValue) {
-  std::string e = error_of(std::string(kBase) + "joints: [{name: j1, bus: can0, node: 200, encoder_counts_per_rev: 4096, rated_torque_mNm: 640}]");
+  std::string e =
+      error_of(std::string(kBase) +
+               "joints: [{name: j1, bus: can0, node: 200, encoder_counts_per_rev: 4096, rated_torque_mNm: 640}]");
   EXPECT_NE(e.find("key 'joints[0].node' = 200: expected 1..127"), std::string::npos) << e;
-  e = error_of(std::string(kBase) + "joints: [{name: j1, bus: can9, node: 2, encoder_counts_per_rev: 4096, rated_torque_mNm: 640}]");
+  e = error_of(std::string(kBase) +
+               "joints: [{name: j1, bus: can9, node: 2, encoder_counts_per_rev: 4096, rated_torque_mNm: 640}]");
   EXPECT_NE(e.find("key 'joints[0].bus' = can9: expected one of buses[].name"), std::string::npos) << e;
-  e = error_of(std::string(kBase) + "joints: [{name: j1, bus: can0, nod: 2, encoder_counts_per_rev: 4096, rated_torque_mNm: 640}]");
+  e = error_of(std::string(kBase) +
+               "joints: [{name: j1, bus: can0, nod: 2, encoder_counts_per_rev: 4096, rated_torque_mNm: 640}]");
   EXPECT_NE(e.find("key 'joints[0].nod' is not known"), std::string::npos) << e;
-  e = error_of(std::string(kBase) + "joints: [{name: j1, bus: can0, node: two, encoder_counts_per_rev: 4096, rated_torque_mNm: 640}]");
+  e = error_of(std::string(kBase) +
+               "joints: [{name: j1, bus: can0, node: two, encoder_counts_per_rev: 4096, rated_torque_mNm: 640}]");
   EXPECT_NE(e.find("key 'joints[0].node' = 'two': expected a node-id 1..127"), std::string::npos) << e;
   e = error_of(std::string(kBase) + "joints: [{name: j1, bus: can0, node: 2, rated_torque_mNm: 640}]");
   EXPECT_NE(e.find("key 'joints[0].encoder_counts_per_rev' is missing"), std::string::npos) << e;

@@ -375,7 +375,7 @@ CanMasterConfig drives_on_one_bus(int n, bool ft) {
 
 TEST(BusBudget, ThreeDrivesAt1kHzAcceptedFourRefusedWithTheNumbers) {
   EXPECT_TRUE(check_master_config(drives_on_one_bus(3, false)).empty());  // 55 + 3·230 = 745 bits
-  const auto err = check_master_config(drives_on_one_bus(4, false));     // 55 + 4·230 = 975 bits
+  const auto err = check_master_config(drives_on_one_bus(4, false));      // 55 + 4·230 = 975 bits
   ASSERT_EQ(err.size(), 1u);
   EXPECT_NE(err[0].find("bus 'can0'"), std::string::npos) << err[0];
   EXPECT_NE(err[0].find("97.5 %"), std::string::npos) << err[0];

@@ -44,7 +44,7 @@ class WirePort final : public CanPort {
   std::deque<can_frame> rx;
   std::deque<size_t> own;  // positions in rx of the echoes
   bool full = false;
-  bool echo = false;       // deliver own frames back (the master turns recv-own on)
+  bool echo = false;  // deliver own frames back (the master turns recv-own on)
   bool recv_own = false;
 };
 
@@ -84,8 +84,10 @@ struct Bench {
     held.clear();
     for (const can_frame& f : sent)
       for (const can_frame& r : node.on_frame(f)) {
-        if (hold) held.push_back(r);
-        else port->rx.push_back(r);
+        if (hold)
+          held.push_back(r);
+        else
+          port->rx.push_back(r);
       }
     hold = false;
     if (heartbeats)
@@ -139,7 +141,7 @@ TEST(CanMasterFrames, FullTxQueueDropsFramesCountsThemAndTheSilenceFaultFires) {
   for (int i = 0; i < 10; ++i) b.cycle();
   EXPECT_EQ(b.master->stats().tx_dropped[0], 0u);
   b.port->full = true;
-  for (int i = 0; i < 10; ++i) b.cycle();  // 10 ms without SYNC going out: not yet a fault
+  for (int i = 0; i < 10; ++i) b.cycle();           // 10 ms without SYNC going out: not yet a fault
   EXPECT_GE(b.master->stats().tx_dropped[0], 20u);  // RPDO1 + SYNC each cycle, never queued
   EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Enabled);
   b.cycle();

@@ -40,8 +40,8 @@ constexpr int64_t kMs = 1'000'000;
 TEST(Cia402Drive, VelocityIsTheBackwardDifferenceOverTheRealSyncInterval) {
   Cia402Drive d(example());
   const double rad_per_inc = 2 * M_PI / (65536.0 * 100);
-  d.on_tpdo(parse_frame("185#3702000000000000"), 0);   // 0 inc at SYNC t = 0
-  EXPECT_EQ(d.read().velocity, 0.0);                   // one sample: no velocity yet
+  d.on_tpdo(parse_frame("185#3702000000000000"), 0);        // 0 inc at SYNC t = 0
+  EXPECT_EQ(d.read().velocity, 0.0);                        // one sample: no velocity yet
   d.on_tpdo(parse_frame("185#3702E80300000000"), 1 * kMs);  // 1000 inc at 1 ms
   EXPECT_NEAR(d.read().velocity, 1000 * rad_per_inc / 1e-3, 1e-9);
   d.on_tpdo(parse_frame("185#3702D00700000000"), 2'300'000);  // 2000 inc at 2.3 ms (late SYNC)
@@ -123,11 +123,11 @@ TEST(Cia402Drive, CommandsMapToControlwordTargets) {
   d.set_bus_state(0x000F, 0x0237);
   d.write_torque(10);
   d.quick_stop();
-  EXPECT_FRAME(d.rpdo_frame(), "205#02000000");  // §8.1 quick stop, torque 0
+  EXPECT_FRAME(d.rpdo_frame(), "205#02000000");              // §8.1 quick stop, torque 0
   d.on_tpdo(parse_frame("185#1702000000000000"), 11 * kMs);  // quick stop active 0x0217
   EXPECT_EQ(d.state(), hal::DriveState::QuickStop);
   d.disable();
-  EXPECT_FRAME(d.rpdo_frame(), "205#00000000");  // disable voltage
+  EXPECT_FRAME(d.rpdo_frame(), "205#00000000");              // disable voltage
   d.on_tpdo(parse_frame("185#5002000000000000"), 12 * kMs);  // switch on disabled 0x0250
   EXPECT_EQ(d.state(), hal::DriveState::Disabled);
   d.enable();
@@ -138,7 +138,7 @@ TEST(Cia402Drive, CommandsMapToControlwordTargets) {
   d.on_tpdo(parse_frame("185#3302000000000000"), 14 * kMs);
   EXPECT_FRAME(d.rpdo_frame(), "205#0F000000");
   d.on_tpdo(parse_frame("185#3712000000000000"), 15 * kMs);  // 0x1237 operation enabled
-  EXPECT_FRAME(d.rpdo_frame(), "205#0F009C00");    // 10 N·m joint = 0.1 N·m motor = 156 ‰
+  EXPECT_FRAME(d.rpdo_frame(), "205#0F009C00");              // 10 N·m joint = 0.1 N·m motor = 156 ‰
 }
 
 TEST(Cia402Drive, EmcyLatchesFaultWithItsTextAndEnableResets) {

@@ -45,7 +45,8 @@ inline bool receive_within(CanPort& port, ReceivedFrame& out,
     const ReceiveStatus s = port.receive(out);
     if (s.has_frame()) return true;
     if (s.result == ReceiveResult::error) return false;
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return false;
     pollfd p{port.fd(), POLLIN, 0};
     ::poll(&p, 1, static_cast<int>(left.count()) + 1);

@@ -125,7 +125,7 @@ TEST(FilterRule, ErrorFramesIgnoreFiltersAndFollowTheErrorMask) {
   const can_frame crtl = with_id(CAN_ERR_FLAG | CAN_ERR_CRTL);
   // The accept-all filter does not let error frames through: only the error mask does.
   EXPECT_FALSE(accepts(default_filters(), FilterMode::any, busoff));
-  EXPECT_FALSE(accepts_error(0, busoff));                    // default mask: none
+  EXPECT_FALSE(accepts_error(0, busoff));  // default mask: none
   EXPECT_TRUE(accepts_error(CAN_ERR_BUSOFF, busoff));
   EXPECT_FALSE(accepts_error(CAN_ERR_BUSOFF, crtl));
   EXPECT_TRUE(accepts_error(CAN_ERR_MASK, busoff));

@@ -225,10 +225,10 @@ TEST(HubPort, FiltersApplyPerClientWithTheKernelRule) {
   Hub hub(bus_name("filters"));
   hub.start();
   auto a = join(hub, 1);
-  auto range = join(hub, 2);     // 0x180..0x1FF
-  auto joined = join(hub, 3);    // odd IDs in 0x100..0x1FF
-  auto nothing = join(hub, 4);   // empty list
-  auto all = join(hub, 5);       // default
+  auto range = join(hub, 2);    // 0x180..0x1FF
+  auto joined = join(hub, 3);   // odd IDs in 0x100..0x1FF
+  auto nothing = join(hub, 4);  // empty list
+  auto all = join(hub, 5);      // default
   range->set_filters({{0x180, 0x780}}, FilterMode::any);
   joined->set_filters({{0x100, 0x700}, {0x001, 0x001}}, FilterMode::join);
   nothing->set_filters({}, FilterMode::any);
@@ -328,8 +328,8 @@ TEST(HubPort, FullReceiverLosesFramesCountedWhileSenderAndBusCarryOn) {
     ASSERT_EQ(seq, i);
   }
   std::printf("receive queue held %llu frames, %llu dropped; sender saw tx-full %d times\n",
-              static_cast<unsigned long long>(s.frames_delivered),
-              static_cast<unsigned long long>(s.frames_dropped), tx_full);
+              static_cast<unsigned long long>(s.frames_delivered), static_cast<unsigned long long>(s.frames_dropped),
+              tx_full);
 }
 
 TEST(HubPort, HubThatDoesNotDrainGivesTxQueueFull) {
@@ -390,9 +390,7 @@ TEST(HubPort, ClientThatLeavesIsForgottenAndTheBusGoesOn) {
   Hub hub(bus_name("leave"));
   hub.start();
   auto a = join(hub, 1);
-  {
-    auto b = join(hub, 2);
-  }
+  { auto b = join(hub, 2); }
   ASSERT_TRUE(wait_until([&] { return hub.client_count() == 1; }));
   EXPECT_FALSE(hub.stats()[1].connected);
   auto c = join(hub, 2);

@@ -20,8 +20,7 @@ TEST(SocketCanPort, OpeningAnAbsentInterfaceThrowsWithAdvice) {
   } catch (const CanPortError& e) {
     const std::string what = e.what();
     EXPECT_EQ(e.port(), interface);
-    EXPECT_TRUE(e.error_number() == EAFNOSUPPORT || e.error_number() == EPROTONOSUPPORT ||
-                e.error_number() == ENODEV)
+    EXPECT_TRUE(e.error_number() == EAFNOSUPPORT || e.error_number() == EPROTONOSUPPORT || e.error_number() == ENODEV)
         << what;
     EXPECT_NE(what.find("'" + interface + "'"), std::string::npos) << what;
     EXPECT_NE(what.find(std::strerror(e.error_number())), std::string::npos) << what;

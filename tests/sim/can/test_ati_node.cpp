@@ -95,9 +95,9 @@ TEST(AtiNode, ConfigurationRepliesMatchTheReferenceLayout) {
   EXPECT_EQ(frame_text(b.ask(parse_frame("686#03")).at(0)), "686#03");
   EXPECT_EQ(b.node.active_calibration(), 3);
   EXPECT_EQ(frame_text(b.ask(parse_frame("685#")).at(0)), "685#4654303030303031");  // "FT000001"
-  EXPECT_TRUE(b.ask(parse_frame("68C#")).empty());     // reset: no reply
-  EXPECT_TRUE(b.ask(parse_frame("690#")).empty());     // another base
-  EXPECT_TRUE(b.ask(parse_frame("680#0000")).empty());  // a reply, not a request
+  EXPECT_TRUE(b.ask(parse_frame("68C#")).empty());                                  // reset: no reply
+  EXPECT_TRUE(b.ask(parse_frame("690#")).empty());                                  // another base
+  EXPECT_TRUE(b.ask(parse_frame("680#0000")).empty());                              // a reply, not a request
   // matrix row 0 = [31250, 0, 0, 0, 0, 0]: float32 31250 = 0x46F42400
   const auto row = b.ask(parse_frame("682#00"));
   ASSERT_EQ(row.size(), 3u);

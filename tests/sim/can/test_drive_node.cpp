@@ -63,7 +63,7 @@ TEST(DriveHeartbeat, ConsumerTimeoutFaultsTheDriveWithEmcy8130) {
   Bench b(node_config(5));
   b.node.on_time(0);
   EXPECT_EQ(b.sdo("605#23161001C8000100"), "585#6016100100000000");  // watch node 1, 200 ms
-  b.node.on_time(1000 * kMs);  // not armed before the first heartbeat
+  b.node.on_time(1000 * kMs);                                        // not armed before the first heartbeat
   EXPECT_TRUE(b.sink.take().empty());
   b.send("701#05");
   b.node.on_time(1150 * kMs);
@@ -85,12 +85,11 @@ TEST(DriveHeartbeat, ConsumerTimeoutFaultsTheDriveWithEmcy8130) {
 /// plays the master's part of §9.
 struct CstBench : Bench {
   CstBench() : Bench(node_config(5), kInertia, 0.0) {
-    for (const char* s : {"605#2F6060000A000000", "605#2300180185010080", "605#2F001A0000000000",
-                          "605#23001A0110004160", "605#23001A0220006460", "605#23001A0310007760",
-                          "605#2F001A0003000000", "605#2F00180201000000", "605#2300180185010000",
-                          "605#2300140105020080", "605#2F00160000000000", "605#2300160110004060",
-                          "605#2300160210007160", "605#2F00160002000000", "605#2F00140201000000",
-                          "605#2300140105020000"})
+    for (const char* s :
+         {"605#2F6060000A000000", "605#2300180185010080", "605#2F001A0000000000", "605#23001A0110004160",
+          "605#23001A0220006460", "605#23001A0310007760", "605#2F001A0003000000", "605#2F00180201000000",
+          "605#2300180185010000", "605#2300140105020080", "605#2F00160000000000", "605#2300160110004060",
+          "605#2300160210007160", "605#2F00160002000000", "605#2F00140201000000", "605#2300140105020000"})
       EXPECT_EQ(sdo(s).substr(0, 6), "585#60") << s;
     send("000#0105");
   }
@@ -122,8 +121,10 @@ struct CstBench : Bench {
   }
   /// §9 step 6: one controlword per cycle, each waiting for its statusword.
   void enable() {
-    const struct { uint16_t cw; uint16_t mask, value; } steps[] = {
-        {0x06, 0x6F, 0x21}, {0x07, 0x6F, 0x23}, {0x0F, 0x6F, 0x27}};
+    const struct {
+      uint16_t cw;
+      uint16_t mask, value;
+    } steps[] = {{0x06, 0x6F, 0x21}, {0x07, 0x6F, 0x23}, {0x0F, 0x6F, 0x27}};
     for (const auto& s : steps) {
       rpdo(s.cw, 0);
       const Tpdo t = cycle();
@@ -144,8 +145,8 @@ TEST(DriveCst, PdosFlowOnlyWhenOperational) {
   EXPECT_TRUE(b.sync().empty());  // pre-operational
   b.send("000#0105");
   EXPECT_EQ(texts(b.sync()), std::vector<std::string>{"185#5002"});  // default TPDO1 = statusword
-  EXPECT_TRUE(b.sync().empty());  // type 255: only on change
-  b.send("205#0600");             // default RPDO1 = controlword, type 255: applied on reception
+  EXPECT_TRUE(b.sync().empty());                                     // type 255: only on change
+  b.send("205#0600");  // default RPDO1 = controlword, type 255: applied on reception
   EXPECT_EQ(texts(b.sync()), std::vector<std::string>{"185#3102"});
 }
 
@@ -303,8 +304,8 @@ TEST(DriveCst, RpdoDeadlineSendsEmcy8250Once) {
 TEST(DriveCst, Tpdo2VelocityAndModeEverySecondSync) {
   CstBench b;
   b.send("000#8005");  // back to pre-operational for the remap
-  for (const char* s : {"605#2F011A0000000000", "605#23011A0120006C60", "605#23011A0208006160",
-                        "605#2F011A0002000000", "605#2F01180202000000", "605#2301180185020000"})
+  for (const char* s : {"605#2F011A0000000000", "605#23011A0120006C60", "605#23011A0208006160", "605#2F011A0002000000",
+                        "605#2F01180202000000", "605#2301180185020000"})
     EXPECT_EQ(b.sdo(s).substr(0, 6), "585#60") << s;
   b.send("000#0105");
   int tpdo2 = 0;

@@ -41,12 +41,12 @@ using canopen::test::frame_text;
 std::optional<can_frame> wait_for(CanPort& port, uint16_t id, std::chrono::milliseconds timeout = 2000ms) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return std::nullopt;
     ReceivedFrame rx;
     if (!can::test::receive_within(port, rx, left)) return std::nullopt;
-    if ((rx.frame.can_id & CAN_SFF_MASK) == id && !(rx.frame.can_id & (CAN_EFF_FLAG | CAN_ERR_FLAG)))
-      return rx.frame;
+    if ((rx.frame.can_id & CAN_SFF_MASK) == id && !(rx.frame.can_id & (CAN_EFF_FLAG | CAN_ERR_FLAG))) return rx.frame;
   }
 }
 
@@ -119,10 +119,10 @@ void configure(CanPort& master, int node, uint16_t heartbeat_ms) {
   const auto modes = sdo(master, SdoRequest::upload(node, 0x6502, 0, 4));
   ASSERT_TRUE(modes.ok()) << modes.error;
   EXPECT_TRUE(modes.value & (1u << 9));
-  for (const auto& r : {SdoRequest::download(node, 0x6060, 0, SdoData::i8(canopen::kModeCst)),
-                        SdoRequest::download(node, 0x60C2, 1, SdoData::u8(1)),
-                        SdoRequest::download(node, 0x60C2, 2, SdoData::i8(-3)),
-                        SdoRequest::download(node, 0x1017, 0, SdoData::u16(heartbeat_ms))}) {
+  for (const auto& r :
+       {SdoRequest::download(node, 0x6060, 0, SdoData::i8(canopen::kModeCst)),
+        SdoRequest::download(node, 0x60C2, 1, SdoData::u8(1)), SdoRequest::download(node, 0x60C2, 2, SdoData::i8(-3)),
+        SdoRequest::download(node, 0x1017, 0, SdoData::u16(heartbeat_ms))}) {
     const auto res = sdo(master, r);
     ASSERT_TRUE(res.ok()) << res.error;
   }

@@ -14,8 +14,10 @@ class Faulty : public Controller {
  public:
   enum { kMode, kOverrunMs };
   ControllerInfo info() const override {
-    return {"faulty", "test-1", {{"mode", 0, 0, 4, "1", "0 ok, 1 throw, 2 NaN, 3 overrun (busy), 4 blocked (sleeps)"},
-                                 {"overrun_ms", 2, 0, 20, "ms", "busy time (mode 3) or sleep (mode 4) per update"}}};
+    return {"faulty",
+            "test-1",
+            {{"mode", 0, 0, 4, "1", "0 ok, 1 throw, 2 NaN, 3 overrun (busy), 4 blocked (sleeps)"},
+             {"overrun_ms", 2, 0, 20, "ms", "busy time (mode 3) or sleep (mode 4) per update"}}};
   }
   void configure(const ControllerContext& ctx) override {
     K_ = Eigen::Map<const Eigen::VectorXd>(ctx.robot.config.stiffness.data(), ctx.num_joints);
@@ -28,14 +30,15 @@ class Faulty : public Controller {
     if (mode == 1) throw std::runtime_error("faulty plugin: thrown on purpose");
     if (mode == 2) out.tau[0] = std::nan("");
     if (mode == 3) {
-      const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(
-                                                                 static_cast<int>(in.params[kOverrunMs] * 1000));
+      const auto until =
+          std::chrono::steady_clock::now() + std::chrono::microseconds(static_cast<int>(in.params[kOverrunMs] * 1000));
       while (std::chrono::steady_clock::now() < until) {
       }
     }
     // Mode 4 stands in for a controller thread that is preempted (another process has the
     // core): wall time passes, the thread computes nothing.
-    if (mode == 4) std::this_thread::sleep_for(std::chrono::microseconds(static_cast<int>(in.params[kOverrunMs] * 1000)));
+    if (mode == 4)
+      std::this_thread::sleep_for(std::chrono::microseconds(static_cast<int>(in.params[kOverrunMs] * 1000)));
   }
 
  private:

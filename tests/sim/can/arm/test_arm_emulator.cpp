@@ -37,8 +37,7 @@ constexpr int kJoints = 7;
 RobotDescription iiwa() { return load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml"); }
 
 CanBackendConfig test_config(const std::string& tag) {
-  CanBackendConfig c =
-      master::load_can_config(std::string(TORQUELAB_SOURCE_DIR) + "/tests/sim/can/arm/data/can.yaml");
+  CanBackendConfig c = master::load_can_config(std::string(TORQUELAB_SOURCE_DIR) + "/tests/sim/can/arm/data/can.yaml");
   std::map<std::string, std::string> renamed;
   for (auto& b : c.buses) {
     EXPECT_EQ(b.kind, "hub");
@@ -230,7 +229,7 @@ TEST(ArmEmulator, FallUnderGravityMatchesThePlantSteppedDirectly) {
       worst_counts = std::max(worst_counts, e);
       moved = std::max(moved, std::abs(qr[i] - rig.home()[i]));
       ASSERT_LE(e, 1.0) << "joint " << i << " cycle " << k << " r " << r << " can " << rig.drives[i]->read().position
-                         << " ref " << qr[i] << " emu plant " << rig.emu->joints().joint(i).position();
+                        << " ref " << qr[i] << " emu plant " << rig.emu->joints().joint(i).position();
     }
   }
   // The drive enters Operation enabled at the SYNC of cycle first_enabled (its answer says so);
@@ -278,8 +277,8 @@ TEST(ArmEmulator, FtReadingMatchesThePlantSensor) {
           << "another pose, another reading";
     }
     previous = p.force;
-    std::printf("ft pose %d: |F| = %.3f N, F = (%.3f %.3f %.3f), worst error %.4f N, %.5f N m\n", pose, f,
-                w.force[0], w.force[1], w.force[2], fe, te);
+    std::printf("ft pose %d: |F| = %.3f N, F = (%.3f %.3f %.3f), worst error %.4f N, %.5f N m\n", pose, f, w.force[0],
+                w.force[1], w.force[2], fe, te);
     q[5] += 0.8;
     q[6] += 0.5;
   }

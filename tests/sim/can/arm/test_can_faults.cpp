@@ -43,8 +43,7 @@ const char* kPrefix = "CANF";
 std::string url(int port) { return "udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"; }
 
 CanBackendConfig test_config(const std::string& tag) {
-  CanBackendConfig c =
-      master::load_can_config(std::string(TORQUELAB_SOURCE_DIR) + "/tests/sim/can/arm/data/can.yaml");
+  CanBackendConfig c = master::load_can_config(std::string(TORQUELAB_SOURCE_DIR) + "/tests/sim/can/arm/data/can.yaml");
   std::map<std::string, std::string> renamed;
   for (auto& b : c.buses) {
     renamed[b.name] = test::bus_name(tag + "-" + b.name);
@@ -152,8 +151,8 @@ struct Client {
     lcm.subscribeFunction(channels::hal_status(kPrefix), &Client::on_status, this)->setQueueCapacity(1000);
   }
   static void on_status(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, Client* c) {
-    if (std::getenv("CANF_DEBUG") && (!c->status || c->status->state != m->state || c->status->state_reason != m->state_reason))
-    {
+    if (std::getenv("CANF_DEBUG") &&
+        (!c->status || c->status->state != m->state || c->status->state_reason != m->state_reason)) {
       std::fprintf(stderr, "status at cycle %lld: state %d: %s; drives", static_cast<long long>(m->cycles), m->state,
                    m->state_reason.c_str());
       for (int i = 0; i < m->num_joints; ++i) std::fprintf(stderr, " %d/0x%X", m->drive_state[i], m->drive_fault[i]);
