@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "lcmtypes/channels.h"
+#include "support/processes.h"
 #include "support/sanitized.h"
 #include "torquelab/hal_status_t.hpp"
 #include "torquelab/supervisor_status_t.hpp"
@@ -35,41 +36,11 @@ const double kSlow = torquelab::testing::kWallClockFactor;
 
 std::string url(int port) { return "udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"; }
 
-pid_t spawn(std::vector<std::string> argv) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a test that dies leaves no process behind
-    std::vector<char*> c;
-    for (auto& a : argv) c.push_back(a.data());
-    c.push_back(nullptr);
-    std::freopen("/dev/null", "w", stdout);
-    ::execv(c[0], c.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-void stop(pid_t& pid, int sig = SIGINT) {
-  if (pid <= 0) return;
-  ::kill(pid, sig);
-  ::waitpid(pid, nullptr, 0);
-  pid = 0;
-}
-struct Reaper {
-  std::vector<pid_t*> pids;
-  ~Reaper() {
-    for (pid_t* p : pids) stop(*p, SIGKILL);
-  }
-};
-/// Runs a shell command, returns its exit code; stdout and stderr in `out`.
-int run(const std::string& cmd, std::string* out) {
-  FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
-  std::string text;
-  char buf[512];
-  while (std::fgets(buf, sizeof buf, p)) text += buf;
-  const int rc = ::pclose(p);
-  *out = text;
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+using torquelab::testing::kill_and_reap;
+using torquelab::testing::Reaper;
+using torquelab::testing::spawn;
+void stop(pid_t& pid, int sig = SIGINT) { kill_and_reap(pid, sig); }
+int run(const std::string& cmd, std::string* out) { return torquelab::testing::run_command(cmd, out); }
 std::vector<std::string> hal_args(const std::string& u, std::vector<std::string> extra = {}) {
   std::vector<std::string> a = {kHal,        "--backend", "sim",     "--robot",       kRobot,
                                 "--lcm-url", u,           "--no-rt", "--watchdog-ms", std::to_string(int(20 * kSlow))};

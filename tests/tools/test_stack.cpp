@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "lcmtypes/channels.h"
+#include "support/processes.h"
 #include "support/sanitized.h"
 #include "torquelab/hal_status_t.hpp"
 #include "torquelab/joint_state_t.hpp"
@@ -30,32 +31,9 @@ const std::string kSrc = TORQUELAB_SOURCE_DIR;
 std::string kUrl = "udpm://239.255.76.67:7871?ttl=0";
 const std::string kRobot = kSrc + "/robots/iiwa14/robot.yaml";
 
-pid_t spawn(std::vector<std::string> argv) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a test that dies or times out leaves no process behind
-    std::vector<char*> c;
-    for (auto& a : argv) c.push_back(a.data());
-    c.push_back(nullptr);
-    std::freopen("/dev/null", "w", stdout);
-    ::execv(c[0], c.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-void kill_and_reap(pid_t& pid, int sig) {
-  if (pid <= 0) return;
-  ::kill(pid, sig);
-  ::waitpid(pid, nullptr, 0);
-  pid = 0;
-}
-/// Kills (SIGKILL) and reaps whatever is still running when a test ends early on an ASSERT.
-struct Reaper {
-  std::vector<pid_t*> pids;
-  ~Reaper() {
-    for (pid_t* p : pids) kill_and_reap(*p, SIGKILL);
-  }
-};
+using torquelab::testing::kill_and_reap;
+using torquelab::testing::Reaper;
+using torquelab::testing::spawn;
 std::string g_mode = "realtime";  // the HAL's timing mode for the next start_hal()
 // The HAL's command watchdog (its default, 20 ms) and the supervisor's stale-state timeout; both
 // ×5 in a sanitizer build, whose processes run several times slower (support/sanitized.h).
@@ -72,14 +50,7 @@ pid_t start_supervisor() {
 
 /// Runs the CLI; returns exit code, output in `out`.
 int cli(const std::string& args, std::string* out = nullptr) {
-  const std::string cmd = kBin + "/tools/torquelab " + args + " --lcm-url '" + kUrl + "' 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  std::string text;
-  char buf[512];
-  while (std::fgets(buf, sizeof buf, p)) text += buf;
-  const int rc = ::pclose(p);
-  if (out) *out = text;
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return torquelab::testing::run_command(kBin + "/tools/torquelab " + args + " --lcm-url '" + kUrl + "'", out);
 }
 
 struct Listener {
