@@ -45,15 +45,18 @@ elseif(NOT TORQUELAB_SANITIZE STREQUAL "")
   message(FATAL_ERROR "TORQUELAB_SANITIZE='${TORQUELAB_SANITIZE}': expected address, thread or empty")
 endif()
 # Fuzzing (tests/fuzz, scripts/test-fuzz, bench/fuzz): libFuzzer needs clang. Every target gets
-# coverage instrumentation and ASan + UBSan; the fuzz targets link libFuzzer's main.
+# coverage instrumentation on top of ASan + UBSan (TORQUELAB_FUZZ implies TORQUELAB_SANITIZE=address),
+# and the fuzz targets link libFuzzer's main. The same build folder then also runs the test suite
+# under ASan + UBSan (scripts/test-sanitizers address): one instrumented build serves both stages.
 option(TORQUELAB_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
 if(TORQUELAB_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "TORQUELAB_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
   endif()
-  if(TORQUELAB_SANITIZE)
-    message(FATAL_ERROR "TORQUELAB_FUZZ brings its own sanitizers: leave TORQUELAB_SANITIZE empty")
+  if(TORQUELAB_SANITIZE STREQUAL "thread")
+    message(FATAL_ERROR "TORQUELAB_FUZZ brings ASan + UBSan: use TORQUELAB_SANITIZE=address or leave it empty")
   endif()
+  set(TORQUELAB_SANITIZE address CACHE STRING "" FORCE)
   set(TORQUELAB_SANITIZER_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
       -fno-sanitize-recover=undefined)
 endif()

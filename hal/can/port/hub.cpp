@@ -166,44 +166,73 @@ void Hub::service(bool accept_new) {
 
 void Hub::flush() {
   std::lock_guard lock(mutex_);
-  for (std::size_t to = 0; to < clients_.size(); ++to) {
-    Client& c = clients_[to];
-    if (c.out.empty()) continue;
-    if (c.fd < 0) {
-      c.out.clear();
-      continue;
+  const std::size_t n = clients_.size();
+  std::array<std::size_t, 16> pos_small{};
+  std::vector<std::size_t> pos_large;
+  std::size_t* pos = pos_small.data();
+  if (n > pos_small.size()) {
+    pos_large.assign(n, 0);
+    pos = pos_large.data();
+  }
+  for (std::size_t to = 0; to < n; ++to)
+    if (clients_[to].fd < 0) pos[to] = clients_[to].out.size();  // gone: nothing to send
+  // Each pass sends, client by client, what may leave now: copies at once; an own echo only when
+  // no other client still holds a record queued before it. The client holding the oldest unsent
+  // record always moves on, so the passes end; with one sender per turn there are two.
+  constexpr uint64_t kNone = UINT64_MAX;
+  for (bool progress = true; progress;) {
+    progress = false;
+    for (std::size_t to = 0; to < n; ++to) {
+      Client& c = clients_[to];
+      const std::size_t start = pos[to], size = c.out.size();
+      if (start == size) continue;
+      uint64_t others_oldest = kNone;
+      for (std::size_t k = 0; k < n; ++k)
+        if (k != to && pos[k] < clients_[k].out.size()) others_oldest = std::min(others_oldest, clients_[k].seq[pos[k]]);
+      std::size_t end = start;
+      while (end < size && !(c.out[end].__pad == hub_protocol::kOwnEchoMarker && c.seq[end] > others_oldest)) ++end;
+      if (end == start) continue;
+      pos[to] = send_queued(to, start, end) ? end : size;
+      progress = true;
     }
-    constexpr std::size_t kMax = 256;
-    std::array<mmsghdr, kMax> msgs{};
-    std::array<iovec, kMax> iov{};
-    std::size_t done = 0;
-    while (done < c.out.size()) {
-      const std::size_t n = std::min(kMax, c.out.size() - done);
-      for (std::size_t k = 0; k < n; ++k) {
-        iov[k] = {&c.out[done + k], CAN_MTU};
-        msgs[k] = {};
-        msgs[k].msg_hdr.msg_iov = &iov[k];
-        msgs[k].msg_hdr.msg_iovlen = 1;
-      }
-      const int sent = ::sendmmsg(c.fd, msgs.data(), static_cast<unsigned>(n), MSG_DONTWAIT | MSG_NOSIGNAL);
-      if (sent < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS) {
-          stats_[c.stats_index].frames_dropped += c.out.size() - done;  // the client's queue is full
-        } else {
-          disconnect(to);  // EPIPE, ECONNRESET: gone; not a drop
-        }
-        break;
-      }
-      stats_[c.stats_index].frames_delivered += static_cast<uint64_t>(sent);
-      done += static_cast<std::size_t>(sent);
-      if (static_cast<std::size_t>(sent) < n) {  // the rest did not fit
-        stats_[c.stats_index].frames_dropped += c.out.size() - done;
-        break;
-      }
-    }
+  }
+  for (Client& c : clients_) {
     c.out.clear();
+    c.seq.clear();
   }
   remove_disconnected();
+}
+
+bool Hub::send_queued(std::size_t to, std::size_t from, std::size_t to_end) {
+  Client& c = clients_[to];
+  constexpr std::size_t kMax = 256;
+  std::array<mmsghdr, kMax> msgs{};
+  std::array<iovec, kMax> iov{};
+  std::size_t done = from;
+  while (done < to_end) {
+    const std::size_t n = std::min(kMax, to_end - done);
+    for (std::size_t k = 0; k < n; ++k) {
+      iov[k] = {&c.out[done + k], CAN_MTU};
+      msgs[k] = {};
+      msgs[k].msg_hdr.msg_iov = &iov[k];
+      msgs[k].msg_hdr.msg_iovlen = 1;
+    }
+    const int sent = ::sendmmsg(c.fd, msgs.data(), static_cast<unsigned>(n), MSG_DONTWAIT | MSG_NOSIGNAL);
+    if (sent < 0) {
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)
+        stats_[c.stats_index].frames_dropped += c.out.size() - done;  // the client's queue is full
+      else
+        disconnect(to);  // EPIPE, ECONNRESET: gone; not a drop
+      return false;
+    }
+    stats_[c.stats_index].frames_delivered += static_cast<uint64_t>(sent);
+    done += static_cast<std::size_t>(sent);
+    if (static_cast<std::size_t>(sent) < n) {  // the rest did not fit
+      stats_[c.stats_index].frames_dropped += c.out.size() - done;
+      return false;
+    }
+  }
+  return true;
 }
 
 std::unique_ptr<CanPort> Hub::local_port() {
@@ -259,8 +288,9 @@ void Hub::accept_clients() {
     HubClientStats s;
     s.id = stats_.size();
     stats_.push_back(s);
-    clients_.push_back({fd, stats_.size() - 1, {}});
+    clients_.push_back({fd, stats_.size() - 1, {}, {}});
     clients_.back().out.reserve(256);
+    clients_.back().seq.reserve(256);
   }
 }
 
@@ -330,6 +360,7 @@ bool Hub::deliver(std::size_t to, const void* frame) {
   can_frame f;
   std::memcpy(&f, frame, sizeof f);
   c.out.push_back(f);
+  c.seq.push_back(next_seq_++);
   return true;
 }
 

@@ -5,6 +5,8 @@
 // What it does with every 16-byte record a client sends:
 //   - copies it (with __pad = 0) to every other connected client;
 //   - echoes it to the sender with __pad = kOwnEchoMarker (HubPort keeps it only with recv-own);
+//     as on a SocketCAN bus, a sender that reads its echo knows every other client has the frame
+//     in its queue: flush() sends an echo only after everything queued before it, for any client;
 //   - never blocks: a client whose receive queue is full loses the record, and the loss is
 //     counted for that client (frames_dropped / echoes_dropped).
 // A record that is not 16 bytes, or whose len is above 8 (a frame the kernel would refuse to
@@ -84,7 +86,10 @@ class Hub {
     int fd = -1;
     std::size_t stats_index = 0;
     std::vector<can_frame> out;  // queued for this client (copies and echoes, in order), sent by flush()
+    std::vector<uint64_t> seq;   // each queued record's place in the hub's order (next_seq_)
   };
+  // Sends client `to`'s queue from `from` to `to_end`; false: the rest was dropped or it left.
+  bool send_queued(std::size_t to, std::size_t from, std::size_t to_end);
   void loop();
   void accept_clients();
   bool drain(std::size_t client);  // false: the client disconnected
@@ -98,6 +103,7 @@ class Hub {
   int wake_fd_ = -1;  // eventfd: stop() wakes the loop
   std::thread thread_;
   std::vector<Client> clients_;  // loop thread only
+  uint64_t next_seq_ = 0;        // order in which records were queued, across clients
   mutable std::mutex mutex_;     // guards stats_
   std::vector<HubClientStats> stats_;
   // The local client (local_port): its receive ring and settings.

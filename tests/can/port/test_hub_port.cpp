@@ -162,6 +162,85 @@ TEST(HubPort, AFrameLongerThanEightBytesIsNeitherSentNorDelivered) {
   ::close(raw);
 }
 
+// A raw client whose socket stamps each record as it is queued to it (SO_TIMESTAMPNS).
+int stamped_client(const Hub& hub) {
+  const auto address = hub_protocol::address_of(hub.bus());
+  const int fd = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+  const int on = 1;
+  if (fd < 0 || ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) < 0 ||
+      ::connect(fd, reinterpret_cast<const sockaddr*>(&address.addr), address.length) < 0)
+    ADD_FAILURE() << "cannot connect a raw client to " << hub.bus() << ": " << std::strerror(errno);
+  return fd;
+}
+
+struct Stamped {
+  can_frame frame{};
+  int64_t ns = -1;  // CLOCK_REALTIME when the hub queued it to this client
+};
+// The next record queued to `fd` (which must hold one), with its kernel stamp.
+Stamped recv_stamped(int fd) {
+  Stamped out;
+  iovec iov{&out.frame, sizeof out.frame};
+  alignas(cmsghdr) unsigned char control[CMSG_SPACE(sizeof(timespec))];
+  msghdr m{};
+  m.msg_iov = &iov;
+  m.msg_iovlen = 1;
+  m.msg_control = control;
+  m.msg_controllen = sizeof control;
+  if (::recvmsg(fd, &m, MSG_DONTWAIT) != static_cast<ssize_t>(sizeof out.frame)) {
+    ADD_FAILURE() << "no record queued";
+    return out;
+  }
+  for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c))
+    if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+      timespec ts;
+      std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+      out.ns = int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+    }
+  return out;
+}
+
+// As on a SocketCAN bus, a sender that has read its own echo may rely on every other client
+// having the frame: a master that sees its SYNC echoed knows the drives have it. The kernel's
+// stamps on the two receiving sockets show the order in which the hub queued them. Both clients
+// send in the same service() turn, the first-connected first, so the hub (which used to send
+// each client's queue in connection order) would have echoed the first client's frames before
+// the second had them. (Found by tests/fuzz/fuzz_can_hub: "port B lost an accepted frame".)
+TEST(HubPort, AnEchoLeavesTheHubOnlyAfterEveryOtherClientHasTheFrame) {
+  Hub hub(bus_name("echo-order"));  // serviced from this thread: one turn relays both bursts
+  const int a = stamped_client(hub), b = stamped_client(hub);
+  hub.service();
+  ASSERT_EQ(hub.client_count(), 2u);
+  constexpr int kEach = 5;
+  for (int k = 0; k < kEach; ++k) {
+    const can_frame fa = frame(0x100 + k, {uint8_t(k)}), fb = frame(0x200 + k, {uint8_t(k)});
+    ASSERT_EQ(::send(a, &fa, sizeof fa, 0), 16);
+    ASSERT_EQ(::send(b, &fb, sizeof fb, 0), 16);
+  }
+  hub.service();
+  // Each client's queue, in order: its own echoes and the other's copies, as the hub relayed them
+  // (A's records first: A is client 0).
+  std::vector<Stamped> at_a, at_b;
+  for (int k = 0; k < 2 * kEach; ++k) {
+    at_a.push_back(recv_stamped(a));
+    at_b.push_back(recv_stamped(b));
+  }
+  int checked = 0;
+  for (const auto& [sender, other] : {std::pair{&at_a, &at_b}, std::pair{&at_b, &at_a}})
+    for (const Stamped& echo : *sender) {
+      if (echo.frame.__pad != hub_protocol::kOwnEchoMarker) continue;
+      for (const Stamped& copy : *other)
+        if (copy.frame.can_id == echo.frame.can_id) {
+          ++checked;
+          EXPECT_LE(copy.ns, echo.ns) << "frame 0x" << std::hex << echo.frame.can_id
+                                      << " was echoed to its sender before the other client had it";
+        }
+    }
+  EXPECT_EQ(checked, 2 * kEach);
+  ::close(a);
+  ::close(b);
+}
+
 TEST(HubPort, RecordsAreSixteenByteFramesPreservedByteForByte) {
   Hub hub(bus_name("records"));
   hub.start();
