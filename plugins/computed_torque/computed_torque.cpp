@@ -19,8 +19,9 @@ class ComputedTorque : public Controller {
     return {
         "computed_torque", "1.0",
         with_task_gains({{"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
-                         {"friction_comp", 1, 0, 1.5, "1",
-                          "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}})};
+                         {"friction_comp", 1, 0, 1, "1",
+                          "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction; above 1 would "
+                          "be negative damping)"}})};
   }
   void configure(const ControllerContext& ctx) override {
     load_viscous_friction(ctx, friction_);

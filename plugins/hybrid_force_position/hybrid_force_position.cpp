@@ -69,8 +69,9 @@ class HybridForcePosition : public Controller {
              {"contact_threshold", 1.0, 0.1, 50, "N", "|F_ext| on a force axis that means contact"},
              {"force_ramp", 0.5, 0, 5, "s", "time to ramp F_Rd from contact to the goal"},
              {"null_damping", 2, 0, 50, "N*m*s/rad", "joint damping projected into the null space (n > m)"},
-             {"friction_comp", 1, 0, 1.5, "1",
-              "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"},
+             {"friction_comp", 1, 0, 1, "1",
+              "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction; above 1 would be negative "
+              "damping)"},
              {"force_mass", 10, 0.1, 100, "kg", "m_F: force axes follow x_R'' = (F_R - F_ext)/m_F (lecture's law: 1)"},
              {"force_damping", 2000, 0, 10000, "N*s/m",
               "D_F: velocity damping on the force axes, F_R -= D_F x_R' (lecture's law: 0)"},

@@ -21,8 +21,9 @@ class Nullspace : public Controller {
                          {"limit_gain", 0, 0, 1000, "N*m/rad", "joint-limit avoidance stiffness (0 = off)"},
                          {"limit_zone", 0.2, 0.01, 1, "rad", "distance from the soft limit where avoidance starts"},
                          {"projector", 0, 0, 1, "1", "0 = dynamically consistent N^T; 1 = Moore-Penrose (test only)"},
-                         {"friction_comp", 1, 0, 1.5, "1",
-                          "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction)"}}),
+                         {"friction_comp", 1, 0, 1, "1",
+                          "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction; above 1 would "
+                          "be negative damping)"}}),
         kNeedRedundant};
   }
   void configure(const ControllerContext& ctx) override {

@@ -91,6 +91,33 @@ TEST(ShippedPlugins, StartHoldsAtRestAndUpdateAllocatesNothing) {
   }
 }
 
+// friction_comp scales the compensation of robot.yaml's viscous friction b q̇: the plant loses
+// b q̇, the law gives back s b q̇, so the net joint damping is b (1 − s). Above s = 1 it is
+// negative, and the light wrist joints run away until the HAL's velocity limit holds the arm
+// (what the first CI soak found with friction_comp 1.26). No declared value may do that.
+TEST(ShippedPlugins, FrictionCompensationCannotMakeTheJointDampingNegative) {
+  PluginLoader loader(fs::temp_directory_path() / ("torquelab-test-plugins-fc-" + std::to_string(::getpid())));
+  int declared = 0;
+  for (const auto& file : shipped_plugins()) {
+    Fixture f("robots/iiwa14/robot.yaml");
+    LoadedController c;
+    try {
+      c = loader.load(file, *f.ctx);
+    } catch (const PluginLoadError& e) {
+      ADD_FAILURE() << e.what();
+      continue;
+    }
+    for (const auto& p : c.info.params)
+      if (p.name == "friction_comp") {
+        ++declared;
+        EXPECT_LE(p.max_value, 1.0) << c.info.name << ": net damping b (1 - " << p.max_value << ") < 0";
+        EXPECT_GE(p.min_value, 0.0) << c.info.name;
+      }
+    c.controller.reset();
+  }
+  EXPECT_EQ(declared, 3) << "computed_torque, nullspace and hybrid_force_position declare friction_comp";
+}
+
 // joint_pd on the exact model (plant = the model itself): q → q_d, no steady-state error.
 TEST(JointPd, ConvergesToGoalWithoutSteadyStateError) {
   Fixture f("robots/planar2/robot.yaml");
