@@ -17,6 +17,7 @@
 #include "lcmtypes/channels.h"
 #include "model/model.h"
 #include "sim/sim_backend.h"
+#include "support/sanitized.h"
 
 using namespace torquelab;
 using namespace torquelab::hal;
@@ -190,17 +191,29 @@ TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
   commanding = false;
   const int64_t stopped_after = last_answered;
   ASSERT_TRUE(client.pump([&] { return client.stream.back().hal_state == hal_status_t::STATE_HOLD; }, 2));
-  client.pump([] { return false; }, 0.4);
+  // 300 cycles of hold for the decay below (0.3 s on an idle host).
+  ASSERT_TRUE(client.pump(
+      [&] {
+        int held = 0;
+        for (const auto& s : client.stream) held += s.hal_state == hal_status_t::STATE_HOLD;
+        return held > 310;
+      },
+      10));
 
-  const joint_state_t* accepted = nullptr;  // the cycle that took the last command
+  const joint_state_t* reference = nullptr;  // the state the last command answered
+  const joint_state_t* accepted = nullptr;   // the cycle that took the last command
   const joint_state_t* hold = nullptr;
   for (const auto& s : client.stream) {
+    if (s.seq == stopped_after) reference = &s;
     if (s.seq == stopped_after + 1) accepted = &s;
     if (!hold && s.seq > stopped_after && s.hal_state == hal_status_t::STATE_HOLD) hold = &s;
   }
-  ASSERT_TRUE(accepted && hold);
+  ASSERT_TRUE(reference && accepted && hold);
   const double dt_ms = (hold->utime - accepted->utime) * 1e-3;
-  EXPECT_GE(dt_ms, 19.5);  // not early (µs utime, accept lands just after the reference cycle's wake)
+  // Not early: the last command arrived after its reference state was stamped, and the watchdog
+  // counts 20 ms from its arrival. (From the accepting cycle's stamp it may look early when that
+  // cycle woke late: 17.2 ms seen beside a fuzzing run.)
+  EXPECT_GE((hold->utime - reference->utime) * 1e-3, 19.9);
   // The HAL's claim: the first cycle that starts after 20 ms holds (so the cycle before it
   // started within 20 ms + scheduling noise). The wall-clock bound adds the host's wake-up
   // spikes (1–3 ms on this VM, DESIGN §4).
@@ -208,8 +221,11 @@ TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
   for (const auto& s : client.stream)
     if (s.seq == hold->seq - 1) before = &s;
   ASSERT_TRUE(before);
-  EXPECT_LE((before->utime - accepted->utime) * 1e-3, 20.5) << "a cycle after the timeout did not hold";
-  EXPECT_LE(dt_ms, 20.0 + 1.0 + 5.0) << "20 ms + one cycle (+ host wake-up spikes)";
+  // The state's stamp is read just before the cycle's watchdog check: a preemption between the
+  // two (0.5 ms allowed; ×5 in a sanitizer build, support/sanitized.h) makes the stamp late.
+  constexpr double kSlack = 0.5 * torquelab::testing::kWallClockFactor;
+  EXPECT_LE((before->utime - accepted->utime) * 1e-3, 20.0 + kSlack) << "a cycle after the timeout did not hold";
+  EXPECT_LE(dt_ms, 20.0 + 1.0 + 10 * kSlack) << "20 ms + one cycle (+ host wake-up spikes)";
   ASSERT_TRUE(client.status);
   EXPECT_EQ(client.status->watchdog_trips, 1);
   EXPECT_NE(client.status->state_reason.find("watchdog"), std::string::npos) << client.status->state_reason;
@@ -219,13 +235,16 @@ TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
     for (double x : s.velocity) v += x * x;
     return std::sqrt(v);
   };
+  // Decay on the plant's time (one 1 ms step per cycle), not the wall clock's: a loaded host
+  // runs fewer cycles in 300 ms, not a weaker hold.
   const double v0 = speed(*hold);
   double v100 = -1, v300 = -1;
   for (const auto& s : client.stream) {
-    if (v100 < 0 && s.utime >= hold->utime + 100000) v100 = speed(s);
-    if (v300 < 0 && s.utime >= hold->utime + 300000) v300 = speed(s);
+    if (v100 < 0 && s.seq >= hold->seq + 100) v100 = speed(s);
+    if (v300 < 0 && s.seq >= hold->seq + 300) v300 = speed(s);
   }
   EXPECT_GT(v0, 0.3);
+  ASSERT_GE(v300, 0) << "no state 300 cycles after the hold";
   EXPECT_LT(v100, v0);  // decaying under hold damping (rate-limited onset)
   EXPECT_LT(v300, 0.2 * v0);
 }
