@@ -32,37 +32,27 @@
 #include "controllers/supervisor/hold.h"
 #include "controllers/supervisor/latest_value.h"
 #include "controllers/supervisor/stats.h"
+#include "controllers/build_flavour.h"
 #include "model/tool_load.h"
 
 namespace torquelab::supervisor {
 
-// A sanitizer build (scripts/test-sanitizers, the fuzz build) runs the control code several times
-// slower (instrumentation, shadow memory touched for the first time): its default compute budget
-// is 5x, so the overrun rule judges a controller at that build's own speed (measured: under ASan
-// hybrid_force_position's first cycles after a switch took over 500 us of CPU). Release: 500 us.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-inline constexpr double kBuildSlowdown = 5;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-inline constexpr double kBuildSlowdown = 5;
-#else
-inline constexpr double kBuildSlowdown = 1;
-#endif
-#else
-inline constexpr double kBuildSlowdown = 1;
-#endif
+// The default compute budget is 5x in a sanitizer build (build_flavour.h), so the overrun rule
+// judges a controller at that build's own speed (measured: under ASan hybrid_force_position's first
+// cycles after a switch took over 500 us of CPU). Release: 500 us.
+using torquelab::kBuildSlowdown;
 
 struct Options {
-  double period = 1e-3;               // s, nominal control period (first cycle's dt; rate-limit step)
-  double torque_rate_limit = -1;      // N·m/s per joint; < 0 = robot.yaml torque_rate_limit
-  double default_blend_time = 0.2;    // s, cross-fade when a request asks for the default
+  double period = 1e-3;                       // s, nominal control period (first cycle's dt; rate-limit step)
+  double torque_rate_limit = -1;              // N·m/s per joint; < 0 = robot.yaml torque_rate_limit
+  double default_blend_time = 0.2;            // s, cross-fade when a request asks for the default
   double deadline = 0.5e-3 * kBuildSlowdown;  // s, compute-time budget of one cycle, in the control thread's
-                                      // own CPU time (CLOCK_THREAD_CPUTIME_ID): a controller that
-                                      // computes too long is a fault, a thread preempted by other
-                                      // processes is not (hold would not help a starved process)
-  int max_overruns = 3;               // consecutive cycles over the deadline → hold
-  double request_timeout = 1.0;       // s, how long a service call waits for the control thread
-  std::filesystem::path private_dir;  // plugin copies; "" = /tmp/torquelab-plugins-<pid>
+                                              // own CPU time (CLOCK_THREAD_CPUTIME_ID): a controller that
+                                              // computes too long is a fault, a thread preempted by other
+                                              // processes is not (hold would not help a starved process)
+  int max_overruns = 3;                       // consecutive cycles over the deadline → hold
+  double request_timeout = 1.0;               // s, how long a service call waits for the control thread
+  std::filesystem::path private_dir;          // plugin copies; "" = /tmp/torquelab-plugins-<pid>
 };
 
 /// One joint state, as plain arrays of num_joints entries.

@@ -3,19 +3,11 @@
 // per second of wall time) are relaxed there; every functional claim stays as it is.
 #pragma once
 
+#include "controllers/build_flavour.h"
+
 namespace torquelab::testing {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-inline constexpr bool kSanitized = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-inline constexpr bool kSanitized = true;
-#else
-inline constexpr bool kSanitized = false;
-#endif
-#else
-inline constexpr bool kSanitized = false;
-#endif
+inline constexpr bool kSanitized = torquelab::kSanitizedBuild;
 
 /// The share of a wall-clock throughput bound a sanitizer build must meet (1 otherwise).
 inline constexpr double kThroughputShare = kSanitized ? 0.5 : 1.0;

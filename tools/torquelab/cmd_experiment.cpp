@@ -29,9 +29,10 @@
 // at its next control cycle, which needs the next state). So every request takes effect at a
 // fixed HAL time, and two runs of one file give the same joint states. Goal durations and the
 // recording's timeline (joint_state_t.utime, what `torquelab summarize` uses) are HAL time too.
-// That holds while the supervisor picks a request up within the settle pause (kSettle below; it
-// takes well under a millisecond on an idle host). In lockstep the HAL's command watchdog is
-// 1 s unless --watchdog-ms is given (the plant waits for each answer: a late one is harmless).
+// That holds while the supervisor picks a request up within the settle pause (kSettle below:
+// 30 ms, 150 ms in a sanitizer build; it takes well under a millisecond on an idle host). In
+// lockstep the HAL's command watchdog is 1 s unless --watchdog-ms is given (the plant waits for
+// each answer: a late one is harmless).
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -50,6 +51,7 @@
 #include <sstream>
 #include <thread>
 
+#include "controllers/build_flavour.h"
 #include "lcmtypes/channels.h"
 
 #include "torquelab/args.h"
@@ -126,8 +128,9 @@ constexpr double kLockstepWatchdogMs = 1000;
 /// The lockstep runner's hold on the HAL's clock: the gate (RUN_TO) and the HAL's position.
 class LockstepClock {
  public:
-  /// The settle pause before each gate move while a command waits for its reply.
-  static constexpr std::chrono::milliseconds kSettle{30};
+  /// The settle pause before each gate move while a command waits for its reply (150 ms in a
+  /// sanitizer build, whose supervisor takes longer to pick a request up: build_flavour.h).
+  static constexpr std::chrono::milliseconds kSettle{static_cast<int>(30 * kBuildSlowdown)};
 
   LockstepClock(const Args& common, double rate_hz) : rate_(rate_hz) {
     const Options o(common, kStackOptions, {});
