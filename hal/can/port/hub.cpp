@@ -188,7 +188,8 @@ void Hub::flush() {
       if (start == size) continue;
       uint64_t others_oldest = kNone;
       for (std::size_t k = 0; k < n; ++k)
-        if (k != to && pos[k] < clients_[k].out.size()) others_oldest = std::min(others_oldest, clients_[k].seq[pos[k]]);
+        if (k != to && pos[k] < clients_[k].out.size())
+          others_oldest = std::min(others_oldest, clients_[k].seq[pos[k]]);
       std::size_t end = start;
       while (end < size && !(c.out[end].__pad == hub_protocol::kOwnEchoMarker && c.seq[end] > others_oldest)) ++end;
       if (end == start) continue;
