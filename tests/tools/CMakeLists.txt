@@ -50,3 +50,15 @@ if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM AND TARGET torquelab-arm-emul
                    torquelab_plugin_joint_pd torquelab_plugin_computed_torque torquelab_plugin_hybrid_force_position
                    torquelab_plugin_nullspace)
 endif()
+
+# Debian's interpreter, which has python3-h5py / python3-pandas (scripts/setup), not whatever
+# python3 comes first on PATH (a pyenv one has neither; tools/torquelab/cmd_log.cpp does the same).
+find_program(TORQUELAB_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+
+# `torquelab export` read back with h5py and pandas, against the recording decoded independently
+# (the test makes its own recording: a short lockstep experiment on the simulated iiwa14).
+if(TORQUELAB_PYTHON3 AND TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
+  add_test(NAME ExportReadBack COMMAND ${TORQUELAB_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_export.py
+                                       $<TARGET_FILE:torquelab> ${PROJECT_SOURCE_DIR} 7992)
+  set_tests_properties(ExportReadBack PROPERTIES TIMEOUT 300 LABELS threads)
+endif()

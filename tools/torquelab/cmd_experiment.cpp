@@ -44,11 +44,14 @@
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <memory>
 #include <sstream>
 #include <thread>
+
+#include <nlohmann/json.hpp>
 
 #include "lcmtypes/channels.h"
 
@@ -112,6 +115,53 @@ struct Child {
     done = true;
   }
 };
+
+/// `git describe` of the source tree this program was built from, or why it is not known.
+std::string source_describe() {
+  const std::string cmd =
+      std::string("git -C '") + TORQUELAB_SOURCE_DIR + "' describe --always --dirty --tags 2>/dev/null";
+  std::unique_ptr<FILE, int (*)(FILE*)> p(::popen(cmd.c_str(), "r"), ::pclose);
+  std::string out;
+  char buf[256];
+  while (p && std::fgets(buf, sizeof buf, p.get())) out += buf;
+  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+  if (out.empty())
+    return std::string("not recorded (no git checkout at ") + TORQUELAB_SOURCE_DIR + ", the tree it was built from)";
+  return out;
+}
+
+/// RUN.run.json beside the recording: what the recording itself does not carry (the experiment
+/// file, the source version, the command line). `torquelab export` puts it in the metadata.
+void write_run_info(const std::string& file, const Experiment& x, const std::string& experiment_file,
+                    const Args& args) {
+  nlohmann::ordered_json j;
+  j["experiment"] = x.name;
+  std::error_code ec;
+  j["experiment_file"] = experiment_file;
+  j["experiment_file_absolute"] = fs::absolute(experiment_file, ec).string();
+  std::ifstream in(experiment_file);
+  std::stringstream text;
+  text << in.rdbuf();
+  j["experiment_yaml"] = text.str();
+  j["robot_file"] = x.robot;
+  j["backend"] = x.backend;
+  j["mode"] = x.mode;
+  j["watchdog_ms"] = x.watchdog_ms;
+  j["git_describe"] = source_describe();
+  std::string cl = "torquelab experiment";
+  for (const auto& a : args) cl += " " + a;
+  j["command_line"] = cl;
+  char host[256] = "";
+  ::gethostname(host, sizeof host - 1);
+  j["host"] = host;
+  const std::time_t t = std::time(nullptr);
+  char utc[32];
+  std::strftime(utc, sizeof utc, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  j["start_utc"] = utc;
+  std::ofstream out(file);
+  out << j.dump(2) << "\n";
+  if (!out) std::fprintf(stderr, "torquelab experiment: cannot write %s (the run's metadata)\n", file.c_str());
+}
 
 std::string stamp() {
   const std::time_t t = std::time(nullptr);
@@ -263,6 +313,7 @@ int cmd_experiment(const Args& args) {
   if (ec) throw UsageError{"--runs: cannot create '" + runs + "': " + ec.message()};
   const std::string base = runs + "/" + x.name + "-" + stamp();
   const std::string log = base + ".lcmlog";
+  write_run_info(base + ".run.json", x, opt.positional()[0], args);
 
   // The stack: this very program's `up`, so the HAL and supervisor are found the same way.
   std::error_code self_ec;
@@ -277,7 +328,8 @@ int cmd_experiment(const Args& args) {
   }
   if (auto v = opt.get("plugins")) up.insert(up.end(), {"--plugins", *v});
   up.insert(up.end(), common.begin(), common.end());
-  std::printf("stack log %s.stack.log, recording %s\n", base.c_str(), log.c_str());
+  std::printf("stack log %s.stack.log, recording %s, its metadata %s.run.json\n", base.c_str(), log.c_str(),
+              base.c_str());
   std::fflush(stdout);
   Child up_child{spawn(up, base + ".stack.log")};
   std::vector<std::string> logger = {"lcm-logger", "-q", log};

@@ -40,6 +40,9 @@ const Command kCommands[] = {
      "experiment FILE.yaml [--backend sim|can] [--emulate] [--mode realtime|lockstep] [--watchdog-ms MS] [--check]\n"
      "     [--runs DIR] [--plots DIR] [--no-rt] [--lcm-url URL]   (stack up, record, run the steps, summarize;\n"
      "     lockstep: on the HAL's clock, one run per file)"},
+    {"export", torquelab::cli::cmd_export,
+     "export RUN.lcmlog --format csv|hdf5 [--out DIR]   (one table per channel, SI units, the run's metadata:\n"
+     "     csv: DIR/RUN/<CHANNEL>.csv + metadata.json; hdf5: DIR/RUN.h5; DIR defaults to the recording's folder)"},
     {"spy", torquelab::cli::cmd_spy, "spy [--lcm-url URL]   (lcm-spy with the torquelab types on the class path)"},
 };
 
