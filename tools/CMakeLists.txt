@@ -3,6 +3,10 @@ add_library(torquelab_experiment_file STATIC torquelab/experiment_file.cpp)
 target_include_directories(torquelab_experiment_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(torquelab_experiment_file PRIVATE yaml-cpp)
 
+# `torquelab doctor`'s judging rules alone (no I/O: tests/tools/test_doctor_rules.cpp).
+add_library(torquelab_doctor_rules STATIC torquelab/doctor_rules.cpp)
+target_include_directories(torquelab_doctor_rules PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 # `torquelab export`: the recording reader and the tables (CSV always; HDF5 with Debian's
 # libhdf5-dev, found by CMake's FindHDF5; without it --format hdf5 says how to get it). The writer
 # uses HDF5's C API, but FindHDF5 is asked for the CXX component: this project enables no C
@@ -22,8 +26,9 @@ endif()
 
 add_executable(torquelab torquelab/main.cpp torquelab/cmd_model.cpp torquelab/args.cpp
                torquelab/cmd_stack.cpp torquelab/cmd_up.cpp torquelab/cmd_log.cpp torquelab/cmd_spy.cpp
-               torquelab/cmd_experiment.cpp torquelab/cmd_export.cpp)
+               torquelab/cmd_experiment.cpp torquelab/cmd_export.cpp torquelab/cmd_doctor.cpp)
 target_compile_definitions(torquelab PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_include_directories(torquelab PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(torquelab PRIVATE torquelab_experiment_file torquelab_model torquelab_lcmtypes
-                      nlohmann_json::nlohmann_json yaml-cpp torquelab_export)
+                      nlohmann_json::nlohmann_json yaml-cpp torquelab_export torquelab_doctor_rules
+                      torquelab_hal torquelab_can_master)

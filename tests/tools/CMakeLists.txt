@@ -55,6 +55,16 @@ endif()
 # python3 comes first on PATH (a pyenv one has neither; tools/torquelab/cmd_log.cpp does the same).
 find_program(TORQUELAB_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 
+# `torquelab doctor`'s judging rules, one rule per test (tools/torquelab/doctor_rules.h).
+torquelab_test(test_doctor_rules test_doctor_rules.cpp LIBS torquelab_doctor_rules TIMEOUT 30)
+
+# `torquelab doctor` as a user runs it: an absent CAN interface, no kernel CAN, bad input.
+if(TORQUELAB_PYTHON3)
+  add_test(NAME DoctorCli COMMAND ${TORQUELAB_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_doctor_cli.py
+                                  $<TARGET_FILE:torquelab> ${PROJECT_SOURCE_DIR} 7991)
+  set_tests_properties(DoctorCli PROPERTIES TIMEOUT 120)
+endif()
+
 # `torquelab export` read back with h5py and pandas, against the recording decoded independently
 # (the test makes its own recording: a short lockstep experiment on the simulated iiwa14).
 if(TORQUELAB_PYTHON3 AND TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)

@@ -43,6 +43,9 @@ const Command kCommands[] = {
     {"export", torquelab::cli::cmd_export,
      "export RUN.lcmlog --format csv|hdf5 [--out DIR]   (one table per channel, SI units, the run's metadata:\n"
      "     csv: DIR/RUN/<CHANNEL>.csv + metadata.json; hdf5: DIR/RUN.h5; DIR defaults to the recording's folder)"},
+    {"doctor", torquelab::cli::cmd_doctor,
+     "doctor [--can CAN.yaml] [--seconds S] [--lcm-url URL]   (is this PC ready for the arm: real-time\n"
+     "     permissions, kernel, CPU governor, LCM route, CAN buses, 1 kHz wake-up lateness; exit 1 on a fail)"},
     {"spy", torquelab::cli::cmd_spy, "spy [--lcm-url URL]   (lcm-spy with the torquelab types on the class path)"},
 };
 
