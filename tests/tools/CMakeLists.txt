@@ -72,3 +72,12 @@ if(TORQUELAB_PYTHON3 AND TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
                                        $<TARGET_FILE:torquelab> ${PROJECT_SOURCE_DIR} 7992)
   set_tests_properties(ExportReadBack PROPERTIES TIMEOUT 300 LABELS threads)
 endif()
+
+# docs/channels.md is what tools/lcm_channels_doc.py makes of lcmtypes/*.lcm (so it cannot drift),
+# and every double and every time field there has a unit.
+if(TORQUELAB_PYTHON3)
+  add_test(NAME ChannelsDocMatchesLcm COMMAND ${TORQUELAB_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/lcm_channels_doc.py
+                                              --lcm-dir ${PROJECT_SOURCE_DIR}/lcmtypes --check
+                                              ${PROJECT_SOURCE_DIR}/docs/channels.md)
+  set_tests_properties(ChannelsDocMatchesLcm PROPERTIES TIMEOUT 30)
+endif()
