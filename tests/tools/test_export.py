@@ -196,7 +196,10 @@ class Export(unittest.TestCase):
 
     def test_joint_state_columns_and_values(self):
         states = self.on("_JOINT_STATE", joint_state)
-        self.assertGreater(len(states), 2700, "lockstep: 2.7 s of waits at 1 kHz, and the command steps")
+        # The recording spans the experiment's 2.7 s of waits (HAL time); lcm-logger may miss some
+        # states on a loaded host (UDP), which the comparisons below do not mind.
+        self.assertGreater(states[-1][1]["utime"] - states[0][1]["utime"], 2.7e6)
+        self.assertGreater(len(states), 1000)
         n = states[0][1]["n"]
         self.assertEqual(n, 7)
         expected_cols = (["t", "log_time", "utime", "seq"] + [f"q{i}" for i in range(1, 8)] +

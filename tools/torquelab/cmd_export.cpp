@@ -67,8 +67,9 @@ int cmd_export(const Args& args) {
 
   const fs::path out = opt.get("out") ? fs::path(*opt.get("out")) : fs::path(file).parent_path();
   const auto& md = e.metadata;
-  std::printf("%s: %zu events, %.1f s; robot %s, backend %s\n", file.c_str(), log.events.size(),
-              md.value("duration_s", 0.0), md["robot"].dump().c_str(), md["backend"].dump().c_str());
+  std::printf("%s: %zu events over %.1f s (wall clock), %.1f s of HAL time; robot %s, backend %s\n", file.c_str(),
+              log.events.size(), md.value("duration_s", 0.0), md.value("hal_time_s", 0.0),
+              md["robot"].dump().c_str(), md["backend"].dump().c_str());
   if (format == "csv") {
     std::printf("%s", write_csv(e, (out / stem).string()).c_str());
   } else {

@@ -195,6 +195,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
   std::set<std::string> robots, backends, ft_frames;
   nlohmann::ordered_json plugins = nlohmann::ordered_json::object();
   double now = kNaN;  // HAL time of the last joint state logged
+  double last_state_t = 0;
   const int64_t log0 = log.events.empty() ? 0 : log.events.front().timestamp_us;
 
   // Tables in kind order, then channel name: create them all first.
@@ -202,7 +203,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
   for (const LogEvent& ev : log.events) {
     const int k = kind_of(ev.channel);
     if (k < 0) {
-      ++unknown[ev.channel];
+      if (ev.channel != "LCM_SELF_TEST") ++unknown[ev.channel];  // LCM's own start-up probe: no data
       continue;
     }
     if (!table_of.count(ev.channel)) {
@@ -245,6 +246,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
           continue;
         }
         now = hal_t(m->utime);
+        last_state_t = now;
         Row r(t);
         r.real("t", now, "s", "HAL time since the recording's first joint state");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
@@ -495,8 +497,9 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
   md["events"] = log.events.size();
   if (!log.events.empty()) {
     md["start_utc"] = iso_utc(log.events.front().timestamp_us);
-    md["duration_s"] = (log.events.back().timestamp_us - log0) * kUs;
+    md["duration_s"] = (log.events.back().timestamp_us - log0) * kUs;  // wall clock (lcm-logger's)
   }
+  if (t0_utime) md["hal_time_s"] = last_state_t;
   md["robot"] = one_or_list(robots, "no HAL or supervisor status in the recording");
   md["backend"] = one_or_list(backends, "no HAL status in the recording");
   md["num_joints"] = n;
