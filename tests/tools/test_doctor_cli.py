@@ -110,8 +110,12 @@ class Doctor(unittest.TestCase):
         p50, p99, mx = int(m.group(3)), int(m.group(4)), int(m.group(5))
         self.assertLessEqual(p50, p99)
         self.assertLessEqual(p99, mx)
-        expected = "fail" if mx > 1000 else "warn" if mx > 500 or p99 > 100 else "ok"
-        self.assertEqual(m.group(1), expected, out)
+        # The thresholds of doctor_rules.h: max > 1 cycle fails, max > 1/2 or p99 > 1/10 warns. The
+        # printout is rounded to 1 us: within half a us of a threshold either side is right.
+        def verdict(mx, p99):
+            return "fail" if mx > 1000 else "warn" if mx > 500 or p99 > 100 else "ok"
+        allowed = {verdict(a, b) for a in (mx - 0.5, mx + 0.5) for b in (p99 - 0.5, p99 + 0.5)}
+        self.assertIn(m.group(1), allowed, out)
 
     # ---- bad input: refused before any check runs ----
     def test_missing_can_file(self):
