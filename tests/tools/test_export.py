@@ -11,6 +11,7 @@ another type version, an unknown format.
 
   test_export.py TORQUELAB_EXE SOURCE_DIR PORT
 """
+import importlib.util
 import json
 import math
 import os
@@ -229,7 +230,7 @@ class Export(unittest.TestCase):
 
     def test_units(self):
         g = self.h5["ARM_JOINT_STATE"]
-        for col, unit in [("t", "s"), ("q1", "rad"), ("qd7", "rad/s"), ("tau_applied3", "N·m"), ("utime", "us")]:
+        for col, unit in [("t", "s"), ("q1", "rad"), ("qd7", "rad/s"), ("tau_applied3", "N·m"), ("utime", "µs")]:
             self.assertEqual(g[col].attrs["unit"], unit, col)
         ft = self.h5["ARM_FT"]
         self.assertEqual(ft["fz"].attrs["unit"], "N")
@@ -240,6 +241,46 @@ class Export(unittest.TestCase):
         units = {c["name"]: c["unit"] for c in md["channels"]["ARM_JOINT_STATE"]["columns"]}
         self.assertEqual(units["q1"], "rad")
         self.assertEqual(units["tau_measured1"], "N·m")
+
+    def test_units_follow_the_lcm_files(self):
+        """Every exported column that stands for a .lcm field carries that field's unit (µs fields
+        converted to s), as tools/lcm_channels_doc.py reads it from lcmtypes/*.lcm."""
+        spec = importlib.util.spec_from_file_location("lcm_doc", os.path.join(SRC, "tools", "lcm_channels_doc.py"))
+        doc = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(doc)
+        _, _, types = doc.render(os.path.join(SRC, "lcmtypes"))
+        renamed = {"q": "position", "qd": "velocity", "tau_measured": "torque_measured",
+                   "tau_applied": "torque_applied", "tau_cmd": "torque", "value": "values", "fx": "force",
+                   "fy": "force", "fz": "force", "tx": "torque", "ty": "torque", "tz": "torque",
+                   "request_time": "request_utime"}
+        checked = 0
+        for channel, g in self.h5.items():
+            type_name = g.attrs["type"].split(".")[1]
+            fields = {f["name"]: f for f in types[type_name][3]}
+            for col in g.attrs["columns"]:
+                if col in ("t", "log_time") or col.endswith("_name"):
+                    continue  # derived, not a field
+                if col in fields or col + "_us" in fields or col in renamed:
+                    base = renamed.get(col, col)
+                else:  # one column per array element: q1 → position
+                    stem = col.rstrip("0123456789")
+                    base = renamed.get(stem, stem)
+                unit = g[col].attrs["unit"]
+                if base in fields:
+                    expected = doc.unit_of(type_name, fields[base])
+                    if base.endswith("utime") and col != "utime":
+                        expected = "s"  # request_time: a HAL time, converted
+                elif base + "_us" in fields:
+                    expected = "s"
+                else:
+                    self.fail(f"{channel}.{col}: no field {base} in {type_name}")
+                if expected.startswith("1 "):
+                    expected = "1"  # "1 (0..1)": a ratio
+                if (type_name, base) in doc.UNIT_ELSEWHERE and expected not in doc.UNITS:
+                    expected = {"values": "by kind"}.get(base, "")  # stated elsewhere: the export says so or nothing
+                self.assertEqual(unit, expected, f"{channel}.{col} ({type_name}.{base})")
+                checked += 1
+        self.assertGreater(checked, 150)
 
     def test_ft(self):
         ft = self.on("_FT", wrench)

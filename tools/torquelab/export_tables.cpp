@@ -250,7 +250,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         Row r(t);
         r.real("t", now, "s", "HAL time since the recording's first joint state");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
-        r.integer("utime", m->utime, "us", "HAL clock (sim: simulated time since start)");
+        r.integer("utime", m->utime, "µs", "HAL clock (sim: simulated time since start)");
         r.integer("seq", m->seq, "", "cycle counter; commands answer it");
         for (int i = 0; i < n; ++i) r.real(j("q", i), m->position[i], "rad", "joint angle (URDF zero and axis sign)");
         for (int i = 0; i < n; ++i) r.real(j("qd", i), m->velocity[i], "rad/s", "joint rate");
@@ -269,7 +269,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         Row r(t);
         r.real("t", hal_t(m->utime), "s", "HAL time since the recording's first joint state");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
-        r.integer("utime", m->utime, "us", "HAL clock, the same cycle as the joint state");
+        r.integer("utime", m->utime, "µs", "HAL clock, the same cycle as the joint state");
         r.integer("seq", m->seq, "", "joint_state_t.seq of the same cycle");
         static const char* f[] = {"fx", "fy", "fz"};
         static const char* tq[] = {"tx", "ty", "tz"};
@@ -293,7 +293,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         r.real("t", it == seqs.end() ? kNaN : hal_t(it->second), "s",
                "HAL time of the joint state it answers (state_seq); NaN if not recorded");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
-        r.integer("utime", m->utime, "us", "sender's wall clock when sent");
+        r.integer("utime", m->utime, "µs", "sender's wall clock when sent");
         r.integer("state_seq", m->state_seq, "", "joint_state_t.seq it was computed from");
         r.integer("lease", m->lease, "", "HAL lease id");
         for (int i = 0; i < n; ++i) r.real(j("tau_cmd", i), m->torque[i], "N·m", "commanded joint torque");
@@ -305,7 +305,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         Row r(t);
         r.real("t", now, "s", "HAL time of the last joint state logged before it");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
-        r.integer("utime", m->utime, "us", "sender's wall clock");
+        r.integer("utime", m->utime, "µs", "sender's wall clock");
         r.integer("request_id", m->request_id);
         r.integer("kind", m->kind, "", "setpoint_t kind constant");
         r.text("kind_name", setpoint_kind_name(m->kind));
@@ -334,13 +334,13 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         Row r(t);
         r.real("t", now, "s", "HAL time of the last joint state logged before it");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
-        r.integer("utime", m->utime, "us", "supervisor wall clock");
+        r.integer("utime", m->utime, "µs", "supervisor wall clock");
         r.integer("instance", m->instance, "", "the supervisor's random id");
         r.integer("commanding", m->commanding, "", "1 while it commands under a lease");
         r.integer("lease", m->lease);
         r.text("active", m->active, "active controller (hold = built-in fallback)");
         r.text("blending_to", m->blending_to, "controller being cross-faded in");
-        r.real("blend_progress", m->blend_progress, "", "0..1 of the cross-fade");
+        r.real("blend_progress", m->blend_progress, "1", "0..1 of the cross-fade");
         r.text("fallback_reason", m->fallback_reason, "why hold took over");
         r.integer("state_stale", m->state_stale);
         r.integer("num_plugins", m->num_plugins);
@@ -381,7 +381,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         Row r(t);
         r.real("t", now, "s", "HAL time of the last joint state logged before it");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
-        r.integer("utime", m->utime, "us", "HAL clock");
+        r.integer("utime", m->utime, "µs", "HAL clock");
         r.integer("instance", m->instance, "", "the HAL's random id");
         r.integer("state", m->state, "", "hal_status_t.STATE_*");
         r.text("state_name", hal_state_name(m->state));
@@ -438,7 +438,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         Row r(t);
         r.real("t", now, "s", "HAL time of the last joint state logged before it");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
-        r.integer("utime", m->utime, "us", "sender's wall clock");
+        r.integer("utime", m->utime, "µs", "sender's wall clock");
         r.integer("request_id", m->request_id);
         r.integer("kind", m->kind, "", "supervisor_request_t kind constant");
         r.text("kind_name", supervisor_request_name(m->kind));
@@ -455,7 +455,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         Row r(t);
         r.real("t", now, "s", "HAL time of the last joint state logged before it");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
-        r.integer("utime", m->utime, "us", "sender's wall clock");
+        r.integer("utime", m->utime, "µs", "sender's wall clock");
         r.integer("request_id", m->request_id);
         r.integer("kind", m->kind, "", "hal_request_t kind constant");
         r.text("kind_name", hal_request_name(m->kind));
