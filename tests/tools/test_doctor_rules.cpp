@@ -203,8 +203,9 @@ TEST(DoctorRoute, TheDefaultRouteCarriesItWhenThereIsNoOther) {
 }
 
 TEST(DoctorRoute, NoRouteFailsWithTheCommandToAddOne) {
-  const std::string text = "Iface\tDestination\tGateway \tFlags\tRefCnt\tUse\tMetric\tMask\t\tMTU\tWindow\tIRTT\n"
-                           "eth0\t000200C0\t00000000\t0001\t0\t0\t0\t00FFFFFF\t0\t0\t0\n";
+  const std::string text =
+      "Iface\tDestination\tGateway \tFlags\tRefCnt\tUse\tMetric\tMask\t\tMTU\tWindow\tIRTT\n"
+      "eth0\t000200C0\t00000000\t0001\t0\t0\t0\t00FFFFFF\t0\t0\t0\n";
   const Finding f = judge_multicast_route(parse_proc_net_route(text), "239.255.76.67");
   EXPECT_EQ(f.level, Level::Fail);
   EXPECT_TRUE(has(f.what, "Network is unreachable")) << f.what;
@@ -212,8 +213,9 @@ TEST(DoctorRoute, NoRouteFailsWithTheCommandToAddOne) {
 }
 
 TEST(DoctorRoute, ARouteThatIsDownDoesNotCount) {
-  const std::string text = "Iface\tDestination\tGateway \tFlags\tRefCnt\tUse\tMetric\tMask\t\tMTU\tWindow\tIRTT\n"
-                           "lo\t000000E0\t00000000\t0000\t0\t0\t0\t000000F0\t0\t0\t0\n";  // no RTF_UP
+  const std::string text =
+      "Iface\tDestination\tGateway \tFlags\tRefCnt\tUse\tMetric\tMask\t\tMTU\tWindow\tIRTT\n"
+      "lo\t000000E0\t00000000\t0000\t0\t0\t0\t000000F0\t0\t0\t0\n";  // no RTF_UP
   EXPECT_EQ(judge_multicast_route(parse_proc_net_route(text), "239.255.76.67").level, Level::Fail);
 }
 

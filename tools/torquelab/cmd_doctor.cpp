@@ -114,9 +114,7 @@ bool lcm_loopback(const std::string& url, bool& initialised, double wait_s) {
   lcm.subscribe(channel, &Catch::on, &c);
   const char payload[8] = {'d', 'o', 'c', 't', 'o', 'r', 0, 0};
   const auto t0 = std::chrono::steady_clock::now();
-  auto left = [&] {
-    return wait_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
+  auto left = [&] { return wait_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   lcm.publish(channel, payload, sizeof payload);
   while (!c.got && left() > 0) lcm.handleTimeout(std::max(1, static_cast<int>(left() * 1000)));
   return c.got;
@@ -198,7 +196,8 @@ int cmd_doctor(const Args& args) {
     can_file = *f;
     std::error_code ec;
     if (!fs::is_regular_file(can_file, ec))
-      throw UsageError{"--can: '" + can_file + "': no such file (expected a robot's can.yaml, e.g. robots/iiwa14/can.yaml)"};
+      throw UsageError{"--can: '" + can_file +
+                       "': no such file (expected a robot's can.yaml, e.g. robots/iiwa14/can.yaml)"};
     try {
       can = can::master::load_can_config(can_file);
     } catch (const std::exception& e) {
@@ -235,7 +234,8 @@ int cmd_doctor(const Args& args) {
     for (const auto& b : can->buses) socketcan = socketcan || b.kind == "socketcan";
     if (socketcan) add(judge_socketcan(probe_socketcan()));
     for (const auto& b : can->buses)
-      for (Finding& f : judge_can_bus(b.name, b.kind, b.bitrate_bps, b.kind == "hub" ? CanInterface{} : probe_can_interface(b.name)))
+      for (Finding& f :
+           judge_can_bus(b.name, b.kind, b.bitrate_bps, b.kind == "hub" ? CanInterface{} : probe_can_interface(b.name)))
         add(std::move(f));
   }
   if (seconds > 0) {
@@ -249,8 +249,9 @@ int cmd_doctor(const Args& args) {
   for (const Finding& f : all) ++counts[static_cast<int>(f.level)];
   const int rc = exit_code(all);
   std::printf("%d ok, %d warn, %d fail: %s\n", counts[0], counts[1], counts[2],
-              rc ? "not ready: fix the fails above before the arm moves" : counts[1] ? "ready, with the warnings above"
-                                                                                     : "ready");
+              rc          ? "not ready: fix the fails above before the arm moves"
+              : counts[1] ? "ready, with the warnings above"
+                          : "ready");
   return rc;
 }
 

@@ -23,13 +23,14 @@ int cmd_export(const Args& args) {
   if (opt.positional().size() != 1) throw UsageError{"expected one recording RUN.lcmlog"};
   const std::string file = opt.positional()[0];
   const std::string format = opt.require("format");
-  if (format != "csv" && format != "hdf5")
-    throw UsageError{"--format: '" + format + "' (expected csv or hdf5)"};
+  if (format != "csv" && format != "hdf5") throw UsageError{"--format: '" + format + "' (expected csv or hdf5)"};
   if (format == "hdf5" && !have_hdf5())
-    throw UsageError{"--format hdf5: this build has no HDF5 (install libhdf5-dev, e.g. scripts/setup, and configure "
-                     "the build again); --format csv works without it"};
+    throw UsageError{
+        "--format hdf5: this build has no HDF5 (install libhdf5-dev, e.g. scripts/setup, and configure "
+        "the build again); --format csv works without it"};
   std::error_code ec;
-  if (!fs::is_regular_file(file, ec)) throw UsageError{"'" + file + "': no such file (expected an lcm-logger recording)"};
+  if (!fs::is_regular_file(file, ec))
+    throw UsageError{"'" + file + "': no such file (expected an lcm-logger recording)"};
 
   LcmLog log;
   try {
@@ -44,7 +45,8 @@ int cmd_export(const Args& args) {
     std::ifstream in(sidecar);
     run_info = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
     if (run_info.is_discarded() || !run_info.is_object())
-      throw UsageError{"'" + sidecar.string() + "' (the run's metadata beside the recording) is not a JSON object: "
+      throw UsageError{"'" + sidecar.string() +
+                       "' (the run's metadata beside the recording) is not a JSON object: "
                        "repair it, or move it away to export without it"};
   }
   Export e;
@@ -68,8 +70,8 @@ int cmd_export(const Args& args) {
   const fs::path out = opt.get("out") ? fs::path(*opt.get("out")) : fs::path(file).parent_path();
   const auto& md = e.metadata;
   std::printf("%s: %zu events over %.1f s (wall clock), %.1f s of HAL time; robot %s, backend %s\n", file.c_str(),
-              log.events.size(), md.value("duration_s", 0.0), md.value("hal_time_s", 0.0),
-              md["robot"].dump().c_str(), md["backend"].dump().c_str());
+              log.events.size(), md.value("duration_s", 0.0), md.value("hal_time_s", 0.0), md["robot"].dump().c_str(),
+              md["backend"].dump().c_str());
   if (format == "csv") {
     std::printf("%s", write_csv(e, (out / stem).string()).c_str());
   } else {

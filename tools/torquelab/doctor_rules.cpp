@@ -92,18 +92,21 @@ Finding judge_kernel(const KernelInfo& k) {
   const std::string kind = k.version.find("PREEMPT_DYNAMIC") != std::string::npos ? "PREEMPT_DYNAMIC"
                            : k.version.find("PREEMPT") != std::string::npos       ? "PREEMPT"
                                                                                   : "no preemption (PREEMPT_NONE)";
-  return warn(check, "not PREEMPT_RT: " + kind + ", " + desc +
-                         "; /sys/kernel/realtime " + (k.realtime_flag ? "is " + *k.realtime_flag : "absent"),
-              "on the arm, boot a PREEMPT_RT kernel (Debian: `apt-get install linux-image-rt-amd64`, reboot, check "
-              "`cat /sys/kernel/realtime` prints 1); without it the stalls of other processes' kernel work (10 ms "
-              "measured here) reach the drives' 30 ms master watch, which stops the arm");
+  return warn(
+      check,
+      "not PREEMPT_RT: " + kind + ", " + desc + "; /sys/kernel/realtime " +
+          (k.realtime_flag ? "is " + *k.realtime_flag : "absent"),
+      "on the arm, boot a PREEMPT_RT kernel (Debian: `apt-get install linux-image-rt-amd64`, reboot, check "
+      "`cat /sys/kernel/realtime` prints 1); without it other processes' kernel work stalls the HAL (10 ms on the "
+      "development VM, README \"Real time\"); 20–30 ms and the drives' master watch stops the arm");
 }
 
 Finding judge_cpu_governor(const std::map<int, std::string>& governors) {
   const std::string check = "CPU frequency governor";
   if (governors.empty())
-    return ok(check, "no frequency scaling exposed (/sys/devices/system/cpu/cpu*/cpufreq absent: fixed frequency, "
-                     "or a VM whose host decides)");
+    return ok(check,
+              "no frequency scaling exposed (/sys/devices/system/cpu/cpu*/cpufreq absent: fixed frequency, "
+              "or a VM whose host decides)");
   std::map<std::string, std::vector<int>> by;
   for (const auto& [cpu, g] : governors) by[g].push_back(cpu);
   std::string list;
@@ -130,12 +133,14 @@ Finding judge_isolated_cores(const std::string& isolated, int cpus) {
   if (cpus < 2)
     return warn(check, "none, and only " + std::to_string(cpus) + " CPU: the HAL shares it with everything",
                 "run the arm on a PC with at least 2 cores, one isolated for the HAL");
-  return warn(check, "none (/sys/devices/system/cpu/isolated is empty; " + std::to_string(cpus) +
-                         " CPUs): the HAL's core also runs every other process",
-              "reserve one core: add `isolcpus=" + std::to_string(cpus - 1) + " nohz_full=" +
-                  std::to_string(cpus - 1) + " rcu_nocbs=" + std::to_string(cpus - 1) +
+  return warn(check,
+              "none (/sys/devices/system/cpu/isolated is empty; " + std::to_string(cpus) +
+                  " CPUs): the HAL's core also runs every other process",
+              "reserve one core: add `isolcpus=" + std::to_string(cpus - 1) + " nohz_full=" + std::to_string(cpus - 1) +
+                  " rcu_nocbs=" + std::to_string(cpus - 1) +
                   "` to GRUB_CMDLINE_LINUX in /etc/default/grub, `update-grub`, reboot, and start the stack with "
-                  "`taskset -c " + std::to_string(cpus - 1) + " build/tools/torquelab up …`");
+                  "`taskset -c " +
+                  std::to_string(cpus - 1) + " build/tools/torquelab up …`");
 }
 
 LcmUrl parse_lcm_url(const std::string& url_in) {
@@ -196,11 +201,13 @@ Finding judge_lcm_url(const std::string& url, const LcmUrl& u) {
     return fail(check, shown + ": " + u.address + " is not a multicast address (expected 224.0.0.0/4)",
                 "use LCM's group 239.255.76.67");
   if (u.ttl == 0)
-    return ok(check, shown + ": ttl=0, host only (loopback): the stack, the tools and lcm-logger on this PC; set "
-                             "ttl=1 to let another PC on the LAN watch");
+    return ok(check, shown +
+                         ": ttl=0, host only (loopback): the stack, the tools and lcm-logger on this PC; set "
+                         "ttl=1 to let another PC on the LAN watch");
   if (u.ttl == 1)
-    return ok(check, shown + ": ttl=1, the local network hears (and can command) the arm; the lease guards the "
-                             "commands");
+    return ok(check, shown +
+                         ": ttl=1, the local network hears (and can command) the arm; the lease guards the "
+                         "commands");
   return warn(check, shown + ": ttl=" + std::to_string(u.ttl) + ": the arm's channels cross routers",
               "use ttl=0 (this PC) or ttl=1 (the lab's LAN)");
 }
@@ -217,7 +224,7 @@ std::vector<Route> parse_proc_net_route(const std::string& text) {
   std::vector<Route> out;
   std::stringstream in(text);
   std::string line;
-  std::getline(in, line);  // header
+  std::getline(in, line);                                       // header
   auto swap = [](uint32_t v) { return __builtin_bswap32(v); };  // /proc/net/route: network order read as LE
   while (std::getline(in, line)) {
     std::stringstream ls(line);
@@ -285,20 +292,21 @@ std::vector<Finding> judge_can_bus(const std::string& name, const std::string& k
   const std::string setup = "`ip link set " + name + " type can bitrate " + std::to_string(bitrate) +
                             " && ip link set " + name + " txqueuelen 1000 && ip link set " + name + " up`";
   if (kind == "hub")
-    return {ok(check, "kind hub in can.yaml: the userspace stand-in bus of torquelab-arm-emulator / "
-                      "torquelab-can-hub, no interface to check (the arm is not on it)")};
+    return {ok(check,
+               "kind hub in can.yaml: the userspace stand-in bus of torquelab-arm-emulator / "
+               "torquelab-can-hub, no interface to check (the arm is not on it)")};
   if (!s.present)
     return {fail(check, "no network interface " + name + " (/sys/class/net/" + name + " is absent)",
                  "connect the CAN adapter and load its driver (e.g. `modprobe peak_usb` or `modprobe gs_usb`; `ip "
-                 "-details link` lists what the kernel sees), then " + setup +
-                     "; or rename the bus in can.yaml to the interface the adapter got")};
+                 "-details link` lists what the kernel sees), then " +
+                     setup + "; or rename the bus in can.yaml to the interface the adapter got")};
   if (s.arp_type != 280)
-    return {fail(check, name + " is no CAN interface (/sys/class/net/" + name + "/type is " +
-                            std::to_string(s.arp_type) + ", CAN is 280)",
+    return {fail(check,
+                 name + " is no CAN interface (/sys/class/net/" + name + "/type is " + std::to_string(s.arp_type) +
+                     ", CAN is 280)",
                  "name the CAN adapter's interface in can.yaml (`ip -details link` lists them)")};
   std::vector<Finding> out;
-  if (!s.up)
-    out.push_back(fail(check, name + " is down (operstate " + s.operstate + ")", "bring it up: " + setup));
+  if (!s.up) out.push_back(fail(check, name + " is down (operstate " + s.operstate + ")", "bring it up: " + setup));
   if (s.link_kind == "vcan") {
     out.push_back(warn(check, name + " is a virtual CAN bus (vcan): no drive answers on it",
                        "for the arm, name the adapter's interface in can.yaml"));
@@ -306,17 +314,18 @@ std::vector<Finding> judge_can_bus(const std::string& name, const std::string& k
     out.push_back(warn(check, name + ": the bitrate could not be read (`ip -details link show " + name + "`)",
                        "check it is " + std::to_string(bitrate) + " bit/s, as can.yaml says"));
   } else if (*s.bitrate != bitrate) {
-    out.push_back(fail(check,
-                       name + " runs at " + std::to_string(*s.bitrate) + " bit/s, can.yaml says " +
-                           std::to_string(bitrate),
-                       "set it: `ip link set " + name + " down && ip link set " + name + " type can bitrate " +
-                           std::to_string(bitrate) + " && ip link set " + name + " up`"));
+    out.push_back(fail(
+        check, name + " runs at " + std::to_string(*s.bitrate) + " bit/s, can.yaml says " + std::to_string(bitrate),
+        "set it: `ip link set " + name + " down && ip link set " + name + " type can bitrate " +
+            std::to_string(bitrate) + " && ip link set " + name + " up`"));
   }
   if (s.can_state == "BUS-OFF")
     out.push_back(fail(check, name + " is bus-off",
                        "check wiring and termination (120 Ω at both ends) and that every node runs at the same "
-                       "bitrate; restart it: `ip link set " + name + " down && ip link set " + name + " up` (or "
-                       "`restart-ms 100` in its type can settings)"));
+                       "bitrate; restart it: `ip link set " +
+                           name + " down && ip link set " + name +
+                           " up` (or "
+                           "`restart-ms 100` in its type can settings)"));
   else if (s.can_state == "ERROR-PASSIVE" || s.can_state == "ERROR-WARNING")
     out.push_back(warn(check, name + " is " + s.can_state + ": frames are failing on the bus",
                        "check wiring, termination (120 Ω at both ends) and the bitrate of every node"));

@@ -82,7 +82,7 @@ struct LcmUrl {
   std::string provider;  // "udpm", "memq", "file", ...
   std::string address;   // udpm: the multicast group, e.g. 239.255.76.67
   int port = 0;
-  int ttl = 0;  // udpm: LCM's default is 0
+  int ttl = 0;        // udpm: LCM's default is 0
   std::string error;  // "" when the URL parsed
 };
 /// Parses an LCM URL ("udpm://239.255.76.67:7667?ttl=0"; "" = LCM's default, that URL).

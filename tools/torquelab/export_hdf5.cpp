@@ -59,7 +59,8 @@ void strings_attribute(hid_t on, const char* name, const std::vector<std::string
            "'" + file + "': cannot create attribute " + name);
   std::vector<const char*> p;
   for (const auto& v : values) p.push_back(v.c_str());
-  if (!values.empty() && H5Awrite(a.id, type.id, p.data()) < 0) throw std::runtime_error("'" + file + "': cannot write attribute " + name);
+  if (!values.empty() && H5Awrite(a.id, type.id, p.data()) < 0)
+    throw std::runtime_error("'" + file + "': cannot write attribute " + name);
 }
 
 void int_attribute(hid_t on, const char* name, int64_t value, const std::string& file) {
@@ -86,9 +87,7 @@ void write_column(hid_t group, const Column& c, size_t rows, const std::string& 
   const void* data = nullptr;
   std::vector<const char*> strings;
   switch (c.kind) {
-    case Column::Kind::Real:
-      file_type = H5T_IEEE_F64LE, memory_type = H5T_NATIVE_DOUBLE, data = c.real.data();
-      break;
+    case Column::Kind::Real: file_type = H5T_IEEE_F64LE, memory_type = H5T_NATIVE_DOUBLE, data = c.real.data(); break;
     case Column::Kind::Integer:
       file_type = H5T_STD_I64LE, memory_type = H5T_NATIVE_INT64, data = c.integer.data();
       break;

@@ -90,13 +90,13 @@ const char* setpoint_kind_name(int k) {
   return "unknown";
 }
 const char* supervisor_request_name(int k) {
-  static const char* names[] = {"", "load", "unload", "reload", "switch", "set_param", "enable", "disable", "estop",
-                                "reset"};
+  static const char* names[] = {"",          "load",   "unload",  "reload", "switch",
+                                "set_param", "enable", "disable", "estop",  "reset"};
   return k >= 1 && k <= 9 ? names[k] : "unknown";
 }
 const char* hal_request_name(int k) {
-  static const char* names[] = {"", "enable", "disable", "acquire", "release", "reset", "estop", "tare", "hold",
-                                "run_to"};
+  static const char* names[] = {"",      "enable", "disable", "acquire", "release",
+                                "reset", "estop",  "tare",    "hold",    "run_to"};
   return k >= 1 && k <= 9 ? names[k] : "unknown";
 }
 
@@ -376,8 +376,8 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         }
         robots.insert(m->robot);
         backends.insert(m->backend);
-        hal_who[std::to_string(m->instance)] = "robot '" + m->robot + "', backend " + m->backend + ", host " +
-                                               m->host + ", pid " + std::to_string(m->pid);
+        hal_who[std::to_string(m->instance)] =
+            "robot '" + m->robot + "', backend " + m->backend + ", host " + m->host + ", pid " + std::to_string(m->pid);
         Row r(t);
         r.real("t", now, "s", "HAL time of the last joint state logged before it");
         r.real("log_time", log_time, "s", "lcm-logger receive time since the recording's first event");
@@ -389,7 +389,8 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         r.integer("lease", m->lease);
         r.text("lease_holder", m->lease_holder);
         for (int i = 0; i < n; ++i) r.integer(j("drive_state", i), m->drive_state[i], "", "DRIVE_*");
-        for (int i = 0; i < n; ++i) r.integer(j("drive_fault", i), m->drive_fault[i], "", "CiA 402 error code, 0 = none");
+        for (int i = 0; i < n; ++i)
+          r.integer(j("drive_fault", i), m->drive_fault[i], "", "CiA 402 error code, 0 = none");
         r.integer("ft_status", m->ft_status, "", "wrench_t.STATUS_*");
         r.integer("cycles", m->cycles);
         r.integer("commands_accepted", m->commands_accepted);
@@ -526,8 +527,8 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
   md["hal_mode"] = from_run("mode");
   md["git_describe"] = from_run("git_describe");
   md["command_line"] = from_run("command_line");
-  md["controllers"] = plugins.empty() ? nlohmann::ordered_json(not_recorded("no supervisor status in the recording"))
-                                      : plugins;
+  md["controllers"] =
+      plugins.empty() ? nlohmann::ordered_json(not_recorded("no supervisor status in the recording")) : plugins;
   md["time"] =
       "t (s): HAL time (joint_state_t.utime) since the recording's first joint state, whose utime is t0_utime; "
       "JOINT_COMMAND rows: the time of the state they answer; other channels: of the last joint state logged "

@@ -42,7 +42,9 @@ struct Column {
   std::vector<double> real;
   std::vector<int64_t> integer;
   std::vector<std::string> text;
-  size_t size() const { return kind == Kind::Real ? real.size() : kind == Kind::Integer ? integer.size() : text.size(); }
+  size_t size() const {
+    return kind == Kind::Real ? real.size() : kind == Kind::Integer ? integer.size() : text.size();
+  }
 };
 
 struct Table {
@@ -50,9 +52,9 @@ struct Table {
   std::string type;     // e.g. torquelab.joint_state_t
   std::vector<Column> columns;
   size_t rows = 0;
-  int64_t malformed = 0;  // messages that did not decode as `type`
+  int64_t malformed = 0;       // messages that did not decode as `type`
   std::string malformed_note;  // why (the last such message's reason)
-  int64_t skipped = 0;    // decoded, but with another joint count than the table's (see `note`)
+  int64_t skipped = 0;         // decoded, but with another joint count than the table's (see `note`)
   std::string note;
 };
 
