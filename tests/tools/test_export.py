@@ -354,6 +354,8 @@ class Export(unittest.TestCase):
                 self.assertEqual(get("hal_mode"), "lockstep")
                 self.assertEqual(get("git_describe"), git if git else get("git_describe"))
         self.assertEqual(md["num_joints"], 7)
+        with open(self.experiment_file) as f:
+            self.assertEqual(md["run_info"]["experiment_yaml"], f.read(), "the experiment's text as it ran")
         self.assertEqual(json.loads(self.h5.attrs["metadata_json"])["robot"], "iiwa14")
         self.assertEqual(md["channels"]["ARM_JOINT_STATE"]["rows"], len(self.on("_JOINT_STATE", joint_state)))
         self.assertIn("joint_pd", md["controllers"])

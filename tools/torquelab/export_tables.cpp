@@ -527,6 +527,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
   md["hal_mode"] = from_run("mode");
   md["git_describe"] = from_run("git_describe");
   md["command_line"] = from_run("command_line");
+  if (sidecar) md["run_info"] = run_info;  // the whole sidecar: the experiment's text, host, start time, ...
   md["controllers"] =
       plugins.empty() ? nlohmann::ordered_json(not_recorded("no supervisor status in the recording")) : plugins;
   md["time"] =
