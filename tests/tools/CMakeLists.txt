@@ -70,7 +70,8 @@ endif()
 if(TORQUELAB_PYTHON3 AND TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
   add_test(NAME ExportReadBack COMMAND ${TORQUELAB_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_export.py
                                        $<TARGET_FILE:torquelab> ${PROJECT_SOURCE_DIR} 7992)
-  set_tests_properties(ExportReadBack PROPERTIES TIMEOUT 300 LABELS threads)
+  torquelab_timeout(export_timeout 300)  # scaled in sanitizer builds
+  set_tests_properties(ExportReadBack PROPERTIES TIMEOUT ${export_timeout} LABELS threads)
 endif()
 
 # docs/channels.md is what tools/lcm_channels_doc.py makes of lcmtypes/*.lcm (so it cannot drift),

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <ctime>
 #include <limits>
@@ -51,7 +52,13 @@ class Row {
       t_.columns.push_back(std::move(c));
       return t_.columns.back();
     }
-    return t_.columns.at(next_++);
+    Column& c = t_.columns.at(next_++);
+    if (c.name != name || c.kind != kind) {  // a programmer error: the rows of a table differ
+      std::fprintf(stderr, "torquelab export: %s: column %zu is %s, a row gave %s\n", t_.channel.c_str(), next_ - 1,
+                   c.name.c_str(), name.c_str());
+      std::abort();
+    }
+    return c;
   }
   Table& t_;
   bool first_;
