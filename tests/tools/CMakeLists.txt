@@ -50,3 +50,35 @@ if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM AND TARGET torquelab-arm-emul
                    torquelab_plugin_joint_pd torquelab_plugin_computed_torque torquelab_plugin_hybrid_force_position
                    torquelab_plugin_nullspace)
 endif()
+
+# Debian's interpreter, which has python3-h5py / python3-pandas (scripts/setup), not whatever
+# python3 comes first on PATH (a pyenv one has neither; tools/torquelab/cmd_log.cpp does the same).
+find_program(TORQUELAB_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+
+# `torquelab doctor`'s judging rules, one rule per test (tools/torquelab/doctor_rules.h).
+torquelab_test(test_doctor_rules test_doctor_rules.cpp LIBS torquelab_doctor_rules TIMEOUT 30)
+
+# `torquelab doctor` as a user runs it: an absent CAN interface, no kernel CAN, bad input.
+if(TORQUELAB_PYTHON3)
+  add_test(NAME DoctorCli COMMAND ${TORQUELAB_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_doctor_cli.py
+                                  $<TARGET_FILE:torquelab> ${PROJECT_SOURCE_DIR} 7991)
+  set_tests_properties(DoctorCli PROPERTIES TIMEOUT 120)
+endif()
+
+# `torquelab export` read back with h5py and pandas, against the recording decoded independently
+# (the test makes its own recording: a short lockstep experiment on the simulated iiwa14).
+if(TORQUELAB_PYTHON3 AND TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
+  add_test(NAME ExportReadBack COMMAND ${TORQUELAB_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_export.py
+                                       $<TARGET_FILE:torquelab> ${PROJECT_SOURCE_DIR} 7992)
+  torquelab_timeout(export_timeout 300)  # scaled in sanitizer builds
+  set_tests_properties(ExportReadBack PROPERTIES TIMEOUT ${export_timeout} LABELS threads)
+endif()
+
+# docs/channels.md is what tools/lcm_channels_doc.py makes of lcmtypes/*.lcm (so it cannot drift),
+# and every double and every time field there has a unit.
+if(TORQUELAB_PYTHON3)
+  add_test(NAME ChannelsDocMatchesLcm COMMAND ${TORQUELAB_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/lcm_channels_doc.py
+                                              --lcm-dir ${PROJECT_SOURCE_DIR}/lcmtypes --check
+                                              ${PROJECT_SOURCE_DIR}/docs/channels.md)
+  set_tests_properties(ChannelsDocMatchesLcm PROPERTIES TIMEOUT 30)
+endif()
