@@ -168,6 +168,12 @@ TEST(HalSim, GravityCompensationCommandsHoldTheArmStill) {
 }
 
 TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
+  // A claim about the release build's real-time loop: the test's own client must answer every
+  // 1 ms state within the 20 ms watchdog while the arm speeds up. An instrumented client on a
+  // shared host does not (CI's ASan stage: "joint 1 did not reach speed", the watchdog held it
+  // first, twice). The watchdog rule itself runs under the sanitizers on virtual time
+  // (Fixture.WatchdogHoldsAfterTheTimeoutAndNeedsEnable).
+  if (torquelab::testing::kSanitized) GTEST_SKIP() << "real-time timing claim: judged in the release build";
   const RobotDescription robot = load_robot(kRobot);
   SimHal hal(robot, 7711, TimingMode::Realtime);
   hal.start();

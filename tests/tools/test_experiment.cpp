@@ -148,7 +148,10 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   for (size_t k = 2; k < applied_after_enable.size(); ++k)
     for (int i = 0; i < 7; ++i)
       worst = std::max(worst, std::abs(applied_after_enable[k][i] - applied_after_enable[1][i]));
-  EXPECT_LT(worst, 3.0) << "N·m away from the engage torque within 60 ms of enable";
+  // A ramp from zero would put the worst near joint 2's 59 N·m holding torque. A sanitizer build's
+  // stack answers late now and then on a shared host (3.13 N·m seen in CI's ASan stage): 10 there.
+  EXPECT_LT(worst, torquelab::testing::kSanitized ? 10.0 : 3.0)
+      << "N·m away from the engage torque within 60 ms of enable";
   EXPECT_TRUE(fs::exists(d / "plots")) << "summary plots";
   fs::remove_all(d);
 }
