@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "lcmtypes/channels.h"
+#include "torquelab/names.h"
 #include "torquelab/client.h"
 #include "torquelab/commands.h"
 
@@ -41,17 +42,6 @@ double blend_seconds(const Options& opt) {
   const double v = parse_number(*ms, "blend-ms");
   if (v < 0) throw UsageError{"--blend-ms: expected a number >= 0"};
   return v * 1e-3;
-}
-
-const char* hal_state_name(int8_t s) {
-  switch (s) {
-    case hal_status_t::STATE_DISABLED: return "disabled";
-    case hal_status_t::STATE_ENABLED: return "enabled";
-    case hal_status_t::STATE_HOLD: return "hold";
-    case hal_status_t::STATE_FAULT: return "fault";
-    case hal_status_t::STATE_ESTOP: return "estop";
-  }
-  return "?";
 }
 
 nlohmann::json to_json(const supervisor_status_t& s, const std::optional<hal_status_t>& hal) {

@@ -12,6 +12,7 @@
 #include "lcmtypes/channels.h"
 #include "torquelab/hal_request_t.hpp"
 #include "torquelab/hal_status_t.hpp"
+#include "torquelab/names.h"
 #include "torquelab/joint_command_t.hpp"
 #include "torquelab/joint_state_t.hpp"
 #include "torquelab/setpoint_t.hpp"
@@ -67,16 +68,6 @@ class Row {
 
 std::string j(const char* stem, int i) { return stem + std::to_string(i + 1); }
 
-const char* hal_state_name(int s) {
-  switch (s) {
-    case hal_status_t::STATE_DISABLED: return "disabled";
-    case hal_status_t::STATE_ENABLED: return "enabled";
-    case hal_status_t::STATE_HOLD: return "hold";
-    case hal_status_t::STATE_FAULT: return "fault";
-    case hal_status_t::STATE_ESTOP: return "estop";
-  }
-  return "unknown";
-}
 const char* ft_status_name(int s) {
   switch (s) {
     case wrench_t::STATUS_OK: return "ok";
@@ -266,7 +257,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         for (int i = 0; i < n; ++i)
           r.real(j("tau_applied", i), m->torque_applied[i], "N·m", "torque the HAL applied after its limits");
         r.integer("hal_state", m->hal_state, "", "hal_status_t.STATE_* at this cycle");
-        r.text("hal_state_name", hal_state_name(m->hal_state));
+        r.text("hal_state_name", hal_state_name(m->hal_state, "unknown"));
         continue;
       }
       case 1: {
@@ -391,7 +382,7 @@ Export build_export(const LcmLog& log, const nlohmann::json& run_info) {
         r.integer("utime", m->utime, "µs", "HAL clock");
         r.integer("instance", m->instance, "", "the HAL's random id");
         r.integer("state", m->state, "", "hal_status_t.STATE_*");
-        r.text("state_name", hal_state_name(m->state));
+        r.text("state_name", hal_state_name(m->state, "unknown"));
         r.text("state_reason", m->state_reason);
         r.integer("lease", m->lease);
         r.text("lease_holder", m->lease_holder);
