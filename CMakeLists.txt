@@ -68,6 +68,17 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/tools/cmake)
 include(TorquelabDeps)
+# Controller plugins in this tree (plugins/, tests/supervisor) are built by the same
+# torquelab_add_controller() an installed torquelab gives a controller outside the tree.
+include(TorquelabController)
+set(TORQUELAB_CONTROLLER_LINK torquelab_controller)
+set(TORQUELAB_CONTROLLER_OUTPUT_DIR ${PROJECT_BINARY_DIR}/plugins)
+set(TORQUELAB_CHECK_ROBOT ${PROJECT_SOURCE_DIR}/robots/iiwa14/robot.yaml)
+# The build-time plugin check runs this build's CLI; sanitizer builds leave it to the Release build.
+if(TORQUELAB_SANITIZE STREQUAL "")
+  set(TORQUELAB_CLI $<TARGET_FILE:torquelab>)
+  set(TORQUELAB_CLI_DEPENDS torquelab)
+endif()
 
 enable_testing()
 
@@ -82,6 +93,7 @@ if(TORQUELAB_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 add_subdirectory(tests)
+include(TorquelabInstall)
 if(TORQUELAB_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()

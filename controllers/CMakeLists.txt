@@ -1,6 +1,10 @@
 # Robot description (yaml + URDF), no Eigen, no Simbody.
-add_library(torquelab_robot STATIC model/robot.cpp)
-target_include_directories(torquelab_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+add_library(torquelab_robot STATIC model/robot.cpp model/install_paths.cpp)
+# install_paths.cpp: a build-tree program falls back to this source tree and build tree (robots/, plugins/).
+set_source_files_properties(model/install_paths.cpp PROPERTIES COMPILE_DEFINITIONS
+  "TORQUELAB_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";TORQUELAB_BINARY_DIR=\"${PROJECT_BINARY_DIR}\"")
+target_include_directories(torquelab_robot PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                           $<INSTALL_INTERFACE:include/torquelab>)
 target_link_libraries(torquelab_robot PUBLIC yaml-cpp urdfdom::urdfdom_model)
 
 # Simbody arm builder (model/simbody_arm.h includes Simbody: consumers are Simbody targets).
@@ -18,10 +22,13 @@ target_link_libraries(torquelab_model PUBLIC torquelab_model_engine Eigen3::Eige
 
 # ---- The plugin contract, the plugin loader and the supervisor (controllers/controller.h,
 # controllers/plugin_loader.*, controllers/supervisor/) ----
-# Header-only contract for plugins: controller.h, trajectory.h (+ model.h types, Boost.DLL alias).
+# The contract for plugins: controller.h, trajectory.h, task_space.h (+ model.h types, Boost.DLL
+# alias) and the model library (a plugin's configure() may build a local Model). Installed as
+# torquelab::controller (tools/cmake/TorquelabInstall.cmake).
 add_library(torquelab_controller INTERFACE)
-target_include_directories(torquelab_controller INTERFACE ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(torquelab_controller INTERFACE Eigen3::Eigen Boost::headers)
+target_include_directories(torquelab_controller INTERFACE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                           $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/torquelab>)
+target_link_libraries(torquelab_controller INTERFACE torquelab_model Eigen3::Eigen Boost::headers)
 
 # The LCM-free core: loader, hold, switching, safety shell.
 add_library(torquelab_supervisor_core STATIC plugin_loader.cpp supervisor/supervisor.cpp supervisor/hold.cpp)
@@ -33,5 +40,4 @@ add_library(torquelab_supervisor_lcm STATIC supervisor/lcm_node.cpp supervisor/m
 target_link_libraries(torquelab_supervisor_lcm PUBLIC torquelab_supervisor_core torquelab_lcmtypes)
 add_executable(torquelab-supervisor supervisor/main.cpp)
 target_link_libraries(torquelab-supervisor PRIVATE torquelab_supervisor_lcm)
-target_compile_definitions(torquelab-supervisor PRIVATE TORQUELAB_PLUGIN_DIR="${PROJECT_BINARY_DIR}/plugins")
 set_target_properties(torquelab-supervisor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

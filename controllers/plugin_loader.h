@@ -54,6 +54,18 @@ struct LoadedController {
   std::shared_ptr<PluginLibrary> library;
   std::unique_ptr<Controller> controller;
   ControllerInfo info;
+
+  LoadedController() = default;
+  LoadedController(LoadedController&&) noexcept = default;
+  /// Destroys the old controller before its library can be unmapped (a member-wise move would
+  /// release the library first and then run the controller's destructor from unmapped code).
+  LoadedController& operator=(LoadedController&& o) noexcept {
+    controller.reset();
+    library = std::move(o.library);
+    controller = std::move(o.controller);
+    info = std::move(o.info);
+    return *this;
+  }
 };
 
 class PluginLoader {

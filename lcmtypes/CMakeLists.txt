@@ -1,5 +1,6 @@
 # Generate C++ headers (and, with a JDK, a jar for lcm-spy) from the .lcm files.
 file(GLOB TORQUELAB_LCM_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.lcm)
+set(TORQUELAB_LCM_FILES ${TORQUELAB_LCM_FILES} PARENT_SCOPE)  # installed (TorquelabInstall.cmake)
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/cpp)
 set(headers)
 foreach(f ${TORQUELAB_LCM_FILES})
@@ -21,7 +22,8 @@ add_custom_command(OUTPUT ${headers}
 add_custom_target(torquelab_lcmtypes_gen DEPENDS ${headers})
 add_library(torquelab_lcmtypes INTERFACE)
 add_dependencies(torquelab_lcmtypes torquelab_lcmtypes_gen)
-target_include_directories(torquelab_lcmtypes INTERFACE ${gen_dir} ${PROJECT_SOURCE_DIR})
+target_include_directories(torquelab_lcmtypes INTERFACE $<BUILD_INTERFACE:${gen_dir}> $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                           $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/torquelab>)
 target_link_libraries(torquelab_lcmtypes INTERFACE PkgConfig::LCM)
 
 option(TORQUELAB_BUILD_JAR "Build torquelab_lcmtypes.jar for lcm-spy (sanitizer and fuzz builds skip it)" ON)

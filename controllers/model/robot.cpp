@@ -1,5 +1,7 @@
 #include "model/robot.h"
 
+#include "model/install_paths.h"
+
 #include <urdf_parser/urdf_parser.h>
 #include <yaml-cpp/yaml.h>
 
@@ -97,8 +99,11 @@ bool inertia_valid(const std::array<double, 6>& i) {
   return xx + yy + eps >= zz && xx + zz + eps >= yy && yy + zz + eps >= xx;
 }
 
-RobotConfig parse_yaml(const std::filesystem::path& file) {
-  if (!std::filesystem::exists(file)) fail(file, "robot config not found");
+// A relative path that is not in the working directory is looked up in the installed share/torquelab
+// and the source tree (install_paths.h), so `--robot robots/iiwa14/robot.yaml` works anywhere.
+RobotConfig parse_yaml(const std::filesystem::path& given) {
+  const std::filesystem::path file = install::data_file(given);
+  if (!std::filesystem::exists(file)) fail(given, "robot config not found" + install::searched(given));
   YAML::Node root;
   try {
     root = YAML::LoadFile(file.string());

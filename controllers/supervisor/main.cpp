@@ -1,7 +1,8 @@
 // torquelab-supervisor --robot robots/iiwa14/robot.yaml [--plugins DIR]... [--prefix ARM]
 //                      [--lcm-url URL] [--blend-ms N] [--deadline-us N] [--max-overruns N]
 //                      [--stale-ms N] [--rt-priority N | --no-rt]
-// Loads every plugin library (*.so) in the plugin directories (default: the build's plugins/),
+// Loads every plugin library (*.so) in the plugin directories (default: the shipped plugins,
+// PREFIX/lib/torquelab/plugins when installed, else the build's plugins/),
 // then runs the control cycle on <P>_JOINT_STATE until SIGINT/SIGTERM.
 #include <csignal>
 #include <cstdio>
@@ -13,10 +14,7 @@
 
 #include "controllers/supervisor/lcm_node.h"
 #include "lcmtypes/owner.h"
-
-#ifndef TORQUELAB_PLUGIN_DIR
-#define TORQUELAB_PLUGIN_DIR ""
-#endif
+#include "model/install_paths.h"
 
 namespace {
 std::atomic<bool> g_stop{false};
@@ -95,7 +93,7 @@ int main(int argc, char** argv) {
     return usage(e.what());
   }
   if (robot_file.empty()) return usage("missing --robot");
-  if (plugin_dirs.empty() && *TORQUELAB_PLUGIN_DIR) plugin_dirs.push_back(TORQUELAB_PLUGIN_DIR);
+  if (plugin_dirs.empty()) plugin_dirs.push_back(torquelab::install::plugin_dir());
 
   try {
     if (bus_check_ms > 0) {  // one supervisor per prefix

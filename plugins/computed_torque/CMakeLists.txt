@@ -1,1 +1,1 @@
-torquelab_plugin(computed_torque computed_torque.cpp LIBS torquelab_model)
+torquelab_add_controller(computed_torque SOURCES computed_torque.cpp TARGET torquelab_plugin_computed_torque)

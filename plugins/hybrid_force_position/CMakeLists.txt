@@ -1,1 +1,1 @@
-torquelab_plugin(hybrid_force_position hybrid_force_position.cpp LIBS torquelab_model)
+torquelab_add_controller(hybrid_force_position SOURCES hybrid_force_position.cpp TARGET torquelab_plugin_hybrid_force_position)

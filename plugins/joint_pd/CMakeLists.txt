@@ -1,1 +1,1 @@
-torquelab_plugin(joint_pd joint_pd.cpp)
+torquelab_add_controller(joint_pd SOURCES joint_pd.cpp TARGET torquelab_plugin_joint_pd)

@@ -1,1 +1,1 @@
-torquelab_plugin(nullspace nullspace.cpp LIBS torquelab_model)
+torquelab_add_controller(nullspace SOURCES nullspace.cpp TARGET torquelab_plugin_nullspace)

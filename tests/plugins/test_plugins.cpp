@@ -118,6 +118,22 @@ TEST(ShippedPlugins, FrictionCompensationCannotMakeTheJointDampingNegative) {
   EXPECT_EQ(declared, 3) << "computed_torque, nullspace and hybrid_force_position declare friction_comp";
 }
 
+// Replacing a loaded controller (a reload into the same variable, or clearing it) must run the old
+// controller's destructor while its library is still mapped. A member-wise move released the
+// library first and then called the destructor in unmapped code: a segfault (the template's test
+// of `torquelab new-controller` found it).
+TEST(PluginLoader, ReassigningALoadedControllerDestroysItBeforeUnmappingItsCode) {
+  Fixture f("robots/iiwa14/robot.yaml");
+  PluginLoader loader(fs::temp_directory_path() / ("torquelab-test-reassign-" + std::to_string(::getpid())));
+  const std::string file = std::string(TORQUELAB_BINARY_DIR) + "/plugins/libjoint_pd.so";
+  LoadedController c = loader.load(file, *f.ctx);
+  c = loader.load(file, *f.ctx);
+  EXPECT_EQ(c.info.name, "joint_pd");
+  c = LoadedController{};
+  EXPECT_EQ(c.controller, nullptr);
+  EXPECT_EQ(c.library, nullptr);
+}
+
 // joint_pd on the exact model (plant = the model itself): q → q_d, no steady-state error.
 TEST(JointPd, ConvergesToGoalWithoutSteadyStateError) {
   Fixture f("robots/planar2/robot.yaml");

@@ -127,8 +127,8 @@ std::string source_describe() {
   char buf[256];
   while (p && std::fgets(buf, sizeof buf, p.get())) out += buf;
   while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-  if (out.empty())
-    return std::string("not recorded (no git checkout at ") + TORQUELAB_SOURCE_DIR + ", the tree it was built from)";
+  // An installed program (or a tree no longer there): what the build was configured from.
+  if (out.empty()) return std::string("torquelab ") + TORQUELAB_VERSION + ", configured from " + TORQUELAB_CONFIGURED_FROM;
   return out;
 }
 

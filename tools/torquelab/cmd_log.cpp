@@ -16,6 +16,7 @@
 #include <map>
 
 #include "lcmtypes/channels.h"
+#include "model/install_paths.h"
 #include "model/model.h"
 #include "torquelab/args.h"
 #include "torquelab/joint_command_t.hpp"
@@ -193,7 +194,7 @@ int cmd_summarize(const Args& args) {
   if (auto dir = opt.get("plots")) {
     std::filesystem::create_directories(*dir);
     const std::string stem = std::filesystem::path(file).stem().string();
-    const std::string script = std::string(TORQUELAB_SOURCE_DIR) + "/tools/plot_csv.py";
+    const std::string script = install::shipped_file("tools/plot_csv.py").string();
     auto render = [&](const std::string& name, const std::string& title, const std::string& ylabel) {
       const std::string cmd = "/usr/bin/python3 '" + script + "' '" + *dir + "/" + name + ".csv' --title '" + title +
                               "' --ylabel '" + ylabel + "' > /dev/null";

@@ -7,13 +7,14 @@
 #include <string>
 #include <vector>
 
+#include "model/install_paths.h"
 #include "torquelab/args.h"
 
 namespace torquelab::cli {
 
 int cmd_spy(const Args& args) {
   const Options opt(args, {"lcm-url"}, {});
-  const std::string jar = std::string(TORQUELAB_BINARY_DIR) + "/lcmtypes/torquelab_lcmtypes.jar";
+  const std::string jar = install::shipped_file("lcmtypes/torquelab_lcmtypes.jar").string();
   for (const std::string& f : {std::string("/usr/share/java/lcm.jar"), jar})
     if (!std::filesystem::exists(f)) {
       std::fprintf(stderr, "torquelab spy: %s missing (liblcm-java, or a build with a JDK: scripts/setup)\n",

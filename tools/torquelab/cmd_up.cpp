@@ -21,6 +21,7 @@
 #include <set>
 
 #include "lcmtypes/owner.h"
+#include "model/install_paths.h"
 #include "torquelab/args.h"
 #include "torquelab/commands.h"
 
@@ -138,12 +139,15 @@ int cmd_up(const Args& args) {
   if (backend != "sim" && backend != "can") throw UsageError{"--backend: '" + backend + "' (expected sim or can)"};
   if (backend != "can" && (opt.get("can") || opt.flag("emulate")))
     throw UsageError{"--can / --emulate: only with --backend can"};
-  const std::string robot = opt.get("robot").value_or("robots/iiwa14/robot.yaml");
+  // Resolved here (a relative path outside the working directory: the installed share/torquelab or
+  // the source tree), so the HAL, the supervisor and the emulator get one absolute file.
+  const std::string robot = install::data_file(opt.get("robot").value_or("robots/iiwa14/robot.yaml")).string();
   std::vector<std::string> hal = {find_program("torquelab-hal").string(), "--backend", backend, "--robot", robot};
   std::vector<std::string> emulator;
   std::vector<std::string> buses;
   if (backend == "can") {
-    const std::string can = opt.get("can").value_or((fs::path(robot).parent_path() / "can.yaml").string());
+    const std::string can =
+        install::data_file(opt.get("can").value_or((fs::path(robot).parent_path() / "can.yaml").string())).string();
     hal.insert(hal.end(), {"--can", can});
     if (opt.flag("emulate")) {
       buses = can_buses(can);

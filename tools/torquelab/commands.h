@@ -27,6 +27,8 @@ int cmd_spy(const Args& args);
 int cmd_experiment(const Args& args);
 int cmd_export(const Args& args);
 int cmd_doctor(const Args& args);
+int cmd_check_plugin(const Args& args);
+int cmd_new_controller(const Args& args);
 
 /// Bad command-line input: message names the option and what was expected (exit code 2).
 struct UsageError {

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "model/install_paths.h"
+
 namespace torquelab::cli {
 namespace {
 
@@ -170,9 +172,11 @@ Experiment parse_experiment(const std::string& yaml_text, const std::string& fil
   return from_yaml(root, file);
 }
 
-Experiment load_experiment(const std::string& file) {
+Experiment load_experiment(const std::string& given) {
+  // experiments/demo.yaml also from outside the tree: the installed share/torquelab, the source tree.
+  const std::string file = install::data_file(given).string();
   std::ifstream in(file);
-  if (!in) throw UsageError{file + ": cannot open the experiment file"};
+  if (!in) throw UsageError{given + ": cannot open the experiment file" + install::searched(given)};
   std::ostringstream text;
   text << in.rdbuf();
   return parse_experiment(text.str(), file);

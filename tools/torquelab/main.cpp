@@ -46,6 +46,12 @@ const Command kCommands[] = {
     {"doctor", torquelab::cli::cmd_doctor,
      "doctor [--can CAN.yaml] [--seconds S] [--lcm-url URL]   (is this PC ready for the arm: real-time\n"
      "     permissions, kernel, CPU governor, LCM route, CAN buses, 1 kHz wake-up lateness; exit 1 on a fail)"},
+    {"check-plugin", torquelab::cli::cmd_check_plugin,
+     "check-plugin LIB.so [--robot ROBOT.yaml] [--quiet]   (would the supervisor load it, and unload it on a reload:\n"
+     "     ELF, no STB_GNU_UNIQUE symbol, ABI version, parameters, configure, one cycle at rest)"},
+    {"new-controller", torquelab::cli::cmd_new_controller,
+     "new-controller NAME [DIR]   (a controller project outside this tree: CMakeLists.txt against the\n"
+     "     installed package, the plugin with its life cycle, a test; DIR defaults to ./NAME)"},
     {"spy", torquelab::cli::cmd_spy, "spy [--lcm-url URL]   (lcm-spy with the torquelab types on the class path)"},
 };
 

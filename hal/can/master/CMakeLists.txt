@@ -10,4 +10,4 @@ add_library(torquelab_can_master STATIC
   can_config.cpp
   can_backend.cpp)
 target_include_directories(torquelab_can_master PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(torquelab_can_master PUBLIC torquelab_canopen torquelab_can_port PRIVATE yaml-cpp)
+target_link_libraries(torquelab_can_master PUBLIC torquelab_canopen torquelab_can_port PRIVATE yaml-cpp torquelab_robot)

@@ -6,6 +6,8 @@
 #include <set>
 #include <sstream>
 
+#include "model/install_paths.h"
+
 namespace torquelab::can::master {
 namespace {
 
@@ -63,7 +65,11 @@ void check(const Ctx& c, bool ok, const std::string& path, const char* key, T va
 
 }  // namespace
 
-CanBackendConfig load_can_config(const std::filesystem::path& file) {
+CanBackendConfig load_can_config(const std::filesystem::path& given) {
+  // A relative path not in the working directory: the installed share/torquelab, the source tree.
+  const std::filesystem::path file = install::data_file(given);
+  if (!std::filesystem::exists(file))
+    throw CanConfigError(given.string() + ": no such file" + install::searched(given));
   const Ctx c{file.string()};
   YAML::Node root;
   try {
