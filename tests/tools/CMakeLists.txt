@@ -82,3 +82,26 @@ if(TORQUELAB_PYTHON3)
                                               ${PROJECT_SOURCE_DIR}/docs/channels.md)
   set_tests_properties(ChannelsDocMatchesLcm PROPERTIES TIMEOUT 30)
 endif()
+
+# A controller outside the tree (README "Writing a controller"): install into a temporary prefix,
+# `torquelab new-controller`, build it against the installed package from a clean folder (its own
+# test included), then load, switch, rebuild and hot-reload it on the installed stack.
+if(TORQUELAB_PYTHON3 AND TORQUELAB_HAL_HAVE_SIM AND TORQUELAB_SANITIZE STREQUAL "")
+  add_test(NAME OutOfTreeController COMMAND ${TORQUELAB_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_out_of_tree.py
+                                            ${PROJECT_BINARY_DIR} 7993)
+  set_tests_properties(OutOfTreeController PROPERTIES TIMEOUT 600 LABELS threads)
+endif()
+
+# `torquelab check-plugin` and its ELF reader, against readelf. The STB_GNU_UNIQUE plugin is built
+# by hand (not torquelab_add_controller, which prevents exactly that); clang never emits such symbols.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND TORQUELAB_SANITIZE STREQUAL "")
+  add_library(test_plugin_gnu_unique MODULE plugins/gnu_unique.cpp)
+  target_link_libraries(test_plugin_gnu_unique PRIVATE torquelab_controller)
+  target_compile_options(test_plugin_gnu_unique PRIVATE -fgnu-unique)
+  set_target_properties(test_plugin_gnu_unique PROPERTIES OUTPUT_NAME gnu_unique PREFIX "lib"
+                        LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/plugins)
+  torquelab_test(test_elf_symbols test_elf_symbols.cpp LIBS torquelab_elf TIMEOUT 60)
+  target_compile_definitions(test_elf_symbols PRIVATE
+                             TORQUELAB_GNU_UNIQUE_PLUGIN="$<TARGET_FILE:test_plugin_gnu_unique>")
+  add_dependencies(test_elf_symbols test_plugin_gnu_unique torquelab torquelab_plugin_joint_pd torquelab_plugin_bad_abi)
+endif()
