@@ -13,9 +13,12 @@
 # Programs find their plugins and data relative to their own executable (model/install_paths.h).
 include(CMakePackageConfigHelpers)
 
-install(TARGETS torquelab torquelab-hal torquelab-supervisor torquelab-arm-emulator torquelab-drive-emulator
-                torquelab-can-hub
-        RUNTIME DESTINATION bin)
+foreach(program torquelab torquelab-hal torquelab-supervisor torquelab-arm-emulator torquelab-drive-emulator
+                torquelab-can-hub)
+  if(TARGET ${program})
+    install(TARGETS ${program} RUNTIME DESTINATION bin)
+  endif()
+endforeach()
 
 # The SDK of a controller built outside the tree.
 set_target_properties(torquelab_controller PROPERTIES EXPORT_NAME controller)
