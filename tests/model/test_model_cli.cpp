@@ -16,8 +16,8 @@ struct CliRun {
   std::string out;
 };
 
-CliRun run_cli(const std::string& args) {
-  const std::string cmd = std::string(TORQUELAB_BINARY_DIR) + "/tools/torquelab " + args + " 2>&1";
+CliRun run_cli(const std::string& args, const std::string& cwd = ".") {
+  const std::string cmd = "cd '" + cwd + "' && " + std::string(TORQUELAB_BINARY_DIR) + "/tools/torquelab " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
@@ -103,6 +103,21 @@ TEST(ModelCli, BadInputExitsTwoWithMessage) {
   r = run_cli("model" + robot + " --q 0,0,0,0,0,0,0 --tip nowhere");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.out.find("tip frame 'nowhere'"), std::string::npos) << r.out;
+}
+
+// A relative robot path outside the working directory is looked up in the installed
+// share/torquelab (none for a build-tree program) and then in the source tree; found nowhere, the
+// message lists where it looked (model/install_paths.h).
+TEST(ModelCli, ARelativeRobotPathIsFoundFromAnyFolderOrRefusedNamingWhereItLooked) {
+  CliRun r = run_cli("model --robot robots/iiwa14/robot.yaml --q 0,0,0,0,0,0,0 --json", "/");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["robot"], "iiwa14");
+  r = run_cli("model --robot robots/nope/robot.yaml --q 0", "/");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.out.find("robots/nope/robot.yaml: robot config not found (looked in: /, " +
+                       std::string(TORQUELAB_SOURCE_DIR) + ")"),
+            std::string::npos)
+      << r.out;
 }
 
 }  // namespace
