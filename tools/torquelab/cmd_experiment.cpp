@@ -56,6 +56,7 @@
 
 #include "controllers/build_flavour.h"
 #include "lcmtypes/channels.h"
+#include "model/install_paths.h"
 
 #include "torquelab/args.h"
 #include "torquelab/client.h"
@@ -120,6 +121,9 @@ struct Child {
 
 /// `git describe` of the source tree this program was built from, or why it is not known.
 std::string source_describe() {
+  // An installed program: the tree it was configured from (the source tree, if still there, may
+  // have moved on since).
+  if (install::prefix()) return std::string("torquelab ") + TORQUELAB_VERSION + ", configured from " + TORQUELAB_CONFIGURED_FROM;
   const std::string cmd =
       std::string("git -C '") + TORQUELAB_SOURCE_DIR + "' describe --always --dirty --tags 2>/dev/null";
   std::unique_ptr<FILE, int (*)(FILE*)> p(::popen(cmd.c_str(), "r"), ::pclose);
@@ -127,7 +131,7 @@ std::string source_describe() {
   char buf[256];
   while (p && std::fgets(buf, sizeof buf, p.get())) out += buf;
   while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-  // An installed program (or a tree no longer there): what the build was configured from.
+  // A build tree no longer there: what the build was configured from.
   if (out.empty()) return std::string("torquelab ") + TORQUELAB_VERSION + ", configured from " + TORQUELAB_CONFIGURED_FROM;
   return out;
 }
@@ -146,6 +150,7 @@ void write_run_info(const std::string& file, const Experiment& x, const std::str
   text << in.rdbuf();
   j["experiment_yaml"] = text.str();
   j["robot_file"] = x.robot;
+  j["robot_file_absolute"] = fs::absolute(install::data_file(x.robot), ec).string();
   j["backend"] = x.backend;
   j["mode"] = x.mode;
   j["watchdog_ms"] = x.watchdog_ms;
@@ -274,7 +279,9 @@ int cmd_experiment(const Args& args) {
   const Options opt(args, {"backend", "mode", "watchdog-ms", "lcm-url", "prefix", "runs", "plots", "plugins"},
                     {"check", "no-rt", "emulate"});
   if (opt.positional().size() != 1) throw UsageError{"expected one experiment FILE.yaml"};
-  Experiment x = load_experiment(opt.positional()[0]);
+  // The file as found (experiments/demo.yaml from any folder: the installed share/torquelab).
+  const std::string experiment_file = install::data_file(opt.positional()[0]).string();
+  Experiment x = load_experiment(experiment_file);
   if (auto b = opt.get("backend")) {
     if (*b != "sim" && *b != "can") throw UsageError{"--backend: '" + *b + "' (expected sim or can)"};
     x.backend = *b;
@@ -316,7 +323,7 @@ int cmd_experiment(const Args& args) {
   if (ec) throw UsageError{"--runs: cannot create '" + runs + "': " + ec.message()};
   const std::string base = runs + "/" + x.name + "-" + stamp();
   const std::string log = base + ".lcmlog";
-  write_run_info(base + ".run.json", x, opt.positional()[0], args);
+  write_run_info(base + ".run.json", x, experiment_file, args);
 
   // The stack: this very program's `up`, so the HAL and supervisor are found the same way.
   std::error_code self_ec;
