@@ -96,7 +96,8 @@ class OutOfTree(unittest.TestCase):
         self.run_ok("cmake", "-S", proj, "-B", b, f"-DCMAKE_PREFIX_PATH={self.prefix}")
         built = self.run_ok("cmake", "--build", b, "-j2")
         self.assertIn(f"controller '{NAME}' version 0.1.0", built, "the build did not run torquelab check-plugin")
-        self.run_ok("ctest", "--test-dir", b, "--output-on-failure")
+        tested = self.run_ok("ctest", "--test-dir", b, "--output-on-failure")
+        self.assertIn("100% tests passed, 0 tests failed out of 1", tested, "the project's test did not run")
         lib = os.path.join(b, f"lib{NAME}.so")
 
         step("torquelab up --backend sim (installed programs, default robot and plugins from the prefix)")

@@ -16,12 +16,17 @@ find_package(torquelab 0.1 REQUIRED)
 # build, the ABI check: it loads the plugin as the supervisor does and runs one cycle at rest.
 torquelab_add_controller(@NAME@ SOURCES src/@NAME@.cpp)
 
+# The test loads the built plugin as the supervisor does and runs it on the installed iiwa14 model.
 enable_testing()
-find_package(GTest REQUIRED)
-add_executable(test_@NAME@ test/test_@NAME@.cpp)
-target_link_libraries(test_@NAME@ PRIVATE torquelab::supervisor GTest::gtest_main)
-target_compile_features(test_@NAME@ PRIVATE cxx_std_20)
-target_compile_definitions(test_@NAME@ PRIVATE PLUGIN_FILE="$<TARGET_FILE:@NAME@>"
-                                               ROBOT_FILE="${TORQUELAB_ROBOTS_DIR}/iiwa14/robot.yaml")
-add_dependencies(test_@NAME@ @NAME@)
-add_test(NAME test_@NAME@ COMMAND test_@NAME@)
+find_package(GTest)
+if(GTest_FOUND)
+  add_executable(test_@NAME@ test/test_@NAME@.cpp)
+  target_link_libraries(test_@NAME@ PRIVATE torquelab::supervisor GTest::gtest_main)
+  target_compile_features(test_@NAME@ PRIVATE cxx_std_20)
+  target_compile_definitions(test_@NAME@ PRIVATE PLUGIN_FILE="$<TARGET_FILE:@NAME@>"
+                                                 ROBOT_FILE="${TORQUELAB_ROBOTS_DIR}/iiwa14/robot.yaml")
+  add_dependencies(test_@NAME@ @NAME@)
+  add_test(NAME test_@NAME@ COMMAND test_@NAME@)
+else()
+  message(WARNING "GoogleTest not found (Debian: apt-get install libgtest-dev): test/test_@NAME@.cpp is not built")
+endif()
