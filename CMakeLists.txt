@@ -83,6 +83,7 @@ endif()
 enable_testing()
 
 add_subdirectory(lcmtypes)
+add_subdirectory(robots/description)
 add_subdirectory(controllers)
 add_subdirectory(sim)
 add_subdirectory(hal)

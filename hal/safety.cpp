@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace torquelab::hal {
 
@@ -131,6 +131,9 @@ RequestResult SafetyCore::on_request(const RequestView& r, double now) {
       enter(HalState::Hold, "hold requested by '" + who + "'");
       return {true, "holding"};
     case RequestKind::Estop:
+      // The first e-stop names who stopped the arm; a second one (`torquelab estop` sends it to
+      // the HAL, then the supervisor forwards its own) must not rename it.
+      if (state_ == HalState::Estop) return {true, "already in e-stop (" + reason_ + "): hold until RESET"};
       enter(HalState::Estop, "e-stop by '" + who + "'");
       return {true, "e-stop: hold until RESET"};
     case RequestKind::Reset:

@@ -7,7 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "model/simbody_arm.h"
+#include "robots/description/simbody_arm.h"
 
 namespace torquelab::sim {
 namespace {

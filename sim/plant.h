@@ -32,7 +32,7 @@
 #include <string>
 #include <vector>
 
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace torquelab::sim {
 

@@ -27,7 +27,7 @@
 #include <vector>
 
 #include "hal/devices.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 #include "sim/plant.h"
 
 namespace torquelab::sim {

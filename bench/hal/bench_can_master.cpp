@@ -23,7 +23,7 @@
 
 #include "hal/can/master/can_backend.h"
 #include "hal/can/port/hub.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 #include "sim/can/arm/arm_emulator.h"
 
 namespace {

@@ -17,7 +17,7 @@
 #include <string>
 
 #include "model/model_engine.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace torquelab {
 

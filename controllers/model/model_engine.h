@@ -12,7 +12,7 @@
 #include <memory>
 #include <string>
 
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace torquelab {
 

@@ -1,6 +1,6 @@
 #include "model/model_engine.h"
 
-#include "model/simbody_arm.h"
+#include "robots/description/simbody_arm.h"
 
 namespace torquelab {
 

@@ -1,5 +1,5 @@
-// The tool's static load on the wrist F/T sensor, and the contact wrench that remains when it
-// is removed. One home for the compensation the hybrid controller, the supervisor's
+// The tool's static load on the wrist F/T sensor, the contact wrench that remains when it is
+// removed, and the rigid tip-to-sensor transform. One home for the compensation the hybrid controller, the supervisor's
 // contact-force reflex and the HAL's own reflex all use.
 //
 // The sensor reads the wrench the tool exerts on the flange (wrench_t), in the sensor frame S.
@@ -21,7 +21,8 @@ struct ToolLoad {
   double mass = 0;                                             // kg
   Eigen::Vector3d com_sensor = Eigen::Vector3d::Zero();        // m, tool COM in the sensor frame
   Eigen::Vector3d tip_sensor = Eigen::Vector3d::Zero();        // m, the tip (task point) in the sensor frame
-  Eigen::Matrix3d R_tip_sensor = Eigen::Matrix3d::Identity();  // sensor axes in tip axes (rigid)
+  Eigen::Isometry3d tip_to_sensor = Eigen::Isometry3d::Identity();  // X_tip_sensor: the sensor frame in tip coordinates (rigid)
+  Eigen::Matrix3d R_tip_sensor = Eigen::Matrix3d::Identity();        // its rotation: sensor axes in tip axes
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();           // m/s², base frame
 
   /// From robot.yaml + URDF (tool_frame's link mass and COM, sensor_frame, tip). Call off the
@@ -39,6 +40,8 @@ struct ToolLoad {
     t.mass = tool ? tool->mass : 0;
     if (tool) t.com_sensor = X_s.inverse() * (X_tool * Eigen::Vector3d(tool->com[0], tool->com[1], tool->com[2]));
     t.tip_sensor = X_s.inverse() * X_tip.translation();
+    // The sensor sits rigidly beyond the last joint: X_tip_sensor is the same at any q.
+    t.tip_to_sensor = X_tip.inverse() * X_s;
     t.R_tip_sensor = X_tip.linear().transpose() * X_s.linear();
     t.gravity = Eigen::Vector3d(c.gravity[0], c.gravity[1], c.gravity[2]);
     return t;

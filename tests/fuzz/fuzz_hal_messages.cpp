@@ -18,7 +18,7 @@
 #include "fuzz_input.h"
 #include "hal/safety.h"
 #include "lcmtypes/channels.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 #include "torquelab/hal_request_t.hpp"
 #include "torquelab/joint_command_t.hpp"
 

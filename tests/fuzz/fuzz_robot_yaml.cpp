@@ -1,4 +1,4 @@
-// libFuzzer target: load_robot (controllers/model/robot.h) on a fuzzed robot.yaml beside the
+// libFuzzer target: load_robot (robots/description/robot.h) on a fuzzed robot.yaml beside the
 // shipped URDFs, then the model built from what it accepted. A bad file must be refused with
 // RobotConfigError (naming the file, item and expectation); any other exception, a crash or a
 // sanitizer report is a finding.
@@ -7,7 +7,7 @@
 #include "fuzz_file.h"
 #include "fuzz_input.h"
 #include "model/model.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static torquelab::fuzz::FuzzFile file("robot.yaml");

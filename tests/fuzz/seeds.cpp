@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "fuzz_input.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 #include "torquelab/hal_request_t.hpp"
 #include "torquelab/hal_status_t.hpp"
 #include "torquelab/joint_command_t.hpp"

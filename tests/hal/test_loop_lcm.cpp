@@ -9,7 +9,7 @@
 #include "fake_backend.h"
 #include "hal/loop.h"
 #include "lcmtypes/channels.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 using namespace torquelab;
 using namespace torquelab::hal;

@@ -17,7 +17,7 @@ struct CliRun {
 };
 
 CliRun run_cli(const std::string& args, const std::string& cwd = ".") {
-  const std::string cmd = "cd '" + cwd + "' && " + std::string(TORQUELAB_BINARY_DIR) + "/tools/torquelab " + args + " 2>&1";
+  const std::string cmd = "cd '" + cwd + "' && " + std::string(TORQUELAB_BINARY_DIR) + "/bin/torquelab " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
@@ -107,7 +107,7 @@ TEST(ModelCli, BadInputExitsTwoWithMessage) {
 
 // A relative robot path outside the working directory is looked up in the installed
 // share/torquelab (none for a build-tree program) and then in the source tree; found nowhere, the
-// message lists where it looked (model/install_paths.h).
+// message lists where it looked (robots/description/install_paths.h).
 TEST(ModelCli, ARelativeRobotPathIsFoundFromAnyFolderOrRefusedNamingWhereItLooked) {
   CliRun r = run_cli("model --robot robots/iiwa14/robot.yaml --q 0,0,0,0,0,0,0 --json", "/");
   ASSERT_EQ(r.status, 0) << r.out;

@@ -4,7 +4,7 @@
 #include <string>
 
 #include "model/model.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 #include "sim/plant.h"
 
 namespace torquelab::sim::test {

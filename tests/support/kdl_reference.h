@@ -8,7 +8,7 @@
 #include <string>
 
 #include "model/model_engine.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace torquelab::testing {
 

@@ -27,7 +27,7 @@
 #include "hal/can/master/can_config.h"
 #include "lcmtypes/channels.h"
 #include "model/model.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 #include "torquelab/joint_state_t.hpp"
 #include "torquelab/setpoint_t.hpp"
 #include "torquelab/wrench_t.hpp"
@@ -96,7 +96,7 @@ void read_recording(const fs::path& dir, Run& r) {
     }
     int rc = 0;
     const std::string sum = run_command(
-        kBin + "/tools/torquelab summarize " + e.path().string() + " --robot " + kSrc + "/robots/iiwa14/robot.yaml",
+        kBin + "/bin/torquelab summarize " + e.path().string() + " --robot " + kSrc + "/robots/iiwa14/robot.yaml",
         &rc);
     EXPECT_EQ(rc, 0) << sum;
     // Rows after the header: name, start s, dur s, travel m, goal error (mm or --), …, then the force mean.
@@ -128,7 +128,7 @@ Run run_demo(const std::string& backend, int port, const fs::path& dir) {
   Run r;
   r.out =
       run_command("cd " + kSrc + " && " + kBin +
-                      "/tools/torquelab experiment experiments/demo.yaml --mode lockstep --no-rt --watchdog-ms 1000 "
+                      "/bin/torquelab experiment experiments/demo.yaml --mode lockstep --no-rt --watchdog-ms 1000 "
                       "--backend " +
                       backend + (backend == "can" ? " --emulate" : "") + " --runs " + dir.string() + " --plots " +
                       (dir / "plots").string() + " --lcm-url 'udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0'",
@@ -342,7 +342,7 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   Model model(robot);
   ModelData d = model.make_data();
   VectorN q(n), qd = VectorN::Zero(n);
-  const double k_pos = 100, d_pos = 20;  // task gains (defaults: controllers/task_space.h)
+  const double k_pos = 100, d_pos = 20;  // task gains (defaults: controllers/task_params.h)
   double worst_pd = 0, worst_pd_ratio = 0, worst_tip_ratio = 0, worst_tip = 0, max_b_tip = 0, worst = 0,
          worst_ratio = 0;
   int worst_joint = 0;

@@ -6,7 +6,7 @@
 #include <set>
 #include <sstream>
 
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 
 namespace torquelab::can::master {
 namespace {

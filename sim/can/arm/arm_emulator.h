@@ -38,7 +38,7 @@
 #include "sim/can/drive_node.h"
 #include "hal/can/port/hub.h"
 #include "hal/can/master/can_config.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace torquelab::can::emulator::arm {
 

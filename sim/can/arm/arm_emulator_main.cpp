@@ -26,7 +26,7 @@
 #include "hal/can/master/can_config.h"
 #include "hal/can/port/can_port.h"
 #include "hal/can/port/hub.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace {
 

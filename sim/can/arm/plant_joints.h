@@ -38,7 +38,7 @@
 #include <vector>
 
 #include "sim/can/joint_plant.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 #include "sim/plant.h"
 
 namespace torquelab::can::emulator::arm {

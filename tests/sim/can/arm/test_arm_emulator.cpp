@@ -24,7 +24,7 @@
 #include "hal/can/master/can_backend.h"
 #include "hal/can/port/hub.h"
 #include "model/model.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace torquelab::can::emulator::arm {
 namespace {

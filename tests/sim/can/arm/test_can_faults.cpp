@@ -28,7 +28,7 @@
 #include "hal/loop.h"
 #include "lcmtypes/channels.h"
 #include "model/model.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 #include "sim/can/arm/arm_emulator.h"
 
 namespace torquelab::can::emulator::arm {

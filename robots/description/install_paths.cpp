@@ -1,4 +1,4 @@
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 
 #ifndef TORQUELAB_SOURCE_DIR
 #define TORQUELAB_SOURCE_DIR ""

@@ -1,6 +1,6 @@
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 
 #include <urdf_parser/urdf_parser.h>
 #include <yaml-cpp/yaml.h>

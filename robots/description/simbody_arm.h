@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 namespace torquelab::simbody {
 

@@ -1,4 +1,4 @@
-#include "model/simbody_arm.h"
+#include "robots/description/simbody_arm.h"
 
 namespace torquelab::simbody {
 namespace {
