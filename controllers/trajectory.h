@@ -20,6 +20,11 @@ inline QuinticScaling quintic(double u) {
 }
 /// Peak of ds/du of the quintic (at u = ½): the peak velocity is this × distance / duration.
 inline constexpr double kQuinticPeakRate = 1.875;
+/// d²s/du² of the quintic s(u) = 10u³ − 15u⁴ + 6u⁵ (u clamped to [0, 1]).
+inline double quintic_accel(double u) {
+  if (u <= 0 || u >= 1) return 0;
+  return 60 * u - 180 * u * u + 120 * u * u * u;
+}
 
 /// A joint-space goal q_d(t): from q0 at t0 to q1 at t0 + T along the quintic. Checked
 /// against the joint limits (position, and the profile's peak velocity) when set.

@@ -1,13 +1,21 @@
 // computed_torque: task-space feedback linearisation (DESIGN §1); near a singularity or a
-// joint-velocity limit the TaskGuard of task_space.h (slowed reference, damped Λ, bounded error)
-//   F = Λ [ẍ_d + K e + D ė] + μ + p,   τ = Jᵀ F  (+ Nᵀ(−D_N q̇) on a redundant arm)
+// joint-velocity limit the TaskGuard (controllers/task_guard.h) (slowed reference, damped Λ, bounded error)
+//   F = Λ [ẍ_d + K e + D ė] + μ + p,   τ = Jᵀ F + Nᵀ (c + g − D_N q̇)
 // e = [p_d − p; log(R_d Rᵀ)] in the base frame, restricted to the robot's task axes (all six,
 // or position axes only: TaskSpace). With an exact model the closed loop is ë + D ė + K e = 0
-// per task axis. The null-space damping keeps the self-motion of a
-// redundant arm from drifting; it cannot disturb the task (Nᵀ is dynamically consistent).
+// per task axis. On a redundant arm (n > m; Nᵀ = 0 otherwise) Jᵀ(μ + p) compensates only the
+// task-space part of c + g: Nᵀ(c + g) adds the rest so the self-motion does not sag, and the
+// null-space damping D_N keeps it from drifting; neither disturbs the task (Nᵀ is dynamically
+// consistent).
 // A command whose torque would change faster than robot.yaml's torque_rate_limit is met by a
 // slower task acceleration (RateShaper), so the axes stay decoupled through a large step.
-#include "controllers/task_space.h"
+#include "controllers/friction.h"
+#include "controllers/pose_goal.h"
+#include "controllers/rate_shaper.h"
+#include "controllers/task_guard.h"
+#include "controllers/task_params.h"
+#include "controllers/task_reference.h"
+#include "controllers/task_torque.h"
 
 namespace {
 using namespace torquelab;

@@ -3,7 +3,7 @@
 // is base z). A WRENCH goal selects force axes (mask) and the desired wrench F_Rd the tool
 // applies to the environment (pressing down 10 N on the table: fz = −10, mask z).
 //
-//   F   = Λ F_C + μ + p + (I − Λ) F_Rext [+ c_M F_Mext]   τ = Jᵀ F  (+ Nᵀ(−D_N q̇) if n > m)
+//   F   = Λ F_C + μ + p + (I − Λ) F_Rext [+ c_M F_Mext]   τ = Jᵀ F + Nᵀ (c + g − D_N q̇)
 // on the robot's task axes (all six, or position axes only: TaskSpace; force axes among them).
 //   F_M = ẍ_Md + D(ẋ_Md − ẋ_M) + K(x_Md − x_M)           motion axes   →  ẍ_M = F_M
 //   F_R = F_Rd + K_F(Ḟ_Rd − Ḟ_Rext) [+ K_I ∫(F_Rd − F_Rext)] [− D_F ẋ_R]
@@ -32,7 +32,13 @@
 //     a WRENCH goal is active. The lecture assumes a frictionless surface; the table's friction
 //     (μ = 0.4 ⇒ 4 N at 10 N) otherwise bends the path by ~5 cm (and tilts the tool).
 //   force_cutoff_hz = 100 Hz low-pass on F_ext; k_i = 0 (not needed: the test measures ≈ 0.02 N RMS error).
-#include "controllers/task_space.h"
+#include "controllers/friction.h"
+#include "controllers/pose_goal.h"
+#include "controllers/task_guard.h"
+#include "controllers/task_params.h"
+#include "controllers/task_reference.h"
+#include "controllers/task_torque.h"
+#include "controllers/trajectory.h"
 #include "model/tool_load.h"
 
 namespace {

@@ -4,23 +4,37 @@
 //   τ₀ = c + g + K_P (q_P − q) − D_P q̇ (+ joint-limit avoidance: a push away from limits inside
 //   `limit_zone`), Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ (DESIGN §1): τ₀ causes no tip
 //   acceleration. Posture goals (POSTURE) move q_P along the quintic; pose goals move the tip.
-//   `projector` = 1 swaps in the Moore–Penrose projector (test-only, to show it disturbs the task).
-#include "controllers/task_space.h"
+//   tests/controllers builds this file a second time with TORQUELAB_NULLSPACE_MOORE_PENROSE, as
+//   the plugin `nullspace_moore_penrose`: the same law with the Moore–Penrose projector in place
+//   of Nᵀ (tests/support/moore_penrose.h), to show that it disturbs the task. Never shipped.
+#include "controllers/friction.h"
+#include "controllers/pose_goal.h"
+#include "controllers/task_guard.h"
+#include "controllers/task_params.h"
+#include "controllers/task_reference.h"
+#include "controllers/task_torque.h"
+#include "controllers/trajectory.h"
+#ifdef TORQUELAB_NULLSPACE_MOORE_PENROSE
+#include "support/moore_penrose.h"
+#endif
 
 namespace {
 using namespace torquelab;
 
 class Nullspace : public Controller {
  public:
-  enum { kKPos, kDPos, kKRot, kDRot, kKPosture, kDPosture, kLimitGain, kLimitZone, kProjector, kFrictionComp };
+  enum { kKPos, kDPos, kKRot, kDRot, kKPosture, kDPosture, kLimitGain, kLimitZone, kFrictionComp };
   ControllerInfo info() const override {
     return {
+#ifdef TORQUELAB_NULLSPACE_MOORE_PENROSE
+        "nullspace_moore_penrose", "1.0",
+#else
         "nullspace", "1.0",
+#endif
         with_task_gains({{"k_posture", 50, 0, 1000, "N*m/rad", "posture stiffness K_P"},
                          {"d_posture", 10, 0, 200, "N*m*s/rad", "posture damping D_P"},
                          {"limit_gain", 0, 0, 1000, "N*m/rad", "joint-limit avoidance stiffness (0 = off)"},
                          {"limit_zone", 0.2, 0.01, 1, "rad", "distance from the soft limit where avoidance starts"},
-                         {"projector", 0, 0, 1, "1", "0 = dynamically consistent N^T; 1 = Moore-Penrose (test only)"},
                          {"friction_comp", 1, 0, 1, "1",
                           "scale of the viscous friction compensation b*qd (robot.yaml viscous_friction; above 1 would "
                           "be negative damping)"}}),
@@ -32,7 +46,10 @@ class Nullspace : public Controller {
     pose_.configure(ctx.robot, TaskSpace::from(ctx.robot.config, "nullspace"));
     posture_.configure(ctx.robot.config);
     const int n = ctx.num_joints;
-    lo_.resize(n), hi_.resize(n), q_p_.resize(n), qd_p_.resize(n), tau0_.resize(n), N_mp_.resize(n, n);
+    lo_.resize(n), hi_.resize(n), q_p_.resize(n), qd_p_.resize(n), tau0_.resize(n);
+#ifdef TORQUELAB_NULLSPACE_MOORE_PENROSE
+    N_mp_.resize(n, n);
+#endif
     for (int i = 0; i < n; ++i) {
       lo_[i] = ctx.robot.config.joints[i].position_min + ctx.robot.config.soft_limit_margin;
       hi_[i] = ctx.robot.config.joints[i].position_max - ctx.robot.config.soft_limit_margin;
@@ -68,15 +85,15 @@ class Nullspace : public Controller {
         if (m.q[i] < lo_[i] + zone) tau0_[i] += k[kLimitGain] * (lo_[i] + zone - m.q[i]);
         if (m.q[i] > hi_[i] - zone) tau0_[i] -= k[kLimitGain] * (m.q[i] - (hi_[i] - zone));
       }
-    if (k[kProjector] >= 0.5) {  // test-only: the law with the Moore–Penrose projector, undamped
-      F_.noalias() = m.task_inertia * a_;
-      F_ += m.task_coriolis + m.task_gravity;
-      out.tau.noalias() = m.J_task.transpose() * F_;
-      moore_penrose_projector(m, N_mp_);
-      out.tau.noalias() += N_mp_ * tau0_;
-    } else {
-      task_torque(m, pose_.task(), guard, a_, nullptr, tau0_, scratch_, out.tau);  // τ = Jᵀ F_task + Nᵀ τ₀
-    }
+#ifdef TORQUELAB_NULLSPACE_MOORE_PENROSE  // the law with the Moore–Penrose projector, undamped
+    F_.noalias() = m.task_inertia * a_;
+    F_ += m.task_coriolis + m.task_gravity;
+    out.tau.noalias() = m.J_task.transpose() * F_;
+    moore_penrose_projector(m, N_mp_);
+    out.tau.noalias() += N_mp_ * tau0_;
+#else
+    task_torque(m, pose_.task(), guard, a_, nullptr, tau0_, scratch_, out.tau);  // τ = Jᵀ F_task + Nᵀ τ₀
+#endif
     add_viscous_friction(friction_, in.params[kFrictionComp], m, in.dt, out.tau);
   }
 
@@ -90,7 +107,9 @@ class Nullspace : public Controller {
   VectorN lo_, hi_, q_p_, qd_p_, tau0_;
   JointHeadroom headroom_;
   TaskTorqueScratch scratch_;
+#ifdef TORQUELAB_NULLSPACE_MOORE_PENROSE
   MatrixN N_mp_;
+#endif
 };
 
 }  // namespace

@@ -15,5 +15,13 @@ target_compile_definitions(test_task_space PRIVATE TORQUELAB_SOURCE_DIR="${PROJE
 torquelab_timeout(timeout 300)
 torquelab_timeout(discovery 60)
 gtest_discover_tests(test_task_space DISCOVERY_TIMEOUT ${discovery} PROPERTIES TIMEOUT ${timeout} RUN_SERIAL TRUE)
-add_dependencies(test_task_space torquelab-hal torquelab-supervisor torquelab_plugin_computed_torque
+# The nullspace law with the Moore–Penrose projector in place of Nᵀ: the shipped source built a
+# second time (plugins/nullspace/nullspace.cpp), loaded by the tests that show it disturbs the task.
+torquelab_plugin(nullspace_moore_penrose ${PROJECT_SOURCE_DIR}/plugins/nullspace/nullspace.cpp
+                 OUTPUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/plugins)
+target_compile_definitions(torquelab_plugin_nullspace_moore_penrose PRIVATE TORQUELAB_NULLSPACE_MOORE_PENROSE)
+target_include_directories(torquelab_plugin_nullspace_moore_penrose PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(test_task_space PRIVATE
+  TORQUELAB_MOORE_PENROSE_PLUGIN="$<TARGET_FILE:torquelab_plugin_nullspace_moore_penrose>")
+add_dependencies(test_task_space torquelab_plugin_nullspace_moore_penrose torquelab-hal torquelab-supervisor torquelab_plugin_computed_torque
   torquelab_plugin_nullspace torquelab_plugin_hybrid_force_position torquelab_plugin_joint_pd)

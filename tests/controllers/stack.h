@@ -83,7 +83,7 @@ class Stack {
     // process trips them (seen: one watchdog trip in the switching run, one stale-state
     // fallback). Widened here so a trip means a real stall; tests/hal covers the bounds.
     std::vector<std::string> hal_args = {
-        bin + "/hal/torquelab-hal", "--backend", "sim", "--robot", robot_yaml, "--mode", hal_mode, "--lcm-url", url_};
+        bin + "/bin/torquelab-hal", "--backend", "sim", "--robot", robot_yaml, "--mode", hal_mode, "--lcm-url", url_};
     std::vector<std::string> sup_args = {
         bin + "/bin/torquelab-supervisor", "--robot", robot_yaml, "--plugins", bin + "/plugins", "--lcm-url", url_};
     if (hal_mode == "lockstep") {

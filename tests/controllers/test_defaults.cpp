@@ -12,7 +12,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "controllers/task_space.h"
+#include "controllers/trajectory.h"
 #include "controllers/task_space_rig.h"
 
 namespace torquelab::testing {

@@ -10,7 +10,7 @@
 #include <fstream>
 #include <filesystem>
 
-#include "controllers/task_space.h"
+#include "controllers/trajectory.h"
 #include "controllers/task_space_rig.h"
 
 namespace torquelab::testing {

@@ -1,11 +1,12 @@
 // Null space (DESIGN §1): with the tip held by `nullspace`, a POSTURE goal moves the elbow
 // (iiwa joint 3) by 0.5 rad. With Nᵀ = I − Jᵀ J̄ᵀ the posture torque causes no tip
-// acceleration; with the Moore–Penrose projector (param projector = 1) it does. Expectations:
+// acceleration; with the Moore–Penrose projector (the test plugin nullspace_moore_penrose) it does. Expectations:
 // the tip pose at the start, recomputed from the recorded joint states with the test's model.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include "controllers/moore_penrose_plugin.h"
 #include "controllers/task_space_rig.h"
 
 namespace torquelab::testing {
@@ -49,10 +50,8 @@ Deviation elbow_motion(int port, bool moore_penrose, const std::string& plot_nam
   const std::string robot = "iiwa14";
   Stack stack(robot_path(robot), port);
   EXPECT_TRUE(enable_settled(stack)) << stack.logs();
-  if (moore_penrose) {
-    EXPECT_TRUE(stack.param("nullspace", "projector", 1).ok);
-  }
-  EXPECT_TRUE(stack.switch_to("nullspace", 0.05).ok);
+  const std::string law = moore_penrose ? load_moore_penrose(stack) : "nullspace";
+  EXPECT_TRUE(stack.switch_to(law, 0.05).ok);
   stack.run_until(stack.now() + 0.3);
   const StateSample s0 = stack.states().back();
   const TipTrack start = tip_track(robot, {s0});

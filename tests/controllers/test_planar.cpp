@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "controllers/moore_penrose_plugin.h"
 #include "controllers/task_space_rig.h"
 
 namespace torquelab::testing {
@@ -85,10 +86,8 @@ SelfMotion posture_move(int port, bool moore_penrose) {
   const std::string robot = "planar3";
   Stack stack(robot_path(robot), port);
   EXPECT_TRUE(enable_settled(stack)) << stack.logs();
-  if (moore_penrose) {
-    EXPECT_TRUE(stack.param("nullspace", "projector", 1).ok);
-  }
-  EXPECT_TRUE(stack.switch_to("nullspace", 0.05).ok);
+  const std::string law = moore_penrose ? load_moore_penrose(stack) : "nullspace";
+  EXPECT_TRUE(stack.switch_to(law, 0.05).ok);
   stack.run_until(stack.now() + 0.5);
   const auto before = stack.states().back();
   const Eigen::Vector3d p0 = tip_track(robot, {before}).p[0];

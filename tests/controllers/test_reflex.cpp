@@ -10,7 +10,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "controllers/task_space.h"
+#include "controllers/controller.h"
 #include "controllers/task_space_rig.h"
 
 namespace torquelab::testing {

@@ -1,4 +1,4 @@
-// The task-space plugins' guard near singularities and joint limits (task_space.h: TaskGuard,
+// The task-space plugins' guard near singularities and joint limits (controllers/task_guard.h: TaskGuard,
 // task_torque), in process against the model: away from a singularity task_torque is the
 // theory's law to rounding; its damped form is the same law when the damping vanishes; at the
 // singularity itself the task force stays within the declared bound; the reference rate falls
@@ -7,7 +7,10 @@
 
 #include <random>
 
-#include "controllers/task_space.h"
+#include "controllers/rate_shaper.h"
+#include "controllers/task_guard.h"
+#include "controllers/task_reference.h"
+#include "controllers/task_torque.h"
 #include "controllers/task_space_rig.h"
 
 namespace torquelab::testing {

@@ -95,7 +95,7 @@ TEST(ComputedTorque, PositionStepFollowsClosedFormOnSixJointArm) {
   // bound 1 %: the 5 % once seen here had two causes, neither in the HAL or the supervisor's
   // timing: the step started while the arm still swung from the enable sag (now
   // enable_settled), and the viscous-friction compensation b q̇ ignored that q̇ changes during
-  // the 1 ms hold (now b (q̇ + ½ dt q̈), task_space.h add_viscous_friction). Either back
+  // the 1 ms hold (now b (q̇ + ½ dt q̈), controllers/friction.h add_viscous_friction). Either back
   // would fail here.
   EXPECT_LE(r.rms_dev, 0.01 * 0.05) << "RMS deviation from the closed form";
   EXPECT_LE(r.max_other, 0.01 * 0.05) << "other task axes (issue 5: < 1 % of the step)";
@@ -121,7 +121,7 @@ TEST(ComputedTorque, OrientationStepAboutTiltedAxisFollowsClosedForm) {
   // Other axes: orientation error off the step axis (rad) and the position error (m), each
   // against 1 % of the 0.3 rad step. Measured 0.07 % (0.36 % before the task acceleration
   // was rate-shaped, RateShaper; 2.3 % before the viscous-friction compensation got its
-  // half-period lead, task_space.h add_viscous_friction).
+  // half-period lead, controllers/friction.h add_viscous_friction).
   EXPECT_LE(r.max_other, 0.01 * 0.3) << "other task axes (issue 5: < 1 % of the step)";
 }
 
@@ -140,7 +140,7 @@ TEST(ComputedTorque, OrientationStepAboutTiltedAxisOnSixJointArm) {
 // g(q), μ), which acts where it was not computed for and turns the tool. Measured 2026-12-17,
 // iiwa14, 20 mm x step: 0.138 mrad/cm of orientation error over 15 limited cycles, against
 // 0.0094 mrad/cm with the rate limit off (robot.yaml torque_rate_limit 1e6). computed_torque now
-// slows its task acceleration instead (task_space.h RateShaper): at the limit, no cycle left for
+// slows its task acceleration instead (controllers/rate_shaper.h RateShaper): at the limit, no cycle left for
 // the supervisor to cut, and 0.009 mrad/cm. (40 mm reaches joint 4's velocity limit: the HAL holds.)
 TEST(ComputedTorque, UnderdampedStepThroughTheRateLimitStaysDecoupledPerCm) {
   const Gains under{400, 8};

@@ -2,7 +2,7 @@
 // <P>_SETPOINT buffer decoded (channels::decode), turned into a Setpoint (messages.h
 // to_setpoint), then set_goal() of a shipped plugin (joint_pd, computed_torque, nullspace,
 // hybrid_force_position on iiwa14, each started at the home pose), followed by update() cycles.
-// The goal checks live in the plugins (controllers/trajectory.h, controllers/task_space.h).
+// The goal checks live in the plugins (controllers/trajectory.h, controllers/pose_goal.h).
 //
 // Input: records [plugin][cycles][u16 size][setpoint_t bytes].
 // Promise checked beyond the sanitizers: a goal a plugin accepts never makes it output a
@@ -88,7 +88,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (!m) continue;
     Setpoint sp;
     std::string why;
-    if (!supervisor::to_setpoint(*m, sp, why)) continue;
+    if (!supervisor::to_setpoint(*m, sp, why) || !supervisor::setpoint_fits(sp, why)) continue;
     Controller& c = *w.plugins[k].controller;
     Message refusal;
     if (!c.set_goal(sp, w.input(k, t), refusal)) {
