@@ -17,7 +17,11 @@
 #include <stdexcept>
 #include <thread>
 
+#include "controllers/supervisor/lease_client.h"
 #include "controllers/supervisor/messages.h"
+#include "controllers/supervisor/rival_owner.h"
+#include "controllers/supervisor/stale_watch.h"
+#include "controllers/supervisor/status_encoder.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/owner.h"
 #include "torquelab/hal_request_t.hpp"
@@ -50,7 +54,6 @@ struct Node::Impl {
   Impl(Supervisor& c, NodeOptions o) : core(c), opt(std::move(o)) {}
   Supervisor& core;
   NodeOptions opt;
-  std::string requester;
   owner::Identity id = owner::make_identity();  // in <P>_SUPERVISOR_STATUS
 
   // shared between the two threads
@@ -207,17 +210,18 @@ struct Node::Impl {
 
   // ---- service thread ----
   std::optional<lcm::LCM> svc;  // publish only: never subscribed, so it has no receive thread
+  std::optional<LeaseClient> hal;  // the HAL's lease protocol (made in the constructor)
+  RivalOwner rival{1.0};
+  std::optional<StaleWatch> stale;
   std::deque<supervisor_request_t> requests;
   std::deque<setpoint_t> setpoints;
-  std::optional<hal_status_t> hal;
-  int64_t hal_seq = 0;  // +1 per HAL status received
-  int64_t next_hal_id = 0;
   int64_t reply_id = 0;
   bool reply_ok = true;
   std::string reply_msg;
   int64_t reply_utime = -1;
-  bool stale = false;
   std::string note;  // node-side reason (stale state, lease lost), shown as fallback reason
+  const Clock::time_point epoch = Clock::now();
+  double now() const { return since(epoch); }  // s, the pieces' clock
 
   /// Decodes and dispatches what the control thread handed over; waits up to `timeout_ms` for
   /// something to arrive. A malformed message is reported and dropped.
@@ -253,7 +257,7 @@ struct Node::Impl {
           if (m.decode(r.data.data(), 0, size) != size)
             bad(channels::hal_status(opt.prefix), "hal_status_t");
           else
-            on_hal(&m);
+            on_hal(m);
           break;
         }
         case Inbound::SupervisorStatus: {
@@ -295,54 +299,29 @@ struct Node::Impl {
       bad_ft_seen = n;
     }
   }
-  void on_hal(const hal_status_t* m) {
-    hal = *m;
-    ++hal_seq;
-    // The HAL restarted or gave the lease to someone else: our commands would be rejected.
-    if (commanding.load() && (m->lease != lease.load() || m->lease_holder != requester)) {
-      commanding.store(false);
-      note = "HAL lease lost (holder now '" + m->lease_holder + "'): stopped commanding; enable again";
-      core.fallback(note);
-    }
-    // The HAL left ENABLED by itself (hold: watchdog, a limit, its contact reflex; fault; e-stop):
-    // it applies none of our commands now, so say so — not commanding, the HAL's reason — and
-    // let hold take over here too, so the state after `enable` is the one the status shows.
-    // HOLD only as a transition from ENABLED: a status sent before our ENABLE was handled still
-    // says HOLD and must not undo the enable.
-    const bool left = m->state == hal_status_t::STATE_ESTOP || m->state == hal_status_t::STATE_FAULT ||
-                      (m->state == hal_status_t::STATE_HOLD && prev_hal_status_state == hal_status_t::STATE_ENABLED);
-    prev_hal_status_state = m->state;
-    if (commanding.load() && left) {
-      commanding.store(false);
-      const char* what = m->state == hal_status_t::STATE_ESTOP   ? "e-stop"
-                         : m->state == hal_status_t::STATE_FAULT ? "fault"
-                                                                 : "hold";
-      note = "HAL in " + std::string(what) + " (" + m->state_reason + "): stopped commanding" +
-             (m->state == hal_status_t::STATE_HOLD ? "; enable again" : "");
-      core.fallback(note);
-      std::fprintf(stderr, "torquelab-supervisor: %s\n", note.c_str());
+
+  /// Commanding stopped for `why`: hold takes over here too, so the state after `enable` is the
+  /// one the status shows.
+  void stopped(const std::string& why, bool log) {
+    commanding.store(false);
+    note = why;
+    core.fallback(note);
+    if (log) std::fprintf(stderr, "torquelab-supervisor: %s\n", note.c_str());
+  }
+  void on_hal(const hal_status_t& m) {
+    switch (hal->on_status(m)) {
+      case LeaseClient::Event::kNone: break;
+      case LeaseClient::Event::kLeaseLost: stopped(hal->reason(), false); break;
+      case LeaseClient::Event::kHalLeftEnabled: stopped(hal->reason(), true); break;
     }
   }
-  int8_t prev_hal_status_state = -1;
 
-  // Another supervisor on this prefix: both would command the HAL under one lease (the HAL
-  // grants it to the same requester name). Stop commanding, say why, refuse ENABLE while it is
-  // heard (kOtherOwnerWindow after its last status).
-  static constexpr double kOtherOwnerWindow = 1.0;  // s
-  int64_t other_owner_heard = 0;
-  std::string other_owner;
-  Clock::time_point other_owner_time;
-  bool other_owner_recent() const { return other_owner_heard > 0 && since(other_owner_time) < kOtherOwnerWindow; }
   void on_other_supervisor(const supervisor_status_t& m) {
-    const bool first = other_owner_heard++ == 0;
-    other_owner = owner::describe(m);
-    other_owner_time = Clock::now();
+    const bool first = rival.heard(owner::describe(m), now());
     const std::string what =
-        "another supervisor on " + channels::supervisor_status(opt.prefix) + " (" + other_owner + ")";
-    if (commanding.exchange(false)) {
-      note = what + ": stopped commanding; stop one of them, then enable again";
-      core.fallback(note);
-      std::fprintf(stderr, "torquelab-supervisor: %s\n", note.c_str());
+        "another supervisor on " + channels::supervisor_status(opt.prefix) + " (" + rival.who() + ")";
+    if (hal->stop()) {
+      stopped(what + ": stopped commanding; stop one of them, then enable again", true);
     } else if (first) {
       std::fprintf(stderr,
                    "torquelab-supervisor: %s: enable refused while it is heard; stop one of them, or run "
@@ -351,58 +330,59 @@ struct Node::Impl {
     }
   }
 
-  /// Sends a HAL request and waits (handling LCM) for its echo. nullopt = no echo in time.
-  std::optional<std::pair<bool, std::string>> hal_call(int8_t kind, int64_t lease_arg = 0) {
-    hal_request_t r{};
+  void publish(hal_request_t r) {
     r.utime = wall_us();
-    r.request_id = ++next_hal_id;
-    r.kind = kind;
-    r.requester = requester;
-    r.lease = lease_arg;
     svc->publish(channels::hal_request(opt.prefix), &r);
-    const Clock::time_point t0 = Clock::now();
-    while (since(t0) < opt.hal_reply_timeout) {
+  }
+  /// Serves the inbox (HAL statuses reach the lease client) while `waiting` holds and the
+  /// outstanding request has neither its echo nor expired.
+  template <typename Waiting>
+  void await_hal(Waiting waiting) {
+    while (waiting() && !hal->echo() && !hal->expired(now())) {
       serve_inbox(10);
-      if (hal && hal->request_id == r.request_id) return std::make_pair(bool(hal->request_ok), hal->request_message);
+      hal->poll(now());
     }
-    return std::nullopt;
+    hal->poll(now());
   }
 
   Reply enable() {
-    if (other_owner_recent())
-      return {false, "another supervisor publishes on " + channels::supervisor_status(opt.prefix) + " (" + other_owner +
-                         "): stop it, or run this one on another --prefix or LCM port"};
-    const bool mine = hal && hal->lease != 0 && hal->lease_holder == requester && hal->lease == lease.load();
-    if (!mine) {
-      auto a = hal_call(hal_request_t::ACQUIRE);
-      if (!a)
-        return {false,
-                "no answer from the HAL on " + channels::hal_request(opt.prefix) + " (is torquelab-hal running?)"};
-      if (!a->first) return {false, "HAL refused the lease: " + a->second};
-      if (!hal || hal->lease == 0) return {false, "HAL granted no lease"};
-      lease.store(hal->lease);
+    if (rival.recent(now()))
+      return {false, "another supervisor publishes on " + channels::supervisor_status(opt.prefix) + " (" +
+                         rival.who() + "): stop it, or run this one on another --prefix or LCM port"};
+    if (std::optional<hal_request_t> acquire = hal->enable(now())) {
+      publish(*acquire);
+      await_hal([&] { return hal->state() == LeaseClient::State::kAcquiring; });
     }
+    if (hal->state() != LeaseClient::State::kReadyToEnable) return {false, hal->reason()};
+    lease.store(hal->lease());
     // Take over in hold at the current pose, and start commanding before ENABLE so the HAL's
     // watchdog never sees a gap (commands before enable are rejected, not applied).
     Reply h = core.switch_to("hold", 0);
-    if (!h.ok) return {false, "cannot start hold: " + h.message};
-    commanding.store(true);
-    auto e = hal_call(hal_request_t::ENABLE, lease.load());
-    if (!e || !e->first) {
+    if (!h.ok) {
+      hal->stop();
       commanding.store(false);
-      return {false, e ? "HAL refused enable: " + e->second : "no answer from the HAL to enable"};
+      return {false, "cannot start hold: " + h.message};
+    }
+    publish(hal->confirm_enable(now()));
+    commanding.store(true);
+    await_hal([&] { return hal->state() == LeaseClient::State::kEnabling; });
+    if (hal->state() != LeaseClient::State::kCommanding) {
+      commanding.store(false);
+      return {false, hal->reason()};
     }
     note.clear();
     core.clear_reflex();
-    return {true, "enabled: commanding under lease " + std::to_string(lease.load()) +
+    return {true, "enabled: commanding under lease " + std::to_string(hal->lease()) +
                       " with hold; switch to a controller to move"};
   }
 
-  Reply forward(int8_t kind, const char* what, bool stop_commanding) {
-    if (stop_commanding) commanding.store(false);
-    auto r = hal_call(kind, lease.load());
-    if (!r) return {false, std::string("no answer from the HAL to ") + what};
-    return {r->first, std::string("HAL ") + what + ": " + r->second};
+  Reply forward(int8_t kind, const char* what) {
+    hal->stop();
+    commanding.store(false);
+    publish(hal->request(kind, now()));
+    await_hal([] { return true; });
+    if (!hal->echo()) return {false, std::string("no answer from the HAL to ") + what};
+    return {hal->echo()->ok, std::string("HAL ") + what + ": " + hal->echo()->message};
   }
 
   Reply handle(const supervisor_request_t& r) {
@@ -410,20 +390,27 @@ struct Node::Impl {
     switch (r.kind) {
       case supervisor_request_t::LOAD: return core.load(r.path);
       case supervisor_request_t::UNLOAD: return core.unload(r.controller);
-      case supervisor_request_t::RELOAD: return core.reload(r.controller, blend);
-      case supervisor_request_t::SWITCH: return core.switch_to(r.controller, blend);
+      case supervisor_request_t::RELOAD:
+        if (!commanding.load()) return {false, "cannot reload " + r.controller + ": " + hal->why_not_commanding()};
+        return core.reload(r.controller, blend);
+      case supervisor_request_t::SWITCH:
+        // One rule for whatever would move the arm: refused, with the reason and what to type,
+        // while nothing reaches the drives (enable always starts in hold anyway).
+        if (!commanding.load()) return {false, "cannot switch to " + r.controller + ": " + hal->why_not_commanding()};
+        return core.switch_to(r.controller, blend);
       case supervisor_request_t::SET_PARAM: return core.set_param(r.controller, r.param_name, r.param_value);
       case supervisor_request_t::ENABLE:
-        if (stale) return {false, "no joint state from the HAL (stale): cannot enable"};
+        if (stale->stale()) return {false, "no joint state from the HAL (stale): cannot enable"};
         return enable();
       case supervisor_request_t::DISABLE: {
-        Reply d = forward(hal_request_t::DISABLE, "disable", true);
-        if (lease.load() != 0) forward(hal_request_t::RELEASE, "release", true);
+        Reply d = forward(hal_request_t::DISABLE, "disable");
+        if (hal->lease() != 0) forward(hal_request_t::RELEASE, "release");
+        hal->drop_lease();
         lease.store(0);
         return d;
       }
-      case supervisor_request_t::ESTOP: return forward(hal_request_t::ESTOP, "e-stop", true);
-      case supervisor_request_t::RESET: return forward(hal_request_t::RESET, "reset", true);
+      case supervisor_request_t::ESTOP: return forward(hal_request_t::ESTOP, "e-stop");
+      case supervisor_request_t::RESET: return forward(hal_request_t::RESET, "reset");
     }
     return {false, "unknown request kind " + std::to_string(r.kind)};
   }
@@ -439,64 +426,25 @@ struct Node::Impl {
   }
 
   void publish_status() {
-    const Status st = core.status();
-    supervisor_status_t m{};
-    m.instance = id.instance;
-    m.host = id.host;
-    m.pid = id.pid;
-    m.utime = wall_us();
-    m.robot = core.robot().config.name;
-    m.commanding = commanding.load();
-    m.lease = lease.load();
-    m.active = st.active;
-    m.blending_to = st.blending_to;
-    m.blend_progress = st.blend_progress;
-    m.fallback_reason = !note.empty() && st.fallback_reason.empty() ? note : st.fallback_reason;
-    m.state_stale = stale;
-    m.plugins.reserve(st.plugins.size());
-    for (const PluginStatus& p : st.plugins) {
-      plugin_info_t& pi = m.plugins.emplace_back();  // filled in place (gcc 12 -O3 saw a copy's int as uninitialised)
-      pi.name = p.name;
-      pi.version = p.version;
-      pi.load_generation = p.generation;
-      pi.path = p.path;
-      pi.needs = p.needs;
-      pi.unavailable = p.unavailable;
-      pi.params.reserve(p.params.size());
-      for (const ParamStatus& ps : p.params) {
-        param_info_t& q = pi.params.emplace_back();
-        q.name = ps.spec.name;
-        q.value = ps.value;
-        q.default_value = ps.spec.default_value;
-        q.min_value = ps.spec.min_value;
-        q.max_value = ps.spec.max_value;
-        q.unit = ps.spec.unit;
-        q.description = ps.spec.description;
-      }
-      pi.num_params = static_cast<int32_t>(pi.params.size());
-    }
-    m.num_plugins = static_cast<int32_t>(m.plugins.size());
-    m.cycles = st.cycles;
-    m.overruns = st.overruns;
-    m.compute_p50_us = st.compute_us.p50;
-    m.compute_p99_us = st.compute_us.p99;
-    m.compute_max_us = st.compute_us.max;
-    m.max_torque_step = st.max_torque_step;
-    const Summary lat = latency_us.take();
-    m.latency_p50_us = lat.p50;
-    m.latency_p99_us = lat.p99;
-    m.latency_max_us = lat.max;
-    m.fallbacks = st.fallbacks;
-    m.rate_limited_cycles = st.rate_limited_cycles;
-    m.commands_published = published.load();
-    m.malformed_messages = malformed_count;
-    m.last_error = last_error;
-    m.request_id = reply_id;
-    m.request_ok = reply_ok;
-    m.request_message = reply_msg;
-    m.request_utime = reply_utime;
-    m.other_owner_heard = other_owner_heard;
-    m.other_owner = other_owner;
+    NodeFacts f;
+    f.id = id;
+    f.utime = wall_us();
+    f.robot = core.robot().config.name;
+    f.commanding = commanding.load();
+    f.lease = lease.load();
+    f.note = note;
+    f.stale = stale->stale();
+    f.latency_us = latency_us.take();
+    f.commands_published = published.load();
+    f.malformed_messages = malformed_count;
+    f.last_error = last_error;
+    f.request_id = reply_id;
+    f.request_ok = reply_ok;
+    f.request_message = reply_msg;
+    f.request_utime = reply_utime;
+    f.other_owner_heard = rival.count();
+    f.other_owner = rival.who();
+    const supervisor_status_t m = encode_status(core.status(), f);
     svc->publish(channels::supervisor_status(opt.prefix), &m);
   }
 
@@ -504,18 +452,12 @@ struct Node::Impl {
     const int64_t ns = last_state_ns.load();
     if (ns == 0) return;
     const double age = std::chrono::duration<double>(Clock::now().time_since_epoch() - Clock::duration(ns)).count();
-    if (age > opt.stale_timeout && !stale) {
-      stale = true;
-      const bool was = commanding.exchange(false);
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "stale state: no joint state for %.0f ms%s", age * 1e3,
-                    was ? "; stopped commanding, enable again when the HAL is back" : "");
-      note = buf;
-      core.fallback(note);
-      std::fprintf(stderr, "torquelab-supervisor: %s\n", buf);
-    } else if (age <= opt.stale_timeout && stale) {
-      stale = false;
-    }
+    if (stale->check(age) != StaleWatch::Change::kBecameStale) return;
+    const bool was = hal->stop();
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "stale state: no joint state for %.0f ms%s", age * 1e3,
+                  was ? "; stopped commanding, enable again when the HAL is back" : "");
+    stopped(buf, true);
   }
 
   void service_loop(const std::atomic<bool>& stop) {
@@ -535,22 +477,20 @@ struct Node::Impl {
         setpoints.pop_front();
         Setpoint g;
         std::string why;
-        reply(sp.request_id, to_setpoint(sp, g, why) ? core.set_goal(g) : Reply{false, why});
+        if (!commanding.load())
+          reply(sp.request_id, Reply{false, "goal refused: " + hal->why_not_commanding()});
+        else
+          reply(sp.request_id, to_setpoint(sp, g, why) ? core.set_goal(g) : Reply{false, why});
       }
       if (since(last_status) >= status_period) {
         last_status = Clock::now();
         publish_status();
       }
     }
-    if (lease.load() != 0 && hal && hal->lease == lease.load()) {  // let another supervisor take over
+    if (hal->lease() != 0 && hal->lease_is_ours()) {  // let another supervisor take over
+      hal->stop();
       commanding.store(false);
-      hal_request_t r{};
-      r.utime = wall_us();
-      r.request_id = ++next_hal_id;
-      r.kind = hal_request_t::RELEASE;
-      r.requester = requester;
-      r.lease = lease.load();
-      svc->publish(channels::hal_request(opt.prefix), &r);
+      publish(hal->request(hal_request_t::RELEASE, now()));
     }
   }
 };
@@ -558,8 +498,9 @@ struct Node::Impl {
 Node::Node(Supervisor& core, NodeOptions options) : impl_(new Impl(core, std::move(options))) {
   // A stable name, not the pid: a restarted supervisor re-acquires the lease its predecessor
   // held (the HAL grants the current lease again to the same holder).
-  impl_->requester = "torquelab-supervisor";
-  impl_->next_hal_id = static_cast<int64_t>(::getpid()) << 24;
+  impl_->hal.emplace("torquelab-supervisor", channels::hal_request(impl_->opt.prefix),
+                     static_cast<int64_t>(::getpid()) << 24, impl_->opt.hal_reply_timeout);
+  impl_->stale.emplace(impl_->opt.stale_timeout);
 }
 Node::~Node() { delete impl_; }
 

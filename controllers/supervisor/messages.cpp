@@ -1,5 +1,7 @@
 #include "controllers/supervisor/messages.h"
 
+#include <algorithm>
+
 namespace torquelab::supervisor {
 
 bool state_fits(const joint_state_t& m, int num_joints) {
@@ -33,17 +35,15 @@ bool to_setpoint(const setpoint_t& m, Setpoint& out, std::string& why) {
     why = "unknown set-point kind " + std::to_string(m.kind);
     return false;
   }
+  // The value count is checked in one place, Supervisor::set_goal (for this path and for a
+  // caller of the core): out carries the count as sent, and at most kMaxValues of the values.
   const int count = static_cast<int>(m.values.size());
-  if (count > Setpoint::kMaxValues) {
-    why = "set-point has " + std::to_string(count) + " values, at most " + std::to_string(Setpoint::kMaxValues);
-    return false;
-  }
   out = Setpoint{};
   out.kind = static_cast<Setpoint::Kind>(m.kind);
   out.duration = m.duration;
   out.num_values = count;
   out.force_mask = static_cast<uint8_t>(m.force_mask);
-  for (int i = 0; i < count; ++i) out.values[i] = m.values[i];
+  for (int i = 0; i < std::min(count, Setpoint::kMaxValues); ++i) out.values[i] = m.values[i];
   return true;
 }
 

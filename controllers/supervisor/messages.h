@@ -26,8 +26,9 @@ JointStateView state_view(const joint_state_t& m, bool seed_from_applied);
 /// The F/T reading of a wrench_t (sensor frame, status and seq copied).
 WrenchReading wrench_reading(const wrench_t& m);
 
-/// `m` as the core's Setpoint: false, with the reason in `why`, for an unknown kind or more than
-/// Setpoint::kMaxValues values; the controller in charge judges the rest (Supervisor::set_goal).
+/// `m` as the core's Setpoint: false, with the reason in `why`, for an unknown kind. More than
+/// Setpoint::kMaxValues values are Supervisor::set_goal's to refuse (out.num_values is the count
+/// sent); the controller in charge judges the rest.
 bool to_setpoint(const setpoint_t& m, Setpoint& out, std::string& why);
 
 }  // namespace torquelab::supervisor

@@ -47,10 +47,6 @@ Supervisor::Supervisor(const RobotDescription& robot, Options options)
   model_ = std::make_unique<Model>(robot_);
   loader_ = std::make_unique<PluginLoader>(opt_.private_dir);
   if (robot_.config.has_ft_sensor()) {
-    // The sensor sits rigidly beyond the last joint: X_tip_sensor is the same at any q.
-    const VectorN q0 = VectorN::Zero(n_);
-    tip_to_sensor_ =
-        model_->frame_pose(q0, robot_.config.tip_frame).inverse() * model_->frame_pose(q0, robot_.config.sensor_frame);
     tool_ = ToolLoad::from_robot(robot_);
   }
   data_ = model_->make_data();
@@ -90,7 +86,7 @@ ControllerContext Supervisor::context() const {
   ctx.task_dim = model_->task_dim();
   ctx.period = opt_.period;
   ctx.has_ft_sensor = robot_.config.has_ft_sensor();
-  ctx.tip_to_sensor = tip_to_sensor_;
+  ctx.tip_to_sensor = tool_.tip_to_sensor;
   return ctx;
 }
 
@@ -176,7 +172,7 @@ bool Supervisor::contact_reflex(Message& why) const {
 }
 
 void Supervisor::apply_command() {
-  if (mail_.load(std::memory_order_acquire) != kPosted) return;
+  if (mail_.load(std::memory_order_acquire) != Mail::kPosted) return;
   Command& c = *mail_cmd_;
   c.ok = true;
   c.cycle = cycles_.load(std::memory_order_relaxed);
@@ -223,11 +219,11 @@ void Supervisor::apply_command() {
       break;
     }
   }
-  mail_.store(kDone, std::memory_order_release);
+  mail_.store(Mail::kDone, std::memory_order_release);
 }
 
 void Supervisor::serve_snapshot() {
-  if (snap_.load(std::memory_order_acquire) != 1) return;
+  if (snap_.load(std::memory_order_acquire) != Snapshot::kRequested) return;
   snap_data_ = data_;
   snap_tau_meas_ = tau_meas_;
   snap_ft_ = *in_.ft;
@@ -235,18 +231,29 @@ void Supervisor::serve_snapshot() {
   snap_in_.model = &snap_data_;
   snap_in_.torque_measured = &snap_tau_meas_;
   snap_in_.ft = &snap_ft_;
-  snap_.store(2, std::memory_order_release);
+  snap_.store(Snapshot::kReady, std::memory_order_release);
 }
 
 CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, bool reseed) {
   const Clock::time_point t_start = Clock::now();
   const double cpu_start = thread_cpu_seconds();
-  if (s.num_joints != n_ || !s.position || !s.velocity) return CycleResult::kBadState;
+  if (!take_input(s, ft, reseed)) return CycleResult::kBadState;  // input and model
+  apply_service_requests();                                        // fallbacks, the mailbox, the snapshot, the reflex
+  if (!run_controllers()) return CycleResult::kBadState;           // controllers and blend (hold fails only on a bad model)
+  safety_shell(reseed);                                            // torque-rate limit, saturation
+  record_statistics(t_start, cpu_start);                           // compute time, overruns
+  return CycleResult::kOk;
+}
+
+/// The state into the controllers' input, the model quantities of it, t and dt; on the first
+/// cycle (or after a gap in commanding) the previous command seeds from what the HAL applies.
+bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bool reseed) {
+  if (s.num_joints != n_ || !s.position || !s.velocity) return false;
   for (int i = 0; i < n_; ++i) {
     q_[i] = s.position[i];
     qd_[i] = s.velocity[i];
     tau_meas_[i] = s.torque_measured ? s.torque_measured[i] : 0.0;
-    if (!std::isfinite(q_[i]) || !std::isfinite(qd_[i])) return CycleResult::kBadState;
+    if (!std::isfinite(q_[i]) || !std::isfinite(qd_[i])) return false;
   }
   model_->compute(q_, qd_, data_);
   const double t = static_cast<double>(s.utime) * 1e-6;
@@ -271,27 +278,35 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
       tau_prev_ = data_.g;
   }
   first_cycle_ = false;
+  return true;
+}
 
+/// At the cycle boundary, before any controller runs: a fallback for repeated overruns or one
+/// the service thread asked for, the mailbox's command (switch, parameter, goal), a requested
+/// model snapshot, and the contact-force reflex on this cycle's reading (after a switch applied
+/// just now: hold computes this cycle's torque).
+void Supervisor::apply_service_requests() {
   if (consecutive_overruns_ >= opt_.max_overruns && (active_ != hold_.get() || incoming_)) {
     Message m;
     m.set("overrun: %d consecutive cycles over the %.0f us deadline in ", consecutive_overruns_, opt_.deadline * 1e6);
     fall_back(m.text, (incoming_ ? incoming_ : active_)->name().c_str(), "");
   }
-  int pending = 2;
-  if (pending_fallback_.compare_exchange_strong(pending, 3, std::memory_order_acquire)) {
+  PendingFallback pending = PendingFallback::kPending;
+  if (pending_fallback_.compare_exchange_strong(pending, PendingFallback::kTaking, std::memory_order_acquire)) {
     fall_back(pending_reason_.text, "", "");
-    pending_fallback_.store(0, std::memory_order_release);
+    pending_fallback_.store(PendingFallback::kIdle, std::memory_order_release);
   }
   apply_command();
   serve_snapshot();
-  // The reflex judges this cycle's reading, after any switch applied just now: hold computes
-  // this cycle's torque.
   if ((active_ != hold_.get() || incoming_) && contact_reflex(fault_)) {
     fall_back("", fault_.text, "");
     reflex_tripped_.store(true, std::memory_order_release);
   }
+}
 
-  // Active controller, and during a blend the incoming one; any fault → hold, this cycle.
+/// The active controller, and during a blend the incoming one, cross-faded into out_a_; any
+/// fault → hold, this cycle. False only if hold itself fails (a bad model).
+bool Supervisor::run_controllers() {
   bool fell = false;
   if (!run(active_, out_a_, fault_)) {
     fall_back("", fault_.text, "");
@@ -301,7 +316,7 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
       fall_back("", fault_.text, "");
       fell = true;
     } else {
-      blend_elapsed_ += dt;
+      blend_elapsed_ += in_.dt;
       const double u = blend_elapsed_ / blend_time_;
       const double w = fade(u);
       out_a_.tau = (1 - w) * out_a_.tau + w * out_b_.tau;
@@ -319,12 +334,14 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
       }
     }
   }
-  if (fell && !run(hold_.get(), out_a_, fault_)) return CycleResult::kBadState;  // only on a bad model
+  return !fell || run(hold_.get(), out_a_, fault_);
+}
 
-  // Safety shell: torque-rate limit against the previous command, then saturation. The
-  // change Δτ is scaled as a whole (direction kept) rather than clipped per joint: Δτ = Jᵀ ΔF,
-  // so a uniform scale only slows the commanded task force, where a per-joint clip would bend
-  // it into other task axes and break the decoupling the task-space controllers promise.
+/// Torque-rate limit against the previous command, then saturation, into tau_. The change Δτ is
+/// scaled as a whole (direction kept) rather than clipped per joint: Δτ = Jᵀ ΔF, so a uniform
+/// scale only slows the commanded task force, where a per-joint clip would bend it into other
+/// task axes and break the decoupling the task-space controllers promise.
+void Supervisor::safety_shell(bool reseed) {
   const double worst = (out_a_.tau - tau_prev_).cwiseAbs().maxCoeff() / rate_step_;
   const double scale = worst > 1 ? 1 / worst : 1;
   if (worst > 1 && !reseed) rate_limited_.fetch_add(1, std::memory_order_relaxed);
@@ -338,7 +355,10 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
   }
   tau_prev_ = tau_;
   cycles_.fetch_add(1, std::memory_order_relaxed);
+}
 
+/// The cycle's wall time into the statistics; its CPU time against the deadline (overruns).
+void Supervisor::record_statistics(Clock::time_point t_start, double cpu_start) {
   const double compute = seconds_since(t_start);  // wall: the statistics show what the cycle took
   compute_us_.push(compute * 1e6);
   if (thread_cpu_seconds() - cpu_start > opt_.deadline) {  // CPU: the deadline judges the controller
@@ -347,36 +367,35 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
   } else {
     consecutive_overruns_ = 0;
   }
-  return CycleResult::kOk;
 }
 
 // ============================ service thread ============================
 
 Reply Supervisor::post(Command& cmd) {
   mail_cmd_ = &cmd;
-  mail_.store(kPosted, std::memory_order_release);
+  mail_.store(Mail::kPosted, std::memory_order_release);
   const Clock::time_point t0 = Clock::now();
   for (;;) {
-    if (mail_.load(std::memory_order_acquire) == kDone) break;
+    if (mail_.load(std::memory_order_acquire) == Mail::kDone) break;
     if (seconds_since(t0) > opt_.request_timeout) {
-      int expected = kPosted;
-      if (mail_.compare_exchange_strong(expected, kIdle))
+      Mail expected = Mail::kPosted;
+      if (mail_.compare_exchange_strong(expected, Mail::kIdle))
         return {false, "no control cycle ran within " + std::to_string(opt_.request_timeout) +
                            " s (is the joint state arriving?)"};
     }
     std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
-  mail_.store(kIdle);
+  mail_.store(Mail::kIdle);
   return {cmd.ok, cmd.message.text, cmd.cycle, cmd.utime};
 }
 
 bool Supervisor::take_snapshot(Message& why) {
-  snap_.store(1, std::memory_order_release);
+  snap_.store(Snapshot::kRequested, std::memory_order_release);
   const Clock::time_point t0 = Clock::now();
-  while (snap_.load(std::memory_order_acquire) != 2) {
+  while (snap_.load(std::memory_order_acquire) != Snapshot::kReady) {
     if (seconds_since(t0) > opt_.request_timeout) {
-      int expected = 1;
-      if (snap_.compare_exchange_strong(expected, 0)) {
+      Snapshot expected = Snapshot::kRequested;
+      if (snap_.compare_exchange_strong(expected, Snapshot::kIdle)) {
         why.set("no joint state within %.1f s: cannot start a controller at the measured pose", opt_.request_timeout);
         return false;
       }
@@ -473,10 +492,10 @@ Reply Supervisor::start_and_switch(const std::shared_ptr<Slot>& slot, double ble
     try {
       slot->ctrl()->start(snap_in_);
     } catch (const std::exception& e) {
-      snap_.store(0);
+      snap_.store(Snapshot::kIdle);
       return {false, "start() of " + slot->name() + " threw: " + e.what()};
     }
-    snap_.store(0);
+    snap_.store(Snapshot::kIdle);
   }
   Command cmd;
   cmd.kind = Command::kSwitch;
@@ -581,10 +600,14 @@ Reply Supervisor::set_param(const std::string& name, const std::string& key, dou
   return r;
 }
 
+bool setpoint_fits(const Setpoint& sp, std::string& why) {
+  if (sp.num_values >= 0 && sp.num_values <= Setpoint::kMaxValues) return true;
+  why = "set-point has " + std::to_string(sp.num_values) + " values, at most " + std::to_string(Setpoint::kMaxValues);
+  return false;
+}
+
 Reply Supervisor::set_goal(const Setpoint& sp) {
-  if (sp.num_values < 0 || sp.num_values > Setpoint::kMaxValues)
-    return {false, "set-point has " + std::to_string(sp.num_values) + " values, at most " +
-                       std::to_string(Setpoint::kMaxValues)};
+  if (std::string why; !setpoint_fits(sp, why)) return {false, why};
   Command cmd;
   cmd.kind = Command::kGoal;
   cmd.setpoint = sp;
@@ -599,10 +622,11 @@ Reply Supervisor::set_goal(const Setpoint& sp) {
 
 Reply Supervisor::fallback(const std::string& reason) {
   last_reason_ = reason;
-  int expected = 0;
-  if (!pending_fallback_.compare_exchange_strong(expected, 1)) return {true, "a fallback is already pending"};
+  PendingFallback expected = PendingFallback::kIdle;
+  if (!pending_fallback_.compare_exchange_strong(expected, PendingFallback::kWriting))
+    return {true, "a fallback is already pending"};
   pending_reason_.set("%s", reason.c_str());
-  pending_fallback_.store(2, std::memory_order_release);
+  pending_fallback_.store(PendingFallback::kPending, std::memory_order_release);
   return {true, "hold takes over at the next cycle: " + reason};
 }
 

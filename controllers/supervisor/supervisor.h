@@ -100,6 +100,11 @@ enum class CycleResult {
   kBadState,  // wrong joint count or non-finite state: nothing to publish
 };
 
+/// The one check of a set-point's size before any controller sees it (Supervisor::set_goal, and
+/// whoever hands a plugin a goal directly): at most Setpoint::kMaxValues values. False with the
+/// reason in `why`.
+bool setpoint_fits(const Setpoint& sp, std::string& why);
+
 class Supervisor {
  public:
   Supervisor(const RobotDescription& robot, Options options = {});
@@ -167,9 +172,25 @@ class Supervisor {
     int64_t utime = -1;
     Message message;
   };
-  enum MailState : int { kIdle = 0, kPosted = 1, kDone = 2 };
+  // The service thread's one-slot mailbox to the control thread (post → apply_command):
+  // kIdle → kPosted (service) → kDone (control, at a cycle boundary) → kIdle (service); a post the
+  // control thread did not pick up in time goes back kPosted → kIdle (compare-exchange: either the
+  // cycle took it or the timeout did, never both).
+  enum class Mail : uint8_t { kIdle, kPosted, kDone };
+  // A fallback requested from the service thread (fallback()): kIdle → kWriting (its reason being
+  // written) → kPending → kTaking (the control thread falls back) → kIdle.
+  enum class PendingFallback : uint8_t { kIdle, kWriting, kPending, kTaking };
+  // The model snapshot a switch starts the incoming controller from (take_snapshot):
+  // kIdle → kRequested (service) → kReady (control, serve_snapshot) → kIdle (service).
+  enum class Snapshot : uint8_t { kIdle, kRequested, kReady };
 
-  // control thread
+  // control thread: the stages of cycle()
+  bool take_input(const JointStateView& s, const WrenchReading* ft, bool reseed);
+  void apply_service_requests();
+  bool run_controllers();
+  void safety_shell(bool reseed);
+  void record_statistics(std::chrono::steady_clock::time_point t_start, double cpu_start);
+  // and their parts
   void apply_command();
   bool run(Slot* slot, ControlOutput& out, Message& why);
   void fall_back(const char* fmt_reason, const char* name, const char* detail);
@@ -194,7 +215,6 @@ class Supervisor {
   VectorN tau_limit_;
   std::unique_ptr<Model> model_;
   std::unique_ptr<PluginLoader> loader_;
-  Eigen::Isometry3d tip_to_sensor_ = Eigen::Isometry3d::Identity();
   ToolLoad tool_;  // the tool's weight on the sensor (reflex compensation)
 
   // control-thread state
@@ -217,12 +237,12 @@ class Supervisor {
   std::atomic<int64_t> cycles_{0}, overruns_{0}, fallbacks_{0}, fallback_cycle_{-1}, rate_limited_{0};
   std::atomic<double> max_step_{0};
   std::atomic<bool> reflex_tripped_{false};
-  std::atomic<int> mail_{kIdle};
+  std::atomic<Mail> mail_{Mail::kIdle};
   Command* mail_cmd_ = nullptr;
   LatestValue<Message> reason_;           // the newest fallback reason, control → service thread
-  std::atomic<int> pending_fallback_{0};  // 0 idle, 1 writing, 2 pending, 3 taking
+  std::atomic<PendingFallback> pending_fallback_{PendingFallback::kIdle};
   Message pending_reason_;
-  std::atomic<int> snap_{0};  // 0 idle, 1 requested, 2 ready
+  std::atomic<Snapshot> snap_{Snapshot::kIdle};
   ModelData snap_data_;
   VectorN snap_tau_meas_;
   WrenchReading snap_ft_;

@@ -19,3 +19,6 @@ set(test_plugins torquelab_plugin_faulty torquelab_plugin_configure_throws torqu
     torquelab_plugin_joint_pd)
 torquelab_test(test_supervisor test_supervisor.cpp test_latest_value.cpp LIBS torquelab_supervisor_core torquelab_alloc_guard TIMEOUT 120 LABELS threads)
 add_dependencies(test_supervisor ${test_plugins})
+
+# The LCM node's pieces alone: no transport, time as an argument.
+torquelab_test(test_node_pieces test_node_pieces.cpp LIBS torquelab_supervisor_lcm TIMEOUT 60)

@@ -16,8 +16,9 @@
 #include <map>
 
 #include "lcmtypes/channels.h"
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 #include "model/model.h"
+#include "model/tool_load.h"
 #include "torquelab/args.h"
 #include "torquelab/joint_command_t.hpp"
 #include "torquelab/joint_state_t.hpp"
@@ -49,7 +50,7 @@ struct Phase {
 }  // namespace
 
 int cmd_summarize(const Args& args) {
-  const Options opt(args, {"robot", "prefix", "plots"}, {});
+  const Options opt("summarize", args);
   if (opt.positional().size() != 1) throw UsageError{"expected one LOG file"};
   const std::string file = opt.positional()[0];
   const std::string prefix = opt.get("prefix").value_or("ARM");
@@ -58,15 +59,8 @@ int cmd_summarize(const Args& args) {
   ModelData d = model.make_data();
   const int n = robot.config.num_joints();
   const bool sensor = robot.config.has_ft_sensor();
-  double tool_mass = 0;
-  Eigen::Matrix3d R_tip_sensor = Eigen::Matrix3d::Identity();
-  if (sensor) {
-    tool_mass = robot.find_link(robot.config.tool_frame)->mass;
-    const VectorN q0 = VectorN::Zero(n);
-    R_tip_sensor = model.frame_pose(q0, robot.config.tip_frame).linear().transpose() *
-                   model.frame_pose(q0, robot.config.sensor_frame).linear();
-  }
-  const Eigen::Vector3d gravity(robot.config.gravity[0], robot.config.gravity[1], robot.config.gravity[2]);
+  const ToolLoad tool = ToolLoad::from_robot(robot);  // zero without a sensor
+  const Eigen::Matrix3d& R_tip_sensor = tool.R_tip_sensor;
 
   lcm::LogFile log(file, "r");
   if (!log.good()) throw UsageError{"cannot read LCM log '" + file + "'"};
@@ -119,9 +113,10 @@ int cmd_summarize(const Args& args) {
         continue;
       }
       const Eigen::Matrix3d& R = samples.back().R_sensor;
-      const Eigen::Vector3d f_s(m->force[0], m->force[1], m->force[2]);
+      Vector6 reading;
+      reading << m->force[0], m->force[1], m->force[2], m->torque[0], m->torque[1], m->torque[2];
       // Environment on tool = reading − tool weight; the tool pushes on the environment with −that.
-      const double fz = -(R * f_s - tool_mass * gravity).z();
+      const double fz = -(R * tool.contact_at_sensor(reading, R).head<3>()).z();
       contact.push_back({now, fz});
       if (!phases.empty()) {
         Phase& p = phases.back();
