@@ -8,13 +8,21 @@
 //                              here; may allocate; may throw (the load is then refused)
 //   start(in)                  off the control path, before taking over: seed the set-point
 //                              from the measured state so the first output holds the arm
-//                              where it is (bumpless); no allocation
+//                              where it is (bumpless); no allocation. `in` is a whole input:
+//                              in.model holds the model quantities of a state of the last few
+//                              cycles (q, pose, J, M, …: valid), in.t its time
 //   update(in, out)            every cycle, on the control path: no allocation, no I/O, no
 //                              clock, no lock, no throw expected (a throw, a non-finite τ or
 //                              repeated overruns make the supervisor fall back to `hold`)
 //   set_goal(sp, in, why)      on the control path at a cycle boundary: accept a set-point
 //                              (return true) or refuse it with a message (return false); no
-//                              allocation
+//                              allocation. The controller interpolates its goals itself: the
+//                              supervisor passes the goal as sent (values, duration) and the
+//                              plugin samples it in update() — JointGoal (controllers/trajectory.h)
+//                              and PoseGoal (controllers/pose_goal.h) do the quintic profiles.
+//                              PoseGoal::advance(t, rate) is optional: call it in update() to slow
+//                              the reference (TaskGuard near a limit); without it the goal keeps
+//                              its own timing (rate 1)
 //   stop()                     after it lost control (switch or fallback), on the control
 //                              path; no allocation
 //

@@ -1,5 +1,5 @@
 # The demo tour of torquelab on the simulated iiwa14 (scripts/demo runs it):
-#   build/tools/torquelab experiment experiments/demo.yaml
+#   torquelab experiment experiments/demo.yaml
 # On the arm, change the one word `backend: sim` to `backend: can` (or pass --backend can).
 # joint PD to the start pose → computed-torque pose goals → hybrid press (10 N) and slide
 # (20 cm) on the table → null-space elbow motion → hold; switching live between them.

@@ -18,10 +18,11 @@
 #include <stdexcept>
 #include <string>
 
+#include "cli/cli11.h"
 #include "hal/can/master/can_backend.h"
 #include "hal/loop.h"
 #include "lcmtypes/owner.h"
-#include "model/robot.h"
+#include "robots/description/robot.h"
 
 #ifdef TORQUELAB_HAL_HAVE_SIM
 #include "sim/sim_backend.h"
@@ -36,26 +37,43 @@ struct Usage : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-const char* kHelp =
-    "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep]\n"
-    "                     [--rate HZ] [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS]\n"
-    "                     [--status-rate HZ] [--no-rt] [--can CAN.yaml] [--can-hub]\n"
-    "                     [--bus-check-ms MS]\n"
-    "  --backend      sim (Simbody plant, default) or can (CANopen CiA 402 drives + ATI F/T)\n"
-    "  --can          can: the bus and drive configuration (default: can.yaml next to ROBOT.yaml)\n"
-    "  --can-hub      can: every bus is a userspace hub bus of that name (torquelab-can-hub,\n"
-    "                 torquelab-arm-emulator) instead of a SocketCAN interface\n"
-    "  --mode         realtime (clock-paced, default) or lockstep (one step per command; can:\n"
-    "                 one SYNC per command, every answer awaited, bus time: for the emulator)\n"
-    "  --rate         cycle rate, Hz (default 1000, 1..10000)\n"
-    "  --prefix       channel prefix (default ARM): <P>_JOINT_STATE, <P>_FT, <P>_HAL_STATUS,\n"
-    "                 <P>_JOINT_COMMAND, <P>_HAL_REQUEST\n"
-    "  --lcm-url      LCM URL (default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)\n"
-    "  --watchdog-ms  no valid command for this long while enabled -> hold (default 20)\n"
-    "  --status-rate  <P>_HAL_STATUS rate, Hz (default 20, 10..50)\n"
-    "  --no-rt        do not try SCHED_FIFO / mlockall / timer slack\n"
-    "  --bus-check-ms listen this long before starting for another HAL on the prefix's channels\n"
-    "                 and refuse to start if one is heard (default 300; 0 = do not listen)\n";
+const char* kUsage =
+    "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep] [--rate HZ]\n"
+    "                     [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS] [--status-rate HZ] [--no-rt]\n"
+    "                     [--can CAN.yaml] [--can-hub] [--bus-check-ms MS]   (--help: every option)\n";
+
+/// The command line, defined once: the parse, --help and the bash completion.
+std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, bool& no_rt, bool& can_hub) {
+  auto app = std::make_unique<CLI::App>("torquelab-hal: the process that owns the robot: drives and F/T sensor behind "
+                                        "LCM, every safety limit, the watchdog",
+                                        "torquelab-hal");
+  auto value = [&](const char* name, const char* type, const char* help) {
+    app->add_option_function<std::string>(std::string("--") + name, [&v, name](const std::string& x) { v[name] = x; },
+                                          help)
+        ->type_name(type);
+  };
+  value("robot", "ROBOT.yaml", "the robot (required)");
+  value("backend", "sim|can", "sim (Simbody plant, default) or can (CANopen CiA 402 drives + ATI F/T)");
+  value("mode", "realtime|lockstep",
+        "realtime (clock-paced, default) or lockstep (one step per command; can: one SYNC per command, every "
+        "answer awaited, bus time: for the emulator)");
+  value("rate", "HZ", "cycle rate, Hz (default 1000, 1..10000)");
+  value("prefix", "ARM",
+        "channel prefix (default ARM): <P>_JOINT_STATE, <P>_FT, <P>_HAL_STATUS, <P>_JOINT_COMMAND, <P>_HAL_REQUEST");
+  value("lcm-url", "URL", "LCM URL (default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)");
+  value("watchdog-ms", "MS", "no valid command for this long while enabled -> hold (default 20)");
+  value("status-rate", "HZ", "<P>_HAL_STATUS rate, Hz (default 20, 10..50)");
+  value("can", "CAN.yaml", "can: the bus and drive configuration (default: can.yaml next to ROBOT.yaml)");
+  value("bus-check-ms", "MS",
+        "listen this long before starting for another HAL on the prefix's channels and refuse to start if one is "
+        "heard (default 300; 0 = do not listen)");
+  app->add_flag("--no-rt", no_rt, "do not try SCHED_FIFO / mlockall / timer slack");
+  app->add_flag("--can-hub", can_hub,
+                "can: every bus is a userspace hub bus of that name (torquelab-can-hub, torquelab-arm-emulator) "
+                "instead of a SocketCAN interface");
+  app->add_flag("--bash-completion")->description("print the bash completion script and exit")->group("");
+  return app;
+}
 
 double number(const std::string& opt, const std::string& text, double lo, double hi) {
   char* end = nullptr;
@@ -76,32 +94,20 @@ struct Cli {
 Cli parse(int argc, char** argv) {
   Cli c;
   std::map<std::string, std::string> v;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << kHelp;
-      std::exit(0);
-    }
-    if (a == "--no-rt") {
-      c.rt = false;
-      continue;
-    }
-    if (a == "--can-hub") {
-      c.can_hub = true;
-      continue;
-    }
-    static const char* with_value[] = {"backend", "robot",       "mode",        "rate", "prefix",
-                                       "lcm-url", "watchdog-ms", "status-rate", "can",  "bus-check-ms"};
-    bool known = false;
-    for (const char* name : with_value) {
-      if (a == std::string("--") + name) {
-        if (i + 1 >= argc) throw Usage("option " + a + " needs a value");
-        v[name] = argv[++i];
-        known = true;
-      }
-    }
-    if (!known) throw Usage("unknown argument '" + a + "'");
+  bool no_rt = false;
+  std::unique_ptr<CLI::App> app = make_app(v, no_rt, c.can_hub);
+  try {
+    torquelab::cli11::parse(*app, std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const torquelab::cli11::HelpShown&) {
+    std::exit(0);
+  } catch (const std::invalid_argument& e) {
+    throw Usage(e.what());
   }
+  if (app->count("--bash-completion")) {
+    std::cout << torquelab::cli11::bash_completion(*app, "torquelab-hal");
+    std::exit(0);
+  }
+  c.rt = !no_rt;
   if (v.count("backend")) c.backend = v["backend"];
   if (c.backend != "sim" && c.backend != "can")
     throw Usage("--backend: '" + c.backend + "' is not a backend (expected sim or can)");
@@ -137,7 +143,7 @@ int main(int argc, char** argv) {
       std::cerr << "torquelab-hal: warning: " << cli.robot << " has an F/T sensor but no ft_limits: the HAL's "
                 << "contact-force reflex is off\n";
   } catch (const Usage& e) {
-    std::cerr << "torquelab-hal: " << e.what() << "\n" << kHelp;
+    std::cerr << "torquelab-hal: " << e.what() << "\n" << kUsage;
     return 2;
   } catch (const RobotConfigError& e) {
     std::cerr << "torquelab-hal: --robot: " << e.what() << "\n";

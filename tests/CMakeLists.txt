@@ -38,8 +38,7 @@ function(torquelab_test name)
 endfunction()
 
 # Shared test support: the allocation counter and the KDL second implementation.
-add_library(torquelab_alloc_guard STATIC support/alloc_guard.cpp)
-target_include_directories(torquelab_alloc_guard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# (torquelab_alloc_guard, the counter, is tools/alloc/: check-plugin uses it too.)
 # The guard's own test, with a library it loads by dlopen as the supervisor loads plugins.
 add_library(torquelab_alloc_probe MODULE support/alloc_probe.cpp)
 target_link_libraries(torquelab_alloc_probe PRIVATE Eigen3::Eigen)

@@ -7,6 +7,12 @@ target_link_libraries(torquelab_experiment_file PRIVATE yaml-cpp torquelab_robot
 add_library(torquelab_doctor_rules STATIC torquelab/doctor_rules.cpp)
 target_include_directories(torquelab_doctor_rules PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# The allocation counter (tools/alloc/alloc_guard.h): `torquelab check-plugin` and the tests count
+# what a controller's update() allocates. It replaces operator new and malloc in the executable it
+# is linked into: executables only.
+add_library(torquelab_alloc_guard STATIC alloc/alloc_guard.cpp)
+target_include_directories(torquelab_alloc_guard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 # The ELF reader of `torquelab check-plugin` alone (tests/tools/test_elf_symbols.cpp).
 add_library(torquelab_elf STATIC torquelab/elf_symbols.cpp)
 target_include_directories(torquelab_elf PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -28,7 +34,14 @@ else()
   message(STATUS "torquelab: HDF5 not found (libhdf5-dev): `torquelab export --format hdf5` is left out")
 endif()
 
-add_executable(torquelab torquelab/main.cpp torquelab/cmd_model.cpp torquelab/args.cpp
+# CLI11 (Debian libcli11-dev, header-only): the command lines of torquelab, torquelab-hal and
+# torquelab-supervisor, their --help and their bash completion (tools/cli/cli11.h).
+find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
+add_library(torquelab_cli11 STATIC cli/cli11.cpp)
+target_include_directories(torquelab_cli11 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(torquelab_cli11 SYSTEM PUBLIC ${CLI11_INCLUDE_DIR})
+
+add_executable(torquelab torquelab/main.cpp torquelab/cli_spec.cpp torquelab/cmd_model.cpp torquelab/args.cpp
                torquelab/cmd_stack.cpp torquelab/cmd_up.cpp torquelab/cmd_log.cpp torquelab/cmd_spy.cpp
                torquelab/cmd_experiment.cpp torquelab/cmd_export.cpp torquelab/cmd_doctor.cpp
                torquelab/cmd_check_plugin.cpp torquelab/cmd_new_controller.cpp)
@@ -42,6 +55,25 @@ endif()
 target_compile_definitions(torquelab PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}"
                            TORQUELAB_VERSION="${PROJECT_VERSION}" TORQUELAB_CONFIGURED_FROM="${configured_from}")
 target_include_directories(torquelab PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# Beside the other programs: `export PATH=$PWD/build/bin:$PATH` gives all of them.
+set_target_properties(torquelab PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_link_libraries(torquelab PRIVATE torquelab_experiment_file torquelab_model torquelab_lcmtypes
                       nlohmann_json::nlohmann_json yaml-cpp torquelab_export torquelab_doctor_rules
-                      torquelab_hal torquelab_can_master torquelab_elf torquelab_supervisor_core)
+                      torquelab_hal torquelab_can_master torquelab_elf torquelab_supervisor_core torquelab_cli11
+                      torquelab_alloc_guard)
+
+# Bash completion of the three programs a person types, generated from their CLI11 definitions
+# (torquelab completion bash, torquelab-hal --bash-completion, torquelab-supervisor
+# --bash-completion); installed into share/bash-completion/completions/. Sanitizer builds leave
+# it to the Release build.
+if(TORQUELAB_SANITIZE STREQUAL "")
+  set(completions ${PROJECT_BINARY_DIR}/completions)
+  add_custom_command(
+    OUTPUT ${completions}/torquelab ${completions}/torquelab-hal ${completions}/torquelab-supervisor
+    COMMAND sh -c "mkdir -p '${completions}' && '$<TARGET_FILE:torquelab>' completion bash > '${completions}/torquelab' && '$<TARGET_FILE:torquelab-hal>' --bash-completion > '${completions}/torquelab-hal' && '$<TARGET_FILE:torquelab-supervisor>' --bash-completion > '${completions}/torquelab-supervisor'"
+    DEPENDS torquelab torquelab-hal torquelab-supervisor
+    COMMENT "bash completion of torquelab, torquelab-hal, torquelab-supervisor")
+  add_custom_target(torquelab_completions ALL DEPENDS ${completions}/torquelab)
+  install(FILES ${completions}/torquelab ${completions}/torquelab-hal ${completions}/torquelab-supervisor
+          DESTINATION share/bash-completion/completions)
+endif()

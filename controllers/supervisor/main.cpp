@@ -8,13 +8,16 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "cli/cli11.h"
 #include "controllers/supervisor/lcm_node.h"
 #include "lcmtypes/owner.h"
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 
 namespace {
 std::atomic<bool> g_stop{false};
@@ -24,15 +27,43 @@ int usage(const char* msg) {
   std::fprintf(stderr,
                "torquelab-supervisor: %s\nusage: torquelab-supervisor --robot robots/iiwa14/robot.yaml "
                "[--plugins DIR]... [--prefix ARM] [--lcm-url URL] [--blend-ms N] [--deadline-us N] "
-               "[--max-overruns N] [--stale-ms N] [--rt-priority N | --no-rt] [--bus-check-ms MS]\n"
-               "  --rt-priority  SCHED_FIFO priority of the control thread and its LCM receive thread, 1-79 (the HAL\n"
-               "                 runs at 80); default: ordinary scheduling. Refused without the privilege: a\n"
-               "                 warning, then ordinary scheduling\n"
-               "  --no-rt        ordinary scheduling (the default)\n"
-               "  --bus-check-ms listen this long before starting for another supervisor on the prefix and\n"
-               "                 refuse to start if one is heard (default 300; 0 = do not listen)\n",
+               "[--max-overruns N] [--stale-ms N] [--rt-priority N | --no-rt] [--bus-check-ms MS]   (--help: every "
+               "option)\n",
                msg);
   return 2;
+}
+
+/// The command line, defined once: the parse, --help and the bash completion. Values as text
+/// into `v` (--plugins may repeat: into `plugins`).
+std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, std::vector<std::string>& plugins) {
+  auto app = std::make_unique<CLI::App>(
+      "torquelab-supervisor: loads controller plugins, runs one control cycle per joint state, hot-swaps them "
+      "without a torque step, falls back to hold",
+      "torquelab-supervisor");
+  auto value = [&](const char* name, const char* type, const char* help) {
+    app->add_option_function<std::string>(std::string("--") + name, [&v, name](const std::string& x) { v[name] = x; },
+                                          help)
+        ->type_name(type);
+  };
+  value("robot", "ROBOT.yaml", "the robot (required)");
+  app->add_option("--plugins", plugins,
+                  "a plugin folder: every *.so in it is loaded (repeatable; default: the shipped plugins)")
+      ->type_name("DIR");
+  value("prefix", "ARM", "channel prefix (default ARM)");
+  value("lcm-url", "URL", "LCM URL (default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)");
+  value("blend-ms", "N", "default cross-fade time of a switch, ms");
+  value("deadline-us", "N", "a cycle's CPU time above this is an overrun, us");
+  value("max-overruns", "N", "this many overruns in a row -> hold");
+  value("stale-ms", "N", "no joint state for this long -> stale: stop commanding, hold");
+  value("rt-priority", "N",
+        "SCHED_FIFO priority of the control thread and its LCM receive thread, 1-79 (the HAL runs at 80); "
+        "default: ordinary scheduling. Refused without the privilege: a warning, then ordinary scheduling");
+  app->add_flag("--no-rt")->description("ordinary scheduling (the default)");
+  value("bus-check-ms", "MS",
+        "listen this long before starting for another supervisor on the prefix and refuse to start if one is "
+        "heard (default 300; 0 = do not listen)");
+  app->add_flag("--bash-completion")->description("print the bash completion script and exit")->group("");
+  return app;
 }
 
 double number(const std::string& opt, const std::string& text) {
@@ -54,41 +85,44 @@ int main(int argc, char** argv) {
   double bus_check_ms = 300;
   node_opt.rt_priority = 0;  // measured: SCHED_FIFO raised the latency on this 2-vCPU VM (bench/README)
   try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      if (a == "--help" || a == "-h") return usage("help"), 0;
-      if (a == "--no-rt") {
-        node_opt.rt_priority = 0;
-        continue;
-      }
-      if (a.rfind("--", 0) != 0 || i + 1 >= argc) return usage(("unexpected argument '" + a + "'").c_str());
-      const std::string v = argv[++i], name = a.substr(2);
-      if (name == "robot")
-        robot_file = v;
-      else if (name == "plugins")
-        plugin_dirs.push_back(v);
-      else if (name == "prefix")
-        node_opt.prefix = v;
-      else if (name == "lcm-url")
-        node_opt.lcm_url = v;
-      else if (name == "blend-ms")
-        opt.default_blend_time = number(name, v) * 1e-3;
-      else if (name == "deadline-us")
-        opt.deadline = number(name, v) * 1e-6;
-      else if (name == "max-overruns")
-        opt.max_overruns = static_cast<int>(number(name, v));
-      else if (name == "stale-ms")
-        node_opt.stale_timeout = number(name, v) * 1e-3;
-      else if (name == "bus-check-ms")
-        bus_check_ms = number(name, v);
-      else if (name == "rt-priority") {
-        const double p = number(name, v);
-        if (p < 1 || p > 79 || p != static_cast<int>(p))
-          throw std::invalid_argument("--rt-priority: '" + v + "' is not an integer in 1..79 (the HAL runs at 80)");
-        node_opt.rt_priority = static_cast<int>(p);
-      } else
-        return usage(("unknown option " + a).c_str());
+    std::map<std::string, std::string> v;
+    std::vector<std::string> plugins;
+    std::unique_ptr<CLI::App> app = make_app(v, plugins);
+    try {
+      torquelab::cli11::parse(*app, std::vector<std::string>(argv + 1, argv + argc));
+    } catch (const torquelab::cli11::HelpShown&) {
+      return 0;
     }
+    if (app->count("--bash-completion")) {
+      std::fputs(torquelab::cli11::bash_completion(*app, "torquelab-supervisor").c_str(), stdout);
+      return 0;
+    }
+    for (const auto& [name, text] : v) {
+      if (name == "robot")
+        robot_file = text;
+      else if (name == "prefix")
+        node_opt.prefix = text;
+      else if (name == "lcm-url")
+        node_opt.lcm_url = text;
+      else if (name == "blend-ms")
+        opt.default_blend_time = number(name, text) * 1e-3;
+      else if (name == "deadline-us")
+        opt.deadline = number(name, text) * 1e-6;
+      else if (name == "max-overruns")
+        opt.max_overruns = static_cast<int>(number(name, text));
+      else if (name == "stale-ms")
+        node_opt.stale_timeout = number(name, text) * 1e-3;
+      else if (name == "bus-check-ms")
+        bus_check_ms = number(name, text);
+      else if (name == "rt-priority") {
+        const double p = number(name, text);
+        if (p < 1 || p > 79 || p != static_cast<int>(p))
+          throw std::invalid_argument("--rt-priority: '" + text + "' is not an integer in 1..79 (the HAL runs at 80)");
+        node_opt.rt_priority = static_cast<int>(p);
+      }
+    }
+    if (app->count("--no-rt")) node_opt.rt_priority = 0;
+    for (const std::string& p : plugins) plugin_dirs.push_back(p);
   } catch (const std::exception& e) {
     return usage(e.what());
   }

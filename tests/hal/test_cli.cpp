@@ -19,7 +19,7 @@
 
 namespace {
 
-const std::string kHal = std::string(TORQUELAB_BINARY_DIR) + "/hal/torquelab-hal";
+const std::string kHal = std::string(TORQUELAB_BINARY_DIR) + "/bin/torquelab-hal";
 const std::string kRobot = std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml";
 
 struct Child {

@@ -288,6 +288,20 @@ TEST_F(Fixture, EstopNeedsReset) {
   EXPECT_EQ(core.state(), HalState::Enabled);
 }
 
+// `torquelab estop` asks the HAL itself, then the supervisor, which forwards one of its own: the
+// reason keeps naming the first (before: the HAL named 'torquelab-supervisor', the CLI cli:PID).
+TEST_F(Fixture, ASecondEstopKeepsTheFirstRequesterInTheReason) {
+  acquire();
+  enable();
+  step();
+  EXPECT_TRUE(core.on_request({1, int8_t(RequestKind::Estop), "cli:123", 0}, t).ok);
+  const RequestResult again = core.on_request({2, int8_t(RequestKind::Estop), "torquelab-supervisor", 0}, t);
+  EXPECT_TRUE(again.ok);
+  EXPECT_EQ(core.state(), HalState::Estop);
+  EXPECT_EQ(core.state_reason(), "e-stop by 'cli:123'");
+  EXPECT_NE(again.message.find("already in e-stop (e-stop by 'cli:123')"), std::string::npos) << again.message;
+}
+
 TEST_F(Fixture, DriveFaultLatchesUntilReset) {
   const int64_t lease = acquire();
   enable();

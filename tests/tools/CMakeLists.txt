@@ -100,8 +100,21 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND TORQUELAB_SANITIZE STREQUAL "")
   target_compile_options(test_plugin_gnu_unique PRIVATE -fgnu-unique)
   set_target_properties(test_plugin_gnu_unique PROPERTIES OUTPUT_NAME gnu_unique PREFIX "lib"
                         LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/plugins)
-  torquelab_test(test_elf_symbols test_elf_symbols.cpp LIBS torquelab_elf TIMEOUT 60)
+  # Two that break what check-plugin measures: an update() that allocates, a damping that rings.
+  torquelab_plugin(allocating plugins/allocating.cpp OUTPUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/plugins)
+  torquelab_plugin(heavy_damper plugins/heavy_damper.cpp OUTPUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/plugins)
+  torquelab_test(test_elf_symbols test_elf_symbols.cpp LIBS torquelab_elf torquelab_model TIMEOUT 60)
   target_compile_definitions(test_elf_symbols PRIVATE
-                             TORQUELAB_GNU_UNIQUE_PLUGIN="$<TARGET_FILE:test_plugin_gnu_unique>")
-  add_dependencies(test_elf_symbols test_plugin_gnu_unique torquelab torquelab_plugin_joint_pd torquelab_plugin_bad_abi)
+                             TORQUELAB_GNU_UNIQUE_PLUGIN="$<TARGET_FILE:test_plugin_gnu_unique>"
+                             TORQUELAB_ALLOCATING_PLUGIN="$<TARGET_FILE:torquelab_plugin_allocating>"
+                             TORQUELAB_HEAVY_DAMPER_PLUGIN="$<TARGET_FILE:torquelab_plugin_heavy_damper>")
+  add_dependencies(test_elf_symbols test_plugin_gnu_unique torquelab torquelab_plugin_joint_pd torquelab_plugin_bad_abi
+                   torquelab_plugin_allocating torquelab_plugin_heavy_damper)
+endif()
+
+# The programs' command lines: --help everywhere, bad flags named, bash completion.
+# (Release build only: sanitizer builds generate no completion.)
+if(TARGET torquelab_completions)
+  torquelab_test(test_cli_help test_cli_help.cpp TIMEOUT 60)
+  add_dependencies(test_cli_help torquelab torquelab-hal torquelab-supervisor torquelab_completions)
 endif()

@@ -27,7 +27,7 @@ struct CliRun {
   std::string out;
 };
 CliRun torquelab(const std::string& args) {
-  const std::string cmd = kBin + "/tools/torquelab " + args + " 2>&1";
+  const std::string cmd = kBin + "/bin/torquelab " + args + " 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
   std::string text;
   char buf[512];

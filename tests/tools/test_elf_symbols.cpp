@@ -12,13 +12,14 @@
 #include <string>
 #include <tuple>
 
+#include "model/model.h"
 #include "torquelab/elf_symbols.h"
 
 namespace {
 using namespace torquelab::cli;
 
 const std::string kJointPd = std::string(TORQUELAB_BINARY_DIR) + "/plugins/libjoint_pd.so";
-const std::string kCli = std::string(TORQUELAB_BINARY_DIR) + "/tools/torquelab";
+const std::string kCli = std::string(TORQUELAB_BINARY_DIR) + "/bin/torquelab";
 
 std::pair<int, std::string> run(const std::string& cmd) {
   std::unique_ptr<FILE, int (*)(FILE*)> p(::popen((cmd + " 2>&1").c_str(), "r"), ::pclose);
@@ -124,6 +125,36 @@ TEST(CheckPlugin, PassesAShippedPlugin) {
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("controller 'joint_pd' version 1.0, controller ABI 1"), std::string::npos) << out;
   EXPECT_NE(out.find("|tau - g(q)| = "), std::string::npos) << out;
+}
+
+// Before, check-plugin ran one cycle: a plugin that allocates on the control path, or damps a
+// light joint into a limit cycle, passed.
+TEST(CheckPlugin, FailsAPluginThatAllocatesInUpdate) {
+  const auto [rc, out] = run(kCli + " check-plugin " + TORQUELAB_ALLOCATING_PLUGIN);
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("update() allocated 1000 times in 1000 cycles"), std::string::npos) << out;
+  const auto [rc2, out2] = run(kCli + " check-plugin " + kJointPd);
+  EXPECT_NE(out2.find("0 allocations"), std::string::npos) << out2;
+}
+
+TEST(CheckPlugin, WarnsAboutADampingTheJointCannotTakeAtOneKilohertz) {
+  const auto [rc, out] = run(kCli + " check-plugin " + TORQUELAB_HEAVY_DAMPER_PLUGIN);
+  EXPECT_EQ(rc, 0) << out;  // legal: a warning, not a failure
+  // The expectation from the model: b = 2 N·m·s/rad on joint 7 of the iiwa14 at home, a = dt b M⁻¹_77.
+  const auto robot = torquelab::load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  torquelab::Model model(robot);
+  torquelab::ModelData d = model.make_data();
+  torquelab::VectorN q(7), qd = torquelab::VectorN::Zero(7);
+  for (int i = 0; i < 7; ++i) q[i] = robot.config.home[i];
+  model.compute(q, qd, d);
+  const double a = 1e-3 * 2 * d.M_inv(6, 6);
+  ASSERT_GT(a, 0.5) << "the premise: joint 7 is light";
+  char expect[64];
+  std::snprintf(expect, sizeof expect, "warning: joint 7 is damped with a = %.3g", a);
+  EXPECT_NE(out.find(expect), std::string::npos) << expect << "\n" << out;
+  // joint_pd's defaults stay below the bound.
+  const auto [rc2, out2] = run(kCli + " check-plugin " + kJointPd);
+  EXPECT_EQ(out2.find("warning: joint"), std::string::npos) << out2;
 }
 
 TEST(CheckPlugin, FailsAPluginWithAGnuUniqueSymbolAndSaysWhy) {

@@ -10,6 +10,7 @@ with no fallback.
 """
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -79,6 +80,15 @@ class OutOfTree(unittest.TestCase):
         for f in ["bin/torquelab-hal", "bin/torquelab-supervisor", "lib/torquelab/plugins/libjoint_pd.so",
                   "lib/cmake/torquelab/torquelabConfig.cmake", "include/torquelab/controllers/controller.h",
                   "share/torquelab/robots/iiwa14/robot.yaml"]:
+            self.assertTrue(os.path.exists(os.path.join(self.prefix, f)), f"not installed: {f}")
+        # The package states the controller ABI its headers define (it said nothing before: an
+        # empty TORQUELAB_CONTROLLER_ABI).
+        with open(os.path.join(self.prefix, "include/torquelab/controllers/controller.h")) as f:
+            header_abi = re.search(r"kControllerAbiVersion = (\d+)", f.read()).group(1)
+        with open(os.path.join(self.prefix, "lib/cmake/torquelab/torquelabConfig.cmake")) as f:
+            config = f.read()
+        self.assertRegex(config, r"set\(TORQUELAB_CONTROLLER_ABI %s\)" % header_abi)
+        for f in ["share/bash-completion/completions/torquelab", "share/bash-completion/completions/torquelab-hal"]:
             self.assertTrue(os.path.exists(os.path.join(self.prefix, f)), f"not installed: {f}")
 
         step(f"torquelab new-controller {NAME} proj")

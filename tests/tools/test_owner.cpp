@@ -30,7 +30,7 @@ using Clock = std::chrono::steady_clock;
 const std::string kBin = TORQUELAB_BINARY_DIR;
 const std::string kSrc = TORQUELAB_SOURCE_DIR;
 const std::string kRobot = kSrc + "/robots/iiwa14/robot.yaml";
-const std::string kHal = kBin + "/hal/torquelab-hal";
+const std::string kHal = kBin + "/bin/torquelab-hal";
 const std::string kSup = kBin + "/bin/torquelab-supervisor";
 const double kSlow = torquelab::testing::kWallClockFactor;
 
@@ -59,7 +59,7 @@ std::string quoted(const std::vector<std::string>& argv) {
   return s;
 }
 int cli(const std::string& u, const std::string& args, std::string* out) {
-  return run(kBin + "/tools/torquelab " + args + " --lcm-url '" + u + "'", out);
+  return run(kBin + "/bin/torquelab " + args + " --lcm-url '" + u + "'", out);
 }
 
 /// The statuses on one prefix, by publisher pid.
@@ -235,12 +235,12 @@ TEST(OneOwner, TwoSupervisorsThatMissedEachOtherStopCommandingUntilOneStops) {
 TEST(OneOwner, ASecondUpRefusesBeforeStartingAnythingAndSaysWhatToDo) {
   const std::string u = url(7887);
   Listener l(u);
-  pid_t up = spawn({kBin + "/tools/torquelab", "up", "--backend", "sim", "--robot", kRobot, "--no-rt", "--lcm-url", u});
+  pid_t up = spawn({kBin + "/bin/torquelab", "up", "--backend", "sim", "--robot", kRobot, "--no-rt", "--lcm-url", u});
   Reaper r{{&up}};
   ASSERT_TRUE(l.wait([&] { return l.hal_count > 2 && l.sup_count > 2; }, 15)) << "the first stack did not come up";
   std::string out;
   EXPECT_EQ(
-      run(kBin + "/tools/torquelab up --backend sim --robot '" + kRobot + "' --no-rt --lcm-url '" + u + "'", &out), 2)
+      run(kBin + "/bin/torquelab up --backend sim --robot '" + kRobot + "' --no-rt --lcm-url '" + u + "'", &out), 2)
       << out;
   EXPECT_NE(out.find("another stack is running on prefix ARM on " + u), std::string::npos) << out;
   EXPECT_NE(out.find("a HAL on ARM_HAL_STATUS (robot 'iiwa14', backend sim"), std::string::npos) << out;

@@ -18,6 +18,7 @@
 #include "lcmtypes/channels.h"
 #include "support/processes.h"
 #include "support/sanitized.h"
+#include "torquelab/hal_request_t.hpp"
 #include "torquelab/hal_status_t.hpp"
 #include "torquelab/joint_state_t.hpp"
 #include "torquelab/supervisor_status_t.hpp"
@@ -40,7 +41,7 @@ std::string g_mode = "realtime";  // the HAL's timing mode for the next start_ha
 const int kWatchdogMs = 20 * torquelab::testing::kWallClockFactor;
 const int kStaleMs = 100 * torquelab::testing::kWallClockFactor;
 pid_t start_hal() {
-  return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", g_mode, "--lcm-url", kUrl,
+  return spawn({kBin + "/bin/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", g_mode, "--lcm-url", kUrl,
                 "--no-rt", "--watchdog-ms", std::to_string(kWatchdogMs)});
 }
 pid_t start_supervisor() {
@@ -50,7 +51,7 @@ pid_t start_supervisor() {
 
 /// Runs the CLI; returns exit code, output in `out`.
 int cli(const std::string& args, std::string* out = nullptr) {
-  return torquelab::testing::run_command(kBin + "/tools/torquelab " + args + " --lcm-url '" + kUrl + "'", out);
+  return torquelab::testing::run_command(kBin + "/bin/torquelab " + args + " --lcm-url '" + kUrl + "'", out);
 }
 
 struct Listener {
@@ -185,6 +186,59 @@ TEST(StackProcesses, SupervisorDropsMalformedInputAndKeepsCommanding) {
   EXPECT_EQ(cli("goal joint 0,0.6,0,-1.2,0,0.6,0 --duration 2", &out), 0) << out;
   EXPECT_EQ(cli("status", &out), 0) << out;
   EXPECT_NE(out.find("malformed input"), std::string::npos) << out;
+
+  kill_and_reap(sup, SIGINT);
+  kill_and_reap(hal, SIGINT);
+}
+
+// The first hour's rule: whatever would move the arm (switch, reload, goal) is refused, with the
+// reason and what to type, while nothing the supervisor computes reaches the drives; switches
+// typed back to back work, because `switch` returns when its blend has ended (--no-wait: at once,
+// as before). Before: `switch` and `goal` answered success on a disabled stack, the next `enable`
+// was refused ("a switch to joint_pd is in progress"), and a second switch typed straight after
+// the first was refused the same way.
+TEST(StackProcesses, MovingCommandsAreRefusedUntilEnabledAndSwitchesWaitForTheirBlend) {
+  g_mode = "realtime";
+  kUrl = "udpm://239.255.76.67:7741?ttl=0";
+  Listener l;
+  pid_t hal = start_hal(), sup = start_supervisor();
+  Reaper reaper{{&hal, &sup}};
+  ASSERT_TRUE(l.wait([&] { return l.sup_count > 2 && l.hal_count > 2 && l.sup.cycles > 0; }, 10))
+      << "stack did not come up";
+  std::string out;
+  EXPECT_EQ(cli("switch joint_pd", &out), 1) << out;
+  EXPECT_NE(out.find("cannot switch to joint_pd: the arm is not enabled: `torquelab enable` first"), std::string::npos)
+      << out;
+  EXPECT_EQ(cli("goal joint 0,0.6,0,-1.2,0,0.6,0 --duration 1", &out), 1) << out;
+  EXPECT_NE(out.find("goal refused: the arm is not enabled"), std::string::npos) << out;
+  ASSERT_EQ(cli("enable", &out), 0) << out;
+  EXPECT_EQ(l.sup.active, "hold");
+
+  // Back to back: each switch returns once its controller is in charge.
+  ASSERT_EQ(cli("switch joint_pd --blend-ms 300", &out), 0) << out;
+  ASSERT_EQ(cli("switch computed_torque --blend-ms 200", &out), 0) << out;
+  ASSERT_TRUE(l.wait([&] { return l.sup_count > 0; }, 1));
+  EXPECT_EQ(cli("goal pose 0.55,0.1,0.4 --quat 0,0,1,0 --duration 1", &out), 0) << out;
+  // --no-wait keeps the old behaviour: the next switch meets the blend.
+  ASSERT_EQ(cli("switch joint_pd --blend-ms 500 --no-wait", &out), 0) << out;
+  EXPECT_EQ(cli("switch hold --no-wait", &out), 1) << out;
+  EXPECT_NE(out.find("a switch to joint_pd is in progress"), std::string::npos) << out;
+
+  // A hold of the HAL's own (here: asked for directly): refused with the HAL's state and reason.
+  hal_request_t hold{};
+  hold.request_id = 77;
+  hold.kind = hal_request_t::HOLD;
+  hold.requester = "test";
+  l.lcm.publish(channels::hal_request("ARM"), &hold);
+  ASSERT_TRUE(l.wait([&] { return l.hal.state == hal_status_t::STATE_HOLD && !l.sup.commanding; }, 3))
+      << l.hal.state_reason;
+  EXPECT_EQ(cli("goal joint 0,0.6,0,-1.2,0,0.6,0 --duration 1", &out), 1) << out;
+  EXPECT_NE(out.find("goal refused: the HAL is in hold"), std::string::npos) << out;
+  EXPECT_NE(out.find("`torquelab enable` again first"), std::string::npos) << out;
+  EXPECT_EQ(cli("switch joint_pd", &out), 1) << out;
+  EXPECT_NE(out.find("the HAL is in hold"), std::string::npos) << out;
+  ASSERT_EQ(cli("enable", &out), 0) << out;
+  EXPECT_EQ(cli("switch joint_pd --blend-ms 100", &out), 0) << out;
 
   kill_and_reap(sup, SIGINT);
   kill_and_reap(hal, SIGINT);

@@ -1,4 +1,4 @@
-#include "support/alloc_guard.h"
+#include "alloc/alloc_guard.h"
 
 #include <execinfo.h>
 #include <unistd.h>
@@ -147,8 +147,8 @@ void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcep
 
 #endif
 
-namespace torquelab::testing {
+namespace torquelab::alloc {
 AllocationGuard::AllocationGuard() : start_(g_allocations) { ++g_active_guards; }
 AllocationGuard::~AllocationGuard() { --g_active_guards; }
 std::size_t AllocationGuard::count() const { return g_allocations - start_; }
-}  // namespace torquelab::testing
+}  // namespace torquelab::alloc

@@ -1,6 +1,6 @@
-// Counts heap allocations made on this thread while a guard is alive, so a test can assert
-// that a real-time path allocates nothing. Link alloc_guard.cpp (torquelab_alloc_guard) into
-// the test executable. Counted: global operator new (every form) and malloc, calloc, realloc
+// Counts heap allocations made on this thread while a guard is alive, so a test (or `torquelab
+// check-plugin`) can show that a real-time path allocates nothing. Link alloc_guard.cpp
+// (torquelab_alloc_guard) into the executable: never into a library or a plugin. Counted: global operator new (every form) and malloc, calloc, realloc
 // (Eigen's dynamic matrices allocate with malloc), from the executable and from every library
 // it loads, plugins included; free and delete are not.
 //
@@ -12,7 +12,7 @@
 
 #include <cstddef>
 
-namespace torquelab::testing {
+namespace torquelab::alloc {
 
 class AllocationGuard {
  public:
@@ -25,4 +25,4 @@ class AllocationGuard {
   std::size_t start_;
 };
 
-}  // namespace torquelab::testing
+}  // namespace torquelab::alloc

@@ -10,7 +10,7 @@
 #   P/share/torquelab/             robots/, experiments/, lcmtypes/ (.lcm and the lcm-spy jar),
 #                                  tools/ (plot script, new-controller templates)
 #   P/share/doc/torquelab/         README.md, docs/
-# Programs find their plugins and data relative to their own executable (model/install_paths.h).
+# Programs find their plugins and data relative to their own executable (robots/description/install_paths.h).
 include(CMakePackageConfigHelpers)
 
 foreach(program torquelab torquelab-hal torquelab-supervisor torquelab-arm-emulator torquelab-drive-emulator
@@ -33,21 +33,28 @@ install(TARGETS torquelab_controller torquelab_model torquelab_model_engine torq
         EXPORT torquelabTargets ARCHIVE DESTINATION lib)
 install(EXPORT torquelabTargets NAMESPACE torquelab:: DESTINATION lib/cmake/torquelab)
 install(FILES controllers/controller.h controllers/trajectory.h controllers/task_space.h controllers/build_flavour.h
+              controllers/so3.h controllers/task_reference.h controllers/workspace.h controllers/pose_goal.h
+              controllers/task_params.h controllers/task_guard.h controllers/task_torque.h controllers/rate_shaper.h
+              controllers/friction.h
               controllers/plugin_loader.h
         DESTINATION include/torquelab/controllers)
 install(FILES controllers/supervisor/supervisor.h controllers/supervisor/hold.h controllers/supervisor/latest_value.h
               controllers/supervisor/stats.h
         DESTINATION include/torquelab/controllers/supervisor)
-install(FILES controllers/model/model.h controllers/model/model_engine.h controllers/model/robot.h
-              controllers/model/tool_load.h controllers/model/install_paths.h
+install(FILES controllers/model/model.h controllers/model/model_engine.h controllers/model/tool_load.h
         DESTINATION include/torquelab/model)
+install(FILES robots/description/robot.h robots/description/install_paths.h
+        DESTINATION include/torquelab/robots/description)
 install(FILES lcmtypes/channels.h lcmtypes/owner.h DESTINATION include/torquelab/lcmtypes)
 install(DIRECTORY ${PROJECT_BINARY_DIR}/lcmtypes/cpp/torquelab DESTINATION include FILES_MATCHING PATTERN "*.hpp")
 
 # The controller ABI version the installed headers define (controllers/controller.h).
 file(STRINGS controllers/controller.h abi_line REGEX "kControllerAbiVersion = [0-9]+")
-string(REGEX MATCH "[0-9]+$" TORQUELAB_CONTROLLER_ABI "${abi_line}")
-string(REGEX REPLACE ";$" "" TORQUELAB_CONTROLLER_ABI "${TORQUELAB_CONTROLLER_ABI}")
+# (The line ends in ';': "inline constexpr int kControllerAbiVersion = 1;".)
+if(NOT abi_line MATCHES "kControllerAbiVersion = ([0-9]+)")
+  message(FATAL_ERROR "controllers/controller.h: no kControllerAbiVersion = N found")
+endif()
+set(TORQUELAB_CONTROLLER_ABI ${CMAKE_MATCH_1})
 set(TORQUELAB_SHARE share/torquelab)
 set(TORQUELAB_LIB lib)
 set(TORQUELAB_BIN bin)
@@ -59,7 +66,8 @@ install(FILES ${PROJECT_BINARY_DIR}/torquelabConfig.cmake ${PROJECT_BINARY_DIR}/
               tools/cmake/TorquelabController.cmake
         DESTINATION lib/cmake/torquelab)
 
-install(DIRECTORY robots experiments DESTINATION share/torquelab)
+# robots/description/ is the description library's source, not robot data.
+install(DIRECTORY robots experiments DESTINATION share/torquelab PATTERN description EXCLUDE)
 install(FILES ${TORQUELAB_LCM_FILES} DESTINATION share/torquelab/lcmtypes)
 if(TARGET torquelab_lcmtypes_jar)
   install(FILES ${PROJECT_BINARY_DIR}/lcmtypes/torquelab_lcmtypes.jar DESTINATION share/torquelab/lcmtypes)

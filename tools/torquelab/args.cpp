@@ -7,25 +7,6 @@
 
 namespace torquelab::cli {
 
-Options::Options(const Args& args, const std::set<std::string>& with_value, const std::set<std::string>& flags) {
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a.rfind("--", 0) != 0 || a.size() == 2) {
-      positional_.push_back(a);
-      continue;
-    }
-    const std::string name = a.substr(2);
-    if (flags.count(name)) {
-      flags_.insert(name);
-    } else if (with_value.count(name)) {
-      if (i + 1 >= args.size()) throw UsageError{"option --" + name + " needs a value"};
-      values_[name] = args[++i];
-    } else {
-      throw UsageError{"unknown option --" + name};
-    }
-  }
-}
-
 std::optional<std::string> Options::get(const std::string& name) const {
   auto it = values_.find(name);
   if (it == values_.end()) return std::nullopt;

@@ -11,10 +11,18 @@
 
 namespace torquelab::cli {
 
-/// Options of the form `--name value` and flags `--name`. Unknown options are usage errors.
+/// A subcommand's parsed command line: options `--name value`, flags `--name`, positionals.
+/// Filled by parse_options (cli_spec.h) from the subcommand's one definition.
 class Options {
  public:
-  Options(const Args& args, const std::set<std::string>& with_value, const std::set<std::string>& flags);
+  /// `command`'s arguments parsed against its definition (cli_spec.cpp). Throws UsageError naming
+  /// the bad argument, cli11::HelpShown after printing `--help`.
+  Options(const std::string& command, const Args& args);
+  Options() = default;
+  void set(const std::string& name, const std::string& value) { values_[name] = value; }
+  void set_flag(const std::string& name) { flags_.insert(name); }
+  void add_positional(const std::string& value) { positional_.push_back(value); }
+
   std::optional<std::string> get(const std::string& name) const;
   std::string require(const std::string& name) const;
   bool flag(const std::string& name) const { return flags_.count(name) > 0; }

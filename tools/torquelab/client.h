@@ -15,8 +15,9 @@
 
 namespace torquelab::cli {
 
-/// The options every stack command takes.
-inline const std::set<std::string> kStackOptions = {"prefix", "lcm-url", "timeout"};
+/// The options every stack command takes (--prefix, --lcm-url, --timeout) and nothing else: the
+/// command line of `enable`, say (cli_spec.cpp).
+inline Options stack_options(const Args& args) { return Options("enable", args); }
 
 class Client {
  public:
@@ -31,6 +32,11 @@ class Client {
   int hal_request(int8_t kind);
   /// Publishes without waiting.
   void send(supervisor_request_t r);
+  /// After a granted switch or reload to `controller`: waits until the blend into it has ended
+  /// (the status shows it active, no blend in progress), within `blend_s` + the timeout. 0 when
+  /// it is in control; 1, with the reason printed, when the blend ended elsewhere (a fallback to
+  /// hold) or did not end in time.
+  int wait_blend(const std::string& controller, double blend_s);
 
   /// Waits up to the timeout for the next status (supervisor; HAL when `with_hal`).
   std::optional<supervisor_status_t> next_status(double timeout_s);

@@ -6,11 +6,17 @@
 //      run it; -fno-gnu-unique, which torquelab_add_controller sets, prevents them);
 //   3. the supervisor's loader accepts it: the factory and ABI symbols, the ABI version, the
 //      declared parameters (validate_info), configure() on the robot;
-//   4. start() and one update() at rest at the robot's home pose: τ has n finite entries.
-// Prints what it found (name, version, parameters, τ − g at rest; --quiet: the first line and ok);
+//   4. start() and 1000 update()s at rest at the robot's home pose: τ finite, no allocation (the
+//      allocation counter), the worst cycle time, the first output against g(q) (bumpless);
+//   5. the damping the law puts on each joint at rest (−∂τ/∂q̇, finite differences) against the
+//      discrete-time bound a = dt M⁻¹_jj b < 0.5 (a warning above it).
+// Prints what it found (name, version, parameters, the cycle figures; --quiet: the first line, the
+// warnings and ok);
 // exit 0 ok, 1 failed, 2 usage.
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -18,7 +24,9 @@
 #include <string>
 
 #include "controllers/plugin_loader.h"
+#include "alloc/alloc_guard.h"
 #include "model/model.h"
+#include "model/tool_load.h"
 #include "torquelab/args.h"
 #include "torquelab/elf_symbols.h"
 
@@ -55,7 +63,7 @@ struct TempDir {
 }  // namespace
 
 int cmd_check_plugin(const Args& args) {
-  const Options opt(args, {"robot"}, {"quiet"});
+  const Options opt("check-plugin", args);
   const bool quiet = opt.flag("quiet");
   if (opt.positional().size() != 1) throw UsageError{"check-plugin: expected one library file (lib<name>.so)"};
   const std::string file = opt.positional()[0];
@@ -86,9 +94,7 @@ int cmd_check_plugin(const Args& args) {
   ctx.num_joints = n;
   ctx.task_dim = model.task_dim();
   ctx.has_ft_sensor = robot.config.has_ft_sensor();
-  if (ctx.has_ft_sensor)
-    ctx.tip_to_sensor =
-        model.frame_pose(q, robot.config.tip_frame).inverse() * model.frame_pose(q, robot.config.sensor_frame);
+  if (ctx.has_ft_sensor) ctx.tip_to_sensor = ToolLoad::from_robot(robot).tip_to_sensor;
   TempDir tmp;
   PluginLoader loader(tmp.path);
   LoadedController lc;
@@ -109,7 +115,8 @@ int cmd_check_plugin(const Args& args) {
     std::printf("  note: the file is %s but the controller calls itself '%s' (`torquelab switch %s`)\n",
                 fs::path(file).filename().c_str(), info.name.c_str(), info.name.c_str());
 
-  // 4: one cycle at rest at home, with the parameters' defaults.
+  // 4: the cycle at rest at home, with the parameters' defaults: start(), then kCycles updates
+  // under the allocation counter, timed; the first output against the torque that holds the arm.
   ModelData d = model.make_data();
   model.compute(q, qd, d);
   std::vector<double> params;
@@ -121,24 +128,79 @@ int cmd_check_plugin(const Args& args) {
   in.torque_measured = &tau_meas;
   in.ft = &ft;
   in.params = params;
+  in.dt = 1e-3;  // s: the supervisor's nominal period (1 kHz)
   ControlOutput out;
   out.tau = VectorN::Zero(n);
+  constexpr int kCycles = 1000;
+  double worst_us = 0, first_step = 0;
+  size_t allocations = 0;
   try {
     lc.controller->start(in);
-    lc.controller->update(in, out);
+    for (int k = 0; k < kCycles; ++k) {
+      in.t = k * in.dt;
+      const auto t0 = std::chrono::steady_clock::now();
+      {
+        alloc::AllocationGuard guard;
+        lc.controller->update(in, out);
+        allocations += guard.count();
+      }
+      worst_us = std::max(worst_us, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      for (int i = 0; i < n; ++i)
+        if (!std::isfinite(out.tau[i]))
+          return fail(file, "update() at rest gave a non-finite torque at joint " + std::to_string(i + 1) + " in cycle " +
+                                std::to_string(k + 1) + " (the supervisor would fall back to hold)");
+      if (k == 0) first_step = (out.tau - d.g).cwiseAbs().maxCoeff();
+    }
   } catch (const std::exception& e) {
     return fail(file, std::string("start()/update() at rest threw: ") + e.what() +
                           " (the supervisor would fall back to hold)");
   }
-  for (int i = 0; i < n; ++i)
-    if (!std::isfinite(out.tau[i]))
-      return fail(file, "update() at rest gave a non-finite torque at joint " + std::to_string(i + 1) +
-                            " (the supervisor would fall back to hold)");
+  if (allocations > 0)
+    return fail(file, "update() allocated " + std::to_string(allocations) + " times in " + std::to_string(kCycles) +
+                          " cycles at rest: the control path must not allocate (size buffers in configure(); "
+                          "TORQUELAB_ALLOC_TRACE=1 prints where)");
+
+  // 5: the damping the law puts on each joint, -dtau/dqd (finite differences at rest), against
+  // the discrete-time bound: a joint of inverse inertia M^-1_jj sampled every dt under damping b
+  // is stable for a = b dt M^-1_jj < 2, and with the one cycle of delay a real drive adds for
+  // a < 1; keep a below 0.5 for a response that does not ring (docs/controllers.md).
+  const double eps = 1e-3;  // rad/s
+  VectorN tau0 = out.tau, qd_j = VectorN::Zero(n);
+  double worst_a = 0;
+  int worst_joint = -1;
+  MatrixN B(n, n);
+  for (int j = 0; j < n; ++j) {
+    qd_j.setZero();
+    qd_j[j] = eps;
+    model.compute(q, qd_j, d);
+    lc.controller->update(in, out);
+    B.col(j) = -(out.tau - tau0) / eps;
+    model.compute(q, qd, d);
+    lc.controller->update(in, out);  // back at rest
+  }
+  model.compute(q, qd, d);
+  const MatrixN MinvB = d.M_inv * B;
+  for (int j = 0; j < n; ++j) {
+    const double a = in.dt * MinvB(j, j);
+    if (a > worst_a) worst_a = a, worst_joint = j;
+  }
   lc.controller->stop();
   if (!quiet)
-    std::printf("  one cycle at rest at %s's home pose: |tau - g(q)| = %.3g N·m (bumpless: ~0), |tau| = %.3g N·m\n"
+    std::printf("  %d cycles at rest at %s's home pose: 0 allocations, worst cycle %.1f us; first output vs the\n"
+                "  torque holding the arm, max |tau - g(q)| = %.3g N·m (bumpless: ~0)\n"
+                "  damping on the joints, a = dt M^-1 (-dtau/dqd): largest %.3g at joint %d (stable below 1 with a\n"
+                "  cycle of delay; keep it below 0.5)\n"
                 "  no STB_GNU_UNIQUE symbol: a reload unmaps the old code\n",
-                robot.config.name.c_str(), (out.tau - d.g).norm(), out.tau.norm());
+                kCycles, robot.config.name.c_str(), worst_us, first_step, worst_a, worst_joint + 1);
+  if (first_step > robot.config.torque_rate_limit * in.dt)
+    std::printf("  warning: the first output is %.3g N·m from the torque holding the arm (more than the %.3g N·m "
+                "per cycle the rate limit passes): start() does not seed from the measured state\n",
+                first_step, robot.config.torque_rate_limit * in.dt);
+  if (worst_a > 0.5)
+    std::printf("  warning: joint %d is damped with a = %.3g at the default parameters (dt %.3g s, M^-1 %.4g "
+                "1/(kg m^2)): above 0.5 it rings, above 1 a real drive's cycle of delay makes it oscillate at "
+                "the cycle rate; lower the damping this joint sees\n",
+                worst_joint + 1, worst_a, in.dt, d.M_inv(worst_joint, worst_joint));
   std::printf("ok\n");
   return 0;
 }

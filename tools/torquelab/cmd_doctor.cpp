@@ -29,6 +29,7 @@
 
 #include "hal/can/master/can_config.h"
 #include "hal/timing.h"
+#include "robots/description/install_paths.h"
 #include "torquelab/args.h"
 #include "torquelab/commands.h"
 #include "torquelab/doctor_rules.h"
@@ -186,18 +187,18 @@ void print(const Finding& f) {
 }  // namespace
 
 int cmd_doctor(const Args& args) {
-  const Options opt(args, {"can", "seconds", "lcm-url"}, {});
+  const Options opt("doctor", args);
   if (!opt.positional().empty()) throw UsageError{"unexpected argument '" + opt.positional()[0] + "'"};
   const double seconds = opt.get("seconds") ? parse_number(*opt.get("seconds"), "seconds") : 10.0;
   if (seconds < 0 || seconds > 3600) throw UsageError{"--seconds: " + *opt.get("seconds") + " (expected 0..3600)"};
   std::optional<can::master::CanBackendConfig> can;
   std::string can_file;
   if (auto f = opt.get("can")) {  // a bad file is bad input, refused before any check runs
-    can_file = *f;
+    can_file = install::data_file(*f).string();  // found as every command finds robot files
     std::error_code ec;
     if (!fs::is_regular_file(can_file, ec))
-      throw UsageError{"--can: '" + can_file +
-                       "': no such file (expected a robot's can.yaml, e.g. robots/iiwa14/can.yaml)"};
+      throw UsageError{"--can: '" + *f + "': no such file" + install::searched(*f) +
+                       " (expected a robot's can.yaml, e.g. robots/iiwa14/can.yaml)"};
     try {
       can = can::master::load_can_config(can_file);
     } catch (const std::exception& e) {

@@ -56,7 +56,7 @@
 
 #include "controllers/build_flavour.h"
 #include "lcmtypes/channels.h"
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 
 #include "torquelab/args.h"
 #include "torquelab/client.h"
@@ -188,7 +188,7 @@ class LockstepClock {
   static constexpr std::chrono::milliseconds kSettle{static_cast<int>(30 * kBuildSlowdown)};
 
   LockstepClock(const Args& common, double rate_hz) : rate_(rate_hz) {
-    const Options o(common, kStackOptions, {});
+    const Options o = stack_options(common);
     prefix_ = o.get("prefix").value_or("ARM");
     lcm_ = std::make_unique<lcm::LCM>(o.get("lcm-url").value_or(""));
     if (!lcm_->good()) throw std::runtime_error("lockstep: cannot initialise LCM");
@@ -276,8 +276,7 @@ class LockstepClock {
 }  // namespace
 
 int cmd_experiment(const Args& args) {
-  const Options opt(args, {"backend", "mode", "watchdog-ms", "lcm-url", "prefix", "runs", "plots", "plugins"},
-                    {"check", "no-rt", "emulate"});
+  const Options opt("experiment", args);
   if (opt.positional().size() != 1) throw UsageError{"expected one experiment FILE.yaml"};
   // The file as found (experiments/demo.yaml from any folder: the installed share/torquelab).
   const std::string experiment_file = install::data_file(opt.positional()[0]).string();
@@ -348,7 +347,7 @@ int cmd_experiment(const Args& args) {
 
   // Wait for the stack to answer (a supervisor status and a HAL status).
   Args probe_args = common;
-  const Options probe_opt(probe_args, kStackOptions, {});
+  const Options probe_opt = stack_options(probe_args);
   Client probe(probe_opt);
   bool up_ok = false;
   for (int i = 0; i < 100 && !up_ok && !up_child.exited(); ++i)
@@ -392,6 +391,9 @@ int cmd_experiment(const Args& args) {
       std::fflush(stdout);
       Args a = s.args;
       a.insert(a.end(), common.begin(), common.end());
+      // A step's timing is the file's (its `wait:` steps), as it always was: a switch does not
+      // also wait for its blend here.
+      if (s.kind == "switch" || s.kind == "reload") a.push_back("--no-wait");
       auto command = [&] { return commands().at(s.kind)(a); };
       // `status` only reads; every other command takes effect in a supervisor or HAL cycle.
       const int code = clock ? clock->run_command(command, s.kind != "status") : command();

@@ -19,7 +19,7 @@ namespace torquelab::cli {
 
 int cmd_export(const Args& args) {
   namespace fs = std::filesystem;
-  const Options opt(args, {"format", "out"}, {});
+  const Options opt("export", args);
   if (opt.positional().size() != 1) throw UsageError{"expected one recording RUN.lcmlog"};
   const std::string file = opt.positional()[0];
   const std::string format = opt.require("format");

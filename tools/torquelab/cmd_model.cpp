@@ -40,7 +40,7 @@ void print_matrix(const char* name, const M& m) {
 }  // namespace
 
 int cmd_model(const Args& args) {
-  const Options opt(args, {"robot", "q", "qd", "tip"}, {"json"});
+  const Options opt("model", args);
   const RobotDescription robot = load_robot(opt.require("robot"));
   const int n = robot.config.num_joints();
   Model model(robot, opt.get("tip").value_or(""));

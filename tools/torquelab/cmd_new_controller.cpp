@@ -11,7 +11,7 @@
 #include <sstream>
 #include <string>
 
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 #include "torquelab/args.h"
 
 namespace torquelab::cli {
@@ -49,7 +49,7 @@ bool valid_name(const std::string& n) {
 }  // namespace
 
 int cmd_new_controller(const Args& args) {
-  const Options opt(args, {}, {});
+  const Options opt("new-controller", args);
   const auto& pos = opt.positional();
   if (pos.empty() || pos.size() > 2) throw UsageError{"new-controller: expected NAME [DIR]"};
   const std::string name = pos[0];

@@ -3,17 +3,18 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
 
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 #include "torquelab/args.h"
 
 namespace torquelab::cli {
 
 int cmd_spy(const Args& args) {
-  const Options opt(args, {"lcm-url"}, {});
+  const Options opt("spy", args);
   const std::string jar = install::shipped_file("lcmtypes/torquelab_lcmtypes.jar").string();
   for (const std::string& f : {std::string("/usr/share/java/lcm.jar"), jar})
     if (!std::filesystem::exists(f)) {
@@ -21,6 +22,16 @@ int cmd_spy(const Args& args) {
                    f.c_str());
       return 1;
     }
+  // lcm-spy is a window: without a display Java would only print a HeadlessException's trace.
+  const char* display = std::getenv("DISPLAY");
+  const char* wayland = std::getenv("WAYLAND_DISPLAY");
+  if ((!display || !*display) && (!wayland || !*wayland)) {
+    std::fprintf(stderr,
+                 "torquelab spy: no display (DISPLAY is not set): lcm-spy opens a window. Run it on the desktop, "
+                 "or over `ssh -X`; here, `torquelab status --watch` shows the stack and `lcm-logger` records "
+                 "every channel\n");
+    return 1;
+  }
   std::string cp = "/usr/share/java/lcm.jar:" + jar;
   if (std::filesystem::exists("/usr/share/java/jchart2d.jar")) cp += ":/usr/share/java/jchart2d.jar";
   std::vector<std::string> argv = {"java", "-Djava.net.preferIPv4Stack=true", "-Xmx256m", "-cp", cp, "lcm.spy.Spy"};

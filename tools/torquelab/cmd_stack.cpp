@@ -27,11 +27,6 @@ int64_t wall_us() {
       .count();
 }
 
-std::set<std::string> with(std::set<std::string> extra) {
-  extra.insert(kStackOptions.begin(), kStackOptions.end());
-  return extra;
-}
-
 void require_positional(const Options& opt, size_t n, const char* what) {
   if (opt.positional().size() != n) throw UsageError{std::string("expected ") + what};
 }
@@ -126,7 +121,8 @@ void print_status(const supervisor_status_t& s, const std::optional<hal_status_t
     std::printf("  malformed input %lld, newest: %s\n", static_cast<long long>(s.malformed_messages),
                 s.last_error.c_str());
   std::printf(
-      "  compute p50/p99/max %.1f/%.1f/%.1f us  state->command p50/p99/max %.1f/%.1f/%.1f us  max dtau %.3f Nm\n",
+      "  compute p50/p99/max %.1f/%.1f/%.1f us  state->command p50/p99/max %.1f/%.1f/%.1f us\n"
+      "  largest torque step in the last status period %.3f N·m (a run's whole figure: torquelab summarize)\n",
       s.compute_p50_us, s.compute_p99_us, s.compute_max_us, s.latency_p50_us, s.latency_p99_us, s.latency_max_us,
       s.max_torque_step);
   if (s.request_id)
@@ -212,6 +208,24 @@ int Client::request(supervisor_request_t r) {
   return wait_reply(r.request_id, "request");
 }
 
+int Client::wait_blend(const std::string& controller, double blend_s) {
+  const double limit = std::max(blend_s, 0.0) + timeout_;
+  const auto t0 = Clock::now();
+  while (std::chrono::duration<double>(Clock::now() - t0).count() < limit) {
+    const auto s = next_status(0.5);
+    if (!s) continue;
+    if (s->blending_to.empty() && s->active == controller) return 0;
+    if (s->blending_to.empty() && s->active != controller) {
+      std::fprintf(stderr, "torquelab: the switch to %s ended in %s%s%s\n", controller.c_str(), s->active.c_str(),
+                   s->fallback_reason.empty() ? "" : ": ", s->fallback_reason.c_str());
+      return 1;
+    }
+  }
+  std::fprintf(stderr, "torquelab: the blend into %s did not end within %.1f s (torquelab status shows where it is)\n",
+               controller.c_str(), limit);
+  return 1;
+}
+
 int Client::request(setpoint_t sp) {
   sp.utime = wall_us();
   sp.request_id = new_id();
@@ -243,7 +257,7 @@ int Client::hal_request(int8_t kind) {
 // ---------------------------------------------------------------------------------------
 
 int cmd_status(const Args& args) {
-  const Options opt(args, with({}), {"watch", "json"});
+  const Options opt("status", args);
   require_positional(opt, 0, "no arguments");
   Client c(opt);
   do {
@@ -264,7 +278,7 @@ int cmd_status(const Args& args) {
 }
 
 int cmd_list(const Args& args) {
-  const Options opt(args, with({}), {"json"});
+  const Options opt("list", args);
   Client c(opt);
   auto s = c.next_status(2.0);
   if (!s) {
@@ -288,33 +302,39 @@ int cmd_list(const Args& args) {
 }
 
 int cmd_load(const Args& args) {
-  const Options opt(args, with({}), {});
+  const Options opt("load", args);
   require_positional(opt, 1, "one library path: torquelab load PATH");
   auto r = make_request(supervisor_request_t::LOAD);
   r.path = std::filesystem::absolute(opt.positional()[0]).string();
   return Client(opt).request(r);
 }
 
-int cmd_switch(const Args& args) {
-  const Options opt(args, with({"blend-ms"}), {});
-  require_positional(opt, 1, "a controller name: torquelab switch NAME");
-  auto r = make_request(supervisor_request_t::SWITCH);
+/// switch and reload: the request, then (unless --no-wait) the wait for the blend to end, so the
+/// next command typed finds the controller in charge.
+int switch_request(const Options& opt, int8_t kind) {
+  auto r = make_request(kind);
   r.controller = opt.positional()[0];
   r.blend_time = blend_seconds(opt);
-  return Client(opt).request(r);
+  Client c(opt);
+  const int rc = c.request(r);
+  if (rc != 0 || opt.flag("no-wait")) return rc;
+  return c.wait_blend(r.controller, r.blend_time < 0 ? 0.2 : r.blend_time);
+}
+
+int cmd_switch(const Args& args) {
+  const Options opt("switch", args);
+  require_positional(opt, 1, "a controller name: torquelab switch NAME");
+  return switch_request(opt, supervisor_request_t::SWITCH);
 }
 
 int cmd_reload(const Args& args) {
-  const Options opt(args, with({"blend-ms"}), {});
+  const Options opt("reload", args);
   require_positional(opt, 1, "a controller name: torquelab reload NAME");
-  auto r = make_request(supervisor_request_t::RELOAD);
-  r.controller = opt.positional()[0];
-  r.blend_time = blend_seconds(opt);
-  return Client(opt).request(r);
+  return switch_request(opt, supervisor_request_t::RELOAD);
 }
 
 int cmd_param(const Args& args) {
-  const Options opt(args, with({}), {});
+  const Options opt("param", args);
   require_positional(opt, 3, "torquelab param NAME KEY VALUE");
   auto r = make_request(supervisor_request_t::SET_PARAM);
   r.controller = opt.positional()[0];
@@ -397,15 +417,17 @@ const std::map<std::string, GoalKind>& goal_kinds() {
 }
 
 int cmd_goal(const Args& args) {
-  if (args.empty() || !goal_kinds().count(args[0])) {
+  const Options opt("goal", args);
+  if (opt.positional().empty() || !goal_kinds().count(opt.positional()[0])) {
     std::string known;
     for (const auto& [k, v] : goal_kinds()) known += (known.empty() ? "" : ", ") + k;
     throw UsageError{"goal kind expected first (" + known + ")"};
   }
-  const GoalKind& kind = goal_kinds().at(args[0]);
-  std::set<std::string> options = with({"duration"});
-  options.insert(kind.options.begin(), kind.options.end());
-  const Options opt(args, options, {});
+  const std::string& name = opt.positional()[0];
+  const GoalKind& kind = goal_kinds().at(name);
+  for (const char* o : {"quat", "rpy", "axes"})
+    if (opt.get(o) && !kind.options.count(o))
+      throw UsageError{std::string("--") + o + ": not an option of goal " + name + " (" + kind.usage + ")"};
   setpoint_t sp{};
   sp.duration = parse_number(opt.require("duration"), "duration");
   if (sp.duration < 0) throw UsageError{"--duration: expected seconds >= 0"};
@@ -413,19 +435,19 @@ int cmd_goal(const Args& args) {
   return Client(opt).request(sp);
 }
 
-int simple_request(const Args& args, int8_t kind) {
-  const Options opt(args, with({}), {});
+int simple_request(const char* command, const Args& args, int8_t kind) {
+  const Options opt(command, args);
   require_positional(opt, 0, "no arguments");
   return Client(opt).request(make_request(kind));
 }
 
-int cmd_enable(const Args& args) { return simple_request(args, supervisor_request_t::ENABLE); }
-int cmd_disable(const Args& args) { return simple_request(args, supervisor_request_t::DISABLE); }
-int cmd_reset(const Args& args) { return simple_request(args, supervisor_request_t::RESET); }
+int cmd_enable(const Args& args) { return simple_request("enable", args, supervisor_request_t::ENABLE); }
+int cmd_disable(const Args& args) { return simple_request("disable", args, supervisor_request_t::DISABLE); }
+int cmd_reset(const Args& args) { return simple_request("reset", args, supervisor_request_t::RESET); }
 
 int cmd_estop(const Args& args) {
   // Straight to the HAL (works even when the supervisor is gone), then tell the supervisor.
-  const Options opt(args, with({}), {});
+  const Options opt("estop", args);
   require_positional(opt, 0, "no arguments");
   Client c(opt);
   const int rc = c.hal_request(hal_request_t::ESTOP);

@@ -21,7 +21,7 @@
 #include <set>
 
 #include "lcmtypes/owner.h"
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 #include "torquelab/args.h"
 #include "torquelab/commands.h"
 
@@ -133,8 +133,7 @@ std::string another_stack(const std::string& url, const std::string& prefix, con
 }  // namespace
 
 int cmd_up(const Args& args) {
-  const Options opt(args, {"backend", "robot", "mode", "prefix", "lcm-url", "plugins", "rate", "watchdog-ms", "can"},
-                    {"no-rt", "emulate"});
+  const Options opt("up", args);
   const std::string backend = opt.require("backend");
   if (backend != "sim" && backend != "can") throw UsageError{"--backend: '" + backend + "' (expected sim or can)"};
   if (backend != "can" && (opt.get("can") || opt.flag("emulate")))

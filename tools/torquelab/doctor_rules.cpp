@@ -140,7 +140,7 @@ Finding judge_isolated_cores(const std::string& isolated, int cpus) {
                   " rcu_nocbs=" + std::to_string(cpus - 1) +
                   "` to GRUB_CMDLINE_LINUX in /etc/default/grub, `update-grub`, reboot, and start the stack with "
                   "`taskset -c " +
-                  std::to_string(cpus - 1) + " build/tools/torquelab up …`");
+                  std::to_string(cpus - 1) + " build/bin/torquelab up …`");
 }
 
 LcmUrl parse_lcm_url(const std::string& url_in) {

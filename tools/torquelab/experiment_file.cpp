@@ -1,5 +1,7 @@
 #include "torquelab/experiment_file.h"
 
+#include <charconv>
+
 #include <yaml-cpp/yaml.h>
 
 #include <cctype>
@@ -8,7 +10,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "model/install_paths.h"
+#include "robots/description/install_paths.h"
 
 namespace torquelab::cli {
 namespace {
@@ -39,10 +41,10 @@ std::string numbers(const YAML::Node& n, const std::string& where) {
 }  // namespace
 
 std::string format_number(double v) {
-  std::ostringstream out;
-  out.precision(17);
-  out << v;
-  return out.str();
+  // The shortest text that reads back as exactly v: 0.55, not 0.55000000000000004.
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 namespace {

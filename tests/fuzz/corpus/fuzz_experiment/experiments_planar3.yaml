@@ -2,7 +2,7 @@
 # task is the tip's x, y, so a one-dimensional null space), where the theory can be checked by
 # hand: joint PD → computed torque (ë + 20 ė + 100 e = 0 per task axis) → null-space posture
 # motion (the tip stays). Runs on the simulation; in lockstep it is one run per file:
-#   build/tools/torquelab experiment experiments/planar3.yaml --mode lockstep
+#   torquelab experiment experiments/planar3.yaml --mode lockstep
 name: planar3
 robot: robots/planar3/robot.yaml
 backend: sim
