@@ -70,9 +70,10 @@ if(TORQUELAB_SANITIZE STREQUAL "")
   set(completions ${PROJECT_BINARY_DIR}/completions)
   add_custom_command(
     OUTPUT ${completions}/torquelab ${completions}/torquelab-hal ${completions}/torquelab-supervisor
-    COMMAND sh -c "mkdir -p '${completions}' && '$<TARGET_FILE:torquelab>' completion bash > '${completions}/torquelab' && '$<TARGET_FILE:torquelab-hal>' --bash-completion > '${completions}/torquelab-hal' && '$<TARGET_FILE:torquelab-supervisor>' --bash-completion > '${completions}/torquelab-supervisor'"
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/write_completions.sh ${completions} $<TARGET_FILE:torquelab>
+            $<TARGET_FILE:torquelab-hal> $<TARGET_FILE:torquelab-supervisor>
     DEPENDS torquelab torquelab-hal torquelab-supervisor
-    COMMENT "bash completion of torquelab, torquelab-hal, torquelab-supervisor")
+    COMMENT "bash completion of torquelab, torquelab-hal, torquelab-supervisor" VERBATIM)
   add_custom_target(torquelab_completions ALL DEPENDS ${completions}/torquelab)
   install(FILES ${completions}/torquelab ${completions}/torquelab-hal ${completions}/torquelab-supervisor
           DESTINATION share/bash-completion/completions)

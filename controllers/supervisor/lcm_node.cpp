@@ -363,8 +363,9 @@ struct Node::Impl {
       commanding.store(false);
       return {false, "cannot start hold: " + h.message};
     }
-    publish(hal->confirm_enable(now()));
-    commanding.store(true);
+    const hal_request_t enable_request = hal->confirm_enable(now());
+    commanding.store(true);  // before ENABLE goes out, as the HAL's first enabled cycle may follow it at once
+    publish(enable_request);
     await_hal([&] { return hal->state() == LeaseClient::State::kEnabling; });
     if (hal->state() != LeaseClient::State::kCommanding) {
       commanding.store(false);
