@@ -1,4 +1,4 @@
-// The controller plugin contract (DESIGN §5). A controller is pure computation: the
+// The controller plugin contract (docs/sdk.md, installed in share/doc/torquelab). A controller is pure computation: the
 // supervisor owns time, transport, the model, the safety shell (blend, torque-rate limit,
 // finiteness check, fallback) and calls the controller from one thread at a time.
 //
@@ -21,7 +21,7 @@
 // Parameters are declared in info() (order = index into ControlInput::params); the
 // supervisor validates values against the bounds and changes them only between cycles.
 //
-// A minimal plugin (see plugins/joint_pd/joint_pd.cpp):
+// A minimal plugin (docs/sdk.md, "The contract"; the shipped joint_pd plugin is one):
 //
 //   class MyController : public torquelab::Controller { ... };
 //   TORQUELAB_CONTROLLER(MyController)

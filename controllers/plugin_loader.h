@@ -1,4 +1,4 @@
-// Loading controller plugins with Boost.DLL (DESIGN §5).
+// Loading controller plugins with Boost.DLL (docs/architecture.md, docs/sdk.md).
 //
 // Every load maps a private copy of the library file (copied to a fresh name in the
 // loader's private directory, then loaded, then the copy's name is removed), so a rebuild

@@ -1,5 +1,5 @@
 // Shared task-space control math for the controller plugins (header-only, allocation-free on
-// the control path). DESIGN §1: position error in the base frame, orientation error on SO(3)
+// the control path). docs/architecture.md: position error in the base frame, orientation error on SO(3)
 // (axis-angle of R_d Rᵀ, never subtracted Euler angles), RPY only as a set-point coordinate
 // with the β = ±90° singularity refused.
 #pragma once
@@ -317,7 +317,7 @@ struct JointHeadroom {
   }
 };
 
-/// Near a singularity, as the task-space plugins meet it (DESIGN §1: x = f(q) is one-to-one only
+/// Near a singularity, as the task-space plugins meet it (docs/architecture.md: x = f(q) is 1-to-1 only
 /// away from singularities). A goal can ask for more than the arm can give: near the stretched
 /// arm J loses rank, Λ = (J M⁻¹ Jᵀ)⁻¹ grows without bound, and following the reference needs joint
 /// velocities beyond their limits (the HAL would hold). Refusing such goals would need the
@@ -371,7 +371,7 @@ struct TaskTorqueScratch {
 
 /// The task-space law's torque τ = Jᵀ(Λ a + μ + p + F_extra) + Nᵀ τ₀ (a: the commanded task
 /// acceleration, F_extra: task forces applied as they are, τ₀: the null-space torque, which for
-/// the plugins contains c + g: DESIGN §1). With σ_min(J_task) ≥ guard.singular_margin exactly
+/// the plugins contains c + g: docs/architecture.md). With σ_min(J_task) ≥ guard.singular_margin exactly
 /// that. Below, in the algebraically equal form τ = Jᵀ Λ_d (a − J̇q̇) + Jᵀ F_extra + c + g
 /// + N_dᵀ (τ₀ − c − g) with Λ_d damped (TaskGuard) and N_dᵀ = I − Jᵀ Λ_d J M⁻¹. Allocation-free.
 inline void task_torque(const ModelData& m, const TaskSpace& task, const TaskGuard& guard, const VectorT& a,
@@ -469,7 +469,7 @@ inline void task_gains(double k_pos, double d_pos, double k_rot, double d_rot, V
 }
 
 /// Moore–Penrose (A = I) null-space projector for torques, Nᵀ_MP = I − Jᵀ (J⁺)ᵀ with
-/// J⁺ = Jᵀ (J Jᵀ)⁻¹. Not dynamically consistent: test-only comparison (DESIGN §1).
+/// J⁺ = Jᵀ (J Jᵀ)⁻¹. Not dynamically consistent: test-only comparison (docs/architecture.md).
 inline void moore_penrose_projector(const ModelData& m, MatrixN& N_T) {
   const MatrixT JJt = m.J_task * m.J_task.transpose();
   const MatrixNT J_pinv = m.J_task.transpose() * JJt.inverse();

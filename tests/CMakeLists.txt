@@ -58,3 +58,23 @@ foreach(dir ${TORQUELAB_TEST_DIRS})
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The documentation names only what exists (tests/docs/check_docs.py): in README.md, docs/ and
+# bench/README.md every relative link and every repository path resolves, every `torquelab SUB`
+# is a subcommand and every --flag is in that program's --help; then the same for the pages of an
+# install into a temporary prefix, under the install's rule; then a broken link, a missing path, an
+# unknown subcommand and an unknown flag planted in copies must each fail the check.
+find_program(TORQUELAB_DOCS_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(TORQUELAB_DOCS_PYTHON3 AND TARGET torquelab AND TARGET torquelab-hal AND TARGET torquelab-supervisor)
+  set(docs_programs --program torquelab=$<TARGET_FILE:torquelab> --program torquelab-hal=$<TARGET_FILE:torquelab-hal>
+                    --program torquelab-supervisor=$<TARGET_FILE:torquelab-supervisor>)
+  foreach(program torquelab-arm-emulator torquelab-drive-emulator torquelab-can-hub)
+    if(TARGET ${program})
+      list(APPEND docs_programs --program ${program}=$<TARGET_FILE:${program}>)
+    endif()
+  endforeach()
+  add_test(NAME DocsReferences COMMAND ${TORQUELAB_DOCS_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_docs.py
+                                       --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR}
+                                       ${docs_programs} --install --self-test)
+  set_tests_properties(DocsReferences PROPERTIES TIMEOUT 300)
+endif()
