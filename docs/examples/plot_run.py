@@ -2,7 +2,7 @@
 """Plot a run from its `torquelab export`: joint angles, applied torques and the F/T force over
 HAL time, with the active controller's phases shaded.
 
-  build/tools/torquelab export runs/demo-STAMP.lcmlog --format hdf5 --out exports
+  torquelab export runs/demo-STAMP.lcmlog --format hdf5 --out exports
   /usr/bin/python3 docs/examples/plot_run.py exports/demo-STAMP.h5 [--out run.png]
 
 Reads the HDF5 file with h5py into pandas DataFrames, one per channel (python3-h5py,

@@ -7,6 +7,7 @@
 Checked in every page (README.md, docs/*.md and bench/README.md of a clone; README.md and docs/*.md
 of an install):
 
+  outside  no path in code points outside the project (`../shared/…`).
   links    every relative Markdown link resolves to a file or folder, relative to the page; a
            `#section` must be a heading of the page it points to (GitHub's heading ids).
   paths    every repository path written in code (an inline `span` or a code block) — a token that
@@ -37,7 +38,8 @@ whose first paragraph says so.
 
 --self-test plants, one at a time, a broken link, a missing path, an unknown subcommand and an
 unknown flag into a copy of the pages (a copy of the source tree without its builds; the install's
-pages in a copy of the prefix) and requires the check to fail on exactly that.
+pages in a copy of the prefix) and requires the check to fail, reporting exactly that one problem
+more than the unchanged copy does.
 Exit 0 when everything holds, 1 otherwise.
 """
 import argparse
@@ -61,37 +63,37 @@ PROGRAM_SOURCES = {
     "torquelab-drive-emulator": ["sim/can/*.cpp", "sim/can/*.h"],
     "torquelab-can-hub": ["hal/can/port/*.cpp", "hal/can/port/*.h"],
 }
-INSTALL_MAP = [  # (source prefix, install prefix), first match wins
+INSTALL_MAP = [  # (source path, install path): the path itself, or anything below it
     ("README.md", "share/doc/torquelab/README.md"),
-    ("docs/", "share/doc/torquelab/docs/"),
     ("docs", "share/doc/torquelab/docs"),
-    ("robots/", "share/torquelab/robots/"),
     ("robots", "share/torquelab/robots"),
-    ("experiments/", "share/torquelab/experiments/"),
     ("experiments", "share/torquelab/experiments"),
     ("tools/plot_csv.py", "share/torquelab/tools/plot_csv.py"),
     ("tools/templates", "share/torquelab/tools/templates"),
     ("tools/cmake/TorquelabController.cmake", "lib/cmake/torquelab/TorquelabController.cmake"),
-    ("controllers/model/", "include/torquelab/model/"),
-    ("controllers/", "include/torquelab/controllers/"),
 ]
+INSTALL_FOLDERS = {"tools": "share/torquelab/tools", "lcmtypes": "share/torquelab/lcmtypes"}  # the folder only
 SOURCE_TREE = "source tree"
 
 
 def install_location(path):
     """Where an install keeps the repository path `path`, or None if it is not installed."""
-    if path.startswith("lcmtypes"):
-        if path.endswith(".h"):
-            return "include/torquelab/" + path
-        if path.rstrip("/") == "lcmtypes" or path.endswith(".lcm"):
-            return "share/torquelab/" + path
-        return None
+    bare = path.rstrip("/")
+    if bare in INSTALL_FOLDERS:
+        return INSTALL_FOLDERS[bare]
     for src, dst in INSTALL_MAP:
-        if path == src or (src.endswith("/") and path.startswith(src)):
-            rest = path[len(src):]
-            if src == "controllers/" and not (path.endswith(".h") or path.endswith(".h}")):
-                return None  # only the headers of controllers/ are installed
-            return dst + rest
+        if bare == src or bare.startswith(src + "/"):
+            return dst + bare[len(src):]
+    if bare.startswith("lcmtypes/"):
+        if bare.endswith(".lcm"):
+            return "share/torquelab/" + bare
+        if bare.endswith(".h"):
+            return "include/torquelab/" + bare
+        return None
+    if bare.startswith("controllers/") and bare.endswith(".h"):
+        if bare.startswith("controllers/model/"):
+            return "include/torquelab/model/" + bare[len("controllers/model/"):]
+        return "include/torquelab/" + bare
     return None
 
 
@@ -286,17 +288,20 @@ class Checker:
         self.check_commands(code, shown, n)
 
     def check_path_token(self, token, shown, n, marked, installed_root):
-        token = token.strip("`[]:.")
+        token = re.split(r"[:$]", token.strip("`[]").rstrip("."))[0]
         if token.startswith("./"):
             token = token[2:]
         if not token:
+            return
+        if token.startswith("../"):
+            self.error(shown, n, f"`{token}` points outside the project: a user's clone does not have it")
             return
         head = token.split("/")[0]
         is_prefix = head == "PREFIX"
         if head not in self.top and head != "build" and not is_prefix:
             return
-        if head in self.top and "/" not in token and not os.path.isfile(os.path.join(self.source, head)):
-            return  # a bare word that happens to name a folder ("tools", "robots") is not a path
+        if "/" not in token and not os.path.isfile(os.path.join(self.source, head)):
+            return  # a bare word that happens to name a folder ("tools", "build") is not a path
         if is_prefix and not installed_root:
             return  # an install's path: checked against the install
         for path in expand(token):
@@ -428,11 +433,17 @@ def report(title, c):
     return not c.errors
 
 
-PLANTS = [  # (what, text appended to a page, a fragment the error must contain)
-    ("a broken link", "\nSee [the missing page](no-such-page.md).\n", "no-such-page.md does not exist"),
-    ("a missing file", "\nThe rules are in `docs/no_such_file.md`.\n", "docs/no_such_file.md"),
-    ("an unknown subcommand", "\n```\ntorquelab frobnicate\n```\n", "torquelab frobnicate`: no such subcommand"),
-    ("an unknown flag", "\n```\ntorquelab up --backend sim --no-such-flag\n```\n", "--no-such-flag is not an option"),
+PLANTS = [  # (what, text appended to a page, a fragment the error must contain, where: clone/install/both)
+    ("a broken link", "\nSee [the missing page](no-such-page.md).\n", "no-such-page.md does not exist", "both"),
+    ("a link to a missing section", "\nSee [the theory](architecture.md#no-such-section).\n",
+     "no heading #no-such-section", "both"),
+    ("a source file named as if installed", "\nThe rules are in `hal/safety.h`.\n",
+     "`hal/safety.h` is not installed", "install"),
+    ("a missing file", "\nThe rules are in `docs/no_such_file.md`.\n", "docs/no_such_file.md", "both"),
+    ("an unknown subcommand", "\n```\ntorquelab frobnicate\n```\n", "torquelab frobnicate`: no such subcommand",
+     "both"),
+    ("an unknown flag", "\n```\ntorquelab up --backend sim --no-such-flag\n```\n", "--no-such-flag is not an option",
+     "both"),
 ]
 
 
@@ -451,17 +462,20 @@ def self_test(source, build, programs, prefix, cache):
                            lambda: check_install(source, build, pcopy, cache)))
         for where, _, page, run in copies:
             original = open(page, encoding="utf-8").read()
-            for what, text, expect in PLANTS:
+            baseline = set(run().errors)  # what the unchanged copy reports (nothing, on a good tree)
+            for what, text, expect, plant_where in PLANTS:
+                if plant_where not in ("both", where):
+                    continue
                 with open(page, "w", encoding="utf-8") as f:
                     f.write(original + text)
                 c = run()
-                hit = [e for e in c.errors if expect in e]
-                good = bool(hit) and len(c.errors) == len(hit)
+                new = [e for e in c.errors if e not in baseline]
+                good = len(new) == 1 and expect in new[0] and c.errors
                 print(f"== self-test, {where}: {what} planted in {os.path.basename(page)} -> "
-                      f"{'fails as it must' if good else 'NOT DETECTED as expected'}")
-                for e in c.errors:
+                      f"{'the check fails on it, as it must' if good else 'NOT DETECTED as expected'}")
+                for e in new:
                     print("    " + e)
-                ok &= good
+                ok &= bool(good)
             with open(page, "w", encoding="utf-8") as f:
                 f.write(original)
     finally:
