@@ -16,8 +16,9 @@ of an install):
            exists in the source tree; a path under `build/` exists in the build tree.
   commands every `torquelab SUB` written in code names a subcommand listed by `torquelab --help`,
            and every `--flag` after it (and after `torquelab-hal`, `torquelab-supervisor`, the
-           emulators and the hub) appears in that program's `[SUB] --help` output (stdout and
-           stderr, exit 0). Until every program answers --help, a program or subcommand whose
+           emulators and the hub; in a table row whose first cell is `PROGRAM` or `torquelab SUB`,
+           every `--flag` span of the row) appears in that program's `[SUB] --help` output
+           (stdout and stderr, exit 0). Until every program answers --help, a program or subcommand whose
            --help fails falls back to its source: the flag must appear as a string literal
            ("--flag" or "flag") in the program's source files; each fallback is printed as a NOTE.
 
@@ -261,13 +262,30 @@ class Checker:
                 if kind == "code":
                     self.check_code(line, shown, n, marked, installed_root)
                     continue
-                for _, span in code_spans(line):
+                spans = [span for _, span in code_spans(line)]
+                for span in spans:
                     self.check_code(span, shown, n, marked, installed_root)
+                if kind == "table" and spans:
+                    self.check_table_row(line, spans, shown, n)
                 line_wo_code = re.sub(r"(`+)(.+?)\1", "", line)
                 for target in re.findall(r"\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)", line_wo_code):
                     self.check_link(page, target, shown, n)
             if kind != "heading":
                 prev = (kind, start, lines)
+
+    def check_table_row(self, line, spans, shown, n):
+        """A table row whose first cell is a program (`torquelab-hal`) or a subcommand
+        (`torquelab goal`): every `--flag` span of the row belongs to it."""
+        first = line.strip().strip("|").split("|")[0]
+        m = re.fullmatch(r"\s*`([^`]+)`\s*", first)
+        if not m:
+            return
+        words = m.group(1).split()
+        if not words or words[0] not in PROGRAMS or len(words) > 2:
+            return
+        flags = [sp.split()[0] for sp in spans if sp.startswith("--")]
+        if flags:
+            self.check_command(words[0], words[1:] + flags, shown, n)
 
     def check_link(self, page, target, shown, n):
         if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # http:, https:, mailto:
@@ -444,6 +462,8 @@ PLANTS = [  # (what, text appended to a page, a fragment the error must contain,
      "both"),
     ("an unknown flag", "\n```\ntorquelab up --backend sim --no-such-flag\n```\n", "--no-such-flag is not an option",
      "both"),
+    ("an unknown flag in a program's table row", "\n| program | flags |\n|---|---|\n| `torquelab-hal` | `--bogus-flag` |\n",
+     "--bogus-flag is not an option of torquelab-hal", "both"),
 ]
 
 
