@@ -75,6 +75,6 @@ if(TORQUELAB_DOCS_PYTHON3 AND TARGET torquelab AND TARGET torquelab-hal AND TARG
   endforeach()
   add_test(NAME DocsReferences COMMAND ${TORQUELAB_DOCS_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_docs.py
                                        --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR}
-                                       ${docs_programs} --install --self-test)
+                                       ${docs_programs} --install --cmake ${CMAKE_COMMAND} --self-test)
   set_tests_properties(DocsReferences PROPERTIES TIMEOUT 300)
 endif()

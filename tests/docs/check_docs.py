@@ -509,6 +509,7 @@ def main():
     ap.add_argument("--build", required=True)
     ap.add_argument("--program", action="append", default=[], metavar="NAME=PATH")
     ap.add_argument("--install", action="store_true", help="cmake --install BUILD into a temporary prefix, check it")
+    ap.add_argument("--cmake", default="cmake", help="the cmake program for --install")
     ap.add_argument("--prefix", help="check this existing install instead")
     ap.add_argument("--self-test", action="store_true")
     ap.add_argument("--no-clone", action="store_true", help="skip the clone's pages")
@@ -524,7 +525,7 @@ def main():
         if a.install and not prefix:
             tmp = tempfile.mkdtemp(prefix="torquelab_docs_install_")
             prefix = tmp
-            r = subprocess.run(["cmake", "--install", build, "--prefix", prefix], capture_output=True, text=True)
+            r = subprocess.run([a.cmake, "--install", build, "--prefix", prefix], capture_output=True, text=True)
             if r.returncode != 0:
                 print(f"== cmake --install {build} --prefix {prefix} failed:\n{r.stdout}{r.stderr}")
                 return 1
