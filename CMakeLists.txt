@@ -15,7 +15,7 @@ if(TORQUELAB_WERROR)
   add_compile_options(-Werror)
 endif()
 # Plugins are unloaded and reloaded (hot reload): no STB_GNU_UNIQUE symbols anywhere in our
-# code, or dlclose becomes a no-op for every plugin that links a project library (DESIGN §5).
+# code, or dlclose becomes a no-op for every plugin that links a project library (docs/architecture.md §4).
 # (GCC only: clang never emits STB_GNU_UNIQUE and has no such flag; the fuzz build uses clang.)
 add_compile_options($<$<CXX_COMPILER_ID:GNU>:-fno-gnu-unique>)
 

@@ -26,7 +26,7 @@ struct JointHeadroom {
   }
 };
 
-/// Near a singularity, as the task-space plugins meet it (DESIGN §1: x = f(q) is one-to-one only
+/// Near a singularity, as the task-space plugins meet it (docs/architecture.md §1: x = f(q) is one-to-one only
 /// away from singularities). A goal can ask for more than the arm can give: near the stretched
 /// arm J loses rank, Λ = (J M⁻¹ Jᵀ)⁻¹ grows without bound, and following the reference needs joint
 /// velocities beyond their limits (the HAL would hold). Refusing such goals would need the

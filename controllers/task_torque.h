@@ -21,7 +21,7 @@ struct TaskTorqueScratch {
 
 /// The task-space law's torque τ = Jᵀ(Λ a + μ + p + F_extra) + Nᵀ τ₀ (a: the commanded task
 /// acceleration, F_extra: task forces applied as they are, τ₀: the null-space torque, which for
-/// the plugins contains c + g: DESIGN §1). With σ_min(J_task) ≥ guard.singular_margin exactly
+/// the plugins contains c + g: docs/architecture.md §1). With σ_min(J_task) ≥ guard.singular_margin exactly
 /// that. Below, in the algebraically equal form τ = Jᵀ Λ_d (a − J̇q̇) + Jᵀ F_extra + c + g
 /// + N_dᵀ (τ₀ − c − g) with Λ_d damped (TaskGuard) and N_dᵀ = I − Jᵀ Λ_d J M⁻¹. Allocation-free.
 inline void task_torque(const ModelData& m, const TaskSpace& task, const TaskGuard& guard, const VectorT& a,

@@ -1,4 +1,4 @@
-// The two device kinds a HAL backend supplies (DESIGN §4). The HAL loop (hal/loop.*) talks
+// The two device kinds a HAL backend supplies (docs/architecture.md §3). The HAL loop (hal/loop.*) talks
 // only to these interfaces, so the loop, limits, watchdog and LCM side are written once for
 // the simulated and the CAN backend.
 //
@@ -64,7 +64,7 @@ class ForceTorqueSensor {
 };
 
 /// How the feedback kept up with the cycle (CAN: each drive's TPDO1 against the SYNC it
-/// answers, reference/can.md §5; sim: every sample is on time). Totals since start, over all
+/// answers, docs/canopen.md §5; sim: every sample is on time). Totals since start, over all
 /// drives.
 struct LinkStats {
   int64_t on_time = 0;         // drive-cycles whose read had the answer to the last SYNC

@@ -1,4 +1,4 @@
-// The backend-agnostic HAL loop (DESIGN §2, §4): one cycle is
+// The backend-agnostic HAL loop (docs/architecture.md §2, §4): one cycle is
 //   backend.read → SafetyCore::supervise (watchdog, soft limits, drive faults, contact-force
 //   reflex on the wrench with the tool's weight removed: model/tool_load.h) → publish
 //   <P>_JOINT_STATE + <P>_FT → handle pending LCM (requests, commands: the newest valid

@@ -1,4 +1,4 @@
-// torquelab-hal: the process that owns the robot (DESIGN §2).
+// torquelab-hal: the process that owns the robot (docs/architecture.md §2).
 //   torquelab-hal --backend sim --robot robots/iiwa14/robot.yaml [--mode realtime|lockstep]
 //                 [--rate HZ] [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS]
 //                 [--status-rate HZ] [--no-rt]

@@ -1,4 +1,4 @@
-// The HAL's safety shell (DESIGN §4): command lease, rejection by reason, watchdog, torque
+// The HAL's safety shell (docs/architecture.md §3): command lease, rejection by reason, watchdog, torque
 // saturation and rate limit, soft position/velocity limits, the contact-force reflex, e-stop. Pure decision logic: no
 // LCM, no clock, no backend — time is an argument and the gravity torque comes through a
 // small interface, so every rule is testable alone (tests/hal/test_safety.cpp).

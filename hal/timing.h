@@ -1,4 +1,4 @@
-// Cycle pacing and timing statistics for the HAL loop (DESIGN §4 "Pacing").
+// Cycle pacing and timing statistics for the HAL loop (docs/architecture.md §3 "Pacing").
 //
 // Pacer: absolute deadlines on CLOCK_MONOTONIC, t_k = t_0 + k·period, slept to with
 // clock_nanosleep(TIMER_ABSTIME). A cycle that wakes more than one period after its deadline

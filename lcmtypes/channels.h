@@ -1,4 +1,4 @@
-// Channel names and safe decoding for the torquelab LCM types (DESIGN §3).
+// Channel names and safe decoding for the torquelab LCM types (docs/channels.md).
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// The simulated HAL backend (DESIGN §4): drives and a wrist F/T sensor over a Plant, behind
+// The simulated HAL backend (docs/architecture.md §3): drives and a wrist F/T sensor over a Plant, behind
 // the same hal::Backend interface as the CAN backend. Plain C++ (no Simbody, no Eigen).
 //
 // Drives emulate what drive firmware does on the real arm:

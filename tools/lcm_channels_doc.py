@@ -29,7 +29,7 @@ UNIT_ELSEWHERE = {
     ("supervisor_status_t", "blend_progress"): "1 (0..1)",
 }
 
-# Where the types travel (lcmtypes/channels.h) and at what rate (DESIGN §3, the types' headers).
+# Where the types travel (lcmtypes/channels.h) and at what rate (docs/channels.md, the types' headers).
 CHANNELS = {
     "joint_state_t": ("<P>_JOINT_STATE", "every HAL cycle (1 kHz)"),
     "wrench_t": ("<P>_FT", "every HAL cycle"),
@@ -141,8 +141,9 @@ def render(lcm_dir):
            "Wrenches are `[fx fy fz tx ty tz]`. Arrays carry their length field (`[num_joints]`).",
            "",
            "`torquelab export` writes these fields as columns (µs fields in s, without the `_us`; one",
-           "column per array element, numbered from 1: `q1…qn` for `position`) — see the README's",
-           "\"Analysing a run\" and `tools/torquelab/export_tables.h`.",
+           "column per array element, numbered from 1: `q1…qn` for `position`) — see",
+           "[experiments.md](experiments.md#looking-at-a-run) and, in the source tree,",
+           "`tools/torquelab/export_tables.h`.",
            ""]
     out.append("| type | channel | rate |")
     out.append("|---|---|---|")

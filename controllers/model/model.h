@@ -1,5 +1,5 @@
 // The robot model: for (q, q̇) it gives the tip pose, Jacobian and the joint- and task-space
-// dynamics of DESIGN §1 (Pinocchio style: a Model plus a preallocated ModelData).
+// dynamics of docs/architecture.md §1 (Pinocchio style: a Model plus a preallocated ModelData).
 //
 //   M(q) q̈ + c(q, q̇) + g(q) = τ          joint space
 //   J  (6×n, rows [v; ω], base frame, at the tip origin),  ẍ = J q̈ + J̇ q̇
@@ -94,7 +94,7 @@ class Model {
 /// point); for comparison only.
 MatrixT moore_penrose_task_inertia(const ModelData& d);
 
-// ---- orientation maps (DESIGN §1) ----
+// ---- orientation maps (docs/architecture.md §1) ----
 
 /// RPY angles (γ, β, α) = (roll, pitch, yaw) of R = Rz(α) Ry(β) Rx(γ) (URDF convention).
 Eigen::Vector3d rpy_from_rotation(const Eigen::Matrix3d& R);

@@ -1,4 +1,4 @@
-// The supervisor's inbound messages after decoding (DESIGN §3): which decoded messages it
+// The supervisor's inbound messages after decoding (docs/channels.md): which decoded messages it
 // accepts and what they become for the core. No LCM instance and no thread here: lcm_node.cpp
 // receives and decodes (channels::decode_into), then asks these; the tests and the fuzz targets
 // (tests/fuzz) call them directly.

@@ -1,4 +1,4 @@
-// The supervisor core (DESIGN §5): controller registry, switching with a cross-fade,
+// The supervisor core (docs/architecture.md §4): controller registry, switching with a cross-fade,
 // torque-rate limit, fallback to `hold`, the contact-force reflex, parameters and goals
 // applied at cycle boundaries, statistics.
 //

@@ -1,4 +1,4 @@
-# hal/can: the CAN backend's layers (DESIGN §4), each a library testable alone:
+# hal/can: the CAN backend's layers (docs/architecture.md §3), each a library testable alone:
 #   port/     CanPort: SocketCAN (PF_CAN) and the userspace hub stand-in (AF_UNIX SEQPACKET),
 #             the SocketCAN filter rule, an in-process virtual bus
 #   canopen/  frame codecs: NMT, SYNC, SDO (expedited), PDO mapping, EMCY, heartbeat, CiA 402

@@ -1,4 +1,4 @@
-// computed_torque: task-space feedback linearisation (DESIGN §1); near a singularity or a
+// computed_torque: task-space feedback linearisation (docs/architecture.md §1); near a singularity or a
 // joint-velocity limit the TaskGuard (controllers/task_guard.h) (slowed reference, damped Λ, bounded error)
 //   F = Λ [ẍ_d + K e + D ė] + μ + p,   τ = Jᵀ F + Nᵀ (c + g − D_N q̇)
 // e = [p_d − p; log(R_d Rᵀ)] in the base frame, restricted to the robot's task axes (all six,

@@ -1,4 +1,4 @@
-// hybrid_force_position: hybrid force/position control in task coordinates (DESIGN §1, lecture
+// hybrid_force_position: hybrid force/position control in task coordinates (docs/architecture.md §1, lecture
 // "Hybride Kraft-/Positionsregelung"). Task frame: base-frame axes at the tip (the table normal
 // is base z). A WRENCH goal selects force axes (mask) and the desired wrench F_Rd the tool
 // applies to the environment (pressing down 10 N on the table: fz = −10, mask z).
@@ -16,7 +16,7 @@
 // `contact_threshold`; then that axis is force-controlled and F_Rd ramps from the measured value
 // to the goal over `force_ramp`.
 //
-// Practical remedies, as named parameters (DESIGN §1), and ON by default: the lecture's law
+// Practical remedies, as named parameters (docs/architecture.md §1), and ON by default: the lecture's law
 // (m_F = 1, D_F = 0, c_M = 0) chatters on a stiff surface at 1 kHz (on the simulated table,
 // pressing for 10 N: 0 to 205 N for the whole press, 16 mm path error), which on a real arm
 // hammers the tool into the surface. `lecture_law` = 1 runs the lecture's exact law (it

@@ -2,7 +2,7 @@
 // all six, or position axes only — TaskSpace)
 //   τ = Jᵀ F_task + Nᵀ τ₀,  F_task = Λ [ẍ_d + K e + D ė] + μ + p,
 //   τ₀ = c + g + K_P (q_P − q) − D_P q̇ (+ joint-limit avoidance: a push away from limits inside
-//   `limit_zone`), Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ (DESIGN §1): τ₀ causes no tip
+//   `limit_zone`), Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ (docs/architecture.md §1): τ₀ causes no tip
 //   acceleration. Posture goals (POSTURE) move q_P along the quintic; pose goals move the tip.
 //   tests/controllers builds this file a second time with TORQUELAB_NULLSPACE_MOORE_PENROSE, as
 //   the plugin `nullspace_moore_penrose`: the same law with the Moore–Penrose projector in place

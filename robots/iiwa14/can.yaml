@@ -1,5 +1,5 @@
 # The iiwa14's CAN side for `torquelab-hal --backend can` (format: hal/can/master/can_config.h).
-# 1 kHz SYNC, 1 Mbit/s: 3 drives per bus at worst-case stuffing (reference/can.md §13), so the
+# 1 kHz SYNC, 1 Mbit/s: 3 drives per bus at worst-case stuffing (docs/canopen.md §13), so the
 # 7 joints take three buses (3 + 3 + 1) and the wrist F/T sensor has a fourth to itself.
 # On the lab PC these are SocketCAN interfaces; with `--can-hub` (the emulator) hub buses of
 # the same names. [EDS] values below are this stack's emulated drives': take the real ones

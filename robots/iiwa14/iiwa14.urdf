@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- KUKA LBR iiwa 14 R820 with a wrist F/T sensor and a 0.5 kg tool with a spherical tip.
-     Arm parameters: RobotLocomotion/drake iiwa14_no_collision.urdf (public), as tabulated in
-     shared/reference/simbody-and-robots.md section 10.1. Tool: torquelab lab tool (sensor at the
+     Arm parameters: RobotLocomotion/drake iiwa14_no_collision.urdf (public): link masses, COMs,
+     inertias and joint frames as given there. Tool: torquelab lab tool (sensor at the
      flange, tool COM 0.05 m out, tip sphere centre 0.1 m out along the flange z axis). -->
 <robot name="iiwa14">
   <link name="iiwa_link_0">

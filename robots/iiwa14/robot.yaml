@@ -34,7 +34,7 @@ gains:
 # Contact-force reflex: per-axis limits on the contact wrench at the sensor (sensor frame,
 # about its origin, the tool's weight removed). Beyond force/torque the supervisor hands the
 # arm to `hold` in that cycle; beyond hal_force/hal_torque the HAL holds by itself (in case the
-# supervisor does not). Recovery: `torquelab enable`, then switch. See README "Contact-force reflex".
+# supervisor does not). Recovery: `torquelab enable`, then switch. See docs/safety.md, "Contact-force reflex".
 ft_limits:
   force: [40, 40, 40]            # N
   torque: [5, 5, 5]              # N·m

@@ -1,5 +1,6 @@
 <?xml version="1.0"?>
-<!-- Two-link planar arm, uniform rods (model B of shared/reference/simbody-and-robots.md §11):
+<!-- Two-link planar arm, uniform rods (the textbook two-link arm whose M, c, g are known in closed
+     form; tests/model/test_model.cpp tabulates them):
      l1 = l2 = 0.5 m, m1 = m2 = 1 kg, lc = 0.25 m, I = m l²/12 about the COM (ixx = 1e-6 instead of the ideal
      thin rod's 0 keeps the inertia positive definite; it does not enter planar motion). Both pins about +z,
      links along their local +x; gravity is −y (robot.yaml). Closed-form dynamics for tests. -->

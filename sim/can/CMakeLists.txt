@@ -1,4 +1,4 @@
-# sim/can: emulated CAN devices (DESIGN §4, reference/can.md) — CiA 402 drive nodes
+# sim/can: emulated CAN devices (docs/architecture.md §3, docs/canopen.md) — CiA 402 drive nodes
 # with an object dictionary, SDO server, NMT slave, heartbeat, PDOs and CST on a JointPlant,
 # and the ATI Net CAN OEM force-torque board — plus the BusEmulator that puts them on a
 # CanPort, and the torquelab-drive-emulator program.

@@ -1,4 +1,4 @@
-// AtiNode: an emulated ATI Net CAN OEM force/torque board (9105-NETCANOEM; reference/can.md
+// AtiNode: an emulated ATI Net CAN OEM force/torque board (9105-NETCANOEM; docs/canopen.md
 // §10). IDs (base << 4) | opcode, payloads big-endian.
 //
 // Answers: 0x0 (DLC 0) read SG data → opcode 0 `status, SG0, SG2, SG4` then opcode 1

@@ -1,5 +1,5 @@
 // DriveNode: an emulated CANopen CiA 402 servo drive in cyclic synchronous torque (CST) mode,
-// answering on the bus like the real device (reference/can.md §2–§9).
+// answering on the bus like the real device (docs/canopen.md §2–§9).
 //
 //   NMT slave   power_on() / reset → boot-up `70n#00` → pre-operational. Pre-operational:
 //               SDO, SYNC, EMCY, heartbeat; operational: + PDOs; stopped: NMT and heartbeat only.

@@ -1,4 +1,4 @@
-// Object dictionary of an emulated CANopen slave (CiA 301; reference/can.md §3, §4): typed
+// Object dictionary of an emulated CANopen slave (CiA 301; docs/canopen.md §3, §4): typed
 // entries with access rights, value ranges and PDO mappability, and the checks an SDO server
 // or a PDO mapping makes against them, each refusal as its CiA 301 abort code.
 //

@@ -1,4 +1,4 @@
-// Expedited SDO server of an emulated slave (CiA 301; reference/can.md §3): answers one
+// Expedited SDO server of an emulated slave (CiA 301; docs/canopen.md §3): answers one
 // request frame on 0x600 + node with one response on 0x580 + node, against an
 // ObjectDictionary. The device adds its own rules (PDO mapping state, supported modes, …)
 // through SdoWriteHooks; refusals are SDO aborts `80 ii ii ss cc cc cc cc`.

@@ -1,4 +1,4 @@
-// Hybrid force/position control on the table (DESIGN §1): approach, press with 10 N along the
+// Hybrid force/position control on the table (docs/architecture.md §1): approach, press with 10 N along the
 // table normal (base z), slide 20 cm along the surface. Expectations: the contact force from
 // the recorded F/T readings with the 0.5 kg tool's weight removed (sensor orientation from the
 // test's model — not the plugin's compensation), the goal force, and the straight-line quintic

@@ -1,4 +1,4 @@
-// Null space (DESIGN §1): with the tip held by `nullspace`, a POSTURE goal moves the elbow
+// Null space (docs/architecture.md §1): with the tip held by `nullspace`, a POSTURE goal moves the elbow
 // (iiwa joint 3) by 0.5 rad. With Nᵀ = I − Jᵀ J̄ᵀ the posture torque causes no tip
 // acceleration; with the Moore–Penrose projector (the test plugin nullspace_moore_penrose) it does. Expectations:
 // the tip pose at the start, recomputed from the recorded joint states with the test's model.

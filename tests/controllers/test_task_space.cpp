@@ -1,4 +1,4 @@
-// The closed-loop claims of DESIGN §1 for the task-space plugins, in the lockstep simulation,
+// The closed-loop claims of docs/architecture.md §1 for the task-space plugins, in the lockstep simulation,
 // through the real torquelab-hal and torquelab-supervisor. Expectations are independent of the
 // controllers: the closed-form solution of ë + D ė + K e = 0, the goal force, the tip pose
 // recomputed from the recorded joint states with the model.

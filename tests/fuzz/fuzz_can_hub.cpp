@@ -1,4 +1,4 @@
-// libFuzzer target: the userspace CAN hub's protocol (hal/can/port/hub*.{h,cpp}, reference/can.md
+// libFuzzer target: the userspace CAN hub's protocol (hal/can/port/hub*.{h,cpp}, docs/canopen.md
 // §12). One Hub runs in this process on its own bus; client A writes raw SEQPACKET records of any
 // size and content to it (what any local process can do), port C sends frames through HubPort,
 // port B receives through HubPort with fuzzed filters, error mask and recv-own.

@@ -222,7 +222,7 @@ TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
   EXPECT_GE((hold->utime - reference->utime) * 1e-3, 19.9);
   // The HAL's claim: the first cycle that starts after 20 ms holds (so the cycle before it
   // started within 20 ms + scheduling noise). The wall-clock bound adds the host's wake-up
-  // spikes (1–3 ms on this VM, DESIGN §4).
+  // spikes (1–3 ms on this VM, docs/architecture.md §3).
   const joint_state_t* before = nullptr;
   for (const auto& s : client.stream)
     if (s.seq == hold->seq - 1) before = &s;

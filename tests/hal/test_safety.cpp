@@ -1,4 +1,4 @@
-// SafetyCore alone: every rule of DESIGN §4 with synthetic time and a closed-form gravity.
+// SafetyCore alone: every rule of docs/architecture.md §3 with synthetic time and a closed-form gravity.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,6 +1,6 @@
 // The model against independent expectations: the planar arm's closed form, a second library
 // (orocos KDL) on the same URDF, finite differences, the public iiwa regression values, and
-// the identities of task-space control theory (DESIGN §1).
+// the identities of task-space control theory (docs/architecture.md §1).
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -55,7 +55,9 @@ TEST_F(ModelTest, Planar2MatchesReferenceTable) {
   struct Row {
     double q1, q2, qd1, qd2, M11, M12, M22, c1, c2, g1, g2, px, py;
   };
-  // shared/reference/simbody-and-robots.md §11, model B.
+  // The closed form of two uniform rods (l = 0.5 m, m = 1 kg, lc = 0.25 m, I = m l²/12), worked out
+  // by hand: M11 = I1 + I2 + m lc² + m (l² + lc² + 2 l lc cos q2), M12 = I2 + m (lc² + l lc cos q2),
+  // M22 = I2 + m lc², c = h [−(2 q̇1 q̇2 + q̇2²); q̇1²] with h = m l lc sin q2, g from the rods' COMs.
   const Row rows[] = {
       {0, 0, 0, 0, 0.6666666667, 0.2083333333, 0.0833333333, 0, 0, 9.81, 2.4525, 1, 0},
       {0.3, -0.7, 0.5, 1.2, 0.6078772135, 0.1789386067, 0.0833333333, 0.2125918368, -0.0201318027, 9.2877903065,

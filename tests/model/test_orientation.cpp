@@ -1,4 +1,4 @@
-// Orientation maps of DESIGN §1 against finite differences of the RPY angles and the
+// Orientation maps of docs/architecture.md §1 against finite differences of the RPY angles and the
 // quaternion along a rotation with known angular velocity, and the RPY convention against
 // urdfdom's own (R = Rz(yaw) Ry(pitch) Rx(roll)).
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 // Every shipped plugin (each lib*.so in build/plugins/): loads, starts holding the measured
 // pose, and its update() and set_goal() allocate nothing. joint_pd: converges to q_d with no
-// steady-state error on an exact model (DESIGN §1 table).
+// steady-state error on an exact model (docs/architecture.md §1 table).
 #include <gtest/gtest.h>
 
 #include <filesystem>

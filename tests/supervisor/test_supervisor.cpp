@@ -1,4 +1,4 @@
-// The supervisor core in-process (DESIGN §5, issue 4): load errors, switching without a
+// The supervisor core in-process (docs/architecture.md §4, issue 4): load errors, switching without a
 // torque step, fallback to hold, hot reload, parameters, the allocation-free cycle.
 #include <gtest/gtest.h>
 

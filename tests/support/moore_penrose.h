@@ -7,7 +7,7 @@
 namespace torquelab {
 
 /// Moore–Penrose (A = I) null-space projector for torques, Nᵀ_MP = I − Jᵀ (J⁺)ᵀ with
-/// J⁺ = Jᵀ (J Jᵀ)⁻¹. Not dynamically consistent: test-only comparison (DESIGN §1).
+/// J⁺ = Jᵀ (J Jᵀ)⁻¹. Not dynamically consistent: test-only comparison (docs/architecture.md §1).
 inline void moore_penrose_projector(const ModelData& m, MatrixN& N_T) {
   const MatrixT JJt = m.J_task * m.J_task.transpose();
   const MatrixNT J_pinv = m.J_task.transpose() * JJt.inverse();

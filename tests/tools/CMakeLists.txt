@@ -83,7 +83,7 @@ if(TORQUELAB_PYTHON3)
   set_tests_properties(ChannelsDocMatchesLcm PROPERTIES TIMEOUT 30)
 endif()
 
-# A controller outside the tree (README "Writing a controller"): install into a temporary prefix,
+# A controller outside the tree (docs/sdk.md): install into a temporary prefix,
 # `torquelab new-controller`, build it against the installed package from a clean folder (its own
 # test included), then load, switch, rebuild and hot-reload it on the installed stack.
 if(TORQUELAB_PYTHON3 AND TORQUELAB_HAL_HAVE_SIM AND TORQUELAB_SANITIZE STREQUAL "")

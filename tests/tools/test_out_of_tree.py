@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A controller written outside torquelab's tree, the way the README's "Writing a controller"
+"""A controller written outside torquelab's tree, the way docs/sdk.md
 says: install torquelab into a temporary prefix, `torquelab new-controller` in a clean folder,
 build the project against the installed package (its own test included), then, with the
 installed stack up (`torquelab up`, plugins and robot found from the prefix), `torquelab load`,

@@ -1,7 +1,7 @@
 # torquelab_add_controller(NAME SOURCES src... [LIBS lib...] [OUTPUT_DIR dir] [TARGET target]
 #                          [CHECK_ROBOT robot.yaml] [NO_CHECK])
 #
-# Builds the controller plugin lib<NAME>.so, the way the supervisor needs it (DESIGN §5):
+# Builds the controller plugin lib<NAME>.so, the way the supervisor needs it (docs/architecture.md §4):
 #   - a MODULE library linked against the controller contract (torquelab::controller: the
 #     headers, Eigen, the robot model), C++20;
 #   - -fno-gnu-unique (GCC): without it, a plugin's inline/template statics are STB_GNU_UNIQUE,

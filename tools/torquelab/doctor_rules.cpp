@@ -98,7 +98,7 @@ Finding judge_kernel(const KernelInfo& k) {
           (k.realtime_flag ? "is " + *k.realtime_flag : "absent"),
       "on the arm, boot a PREEMPT_RT kernel (Debian: `apt-get install linux-image-rt-amd64`, reboot, check "
       "`cat /sys/kernel/realtime` prints 1); without it other processes' kernel work stalls the HAL (10 ms on the "
-      "development VM, README \"Real time\"); 20–30 ms and the drives' master watch stops the arm");
+      "development VM, docs/programs.md, \"Scheduling\"); 20–30 ms and the drives' master watch stops the arm");
 }
 
 Finding judge_cpu_governor(const std::map<int, std::string>& governors) {
@@ -140,7 +140,7 @@ Finding judge_isolated_cores(const std::string& isolated, int cpus) {
                   " rcu_nocbs=" + std::to_string(cpus - 1) +
                   "` to GRUB_CMDLINE_LINUX in /etc/default/grub, `update-grub`, reboot, and start the stack with "
                   "`taskset -c " +
-                  std::to_string(cpus - 1) + " build/bin/torquelab up …`");
+                  std::to_string(cpus - 1) + " torquelab up …`");
 }
 
 LcmUrl parse_lcm_url(const std::string& url_in) {

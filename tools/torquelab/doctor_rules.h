@@ -9,7 +9,7 @@
 //  - memory locking: the HAL calls mlockall(MCL_CURRENT|MCL_FUTURE); refused → a page fault can
 //    stall a cycle → fail; allowed but under a finite RLIMIT_MEMLOCK → later allocations of the
 //    locked process fail when they pass the limit → warn below kMemlockComfortable.
-//  - kernel: not PREEMPT_RT → warn (README "Real time": stalls of 10 ms were measured on
+//  - kernel: not PREEMPT_RT → warn (docs/programs.md, "Scheduling": stalls of 10 ms were measured on
 //    PREEMPT_NONE, above 20 ms the drives' master watch stops the arm: safe, not usable).
 //  - CPU governor other than performance → warn (frequency ramps add latency).
 //  - no isolated core → warn (the HAL shares its core).

@@ -1,5 +1,5 @@
 # hal/can/canopen: frame-level CANopen / CiA 402 / ATI Net CAN OEM codecs and state logic
-# (DESIGN §4, reference/can.md). Pure: no I/O, no clock, no dependency on hal/can/port —
+# (docs/architecture.md §3, docs/canopen.md). Pure: no I/O, no clock, no dependency on hal/can/port —
 # frames are Linux `struct can_frame` (<linux/can.h>, linux-libc-dev).
 add_library(torquelab_canopen STATIC
   frame.cpp

@@ -1,4 +1,4 @@
-// ATI Net CAN OEM force/torque board (9105-NETCANOEM, ATI manual 9610-05-1030; reference/can.md
+// ATI Net CAN OEM force/torque board (9105-NETCANOEM, ATI manual 9610-05-1030; docs/canopen.md
 // §10). 11-bit ID = (base_id << 4) | opcode, base 0x00..0x7F (use 0x68 → 0x680..0x68F, free
 // in the CANopen predefined set, or a bus of its own). **Payloads are big-endian**: gauges
 // INT16, matrix elements IEEE-754 float32, counts UINT32.

@@ -1,4 +1,4 @@
-// CAN bus budget (reference/can.md §13): bit times per frame and the per-cycle load of a
+// CAN bus budget (docs/canopen.md §13): bit times per frame and the per-cycle load of a
 // bus configuration, with the check the master runs before it starts: Σ worst-case bits per
 // cycle ≤ 80 % of bitrate · T, else refuse.
 //

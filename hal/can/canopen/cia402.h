@@ -1,4 +1,4 @@
-// CiA 402 drive state machine, master side (reference/can.md §8.1–8.3): statusword (0x6041)
+// CiA 402 drive state machine, master side (docs/canopen.md §8.1–8.3): statusword (0x6041)
 // decode, the controlword (0x6040) of each command and transition, and a pure step function
 // that walks a drive toward a target state, one controlword per cycle.
 #pragma once

@@ -1,4 +1,4 @@
-// A minimal simulated CiA 402 drive state machine (slave side of reference/can.md §8.1–8.3),
+// A minimal simulated CiA 402 drive state machine (slave side of docs/canopen.md §8.1–8.3),
 // for tests and for the drive emulator: takes the controlword latched at a SYNC, produces the
 // statusword. No OD, no timing, no motion: the emulator adds those around it.
 //

@@ -1,4 +1,4 @@
-// CANopen COB-IDs of the CiA 301 predefined connection set (11-bit; reference/can.md §1):
+// CANopen COB-IDs of the CiA 301 predefined connection set (11-bit; docs/canopen.md §1):
 // COB-ID = function code + node-id, node-id 1..127. A lower ID wins arbitration:
 // NMT > SYNC > EMCY > PDOs > SDO > heartbeat.
 //

@@ -1,4 +1,4 @@
-// SI conversion for cyclic synchronous torque (CST) drives (reference/can.md §8.5–8.6), done
+// SI conversion for cyclic synchronous torque (CST) drives (docs/canopen.md §8.5–8.6), done
 // once in the driver. Every device parameter is an explicit argument, read from the drive's
 // OD at bring-up:
 //   rated_torque_mNm   0x6076 (UNSIGNED32, mNm; motor side)

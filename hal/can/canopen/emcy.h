@@ -1,4 +1,4 @@
-// EMCY (CiA 301; reference/can.md §7): frame 0x080 + node, DLC 8 — bytes 0–1 error code
+// EMCY (CiA 301; docs/canopen.md §7): frame 0x080 + node, DLC 8 — bytes 0–1 error code
 // UNSIGNED16 little-endian, byte 2 error register (copy of 0x1001), bytes 3–7
 // manufacturer-specific. Code 0x0000 = error reset / no error (sent when the last error
 // clears). CiA 402 drives mirror the last code in 0x603F.

@@ -1,4 +1,4 @@
-// NMT module control and NMT error control (heartbeat / boot-up) — reference/can.md §2, §6.
+// NMT module control and NMT error control (heartbeat / boot-up) — docs/canopen.md §2, §6.
 //
 // Command frame `000#<cs><node>` (node 0 = all). Heartbeat frame `7nn#<state>`, DLC 1,
 // state in bits 0–6 (bit 7 is the node-guarding toggle and is ignored); boot-up = `7nn#00`.

@@ -1,4 +1,4 @@
-// PDOs (CiA 301; reference/can.md §4): mapping entries, the SDO sequence that (re)maps a
+// PDOs (CiA 301; docs/canopen.md §4): mapping entries, the SDO sequence that (re)maps a
 // PDO, and packing / unpacking of a mapped PDO's data bytes.
 //
 // Objects: 0x1400+k / 0x1600+k RPDO(k+1) communication / mapping, 0x1800+k / 0x1A00+k TPDO(k+1).

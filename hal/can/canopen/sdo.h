@@ -1,4 +1,4 @@
-// Expedited SDO client (CiA 301; reference/can.md §3): encode download (write, 1–4 bytes)
+// Expedited SDO client (CiA 301; docs/canopen.md §3): encode download (write, 1–4 bytes)
 // and upload (read) requests, decode the server's response against the request it answers,
 // and track one pending transfer with a timeout (time is an argument; no clock inside).
 //

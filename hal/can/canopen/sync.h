@@ -1,4 +1,4 @@
-// SYNC (CiA 301; reference/can.md §5): the cycle's time base. The master sends `080#` every
+// SYNC (CiA 301; docs/canopen.md §5): the cycle's time base. The master sends `080#` every
 // period T (0x1006, µs); drives sample at SYNC k and latch RPDOs at SYNC k+1, so a command
 // computed from feedback of cycle k acts one cycle later by design.
 #pragma once

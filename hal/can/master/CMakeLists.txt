@@ -1,6 +1,6 @@
 # hal/can/master: the CANopen master (SDO client, bring-up, SYNC/PDO cycle, heartbeat and EMCY
 # consumers), the CiA 402 CST drive driver, the ATI F/T driver and the CAN HAL backend
-# (DESIGN §4, reference/can.md). Built on the pure codecs of hal/can/canopen and CanPort.
+# (docs/architecture.md §3, docs/canopen.md). Built on the pure codecs of hal/can/canopen and CanPort.
 add_library(torquelab_can_master STATIC
   sdo_client.cpp
   bringup.cpp

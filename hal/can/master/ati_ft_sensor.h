@@ -1,9 +1,9 @@
-// AtiFtSensor: the ATI Net CAN OEM board behind hal::ForceTorqueSensor (reference/can.md §10).
+// AtiFtSensor: the ATI Net CAN OEM board behind hal::ForceTorqueSensor (docs/canopen.md §10).
 // Holds no port: CanMaster sends request_frame() after each SYNC on the sensor's bus and feeds
 // every received frame to on_frame(); the two SG replies are paired by AtiSampleAssembler.
 //
 //   read()  w = M · (sg − bias) / counts (canopen::ati_wrench) of the last complete sample.
-//           The calibration is read from the board at bring-up (reference/can.md §10):
+//           The calibration is read from the board at bring-up (docs/canopen.md §10):
 //           calibration_requests() asks for the counts per force / torque (0x7), the unit
 //           codes (0x8, must be N and N·m: 2 / 3) and the six matrix rows (0x2 → replies 0x2,
 //           0x3, 0x4); on_frame() takes the replies until calibrated(), or sets

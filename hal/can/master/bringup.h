@@ -1,4 +1,4 @@
-// Bring-up of one CiA 402 drive in cyclic synchronous torque mode (reference/can.md §9), as a
+// Bring-up of one CiA 402 drive in cyclic synchronous torque mode (docs/canopen.md §9), as a
 // list of steps run against frames: the caller feeds every received frame to on_frame(), calls
 // on_cycle() once per cycle (before it sends SYNC) and sends what they return. Pure: no I/O,
 // no clock (time is an argument), so a test drives it with a fake node frame by frame.

@@ -33,7 +33,7 @@
 //     base_id: 0x68             # optional (default 0x68 → IDs 0x680..0x68F)
 //     frame: ft_sensor          # optional
 //
-// Bus budget (reference/can.md §13): at 1 kHz and 1 Mbit/s, 3 drives per bus; the F/T sensor
+// Bus budget (docs/canopen.md §13): at 1 kHz and 1 Mbit/s, 3 drives per bus; the F/T sensor
 // wants a bus of its own. CanMaster refuses a configuration above 80 % worst-case load.
 // Every error names the file, the key (with its path, e.g. joints[2].node) and the value.
 #pragma once

@@ -1,4 +1,4 @@
-// CanMaster: the CANopen master of the CAN backend (DESIGN §4; reference/can.md §5–§9, §13).
+// CanMaster: the CANopen master of the CAN backend (docs/architecture.md §3; docs/canopen.md §5–§9, §13).
 // Owns the buses (one CanPort each), the CiA 402 drives and optionally an ATI F/T sensor.
 //
 // Configuration (constructor): node-ids unique per bus and ≠ the master's, bus indices valid,

@@ -1,5 +1,5 @@
 // Cia402Drive: one CiA 402 drive in cyclic synchronous torque mode behind hal::Drive
-// (DESIGN §4; reference/can.md §8). It holds no port: CanMaster feeds it the TPDO1 of each
+// (docs/architecture.md §3; docs/canopen.md §8). It holds no port: CanMaster feeds it the TPDO1 of each
 // cycle and sends the RPDO1 it builds, so the driver is testable on frames alone.
 //
 //   enable()     → target Operation enabled (faults are reset on the way: 0x0000, 0x0080)

@@ -1,4 +1,4 @@
-// The PDO set the master configures on every CST drive (reference/can.md §4.1, §9 step 3),
+// The PDO set the master configures on every CST drive (docs/canopen.md §4.1, §9 step 3),
 // chosen to fit 3 drives per 1 Mbit/s bus at 1 kHz in the worst case (§13):
 //   RPDO1 (master → drive, 4 bytes): controlword 0x6040, target torque 0x6071      type 1
 //   TPDO1 (drive → master, 8 bytes): statusword 0x6041, position 0x6064, torque 0x6077  type 1

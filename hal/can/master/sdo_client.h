@@ -1,4 +1,4 @@
-// SDO client of the CANopen master (reference/can.md §3): one pending expedited transfer per
+// SDO client of the CANopen master (docs/canopen.md §3): one pending expedited transfer per
 // server node, a timeout, no retries. Every failure — server abort, timeout, malformed reply —
 // becomes one message naming the node, the object index:subindex, what was sent and what came
 // back, e.g.

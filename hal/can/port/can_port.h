@@ -1,7 +1,7 @@
-// CanPort: one raw CAN channel, the lowest layer of the CAN backend (DESIGN §4).
+// CanPort: one raw CAN channel, the lowest layer of the CAN backend (docs/architecture.md §3).
 //
 // Two implementations stand behind this interface and the code above cannot tell which it
-// talks to (reference/can.md §11, §12):
+// talks to (docs/canopen.md §11, §12):
 //   SocketCanPort  PF_CAN / SOCK_RAW / CAN_RAW on a kernel interface (can0, vcan0, …)
 //   HubPort        a client of the userspace hub (hal/can/port/hub.h) on machines whose kernel
 //                  has no CAN support; same framing, same delivery rules.

@@ -1,4 +1,4 @@
-// The SocketCAN receive rule for one raw socket (reference/can.md §11), written once: the
+// The SocketCAN receive rule for one raw socket (docs/canopen.md §11), written once: the
 // kernel applies it to PF_CAN sockets (net/can/af_can.c, net/can/raw.c), HubPort applies this
 // function to reproduce it. Pure functions, no state, real-time safe.
 //

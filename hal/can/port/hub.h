@@ -1,5 +1,5 @@
 // Hub: the userspace stand-in for a CAN bus on machines without kernel CAN
-// (reference/can.md §12; wire convention in hub_protocol.h). One hub serves one bus name on
+// (docs/canopen.md §12; wire convention in hub_protocol.h). One hub serves one bus name on
 // an abstract AF_UNIX SOCK_SEQPACKET address; HubPort is its client.
 //
 // What it does with every 16-byte record a client sends:

@@ -1,5 +1,5 @@
 // HubPort: CanPort on a bus of the userspace CAN hub (hub.h), for machines without kernel CAN
-// (reference/can.md §12). The read/write/poll code is the one used with PF_CAN; what the
+// (docs/canopen.md §12). The read/write/poll code is the one used with PF_CAN; what the
 // kernel does per socket is done here: the filter rule and error mask (filter.h), dropping
 // the hub's own-frame echo unless recv-own is on. Frames are stamped with CLOCK_MONOTONIC.
 #pragma once

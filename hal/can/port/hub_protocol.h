@@ -1,5 +1,5 @@
 // The wire convention between the userspace CAN hub (hub.h) and its clients (hub_port.h),
-// reference/can.md §12. Given one home so both sides read the same constants.
+// docs/canopen.md §12. Given one home so both sides read the same constants.
 //
 //   Transport  AF_UNIX SOCK_SEQPACKET, abstract address "\0torquelab-<bus>" (no file, gone
 //              when the hub exits). One record = one raw 16-byte struct can_frame, host order.

@@ -1,5 +1,5 @@
 // SocketCanPort: CanPort on a kernel CAN interface (PF_CAN, SOCK_RAW, CAN_RAW), see
-// reference/can.md §11. The kernel applies the filters, the error mask and the own-frame rule;
+// docs/canopen.md §11. The kernel applies the filters, the error mask and the own-frame rule;
 // own frames are recognised by MSG_CONFIRM. Frames are stamped with CLOCK_MONOTONIC in
 // userspace after recvmsg (SO_TIMESTAMP would give the realtime clock).
 //

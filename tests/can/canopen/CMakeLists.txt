@@ -1,4 +1,4 @@
-# Tests of hal/can/canopen against the reference's golden frames and tables (reference/can.md).
+# Tests of hal/can/canopen against the reference's golden frames and tables (docs/canopen.md).
 torquelab_test(test_canopen
   test_nmt_sync.cpp
   test_sdo.cpp

@@ -1,4 +1,4 @@
-// Test support: frames in the can-utils `ID#DATA` notation of reference/can.md, so expected
+// Test support: frames in the can-utils `ID#DATA` notation of docs/canopen.md, so expected
 // frames are copied as text from the reference. Parser and printer are written here, apart
 // from the library's own formatter, so a bug there cannot hide one in the codecs.
 #pragma once

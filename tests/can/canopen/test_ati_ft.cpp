@@ -1,4 +1,4 @@
-// ATI Net CAN OEM codec against the decode vectors of reference/can.md §10 (base 0x68).
+// ATI Net CAN OEM codec against the decode vectors of docs/canopen.md §10 (base 0x68).
 #include <gtest/gtest.h>
 
 #include <array>

@@ -1,4 +1,4 @@
-// Bus budget against reference/can.md §13 (bit-count table, drives-per-bus table, F/T cost).
+// Bus budget against docs/canopen.md §13 (bit-count table, drives-per-bus table, F/T cost).
 #include <gtest/gtest.h>
 
 #include <cmath>

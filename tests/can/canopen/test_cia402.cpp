@@ -1,4 +1,4 @@
-// CiA 402 state machine against reference/can.md §8.1 (controlword commands), §8.2 (statusword
+// CiA 402 state machine against docs/canopen.md §8.1 (controlword commands), §8.2 (statusword
 // decode table), §8.3 (transitions), §9 step 6 (enable order), and the SI conversion of §8.6.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// EMCY decode against reference/can.md §7 (layout, golden frames, code classes).
+// EMCY decode against docs/canopen.md §7 (layout, golden frames, code classes).
 #include <gtest/gtest.h>
 
 #include <string>

@@ -1,4 +1,4 @@
-// NMT, heartbeat, SYNC and COB-IDs against reference/can.md §1, §2, §5, §6.
+// NMT, heartbeat, SYNC and COB-IDs against docs/canopen.md §1, §2, §5, §6.
 #include <gtest/gtest.h>
 
 #include "can/canopen/frame_text.h"

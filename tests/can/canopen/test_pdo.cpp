@@ -1,4 +1,4 @@
-// PDO mapping, remap sequence and packing against reference/can.md §4 (mapping entries,
+// PDO mapping, remap sequence and packing against docs/canopen.md §4 (mapping entries,
 // remap golden frames §4.1) and the TPDO1 / RPDO1 worked example of §8.6.
 #include <gtest/gtest.h>
 

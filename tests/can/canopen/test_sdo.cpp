@@ -1,4 +1,4 @@
-// Expedited SDO client against reference/can.md §3 (layout, command specifiers, abort codes)
+// Expedited SDO client against docs/canopen.md §3 (layout, command specifiers, abort codes)
 // and the golden vectors of §3.1, copied as text.
 #include <gtest/gtest.h>
 

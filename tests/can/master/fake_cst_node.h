@@ -1,9 +1,9 @@
-// Test support: a fake CiA 402 CST drive node, written for these tests from reference/can.md
+// Test support: a fake CiA 402 CST drive node, written for these tests from docs/canopen.md
 // and the canopen codecs (not from the emulator): a small object dictionary behind an
 // expedited SDO server, NMT, heartbeat, EMCY, PDOs mapped from whatever the master wrote into
 // 0x1600/0x1A00, and a 1-DOF rigid joint (inertia I, no friction) driven by the CST target.
 //
-// Timing of one SYNC (reference/can.md §5): the node latches the RPDO received since the last
+// Timing of one SYNC (docs/canopen.md §5): the node latches the RPDO received since the last
 // SYNC (controlword into the Cia402Slave, target torque), sends TPDO1 sampled now (t_k), then
 // integrates the joint exactly over [t_k, t_k + T] under the latched torque.
 #pragma once

@@ -1,4 +1,4 @@
-// Bring-up of one drive (reference/can.md §9) driven frame by frame against the fake node.
+// Bring-up of one drive (docs/canopen.md §9) driven frame by frame against the fake node.
 // Expected frames are copied as text from the reference (§2, §3.1, §4.1, §8.1), not produced
 // by the codecs under test.
 #include <gtest/gtest.h>

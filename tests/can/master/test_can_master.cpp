@@ -1,6 +1,6 @@
 // CanMaster / CanBackend with fake CST nodes on the userspace hub: bring-up, the 1 kHz cycle
 // against a closed form, heartbeat loss, EMCY, missing TPDOs, and the bus budget
-// (reference/can.md §5–§9, §13).
+// (docs/canopen.md §5–§9, §13).
 #include <gtest/gtest.h>
 
 #include <chrono>

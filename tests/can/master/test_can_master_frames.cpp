@@ -1,5 +1,5 @@
 // CanMaster on an in-process port and virtual time, with the fake node wired frame by frame:
-// deterministic heartbeat timing, the full-TX-queue path (reference/can.md §6, §11), and the
+// deterministic heartbeat timing, the full-TX-queue path (docs/canopen.md §6, §11), and the
 // tie of each TPDO1 to the SYNC it answers (the port echoes the master's own frames, in bus
 // order, as the hub and SocketCAN with CAN_RAW_RECV_OWN_MSGS do).
 #include <gtest/gtest.h>

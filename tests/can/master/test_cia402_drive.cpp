@@ -1,5 +1,5 @@
 // Cia402Drive on frames: the §8.6 worked example (TPDO1 / RPDO1 golden frames), torque
-// saturation, command mapping and fault reporting (reference/can.md §7, §8).
+// saturation, command mapping and fault reporting (docs/canopen.md §7, §8).
 #include <gtest/gtest.h>
 
 #include <cmath>

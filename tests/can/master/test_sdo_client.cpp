@@ -1,5 +1,5 @@
 // SdoChannel / SdoClient: one pending transfer per node, timeout, and failure messages naming
-// node, object, what was sent and what came back (reference/can.md §3, golden vectors §3.1).
+// node, object, what was sent and what came back (docs/canopen.md §3, golden vectors §3.1).
 #include <gtest/gtest.h>
 
 #include <chrono>

@@ -1,4 +1,4 @@
-# Tests of hal/can/port (reference/can.md §11, §12). Hub tests use a distinct bus name per
+# Tests of hal/can/port (docs/canopen.md §11, §12). Hub tests use a distinct bus name per
 # test (pid + tag), so they run in parallel.
 torquelab_test(test_can_filter test_filter.cpp LIBS torquelab_can_port TIMEOUT 30)
 torquelab_test(test_can_hub_port test_hub_port.cpp LIBS torquelab_can_port TIMEOUT 60 LABELS threads)

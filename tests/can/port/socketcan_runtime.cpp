@@ -1,4 +1,4 @@
-// SocketCAN runtime check, a plain program for ctest (reference/can.md §12 test policy):
+// SocketCAN runtime check, a plain program for ctest (docs/canopen.md §12 test policy):
 // opens vcan0, else can0; without kernel CAN or without either interface it says why and
 // exits 77 (ctest: skipped). Where CAN exists it runs a real loopback on the interface:
 // two sockets, recv-own on the sender, filters and error mask set; exit 0 on success, 1 on

@@ -1,4 +1,4 @@
-// The SocketCAN filter rule (reference/can.md §11) against hand-worked cases. Every expected
+// The SocketCAN filter rule (docs/canopen.md §11) against hand-worked cases. Every expected
 // value below was worked out from (id & mask) == (f.id & mask), OR / JOIN and CAN_INV_FILTER,
 // not taken from the code.
 #include <gtest/gtest.h>

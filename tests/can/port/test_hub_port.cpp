@@ -1,5 +1,5 @@
 // The userspace hub (thread) + HubPort reproduce the SocketCAN delivery rules of
-// reference/can.md §11/§12. Each test uses its own bus name; clients are connected one at a
+// docs/canopen.md §11/§12. Each test uses its own bus name; clients are connected one at a
 // time so that hub client id k is the k-th port created.
 #include <gtest/gtest.h>
 #include <linux/can/error.h>

@@ -1,4 +1,4 @@
-# Tests of sim/can against reference/can.md (golden frames, abort codes, closed-form
+# Tests of sim/can against docs/canopen.md (golden frames, abort codes, closed-form
 # motion). Hub tests use a distinct bus name per test (pid + tag), so they run in parallel.
 torquelab_test(test_can_emulator
   test_sdo_server.cpp

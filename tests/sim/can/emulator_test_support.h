@@ -1,5 +1,5 @@
 // Shared by the emulator tests: a drive node on a 1-DOF joint with a frame buffer, driven by
-// frames written in the can-utils notation of reference/can.md.
+// frames written in the can-utils notation of docs/canopen.md.
 #pragma once
 
 #include <gtest/gtest.h>

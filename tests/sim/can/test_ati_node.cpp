@@ -1,4 +1,4 @@
-// The ATI Net CAN OEM emulator against the reference's protocol (reference/can.md §10): its
+// The ATI Net CAN OEM emulator against the reference's protocol (docs/canopen.md §10): its
 // replies decoded by the host-side codecs of hal/can/canopen/ati_ft.h give back the wrench that
 // was set, within one gauge count.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// The drive node's NMT slave, heartbeat, PDOs and CST motion (reference/can.md §2, §4–§9),
+// The drive node's NMT slave, heartbeat, PDOs and CST motion (docs/canopen.md §2, §4–§9),
 // checked against the reference's frames and against the closed-form motion of a 1-DOF joint.
 #include <cmath>
 #include <numbers>

@@ -1,4 +1,4 @@
-// The emulator over the real userspace hub (reference/can.md §12), with a second HubPort
+// The emulator over the real userspace hub (docs/canopen.md §12), with a second HubPort
 // acting as the master: bring-up §9 (boot-up, SDO, §4.1 remap, heartbeat, NMT start, CiA 402
 // enable), CST motion against the closed form, and the ATI board; then the
 // torquelab-drive-emulator program as a process. The master side uses only the host codecs

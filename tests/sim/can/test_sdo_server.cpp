@@ -1,4 +1,4 @@
-// The drive's SDO server and object dictionary against the golden frames of reference/can.md
+// The drive's SDO server and object dictionary against the golden frames of docs/canopen.md
 // §3.1 and the CiA 301 abort codes, one cause each.
 #include "sim/can/emulator_test_support.h"
 

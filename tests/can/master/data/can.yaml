@@ -1,5 +1,5 @@
 # Example can.yaml (format: hal/can/master/can_config.h): a 7-joint arm at 1 kHz on three
-# 1 Mbit/s buses (3 + 3 + 1 drives, reference/can.md §13) and the F/T sensor on a fourth.
+# 1 Mbit/s buses (3 + 3 + 1 drives, docs/canopen.md §13) and the F/T sensor on a fourth.
 cycle_hz: 1000
 master_node: 1
 heartbeat_timeout_ms: 250

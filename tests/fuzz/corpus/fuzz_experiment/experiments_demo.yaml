@@ -26,7 +26,7 @@ steps:
   - wait: 2
 
   - say: "3. hybrid force/position: approach the table, press 10 N, slide 20 cm at 5 cm/s"
-  # The plugin's shipped parameters (its remedies for a stiff surface; README "Safe defaults").
+  # The plugin's shipped parameters (its remedies for a stiff surface; docs/controllers.md, "Safe defaults").
   - switch: {to: hybrid_force_position, blend_ms: 200}
   - goal: {wrench: [0, 0, -10, 0, 0, 0], axes: z, duration: 0}
   - wait: 3

@@ -1,4 +1,4 @@
-// @NAME@: joint-space computed torque (DESIGN §1 of torquelab, in joint coordinates):
+// @NAME@: joint-space computed torque (docs/architecture.md §1 of torquelab, in joint coordinates):
 //   τ = M(q) (Kp (q_d − q) + Kd (q̇_d − q̇)) + c(q, q̇) + g(q),   Kp = ω², Kd = 2ζω
 // On an exact model every joint's error obeys ë + 2ζω ė + ω² e = 0, whatever the arm's pose.
 // Joint goals move q_d along a quintic over the goal's duration (q̈_d is taken as 0).
