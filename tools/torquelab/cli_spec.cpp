@@ -136,6 +136,11 @@ std::vector<CommandSpec> make_specs() {
        {{"NAME", "", "the controller (lower case, digits, _)"}, {"DIR", "", "the new folder (default ./NAME)"}},
        {}},
       {"spy", "lcm-spy with the torquelab types on its class path (needs a display)", {}, {kLcmUrl}},
+      {"view",
+       "the arm in 3D in the browser, live or from a recording (torquelab-viewer: `torquelab view --help` "
+       "lists its options)",
+       {{"RUN.lcmlog", "", "a recording to replay (default: the live stack)"}},
+       {}},
       {"completion",
        "print the bash completion script: torquelab completion bash > ~/.local/share/bash-completion/completions/torquelab",
        {{"SHELL", "", "bash"}},

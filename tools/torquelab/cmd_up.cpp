@@ -32,25 +32,6 @@ volatile std::sig_atomic_t g_signal = 0;
 void on_signal(int s) { g_signal = s; }
 
 /// Finds a stack executable: next to this one, in the build tree around it, then on PATH.
-fs::path find_program(const std::string& name) {
-  std::error_code ec;
-  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    const fs::path here = self.parent_path(), build = here.parent_path();
-    for (const fs::path& p : {here / name, build / "bin" / name, build / "hal" / name, build / "controllers" / name})
-      if (fs::exists(p, ec)) return p;
-  }
-  if (const char* path = std::getenv("PATH")) {
-    std::string s = path;
-    for (size_t b = 0, e; b <= s.size(); b = e + 1) {
-      e = s.find(':', b);
-      if (e == std::string::npos) e = s.size();
-      const fs::path p = fs::path(s.substr(b, e - b)) / name;
-      if (fs::exists(p, ec)) return p;
-    }
-  }
-  throw std::runtime_error("cannot find " + name + " (build it, or put it on PATH)");
-}
 
 pid_t spawn(const std::vector<std::string>& argv) {
   std::vector<char*> c;
@@ -131,6 +112,26 @@ std::string another_stack(const std::string& url, const std::string& prefix, con
 }
 
 }  // namespace
+
+std::filesystem::path find_program(const std::string& name) {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path here = self.parent_path(), build = here.parent_path();
+    for (const fs::path& p : {here / name, build / "bin" / name, build / "hal" / name, build / "controllers" / name})
+      if (fs::exists(p, ec)) return p;
+  }
+  if (const char* path = std::getenv("PATH")) {
+    std::string s = path;
+    for (size_t b = 0, e; b <= s.size(); b = e + 1) {
+      e = s.find(':', b);
+      if (e == std::string::npos) e = s.size();
+      const fs::path p = fs::path(s.substr(b, e - b)) / name;
+      if (fs::exists(p, ec)) return p;
+    }
+  }
+  throw std::runtime_error("cannot find " + name + " (build it, or put it on PATH)");
+}
 
 int cmd_up(const Args& args) {
   const Options opt("up", args);

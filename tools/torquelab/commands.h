@@ -2,6 +2,7 @@
 // 0 ok, 1 refused/failed at run time, 2 bad usage or bad input.
 #pragma once
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,10 @@ int cmd_export(const Args& args);
 int cmd_doctor(const Args& args);
 int cmd_check_plugin(const Args& args);
 int cmd_new_controller(const Args& args);
+
+/// A torquelab program beside this one (build/bin or PREFIX/bin), else on PATH; throws
+/// std::runtime_error naming it when there is none.
+std::filesystem::path find_program(const std::string& name);
 
 /// Bad command-line input: message names the option and what was expected (exit code 2).
 struct UsageError {

@@ -1,10 +1,14 @@
 // torquelab: the one command-line tool a person types. Every subcommand's command line is defined
 // once, in cli_spec.cpp: the parse, --help, the usage line of an error and the bash completion.
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <exception>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "cli/cli11.h"
 #include "torquelab/args.h"
@@ -20,6 +24,19 @@ int cmd_completion(const Args& args) {
     throw UsageError{"completion: expected the shell, bash (the only one written)"};
   std::fputs(torquelab::cli11::bash_completion(*make_app(), "torquelab").c_str(), stdout);
   return 0;
+}
+
+/// `torquelab view …` is torquelab-viewer: its own command line (tools/viewer) takes the arguments.
+int cmd_view(const Args& args) {
+  const std::string viewer = find_program("torquelab-viewer").string();
+  std::vector<std::string> argv = {viewer};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> c;
+  for (auto& a : argv) c.push_back(a.data());
+  c.push_back(nullptr);
+  ::execv(viewer.c_str(), c.data());
+  std::fprintf(stderr, "torquelab view: cannot run %s: %s\n", viewer.c_str(), std::strerror(errno));
+  return 1;
 }
 
 const std::map<std::string, int (*)(const Args&)>& runners() {
@@ -44,6 +61,7 @@ const std::map<std::string, int (*)(const Args&)>& runners() {
       {"check-plugin", cmd_check_plugin},
       {"new-controller", cmd_new_controller},
       {"spy", cmd_spy},
+      {"view", cmd_view},
       {"completion", cmd_completion},
   };
   return m;
