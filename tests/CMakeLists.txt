@@ -58,3 +58,8 @@ foreach(dir ${TORQUELAB_TEST_DIRS})
     add_subdirectory(${dir})
   endif()
 endforeach()
+# torquelab-viewer's tests go with the tools' (not a TORQUELAB_TEST_DIRS entry: a build folder
+# configured before they existed keeps its cached list, and would silently leave them out).
+if("tools" IN_LIST TORQUELAB_TEST_DIRS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/CMakeLists.txt)
+  add_subdirectory(viewer)
+endif()

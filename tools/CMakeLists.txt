@@ -45,3 +45,4 @@ target_include_directories(torquelab PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(torquelab PRIVATE torquelab_experiment_file torquelab_model torquelab_lcmtypes
                       nlohmann_json::nlohmann_json yaml-cpp torquelab_export torquelab_doctor_rules
                       torquelab_hal torquelab_can_master torquelab_elf torquelab_supervisor_core)
+add_subdirectory(viewer)

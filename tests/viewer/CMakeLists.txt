@@ -1,0 +1,32 @@
+# torquelab-viewer (tools/viewer): the page in Debian's headless chromium (puppeteer-core from the
+# project's npm set-up, no browser download), against a live lockstep stack and its recording, and
+# the server's bounded queues. Needs node and /usr/bin/chromium (scripts/setup installs both).
+find_program(TORQUELAB_NODE node)
+find_program(TORQUELAB_CHROMIUM chromium PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT TARGET torquelab-viewer OR NOT TARGET torquelab-hal OR NOT TORQUELAB_HAL_HAVE_SIM)
+  return()
+endif()
+add_executable(test_viewer test_viewer.cpp)
+target_include_directories(test_viewer PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests
+                           ${PROJECT_SOURCE_DIR}/controllers)
+target_link_libraries(test_viewer PRIVATE torquelab_lcmtypes torquelab_model nlohmann_json::nlohmann_json
+                      GTest::gtest Threads::Threads)
+target_compile_definitions(test_viewer PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                               TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(test_viewer torquelab-viewer torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
+
+# Bounded queues need no browser: a raw WebSocket client that never reads, 1 kHz input.
+add_test(NAME ViewerQueues COMMAND test_viewer 7982 --gtest_filter=ViewerQueues.*)
+torquelab_timeout(queues_timeout 60)
+set_tests_properties(ViewerQueues PROPERTIES TIMEOUT ${queues_timeout})
+
+# The browser tests: one process (the replay test plays the live test's recording).
+if(TORQUELAB_NODE AND TORQUELAB_CHROMIUM AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/puppeteer-core)
+  add_test(NAME ViewerBrowser COMMAND test_viewer 7981 --gtest_filter=ViewerLive.*:ViewerReplay.*)
+  torquelab_timeout(browser_timeout 240)
+  set_tests_properties(ViewerBrowser PROPERTIES TIMEOUT ${browser_timeout} LABELS threads)
+else()
+  # Not silently absent: a test that fails and says what is missing.
+  add_test(NAME ViewerBrowser COMMAND sh -c
+           "echo 'ViewerBrowser needs node, /usr/bin/chromium and node_modules/puppeteer-core: run scripts/setup' >&2; exit 1")
+endif()

@@ -1,0 +1,79 @@
+#include "recording.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "lcmtypes/channels.h"
+
+namespace torquelab::viewer {
+
+Recording::Recording(const std::filesystem::path& path, const std::string& prefix) : prefix_(prefix) {
+  std::ifstream probe(path, std::ios::binary);
+  if (!probe) throw RecordingError("recording '" + path.string() + "': cannot open it (no such file, or unreadable)");
+  unsigned char magic[4] = {0, 0, 0, 0};
+  probe.read(reinterpret_cast<char*>(magic), 4);
+  // lcm-logger's event log: every record begins with the sync word 0xEDA1DA01 (big-endian).
+  if (probe.gcount() != 4 || magic[0] != 0xED || magic[1] != 0xA1 || magic[2] != 0xDA || magic[3] != 0x01)
+    throw RecordingError("recording '" + path.string() +
+                         "': not an LCM log (expected the sync word 0xEDA1DA01 of an lcm-logger file at byte 0)");
+  lcm::LogFile log(path.string(), "r");
+  if (!log.good()) throw RecordingError("recording '" + path.string() + "': LCM cannot read it");
+  const std::string chans[] = {channels::joint_state(prefix), channels::ft(prefix), channels::hal_status(prefix),
+                               channels::supervisor_status(prefix), channels::setpoint(prefix)};
+  bool have_start = false;
+  while (const lcm::LogEvent* e = log.readNextEvent()) {
+    bool ours = false;
+    for (const auto& c : chans) ours = ours || e->channel == c;
+    if (!ours) continue;
+    if (!have_start) start_us_ = e->timestamp, have_start = true;
+    const auto* b = static_cast<const uint8_t*>(e->data);
+    events_.push_back({e->timestamp - start_us_, e->channel, std::vector<uint8_t>(b, b + e->datalen)});
+  }
+  if (events_.empty())
+    throw RecordingError("recording '" + path.string() + "': no message on " + prefix + "_JOINT_STATE, " + prefix +
+                         "_FT, " + prefix + "_HAL_STATUS, " + prefix + "_SUPERVISOR_STATUS or " + prefix +
+                         "_SETPOINT (another --prefix?)");
+  duration_s_ = events_.back().t_us * 1e-6;
+
+  // Phases: runs of the same active controller (a blend is its own phase).
+  for (const auto& e : events_) {
+    if (e.channel == chans[2] && robot_.empty()) {
+      if (auto h = channels::decode<hal_status_t>(e.data.data(), e.data.size())) robot_ = h->robot;
+    }
+    if (e.channel != chans[3]) continue;
+    auto s = channels::decode<supervisor_status_t>(e.data.data(), e.data.size());
+    if (!s) continue;
+    const std::string name = s->blending_to.empty() ? s->active : s->active + " → " + s->blending_to;
+    const double t = e.t_us * 1e-6;
+    if (!phases_.empty() && phases_.back().controller == name) {
+      phases_.back().t1 = t;
+    } else {
+      if (!phases_.empty()) phases_.back().t1 = t;
+      phases_.push_back({t, t, name});
+    }
+  }
+  if (!phases_.empty()) phases_.back().t1 = duration_s_;
+  state_.prefix = prefix_;
+}
+
+const ViewState& Recording::seek(double t_s) {
+  if (!std::isfinite(t_s)) t_s = 0;
+  t_s = std::clamp(t_s, 0.0, duration_s_);
+  const int64_t t_us = std::llround(t_s * 1e6);
+  if (t_us < cursor_us_) {
+    state_ = ViewState{};
+    state_.prefix = prefix_;
+    next_ = 0;
+  }
+  while (next_ < events_.size() && events_[next_].t_us <= t_us) {
+    const Event& e = events_[next_++];
+    fold(state_, e.channel, e.data.data(), static_cast<int64_t>(e.data.size()), start_us_ + e.t_us);
+  }
+  cursor_us_ = t_us;
+  return state_;
+}
+
+}  // namespace torquelab::viewer

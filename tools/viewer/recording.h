@@ -1,0 +1,67 @@
+// A recording (lcm-logger file) as the viewer replays it: the events of the viewer's channels in
+// memory, a cursor that folds them into a ViewState up to a time, and the phases (which controller
+// was active when) for the time slider.
+//
+// Time: seconds since the recording's first event, on lcm-logger's clock (its receipt time stamps),
+// so the slider's position t means "the last message of every channel the logger had received by
+// then".
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "view_state.h"
+
+namespace torquelab::viewer {
+
+/// Not a recording, or unreadable: the message names the file and what was expected.
+class RecordingError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Phase {
+  double t0 = 0, t1 = 0;  // s since the first event
+  std::string controller;  // supervisor_status_t.active (a blend shows as "a → b")
+};
+
+class Recording {
+ public:
+  /// Reads `path` with LCM's lcm::LogFile, keeping the events of prefix's channels. Throws
+  /// RecordingError for a missing file, a file that does not begin with an LCM log record, or one
+  /// with no event on the viewer's channels.
+  Recording(const std::filesystem::path& path, const std::string& prefix);
+
+  double duration_s() const { return duration_s_; }
+  int64_t start_us() const { return start_us_; }
+  const std::vector<Phase>& phases() const { return phases_; }
+  size_t num_events() const { return events_.size(); }
+  const std::string& robot() const { return robot_; }  // from the first HAL status, "" if none
+
+  /// The state at t (s, clamped to [0, duration]): every event with timestamp ≤ start + t folded
+  /// in order. Forward moves fold only the new events; a move back starts again from the beginning.
+  const ViewState& seek(double t_s);
+  /// The clock fold() used: start_us() + t in µs.
+  int64_t now_us() const { return start_us_ + cursor_us_; }
+
+ private:
+  struct Event {
+    int64_t t_us;  // since start
+    std::string channel;
+    std::vector<uint8_t> data;
+  };
+  std::string prefix_;
+  std::vector<Event> events_;
+  std::vector<Phase> phases_;
+  std::string robot_;
+  int64_t start_us_ = 0;
+  double duration_s_ = 0;
+  ViewState state_;
+  size_t next_ = 0;        // first event not folded
+  int64_t cursor_us_ = -1; // the time state_ is at
+};
+
+}  // namespace torquelab::viewer
