@@ -108,9 +108,11 @@ try {
       arrow_visible: v.arrowVisible(), contact_visible: v.contactVisible(), box: v.armScreenBox(),
       panel: document.getElementById('panel').innerText, banner: document.getElementById('banner').innerText };
   }));
-  // The arm is drawn: pixels in its screen box differ from the same scene without it.
-  const withArm = decodePng(Buffer.from(await page.screenshot({ type: 'png' })));
   if (opt('--screenshot')) writeFileSync(opt('--screenshot'), await page.screenshot({ type: 'png' }));
+  // The arm is drawn: pixels in its screen box differ from the same scene without it (the text
+  // overlays, which change by themselves, hidden in both).
+  await page.evaluate(() => { for (const id of ['panel', 'banner', 'replay']) document.getElementById(id).style.visibility = 'hidden'; });
+  const withArm = decodePng(Buffer.from(await page.screenshot({ type: 'png' })));
   await page.evaluate(() => window.torquelabViewer.setArmVisible(false));
   const without = decodePng(Buffer.from(await page.screenshot({ type: 'png' })));
   await page.evaluate(() => window.torquelabViewer.setArmVisible(true));

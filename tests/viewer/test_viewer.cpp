@@ -103,8 +103,11 @@ json probe(int http_port, const std::string& extra) {
   const std::string cmd = "node " + kSrc + "/tests/viewer/browser_probe.mjs http://127.0.0.1:" +
                           std::to_string(http_port) + "/ " + extra;
   const int rc = torquelab::testing::run_command("cd " + kSrc + " && " + cmd, &out);
-  const auto nl = out.rfind('{');
-  json j = rc == 0 && nl != std::string::npos ? json::parse(out.substr(nl), nullptr, false) : json();
+  // Its result is its last line.
+  const auto end = out.find_last_not_of('\n');
+  const auto nl = end == std::string::npos ? std::string::npos : out.rfind('\n', end);
+  const std::string last = end == std::string::npos ? "" : out.substr(nl == std::string::npos ? 0 : nl + 1);
+  json j = rc == 0 ? json::parse(last, nullptr, false) : json();
   if (!j.is_object()) j = json{{"error", "probe exit " + std::to_string(rc) + ": " + out}};
   return j;
 }
@@ -202,7 +205,7 @@ TEST(ViewerLive, PageAppliesTheLastJointStateAndDrawsTheArmThenCountsMalformedIn
   ASSERT_EQ(cli("enable", &out), 0) << out;
   ASSERT_EQ(cli("switch joint_pd --blend-ms 100", &out), 0) << out;
   const double goal[7] = {0.4, 0.6, -0.3, -1.2, 0.5, 0.9, -0.4};
-  ASSERT_EQ(cli("goal joint 0.4,0.6,-0.3,-1.2,0.5,0.9,-0.4 --duration 0.5", &out), 0) << out;
+  ASSERT_EQ(cli("goal joint 0.4,0.6,-0.3,-1.2,0.5,0.9,-0.4 --duration 1.5", &out), 0) << out;
   ASSERT_TRUE(l.wait([&] { return l.states > 0 && std::abs(l.last.position[0] - goal[0]) < 0.01; }, 30))
       << "arm did not reach the goal";
   hal_request_t gate{};

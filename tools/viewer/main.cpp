@@ -324,7 +324,7 @@ int main(int argc, char** argv) {
         const std::string r = live->robot();
         if (!r.empty() && r != rv.name) {
           choose_robot(r);
-          server->broadcast(robot_msg());
+          server->broadcast(robot_msg(), false);
         }
       }
       const auto now = Clock::now();

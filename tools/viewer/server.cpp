@@ -1,6 +1,7 @@
 #include "server.h"
 
 #include <chrono>
+#include <deque>
 #include <fstream>
 #include <sstream>
 #include <optional>
@@ -71,24 +72,36 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       if (ec) return;
       self->open_ = true;
       self->server_.session_opened(self);
-      for (auto& g : self->server_.greeting()) self->send(std::make_shared<const std::string>(std::move(g)));
+      for (auto& g : self->server_.greeting()) self->send(std::make_shared<const std::string>(std::move(g)), false);
       self->read();
     });
   }
 
   bool open() const { return open_; }
-  size_t queued_bytes() const { return (writing_ ? writing_->size() : 0) + (pending_ ? pending_->size() : 0); }
+  size_t queued_bytes() const {
+    size_t n = (writing_ ? writing_->size() : 0) + (pending_ ? pending_->size() : 0);
+    for (const auto& c : control_) n += c->size();
+    return n;
+  }
 
-  void send(std::shared_ptr<const std::string> msg) {
+  /// `frame`: a display frame (a newer one replaces a waiting one); otherwise a message that must
+  /// arrive (the robot, the timeline): queued, at most kMaxControl of them.
+  void send(std::shared_ptr<const std::string> msg, bool frame = true) {
     if (!open_) return;
     if (writing_) {
-      if (pending_) server_.count_dropped();
-      pending_ = std::move(msg);
+      if (frame) {
+        if (pending_) server_.count_dropped();
+        pending_ = std::move(msg);
+      } else {
+        if (control_.size() >= kMaxControl) control_.pop_front();
+        control_.push_back(std::move(msg));
+      }
       const double busy = std::chrono::duration<double>(Clock::now() - write_started_).count();
       if (busy > server_.options().stuck_write_s) {
         // The browser does not read: close the connection (the pending write ends with an error).
         open_ = false;
         pending_.reset();
+        control_.clear();
         server_.count_stuck();
         beast::error_code ec;
         beast::get_lowest_layer(ws_).socket().close(ec);
@@ -110,7 +123,14 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
         self->pending_.reset();
         return;
       }
-      if (self->pending_ && self->open_) self->write(std::move(self->pending_));
+      if (!self->open_) return;
+      if (!self->control_.empty()) {
+        auto next = std::move(self->control_.front());
+        self->control_.pop_front();
+        self->write(std::move(next));
+      } else if (self->pending_) {
+        self->write(std::move(self->pending_));
+      }
     });
   }
 
@@ -131,7 +151,9 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   websocket::stream<beast::tcp_stream> ws_;
   Server& server_;
   beast::flat_buffer buffer_;
+  static constexpr size_t kMaxControl = 8;
   std::shared_ptr<const std::string> writing_, pending_;
+  std::deque<std::shared_ptr<const std::string>> control_;
   Clock::time_point write_started_;
   bool open_ = false;
 };
@@ -254,7 +276,7 @@ bool Server::full() const {
   return n >= opt_.max_clients;
 }
 
-void Server::broadcast(std::string text) {
+void Server::broadcast(std::string text, bool frame) {
   auto msg = std::make_shared<const std::string>(std::move(text));
   std::erase_if(sessions_, [](const std::weak_ptr<WsSession>& w) {
     auto s = w.lock();
@@ -262,7 +284,7 @@ void Server::broadcast(std::string text) {
   });
   for (const auto& w : sessions_)
     if (auto s = w.lock()) {
-      s->send(msg);
+      s->send(msg, frame);
       ++sent_;
     }
 }

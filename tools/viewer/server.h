@@ -3,7 +3,8 @@
 // frame per display tick to every open WebSocket.
 //
 // Back-pressure: each WebSocket holds at most one frame being written and one waiting; a newer
-// frame replaces the waiting one (latest wins, counted as dropped). A client that stops reading
+// frame replaces the waiting one (latest wins, counted as dropped); the few messages that must
+// arrive (the robot, the replay's timeline) queue, at most 8. A client that stops reading
 // therefore costs two frames of memory, and one whose write has not finished for
 // `stuck_write_s` is disconnected. Messages from a browser are capped at 4 KiB; at most
 // `max_clients` WebSockets are open at once (more are answered 503).
@@ -53,8 +54,9 @@ class Server {
   Server(boost::asio::io_context& io, ServerOptions opt, OnGet on_get, OnMessage on_message, OnOpen on_open);
   ~Server();
 
-  /// Sends `text` to every open WebSocket (latest wins per session).
-  void broadcast(std::string text);
+  /// Sends `text` to every open WebSocket: a display frame (`frame`, latest wins per session) or a
+  /// message that must arrive (queued, a few at most).
+  void broadcast(std::string text, bool frame = true);
   ServerStats stats() const;
   unsigned short port() const;  // the bound port (for --port 0)
 

@@ -205,7 +205,9 @@ function panel(f) {
   set('p-server', `${f.server.rate_hz} frames/s to ${f.server.clients} browser(s), ${f.server.frames_dropped} dropped`);
   let banner = '';
   if (!connected) banner = 'viewer server not reachable: reconnecting…';
-  else if (f.no_state) {
+  else if (f.no_state && h && h.paused && h.age_s >= 0 && h.age_s < 1) {
+    banner = `lockstep HAL paused at its gate (cycle ${h.cycles}): no new joint state until it runs on`;
+  } else if (f.no_state) {
     banner = f.state_age_s < 0 ? `no joint state has arrived on ${esc(f.prefix)}_JOINT_STATE (is the stack running? --prefix, --lcm-url?)`
       : `no joint state for ${fmt(f.state_age_s)} s on ${esc(f.prefix)}_JOINT_STATE: the stack stopped or restarts`;
   }
