@@ -15,16 +15,22 @@ target_compile_definitions(test_viewer PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_S
                                                TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_viewer torquelab-viewer torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
 
-# Bounded queues need no browser: a raw WebSocket client that never reads, 1 kHz input.
+# Bounded queues need no browser: a raw WebSocket client that never reads, 1 kHz input. Label
+# `threads`: the server's LCM thread and its Asio thread run under ThreadSanitizer too.
 add_test(NAME ViewerQueues COMMAND test_viewer 7982 --gtest_filter=ViewerQueues.*)
 torquelab_timeout(queues_timeout 60)
-set_tests_properties(ViewerQueues PROPERTIES TIMEOUT ${queues_timeout})
+set_tests_properties(ViewerQueues PROPERTIES TIMEOUT ${queues_timeout} LABELS threads)
 
-# The browser tests: one process (the replay test plays the live test's recording).
+# The browser tests: one process (the replay test plays the live test's recording). They check the
+# page (JavaScript) against the stack; the sanitizer builds, whose instrumented C++ they would only
+# slow down, leave them to the Release suite (ViewerQueues runs the server there).
+if(NOT TORQUELAB_SANITIZE STREQUAL "")
+  return()
+endif()
 if(TORQUELAB_NODE AND TORQUELAB_CHROMIUM AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/puppeteer-core)
   add_test(NAME ViewerBrowser COMMAND test_viewer 7981 --gtest_filter=ViewerLive.*:ViewerReplay.*)
   torquelab_timeout(browser_timeout 240)
-  set_tests_properties(ViewerBrowser PROPERTIES TIMEOUT ${browser_timeout} LABELS threads)
+  set_tests_properties(ViewerBrowser PROPERTIES TIMEOUT ${browser_timeout})
 else()
   # Not silently absent: a test that fails and says what is missing.
   add_test(NAME ViewerBrowser COMMAND sh -c

@@ -2,12 +2,14 @@
 // browser download) and prints, as one JSON line, what the page applied and what the screenshot
 // shows. The C++ test (test_viewer.cpp) judges it against the joint states it received itself.
 //
-//   node browser_probe.mjs URL [--seq N] [--seek T] [--malformed N] [--screenshot FILE]
+//   node browser_probe.mjs URL [--seq N] [--seek T | --seek-phase NAME:F] [--malformed N] [--screenshot FILE]
 //                              [--camera x,y,z,tx,ty,tz] [--timeout S]
 //   --seq N        wait until the page has applied joint state N (live)
 //   --seek T       move the time slider to T s (replay) and wait until the page applied it
+//   --seek-phase NAME:F  the same, at fraction F of the first phase of controller NAME
 //   --malformed N  wait until the page shows at least N malformed messages
 //   --screenshot   also write the whole page as PNG
+//   --camera       camera position and target, base frame (m)
 import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -83,8 +85,16 @@ try {
   if (opt('--seq') !== undefined) {
     await waitFor(page, (s) => String(window.torquelabViewer.applied().seq) === s, opt('--seq'), `joint state seq ${opt('--seq')}`);
   }
-  if (opt('--seek') !== undefined) {
-    const t = Number(opt('--seek'));
+  let seek = opt('--seek');
+  if (opt('--seek-phase') !== undefined) {  // NAME:FRACTION, e.g. hybrid_force_position:0.5
+    const [name, frac] = opt('--seek-phase').split(':');
+    await waitFor(page, () => !!window.torquelabViewer.timeline(), null, 'the timeline');
+    const p = (await page.evaluate(() => window.torquelabViewer.timeline())).phases.find((x) => x.controller === name);
+    if (!p) throw new Error(`no phase '${name}' in the recording`);
+    seek = String(Math.round(1000 * (p.t0 + Number(frac ?? 0.5) * (p.t1 - p.t0))) / 1000);
+  }
+  if (seek !== undefined) {
+    const t = Number(seek);
     await page.evaluate((t) => {  // as a person drags the slider: set it, fire `input`
       const s = document.getElementById('slider'); s.value = String(t); s.dispatchEvent(new Event('input'));
       s.dispatchEvent(new Event('change'));

@@ -293,26 +293,22 @@ std::vector<LogEvent> read_log(const fs::path& p) {
 TEST(ViewerReplay, SliderAtAKnownTimeShowsTheRecordedStateThen) {
   ASSERT_TRUE(fs::exists(recording())) << "ViewerLive made no recording";
   const auto events = read_log(recording());
-  // The viewer's time axis: seconds since the first message on one of its channels.
-  const std::set<std::string> ours = {"ARM_JOINT_STATE", "ARM_FT", "ARM_HAL_STATUS", "ARM_SUPERVISOR_STATUS",
-                                      "ARM_SETPOINT"};
-  int64_t start = -1;
-  std::vector<std::pair<int64_t, joint_state_t>> states;
-  for (const auto& e : events) {
-    if (!ours.count(e.channel)) continue;
-    if (start < 0) start = e.ts;
+  // The viewer's time axis (docs/viewer.md): the HAL's clock, joint_state_t.utime since the first
+  // joint state (the HAL did not restart in this recording).
+  std::vector<joint_state_t> states;
+  for (const auto& e : events)
     if (e.channel == "ARM_JOINT_STATE")
-      if (auto js = channels::decode<joint_state_t>(e.data.data(), e.data.size())) states.emplace_back(e.ts, *js);
-  }
+      if (auto js = channels::decode<joint_state_t>(e.data.data(), e.data.size())) states.push_back(*js);
   ASSERT_GT(states.size(), 500u) << "recording too short";
-  // A time while the arm moves (the goal's first half), on the slider's 1 ms grid.
+  // A time while the arm moves (the goal's first half), on the slider's 1 ms grid, between states.
+  const int64_t first = states.front().utime;
   const size_t mid = states.size() * 6 / 10;
-  const double t = std::ceil((states[mid].first - start) * 1e-3 + 0.5) * 1e-3;
-  const int64_t at = start + std::llround(t * 1e6);
+  const double t = std::ceil((states[mid].utime - first) * 1e-3 + 0.5) * 1e-3;
   const joint_state_t* expected = nullptr;
-  for (const auto& [ts, js] : states)
-    if (ts <= at) expected = &js;
+  for (const auto& js : states)
+    if (js.utime - first <= std::llround(t * 1e6)) expected = &js;
   ASSERT_NE(expected, nullptr);
+  ASSERT_GT(std::abs(expected->velocity[0]), 0.01) << "the arm stands still at " << t << " s: a weak check";
 
   pid_t viewer = 0;
   Reaper reaper{{&viewer}};
@@ -332,6 +328,7 @@ TEST(ViewerReplay, SliderAtAKnownTimeShowsTheRecordedStateThen) {
   EXPECT_NE(names.find("hold;"), std::string::npos) << names;
   EXPECT_NE(names.find("joint_pd;"), std::string::npos) << names;
   EXPECT_NE(std::string(r["panel"]).find("replay"), std::string::npos);
+  EXPECT_NEAR(double(r["timeline"]["duration"]), (states.back().utime - first) * 1e-6, 1e-9);
   kill_and_reap(viewer, SIGINT);
 
   // Not a recording: refused with the reason.

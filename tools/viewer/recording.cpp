@@ -23,14 +23,30 @@ Recording::Recording(const std::filesystem::path& path, const std::string& prefi
   if (!log.good()) throw RecordingError("recording '" + path.string() + "': LCM cannot read it");
   const std::string chans[] = {channels::joint_state(prefix), channels::ft(prefix), channels::hal_status(prefix),
                                channels::supervisor_status(prefix), channels::setpoint(prefix)};
+  // The time axis: the HAL's clock (joint_state_t.utime, simulated time in lockstep) since the
+  // first joint state; every other message at the time of the last joint state before it. A HAL
+  // restarted within the recording (its clock going back) continues the axis 1 ms on.
   bool have_start = false;
+  int64_t base = -1, prev_utime = 0, offset = 0, t_now = 0;
   while (const lcm::LogEvent* e = log.readNextEvent()) {
     bool ours = false;
     for (const auto& c : chans) ours = ours || e->channel == c;
     if (!ours) continue;
     if (!have_start) start_us_ = e->timestamp, have_start = true;
     const auto* b = static_cast<const uint8_t*>(e->data);
-    events_.push_back({e->timestamp - start_us_, e->channel, std::vector<uint8_t>(b, b + e->datalen)});
+    if (e->channel == chans[0]) {
+      if (auto js = channels::decode<joint_state_t>(e->data, e->datalen)) {
+        if (base < 0) {
+          base = js->utime;
+        } else if (js->utime < prev_utime) {
+          offset = t_now + 1000;
+          base = js->utime;
+        }
+        prev_utime = js->utime;
+        t_now = offset + (js->utime - base);
+      }
+    }
+    events_.push_back({t_now, e->channel, std::vector<uint8_t>(b, b + e->datalen)});
   }
   if (events_.empty())
     throw RecordingError("recording '" + path.string() + "': no message on " + prefix + "_JOINT_STATE, " + prefix +

@@ -2,9 +2,11 @@
 // memory, a cursor that folds them into a ViewState up to a time, and the phases (which controller
 // was active when) for the time slider.
 //
-// Time: seconds since the recording's first event, on lcm-logger's clock (its receipt time stamps),
-// so the slider's position t means "the last message of every channel the logger had received by
-// then".
+// Time: the HAL's clock, seconds since the recording's first joint state (joint_state_t.utime:
+// simulated time in lockstep, so an experiment's "wait 2 s" is 2 s on the slider however fast the
+// lockstep ran). Every other message sits at the time of the last joint state the logger received
+// before it; so the slider at t shows the last joint state with utime ≤ first + t, and every other
+// channel's newest message as the logger had it then.
 #pragma once
 
 #include <cstdint>
@@ -41,15 +43,15 @@ class Recording {
   size_t num_events() const { return events_.size(); }
   const std::string& robot() const { return robot_; }  // from the first HAL status, "" if none
 
-  /// The state at t (s, clamped to [0, duration]): every event with timestamp ≤ start + t folded
+  /// The state at t (s, clamped to [0, duration]): every event at time ≤ t folded
   /// in order. Forward moves fold only the new events; a move back starts again from the beginning.
   const ViewState& seek(double t_s);
-  /// The clock fold() used: start_us() + t in µs.
+  /// The clock fold() used (µs): the logger's first time stamp + the time axis.
   int64_t now_us() const { return start_us_ + cursor_us_; }
 
  private:
   struct Event {
-    int64_t t_us;  // since start
+    int64_t t_us;  // on the time axis above, µs
     std::string channel;
     std::vector<uint8_t> data;
   };

@@ -5,7 +5,7 @@ import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import URDFLoader from 'urdf-loader/URDFLoader.js';
 
-const FORCE_SCALE = 0.01;  // m of arrow per N
+const FORCE_SCALE = 0.02;  // m of arrow per N (10 N: 20 cm)
 const $ = (id) => document.getElementById(id);
 
 // ---- scene ----
@@ -61,6 +61,9 @@ function buildExtras(up) {
   robot.add(goal);
   arrow = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 0.1, 0xffe14d, 0.03, 0.018);
   arrow.visible = false;
+  // Drawn over the arm (it starts inside the tool): no depth test, drawn last.
+  for (const m of [arrow.line.material, arrow.cone.material]) { m.depthTest = false; m.transparent = true; }
+  arrow.renderOrder = 10;
   scene.add(arrow);
   contact = new THREE.Mesh(new THREE.CylinderGeometry(0.02, 0.02, 0.003, 24),
     new THREE.MeshStandardMaterial({ color: 0xff2f7d, emissive: 0x661030 }));
@@ -297,6 +300,12 @@ window.torquelabViewer = {
     return [x0, y0, x1, y1];
   },
   setArmVisible: (v) => { robot.visible = v; renderer.render(scene, camera); },
-  setCamera: (pos, target) => { camera.position.set(...pos); controls.target.set(...target); controls.update(); },
+  // Camera position and target in the robot's base frame (m).
+  setCamera: (pos, target) => {
+    world.updateMatrixWorld(true);
+    camera.position.copy(world.localToWorld(new THREE.Vector3(...pos)));
+    controls.target.copy(world.localToWorld(new THREE.Vector3(...target)));
+    controls.update();
+  },
   render: () => renderer.render(scene, camera),
 };
