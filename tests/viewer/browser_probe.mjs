@@ -10,6 +10,7 @@
 //   --malformed N  wait until the page shows at least N malformed messages
 //   --screenshot   also write the whole page as PNG
 //   --camera       camera position and target, base frame (m)
+//   --size W,H     the page's size in CSS pixels (default 960,640)
 import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -77,7 +78,8 @@ try {
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   const external = [];
   page.on('request', (r) => { if (!r.url().startsWith(new URL(url).origin)) external.push(r.url()); });
-  await page.setViewport({ width: 960, height: 640 });
+  const [vw, vh] = (opt('--size') ?? '960,640').split(',').map(Number);
+  await page.setViewport({ width: vw, height: vh });
   await page.goto(url, { waitUntil: 'load', timeout: timeoutMs });
   await waitFor(page, () => window.torquelabViewer && window.torquelabViewer.ready(), null, 'the robot to be drawn');
   const cam = opt('--camera');
