@@ -6,6 +6,9 @@ find_program(TORQUELAB_CHROMIUM chromium PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT TARGET torquelab-viewer OR NOT TARGET torquelab-hal OR NOT TORQUELAB_HAL_HAVE_SIM)
   return()
 endif()
+# The fold of messages into the page's state, alone.
+torquelab_test(test_view_state test_view_state.cpp LIBS torquelab_viewer_core Eigen3::Eigen TIMEOUT 30)
+
 add_executable(test_viewer test_viewer.cpp)
 target_include_directories(test_viewer PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests
                            ${PROJECT_SOURCE_DIR}/controllers)
@@ -35,4 +38,12 @@ else()
   # Not silently absent: a test that fails and says what is missing.
   add_test(NAME ViewerBrowser COMMAND sh -c
            "echo 'ViewerBrowser needs node, /usr/bin/chromium and node_modules/puppeteer-core: run scripts/setup' >&2; exit 1")
+endif()
+
+# docs/viewer.md names only flags and files that exist (and every flag the program has).
+find_program(TORQUELAB_VIEWER_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(TORQUELAB_VIEWER_PYTHON3)
+  add_test(NAME ViewerDocIsTrue COMMAND ${TORQUELAB_VIEWER_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_viewer_doc.py
+                                        $<TARGET_FILE:torquelab-viewer> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(ViewerDocIsTrue PROPERTIES TIMEOUT 30)
 endif()

@@ -100,8 +100,8 @@ int start_viewer(pid_t& pid, std::vector<std::string> args, const std::string& n
 /// Runs the browser probe; its JSON, or a json with "error".
 json probe(int http_port, const std::string& extra) {
   std::string out;
-  const std::string cmd = "node " + kSrc + "/tests/viewer/browser_probe.mjs http://127.0.0.1:" +
-                          std::to_string(http_port) + "/ " + extra;
+  const std::string cmd =
+      "node " + kSrc + "/tests/viewer/browser_probe.mjs http://127.0.0.1:" + std::to_string(http_port) + "/ " + extra;
   const int rc = torquelab::testing::run_command("cd " + kSrc + " && " + cmd, &out);
   // Its result is its last line.
   const auto end = out.find_last_not_of('\n');
@@ -183,9 +183,6 @@ const fs::path& recording() {
   return p;
 }
 joint_state_t g_frozen{};  // the last joint state of the frozen stack
-
-
-
 
 TEST(ViewerLive, PageAppliesTheLastJointStateAndDrawsTheArmThenCountsMalformedInput) {
   Listener l;
@@ -442,7 +439,8 @@ TEST(ViewerQueues, ClientsThatNeverReadOrDisconnectCostTheServerNothing) {
     lcm::LCM lcm(url());
     joint_state_t js{};
     js.num_joints = 7;
-    js.position.assign(7, 0.1), js.velocity.assign(7, 0), js.torque_measured.assign(7, 0), js.torque_applied.assign(7, 0);
+    js.position.assign(7, 0.1), js.velocity.assign(7, 0), js.torque_measured.assign(7, 0),
+        js.torque_applied.assign(7, 0);
     auto next = Clock::now();
     while (publishing) {
       ++js.seq;

@@ -190,7 +190,9 @@ int main(int argc, char** argv) {
   int max_clients = 16;
   app.add_option("--lcm-url", url, "LCM URL (default: LCM_DEFAULT_URL, else LCM's own default)");
   app.add_option("--prefix", prefix, "channel prefix of the arm (ARM_JOINT_STATE, ...)")->capture_default_str();
-  app.add_option("--port", port, "HTTP port (0: any free port, printed)")->capture_default_str()->check(CLI::Range(0, 65535));
+  app.add_option("--port", port, "HTTP port (0: any free port, printed)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65535));
   app.add_option("--bind", bind,
                  "address to listen on; 127.0.0.1 = this machine only, 0.0.0.0 = every network "
                  "(anyone who reaches it sees the arm and steers the replay: docs/viewer.md)")
@@ -203,7 +205,9 @@ int main(int argc, char** argv) {
   app.add_option("--stale", stale_s, "s without a joint state before the page says no state arrives")
       ->capture_default_str()
       ->check(CLI::Range(0.05, 60.0));
-  app.add_option("--max-clients", max_clients, "WebSockets open at once")->capture_default_str()->check(CLI::Range(1, 256));
+  app.add_option("--max-clients", max_clients, "WebSockets open at once")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
   app.add_option("recording", log, "an lcm-logger recording (RUN.lcmlog) to replay instead of the live stack");
   CLI11_PARSE(app, argc, argv);
 
@@ -250,9 +254,7 @@ int main(int argc, char** argv) {
   boost::asio::io_context io{1};
   std::optional<Server> server;
   std::string last_frame = "{}";
-  auto robot_msg = [&] {
-    return json{{"type", "robot"}, {"robot", rv.description}, {"error", rv.error}}.dump();
-  };
+  auto robot_msg = [&] { return json{{"type", "robot"}, {"robot", rv.description}, {"error", rv.error}}.dump(); };
   try {
     ServerOptions opt;
     opt.bind = bind;
@@ -297,9 +299,10 @@ int main(int argc, char** argv) {
   std::printf("torquelab-viewer: %s on http://%s:%u/  (%s, prefix %s)\n", replay ? "replay" : "live", host.c_str(),
               server->port(), replay ? log.c_str() : (url.empty() ? "LCM default URL" : url.c_str()), prefix.c_str());
   if (bind != "127.0.0.1" && bind != "::1" && bind != "localhost")
-    std::printf("torquelab-viewer: listening on %s: every machine that reaches this address sees the arm's state "
-                "(and steers the replay); there is no login\n",
-                bind.c_str());
+    std::printf(
+        "torquelab-viewer: listening on %s: every machine that reaches this address sees the arm's state "
+        "(and steers the replay); there is no login\n",
+        bind.c_str());
   std::fflush(stdout);
 
   // The display tick: one frame for everyone, decimated from whatever rate the input has.
@@ -314,7 +317,9 @@ int main(int argc, char** argv) {
     if (replay) {
       replay->advance();
       f = to_frame(replay->rec.seek(replay->t), replay->rec.now_us(), stale_us);
-      f["replay"] = {{"t", replay->t}, {"duration", replay->rec.duration_s()}, {"playing", replay->playing},
+      f["replay"] = {{"t", replay->t},
+                     {"duration", replay->rec.duration_s()},
+                     {"playing", replay->playing},
                      {"speed", replay->speed}};
       f["mode"] = "replay";
     } else {
@@ -339,10 +344,14 @@ int main(int argc, char** argv) {
     const ServerStats st = server->stats();
     f["robot_version"] = rv.version;
     f["robot_error"] = rv.error;
-    f["server"] = {{"clients", st.clients},         {"frames_sent", st.frames_sent},
-                   {"frames_dropped", st.frames_dropped}, {"closed_stuck", st.clients_closed_stuck},
-                   {"queued_bytes", st.queued_bytes},   {"rate_hz", rate},
-                   {"input_hz", input_hz},             {"tick", ++ticks}};
+    f["server"] = {{"clients", st.clients},
+                   {"frames_sent", st.frames_sent},
+                   {"frames_dropped", st.frames_dropped},
+                   {"closed_stuck", st.clients_closed_stuck},
+                   {"queued_bytes", st.queued_bytes},
+                   {"rate_hz", rate},
+                   {"input_hz", input_hz},
+                   {"tick", ++ticks}};
     last_frame = f.dump();
     server->broadcast(last_frame);
     timer.expires_at(timer.expiry() + period);

@@ -26,7 +26,7 @@ class RecordingError : public std::runtime_error {
 };
 
 struct Phase {
-  double t0 = 0, t1 = 0;  // s since the first event
+  double t0 = 0, t1 = 0;   // s since the first event
   std::string controller;  // supervisor_status_t.active (a blend shows as "a → b")
 };
 
@@ -62,8 +62,8 @@ class Recording {
   int64_t start_us_ = 0;
   double duration_s_ = 0;
   ViewState state_;
-  size_t next_ = 0;        // first event not folded
-  int64_t cursor_us_ = -1; // the time state_ is at
+  size_t next_ = 0;         // first event not folded
+  int64_t cursor_us_ = -1;  // the time state_ is at
 };
 
 }  // namespace torquelab::viewer

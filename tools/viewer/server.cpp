@@ -236,11 +236,16 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 };
 
 Server::Server(net::io_context& io, ServerOptions opt, OnGet on_get, OnMessage on_message, OnOpen on_open)
-    : io_(io), opt_(std::move(opt)), on_get_(std::move(on_get)), on_message_(std::move(on_message)),
-      on_open_(std::move(on_open)), acceptor_(io) {
+    : io_(io),
+      opt_(std::move(opt)),
+      on_get_(std::move(on_get)),
+      on_message_(std::move(on_message)),
+      on_open_(std::move(on_open)),
+      acceptor_(io) {
   beast::error_code ec;
   const auto addr = net::ip::make_address(opt_.bind, ec);
-  if (ec) throw std::runtime_error("--bind '" + opt_.bind + "': not an IP address (expected e.g. 127.0.0.1 or 0.0.0.0)");
+  if (ec)
+    throw std::runtime_error("--bind '" + opt_.bind + "': not an IP address (expected e.g. 127.0.0.1 or 0.0.0.0)");
   const tcp::endpoint ep(addr, opt_.port);
   acceptor_.open(ep.protocol(), ec);
   if (!ec) acceptor_.set_option(net::socket_base::reuse_address(true), ec);

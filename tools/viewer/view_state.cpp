@@ -184,8 +184,8 @@ json to_frame(const ViewState& s, int64_t now_us, int64_t stale_after_us) {
   }
   int64_t bad = 0;
   for (const auto& [ch, n] : s.malformed) bad += n;
-  f["input"] = {{"received", s.received}, {"malformed", s.malformed}, {"malformed_total", bad},
-                {"last_error", s.last_error}};
+  f["input"] = {
+      {"received", s.received}, {"malformed", s.malformed}, {"malformed_total", bad}, {"last_error", s.last_error}};
   return f;
 }
 
