@@ -5,6 +5,13 @@
 
 #include <Eigen/Geometry>
 
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <lcm/lcm-cpp.hpp>
+
+#include "recording.h"
 #include "view_state.h"
 
 namespace torquelab::viewer {
@@ -126,6 +133,65 @@ TEST(ViewState, HalRestartIsCounted) {
   h.instance = 12;
   feed(s, "ARM_HAL_STATUS", h, 3);
   EXPECT_EQ(s.hal_restarts, 1);
+}
+
+// A recording written here with LCM's own writer: 50,000 joint states (past two checkpoints), the
+// HAL restarting (its clock back to 0) after 30,000, a status before the first state.
+TEST(Recording, SeekForwardAndBackOnTheHalClockAcrossCheckpointsAndARestart) {
+  const std::string path = "/tmp/torquelab-test-recording-" + std::to_string(::getpid()) + ".lcmlog";
+  {
+    lcm::LogFile log(path, "w");
+    ASSERT_TRUE(log.good());
+    auto write = [&](const std::string& ch, const std::vector<uint8_t>& b, int64_t ts) {
+      lcm::LogEvent e{};
+      e.timestamp = ts;
+      e.channel = ch;
+      e.datalen = static_cast<int32_t>(b.size());
+      e.data = const_cast<uint8_t*>(b.data());
+      ASSERT_EQ(log.writeEvent(&e), 0);
+    };
+    hal_status_t h{};
+    h.instance = 1;
+    h.robot = "planar2";
+    write("ARM_HAL_STATUS", bytes(h), 1'000'000);
+    for (int i = 0; i < 50000; ++i) {
+      joint_state_t js = state(i, i * 1e-5);
+      js.utime = (i < 30000 ? i : i - 30000) * 1000;  // restart at i = 30000
+      write("ARM_JOINT_STATE", bytes(js), 1'000'000 + i * 10);
+      if (i == 100) write("OTHER_CHANNEL", bytes(js), 1'000'000 + i * 10);
+    }
+  }
+  Recording rec(path, "ARM");
+  std::remove(path.c_str());
+  EXPECT_EQ(rec.robot(), "planar2");
+  EXPECT_EQ(rec.num_events(), 50001u);
+  // 0 … 29.999 s, then 1 ms later the restarted HAL's 0 … 19.999 s.
+  EXPECT_NEAR(rec.duration_s(), 29.999 + 0.001 + 19.999, 1e-9);
+  auto seq_at = [&](double t) { return rec.seek(t).joint_state->seq; };
+  for (double t : {49.0, 0.0, 12.3456, 45.5, 29.9995, 30.0, 31.0, 0.0015, 49.999, 25.0}) {
+    // The last state at or before t on the axis: i ≤ 29999 at t·1000 ms, after it at 30000 + (t − 30)·1000.
+    const int64_t ms = std::llround(std::floor(t * 1000 + 1e-9));
+    const int64_t expected = ms < 30000 ? ms : 30000 + (ms - 30000);
+    EXPECT_EQ(seq_at(t), std::min<int64_t>(expected, 49999)) << "t = " << t;
+  }
+  EXPECT_EQ(rec.seek(-5).joint_state->seq, 0);
+  EXPECT_EQ(rec.seek(1e9).joint_state->seq, 49999);
+  EXPECT_EQ(rec.seek(10).received.at("ARM_JOINT_STATE"), 10001);  // folded from a checkpoint or the start: same counts
+}
+
+TEST(Recording, RefusesWhatIsNoRecording) {
+  const std::string path = "/tmp/torquelab-test-notalog-" + std::to_string(::getpid());
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  std::fputs("hello, not a log", f);
+  std::fclose(f);
+  try {
+    Recording rec(path, "ARM");
+    ADD_FAILURE() << "accepted a text file";
+  } catch (const RecordingError& e) {
+    EXPECT_NE(std::string(e.what()).find("not an LCM log"), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
+  EXPECT_THROW(Recording("/nonexistent/run.lcmlog", "ARM"), RecordingError);
 }
 
 }  // namespace

@@ -43,20 +43,34 @@ class Recording {
   size_t num_events() const { return events_.size(); }
   const std::string& robot() const { return robot_; }  // from the first HAL status, "" if none
 
-  /// The state at t (s, clamped to [0, duration]): every event at time ≤ t folded
-  /// in order. Forward moves fold only the new events; a move back starts again from the beginning.
+  /// The state at t (s, clamped to [0, duration]): every event at time ≤ t folded in order.
+  /// Forward moves fold only the new events; a move back starts from the last checkpoint (a copy
+  /// of the state kept every kCheckpointEvery events) before t, so a seek costs at most that many
+  /// folds.
   const ViewState& seek(double t_s);
   /// The clock fold() used (µs): the logger's first time stamp + the time axis.
   int64_t now_us() const { return start_us_ + cursor_us_; }
 
  private:
+  // Memory: the messages' bytes back to back (about 0.35 KiB per 1 kHz cycle of iiwa14's joint
+  // state and wrench: 1.2 GiB per hour of recording) plus 24 bytes per event.
   struct Event {
-    int64_t t_us;  // on the time axis above, µs
-    std::string channel;
-    std::vector<uint8_t> data;
+    int64_t t_us;     // on the time axis above, µs
+    uint64_t offset;  // into bytes_
+    uint32_t size;
+    uint8_t channel;  // index into channels_
   };
+  struct Checkpoint {
+    size_t next;  // events folded into `state`
+    ViewState state;
+  };
+  static constexpr size_t kCheckpointEvery = 20000;
+  void fold_next();
   std::string prefix_;
+  std::vector<std::string> channels_;
+  std::vector<uint8_t> bytes_;
   std::vector<Event> events_;
+  std::vector<Checkpoint> checkpoints_;
   std::vector<Phase> phases_;
   std::string robot_;
   int64_t start_us_ = 0;
