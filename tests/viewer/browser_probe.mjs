@@ -8,6 +8,8 @@
 //   --seek T       move the time slider to T s (replay) and wait until the page applied it
 //   --seek-phase NAME:F  the same, at fraction F of the first phase of controller NAME
 //   --malformed N  wait until the page shows at least N malformed messages
+//   --through-restart  wait for the stack to stop (the banner) and come back (drawn again);
+//                  --ready-file F is written once the page draws, before the stop is awaited
 //   --screenshot   also write the whole page as PNG
 //   --camera       camera position and target, base frame (m)
 //   --size W,H     the page's size in CSS pixels (default 960,640)
@@ -84,6 +86,19 @@ try {
   await waitFor(page, () => window.torquelabViewer && window.torquelabViewer.ready(), null, 'the robot to be drawn');
   const cam = opt('--camera');
   if (cam) { const c = cam.split(',').map(Number); await page.evaluate((c) => window.torquelabViewer.setCamera(c.slice(0, 3), c.slice(3)), c); }
+  if (args.includes('--through-restart')) {
+    // The same page while the stack goes away and comes back: first the "no state" banner, then
+    // a restarted HAL's states drawn again.
+    await waitFor(page, () => { const f = window.torquelabViewer.lastFrame(); return f && !f.no_state; }, null, 'joint states');
+    result.restarts_before = await page.evaluate(() => window.torquelabViewer.lastFrame().hal.restarts);
+    if (opt('--ready-file')) writeFileSync(opt('--ready-file'), 'ready\n');
+    await waitFor(page, () => window.torquelabViewer.lastFrame().no_state, null, 'the stack to stop');
+    await new Promise((r) => setTimeout(r, 300));
+    result.gap_banner = await page.evaluate(() => document.getElementById('banner').innerText);
+    await waitFor(page, (n) => { const f = window.torquelabViewer.lastFrame(); return !f.no_state && f.hal && f.hal.restarts > n; },
+      result.restarts_before, 'the restarted stack');
+    await new Promise((r) => setTimeout(r, 300));
+  }
   if (opt('--seq') !== undefined) {
     await waitFor(page, (s) => String(window.torquelabViewer.applied().seq) === s, opt('--seq'), `joint state seq ${opt('--seq')}`);
   }

@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <future>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -247,15 +248,32 @@ TEST(ViewerLive, PageAppliesTheLastJointStateAndDrawsTheArmThenCountsMalformedIn
   expect_applied(m, g_frozen);
   expect_drawn(m);
 
-  // Stop the stack: the viewer stays up and the page says that no state arrives.
+  // The stack stops and comes back, while one page stays open: it says that no state arrives, then
+  // draws the new HAL's states by itself. (HALs in real time here: they publish while disabled.)
+  kill_and_reap(logger, SIGINT);
   kill_and_reap(sup, SIGINT);
   kill_and_reap(hal, SIGINT);
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  const json s = probe(http, "");
-  ASSERT_FALSE(s.contains("error")) << s["error"];
-  EXPECT_TRUE(bool(s["frame"]["no_state"]));
-  EXPECT_NE(std::string(s["banner"]).find("no joint state"), std::string::npos) << s["banner"];
-  kill_and_reap(logger, SIGINT);
+  auto realtime_hal = [&] {
+    return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "realtime", "--lcm-url",
+                  url(), "--no-rt"});
+  };
+  hal = realtime_hal();
+  const fs::path ready = g_dir / "probe.ready";
+  auto through = std::async(
+      std::launch::async, [&] { return probe(http, "--through-restart --timeout 60 --ready-file " + ready.string()); });
+  for (int i = 0; i < 600 && !fs::exists(ready); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(fs::exists(ready)) << "the page did not draw the first HAL's states";
+  kill_and_reap(hal, SIGINT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  hal = realtime_hal();
+  const json back = through.get();
+  ASSERT_FALSE(back.contains("error")) << back["error"];
+  EXPECT_NE(std::string(back["gap_banner"]).find("no joint state for"), std::string::npos) << back["gap_banner"];
+  EXPECT_FALSE(bool(back["frame"]["no_state"]));
+  EXPECT_EQ(std::string(back["banner"]), "");
+  EXPECT_EQ(int(back["frame"]["hal"]["restarts"]), int(back["restarts_before"]) + 1) << back["frame"]["hal"].dump();
+  EXPECT_EQ(std::string(back["frame"]["hal"]["state"]), "disabled");
+  kill_and_reap(hal, SIGINT);
   kill_and_reap(viewer, SIGINT);
 }
 

@@ -238,7 +238,6 @@ int main(int argc, char** argv) {
   }
 
   RobotView rv;
-  std::string robot_source;  // what the robot was chosen from
   auto choose_robot = [&](const std::string& name) {
     if (name.empty() || name == rv.name) return;
     load_robot_view(rv, name);
