@@ -52,8 +52,8 @@ class Recording {
   int64_t now_us() const { return start_us_ + cursor_us_; }
 
  private:
-  // Memory: the messages' bytes back to back (about 0.35 KiB per 1 kHz cycle of iiwa14's joint
-  // state and wrench: 1.2 GiB per hour of recording) plus 24 bytes per event.
+  // Memory: the messages' bytes back to back plus 24 bytes per event: about 0.4 KiB per 1 kHz cycle
+  // of iiwa14 (joint state 253 B, wrench 87 B), 1.4 GiB per hour of recording.
   struct Event {
     int64_t t_us;     // on the time axis above, µs
     uint64_t offset;  // into bytes_
