@@ -34,6 +34,7 @@
 #include "model/model.h"
 #include "model/robot.h"
 #include "support/processes.h"
+#include "support/sanitized.h"
 #include "torquelab/hal_request_t.hpp"
 #include "torquelab/hal_status_t.hpp"
 #include "torquelab/joint_state_t.hpp"
@@ -499,16 +500,20 @@ TEST(ViewerQueues, ClientsThatNeverReadOrDisconnectCostTheServerNothing) {
 
   ASSERT_TRUE(st.is_object());
   EXPECT_GT(vanished, 30);
-  EXPECT_GT(double(st["server"]["input_hz"]), 900.0) << "input was not at 1 kHz: " << st["server"].dump();
+  using torquelab::testing::kSanitized;
+  using torquelab::testing::kThroughputShare;
+  EXPECT_GT(double(st["server"]["input_hz"]), 900.0 * kThroughputShare)
+      << "input not at 1 kHz: " << st["server"].dump();
   // The reading client is unaffected: it gets the display rate all along.
-  EXPECT_GT(got, 0.85 * kRate * window) << got << " frames in " << window << " s";
+  EXPECT_GT(got, 0.85 * kThroughputShare * kRate * window) << got << " frames in " << window << " s";
   // The one that never reads was cut off after its write stalled; its frames were dropped, not queued.
   EXPECT_GE(int(st["server"]["closed_stuck"]), 1) << st["server"].dump();
   EXPECT_GT(int(st["server"]["frames_dropped"]), 0) << st["server"].dump();
   EXPECT_LE(int(st["server"]["queued_bytes"]), 64 * 1024) << st["server"].dump();
   EXPECT_LE(int(st["server"]["clients"]), 2) << st["server"].dump();
-  // Memory flat: what grew in 9 s of this is well under one MiB.
-  EXPECT_LT(rss1 - rss0, 1024) << "RSS " << rss0 << " → " << rss1 << " KiB";
+  // Memory flat: what grew in 9 s of this is well under one MiB (AddressSanitizer keeps freed
+  // blocks in its quarantine, up to 256 MiB: there the bound only catches a queue that grows).
+  EXPECT_LT(rss1 - rss0, kSanitized ? 96 * 1024 : 1024) << "RSS " << rss0 << " → " << rss1 << " KiB";
   std::printf("viewer RSS %ld → %ld KiB; reader got %lld frames in %.1f s; %s\n", rss0, rss1,
               static_cast<long long>(got), window, st["server"].dump().c_str());
   kill_and_reap(viewer, SIGINT);
