@@ -77,3 +77,9 @@ if(TORQUELAB_DOCS_PYTHON3 AND TARGET torquelab AND TARGET torquelab-hal AND TARG
                                        ${docs_programs} --install --cmake ${CMAKE_COMMAND} --self-test)
   set_tests_properties(DocsReferences PROPERTIES TIMEOUT 300)
 endif()
+
+# torquelab-viewer's tests go with the tools' (not a TORQUELAB_TEST_DIRS entry: a build folder
+# configured before they existed keeps its cached list, and would silently leave them out).
+if("tools" IN_LIST TORQUELAB_TEST_DIRS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/CMakeLists.txt)
+  add_subdirectory(viewer)
+endif()

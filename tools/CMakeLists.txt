@@ -78,3 +78,5 @@ if(TORQUELAB_SANITIZE STREQUAL "")
   install(FILES ${completions}/torquelab ${completions}/torquelab-hal ${completions}/torquelab-supervisor
           DESTINATION share/bash-completion/completions)
 endif()
+
+add_subdirectory(viewer)
