@@ -82,37 +82,46 @@ void DriveNode::build_dictionary() {
   add(0x1000, 0, T::U32, A::Const, 0x00020192);  // CiA 402 servo drive
   add(0x1001, 0, T::U8, A::ReadOnly, 0);
   add(0x1005, 0, T::U32, A::ReadWrite, 0x80);
-  add(0x1006, 0, T::U32, A::ReadWrite, 0);  // communication cycle period µs (SYNC timeout 1.5×)
-  add(0x1007, 0, T::U32, A::ReadWrite, 0);  // synchronous window length µs, 0 = not used
+  const DriveProfile& pr = config_.profile;
+  if (!pr.optional_absent) {
+    add(0x1006, 0, T::U32, A::ReadWrite, 0);  // communication cycle period µs (SYNC timeout 1.5×)
+    add(0x1007, 0, T::U32, A::ReadWrite, 0);  // synchronous window length µs, 0 = not used
+  }
   add(0x1014, 0, T::U32, A::ReadOnly, canopen::emcy_id(n));
   add(0x1016, 0, T::U8, A::Const, 1);
   add(0x1016, 1, T::U32, A::ReadWrite, 0);
   add(0x1017, 0, T::U16, A::ReadWrite, 0);
-  add(0x1018, 0, T::U8, A::Const, 4);
+  add(0x1018, 0, T::U8, A::Const, pr.optional_absent ? 1 : 4);
   add(0x1018, 1, T::U32, A::Const, config_.vendor_id);
-  add(0x1018, 2, T::U32, A::Const, config_.product_code);
-  add(0x1018, 3, T::U32, A::Const, config_.revision);
-  add(0x1018, 4, T::U32, A::Const, config_.serial);
+  if (!pr.optional_absent) {
+    add(0x1018, 2, T::U32, A::Const, config_.product_code);
+    add(0x1018, 3, T::U32, A::Const, config_.revision);
+    add(0x1018, 4, T::U32, A::Const, config_.serial);
+  }
   for (int k = 0; k < 4; ++k) {
     const uint16_t rc = static_cast<uint16_t>(0x1400 + k), rm = static_cast<uint16_t>(0x1600 + k);
     const uint16_t tc = static_cast<uint16_t>(0x1800 + k), tm = static_cast<uint16_t>(0x1A00 + k);
     const uint32_t rid = canopen::rpdo_id(k + 1, n) | (k == 0 ? 0u : kInvalid);
-    const uint32_t tid = canopen::tpdo_id(k + 1, n) | (k == 0 ? 0u : kInvalid);
+    const bool tpdo_on = k == 0 || (k == 1 && pr.tpdo2_valid);
+    const uint32_t tid = canopen::tpdo_id(k + 1, n) | (tpdo_on ? 0u : kInvalid);
     add(rc, 0, T::U8, A::Const, 5);
     add(rc, 1, T::U32, A::ReadWrite, rid);
     add(rc, 2, T::U8, A::ReadWrite, 255);
     add(rc, 5, T::U16, A::ReadWrite, 0);
     add(tc, 0, T::U8, A::Const, 6);
     add(tc, 1, T::U32, A::ReadWrite, tid);
-    add(tc, 2, T::U8, A::ReadWrite, 255);
+    add(tc, 2, T::U8, A::ReadWrite, k == 1 && pr.tpdo2_valid ? 254 : 255);
     add(tc, 3, T::U16, A::ReadWrite, 0);
     add(tc, 5, T::U16, A::ReadWrite, 0);
     add(tc, 6, T::U8, A::ReadWrite, 0);
     add(rm, 0, T::U8, A::ReadWrite, k == 0 ? 1 : 0, OdPdo::None, 0, 8);
-    add(tm, 0, T::U8, A::ReadWrite, k == 0 ? 1 : 0, OdPdo::None, 0, 8);
+    add(tm, 0, T::U8, A::ReadWrite, tpdo_on ? 1 : 0, OdPdo::None, 0, 8);
     for (uint8_t s = 1; s <= 8; ++s) {
       add(rm, s, T::U32, A::ReadWrite, (k == 0 && s == 1) ? canopen::map402::kControlword.value() : 0);
-      add(tm, s, T::U32, A::ReadWrite, (k == 0 && s == 1) ? canopen::map402::kStatusword.value() : 0);
+      uint32_t tdef = 0;
+      if (s == 1 && k == 0) tdef = canopen::map402::kStatusword.value();
+      if (s == 1 && k == 1 && pr.tpdo2_valid) tdef = canopen::map402::kVelocityActual.value();
+      add(tm, s, T::U32, A::ReadWrite, tdef);
     }
   }
   // Device profile (CiA 402)
@@ -130,12 +139,17 @@ void DriveNode::build_dictionary() {
   add(0x6072, 0, T::U16, A::ReadWrite, config_.max_torque_permille);
   add(0x6076, 0, T::U32, A::Const, config_.rated_torque_mNm);
   add(0x6077, 0, T::I16, A::ReadOnly, 0, OdPdo::Tx);
-  add(0x608F, 0, T::U8, A::Const, 2);  // position encoder resolution [EDS]
-  add(0x608F, 1, T::U32, A::Const, config_.encoder_increments);
-  add(0x608F, 2, T::U32, A::Const, 1);
-  add(0x6091, 0, T::U8, A::Const, 2);
-  add(0x6091, 1, T::U32, A::Const, config_.gear_motor_revs);
-  add(0x6091, 2, T::U32, A::Const, config_.gear_shaft_revs);
+  if (!pr.optional_absent) {
+    add(0x608F, 0, T::U8, A::Const, 2);  // position encoder resolution [EDS]
+    add(0x608F, 1, T::U32, A::Const, config_.encoder_increments);
+    add(0x608F, 2, T::U32, A::Const, 1);
+    add(0x6091, 0, T::U8, A::Const, 2);
+    add(0x6091, 1, T::U32, A::Const, config_.gear_motor_revs);
+    add(0x6091, 2, T::U32, A::Const, config_.gear_shaft_revs);
+    add(0x6092, 0, T::U8, A::Const, 2);  // feed constant
+    add(0x6092, 1, T::U32, A::Const, pr.feed_num);
+    add(0x6092, 2, T::U32, A::Const, pr.feed_den);
+  }
   add(0x60A8, 0, T::U32, A::Const, 0);           // [EDS] position in raw increments
   add(0x60A9, 0, T::U32, A::Const, 0xFDB44700);  // 0.001 rev/min
   add(0x60B2, 0, T::I16, A::ReadWrite, 0, OdPdo::Rx);
@@ -152,6 +166,10 @@ double DriveNode::gear_ratio() const {
   return static_cast<double>(config_.gear_motor_revs) / static_cast<double>(config_.gear_shaft_revs);
 }
 double DriveNode::inc_per_rev() const { return static_cast<double>(config_.encoder_increments); }
+int64_t DriveNode::od_or(uint16_t index, uint8_t sub, int64_t absent) const {
+  const OdEntry* e = od_.find(index, sub);
+  return e ? e->value : absent;
+}
 
 uint32_t DriveNode::check_mapping_entry(bool rpdo, uint32_t entry) const {
   if (entry == 0) return 0;  // empty entry
@@ -254,6 +272,9 @@ void DriveNode::rebuild_all_pdos() {
 void DriveNode::fresh_slave() {
   canopen::Cia402Slave::Options o;
   o.quick_stop_option = static_cast<int>(od_.get(0x605A, 0));
+  const double period_ns = cycle_period_s() * 1e9;
+  o.fault_reset_hold_steps =
+      std::max(1, static_cast<int>(std::ceil(static_cast<double>(config_.profile.fault_reset_hold_ns) / period_ns)));
   slave_ = canopen::Cia402Slave(o);
   slave_.step(0);  // transition 1: self-test done → Switch on disabled
 }
@@ -323,7 +344,7 @@ void DriveNode::on_frame(const can_frame& f) {
   if (nmt_ == NmtState::Stopped) return;
   if (*id == (od_.get(0x1005, 0) & CAN_SFF_MASK) && f.len <= 1) return on_sync();
   if (*id == canopen::sdo_request_id(config_.node)) {
-    if (auto reply = sdo_serve(config_.node, od_, this, f)) sink_.send(*reply);
+    if (auto reply = sdo_serve(config_.node, od_, this, f, config_.profile.u32_replies)) sink_.send(*reply);
     return;
   }
   if (nmt_ != NmtState::Operational) return;
@@ -350,7 +371,7 @@ void DriveNode::on_rpdo(int k, const can_frame& f) {
   if (p.type <= 240) {
     // CiA 301 §7.5.2.9: once the synchronous window after a SYNC has closed, synchronous
     // RPDOs are discarded until the next SYNC (the last target stays).
-    const int64_t window_ns = od_.get(0x1007, 0) * 1000;
+    const int64_t window_ns = od_or(0x1007, 0, 0) * 1000;
     if (window_ns > 0 && sync_seen_ && now_ns_ - last_sync_ns_ > window_ns) {
       ++outside_window_;
       return;
@@ -437,7 +458,11 @@ void DriveNode::sample() {
   const auto pos32 =
       static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(pos)));  // wraps like a 32-bit counter
   od_.set(0x6063, 0, pos32);
-  od_.set(0x6064, 0, pos32);
+  const DriveProfile& pr = config_.profile;
+  od_.set(0x6064, 0,
+          pr.feed_num == pr.feed_den
+              ? pos32
+              : static_cast<int32_t>(static_cast<int64_t>(pos32) * pr.feed_num / std::max<uint32_t>(pr.feed_den, 1)));
   const double milli_rpm = joint_.velocity() * gear_ratio() * 60.0 / (2.0 * std::numbers::pi) * 1000.0;
   const double lim = static_cast<double>(std::numeric_limits<int32_t>::max());
   od_.set(0x606C, 0, std::isfinite(milli_rpm) ? std::llround(std::clamp(milli_rpm, -lim, lim)) : 0);
@@ -448,7 +473,7 @@ void DriveNode::sample() {
 
 void DriveNode::send_tpdos() {
   // A synchronous TPDO that cannot go out within the window after its SYNC is not sent.
-  const int64_t window_ns = od_.get(0x1007, 0) * 1000;
+  const int64_t window_ns = od_or(0x1007, 0, 0) * 1000;
   if (window_ns > 0 && now_ns_ - last_sync_ns_ > window_ns) {
     ++outside_window_;
     return;
@@ -531,7 +556,7 @@ void DriveNode::on_time(int64_t now_ns) {
     }
   }
   // SYNC consumer: no SYNC for 1.5 × 0x1006 → EMCY 0x8100 (once; the next SYNC re-arms it).
-  const int64_t cycle_ns = od_.get(0x1006, 0) * 1000;
+  const int64_t cycle_ns = od_or(0x1006, 0, 0) * 1000;
   if (sync_seen_ && !sync_timeout_sent_ && cycle_ns > 0 && (now_ns - last_sync_ns_) * 2 > cycle_ns * 3) {
     sync_timeout_sent_ = true;
     send_emcy(0x8100, comm_error);

@@ -101,6 +101,23 @@
 
 namespace torquelab::can::emulator {
 
+/// How one emulated drive departs from the ideal one: behaviours of real drives a master must
+/// cope with, selectable per node (the arm emulator takes them from can.yaml,
+/// joints[].emulate; docs/real-drives.md). All off = the ideal drive above.
+struct DriveProfile {
+  bool u32_replies = false;             // SDO uploads of 1- and 2-byte objects answered as 4 bytes (sdo_serve)
+  bool tpdo2_valid = false;             // TPDO2 valid by default: 0x280+n, type 254, {0x606C velocity}
+                                        // (Elmo's default mapping has TPDO2 valid)
+  bool optional_absent = false;         // 0x1018:2..4, 0x608F, 0x6091, 0x6092, 0x1006, 0x1007 absent
+                                        // (all optional in CiA 301/402; only 0x1018:1 is mandatory)
+  uint32_t feed_num = 1, feed_den = 1;  // 0x6092:1/2 feed constant; ≠ 1: 0x6064 in user units,
+                                        // 0x6064 = 0x6063 · feed_num / feed_den (0x6063 stays raw)
+  int64_t fault_reset_hold_ns = 0;      // bit 7 must stay set this long before a fault clears (0: the edge)
+  int64_t brake_engage_ns = 0;          // the holding brake closes this long after the drive leaves
+                                        // Operation enabled; meanwhile the joint is unpowered and free
+                                        // (it sags under gravity). Applied by the arm's PlantJoints.
+};
+
 struct DriveConfig {
   int node = 1;                         // 1..127
   uint32_t rated_torque_mNm = 640;      // 0x6076
@@ -112,6 +129,7 @@ struct DriveConfig {
   uint32_t product_code = 0x00000402;
   uint32_t revision = 0x00010000;
   uint32_t serial = 0;
+  DriveProfile profile;
 };
 
 class DriveNode final : public EmulatedNode, private SdoWriteHooks {
@@ -195,6 +213,7 @@ class DriveNode final : public EmulatedNode, private SdoWriteHooks {
   double cycle_period_s() const;
   double gear_ratio() const;
   double inc_per_rev() const;
+  int64_t od_or(uint16_t index, uint8_t sub, int64_t absent) const;
 
   DriveConfig config_;
   JointPlant& joint_;

@@ -21,7 +21,8 @@ can_frame sdo_server_abort(int node, uint16_t index, uint8_t sub, uint32_t code)
   return f;
 }
 
-std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks* hooks, const can_frame& rq) {
+std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks* hooks, const can_frame& rq,
+                                   bool u32_replies) {
   if (rq.len != 8) return std::nullopt;
   const uint8_t b0 = rq.data[0];
   const uint16_t index = get_le16(rq.data + 1);
@@ -38,9 +39,11 @@ std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks
   if (ccs == 2) {                     // initiate upload
     if (const uint32_t code = od.check_read(index, sub)) return sdo_server_abort(node, index, sub, code);
     const OdEntry* e = od.find(index, sub);
-    const int n = od_size(e->type);
+    const int n = u32_replies ? 4 : od_size(e->type);
     rs.data[0] = static_cast<uint8_t>(0x43 | ((4 - n) << 2));
-    put_le32(rs.data + 4, ObjectDictionary::to_raw(e->type, e->value));
+    uint32_t raw = ObjectDictionary::to_raw(e->type, e->value);
+    if (u32_replies && od_size(e->type) < 4) raw &= od_size(e->type) == 1 ? 0xFFu : 0xFFFFu;  // zero-extended
+    put_le32(rs.data + 4, raw);
     return rs;
   }
   if (ccs == 1) {  // initiate download

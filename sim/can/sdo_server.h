@@ -31,8 +31,11 @@ class SdoWriteHooks {
 };
 
 /// The response to `request` (an SDO request of server `node`, ID already matched), or
-/// nullopt when none is due (client abort, DLC ≠ 8). `hooks` may be null.
-std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks* hooks, const can_frame& request);
+/// nullopt when none is due (client abort, DLC ≠ 8). `hooks` may be null. With
+/// `u32_replies`, an upload of a 1- or 2-byte object is answered as 4 bytes (0x43, the value
+/// zero-extended), as some devices do (python-canopen accepts such a reply and truncates it).
+std::optional<can_frame> sdo_serve(int node, ObjectDictionary& od, SdoWriteHooks* hooks, const can_frame& request,
+                                   bool u32_replies = false);
 
 /// The server's abort frame for (index, sub).
 can_frame sdo_server_abort(int node, uint16_t index, uint8_t sub, uint32_t code);

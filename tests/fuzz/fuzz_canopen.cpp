@@ -157,7 +157,7 @@ void cia402(Input& in) {
       slave.clear_fault_condition();
     } else {
       // The master's walk toward a target (next_controlword) or a raw controlword.
-      const DriveTarget target = static_cast<DriveTarget>(op % 3);
+      const DriveTarget target = static_cast<DriveTarget>(op % 4);
       const uint16_t cw = op < 128 ? next_controlword(decode_statusword(slave.statusword()), target, last) : in.u16();
       last = cw;
       (void)slave.step(cw);

@@ -65,12 +65,21 @@ std::optional<uint16_t> controlword_for_transition(int number) {
   }
 }
 
-uint16_t next_controlword(DriveState current, DriveTarget target, uint16_t last_sent) {
+uint16_t next_controlword(DriveState current, DriveTarget target, uint16_t last_sent, bool hold_reset) {
   if (target == DriveTarget::QuickStop) return controlword(DriveCommand::QuickStop);
   if (current == DriveState::Fault)
-    return (last_sent & controlword_bits::kFaultReset) ? controlword(DriveCommand::DisableVoltage)
-                                                       : controlword(DriveCommand::FaultReset);
+    return (last_sent & controlword_bits::kFaultReset) && !hold_reset ? controlword(DriveCommand::DisableVoltage)
+                                                                      : controlword(DriveCommand::FaultReset);
   if (target == DriveTarget::SwitchOnDisabled) return controlword(DriveCommand::DisableVoltage);
+  if (target == DriveTarget::SwitchedOn) {
+    switch (current) {
+      case DriveState::SwitchOnDisabled: return controlword(DriveCommand::Shutdown);
+      case DriveState::ReadyToSwitchOn:
+      case DriveState::SwitchedOn: return controlword(DriveCommand::SwitchOn);
+      case DriveState::OperationEnabled: return controlword(DriveCommand::DisableOperation);  // transition 5
+      default: return controlword(DriveCommand::DisableVoltage);  // quick stop active: 12, then 2, 3
+    }
+  }
   switch (current) {  // toward Operation enabled
     case DriveState::SwitchOnDisabled: return controlword(DriveCommand::Shutdown);
     case DriveState::ReadyToSwitchOn: return controlword(DriveCommand::SwitchOn);
@@ -78,6 +87,14 @@ uint16_t next_controlword(DriveState current, DriveTarget target, uint16_t last_
     case DriveState::OperationEnabled: return controlword(DriveCommand::EnableOperation);
     default: return controlword(DriveCommand::DisableVoltage);
   }
+}
+
+uint16_t ControlwordStepper::step(DriveState current, DriveTarget target) {
+  const bool in_reset = current == DriveState::Fault && target != DriveTarget::QuickStop;
+  const bool hold = in_reset && (last_ & controlword_bits::kFaultReset) && held_ < hold_cycles_;
+  last_ = next_controlword(current, target, last_, hold);
+  held_ = in_reset && (last_ & controlword_bits::kFaultReset) ? held_ + 1 : 0;
+  return last_;
 }
 
 }  // namespace torquelab::canopen

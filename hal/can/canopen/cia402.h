@@ -59,17 +59,46 @@ std::optional<uint16_t> controlword_for_transition(int number);
 
 enum class DriveTarget : uint8_t {
   OperationEnabled,  // SOD → ready → switched on → enabled; faults are reset on the way
+  SwitchedOn,        // powered, torque off, brake closed: SOD → ready → switched on, and from
+                     // Operation enabled by Disable operation 0x0007 (transition 5: the drive
+                     // stops per 0x605C and closes its brake); Quick stop active → SOD first
   SwitchOnDisabled,  // disable voltage (faults are reset too: Fault → SOD is transition 15)
   QuickStop,         // quick stop: ends in Quick stop active (0x605A = 5..8) or SOD
 };
 
 /// The controlword to send this cycle to move a drive in `current` one step toward
 /// `target`; `last_sent` is the controlword of the previous cycle, needed for the
-/// fault-reset rising edge (in Fault: 0x0000 when last_sent has bit 7 set, else 0x0080).
+/// fault-reset rising edge (in Fault: 0x0080 when last_sent has bit 7 clear; when it is set,
+/// 0x0080 again while `hold_reset`, else 0x0000 — a new edge next cycle).
 /// Toward OperationEnabled, Quick stop active goes through Switch on disabled (transition
 /// 12, not 16), so every enable passes the same steps as a cold start. States the master
 /// cannot command (not ready, fault reaction, unknown) get 0x0000. Pure.
-uint16_t next_controlword(DriveState current, DriveTarget target, uint16_t last_sent);
+uint16_t next_controlword(DriveState current, DriveTarget target, uint16_t last_sent, bool hold_reset = false);
+
+/// next_controlword with the fault reset held: CiA 402 transition 15 acts on the rising edge
+/// of bit 7, but a drive may take a while to clear its fault and leave Fault only while the
+/// bit is still set (python-canopen's reset_from_fault keeps 0x0080 and polls the statusword
+/// for up to 0.4 s). So in Fault bit 7 is held for `reset_hold_cycles` cycles or until the
+/// statusword leaves Fault, whichever comes first; still in Fault then, one 0x0000 and a new
+/// edge. reset_hold_cycles = 1 is the plain pulse (0x0080, 0x0000, 0x0080, …). Pure state, no
+/// clock: one step() per cycle.
+class ControlwordStepper {
+ public:
+  explicit ControlwordStepper(int reset_hold_cycles = 1)
+      : hold_cycles_(reset_hold_cycles < 1 ? 1 : reset_hold_cycles) {}
+  uint16_t step(DriveState current, DriveTarget target);
+  uint16_t last() const { return last_; }
+  void set_last(uint16_t cw) {
+    last_ = cw;
+    held_ = (cw & 0x0080) ? 1 : 0;
+  }
+  int reset_hold_cycles() const { return hold_cycles_; }
+
+ private:
+  int hold_cycles_;
+  int held_ = 0;  // frames of the current fault-reset pulse sent with bit 7 set
+  uint16_t last_ = 0;
+};
 
 /// CiA 402 PDO mapping entries (§4).
 namespace map402 {

@@ -1,5 +1,7 @@
 #include "hal/can/canopen/cia402_slave.h"
 
+#include <algorithm>
+
 namespace torquelab::canopen {
 namespace {
 
@@ -24,6 +26,10 @@ void Cia402Slave::go(DriveState to, int transition) {
 uint16_t Cia402Slave::step(uint16_t cw) {
   n_transitions_ = 0;
   const bool reset_edge = (cw & 0x80) && !(previous_cw_ & 0x80);
+  // Bit 7 held since a rising edge seen in Fault (an edge in any other state does not count).
+  reset_held_ = state_ != DriveState::Fault ? 0
+                : reset_edge                ? 1
+                                            : ((cw & 0x80) && reset_held_ > 0 ? reset_held_ + 1 : 0);
   previous_cw_ = cw;
   const Cmd c = command_of(cw);
   using S = DriveState;
@@ -72,7 +78,7 @@ uint16_t Cia402Slave::step(uint16_t cw) {
       break;
     case S::FaultReactionActive: go(S::Fault, 14); break;
     case S::Fault:
-      if (reset_edge && !fault_condition_) go(S::SwitchOnDisabled, 15);
+      if (reset_held_ >= std::max(1, options_.fault_reset_hold_steps) && !fault_condition_) go(S::SwitchOnDisabled, 15);
       break;
     case S::Unknown: break;
   }

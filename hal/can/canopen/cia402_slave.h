@@ -24,6 +24,10 @@ class Cia402Slave {
     /// Steps the quick-stop ramp takes before transition 12 (options 0..4); ≥ 1, so Quick stop
     /// active is visible in at least one statusword.
     int quick_stop_steps = 1;
+    /// Steps (SYNCs) bit 7 must stay set, counting the one with the rising edge, before the
+    /// fault reset takes effect (transition 15). 1 = the edge alone (CiA 402's minimum); some
+    /// drives clear a fault only while the bit is held for a few ms.
+    int fault_reset_hold_steps = 1;
   };
 
   Cia402Slave() : Cia402Slave(Options{}) {}
@@ -64,6 +68,7 @@ class Cia402Slave {
   uint16_t error_code_ = 0;
   bool fault_condition_ = false;
   int ramp_left_ = 0;
+  int reset_held_ = 0;  // steps bit 7 has been set since its rising edge
   std::array<int, 2> transitions_{};
   size_t n_transitions_ = 0;
 };

@@ -123,16 +123,32 @@ SdoResult decode_sdo_response(const SdoRequest& r, const can_frame& reply) {
                      fmt(" (command specifier 0x%02X, size %u): only expedited transfers are supported", cs,
                          reply.len >= 8 ? get_le32(reply.data + 4) : 0));
   int size = (cs & 0x01) ? 4 - ((cs >> 2) & 0x03) : (r.expected_size ? r.expected_size : 4);
-  if ((cs & 0x01) && r.expected_size && size != r.expected_size)
+  if ((cs & 0x01) && r.expected_size && size < r.expected_size)
     return malformed(r, reply, sdo_abort::kLengthMismatch, "has the wrong size",
                      fmt(": %u data bytes, expected %u", size, r.expected_size));
   if (reply.len < 4 + size)
     return malformed(r, reply, sdo_abort::kLengthMismatch, "is too short for its data",
                      fmt(": DLC %u, expected at least %u for %u data bytes", reply.len, 4 + size, size));
+  // Longer than the object (some devices answer every upload as UNSIGNED32, 0x43): the value is
+  // the low bytes, as python-canopen takes it, provided the bytes beyond carry nothing — all
+  // zero (zero-extended) or all 0xFF with the kept part negative (sign-extended).
+  const int keep = (cs & 0x01) && r.expected_size ? r.expected_size : size;
+  if (keep < size) {
+    const bool negative = reply.data[4 + keep - 1] & 0x80;
+    bool zero = true, ones = true;
+    for (int i = keep; i < size; ++i) {
+      zero = zero && reply.data[4 + i] == 0x00;
+      ones = ones && reply.data[4 + i] == 0xFF;
+    }
+    if (!zero && !(ones && negative))
+      return malformed(r, reply, sdo_abort::kLengthMismatch, "has the wrong size",
+                       fmt(": %u data bytes, expected %u (the bytes beyond are not a zero or sign extension)", size,
+                           r.expected_size));
+  }
   res.outcome = SdoOutcome::Uploaded;
-  res.size = static_cast<uint8_t>(size);
+  res.size = static_cast<uint8_t>(keep);
   res.value = 0;
-  for (int i = 0; i < size; ++i) res.value |= static_cast<uint32_t>(reply.data[4 + i]) << (8 * i);
+  for (int i = 0; i < keep; ++i) res.value |= static_cast<uint32_t>(reply.data[4 + i]) << (8 * i);
   return res;
 }
 

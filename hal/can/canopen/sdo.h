@@ -102,6 +102,8 @@ inline constexpr uint32_t kCommandSpecifier = 0x05040001;
 inline constexpr uint32_t kParameterIncompatible = 0x06040043;
 inline constexpr uint32_t kLengthMismatch = 0x06070010;
 inline constexpr uint32_t kDeviceState = 0x08000022;
+inline constexpr uint32_t kNoObject = 0x06020000;    // object does not exist in the OD
+inline constexpr uint32_t kNoSubindex = 0x06090011;  // sub-index does not exist
 }  // namespace sdo_abort
 
 /// One outstanding expedited transfer to one server (CiA 301 allows only one per server).

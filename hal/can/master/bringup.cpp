@@ -1,5 +1,6 @@
 #include "hal/can/master/bringup.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <utility>
 
@@ -30,7 +31,13 @@ std::optional<std::pair<uint8_t, int8_t>> interpolation_period(int64_t cycle_ns)
   return std::nullopt;
 }
 
-Bringup::Bringup(BringupConfig config) : config_(std::move(config)), sdo_(config_.sdo_timeout_ns) { build_steps(); }
+Bringup::Bringup(BringupConfig config)
+    : config_(std::move(config)),
+      sdo_(config_.sdo_timeout_ns),
+      stepper_(static_cast<int>(std::max<int64_t>(
+          1, (config_.fault_reset_hold_ns + config_.cycle_ns - 1) / std::max<int64_t>(1, config_.cycle_ns)))) {
+  build_steps();
+}
 
 void Bringup::add_read(uint16_t index, uint8_t sub, uint8_t size, std::string purpose,
                        std::function<std::string(const SdoResult&)> on_result) {
@@ -50,6 +57,35 @@ void Bringup::add_write(uint16_t index, uint8_t sub, SdoData d, std::string purp
   steps_.push_back(std::move(s));
 }
 
+void Bringup::add_optional_read(uint16_t index, uint8_t sub, uint8_t size, std::string purpose,
+                                std::function<std::string(const SdoResult&)> on_result,
+                                std::function<std::string()> on_absent) {
+  add_read(index, sub, size, std::move(purpose), std::move(on_result));
+  steps_.back().optional = true;
+  steps_.back().on_absent = std::move(on_absent);
+}
+
+void Bringup::add_disable_other_pdos() {
+  // CiA 301 §7.5.2.35/§7.5.2.37: bit 31 of the COB-ID = PDO not valid. Read first, change only
+  // bit 31 (some devices refuse a change of bit 30), as for the remap (can.md §4.1).
+  for (int k = 2; k <= 4; ++k) {
+    for (const PdoKind kind : {PdoKind::Tpdo, PdoKind::Rpdo}) {
+      const PdoId pdo{kind, k};
+      const std::string name = std::string(kind == PdoKind::Tpdo ? "TPDO" : "RPDO") + std::to_string(k);
+      const uint16_t index = pdo.communication_index();
+      add_optional_read(index, 1, 4, name + " COB-ID", [this, index, name](const SdoResult& r) {
+        if (r.value & kPdoInvalid) return std::string{};  // not valid: nothing to do
+        Step s;
+        s.kind = Kind::Sdo;
+        s.request = SdoRequest::download(config_.node, index, 1, SdoData::u32(r.value | kPdoInvalid));
+        s.purpose = "disable " + name + " (not mapped by the master)";
+        steps_.insert(steps_.begin() + static_cast<std::ptrdiff_t>(current_ + 1), std::move(s));
+        return std::string{};
+      });
+    }
+  }
+}
+
 std::string Bringup::check_expected(const char* what, double expected, double got) const {
   if (expected == 0 || expected == got) return {};
   char buf[160];
@@ -62,6 +98,12 @@ void Bringup::add_remap(PdoKind kind) {
   const bool t = kind == PdoKind::Tpdo;
   std::string name = t ? "TPDO1" : "RPDO1";
   add_read(pdo.communication_index(), 1, 4, name + " COB-ID", [this, pdo, name, t](const SdoResult& r) {
+    // The predefined connection set (CiA 301 §7.3.5): TPDO1 on 0x180 + n, RPDO1 on 0x200 + n,
+    // 11-bit. Another CAN-ID would be answered or listened to where the master is not.
+    const uint32_t want = t ? tpdo_id(1, config_.node) : rpdo_id(1, config_.node);
+    if ((r.value & 0x1FFFFFFFu) != want && ((r.value & 0x20000000u) || (r.value & 0x7FFu) != want))
+      return name + " COB-ID " + hex(pdo.communication_index(), 4) + ":01 = " + hex(r.value, 8) + " is not CAN-ID " +
+             hex(want, 3) + " (" + (t ? "0x180" : "0x200") + " + node, 11-bit): set the drive's PDO COB-ID";
     const auto seq = pdo_remap_sequence(config_.node, pdo, t ? cst_tpdo1_layout() : cst_rpdo1_layout(),
                                         kCstPdoTransmissionType, r.value);
     std::vector<Step> extra;
@@ -79,21 +121,40 @@ void Bringup::add_remap(PdoKind kind) {
 
 void Bringup::build_steps() {
   DriveParameters& p = params_;
-  steps_.push_back({Kind::WaitBoot, {}, "NMT reset communication, wait for boot-up", {}, {}});
+  steps_.push_back({Kind::WaitBoot, {}, "NMT reset communication, wait for boot-up", {}, {}, false, {}});
   add_read(0x1000, 0, 4, "device type", [&p](const SdoResult& r) {
     p.device_type = r.value;
     if ((r.value & 0xFFFF) != 0x0192)
       return "device type 0x1000 = " + hex(r.value, 8) + " is not a CiA 402 drive (low word must be 0x0192)";
     return std::string{};
   });
+  // Identity (CiA 301 0x1018): only sub 1 is mandatory. Each value is compared with the
+  // expected one when can.yaml gives it (ros2_canopen checks vendor/product at boot, so two
+  // joints with swapped node-ids or a replaced drive are caught before any torque).
   const char* identity[4] = {"vendor-id", "product code", "revision", "serial number"};
   uint32_t* identity_dst[4] = {&p.vendor_id, &p.product_code, &p.revision, &p.serial};
+  const std::optional<uint32_t>* expect[4] = {&config_.vendor_id, &config_.product_code, &config_.revision,
+                                              &config_.serial};
   for (uint8_t k = 1; k <= 4; ++k) {
     uint32_t* dst = identity_dst[k - 1];
-    add_read(0x1018, k, 4, identity[k - 1], [dst](const SdoResult& r) {
+    const std::optional<uint32_t>* want = expect[k - 1];
+    const std::string what = identity[k - 1];
+    auto on_value = [dst, want, what, k](const SdoResult& r) {
       *dst = r.value;
+      if (*want && **want != r.value)
+        return "identity 0x1018:0" + std::to_string(k) + " " + what + " is " + hex(r.value, 8) + " on the drive but " +
+               hex(**want, 8) + " in can.yaml (joints[].identity): another drive on this node-id (swapped node-ids?)";
       return std::string{};
-    });
+    };
+    if (k == 1) {
+      add_read(0x1018, k, 4, what, on_value);
+    } else {
+      add_optional_read(0x1018, k, 4, what, on_value, [want, what, k] {
+        if (!*want) return std::string{};
+        return "identity 0x1018:0" + std::to_string(k) + " " + what + " is absent on the drive but can.yaml expects " +
+               hex(**want, 8);
+      });
+    }
   }
   add_read(0x6502, 0, 4, "supported drive modes", [&p](const SdoResult& r) {
     p.supported_modes = r.value;
@@ -105,23 +166,80 @@ void Bringup::build_steps() {
     if (r.value == 0) return std::string("rated torque 0x6076 is 0 mNm");
     return check_expected("rated torque 0x6076 [mNm]", config_.rated_torque_mNm, r.value);
   });
-  add_read(0x608F, 1, 4, "encoder increments", [&p](const SdoResult& r) {
-    p.encoder_increments = r.value;
+  // 0x608F and 0x6091 are optional in CiA 402: absent, the configured values stand for them.
+  auto encoder_absent = [this, &p] {
+    if (config_.inc_per_rev <= 0)
+      return std::string(
+          "encoder resolution 0x608F is absent on the drive and not configured (encoder_counts_per_rev)");
+    p.encoder_increments = static_cast<uint32_t>(config_.inc_per_rev);
+    p.encoder_revolutions = 1;
+    p.encoder_from_config = true;
+    return std::string{};
+  };
+  add_optional_read(
+      0x608F, 1, 4, "encoder increments",
+      [&p](const SdoResult& r) {
+        p.encoder_increments = r.value;
+        return std::string{};
+      },
+      encoder_absent);
+  add_optional_read(
+      0x608F, 2, 4, "encoder motor revolutions",
+      [this, &p](const SdoResult& r) {
+        if (p.encoder_from_config) return std::string{};
+        p.encoder_revolutions = r.value;
+        if (p.inc_per_rev() <= 0) return std::string("encoder resolution 0x608F is not positive");
+        return check_expected("encoder resolution 0x608F [inc/rev]", config_.inc_per_rev, p.inc_per_rev());
+      },
+      [] { return std::string{}; });
+  auto gear_absent = [this, &p] {
+    if (config_.gear_ratio <= 0)
+      return std::string("gear ratio 0x6091 is absent on the drive and not configured (gear_ratio)");
+    p.gear_from_config = true;
+    return std::string{};
+  };
+  add_optional_read(
+      0x6091, 1, 4, "gear motor revolutions",
+      [&p](const SdoResult& r) {
+        p.gear_motor_revs = r.value;
+        return std::string{};
+      },
+      gear_absent);
+  add_optional_read(
+      0x6091, 2, 4, "gear shaft revolutions",
+      [this, &p](const SdoResult& r) {
+        if (p.gear_from_config) return std::string{};
+        p.gear_shaft_revs = r.value;
+        if (p.gear_ratio() <= 0) return std::string("gear ratio 0x6091 is not positive");
+        return check_expected("gear ratio 0x6091", config_.gear_ratio, p.gear_ratio());
+      },
+      [] { return std::string{}; });
+  // The factor group (CiA 402 §6.3 / can.md §8.6): the master converts raw increments, so the
+  // drive must report 0x6064 unscaled. A feed constant 0x6092 ≠ 1 scales 0x6064 into user
+  // units (0x6064 = 0x6063 · 0x6092 / (0x608F · 0x6091) on drives that scale): refuse, naming
+  // the objects. And compare 0x6064 with 0x6063 (internal value, increments) where it exists.
+  add_optional_read(0x6092, 1, 4, "feed constant feed", [&p](const SdoResult& r) {
+    p.feed = r.value;
     return std::string{};
   });
-  add_read(0x608F, 2, 4, "encoder motor revolutions", [this, &p](const SdoResult& r) {
-    p.encoder_revolutions = r.value;
-    if (p.inc_per_rev() <= 0) return std::string("encoder resolution 0x608F is not positive");
-    return check_expected("encoder resolution 0x608F [inc/rev]", config_.inc_per_rev, p.inc_per_rev());
-  });
-  add_read(0x6091, 1, 4, "gear motor revolutions", [&p](const SdoResult& r) {
-    p.gear_motor_revs = r.value;
+  add_optional_read(0x6092, 2, 4, "feed constant shaft revolutions", [&p](const SdoResult& r) {
+    if (p.feed != r.value)
+      return "feed constant 0x6092 = " + std::to_string(p.feed) + "/" + std::to_string(r.value) +
+             " is not 1: the drive scales position actual value 0x6064 into user units, while the master reads raw "
+             "increments (0x608F, 0x6091); set 0x6092:1 = 0x6092:2 (factor group identity) on the drive";
     return std::string{};
   });
-  add_read(0x6091, 2, 4, "gear shaft revolutions", [this, &p](const SdoResult& r) {
-    p.gear_shaft_revs = r.value;
-    if (p.gear_ratio() <= 0) return std::string("gear ratio 0x6091 is not positive");
-    return check_expected("gear ratio 0x6091", config_.gear_ratio, p.gear_ratio());
+  add_read(0x6064, 0, 4, "position actual value", [&p](const SdoResult& r) {
+    p.position_actual = r.as_signed();
+    return std::string{};
+  });
+  add_optional_read(0x6063, 0, 4, "position actual internal value", [&p](const SdoResult& r) {
+    if (r.as_signed() != p.position_actual)
+      return "position actual value 0x6064 = " + std::to_string(p.position_actual) +
+             " differs from its internal value 0x6063 = " + std::to_string(r.as_signed()) +
+             ": the drive scales 0x6064 (factor group 0x608F/0x6091/0x6092 not identity); the master needs raw "
+             "increments";
+    return std::string{};
   });
   add_read(0x6072, 0, 2, "max torque", [&p](const SdoResult& r) {
     p.max_torque_permille = static_cast<uint16_t>(r.value);
@@ -137,6 +255,8 @@ void Bringup::build_steps() {
   // 0x1007 synchronous window length (0 = not used), both in µs.
   add_write(0x1006, 0, SdoData::u32(static_cast<uint32_t>(config_.cycle_ns / 1000)), "communication cycle period us");
   add_write(0x1007, 0, SdoData::u32(config_.sync_window_us), "synchronous window length us");
+  steps_[steps_.size() - 2].optional = true;  // both optional in CiA 301: absent, not written
+  steps_.back().optional = true;
   add_write(od::kHeartbeatProducer, 0, SdoData::u16(config_.heartbeat_producer_ms), "heartbeat producer ms");
   add_write(od::kHeartbeatConsumer, 1,
             SdoData::u32(heartbeat_consumer_entry(config_.master_node, config_.master_heartbeat_timeout_ms)),
@@ -144,14 +264,17 @@ void Bringup::build_steps() {
   add_write(0x6007, 0, SdoData::i16(config_.abort_connection_option), "abort connection option");
   add_remap(PdoKind::Tpdo);
   add_remap(PdoKind::Rpdo);
-  steps_.push_back({Kind::NmtStart, {}, "NMT start", {}, {}});
-  steps_.push_back({Kind::Walk, {}, "controlword walk to Switched on", {}, DriveState::SwitchedOn});
+  add_disable_other_pdos();
+  steps_.push_back({Kind::NmtStart, {}, "NMT start", {}, {}, false, {}});
+  steps_.push_back({Kind::Walk, {}, "controlword walk to Switched on", {}, DriveState::SwitchedOn, false, {}});
   add_read(0x6061, 0, 1, "mode display", [](const SdoResult& r) {
     if (r.as_signed() != kModeCst)
       return "modes of operation display 0x6061 = " + std::to_string(r.as_signed()) + ", expected 10 (CST)";
     return std::string{};
   });
-  steps_.push_back({Kind::Walk, {}, "controlword walk to Operation enabled", {}, DriveState::OperationEnabled});
+  // Bring-up ends here, in Switched on: a drive with automatic brake control opens its brake on
+  // Operation enabled, so entering it at 0 torque would let a loaded joint sag. Only the HAL's
+  // enable sends 0x000F, with the holding torque in the same RPDO1 (Cia402Drive).
 }
 
 std::string Bringup::step_name() const {
@@ -205,6 +328,22 @@ std::vector<can_frame> Bringup::advance(int64_t now_ns) {
 std::vector<can_frame> Bringup::handle_sdo(SdoCompletion&& c, int64_t now_ns) {
   std::vector<can_frame> out;
   if (c.client_abort) out.push_back(*c.client_abort);
+  const Step& step = steps_[current_];
+  const bool absent = c.result.outcome == SdoOutcome::Aborted &&
+                      (c.result.abort_code == sdo_abort::kNoObject || c.result.abort_code == sdo_abort::kNoSubindex);
+  if (!c.ok() && step.optional && absent) {
+    const auto on_absent = step.on_absent;  // a copy: it may insert steps
+    if (on_absent) {
+      if (std::string why = on_absent(); !why.empty()) {
+        fail("node " + std::to_string(config_.node) + ": " + why + " [sent " + to_string(c.sent) + ", got " +
+             to_string(*c.reply) + "]");
+        return out;
+      }
+    }
+    auto more = advance(now_ns);
+    out.insert(out.end(), more.begin(), more.end());
+    return out;
+  }
   if (!c.ok()) {
     fail(c.error);
     return out;
@@ -298,8 +437,8 @@ std::vector<can_frame> Bringup::on_cycle(int64_t now_ns) {
              "), waiting for " + to_string(target));
         return out;
       }
-      last_cw_ = next_controlword(have_statusword_ ? decode_statusword(statusword_) : DriveState::Unknown,
-                                  DriveTarget::OperationEnabled, last_cw_);
+      last_cw_ = stepper_.step(have_statusword_ ? decode_statusword(statusword_) : DriveState::Unknown,
+                               DriveTarget::SwitchedOn);
       break;
     }
     case Kind::NmtStart: break;

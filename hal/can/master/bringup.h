@@ -5,17 +5,28 @@
 //
 // Steps, in order (node n, master node m):
 //   1. NMT reset communication 000#82nn, wait for boot-up 7nn#00 (boot_timeout).
-//   2. SDO reads: 0x1000 (low word must be 0x0192), 0x1018:1..4, 0x6502 (bit 9 = CST),
-//      0x6076 rated torque, 0x608F:1/2 encoder resolution, 0x6091:1/2 gear ratio, 0x6072 max
-//      torque. Where the config gives a value (non-zero), the drive's must match it.
+//   2. SDO reads: 0x1000 (low word must be 0x0192), 0x1018:1 vendor (mandatory) and :2..4
+//      (optional), each compared with the expected identity when one is configured; 0x6502
+//      (bit 9 = CST), 0x6076 rated torque, 0x608F:1/2 encoder resolution, 0x6091:1/2 gear
+//      ratio (optional: absent → the configured value), 0x6092:1/2 feed constant (optional;
+//      must be 1, i.e. sub1 = sub2), 0x6064 and 0x6063 (optional) position actual value and
+//      internal value, which must agree (the factor group is identity: 0x6064 in raw
+//      increments), 0x6072 max torque. Where the config gives a value (non-zero), the
+//      drive's must match it. A reply longer than the object (U32 for a U8) is accepted.
 //   3. SDO writes: 0x6060 = 10 (CST); 0x60C2:1/2 = interpolation period (value, exponent) of
 //      the cycle; 0x1006 = the cycle in µs; 0x1007 = sync window µs; 0x1017 = heartbeat producer ms; 0x1016:1 = (m << 16) | consumer timeout ms;
-//      0x6007 = abort-connection option; TPDO1 remap (read 0x1800:1, then pdo_remap_sequence);
-//      RPDO1 remap (read 0x1400:1, then pdo_remap_sequence). Layouts in cst_pdo.h.
+//      0x6007 = abort-connection option; TPDO1 remap (read 0x1800:1 — its CAN-ID must be
+//      0x180 + n — then pdo_remap_sequence); RPDO1 remap (read 0x1400:1, CAN-ID 0x200 + n);
+//      then every other PDO (TPDO2..4, RPDO2..4) that is valid is disabled (COB-ID bit 31 set,
+//      the rest kept): the bus budget counts only TPDO1 and RPDO1 (a drive may ship TPDO2
+//      valid). 0x1006 and 0x1007 are optional (absent: not written). Layouts in cst_pdo.h.
 //   4. NMT start 000#01nn. From here on wants_sync(): the caller produces SYNC every cycle and
 //      on_cycle() returns the RPDO1 (controlword, target torque 0).
-//   5. Controlword walk with next_controlword(), one step per cycle, each state change within
-//      state_timeout: to Switched on; SDO read 0x6061 must be 10; then to Operation enabled.
+//   5. Controlword walk (ControlwordStepper), one step per cycle, each state change within
+//      state_timeout: to Switched on (a fault on the way is reset with bit 7 held up to
+//      fault_reset_hold_ns, until the statusword leaves Fault); SDO read 0x6061 must be 10.
+//      Bring-up ends in Switched on: never Operation enabled (a drive with automatic brake
+//      control would open its brake at 0 torque); the HAL's enable does that (Cia402Drive).
 // Every SDO reply is checked; an abort, timeout or malformed reply stops the bring-up with the
 // SdoClient message (node, object, value, abort text, frames). Not for the real-time path.
 #pragma once
@@ -43,10 +54,15 @@ struct BringupConfig {
   int64_t boot_timeout_ns = 2'000'000'000;
   int64_t sdo_timeout_ns = 300'000'000;
   int64_t state_timeout_ns = 500'000'000;
-  // Expected drive parameters; 0 = take whatever the drive reports.
+  int64_t fault_reset_hold_ns = 400'000'000;  // longest bit 7 is held per fault-reset pulse
+  // Expected drive parameters; 0 = take whatever the drive reports. Where the drive lacks the
+  // optional object (0x608F, 0x6091), these are used as its value (and must then be given).
   uint32_t rated_torque_mNm = 0;
   double inc_per_rev = 0;
   double gear_ratio = 0;
+  // Expected identity (0x1018:1..4, can.yaml joints[].identity); nullopt = not checked. A
+  // drive whose value differs is refused (two joints with swapped node-ids are caught here).
+  std::optional<uint32_t> vendor_id, product_code, revision, serial;
 };
 
 /// What bring-up read from the drive.
@@ -55,9 +71,12 @@ struct DriveParameters {
   uint32_t vendor_id = 0, product_code = 0, revision = 0, serial = 0;
   uint32_t supported_modes = 0;
   uint32_t rated_torque_mNm = 0;
-  uint32_t encoder_increments = 0, encoder_revolutions = 0;  // 0x608F:1 / :2
-  uint32_t gear_motor_revs = 0, gear_shaft_revs = 0;         // 0x6091:1 / :2
-  uint16_t max_torque_permille = 0;                          // 0x6072
+  uint32_t encoder_increments = 0, encoder_revolutions = 0;    // 0x608F:1 / :2
+  uint32_t gear_motor_revs = 0, gear_shaft_revs = 0;           // 0x6091:1 / :2
+  uint16_t max_torque_permille = 0;                            // 0x6072
+  uint32_t feed = 1;                                           // 0x6092:1 (optional)
+  int32_t position_actual = 0;                                 // 0x6064 at bring-up
+  bool encoder_from_config = false, gear_from_config = false;  // 0x608F / 0x6091 absent
   double inc_per_rev() const { return encoder_revolutions ? double(encoder_increments) / encoder_revolutions : 0; }
   double gear_ratio() const { return gear_shaft_revs ? double(gear_motor_revs) / gear_shaft_revs : 0; }
 };
@@ -111,13 +130,22 @@ class Bringup {
     std::string purpose;
     // Sdo: checks / stores the result; returns an error message to fail, else empty.
     std::function<std::string(const canopen::SdoResult&)> on_result;
+    // The object is optional (CiA 301/402): an abort "object / sub-index does not exist"
+    // (0x06020000 / 0x06090011) runs on_absent (error message to fail, else empty) and
+    // the bring-up goes on. Without on_absent the object is simply skipped.
     canopen::DriveState walk_until = canopen::DriveState::OperationEnabled;  // Walk
+    bool optional = false;
+    std::function<std::string()> on_absent;
   };
 
   void build_steps();
   void add_read(uint16_t index, uint8_t sub, uint8_t size, std::string purpose,
                 std::function<std::string(const canopen::SdoResult&)> on_result);
   void add_write(uint16_t index, uint8_t sub, canopen::SdoData d, std::string purpose);
+  void add_optional_read(uint16_t index, uint8_t sub, uint8_t size, std::string purpose,
+                         std::function<std::string(const canopen::SdoResult&)> on_result,
+                         std::function<std::string()> on_absent = {});
+  void add_disable_other_pdos();
   void add_remap(canopen::PdoKind kind);
   std::vector<can_frame> enter_step(int64_t now_ns);
   std::vector<can_frame> advance(int64_t now_ns);
@@ -138,6 +166,7 @@ class Bringup {
   bool tpdo_outstanding_ = false;  // a SYNC went out after on_cycle(), its TPDO1 not yet seen
   uint16_t statusword_ = 0;
   uint16_t last_cw_ = 0;
+  canopen::ControlwordStepper stepper_;
   canopen::DriveState last_state_ = canopen::DriveState::Unknown;
 };
 

@@ -63,6 +63,24 @@ void check(const Ctx& c, bool ok, const std::string& path, const char* key, T va
   c.fail(path.empty() ? key : path + "." + key, s.str());
 }
 
+CanBackendConfig::Joint::Identity read_identity(const Ctx& c, const YAML::Node& node, const std::string& path,
+                                                bool vendor_and_product) {
+  only_keys(c, node, path, {"vendor", "product", "revision", "serial"});
+  CanBackendConfig::Joint::Identity id;
+  std::optional<uint32_t>* dst[4] = {&id.vendor, &id.product, &id.revision, &id.serial};
+  const char* keys[4] = {"vendor", "product", "revision", "serial"};
+  for (int k = 0; k < 4; ++k) {
+    if (!node[keys[k]]) {
+      if (vendor_and_product && k < 2) c.fail(path + "." + keys[k], "is missing (expected a 32-bit value, 0x1018)");
+      continue;
+    }
+    const int64_t v = get<int64_t>(c, node, path, keys[k], "a 32-bit unsigned value (0x1018)");
+    check(c, v >= 0 && v <= 0xFFFFFFFFLL, path, keys[k], v, "0..0xFFFFFFFF");
+    *dst[k] = static_cast<uint32_t>(v);
+  }
+  return id;
+}
+
 }  // namespace
 
 CanBackendConfig load_can_config(const std::filesystem::path& given) {
@@ -79,8 +97,8 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
   }
   only_keys(c, root, "",
             {"cycle_hz", "master_node", "heartbeat_timeout_ms", "drive_heartbeat_ms", "master_heartbeat_ms",
-             "drive_watch_master_ms", "tpdo_timeout_ms", "sync_window_us", "rx_wait_us", "velocity_estimate", "buses",
-             "joints", "ft_sensor"});
+             "drive_watch_master_ms", "tpdo_timeout_ms", "sync_window_us", "rx_wait_us", "fault_reset_hold_ms",
+             "velocity_estimate", "buses", "joints", "ft_sensor"});
   CanBackendConfig cfg;
   cfg.cycle_hz = get<double>(c, root, "", "cycle_hz", "a rate in Hz");
   check(c, cfg.cycle_hz > 0 && std::isfinite(cfg.cycle_hz), "", "cycle_hz", cfg.cycle_hz, "> 0");
@@ -107,6 +125,9 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
   cfg.sync_window_us = static_cast<uint32_t>(window);
   cfg.rx_wait_us = get_or<int64_t>(c, root, "", "rx_wait_us", "microseconds", 0);
   check(c, cfg.rx_wait_us >= 0, "", "rx_wait_us", cfg.rx_wait_us, ">= 0");
+  cfg.fault_reset_hold_ms = get_or<int64_t>(c, root, "", "fault_reset_hold_ms", "milliseconds", 400);
+  check(c, cfg.fault_reset_hold_ms >= 1 && cfg.fault_reset_hold_ms <= 10'000, "", "fault_reset_hold_ms",
+        cfg.fault_reset_hold_ms, "1..10000 ms");
   cfg.velocity_estimate = get_or<std::string>(c, root, "", "velocity_estimate", "backward_difference | second_order",
                                               "backward_difference");
   check(c, cfg.velocity_estimate == "backward_difference" || cfg.velocity_estimate == "second_order", "",
@@ -133,7 +154,7 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
     const std::string p = "joints[" + std::to_string(i) + "]";
     only_keys(c, joints[i], p,
               {"name", "bus", "node", "encoder_counts_per_rev", "gear_ratio", "rated_torque_mNm", "max_torque_permille",
-               "efficiency", "position_offset_inc"});
+               "efficiency", "position_offset_inc", "identity", "emulate"});
     CanBackendConfig::Joint j;
     j.name = get<std::string>(c, joints[i], p, "name", "the robot.yaml joint name");
     j.bus = get<std::string>(c, joints[i], p, "bus", "one of buses[].name");
@@ -152,6 +173,31 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
     j.efficiency = get_or<double>(c, joints[i], p, "efficiency", "a gearbox efficiency", 1.0);
     check(c, j.efficiency > 0 && j.efficiency <= 1, p, "efficiency", j.efficiency, "in (0, 1]");
     j.position_offset_inc = get_or<int64_t>(c, joints[i], p, "position_offset_inc", "increments", 0);
+    if (const YAML::Node id = joints[i]["identity"]) j.identity = read_identity(c, id, p + ".identity", true);
+    if (const YAML::Node em = joints[i]["emulate"]) {
+      const std::string q = p + ".emulate";
+      only_keys(c, em, q,
+                {"u32_replies", "tpdo2_valid", "optional_objects_absent", "feed_constant", "fault_reset_hold_ms",
+                 "brake_engage_ms", "identity"});
+      auto& e = j.emulate;
+      e.u32_replies = get_or<bool>(c, em, q, "u32_replies", "true | false", false);
+      e.tpdo2_valid = get_or<bool>(c, em, q, "tpdo2_valid", "true | false", false);
+      e.optional_objects_absent = get_or<bool>(c, em, q, "optional_objects_absent", "true | false", false);
+      if (em["feed_constant"]) {
+        const auto fc = get<std::vector<int64_t>>(c, em, q, "feed_constant", "[feed, shaft revolutions]");
+        check(c, fc.size() == 2 && fc[0] >= 1 && fc[1] >= 1 && fc[0] <= 0xFFFFFFFFLL && fc[1] <= 0xFFFFFFFFLL, q,
+              "feed_constant", text_of(em["feed_constant"]), "[feed, shaft revolutions], both 1..4294967295");
+        e.feed_num = static_cast<uint32_t>(fc[0]);
+        e.feed_den = static_cast<uint32_t>(fc[1]);
+      }
+      e.fault_reset_hold_ms = get_or<int64_t>(c, em, q, "fault_reset_hold_ms", "milliseconds", 0);
+      check(c, e.fault_reset_hold_ms >= 0 && e.fault_reset_hold_ms <= 10'000, q, "fault_reset_hold_ms",
+            e.fault_reset_hold_ms, "0..10000 ms");
+      e.brake_engage_ms = get_or<int64_t>(c, em, q, "brake_engage_ms", "milliseconds", 0);
+      check(c, e.brake_engage_ms >= 0 && e.brake_engage_ms <= 10'000, q, "brake_engage_ms", e.brake_engage_ms,
+            "0..10000 ms");
+      if (const YAML::Node id = em["identity"]) e.identity = read_identity(c, id, q + ".identity", false);
+    }
     cfg.joints.push_back(j);
   }
   if (const YAML::Node ft = root["ft_sensor"]) {
@@ -181,6 +227,7 @@ CanMasterConfig to_master_config(const CanBackendConfig& c) {
   m.tpdo_timeout_ns = c.tpdo_timeout_ms * 1'000'000;
   m.sync_window_us = c.sync_window_us;
   m.rx_wait_ns = c.rx_wait_us * 1000;
+  m.fault_reset_hold_ns = c.fault_reset_hold_ms * 1'000'000;
   m.lockstep = c.lockstep;
   m.lockstep_guard_ns = c.lockstep_guard_ms * 1'000'000;
   auto bus_index = [&](const std::string& name, const std::string& who) {
@@ -200,6 +247,12 @@ CanMasterConfig to_master_config(const CanBackendConfig& c) {
     e.drive.max_torque_permille = j.max_torque_permille;
     e.drive.efficiency = j.efficiency;
     e.drive.position_offset_inc = j.position_offset_inc;
+    if (j.identity) {
+      e.identity_vendor = j.identity->vendor;
+      e.identity_product = j.identity->product;
+      e.identity_revision = j.identity->revision;
+      e.identity_serial = j.identity->serial;
+    }
     e.drive.velocity = c.velocity_estimate == "second_order" ? Cia402DriveConfig::Velocity::SecondOrder
                                                              : Cia402DriveConfig::Velocity::BackwardDifference;
     m.drives.push_back(e);

@@ -13,6 +13,9 @@
 //                               #   a late or missing TPDO1 before that is counted, not a fault
 //   sync_window_us: 0           # optional: 0x1007 (0 = not used; see CanMasterConfig)
 //   rx_wait_us: 0               # optional: read() waits at most this long for the TPDOs
+//   fault_reset_hold_ms: 400    # optional: a fault reset holds controlword bit 7 until the
+//                               #   statusword leaves Fault, at most this long (default 400,
+//                               #   as python-canopen); still in Fault, a new edge follows
 //   velocity_estimate: backward_difference  # optional: | second_order (cia402_drive.h, read())
 //   buses:
 //     - name: can0              # SocketCAN interface, or the hub's bus name
@@ -28,6 +31,23 @@
 //       max_torque_permille: 3000       # optional, 0x6072 (default 32767 = no extra limit)
 //       efficiency: 1.0         # optional, gearbox η in (0, 1]
 //       position_offset_inc: 0  # optional, increments at q = 0
+//       identity:             # optional: the drive this joint expects (0x1018, CiA 301);
+//         vendor: 0x9A        #   bring-up refuses a drive whose value differs (swapped node-ids,
+//         product: 0x30924    #   a replaced drive). vendor and product required when given,
+//         revision: 0x10002   #   revision and serial optional. Without it nothing is compared.
+//         serial: 1234
+//       emulate:              # optional, read only by torquelab-arm-emulator (the master
+//                             #   ignores it): how this node's emulated drive departs from the
+//                             #   ideal one (sim/can/drive_node.h DriveProfile, docs/real-drives.md)
+//         u32_replies: true           # SDO uploads of 1-/2-byte objects answered as 4 bytes
+//         tpdo2_valid: true           # TPDO2 valid by default (type 254, velocity)
+//         optional_objects_absent: true  # 0x1018:2..4, 0x608F, 0x6091, 0x6092, 0x1006, 0x1007
+//         feed_constant: [3600, 1]    # 0x6092:1/2 ≠ 1: 0x6064 in user units
+//         fault_reset_hold_ms: 20     # bit 7 must be held this long to clear a fault
+//         brake_engage_ms: 30         # the brake closes this long after Operation enabled is
+//                                     #   left; meanwhile the joint is unpowered and sags
+//         identity: {vendor: 1, product: 2, revision: 3, serial: 4}  # its own 0x1018 (default:
+//                                     #   joints[].identity, else the emulator's defaults)
 //   ft_sensor:                  # optional: ATI Net CAN OEM
 //     bus: can3
 //     base_id: 0x68             # optional (default 0x68 → IDs 0x680..0x68F)
@@ -65,6 +85,21 @@ struct CanBackendConfig {
     uint16_t max_torque_permille = 32767;
     double efficiency = 1;
     int64_t position_offset_inc = 0;
+    struct Identity {
+      std::optional<uint32_t> vendor, product, revision, serial;
+    };
+    std::optional<Identity> identity;  // expected 0x1018 (vendor and product set when present)
+    // The emulated drive of this joint (torquelab-arm-emulator only; see the example above).
+    struct Emulate {
+      bool u32_replies = false;
+      bool tpdo2_valid = false;
+      bool optional_objects_absent = false;
+      uint32_t feed_num = 1, feed_den = 1;
+      int64_t fault_reset_hold_ms = 0;
+      int64_t brake_engage_ms = 0;
+      std::optional<Identity> identity;
+    };
+    Emulate emulate;
   };
   struct Ft {
     std::string bus;
@@ -81,6 +116,7 @@ struct CanBackendConfig {
   int64_t tpdo_timeout_ms = 10;
   uint32_t sync_window_us = 0;
   int64_t rx_wait_us = 0;
+  int64_t fault_reset_hold_ms = 400;
   std::string velocity_estimate = "backward_difference";  // | "second_order"
   std::vector<Bus> buses;
   std::vector<Joint> joints;

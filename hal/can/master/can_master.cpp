@@ -81,6 +81,7 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
   for (size_t i = 0; i < config_.drives.size(); ++i) {
     auto& e = config_.drives[i];
     e.drive.cycle_ns = config_.cycle_ns;
+    e.drive.fault_reset_hold_ns = config_.fault_reset_hold_ns;
     drives_.push_back(std::make_unique<Cia402Drive>(e.drive));
     node_to_drive_[e.bus][e.drive.node] = static_cast<int16_t>(i);
     BringupConfig bc;
@@ -93,9 +94,14 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
     bc.boot_timeout_ns = config_.boot_timeout_ns;
     bc.sdo_timeout_ns = config_.sdo_timeout_ns;
     bc.state_timeout_ns = config_.state_timeout_ns;
+    bc.fault_reset_hold_ns = config_.fault_reset_hold_ns;
     bc.rated_torque_mNm = static_cast<uint32_t>(e.drive.rated_torque_mNm);
     bc.inc_per_rev = e.drive.inc_per_rev;
     bc.gear_ratio = e.drive.gear_ratio;
+    bc.vendor_id = e.identity_vendor;
+    bc.product_code = e.identity_product;
+    bc.revision = e.identity_revision;
+    bc.serial = e.identity_serial;
     bringups_.push_back(std::make_unique<Bringup>(bc));
   }
   if (config_.ft) ft_ = std::make_unique<AtiFtSensor>(config_.ft->sensor);
@@ -442,7 +448,7 @@ void CanMaster::wait_lockstep(int64_t now_ns) {
                                " (is the emulator running in lockstep, on these buses?)");
     }
     for (size_t b = 0; b < n; ++b) fds[b].revents = 0;
-    ::poll(fds.data(), n, static_cast<int>(std::min<int64_t>((left + 999'999) / 1'000'000, 100)));
+    wait_readable(fds.data(), n, std::chrono::nanoseconds(std::min<int64_t>(left, 100'000'000)));
     drain(now_ns, false);
   }
 }
@@ -459,7 +465,7 @@ void CanMaster::read(int64_t now_ns) {
     while (waiting_for_tpdos()) {
       const int64_t left = deadline - monotonic_now().count();
       if (left <= 0) break;
-      ::poll(fds.data(), n, static_cast<int>((left + 999'999) / 1'000'000));
+      wait_readable(fds.data(), n, std::chrono::nanoseconds(left));  // to the ns, not whole ms
       drain(now_ns, false);
     }
   }

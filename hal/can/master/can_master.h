@@ -83,6 +83,8 @@ struct CanMasterConfig {
   struct DriveEntry {
     Cia402DriveConfig drive;  // drive.cycle_ns is overwritten with cycle_ns
     int bus = 0;              // index into buses
+    // Expected identity 0x1018:1..4 (nullopt = not checked), see BringupConfig.
+    std::optional<uint32_t> identity_vendor, identity_product, identity_revision, identity_serial;
   };
   struct FtEntry {
     AtiFtConfig sensor;
@@ -109,6 +111,7 @@ struct CanMasterConfig {
   int64_t boot_timeout_ns = 2'000'000'000;
   int64_t sdo_timeout_ns = 300'000'000;
   int64_t state_timeout_ns = 500'000'000;
+  int64_t fault_reset_hold_ns = 400'000'000;  // a fault reset holds bit 7 at most this long
   bool lockstep = false;                      // see the header comment
   int64_t lockstep_guard_ns = 5'000'000'000;  // wall time a lockstep read() waits at most
   /// Real time: each SYNC is dated `now` + the time elapsed since the cycle began, read from

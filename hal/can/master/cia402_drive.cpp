@@ -32,6 +32,14 @@ Cia402Drive::Cia402Drive(Cia402DriveConfig config) : config_(std::move(config)) 
   require(config_.efficiency > 0 && config_.efficiency <= 1, config_, "gearbox efficiency must be in (0, 1]",
           config_.efficiency);
   require(config_.cycle_ns > 0, config_, "cycle period [ns] must be > 0", static_cast<double>(config_.cycle_ns));
+  require(config_.fault_reset_hold_ns > 0, config_, "fault reset hold [ns] must be > 0",
+          static_cast<double>(config_.fault_reset_hold_ns));
+  stepper_ = canopen::ControlwordStepper(reset_hold_cycles());
+}
+
+int Cia402Drive::reset_hold_cycles() const {
+  return static_cast<int>(
+      std::max<int64_t>(1, (config_.fault_reset_hold_ns + config_.cycle_ns - 1) / config_.cycle_ns));
 }
 
 hal::DriveState Cia402Drive::state() const {
@@ -71,15 +79,15 @@ void Cia402Drive::enable() {
 void Cia402Drive::reset_fault() {
   latched_ = false;
   latched_code_ = 0;
-  target_ = DriveTarget::SwitchOnDisabled;
+  target_ = DriveTarget::SwitchedOn;
   staged_permille_ = 0;
   residual_permille_ = 0;
   const DriveState s = cia402_state();
-  resetting_ = (s == DriveState::Fault || s == DriveState::FaultReactionActive) ? kResetCycles : 0;
+  resetting_ = (s == DriveState::Fault || s == DriveState::FaultReactionActive) ? reset_cycles() : 0;
 }
 
 void Cia402Drive::disable() {
-  target_ = DriveTarget::SwitchOnDisabled;
+  target_ = DriveTarget::SwitchedOn;
   staged_permille_ = 0;
   residual_permille_ = 0;
 }
@@ -104,9 +112,9 @@ void Cia402Drive::write_torque(double torque) {
 }
 
 void Cia402Drive::set_bus_state(uint16_t last_controlword, uint16_t statusword) {
+  stepper_.set_last(last_controlword);
   last_cw_ = last_controlword;
   statusword_ = statusword;
-  if (canopen::decode_statusword(statusword) == DriveState::OperationEnabled) target_ = DriveTarget::OperationEnabled;
 }
 
 void Cia402Drive::reattribute(int64_t sync_ns) {
@@ -185,9 +193,15 @@ void Cia402Drive::latch_fault(int32_t code, std::string message) {
 
 can_frame Cia402Drive::rpdo_frame() {
   if (resetting_ > 0) --resetting_;
-  last_cw_ = canopen::next_controlword(cia402_state(), target_, last_cw_);
+  last_cw_ = stepper_.step(cia402_state(), target_);
+  // The torque goes with the controlword that enables (0x000F from Switched on, transition 4):
+  // the drive opens its brake on Operation enabled and applies 0x6071 at once, so the first
+  // enabled cycle already holds the arm (the HAL stages g(q) then, hal/safety.h).
+  const DriveState s = cia402_state();
+  const bool enabling =
+      s == DriveState::SwitchedOn && last_cw_ == canopen::controlword(canopen::DriveCommand::EnableOperation);
   const bool torque_on =
-      !latched_ && target_ == DriveTarget::OperationEnabled && cia402_state() == DriveState::OperationEnabled;
+      !latched_ && target_ == DriveTarget::OperationEnabled && (s == DriveState::OperationEnabled || enabling);
   if (!torque_on) residual_permille_ = 0;  // nothing applied: nothing to carry
   can_frame r{};
   r.can_id = canopen::rpdo_id(1, config_.node);

@@ -2,10 +2,18 @@
 // (DESIGN §4; reference/can.md §8). It holds no port: CanMaster feeds it the TPDO1 of each
 // cycle and sends the RPDO1 it builds, so the driver is testable on frames alone.
 //
-//   enable()     → target Operation enabled (faults are reset on the way: 0x0000, 0x0080)
-//   reset_fault() (HAL RESET) → clear the latch, fault reset to Switch on disabled
-//   disable()    → target Switch on disabled (disable voltage 0x0000), torque 0
-//   quick_stop() → quick stop 0x0002, torque 0
+//   enable()     → target Operation enabled (faults are reset on the way: 0x0000, then 0x0080
+//                held — see ControlwordStepper). From Switched on, where bring-up leaves the
+//                drive, that is one frame: controlword 0x000F with the staged torque (the
+//                HAL's holding torque g(q)) in the same RPDO1, so the drive opening its brake
+//                on Operation enabled takes the load at once.
+//   reset_fault() (HAL RESET) → clear the latch, fault reset (bit 7 held up to
+//                fault_reset_hold_ns, until the statusword leaves Fault), then to Switched on
+//   disable()    → target Switched on: Disable operation 0x0007 (transition 5) from Operation
+//                enabled — the drive stops per its 0x605C option and closes its brake while
+//                still powered — never disable voltage 0x0000 (power off at once, the joint
+//                free until the brake engages); torque 0 (docs/real-drives.md)
+//   quick_stop() → quick stop 0x0002, torque 0 (the drive's 0x605A reaction)
 //   state()      Fault when the statusword says Fault / Fault reaction active or the master
 //                latched a fault (heartbeat loss, EMCY, missing TPDOs); Enabled in Operation
 //                enabled; QuickStop in Quick stop active; Disabled otherwise.
@@ -59,6 +67,7 @@ struct Cia402DriveConfig {
   int64_t position_offset_inc = 0;       // increments at q = 0
   enum class Velocity : uint8_t { BackwardDifference, SecondOrder };
   Velocity velocity = Velocity::BackwardDifference;  // how q̇ is derived from the positions (read())
+  int64_t fault_reset_hold_ns = 400'000'000;         // longest a fault reset holds bit 7 (ControlwordStepper)
 };
 
 class Cia402Drive final : public hal::Drive {
@@ -115,9 +124,12 @@ class Cia402Drive final : public hal::Drive {
   std::string fault_message() const override;
   /// The HAL's RESET: clears the latch and, when the drive is in CiA 402 Fault, walks it to
   /// Switch on disabled (fault reset edge 0x0080). Meanwhile state() says Disabled; a drive
-  /// still in Fault after kResetCycles cycles reports Fault again (the cause persists).
+  /// still in Fault after reset_cycles() cycles reports Fault again (the cause persists).
   void reset_fault();
-  static constexpr int kResetCycles = 50;
+  /// Cycles bit 7 is held at most (fault_reset_hold_ns in cycles, at least 1).
+  int reset_hold_cycles() const;
+  /// Cycles a RESET waits for the drive to leave Fault: the hold and 50 cycles more.
+  int reset_cycles() const { return reset_hold_cycles() + 50; }
   /// A recovery bring-up runs (the master's): state() says Disabled, no torque.
   void set_recovering(bool on) { recovering_ = on; }
 
@@ -128,7 +140,8 @@ class Cia402Drive final : public hal::Drive {
 
  private:
   Cia402DriveConfig config_;
-  canopen::DriveTarget target_ = canopen::DriveTarget::SwitchOnDisabled;
+  canopen::DriveTarget target_ = canopen::DriveTarget::SwitchedOn;
+  canopen::ControlwordStepper stepper_;
   uint16_t statusword_ = 0;
   uint16_t last_cw_ = 0;
   int16_t staged_permille_ = 0;

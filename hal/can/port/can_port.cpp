@@ -1,5 +1,9 @@
 #include "hal/can/port/can_port.h"
 
+#include <poll.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <ctime>
 #include <utility>
@@ -43,6 +47,13 @@ std::chrono::nanoseconds monotonic_now() {
   timespec ts{};
   ::clock_gettime(CLOCK_MONOTONIC, &ts);
   return std::chrono::seconds(ts.tv_sec) + std::chrono::nanoseconds(ts.tv_nsec);
+}
+
+int wait_readable(pollfd* fds, std::size_t count, std::chrono::nanoseconds timeout) {
+  const int64_t ns = std::max<int64_t>(0, timeout.count());
+  const timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+  const int r = ::ppoll(fds, count, &ts, nullptr);
+  return r < 0 && errno == EINTR ? 0 : r;
 }
 
 }  // namespace torquelab::can

@@ -25,8 +25,10 @@
 
 #include <linux/can.h>
 #include <linux/can/error.h>
+#include <poll.h>
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -86,6 +88,13 @@ class CanPortError : public std::runtime_error {
 
 // The clock of ReceivedFrame::monotonic_stamp: CLOCK_MONOTONIC, in ns since its epoch.
 std::chrono::nanoseconds monotonic_now();
+
+// Waits until one of `fds` (pollfd with events set) is ready or `timeout` passes: ppoll with
+// a timespec, so a wait of 500 µs is 500 µs — poll() takes whole milliseconds and rounds it up
+// to 1 ms (the HAL's LCM wait does the same, hal_lcm.cpp). Returns ppoll's result (0 on
+// timeout, −1 with errno; EINTR counts as 0). timeout ≤ 0: no wait. Real-time safe. Used for
+// both port kinds (SocketCAN and hub): the wait is on their descriptors.
+int wait_readable(pollfd* fds, std::size_t count, std::chrono::nanoseconds timeout);
 
 class CanPort {
  public:

@@ -36,6 +36,23 @@ DriveConfig drive_config(const master::CanBackendConfig::Joint& j) {
                                 " is not a whole number of mNm (0x6076)");
   c.rated_torque_mNm = static_cast<uint32_t>(rated);
   c.max_torque_permille = j.max_torque_permille;
+  // The emulated drive's identity: emulate.identity (a drive other than the one expected, to test
+  // the master's check), else the expected identity, else DriveConfig's defaults.
+  const auto& id = j.emulate.identity ? j.emulate.identity : j.identity;
+  if (id) {
+    if (id->vendor) c.vendor_id = *id->vendor;
+    if (id->product) c.product_code = *id->product;
+    if (id->revision) c.revision = *id->revision;
+    if (id->serial) c.serial = *id->serial;
+  }
+  DriveProfile& pr = c.profile;
+  pr.u32_replies = j.emulate.u32_replies;
+  pr.tpdo2_valid = j.emulate.tpdo2_valid;
+  pr.optional_absent = j.emulate.optional_objects_absent;
+  pr.feed_num = j.emulate.feed_num;
+  pr.feed_den = j.emulate.feed_den;
+  pr.fault_reset_hold_ns = j.emulate.fault_reset_hold_ms * 1'000'000;
+  pr.brake_engage_ns = j.emulate.brake_engage_ms * 1'000'000;
   // 0x6091 = a / b: the smallest denominator that gives the ratio back (the master compares
   // the drive's a/b with gear_ratio).
   const double n = j.gear_ratio;
@@ -111,6 +128,8 @@ ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackend
     d->set_lockstep(lockstep_);
     d->set_real_time_motion(!lockstep_);  // the arm moves for the time that passed between SYNCs
     joints_->set_enabled_source(i, [d] { return d->drive_state() == canopen::DriveState::OperationEnabled; });
+    joints_->set_brake_engage_steps(
+        i, static_cast<int>((configs[i].profile.brake_engage_ns + period_ns_ - 1) / period_ns_));
     emu.attach(*d);
   }
   if (ft_bus >= 0) {

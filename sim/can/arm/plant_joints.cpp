@@ -37,6 +37,8 @@ PlantJoints::PlantJoints(const RobotDescription& robot, const sim::PlantOptions&
   enabled_.resize(n_);
   advances_.assign(n_, 0);
   enabled_steps_.assign(n_, 0);
+  disabled_steps_.assign(n_, 0);
+  engage_steps_.assign(n_, 0);
   brakes_ = std::make_unique<bool[]>(n_);
   for (int i = 0; i < n_; ++i) brakes_[i] = true;
   plant_->set_brakes(brakes_.get());
@@ -51,6 +53,8 @@ PlantJoints::~PlantJoints() = default;
 JointPlant& PlantJoints::joint(int i) { return *joints_.at(i); }
 
 void PlantJoints::set_enabled_source(int i, std::function<bool()> enabled) { enabled_.at(i) = std::move(enabled); }
+
+void PlantJoints::set_brake_engage_steps(int i, int steps) { engage_steps_.at(i) = std::max(0, steps); }
 
 uint64_t PlantJoints::advances(int i) const { return advances_.at(i); }
 
@@ -79,7 +83,10 @@ void PlantJoints::step(double dt_s) {
   for (int i = 0; i < n_; ++i) {
     const bool enabled = enabled_[i] ? enabled_[i]() : true;
     enabled_steps_[i] = enabled ? std::min(enabled_steps_[i] + 1, 2) : 0;
-    const bool brake = enabled_steps_[i] < 2;
+    disabled_steps_[i] = enabled ? 0 : disabled_steps_[i] + 1;
+    // Released: stays open (the joint free) until the closing delay has passed since the drive
+    // left Operation enabled; engaged: opens one step after the drive is enabled.
+    const bool brake = brakes_[i] ? enabled_steps_[i] < 2 : (!enabled && disabled_steps_[i] > engage_steps_[i]);
     changed |= brake != brakes_[i];
     brakes_[i] = brake;
     any_braked |= brake;

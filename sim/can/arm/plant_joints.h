@@ -20,8 +20,11 @@
 // the brake release delay of a real drive; it is what lets the master's first torque command
 // (sent once it sees Operation enabled) be applied as the brake opens — the brake release
 // pre-loads the commanded torque, so a gravity-compensated arm does not sag. A drive leaving
-// Operation enabled brakes its joint at the next step. Brake changes re-initialise the
-// integrator (only on change).
+// Operation enabled brakes its joint at the next step, or — with a brake engage delay
+// (set_brake_engage_steps, the drive profile's brake_engage_ms) — that many steps later: in
+// between the joint is unpowered (the drive applies no torque outside Operation enabled) and
+// free, so it sags under gravity until the brake holds, as a real holding brake's closing time
+// lets it. Brake changes re-initialise the integrator (only on change).
 //
 // Units: the adapter converts between the drive node's joint torque (motor torque · N,
 // efficiency 1 in DriveNode) and the plant's: τ_plant = η · τ_drive, so the joint torque the
@@ -64,6 +67,9 @@ class PlantJoints {
   JointPlant& joint(int i);
   /// Where joint i's brake decision comes from (configuration time; allocates).
   void set_enabled_source(int i, std::function<bool()> enabled);
+  /// Steps joint i's brake takes to close after its drive leaves Operation enabled (0 = the
+  /// next step). Configuration time.
+  void set_brake_engage_steps(int i, int steps);
 
   sim::Plant& plant() { return *plant_; }
   const sim::Plant& plant() const { return *plant_; }
@@ -93,7 +99,9 @@ class PlantJoints {
   std::vector<std::unique_ptr<Joint>> joints_;
   std::vector<std::function<bool()>> enabled_;
   std::vector<uint64_t> advances_;
-  std::vector<int> enabled_steps_;  // consecutive steps the drive was seen enabled
+  std::vector<int> enabled_steps_;   // consecutive steps the drive was seen enabled
+  std::vector<int> disabled_steps_;  // consecutive steps the drive was seen not enabled
+  std::vector<int> engage_steps_;    // brake closing delay per joint, steps
   std::unique_ptr<bool[]> brakes_;
   std::vector<double> tau_plant_;  // N·m, set by the drives, applied at the next step
   std::vector<double> q_, qd_;     // state after the last step

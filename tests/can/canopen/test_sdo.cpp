@@ -188,10 +188,15 @@ const Bad kBad[] = {
      "585#6016100200000000",
      {"0x1016:02", "expected 0x1016:01"},
      0x06040043},
-    {"wrong size",
+    {"wrong size: 4 bytes whose high half is not an extension",
      SdoRequest::upload(5, 0x6041, 0, 2),
-     "585#4341600037020000",
+     "585#4341600037020100",
      {"4 data bytes", "expected 2"},
+     0x06070010},
+    {"wrong size: shorter than the object",
+     SdoRequest::upload(5, 0x6041, 0, 2),
+     "585#4F41600037000000",
+     {"1 data bytes", "expected 2"},
      0x06070010},
     {"DLC too short for data",
      SdoRequest::upload(5, 0x6041, 0, 2),
@@ -226,6 +231,23 @@ const Bad kBad[] = {
      {"standard data frame", "0x585"},
      0},
 };
+
+// Item 5 of issue 25: some devices answer an upload of a 1- or 2-byte object with a 4-byte
+// expedited reply (0x43). python-canopen's SdoClient.upload accepts it and truncates to the
+// object's size. Here the low bytes are taken when the rest is a plain zero or sign extension
+// (a value that does not fit the object is still refused).
+TEST(CanopenSdo, LongerReplyForASmallObjectIsTruncatedWhenItsExtraBytesAreAnExtension) {
+  const SdoResult mode = decode_sdo_response(SdoRequest::upload(5, 0x6061, 0, 1), parse_frame("585#436160000A000000"));
+  ASSERT_EQ(mode.outcome, SdoOutcome::Uploaded) << mode.error;
+  EXPECT_EQ(mode.size, 1);
+  EXPECT_EQ(mode.as_signed(), 10);
+  const SdoResult max = decode_sdo_response(SdoRequest::upload(5, 0x6072, 0, 2), parse_frame("585#43726000B80B0000"));
+  ASSERT_EQ(max.outcome, SdoOutcome::Uploaded) << max.error;
+  EXPECT_EQ(max.value, 3000u);
+  const SdoResult neg = decode_sdo_response(SdoRequest::upload(5, 0x6061, 0, 1), parse_frame("585#43616000FDFFFFFF"));
+  ASSERT_EQ(neg.outcome, SdoOutcome::Uploaded) << neg.error;
+  EXPECT_EQ(neg.as_signed(), -3);
+}
 
 TEST(CanopenSdo, MalformedRepliesAreRejectedWithAReason) {
   for (const Bad& b : kBad) {

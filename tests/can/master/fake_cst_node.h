@@ -155,6 +155,9 @@ class FakeCstNode {
       if (index == 0x6061 && sub == 0) return sdo_frame(node_, 0x4F, index, sub, od_[{0x6060, 0}].first);
       if (index == 0x6041 && sub == 0) return sdo_frame(node_, 0x4B, index, sub, slave_.statusword());
       if (index == 0x603F && sub == 0) return sdo_frame(node_, 0x4B, index, sub, slave_.error_code());
+      if ((index == 0x6063 || index == 0x6064) && sub == 0)  // position (internal / value): identity
+        return sdo_frame(node_, 0x43, index, sub,
+                         static_cast<uint32_t>(std::llround(q_ / (2 * M_PI) * joint_.inc_per_rev * joint_.gear_ratio)));
       auto it = od_.find(key);
       if (it == od_.end()) return sdo_frame(node_, 0x80, index, sub, 0x06020000);
       const uint8_t n = static_cast<uint8_t>(4 - it->second.second);

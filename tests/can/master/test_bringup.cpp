@@ -63,7 +63,7 @@ BringupConfig config_node5() {
   return c;
 }
 
-TEST(Bringup, SendsExactlyTheReferenceSequenceAndReachesOperationEnabled) {
+TEST(Bringup, SendsExactlyTheReferenceSequenceAndStopsInSwitchedOn) {
   FakeCstNode node(5);
   Bringup b(config_node5());
   Wire w{b, node};
@@ -83,6 +83,10 @@ TEST(Bringup, SendsExactlyTheReferenceSequenceAndReachesOperationEnabled) {
       "605#408F600200000000",
       "605#4091600100000000",
       "605#4091600200000000",
+      "605#4092600100000000",  // 0x6092 feed constant (optional; absent on this node)
+      "605#4092600200000000",
+      "605#4064600000000000",  // 0x6064 position actual value …
+      "605#4063600000000000",  // … against 0x6063, its internal value (factor group identity)
       "605#4072600000000000",
       "605#2F6060000A000000",  // §3.1 0x6060 = 10
       "605#2FC2600101000000",
@@ -109,15 +113,23 @@ TEST(Bringup, SendsExactlyTheReferenceSequenceAndReachesOperationEnabled) {
       "605#2F00160002000000",
       "605#2F00140201000000",
       "605#2300140105020000",
+      "605#4001180100000000",  // TPDO2 COB-ID: absent on this node, nothing to disable
+      "605#4001140100000000",  // RPDO2
+      "605#4002180100000000",
+      "605#4002140100000000",
+      "605#4003180100000000",
+      "605#4003140100000000",
       "000#0105",              // §2 start node 5
       "205#00000000",          // first cycle: no statusword yet
       "205#06000000",          // Shutdown (SOD → ready)
       "205#07000000",          // Switch on (ready → switched on)
       "605#4061600000000000",  // confirm 0x6061 == 10
-      "205#0F000000",          // Enable operation
+                               // and no 205#0F…: bring-up stops in Switched on (can.md §9 step 6). A drive with
+                               // automatic brake control (Elmo, Nanotec, Synapticon manuals) opens its brake on
+                               // Operation enabled; entered at 0 torque, a loaded joint would sag.
   };
   EXPECT_EQ(w.sent_text(), expected);
-  EXPECT_EQ(node.state(), canopen::DriveState::OperationEnabled);
+  EXPECT_EQ(node.state(), canopen::DriveState::SwitchedOn);
   EXPECT_EQ(node.nmt_state(), 0x05);
   // The node's own OD now holds the §4.1 mappings.
   EXPECT_EQ(node.mapping(0x1A00), (std::vector<uint32_t>{0x60410010, 0x60640020, 0x60770010}));
@@ -204,8 +216,8 @@ TEST(Bringup, DriveInFaultIsResetOnTheWay) {
   ASSERT_GE(rpdos.size(), 3u);
   EXPECT_EQ(rpdos[0], "205#00000000");
   EXPECT_EQ(rpdos[1], "205#80000000");
-  EXPECT_EQ(rpdos.back(), "205#0F000000");
-  EXPECT_EQ(node.state(), canopen::DriveState::OperationEnabled);
+  EXPECT_EQ(rpdos.back(), "205#07000000");
+  EXPECT_EQ(node.state(), canopen::DriveState::SwitchedOn);
 }
 
 TEST(Bringup, InterpolationPeriod) {

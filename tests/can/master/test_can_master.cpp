@@ -2,6 +2,9 @@
 // against a closed form, heartbeat loss, EMCY, missing TPDOs, and the bus budget
 // (reference/can.md §5–§9, §13).
 #include <gtest/gtest.h>
+#include <sys/prctl.h>
+
+#include <algorithm>
 
 #include <chrono>
 #include <cstdio>
@@ -42,15 +45,32 @@ struct HubRunner {
   explicit HubRunner(const std::string& bus) : hub(bus) { hub.start(); }
 };
 
+// Bring-up leaves the drives in Switched on (reference/can.md §9 step 6): the HAL's ENABLE
+// enables them. This does what the HAL does then, at zero torque: enable() and cycle until
+// every drive reports Enabled.
+void enable_all(CanBackend& backend) {
+  for (hal::Drive* d : backend.drives()) d->enable();
+  for (int i = 0; i < 20; ++i) {
+    bool all = true;
+    for (hal::Drive* d : backend.drives()) all = all && d->state() == hal::DriveState::Enabled;
+    if (all) return;
+    backend.read();
+    for (hal::Drive* d : backend.drives()) d->write_torque(0);
+    backend.write();
+  }
+  ADD_FAILURE() << "drives not enabled within 20 cycles";
+}
+
 struct HubRig {
   std::string bus;
   HubRunner runner;
   HubNode node;
   CanBackend backend;
-  explicit HubRig(const std::string& tag, int64_t rx_wait_us = 1'000'000)
+  explicit HubRig(const std::string& tag, int64_t rx_wait_us = 1'000'000, bool enable = true)
       : bus(test::bus_name(tag)), runner(bus), node(bus, 5), backend(one_joint(bus, rx_wait_us)) {
     EXPECT_TRUE(test::wait_until([&] { return runner.hub.client_count() == 2; }));
     backend.bring_up(std::chrono::milliseconds(5000));
+    if (enable) enable_all(backend);
   }
   hal::Drive& drive() { return *backend.drives()[0]; }
   Cia402Drive& cia() { return backend.master().drive(0); }
@@ -62,13 +82,18 @@ struct HubRig {
 };
 
 TEST(CanBackend, NameAndHold) {
-  HubRig rig("name");
+  HubRig rig("name", 1'000'000, /*enable=*/false);
   EXPECT_EQ(rig.backend.name(), "can");
   EXPECT_FALSE(rig.backend.hold_by_torque());
   EXPECT_EQ(rig.backend.ft_sensor(), nullptr);
   ASSERT_EQ(rig.backend.drives().size(), 1u);
   EXPECT_EQ(rig.drive().name(), "joint_a1");
-  EXPECT_EQ(rig.drive().state(), hal::DriveState::Enabled);  // bring-up ends in Operation enabled
+  // Bring-up ends in Switched on, not Operation enabled (can.md §9 step 6: a drive with
+  // automatic brake control would open its brake at 0 torque).
+  EXPECT_EQ(rig.drive().state(), hal::DriveState::Disabled);
+  EXPECT_EQ(rig.node.with([](FakeCstNode& n) { return n.state(); }), canopen::DriveState::SwitchedOn);
+  enable_all(rig.backend);
+  EXPECT_EQ(rig.drive().state(), hal::DriveState::Enabled);
   EXPECT_EQ(rig.node.with([](FakeCstNode& n) { return n.state(); }), canopen::DriveState::OperationEnabled);
 }
 
@@ -130,6 +155,7 @@ TEST(CanBackend, ThreeDrivesOnTwoBusesMoveIndependently) {
   CanBackend backend(c);
   ASSERT_TRUE(test::wait_until([&] { return ha.hub.client_count() == 3 && hb.hub.client_count() == 2; }));
   backend.bring_up(std::chrono::milliseconds(5000));
+  enable_all(backend);
   const std::vector<hal::Drive*> d = backend.drives();
   ASSERT_EQ(d.size(), 3u);
   const double tau[3] = {1.6, -0.64, 3.2};  // 25, −10, 50 ‰: exact
@@ -269,6 +295,49 @@ TEST(CanBackend, SilentTpdosAreCountedThenFaultAfterTheTimeout) {
   EXPECT_EQ(rig.drive().fault_code(), 0x8100);
 }
 
+// read() waits at most rx_wait_us for the TPDOs of the last SYNC, to the microsecond: ppoll
+// with a timespec (as hal_lcm.cpp waits on LCM), not poll() in whole ms, which turned
+// `rx_wait_us: 500` into 1 ms (measured 1092–1108 µs with one TPDO missing, issue 25 item 10).
+// With the timer slack at 1 ns (the kernel's default 50 µs slack would add up to 50 µs), no
+// wait ends early, the quarter of the 40 waits that the host served best overshoot by less
+// than 50 µs, and the median by less than 250 µs: poll()'s rounding put every one of them
+// 500 µs late or more. (The median is looser than 50 µs because this test shares two cores
+// with parallel builds; measured quiet, docs/real-drives.md.)
+TEST(CanBackend, ReadWaitIsHonouredToWithin50us) {
+  ASSERT_EQ(::prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL), 0);
+  const std::string bus = test::bus_name("wait");
+  HubRunner runner(bus);
+  HubNode node(bus, 5);
+  CanBackendConfig c = one_joint(bus, 500);
+  c.tpdo_timeout_ms = 1000;  // the silence must not fault (a faulted drive is not waited for)
+  CanBackend backend(c);
+  ASSERT_TRUE(test::wait_until([&] { return runner.hub.client_count() == 2; }));
+  backend.bring_up(std::chrono::milliseconds(5000));
+  enable_all(backend);
+  node.with([](FakeCstNode& f) {
+    f.set_tpdo(false);
+    return 0;
+  });
+  backend.read();  // an answer in flight before the node fell silent
+  backend.write();
+  std::vector<double> over_us;
+  for (int i = 0; i < 40; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    backend.read();
+    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    backend.write();
+    ASSERT_NE(backend.drives()[0]->state(), hal::DriveState::Fault) << backend.master().drive(0).fault_message();
+    EXPECT_GE(us, 500.0) << "read " << i << " returned before its wait";
+    over_us.push_back(us - 500.0);
+  }
+  std::sort(over_us.begin(), over_us.end());
+  const double p25 = over_us[over_us.size() / 4], median = over_us[over_us.size() / 2];
+  std::printf("read() with rx_wait_us 500 and the TPDO missing: overshoot p25 %.1f us, median %.1f us, max %.1f us\n",
+              p25, median, over_us.back());
+  EXPECT_LT(p25, 50.0);
+  EXPECT_LT(median, 250.0);
+}
+
 // A bus that goes away (its hub exits: on SocketCAN, an interface that disappears): the next
 // read fails on that port, and every drive on it faults naming the bus and the error — the
 // HAL then holds; nothing is sent on the dead port any more, and the backend keeps running.
@@ -280,6 +349,7 @@ TEST(CanBackend, BusGoneFaultsEveryDriveOnItNamingTheBus) {
   CanBackend backend(one_joint(bus, 1000));
   ASSERT_TRUE(test::wait_until([&] { return hub->client_count() == 2; }));
   backend.bring_up(std::chrono::milliseconds(5000));
+  enable_all(backend);
   for (int i = 0; i < 5; ++i) {
     backend.read();
     backend.write();

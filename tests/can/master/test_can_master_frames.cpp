@@ -104,6 +104,10 @@ struct Bench {
       ASSERT_NE(s, CanMaster::BringupStatus::Failed) << master->bringup_error();
       if (s == CanMaster::BringupStatus::Done) {
         pump();  // the answers to the bring-up's last SYNC, as a bus delivers them
+        // Bring-up ends in Switched on; enable as the HAL's ENABLE does (one 0x000F frame).
+        master->drive(0).enable();
+        for (int k = 0; k < 5 && master->drive(0).state() != hal::DriveState::Enabled; ++k) cycle();
+        ASSERT_EQ(master->drive(0).state(), hal::DriveState::Enabled);
         return;
       }
       now += kMs;

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "can/canopen/frame_text.h"
 #include "hal/can/master/cia402_drive.h"
@@ -75,6 +77,7 @@ TEST(Cia402Drive, AnAnswerReattributedToTheEarlierSyncGivesTheRightVelocity) {
 TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
   Cia402Drive d(example());
   d.set_bus_state(0x000F, 0x0237);
+  d.enable();
   d.write_torque(0.160 * 100);  // τ_motor 0.160 N·m = 250 ‰
   EXPECT_FRAME(d.rpdo_frame(), "205#0F00FA00");
   d.write_torque(1e9);
@@ -85,6 +88,7 @@ TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
   limited.max_torque_permille = 3000;
   Cia402Drive l(limited);
   l.set_bus_state(0x000F, 0x0237);
+  l.enable();
   l.write_torque(1e9);
   EXPECT_FRAME(l.rpdo_frame(), "205#0F00B80B");  // 3000 ‰ (0x6072)
   l.write_torque(std::nan(""));
@@ -96,6 +100,7 @@ TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
 TEST(Cia402Drive, TorqueRoundingCarriesItsResidualSoTheMeanIsExact) {
   Cia402Drive d(example());
   d.set_bus_state(0x000F, 0x0237);
+  d.enable();
   const double exact_permille = 250.3;  // τ_joint = 250.3 ‰ · 0.640 N·m · 100
   const double tau = exact_permille / 1000 * 0.640 * 100;
   double sum = 0;
@@ -136,9 +141,39 @@ TEST(Cia402Drive, CommandsMapToControlwordTargets) {
   d.on_tpdo(parse_frame("185#3102000000000000"), 13 * kMs);
   EXPECT_FRAME(d.rpdo_frame(), "205#07000000");
   d.on_tpdo(parse_frame("185#3302000000000000"), 14 * kMs);
-  EXPECT_FRAME(d.rpdo_frame(), "205#0F000000");
-  d.on_tpdo(parse_frame("185#3712000000000000"), 15 * kMs);  // 0x1237 operation enabled
+  // Switched on → enable operation (transition 4): the staged torque rides with 0x000F, so the
+  // drive that opens its brake on entering Operation enabled applies it at that SYNC (can.md
+  // §9 step 6; ros2_canopen and CANopenNode's 402 examples likewise write 0x6071 before or
+  // with the enabling controlword).
   EXPECT_FRAME(d.rpdo_frame(), "205#0F009C00");              // 10 N·m joint = 0.1 N·m motor = 156 ‰
+  d.on_tpdo(parse_frame("185#3712000000000000"), 15 * kMs);  // 0x1237 operation enabled
+  EXPECT_FRAME(d.rpdo_frame(), "205#0F009C00");
+  // Disable from Operation enabled: Disable operation 0x0007 (transition 5, the drive stops and
+  // closes its brake powered), never Disable voltage 0x0000 (transition 9: power off at once).
+  d.disable();
+  EXPECT_FRAME(d.rpdo_frame(), "205#07000000");
+  d.on_tpdo(parse_frame("185#3302000000000000"), 16 * kMs);
+  EXPECT_EQ(d.state(), hal::DriveState::Disabled);
+  EXPECT_FRAME(d.rpdo_frame(), "205#07000000");  // stays in Switched on
+}
+
+// Fault reset (CiA 402 transition 15 on the rising edge of bit 7): the bit is held until the
+// statusword leaves Fault, up to fault_reset_hold_ns (python-canopen's reset_from_fault keeps
+// 0x0080 and polls the statusword up to 0.4 s), not pulsed for one cycle; after the hold a
+// 0x0000 gives a new edge.
+TEST(Cia402Drive, FaultResetHoldsBit7UntilTheStatuswordLeavesFault) {
+  Cia402DriveConfig c = example();
+  c.fault_reset_hold_ns = 5 * kMs;  // 5 cycles
+  Cia402Drive d(c);
+  d.set_bus_state(0x0000, 0x0218);  // Fault
+  d.enable();
+  std::vector<std::string> sent;
+  for (int k = 0; k < 7; ++k) sent.push_back(canopen::test::frame_text(d.rpdo_frame()));
+  const std::vector<std::string> held = {"205#80000000", "205#80000000", "205#80000000", "205#80000000",
+                                         "205#80000000", "205#00000000", "205#80000000"};
+  EXPECT_EQ(sent, held);
+  d.on_tpdo(parse_frame("185#5002000000000000"), 20 * kMs);  // left Fault: Switch on disabled
+  EXPECT_FRAME(d.rpdo_frame(), "205#06000000");              // on toward Operation enabled
 }
 
 TEST(Cia402Drive, EmcyLatchesFaultWithItsTextAndEnableResets) {

@@ -6,3 +6,7 @@ torquelab_test(test_arm_emulator test_arm_emulator.cpp
 # ports 7717–7722): each fault's status, timing in cycles, and recovery by RESET + ENABLE.
 torquelab_test(test_can_faults test_can_faults.cpp
   LIBS torquelab_arm_emulator torquelab_hal torquelab_model TIMEOUT 300)
+# Real drives' behaviour seen from the bus (issue 25): bring-up to Switched on, enable with the
+# holding torque, disable by 0x0007, a brake that takes time to close.
+torquelab_test(test_real_drives test_real_drives.cpp
+  LIBS torquelab_arm_emulator torquelab_model TIMEOUT 120)
