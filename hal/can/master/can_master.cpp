@@ -264,17 +264,17 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due)
 namespace {
 // CiA 301 §7.2.7.1 codes a drive sends about the communication while it keeps running: a
 // warning for the master's log, not a drive fault (0x8130, heartbeat/life guard, is one: the
-// drive reacts to it with 0x6007).
+// drive reacts to it with 0x6007). Not 0x8210 (RPDO not processed: too short) nor 0x8250
+// (RPDO timeout): with either the drive no longer takes 0x6071 and keeps applying the last
+// torque, so they latch a fault (can.md §9 step 8; CANopenNode reports both as errors).
 bool communication_warning(uint16_t code) {
   switch (code) {
     case 0x8100:
     case 0x8110:
     case 0x8120:
     case 0x8140:
-    case 0x8210:
     case 0x8220:
-    case 0x8240:
-    case 0x8250: return true;
+    case 0x8240: return true;
     default: return false;
   }
 }

@@ -24,8 +24,9 @@
 // Cycle (the HAL protocol of hal/devices.h):
 //   read(now)   drain every bus (waiting at most rx_wait_ns for the TPDOs answered to the last
 //               SYNC); TPDO1 → drive, EMCY → drive fault with its text (communication warnings
-//               0x8100/0x8110/0x8120/0x8140/0x82x0, which a CiA 402 drive sends while it runs
-//               on, are counted and kept as the last warning, not a fault), heartbeat →
+//               0x8100/0x8110/0x8120/0x8140/0x8220/0x8240, which a CiA 402 drive sends while it
+//               runs on, are counted and kept as the last warning, not a fault; 0x8210 and
+//               0x8250 — the drive no longer takes 0x6071 and keeps the last torque — latch one), heartbeat →
 //               consumer, an error frame (bus-off, controller problem) or a port error → fault
 //               of every drive on that bus. Then each drive is classified for this cycle
 //               (DriveLink): on time (its answer to the last SYNC is in), or not; an answer

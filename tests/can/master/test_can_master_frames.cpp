@@ -6,12 +6,14 @@
 
 #include <deque>
 
+#include "can/canopen/frame_text.h"
 #include "can/master/fake_cst_node.h"
 #include "hal/can/master/can_master.h"
 
 namespace torquelab::can::master {
 namespace {
 
+using canopen::test::parse_frame;
 using test::FakeCstNode;
 
 // A CanPort whose other end is the test: sent frames are collected, received ones queued.
@@ -215,6 +217,30 @@ TEST(CanMasterFrames, TpdoSilenceFaultsAfterTheTimeoutNotBefore) {
   for (int i = 0; i < 5; ++i) b.cycle();
   EXPECT_NE(b.master->drive(0).state(), hal::DriveState::Fault) << b.master->drive(0).fault_message();
   EXPECT_TRUE(b.fresh_at_read);
+}
+
+// EMCY 0x8250 (RPDO timeout) and 0x8210 (RPDO not processed, length): the drive no longer
+// takes 0x6071 and keeps applying the last target torque (CiA 301 §7.2.7.1 codes; can.md §9
+// step 8), so the master latches a fault naming node and code; 0x8220 (RPDO longer than its
+// mapping, leading bytes used) stays a counted warning.
+TEST(CanMasterFrames, Emcy8250And8210LatchAFaultWhile8220IsAWarning) {
+  for (const char* frame : {"085#5082110000000000", "085#1082110000000000"}) {
+    Bench b;
+    b.bring_up();
+    b.cycle();
+    b.port->rx.push_back(parse_frame(frame));
+    b.cycle();
+    EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Fault) << frame;
+    EXPECT_NE(b.master->drive(0).fault_message().find("node 5: EMCY 0x82"), std::string::npos)
+        << b.master->drive(0).fault_message();
+  }
+  Bench b;
+  b.bring_up();
+  b.cycle();
+  b.port->rx.push_back(parse_frame("085#2082110000000000"));
+  b.cycle();
+  EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Enabled);
+  EXPECT_EQ(b.master->stats().emcy_warnings, 1u);
 }
 
 }  // namespace

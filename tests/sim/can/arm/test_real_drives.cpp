@@ -88,13 +88,23 @@ struct Rig {
       return true;
     }));
     emu->power_on(0);
-    server = std::thread([this] { emu->serve(stop); });
+    serve();
   }
   ~Rig() {
     backend.reset();
+    halt();
     stop = true;
-    server.join();
     listener.join();
+  }
+  std::atomic<bool> stop_server{false};
+  void serve() {
+    stop_server = false;
+    server = std::thread([this] { emu->serve(stop_server); });
+  }
+  void halt() {
+    if (!server.joinable()) return;
+    stop_server = true;
+    server.join();
   }
   void listen() {
     std::vector<pollfd> fds;
@@ -263,6 +273,110 @@ TEST(RealDrives, DisableSends0x0007AndAnUnpoweredJointSagsUntilItsBrakeHolds) {
               0.5 * alpha * t * t);
   EXPECT_LT(sag, 3 * 0.5 * alpha * t * t);
   EXPECT_GT(sag, 0.5 * alpha * t * t / 3);
+}
+
+using Identity = CanBackendConfig::Joint::Identity;
+
+// Drives as shipped: one answers every SDO upload as U32 (python-canopen truncates such
+// replies), one has TPDO2 valid by default (Elmo's default mapping), one lacks the optional
+// objects (CiA 301/402: only 0x1018:1 of the identity is mandatory; 0x608F, 0x6091, 0x6092,
+// 0x1006, 0x1007 are optional), one all three. Bring-up comes through, identities match
+// can.yaml, and after it no TPDO2 is on the bus (the bus budget counts TPDO1 and RPDO1 only).
+TEST(RealDrives, DrivesAsShippedComeUpAndTheirUnmappedPdosAreDisabled) {
+  CanBackendConfig c = test_config("shipped");
+  for (int i = 0; i < kJoints; ++i) c.joints[i].identity = Identity{0x9A, 0x100u + i, 0x10002u, 7000u + i};
+  c.joints[0].emulate.u32_replies = true;
+  c.joints[1].emulate.tpdo2_valid = true;
+  c.joints[2].emulate.optional_objects_absent = true;
+  c.joints[2].identity = Identity{0x9A, {}, {}, {}};  // only the vendor can be checked
+  c.joints[3].emulate.u32_replies = c.joints[3].emulate.tpdo2_valid = c.joints[3].emulate.optional_objects_absent =
+      true;
+  c.joints[3].identity = Identity{0x9A, {}, {}, {}};
+  Rig rig(c);
+  ASSERT_NO_THROW(rig.backend->bring_up(std::chrono::milliseconds(10'000)));
+  rig.take();
+  for (int k = 0; k < 50; ++k) rig.cycle();
+  int tpdo2 = 0;
+  for (const Seen& s : rig.take()) {
+    const auto info = canopen::classify_cob_id(s.f.can_id & CAN_SFF_MASK);
+    if (info.service == canopen::CobService::Tpdo && info.pdo_number == 2) ++tpdo2;
+  }
+  EXPECT_EQ(tpdo2, 0) << "a TPDO the master does not map is still valid";
+  for (int i = 0; i < kJoints; ++i) {
+    EXPECT_EQ(rig.emu->drive(i).drive_state(), canopen::DriveState::SwitchedOn) << i;
+    EXPECT_TRUE(rig.backend->master().bringup(i).done()) << i;
+  }
+  EXPECT_EQ(rig.backend->master().bringup(0).parameters().max_torque_permille, rig.cfg.joints[0].max_torque_permille);
+  EXPECT_EQ(rig.backend->master().bringup(1).parameters().serial, 7001u);
+}
+
+// A drive that scales 0x6064 into user units (feed constant 0x6092 ≠ 1) is refused at
+// bring-up, naming the objects: every angle would be wrong otherwise (can.md §8.6).
+TEST(RealDrives, DriveScalingPositionsIntoUserUnitsIsRefusedNamingTheObjects) {
+  CanBackendConfig c = test_config("feed");
+  c.joints[4].emulate.feed_num = 3600;
+  Rig rig(c);
+  try {
+    rig.backend->bring_up(std::chrono::milliseconds(10'000));
+    FAIL() << "bring-up accepted a drive in user units";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("node 3"), std::string::npos) << m;
+    EXPECT_NE(m.find("0x6092 = 3600/1"), std::string::npos) << m;
+    EXPECT_NE(m.find("0x6064"), std::string::npos) << m;
+  }
+}
+
+// Two joints whose drives answer on each other's node-ids (swapped at installation): the
+// identity of each differs from can.yaml's and bring-up refuses it before any torque, as
+// ros2_canopen's boot check does.
+TEST(RealDrives, SwappedNodeIdsAreCaughtByTheIdentityCheck) {
+  CanBackendConfig c = test_config("swap");
+  c.joints[0].identity = Identity{0x9A, 0x11, {}, {}};
+  c.joints[1].identity = Identity{0x9A, 0x22, {}, {}};
+  c.joints[0].emulate.identity = Identity{0x9A, 0x22, {}, {}};  // joint 2's drive on joint 1's node-id
+  c.joints[1].emulate.identity = Identity{0x9A, 0x11, {}, {}};
+  Rig rig(c);
+  try {
+    rig.backend->bring_up(std::chrono::milliseconds(10'000));
+    FAIL() << "bring-up accepted swapped drives";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("0x1018:02 product code is 0x00000022 on the drive but 0x00000011"), std::string::npos) << m;
+    EXPECT_NE(m.find("swapped node-ids"), std::string::npos) << m;
+  }
+}
+
+// A drive that clears a fault only while controlword bit 7 is held 20 ms: the master's reset
+// holds the bit until the statusword leaves Fault (python-canopen holds it up to 0.4 s), so
+// RESET brings the drive back to Switched on; a 1-cycle pulse never would.
+TEST(RealDrives, FaultResetHoldsBit7UntilADriveThatNeedsItHeldLeavesFault) {
+  CanBackendConfig c = test_config("reset");
+  c.joints[3].emulate.fault_reset_hold_ms = 20;
+  Rig rig(c);
+  rig.backend->bring_up(std::chrono::milliseconds(10'000));
+  rig.cycle();
+  rig.halt();
+  rig.emu->drive(3).inject_fault(0x2310);
+  rig.serve();
+  for (int k = 0; k < 5 && rig.drives[3]->state() != hal::DriveState::Fault; ++k) rig.cycle();
+  ASSERT_EQ(rig.drives[3]->state(), hal::DriveState::Fault);
+  rig.take();
+  rig.backend->reset();
+  for (int k = 0; k < 100; ++k) rig.cycle();
+  EXPECT_EQ(rig.emu->drive(3).drive_state(), canopen::DriveState::SwitchedOn);
+  EXPECT_EQ(rig.drives[3]->state(), hal::DriveState::Disabled) << rig.backend->master().drive(3).fault_message();
+  int longest = 0, run = 0;
+  for (const Seen& s : rig.take()) {
+    const auto info = canopen::classify_cob_id(s.f.can_id & CAN_SFF_MASK);
+    if (info.service != canopen::CobService::Rpdo || info.pdo_number != 1 || s.bus != rig.bus_of(3) ||
+        info.node != rig.cfg.joints[3].node)
+      continue;
+    run = (u16(s.f, 0) & 0x80) ? run + 1 : 0;
+    longest = std::max(longest, run);
+  }
+  EXPECT_GE(longest, 20) << "bit 7 was not held for the drive's 20 ms";
+  EXPECT_LT(longest, 30) << "bit 7 held on after the drive left Fault";
 }
 
 }  // namespace
