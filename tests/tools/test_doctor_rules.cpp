@@ -253,7 +253,7 @@ CanInterface healthy() {
   c.link_kind = "can";
   c.bitrate = 1000000;
   c.can_state = "ERROR-ACTIVE";
-  c.txqueuelen = 1000;
+  c.txqueuelen = 16;
   return c;
 }
 
@@ -283,13 +283,34 @@ TEST(DoctorCan, AnotherBitrateThanCanYamlFails) {
   EXPECT_TRUE(has(f[0].what, "1000000")) << f[0].what;
 }
 
-TEST(DoctorCan, ASmallTxQueueWarns) {
-  CanInterface c = healthy();
-  c.txqueuelen = 10;  // the kernel's default for CAN interfaces
-  const auto f = judge_can_bus("can0", "socketcan", 1000000, c);
+// txqueuelen 10..32 (issue 25 item 14): the master's port drops a frame the kernel refuses
+// (ENOBUFS) instead of queueing it, and sends at most 5 frames per bus and cycle. 10 (the
+// kernel's default for CAN interfaces) and 32 are fine; 5 overflows on one burst plus a
+// stalled cycle; 1000 keeps ≈ 240 ms of stale RPDOs at 1 Mbit/s behind a bus error.
+TEST(DoctorCan, TxQueueOutside10To32WarnsWithTheReason) {
+  for (int64_t ok_len : {10, 32}) {
+    CanInterface c = healthy();
+    c.txqueuelen = ok_len;
+    const auto f = judge_can_bus("can0", "socketcan", 1000000, c);
+    ASSERT_EQ(f.size(), 1u);
+    EXPECT_EQ(f[0].level, Level::Ok) << ok_len << ": " << f[0].what;
+  }
+  CanInterface small = healthy();
+  small.txqueuelen = 5;
+  auto f = judge_can_bus("can0", "socketcan", 1000000, small);
   ASSERT_EQ(f.size(), 1u);
   EXPECT_EQ(f[0].level, Level::Warn);
-  EXPECT_TRUE(has(f[0].advice, "txqueuelen 1000")) << f[0].advice;
+  EXPECT_TRUE(has(f[0].advice, "txqueuelen 16")) << f[0].advice;
+  EXPECT_TRUE(has(f[0].what, "5 frames")) << f[0].what;
+  CanInterface big = healthy();
+  big.txqueuelen = 1000;
+  f = judge_can_bus("can0", "socketcan", 1000000, big);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_EQ(f[0].level, Level::Warn);
+  EXPECT_TRUE(has(f[0].what, "stale")) << f[0].what;
+  EXPECT_TRUE(has(f[0].what, "240 ms")) << f[0].what;
+  EXPECT_TRUE(has(f[0].advice, "txqueuelen 16")) << f[0].advice;
+  EXPECT_FALSE(has(f[0].advice, "txqueuelen 1000")) << f[0].advice;
 }
 
 TEST(DoctorCan, BusOffFails) {

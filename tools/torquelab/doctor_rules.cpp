@@ -286,11 +286,22 @@ Finding judge_socketcan(int socket_errno) {
               "check the kernel's CAN modules (`modprobe can_raw`) and the process's rights");
 }
 
+namespace {
+// The transmit queue of a CAN interface (txqueuelen, frames). The master sends at most 5 frames
+// per bus and cycle (3 RPDO1s at the 1 kHz budget, SYNC, the heartbeat or the F/T request), and
+// its port drops a frame the kernel refuses (ENOBUFS) rather than queue it: a stale torque
+// command must not go out late. 10..32 holds a couple of stalled cycles; a longer queue holds
+// stale RPDOs behind a bus error — 1000 frames ≈ 240 ms of old torques at 1 Mbit/s (≈ 240 µs
+// per worst-case 8-byte frame incl. an error frame and retransmission).
+constexpr int64_t kTxQueueLow = 10, kTxQueueHigh = 32, kTxQueueAdvised = 16;
+}  // namespace
+
 std::vector<Finding> judge_can_bus(const std::string& name, const std::string& kind, int64_t bitrate,
                                    const CanInterface& s) {
   const std::string check = "CAN bus " + name;
   const std::string setup = "`ip link set " + name + " type can bitrate " + std::to_string(bitrate) +
-                            " && ip link set " + name + " txqueuelen 1000 && ip link set " + name + " up`";
+                            " && ip link set " + name + " txqueuelen " + std::to_string(kTxQueueAdvised) +
+                            " && ip link set " + name + " up`";
   if (kind == "hub")
     return {ok(check,
                "kind hub in can.yaml: the userspace stand-in bus of torquelab-arm-emulator / "
@@ -329,12 +340,22 @@ std::vector<Finding> judge_can_bus(const std::string& name, const std::string& k
   else if (s.can_state == "ERROR-PASSIVE" || s.can_state == "ERROR-WARNING")
     out.push_back(warn(check, name + " is " + s.can_state + ": frames are failing on the bus",
                        "check wiring, termination (120 Ω at both ends) and the bitrate of every node"));
-  if (s.txqueuelen < kMinTxQueueLen)
+  if (s.txqueuelen < kTxQueueLow)
     out.push_back(warn(check,
                        name + ": txqueuelen " + std::to_string(s.txqueuelen) +
-                           ": a stalled cycle's frames overflow the queue (ENOBUFS, the master then counts a lost "
-                           "SYNC or RPDO)",
-                       "`ip link set " + name + " txqueuelen 1000`"));
+                           ": below one cycle's burst of up to 5 frames and a stalled cycle's, the queue overflows "
+                           "(ENOBUFS, the master then counts a lost SYNC or RPDO)",
+                       "`ip link set " + name + " txqueuelen " + std::to_string(kTxQueueAdvised) +
+                           "` (10..32: a couple of cycles of at most 5 frames each)"));
+  else if (s.txqueuelen > kTxQueueHigh)
+    out.push_back(warn(check,
+                       name + ": txqueuelen " + std::to_string(s.txqueuelen) +
+                           ": a long queue keeps stale torque commands (RPDOs) behind a bus error and sends them "
+                           "late — " +
+                           std::to_string(s.txqueuelen) + " frames ≈ " + std::to_string(s.txqueuelen * 240 / 1000) +
+                           " ms at 1 Mbit/s; the master drops a refused frame rather than queue it",
+                       "`ip link set " + name + " txqueuelen " + std::to_string(kTxQueueAdvised) +
+                           "` (10..32: a couple of cycles of at most 5 frames each)"));
   if (out.empty() || std::none_of(out.begin(), out.end(), [](const Finding& f) { return f.level != Level::Ok; }))
     out.push_back(ok(check, name + " up" + (s.bitrate ? ", " + std::to_string(*s.bitrate) + " bit/s" : "") +
                                 ", txqueuelen " + std::to_string(s.txqueuelen) +

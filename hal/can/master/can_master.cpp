@@ -122,10 +122,17 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
   }
   stats_.tx_dropped.assign(ports_.size(), 0);
   stats_.bad_frames.assign(ports_.size(), 0);
+  stats_.controller_warnings.assign(ports_.size(), 0);
+  stats_.last_send_error.assign(ports_.size(), std::string{});
 }
 
 void CanMaster::send(size_t bus, const can_frame& f) {
-  if (!ports_[bus]->send(f).ok()) ++stats_.tx_dropped[bus];
+  const SendStatus st = ports_[bus]->send(f);
+  if (st.ok()) return;
+  ++stats_.tx_dropped[bus];
+  // A full queue is the expected back-pressure; anything else (ENETDOWN, ENODEV…) is named.
+  if (st.result == SendResult::error)
+    stats_.last_send_error[bus] = "bus " + config_.buses[bus].name + ": " + st.message();
 }
 void CanMaster::send_all(size_t bus, const std::vector<can_frame>& frames) {
   for (const can_frame& f : frames) send(bus, f);
@@ -141,8 +148,11 @@ void CanMaster::sent_sync(size_t bus, int64_t now_ns) {
   // virtual time keeps its clock.)
   b.sent_ns[b.sent % kSyncRing] =
       config_.lockstep || !config_.date_sync_at_send ? now_ns : now_ns + (monotonic_now().count() - cycle_mono_ns_);
-  const bool out = ports_[bus]->send(sync_frame()).ok();
+  const SendStatus st = ports_[bus]->send(sync_frame());
+  const bool out = st.ok();
   if (!out) ++stats_.tx_dropped[bus];
+  if (st.result == SendResult::error)
+    stats_.last_send_error[bus] = "bus " + config_.buses[bus].name + ": " + st.message();
   b.went_out[b.sent % kSyncRing] = out;  // a SYNC the port refused has no echo to wait for
 }
 
@@ -327,7 +337,27 @@ void CanMaster::dispatch(size_t bus, const ReceivedFrame& rf, int64_t now_ns, bo
       bus_sync_[bus].bus_off = true;
       bus_fault(bus, "bus-off (error frame " + to_string(f) + "): the controller stopped sending");
     } else if (f.can_id & CAN_ERR_RESTARTED) {
-      bus_sync_[bus].bus_off = false;
+      // The controller restarted after bus-off: the echo of the frame in flight was flushed
+      // (drivers/net/can/dev can_restart()), so take every SYNC sent so far as echoed — the
+      // echo count would otherwise stay one behind for good.
+      BusSync& b = bus_sync_[bus];
+      b.bus_off = false;
+      if (b.echoes) b.echoed = b.sent;
+    } else if (f.can_id & CAN_ERR_CRTL) {
+      // data[1] (linux/can/error.h): an RX or TX overflow lost frames — the bus's samples or
+      // commands are no longer what was sent: a fault. Warning / passive: counted.
+      const uint8_t d1 = f.data[1];
+      if (d1 & (CAN_ERR_CRTL_RX_OVERFLOW | CAN_ERR_CRTL_TX_OVERFLOW)) {
+        bus_fault(bus, std::string("controller ") + ((d1 & CAN_ERR_CRTL_RX_OVERFLOW) ? "RX" : "TX") +
+                           " buffer overflow (error frame " + to_string(f) + "): frames were lost");
+      } else if (d1 != 0) {
+        ++stats_.controller_warnings[bus];
+        const char* what = (d1 & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE)) ? "error passive"
+                           : (d1 & CAN_ERR_CRTL_ACTIVE)                               ? "back to error active"
+                                                                                      : "error warning";
+        stats_.last_warning =
+            "bus " + config_.buses[bus].name + ": controller " + what + " (error frame " + to_string(f) + ")";
+      }
     }
     return;
   }
@@ -488,6 +518,10 @@ void CanMaster::read(int64_t now_ns) {
       if (steady_lag_[i] >= 5 && lag < kSyncRing) {
         link.missing += lag;
         answered_[i] = b.sent;
+        // Answers keep coming while the echo count lags: a SYNC echo was lost (a restart
+        // flushes the frame in flight), so count the echoes up to the SYNCs sent, or every
+        // answer would go on being taken for the SYNC before.
+        if (bus_sync_[bus].echoes && bus_sync_[bus].echoed < b.sent) bus_sync_[bus].echoed = b.sent;
         d.reattribute(sync_time(bus, b.sent));
         steady_lag_[i] = 0;
         lag_[i] = 0;

@@ -162,6 +162,8 @@ struct CanMasterStats {
   std::vector<DriveLink> links;      // per drive
   std::vector<uint64_t> tx_dropped;  // per bus, frames the port refused
   std::vector<uint64_t> bad_frames;  // per bus, frames of ours that did not decode
+  std::vector<uint64_t> controller_warnings;  // per bus, CAN_ERR_CRTL warning / passive frames
+  std::vector<std::string> last_send_error;   // per bus, the last send error other than a full queue
   uint64_t ft_missing = 0;           // cycles without a complete F/T sample
   uint64_t emcy_warnings = 0;        // communication EMCYs that were not a fault
   std::string last_warning;          // the last one's text

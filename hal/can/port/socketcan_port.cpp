@@ -62,6 +62,30 @@ SocketCanPort::SocketCanPort(std::string interface) : interface_(std::move(inter
     ::close(fd_);
     throw_open_error(interface_, "bind", e);
   }
+  // bind succeeds on a down interface, and the first write then consumes ENETDOWN: the
+  // operator would read "bring-up did not finish". Check the flags now and say so.
+  if (::ioctl(fd_, SIOCGIFFLAGS, &ifr) < 0) {
+    const int e = errno;
+    ::close(fd_);
+    throw_open_error(interface_, "ioctl(SIOCGIFFLAGS)", e);
+  }
+  if (const std::string why = interface_down_problem(interface_, static_cast<unsigned>(ifr.ifr_flags)); !why.empty()) {
+    ::close(fd_);
+    fd_ = -1;
+    throw CanPortError(interface_, ENETDOWN, why);
+  }
+}
+
+std::string interface_down_problem(const std::string& interface, unsigned flags) {
+  if (!(flags & IFF_UP))
+    return interface + " is down (IFF_UP clear): bring it up: `ip link set " + interface +
+           " type can bitrate 1000000 && ip link set " + interface + " up` (the bitrate of can.yaml)";
+  if (!(flags & IFF_RUNNING))
+    return interface +
+           " is up but not running (IFF_RUNNING clear: no carrier — bus-off, or the adapter is unplugged): check the "
+           "wiring and termination, then restart it: `ip link set " +
+           interface + " down && ip link set " + interface + " up`";
+  return {};
 }
 
 SocketCanPort::~SocketCanPort() {

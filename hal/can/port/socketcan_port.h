@@ -37,4 +37,9 @@ class SocketCanPort final : public CanPort {
   int fd_ = -1;
 };
 
+// Why an interface with these flags (SIOCGIFFLAGS) cannot carry frames, naming it ("can0 is
+// down …" when IFF_UP is clear, "… not running …" when IFF_RUNNING is), with the command that
+// fixes it; empty when both are set. The constructor throws CanPortError (ENETDOWN) with it.
+std::string interface_down_problem(const std::string& interface, unsigned flags);
+
 }  // namespace torquelab::can

@@ -17,16 +17,44 @@ using canopen::test::parse_frame;
 using test::FakeCstNode;
 
 // A CanPort whose other end is the test: sent frames are collected, received ones queued.
+// It can behave as the kernel's CAN layer does on faults (net/can af_can.c, raw.c and the CAN
+// device layer, drivers/net/can/dev), for the master's fault tests:
+//   carrier_off   bus-off until restart: write() still succeeds (returns 16) but the frame
+//                 never reaches the bus — no echo, nobody receives it;
+//   lose_sync_echoes  the echo of a frame in flight is lost (can_restart() flushes the echo skb
+//                 of the frame in flight on a bus-off restart): that many next SYNC echoes vanish;
+//   enetdown_once the first write after the interface came up fails once with ENETDOWN (bind
+//                 on a down interface succeeds; the error is consumed by that write);
+//   error frames  controller problems arrive as CAN_ERR_FLAG frames (push_error()).
 class WirePort final : public CanPort {
  public:
   const std::string& name() const override { return name_; }
   SendStatus send(const can_frame& f) override {
     if (full) return {SendResult::tx_queue_full, 0, "send"};
+    if (enetdown_once) {
+      enetdown_once = false;
+      return {SendResult::error, ENETDOWN, "write"};
+    }
+    if (carrier_off) return {};  // "sent": the controller is off the bus
     tx.push_back(f);
+    if (lose_sync_echoes > 0 && (f.can_id & CAN_SFF_MASK) == 0x080) {
+      --lose_sync_echoes;
+      return {};
+    }
     if (echo && recv_own) own.push_back(rx.size());  // the echo goes where the frame stands
     if (echo && recv_own) rx.push_back(f);
     return {};
   }
+  void push_error(canid_t cls, uint8_t d1 = 0) {
+    can_frame e{};
+    e.can_id = CAN_ERR_FLAG | cls;
+    e.len = CAN_ERR_DLC;
+    e.data[1] = d1;
+    rx.push_back(e);
+  }
+  bool carrier_off = false;
+  int lose_sync_echoes = 0;
+  bool enetdown_once = false;
   ReceiveStatus receive(ReceivedFrame& out) override {
     if (rx.empty()) return {ReceiveResult::empty, 0, ""};
     out.frame = rx.front();
@@ -241,6 +269,92 @@ TEST(CanMasterFrames, Emcy8250And8210LatchAFaultWhile8220IsAWarning) {
   b.cycle();
   EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Enabled);
   EXPECT_EQ(b.master->stats().emcy_warnings, 1u);
+}
+
+// A lost SYNC echo (issue 25 item 9): with the echo count one behind, every answer was taken
+// for the SYNC before and the link never recovered (1000 cycles: 167 on time, 832 late). The
+// master resynchronises once the drive keeps answering while the echoes lag.
+TEST(CanMasterFrames, ALostSyncEchoIsResynchronised) {
+  Bench b(/*echo=*/true);
+  b.bring_up();
+  for (int i = 0; i < 20; ++i) b.cycle();
+  const auto& link = b.master->stats().links[0];
+  b.port->lose_sync_echoes = 1;
+  b.cycle();
+  const uint64_t on0 = link.on_time;
+  for (int i = 0; i < 100; ++i) b.cycle();
+  const uint64_t on100 = link.on_time;
+  for (int i = 0; i < 100; ++i) b.cycle();
+  EXPECT_GE(link.on_time - on100, 99u) << "on time in cycles 100..200 after the lost echo";
+  std::printf("lost echo: on time %llu of the first 100 cycles, %llu of the next 100\n",
+              static_cast<unsigned long long>(on100 - on0), static_cast<unsigned long long>(link.on_time - on100));
+  EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Enabled) << b.master->drive(0).fault_message();
+}
+
+// Bus-off and restart as the kernel does them: BUSOFF error frame, the carrier off (writes
+// "succeed", nothing goes out), CAN_ERR_RESTARTED, and the echo of the frame in flight lost at
+// the restart. The master faults the bus's drives (a bus error), resynchronises on RESTARTED,
+// and within 100 cycles after the restart the on-time share is above 99 %.
+TEST(CanMasterFrames, AfterBusOffAndRestartTheOnTimeShareIsBackAbove99PercentWithin100Cycles) {
+  Bench b(/*echo=*/true);
+  b.bring_up();
+  for (int i = 0; i < 20; ++i) b.cycle();
+  b.port->push_error(CAN_ERR_BUSOFF);
+  b.port->carrier_off = true;
+  for (int i = 0; i < 10; ++i) b.cycle();
+  EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Fault);
+  b.port->carrier_off = false;
+  b.port->lose_sync_echoes = 1;  // can_restart() flushed the echo in flight
+  b.port->push_error(CAN_ERR_RESTARTED);
+  b.master->reset(b.now);  // the HAL's RESET after the restart
+  const auto& link = b.master->stats().links[0];
+  for (int i = 0; i < 100; ++i) b.cycle();
+  const uint64_t on100 = link.on_time;
+  for (int i = 0; i < 100; ++i) b.cycle();
+  const uint64_t share = link.on_time - on100;
+  std::printf("bus-off + restart: on time %llu of 100 cycles (cycles 100..200 after the restart)\n",
+              static_cast<unsigned long long>(share));
+  EXPECT_GE(share, 99u);
+}
+
+// Controller problems (CAN_ERR_CRTL, data[1], linux/can/error.h): an RX or TX overflow lost
+// frames — a fault of the bus's drives; warning / error-passive states are counted and kept as
+// the last warning (the bus still carries frames).
+TEST(CanMasterFrames, ControllerOverflowFaultsTheBusWhileErrorPassiveIsCounted) {
+  {
+    Bench b;
+    b.bring_up();
+    b.cycle();
+    b.port->push_error(CAN_ERR_CRTL, CAN_ERR_CRTL_RX_PASSIVE);
+    b.cycle();
+    EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Enabled);
+    EXPECT_EQ(b.master->stats().controller_warnings[0], 1u);
+    EXPECT_NE(b.master->stats().last_warning.find("error passive"), std::string::npos)
+        << b.master->stats().last_warning;
+  }
+  for (uint8_t overflow : {uint8_t{CAN_ERR_CRTL_RX_OVERFLOW}, uint8_t{CAN_ERR_CRTL_TX_OVERFLOW}}) {
+    Bench b;
+    b.bring_up();
+    b.cycle();
+    b.port->push_error(CAN_ERR_CRTL, overflow);
+    b.cycle();
+    EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Fault);
+    EXPECT_NE(b.master->drive(0).fault_message().find("overflow"), std::string::npos)
+        << b.master->drive(0).fault_message();
+  }
+}
+
+// A write that fails with ENETDOWN (the first write on an interface that was down) is counted
+// and named, not silent: the master keeps the error text for the operator.
+TEST(CanMasterFrames, ASendErrorIsCountedAndNamed) {
+  Bench b;
+  b.bring_up();
+  b.cycle();
+  b.port->enetdown_once = true;
+  b.cycle();
+  EXPECT_EQ(b.master->stats().tx_dropped[0], 1u);
+  EXPECT_NE(b.master->stats().last_send_error[0].find("Network is down"), std::string::npos)
+      << b.master->stats().last_send_error[0];
 }
 
 }  // namespace

@@ -1,12 +1,13 @@
 // SocketCAN runtime check, a plain program for ctest (reference/can.md §12 test policy):
-// opens vcan0, else can0; without kernel CAN or without either interface it says why and
-// exits 77 (ctest: skipped). Where CAN exists it runs a real loopback on the interface:
+// opens vcan0, or the two cabled interfaces of TORQUELAB_CAN_PAIR; without kernel CAN or
+// without them it says what it needs and exits 77 (ctest: skipped). Where CAN exists it runs a real loopback on the interface:
 // two sockets, recv-own on the sender, filters and error mask set; exit 0 on success, 1 on
 // a failed check.
 #include <poll.h>
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -48,25 +49,35 @@ bool skippable(int e) { return e == EAFNOSUPPORT || e == EPROTONOSUPPORT || e ==
 }  // namespace
 
 int main() {
-  std::unique_ptr<SocketCanPort> a, b;
-  std::string last_error;
-  for (const char* interface : {"vcan0", "can0"}) {
-    try {
-      a = std::make_unique<SocketCanPort>(interface);
-      b = std::make_unique<SocketCanPort>(interface);
-      break;
-    } catch (const CanPortError& e) {
-      a.reset();
-      if (!skippable(e.error_number())) {
-        std::printf("FAIL: %s\n", e.what());
-        return 1;
-      }
-      last_error = e.what();
-      if (e.error_number() != ENODEV) break;  // no kernel CAN: the other name fails the same way
+  // vcan0 (a virtual bus: the kernel completes every frame at once), or two real interfaces
+  // cabled to each other, named by TORQUELAB_CAN_PAIR=canA:canB (each ACKs the other's frames).
+  // Never a lone can0: on a real controller with on-chip echo and no other node to ACK, a
+  // transmission never completes (the frame is retried until error passive), so the echo and
+  // the loopback this test checks never come.
+  std::string first = "vcan0", second = "vcan0";
+  if (const char* pair = std::getenv("TORQUELAB_CAN_PAIR")) {
+    const std::string p = pair;
+    const auto colon = p.find(':');
+    if (colon == std::string::npos || colon == 0 || colon + 1 == p.size()) {
+      std::printf("FAIL: TORQUELAB_CAN_PAIR='%s': expected two interfaces cabled together, e.g. can0:can1\n", pair);
+      return 1;
     }
+    first = p.substr(0, colon);
+    second = p.substr(colon + 1);
   }
-  if (!a) {
-    std::printf("SKIPPED: no SocketCAN here (%s)\n", last_error.c_str());
+  std::unique_ptr<SocketCanPort> a, b;
+  try {
+    a = std::make_unique<SocketCanPort>(first);
+    b = std::make_unique<SocketCanPort>(second);
+  } catch (const CanPortError& e) {
+    if (!skippable(e.error_number())) {
+      std::printf("FAIL: %s\n", e.what());
+      return 1;
+    }
+    std::printf(
+        "SKIPPED: this test needs vcan0 (`ip link add dev vcan0 type vcan && ip link set vcan0 up`) or two cabled "
+        "interfaces named by TORQUELAB_CAN_PAIR=canA:canB; a lone can0 has no node to ACK its frames (%s)\n",
+        e.what());
     return kSkip;
   }
   std::printf("SocketCAN loopback on %s\n", a->name().c_str());

@@ -7,6 +7,8 @@
 #include <cstring>
 #include <string>
 
+#include <net/if.h>
+
 #include "hal/can/port/socketcan_port.h"
 
 namespace torquelab::can {
@@ -40,6 +42,22 @@ TEST(SocketCanPort, InterfaceNamesLongerThanIfnamsizAreRejectedByValue) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("'an-interface-name-too-long'"), std::string::npos) << e.what();
   }
+}
+
+// A down interface is caught at open (issue 25 item 11): the kernel lets bind() succeed on a
+// down interface and hands ENETDOWN to the first write (net/can/raw.c raw_sendmsg checks
+// IFF_UP), so the port reads SIOCGIFFLAGS after bind and refuses, saying "can0 is down"; an
+// interface up without carrier (IFF_RUNNING clear: bus-off, unplugged) likewise. The ioctl
+// itself needs kernel CAN (tests/can/port/socketcan_runtime.cpp under scripts/test-socketcan);
+// here the decision on the flags.
+TEST(SocketCanPort, DownOrNotRunningInterfaceIsNamedWithTheFix) {
+  const std::string down = interface_down_problem("can0", 0);
+  EXPECT_NE(down.find("can0 is down"), std::string::npos) << down;
+  EXPECT_NE(down.find("ip link set can0 up"), std::string::npos) << down;
+  const std::string dead = interface_down_problem("can1", IFF_UP);
+  EXPECT_NE(dead.find("can1 is up but not running"), std::string::npos) << dead;
+  EXPECT_NE(dead.find("bus-off"), std::string::npos) << dead;
+  EXPECT_EQ(interface_down_problem("can0", IFF_UP | IFF_RUNNING), "");
 }
 
 }  // namespace
