@@ -18,7 +18,9 @@ std::unique_ptr<CanPort> open_can_port(const CanBackendConfig::Bus& bus) {
 }
 
 CanBackend::CanBackend(const CanBackendConfig& config, PortFactory ports, Clock clock)
-    : clock_(clock ? std::move(clock) : Clock([] { return monotonic_now().count(); })) {
+    : clock_(clock ? std::move(clock) : Clock([] { return monotonic_now().count(); })),
+      ports_(ports),
+      buses_(config.buses) {
   CanMasterConfig mc = to_master_config(config);
   const auto errors = check_master_config(mc);  // before opening anything
   if (!errors.empty()) {
@@ -49,6 +51,15 @@ hal::LinkStats CanBackend::link_stats() const {
 }
 
 void CanBackend::reset() {
+  reopen_error_.clear();
+  for (size_t b = 0; b < buses_.size(); ++b) {
+    if (!master_->bus_failed(b)) continue;
+    try {
+      master_->replace_port(b, ports_(buses_[b]));
+    } catch (const std::exception& e) {
+      reopen_error_ = "bus " + buses_[b].name + " could not be reopened: " + e.what();
+    }
+  }
   master_->reset(now());
   const int64_t deadline = clock_() + 5'000'000'000;
   int64_t next = clock_();

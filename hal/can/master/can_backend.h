@@ -54,7 +54,12 @@ class CanBackend final : public hal::Backend {
   /// here, in cycles of its own (SYNC, RPDOs of the others, heartbeats: paced by the cycle in
   /// real time, on bus time in lockstep), at most 5 s; a drive still not up is latched in
   /// Fault with the bring-up's words. Blocks: off the real-time path (the HAL is DISABLED).
+  /// A bus whose port failed (hub gone, interface unplugged) is reopened first with the port
+  /// factory — `ip link set can0 down/up` or a restarted hub then recovers with RESET, no HAL
+  /// restart — and its drives run their bring-up again; a bus that still cannot be opened
+  /// stays latched (last_reopen_error()).
   void reset() override;
+  const std::string& last_reopen_error() const { return reopen_error_; }
 
   CanMaster& master() { return *master_; }
   bool lockstep() const { return master_->config().lockstep; }
@@ -63,6 +68,9 @@ class CanBackend final : public hal::Backend {
   int64_t now() const { return lockstep() ? master_->bus_time_ns() : clock_(); }
 
   Clock clock_;
+  PortFactory ports_;
+  std::vector<CanBackendConfig::Bus> buses_;
+  std::string reopen_error_;
   std::unique_ptr<CanMaster> master_;
   std::vector<hal::Drive*> drives_;
 };

@@ -566,6 +566,21 @@ void CanMaster::read(int64_t now_ns) {
   ft_requested_ = false;
 }
 
+void CanMaster::replace_port(size_t bus, std::unique_ptr<CanPort> port) {
+  if (!port) throw std::invalid_argument("CAN master: replace_port without a port");
+  port->set_recv_own(true);
+  port->set_error_mask(CAN_ERR_BUSOFF | CAN_ERR_RESTARTED | CAN_ERR_CRTL);
+  ports_[bus] = std::move(port);
+  sdo_[bus] = std::make_unique<SdoClient>(*ports_[bus], config_.sdo_timeout_ns);
+  BusSync& b = bus_sync_[bus];
+  b.failed = false;
+  b.bus_off = false;
+  b.echoes = false;
+  b.echoed = b.sent;
+  for (size_t i = 0; i < drives_.size(); ++i)
+    if (config_.drives[i].bus == static_cast<int>(bus)) rebooted_[i] = true;
+}
+
 void CanMaster::reset(int64_t now_ns) {
   for (size_t i = 0; i < drives_.size(); ++i) {
     Cia402Drive& d = *drives_[i];

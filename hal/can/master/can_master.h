@@ -159,15 +159,15 @@ class SyncIntervals {
 
 struct CanMasterStats {
   uint64_t cycles = 0;
-  std::vector<DriveLink> links;      // per drive
-  std::vector<uint64_t> tx_dropped;  // per bus, frames the port refused
-  std::vector<uint64_t> bad_frames;  // per bus, frames of ours that did not decode
+  std::vector<DriveLink> links;               // per drive
+  std::vector<uint64_t> tx_dropped;           // per bus, frames the port refused
+  std::vector<uint64_t> bad_frames;           // per bus, frames of ours that did not decode
   std::vector<uint64_t> controller_warnings;  // per bus, CAN_ERR_CRTL warning / passive frames
   std::vector<std::string> last_send_error;   // per bus, the last send error other than a full queue
-  uint64_t ft_missing = 0;           // cycles without a complete F/T sample
-  uint64_t emcy_warnings = 0;        // communication EMCYs that were not a fault
-  std::string last_warning;          // the last one's text
-  SyncIntervals sync_intervals;      // real time: between consecutive write()s
+  uint64_t ft_missing = 0;                    // cycles without a complete F/T sample
+  uint64_t emcy_warnings = 0;                 // communication EMCYs that were not a fault
+  std::string last_warning;                   // the last one's text
+  SyncIntervals sync_intervals;               // real time: between consecutive write()s
 };
 
 class CanMaster {
@@ -199,6 +199,12 @@ class CanMaster {
   void write(int64_t now_ns);
   /// After a HAL RESET: re-run the bring-up of drives that rebooted (see the header comment).
   void reset(int64_t now_ns);
+  /// A port error latched the bus (bus gone: hub exited, interface unplugged or down).
+  bool bus_failed(size_t bus) const { return bus_sync_[bus].failed; }
+  /// Puts a freshly opened port on a failed bus (off the real-time path, before reset()): the
+  /// bus's latch clears and its drives run their whole bring-up again at the next reset() —
+  /// after the bus went away they may have lost their configuration.
+  void replace_port(size_t bus, std::unique_ptr<CanPort> port);
   /// A drive's recovery bring-up is running.
   bool recovering(size_t drive) const { return recovering_[drive]; }
   bool any_recovering() const;

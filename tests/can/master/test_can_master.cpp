@@ -366,6 +366,42 @@ TEST(CanBackend, BusGoneFaultsEveryDriveOnItNamingTheBus) {
   EXPECT_NE(m.find("node 5 (joint_a1): bus " + bus + ": port error"), std::string::npos) << m;
 }
 
+// The bus comes back (issue 25 item 12): after `ip link set can0 down/up` a SocketCAN socket
+// works again, and ENODEV (unplugged) needs a new socket; here the hub exits and a new one
+// starts under the same name. RESET reopens the port and runs the drive's bring-up again (it
+// may have lost its configuration), so the drive is back in Switched on without a HAL restart.
+TEST(CanBackend, ResetReopensABusThatCameBack) {
+  const std::string bus = test::bus_name("back");
+  auto hub = std::make_unique<Hub>(bus);
+  hub->start();
+  auto node = std::make_unique<HubNode>(bus, 5);
+  CanBackend backend(one_joint(bus, 1000));
+  ASSERT_TRUE(test::wait_until([&] { return hub->client_count() == 2; }));
+  backend.bring_up(std::chrono::milliseconds(5000));
+  enable_all(backend);
+  node.reset();
+  hub.reset();  // the bus is gone
+  for (int i = 0; i < 5; ++i) {
+    backend.read();
+    backend.write();
+  }
+  ASSERT_EQ(backend.drives()[0]->state(), hal::DriveState::Fault);
+  hub = std::make_unique<Hub>(bus);  // back
+  hub->start();
+  node = std::make_unique<HubNode>(bus, 5);
+  ASSERT_TRUE(test::wait_until([&] { return hub->client_count() == 1; }));
+  backend.reset();
+  EXPECT_EQ(backend.last_reopen_error(), "");
+  for (int i = 0; i < 5; ++i) {
+    backend.read();
+    backend.write();
+  }
+  EXPECT_EQ(backend.drives()[0]->state(), hal::DriveState::Disabled) << backend.master().drive(0).fault_message();
+  EXPECT_EQ(node->with([](FakeCstNode& n) { return n.state(); }), canopen::DriveState::SwitchedOn);
+  enable_all(backend);
+  EXPECT_EQ(backend.drives()[0]->state(), hal::DriveState::Enabled);
+}
+
 // Lockstep: the master waits for every answer (bus time: one cycle per SYNC); a node that
 // stops answering is an error naming the node after the wall-clock guard, not a drive fault.
 TEST(CanBackend, LockstepWaitsForEveryAnswerThenNamesTheSilentNode) {
