@@ -81,6 +81,7 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
   for (size_t i = 0; i < config_.drives.size(); ++i) {
     auto& e = config_.drives[i];
     e.drive.cycle_ns = config_.cycle_ns;
+    e.drive.fault_reset_hold_ns = config_.fault_reset_hold_ns;
     drives_.push_back(std::make_unique<Cia402Drive>(e.drive));
     node_to_drive_[e.bus][e.drive.node] = static_cast<int16_t>(i);
     BringupConfig bc;
@@ -93,9 +94,14 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
     bc.boot_timeout_ns = config_.boot_timeout_ns;
     bc.sdo_timeout_ns = config_.sdo_timeout_ns;
     bc.state_timeout_ns = config_.state_timeout_ns;
+    bc.fault_reset_hold_ns = config_.fault_reset_hold_ns;
     bc.rated_torque_mNm = static_cast<uint32_t>(e.drive.rated_torque_mNm);
     bc.inc_per_rev = e.drive.inc_per_rev;
     bc.gear_ratio = e.drive.gear_ratio;
+    bc.vendor_id = e.identity_vendor;
+    bc.product_code = e.identity_product;
+    bc.revision = e.identity_revision;
+    bc.serial = e.identity_serial;
     bringups_.push_back(std::make_unique<Bringup>(bc));
   }
   if (config_.ft) ft_ = std::make_unique<AtiFtSensor>(config_.ft->sensor);
@@ -116,10 +122,17 @@ CanMaster::CanMaster(CanMasterConfig config, std::vector<std::unique_ptr<CanPort
   }
   stats_.tx_dropped.assign(ports_.size(), 0);
   stats_.bad_frames.assign(ports_.size(), 0);
+  stats_.controller_warnings.assign(ports_.size(), 0);
+  stats_.last_send_error.assign(ports_.size(), std::string{});
 }
 
 void CanMaster::send(size_t bus, const can_frame& f) {
-  if (!ports_[bus]->send(f).ok()) ++stats_.tx_dropped[bus];
+  const SendStatus st = ports_[bus]->send(f);
+  if (st.ok()) return;
+  ++stats_.tx_dropped[bus];
+  // A full queue is the expected back-pressure; anything else (ENETDOWN, ENODEV…) is named.
+  if (st.result == SendResult::error)
+    stats_.last_send_error[bus] = "bus " + config_.buses[bus].name + ": " + st.message();
 }
 void CanMaster::send_all(size_t bus, const std::vector<can_frame>& frames) {
   for (const can_frame& f : frames) send(bus, f);
@@ -135,8 +148,11 @@ void CanMaster::sent_sync(size_t bus, int64_t now_ns) {
   // virtual time keeps its clock.)
   b.sent_ns[b.sent % kSyncRing] =
       config_.lockstep || !config_.date_sync_at_send ? now_ns : now_ns + (monotonic_now().count() - cycle_mono_ns_);
-  const bool out = ports_[bus]->send(sync_frame()).ok();
+  const SendStatus st = ports_[bus]->send(sync_frame());
+  const bool out = st.ok();
   if (!out) ++stats_.tx_dropped[bus];
+  if (st.result == SendResult::error)
+    stats_.last_send_error[bus] = "bus " + config_.buses[bus].name + ": " + st.message();
   b.went_out[b.sent % kSyncRing] = out;  // a SYNC the port refused has no echo to wait for
 }
 
@@ -258,17 +274,17 @@ CanMaster::BringupStatus CanMaster::step_bringup(int64_t now_ns, bool cycle_due)
 namespace {
 // CiA 301 §7.2.7.1 codes a drive sends about the communication while it keeps running: a
 // warning for the master's log, not a drive fault (0x8130, heartbeat/life guard, is one: the
-// drive reacts to it with 0x6007).
+// drive reacts to it with 0x6007). Not 0x8210 (RPDO not processed: too short) nor 0x8250
+// (RPDO timeout): with either the drive no longer takes 0x6071 and keeps applying the last
+// torque, so they latch a fault (can.md §9 step 8; CANopenNode reports both as errors).
 bool communication_warning(uint16_t code) {
   switch (code) {
     case 0x8100:
     case 0x8110:
     case 0x8120:
     case 0x8140:
-    case 0x8210:
     case 0x8220:
-    case 0x8240:
-    case 0x8250: return true;
+    case 0x8240: return true;
     default: return false;
   }
 }
@@ -321,7 +337,27 @@ void CanMaster::dispatch(size_t bus, const ReceivedFrame& rf, int64_t now_ns, bo
       bus_sync_[bus].bus_off = true;
       bus_fault(bus, "bus-off (error frame " + to_string(f) + "): the controller stopped sending");
     } else if (f.can_id & CAN_ERR_RESTARTED) {
-      bus_sync_[bus].bus_off = false;
+      // The controller restarted after bus-off: the echo of the frame in flight was flushed
+      // (drivers/net/can/dev can_restart()), so take every SYNC sent so far as echoed — the
+      // echo count would otherwise stay one behind for good.
+      BusSync& b = bus_sync_[bus];
+      b.bus_off = false;
+      if (b.echoes) b.echoed = b.sent;
+    } else if (f.can_id & CAN_ERR_CRTL) {
+      // data[1] (linux/can/error.h): an RX or TX overflow lost frames — the bus's samples or
+      // commands are no longer what was sent: a fault. Warning / passive: counted.
+      const uint8_t d1 = f.data[1];
+      if (d1 & (CAN_ERR_CRTL_RX_OVERFLOW | CAN_ERR_CRTL_TX_OVERFLOW)) {
+        bus_fault(bus, std::string("controller ") + ((d1 & CAN_ERR_CRTL_RX_OVERFLOW) ? "RX" : "TX") +
+                           " buffer overflow (error frame " + to_string(f) + "): frames were lost");
+      } else if (d1 != 0) {
+        ++stats_.controller_warnings[bus];
+        const char* what = (d1 & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE)) ? "error passive"
+                           : (d1 & CAN_ERR_CRTL_ACTIVE)                               ? "back to error active"
+                                                                                      : "error warning";
+        stats_.last_warning =
+            "bus " + config_.buses[bus].name + ": controller " + what + " (error frame " + to_string(f) + ")";
+      }
     }
     return;
   }
@@ -442,7 +478,7 @@ void CanMaster::wait_lockstep(int64_t now_ns) {
                                " (is the emulator running in lockstep, on these buses?)");
     }
     for (size_t b = 0; b < n; ++b) fds[b].revents = 0;
-    ::poll(fds.data(), n, static_cast<int>(std::min<int64_t>((left + 999'999) / 1'000'000, 100)));
+    wait_readable(fds.data(), n, std::chrono::nanoseconds(std::min<int64_t>(left, 100'000'000)));
     drain(now_ns, false);
   }
 }
@@ -459,7 +495,7 @@ void CanMaster::read(int64_t now_ns) {
     while (waiting_for_tpdos()) {
       const int64_t left = deadline - monotonic_now().count();
       if (left <= 0) break;
-      ::poll(fds.data(), n, static_cast<int>((left + 999'999) / 1'000'000));
+      wait_readable(fds.data(), n, std::chrono::nanoseconds(left));  // to the ns, not whole ms
       drain(now_ns, false);
     }
   }
@@ -482,6 +518,10 @@ void CanMaster::read(int64_t now_ns) {
       if (steady_lag_[i] >= 5 && lag < kSyncRing) {
         link.missing += lag;
         answered_[i] = b.sent;
+        // Answers keep coming while the echo count lags: a SYNC echo was lost (a restart
+        // flushes the frame in flight), so count the echoes up to the SYNCs sent, or every
+        // answer would go on being taken for the SYNC before.
+        if (bus_sync_[bus].echoes && bus_sync_[bus].echoed < b.sent) bus_sync_[bus].echoed = b.sent;
         d.reattribute(sync_time(bus, b.sent));
         steady_lag_[i] = 0;
         lag_[i] = 0;
@@ -524,6 +564,21 @@ void CanMaster::read(int64_t now_ns) {
   for (auto& b : bus_sync_) b.read_seq = b.sent;
   if (ft_ && ft_requested_ && !ft_->sample_this_cycle()) ++stats_.ft_missing;
   ft_requested_ = false;
+}
+
+void CanMaster::replace_port(size_t bus, std::unique_ptr<CanPort> port) {
+  if (!port) throw std::invalid_argument("CAN master: replace_port without a port");
+  port->set_recv_own(true);
+  port->set_error_mask(CAN_ERR_BUSOFF | CAN_ERR_RESTARTED | CAN_ERR_CRTL);
+  ports_[bus] = std::move(port);
+  sdo_[bus] = std::make_unique<SdoClient>(*ports_[bus], config_.sdo_timeout_ns);
+  BusSync& b = bus_sync_[bus];
+  b.failed = false;
+  b.bus_off = false;
+  b.echoes = false;
+  b.echoed = b.sent;
+  for (size_t i = 0; i < drives_.size(); ++i)
+    if (config_.drives[i].bus == static_cast<int>(bus)) rebooted_[i] = true;
 }
 
 void CanMaster::reset(int64_t now_ns) {

@@ -24,8 +24,9 @@
 // Cycle (the HAL protocol of hal/devices.h):
 //   read(now)   drain every bus (waiting at most rx_wait_ns for the TPDOs answered to the last
 //               SYNC); TPDO1 → drive, EMCY → drive fault with its text (communication warnings
-//               0x8100/0x8110/0x8120/0x8140/0x82x0, which a CiA 402 drive sends while it runs
-//               on, are counted and kept as the last warning, not a fault), heartbeat →
+//               0x8100/0x8110/0x8120/0x8140/0x8220/0x8240, which a CiA 402 drive sends while it
+//               runs on, are counted and kept as the last warning, not a fault; 0x8210 and
+//               0x8250 — the drive no longer takes 0x6071 and keeps the last torque — latch one), heartbeat →
 //               consumer, an error frame (bus-off, controller problem) or a port error → fault
 //               of every drive on that bus. Then each drive is classified for this cycle
 //               (DriveLink): on time (its answer to the last SYNC is in), or not; an answer
@@ -83,6 +84,8 @@ struct CanMasterConfig {
   struct DriveEntry {
     Cia402DriveConfig drive;  // drive.cycle_ns is overwritten with cycle_ns
     int bus = 0;              // index into buses
+    // Expected identity 0x1018:1..4 (nullopt = not checked), see BringupConfig.
+    std::optional<uint32_t> identity_vendor, identity_product, identity_revision, identity_serial;
   };
   struct FtEntry {
     AtiFtConfig sensor;
@@ -109,6 +112,7 @@ struct CanMasterConfig {
   int64_t boot_timeout_ns = 2'000'000'000;
   int64_t sdo_timeout_ns = 300'000'000;
   int64_t state_timeout_ns = 500'000'000;
+  int64_t fault_reset_hold_ns = 400'000'000;  // a fault reset holds bit 7 at most this long
   bool lockstep = false;                      // see the header comment
   int64_t lockstep_guard_ns = 5'000'000'000;  // wall time a lockstep read() waits at most
   /// Real time: each SYNC is dated `now` + the time elapsed since the cycle began, read from
@@ -155,13 +159,15 @@ class SyncIntervals {
 
 struct CanMasterStats {
   uint64_t cycles = 0;
-  std::vector<DriveLink> links;      // per drive
-  std::vector<uint64_t> tx_dropped;  // per bus, frames the port refused
-  std::vector<uint64_t> bad_frames;  // per bus, frames of ours that did not decode
-  uint64_t ft_missing = 0;           // cycles without a complete F/T sample
-  uint64_t emcy_warnings = 0;        // communication EMCYs that were not a fault
-  std::string last_warning;          // the last one's text
-  SyncIntervals sync_intervals;      // real time: between consecutive write()s
+  std::vector<DriveLink> links;               // per drive
+  std::vector<uint64_t> tx_dropped;           // per bus, frames the port refused
+  std::vector<uint64_t> bad_frames;           // per bus, frames of ours that did not decode
+  std::vector<uint64_t> controller_warnings;  // per bus, CAN_ERR_CRTL warning / passive frames
+  std::vector<std::string> last_send_error;   // per bus, the last send error other than a full queue
+  uint64_t ft_missing = 0;                    // cycles without a complete F/T sample
+  uint64_t emcy_warnings = 0;                 // communication EMCYs that were not a fault
+  std::string last_warning;                   // the last one's text
+  SyncIntervals sync_intervals;               // real time: between consecutive write()s
 };
 
 class CanMaster {
@@ -193,6 +199,12 @@ class CanMaster {
   void write(int64_t now_ns);
   /// After a HAL RESET: re-run the bring-up of drives that rebooted (see the header comment).
   void reset(int64_t now_ns);
+  /// A port error latched the bus (bus gone: hub exited, interface unplugged or down).
+  bool bus_failed(size_t bus) const { return bus_sync_[bus].failed; }
+  /// Puts a freshly opened port on a failed bus (off the real-time path, before reset()): the
+  /// bus's latch clears and its drives run their whole bring-up again at the next reset() —
+  /// after the bus went away they may have lost their configuration.
+  void replace_port(size_t bus, std::unique_ptr<CanPort> port);
   /// A drive's recovery bring-up is running.
   bool recovering(size_t drive) const { return recovering_[drive]; }
   bool any_recovering() const;
