@@ -189,7 +189,7 @@ joint_state_t g_frozen{};  // the last joint state of the frozen stack
 TEST(ViewerLive, PageAppliesTheLastJointStateAndDrawsTheArmThenCountsMalformedInput) {
   Listener l;
   pid_t logger = spawn({"/usr/bin/lcm-logger", "--lcm-url=" + url(), "-q", recording().string()});
-  pid_t hal = spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "lockstep",
+  pid_t hal = spawn({kBin + "/bin/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "lockstep",
                      "--lcm-url", url(), "--no-rt", "--watchdog-ms", "200"});
   pid_t sup = spawn({kBin + "/bin/torquelab-supervisor", "--robot", kRobot, "--lcm-url", url(), "--stale-ms", "500"});
   pid_t viewer = 0;
@@ -255,7 +255,7 @@ TEST(ViewerLive, PageAppliesTheLastJointStateAndDrawsTheArmThenCountsMalformedIn
   kill_and_reap(sup, SIGINT);
   kill_and_reap(hal, SIGINT);
   auto realtime_hal = [&] {
-    return spawn({kBin + "/hal/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "realtime", "--lcm-url",
+    return spawn({kBin + "/bin/torquelab-hal", "--backend", "sim", "--robot", kRobot, "--mode", "realtime", "--lcm-url",
                   url(), "--no-rt"});
   };
   hal = realtime_hal();
