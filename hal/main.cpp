@@ -40,7 +40,8 @@ struct Usage : std::runtime_error {
 const char* kUsage =
     "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep] [--rate HZ]\n"
     "                     [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS] [--status-rate HZ] [--no-rt]\n"
-    "                     [--can CAN.yaml] [--can-hub] [--bus-check-ms MS]   (--help: every option)\n";
+    "                     [--can CAN.yaml] [--can-hub [--hub-namespace NS]] [--bus-check-ms MS]   (--help: every\n"
+    "                     option)\n";
 
 /// The command line, defined once: the parse, --help and the bash completion.
 std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, bool& no_rt, bool& can_hub) {
@@ -64,6 +65,9 @@ std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, bool& 
   value("watchdog-ms", "MS", "no valid command for this long while enabled -> hold (default 20)");
   value("status-rate", "HZ", "<P>_HAL_STATUS rate, Hz (default 20, 10..50)");
   value("can", "CAN.yaml", "can: the bus and drive configuration (default: can.yaml next to ROBOT.yaml)");
+  value("hub-namespace", "NS",
+        "can, with --can-hub: the hub buses are NS.<name> (torquelab-arm-emulator --hub-namespace NS), so "
+        "two emulated arms on one machine keep apart; torquelab up --emulate sets one per stack");
   value("bus-check-ms", "MS",
         "listen this long before starting for another HAL on the prefix's channels and refuse to start if one is "
         "heard (default 300; 0 = do not listen)");
@@ -85,7 +89,7 @@ double number(const std::string& opt, const std::string& text, double lo, double
 }
 
 struct Cli {
-  std::string backend = "sim", robot, mode = "realtime", prefix = "ARM", lcm_url, can_file;
+  std::string backend = "sim", robot, mode = "realtime", prefix = "ARM", lcm_url, can_file, hub_namespace;
   bool can_hub = false;
   double rate = 1000, watchdog_ms = 20, status_rate = 20, bus_check_ms = 300;
   bool rt = true;
@@ -126,6 +130,14 @@ Cli parse(int argc, char** argv) {
     throw Usage("--prefix: '" + c.prefix + "' must be letters, digits or '_'");
   if (v.count("lcm-url")) c.lcm_url = v["lcm-url"];
   if (v.count("can")) c.can_file = v["can"];
+  if (v.count("hub-namespace")) {
+    c.hub_namespace = v["hub-namespace"];
+    if (!c.can_hub) throw Usage("--hub-namespace: only with --can-hub (the emulated arm's hub buses)");
+    if (c.hub_namespace.empty() || c.hub_namespace.size() > 40 ||
+        c.hub_namespace.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") !=
+            std::string::npos)
+      throw Usage("--hub-namespace: '" + c.hub_namespace + "' must be 1-40 letters, digits, '_' or '-'");
+  }
   if (c.backend != "can" && (v.count("can") || c.can_hub)) throw Usage("--can / --can-hub: only with --backend can");
   return c;
 }
@@ -186,7 +198,7 @@ int main(int argc, char** argv) {
         throw Usage("--rate " + std::to_string(cli.rate) + " Hz but " + file + " says cycle_hz " +
                     std::to_string(cfg.cycle_hz) + " (the SYNC rate): make them agree");
       if (cli.can_hub)
-        for (auto& b : cfg.buses) b.kind = "hub";
+        for (auto& b : cfg.buses) b.kind = "hub", b.hub_namespace = cli.hub_namespace;
       // Lockstep (the emulated arm): one SYNC per accepted command, every answer awaited, bus time.
       // A real arm is paced by its SYNC, always real time: no lockstep on a SocketCAN bus.
       cfg.lockstep = cli.mode == "lockstep";

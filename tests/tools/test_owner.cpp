@@ -254,5 +254,44 @@ TEST(OneOwner, ASecondUpRefusesBeforeStartingAnythingAndSaysWhatToDo) {
   stop(up);
 }
 
+// Two emulated arms on one machine, each stack on its own LCM port: each `up --emulate` serves its
+// buses under its own hub namespace (prefix and port), so both come up, enable and move. Before,
+// hub bus names were global to the machine: the second was refused with "another stack is running
+// on prefix ARM on <its own URL>" and "kill the pids above", naming none. A second stack on the
+// SAME port is still refused, and the message names the process that serves the bus.
+TEST(OneOwner, TwoEmulatedStacksOnTwoPortsRunSideBySide) {
+  const std::string u1 = url(7743), u2 = url(7744);
+  Listener l1(u1), l2(u2);
+  auto up = [&](const std::string& u) {
+    return spawn({kBin + "/bin/torquelab", "up", "--backend", "can", "--emulate", "--mode", "lockstep", "--robot",
+                  kRobot, "--no-rt", "--lcm-url", u});
+  };
+  pid_t a = up(u1);
+  Reaper r{{&a}};
+  ASSERT_TRUE(l1.wait([&] { return l1.hal_count > 2 && l1.sup_count > 2; }, 30 * kSlow)) << "the first stack";
+  pid_t b = up(u2);
+  r.pids.push_back(&b);
+  ASSERT_TRUE(l2.wait([&] { return l2.hal_count > 2 && l2.sup_count > 2; }, 30 * kSlow)) << "the second stack";
+  std::string out;
+  for (const std::string& u : {u1, u2}) {
+    ASSERT_EQ(cli(u, "enable", &out), 0) << u << ": " << out;
+    ASSERT_EQ(cli(u, "switch joint_pd --blend-ms 50 --no-wait", &out), 0) << u << ": " << out;
+  }
+  EXPECT_EQ(l1.hal.backend, "can");
+  EXPECT_EQ(l2.hal.backend, "can");
+  EXPECT_EQ(l1.hal.other_owner_heard, 0);
+  EXPECT_EQ(l2.hal.other_owner_heard, 0);
+  // A third on the first one's port: refused before it starts anything, naming who serves the bus.
+  EXPECT_EQ(run(kBin + "/bin/torquelab up --backend can --emulate --mode lockstep --no-rt --robot '" + kRobot +
+                    "' --lcm-url '" + u1 + "'",
+                &out),
+            2)
+      << out;
+  EXPECT_NE(out.find("hub bus 'ARM-7743.can0' already served by pid"), std::string::npos) << out;
+  EXPECT_NE(out.find("torquelab-arm-em"), std::string::npos) << out;  // comm is 15 characters
+  stop(b);
+  stop(a);
+}
+
 }  // namespace
 }  // namespace torquelab::test

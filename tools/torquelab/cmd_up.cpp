@@ -8,9 +8,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <thread>
@@ -19,6 +21,7 @@
 
 #include <fstream>
 #include <set>
+#include <sstream>
 
 #include "lcmtypes/owner.h"
 #include "robots/description/install_paths.h"
@@ -83,6 +86,54 @@ std::set<std::string> hub_buses() {
   return seen;
 }
 
+/// The hub namespace of an emulated stack: "<prefix>-<LCM port>" ("ARM-7667" on LCM's default),
+/// "<prefix>-<scheme>" for another transport (memq).
+std::string hub_namespace(const std::string& url_option, const std::string& prefix) {
+  const char* env = std::getenv("LCM_DEFAULT_URL");
+  const std::string url = !url_option.empty() ? url_option : env && *env ? env : "udpm://239.255.76.67:7667?ttl=0";
+  const auto scheme = url.find("://");
+  const std::string rest = scheme == std::string::npos ? url : url.substr(scheme + 3);
+  const auto colon = rest.rfind(':');
+  std::string port;
+  if (colon != std::string::npos)
+    for (size_t i = colon + 1; i < rest.size() && std::isdigit(static_cast<unsigned char>(rest[i])); ++i) port += rest[i];
+  if (port.empty()) port = scheme == std::string::npos ? "lcm" : url.substr(0, scheme);
+  return prefix + "-" + port;
+}
+
+/// The process serving hub bus `bus` ("pid N (name)"), from /proc/net/unix's socket inode and
+/// the processes' open descriptors; "" if it cannot be told.
+std::string hub_owner(const std::string& bus) {
+  std::ifstream in("/proc/net/unix");
+  std::string inode;
+  for (std::string line; std::getline(in, line);) {
+    const std::string name = "@torquelab-" + bus;
+    if (line.size() < name.size() || line.compare(line.size() - name.size(), std::string::npos, name) != 0) continue;
+    std::istringstream fields(line);
+    std::string f;
+    for (int i = 0; i < 7 && fields >> f; ++i) {
+    }
+    inode = f;  // Num RefCount Protocol Flags Type St Inode Path: the 7th field
+    break;
+  }
+  if (inode.empty()) return "";
+  const std::string target = "socket:[" + inode + "]";
+  std::error_code ec;
+  for (const auto& p : fs::directory_iterator("/proc", ec)) {
+    const std::string pid = p.path().filename().string();
+    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    for (const auto& fd : fs::directory_iterator(p.path() / "fd", ec)) {
+      std::error_code e2;
+      if (fs::read_symlink(fd.path(), e2).string() != target) continue;
+      std::ifstream comm(p.path() / "comm");
+      std::string name;
+      std::getline(comm, name);
+      return "pid " + pid + " (" + name + ")";
+    }
+  }
+  return "";
+}
+
 /// True when every bus has a hub listening.
 bool hubs_listening(const std::vector<std::string>& buses) {
   const std::set<std::string> seen = hub_buses();
@@ -99,16 +150,21 @@ std::string another_stack(const std::string& url, const std::string& prefix, con
   if (!hal.empty()) heard += "\n  " + hal;
   const std::string sup = owner::listen_for_supervisor(url, prefix, 0.3);
   if (!sup.empty()) heard += "\n  " + sup;
+  const bool on_lcm = !heard.empty();
   const std::set<std::string> served = hub_buses();
   for (const auto& b : buses)
-    if (served.count(b))
-      heard += "\n  hub bus '" + b + "' already served (another torquelab-arm-emulator or torquelab-can-hub)";
+    if (served.count(b)) {
+      const std::string owner = hub_owner(b);
+      heard += "\n  hub bus '" + b + "' already served by " +
+               (owner.empty() ? std::string("another torquelab-arm-emulator or torquelab-can-hub") : owner);
+    }
   if (heard.empty()) return "";
   const std::string where = "prefix " + prefix + " on " + (url.empty() ? std::string("the default LCM URL") : url);
-  return "another stack is running on " + where + ":" + heard +
-         "\nStop it (Ctrl-C in its terminal, or kill the pids above), or start this one on another prefix "
-         "(--prefix ARM2) or LCM port (--lcm-url 'udpm://239.255.76.67:7668?ttl=0')" +
-         (buses.empty() ? "" : "; an emulated arm also needs its own bus names (can.yaml buses[].name)");
+  return std::string(on_lcm ? "another stack is running on " + where : "this stack's emulated buses are taken") +
+         ":" + heard +
+         "\nStop it (Ctrl-C in its terminal, or kill the pid named), or start this one on another prefix "
+         "(--prefix ARM2) or LCM port (--lcm-url 'udpm://239.255.76.67:7668?ttl=0'): an emulated stack's hub "
+         "buses are named after both";
 }
 
 }  // namespace
@@ -150,15 +206,20 @@ int cmd_up(const Args& args) {
         install::data_file(opt.get("can").value_or((fs::path(robot).parent_path() / "can.yaml").string())).string();
     hal.insert(hal.end(), {"--can", can});
     if (opt.flag("emulate")) {
-      buses = can_buses(can);
-      hal.push_back("--can-hub");
+      // The emulated buses of this stack: their own hub namespace, from the prefix and the LCM
+      // port, so another stack on another port (a second user, a parallel test) has its own.
+      const std::string ns = hub_namespace(opt.get("lcm-url").value_or(""), opt.get("prefix").value_or("ARM"));
+      for (const std::string& b : can_buses(can)) buses.push_back(ns + "." + b);
+      hal.insert(hal.end(), {"--can-hub", "--hub-namespace", ns});
       emulator = {find_program("torquelab-arm-emulator").string(),
                   "--robot",
                   robot,
                   "--can",
                   can,
                   "--mode",
-                  opt.get("mode").value_or("realtime")};
+                  opt.get("mode").value_or("realtime"),
+                  "--hub-namespace",
+                  ns};
     }
   }
   std::vector<std::string> sup = {find_program("torquelab-supervisor").string(), "--robot", robot};

@@ -12,7 +12,7 @@
 namespace torquelab::can::master {
 
 std::unique_ptr<CanPort> open_can_port(const CanBackendConfig::Bus& bus) {
-  if (bus.kind == "hub") return std::make_unique<HubPort>(bus.name);
+  if (bus.kind == "hub") return std::make_unique<HubPort>(bus.hub_name());
   if (bus.kind == "socketcan") return std::make_unique<SocketCanPort>(bus.name);
   throw std::invalid_argument("CAN bus '" + bus.name + "': kind '" + bus.kind + "' is not socketcan or hub");
 }

@@ -74,6 +74,11 @@ struct CanBackendConfig {
     std::string name;
     std::string kind = "socketcan";  // "socketcan" | "hub"
     int64_t bitrate_bps = 1'000'000;
+    // hub: the namespace of the hub bus (torquelab-hal --hub-namespace, torquelab up --emulate: one
+    // per stack, so two emulated arms on one machine do not share buses); "" = the bare name.
+    std::string hub_namespace;
+    /// The hub bus this bus is served on: "<namespace>.<name>", or the name.
+    std::string hub_name() const { return hub_namespace.empty() ? name : hub_namespace + "." + name; }
   };
   struct Joint {
     std::string name;

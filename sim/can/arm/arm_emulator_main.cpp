@@ -37,11 +37,13 @@ void on_signal(int) { g_stop.store(true); }
 
 int usage(const char* argv0) {
   std::fprintf(stderr,
-               "usage: %s --robot ROBOT.yaml --can CAN.yaml [--mode realtime|lockstep]\n"
+               "usage: %s --robot ROBOT.yaml --can CAN.yaml [--mode realtime|lockstep] [--hub-namespace NS]\n"
                "  Emulates the arm of CAN.yaml (every joint's CiA 402 drive and the ATI F/T sensor)\n"
                "  on hubs it hosts for every bus, backed by one Simbody plant of ROBOT.yaml started\n"
                "  at its home pose. --mode lockstep: the answers to SYNC k after exactly one plant\n"
-               "  step, every timer on bus time (for a HAL in --mode lockstep). SIGINT/SIGTERM stop it.\n",
+               "  step, every timer on bus time (for a HAL in --mode lockstep). --hub-namespace NS: the\n"
+               "  hub buses are NS.<name> (torquelab-hal --can-hub --hub-namespace NS; torquelab up\n"
+               "  --emulate gives every stack its own). SIGINT/SIGTERM stop it.\n",
                argv0);
   return 2;
 }
@@ -50,7 +52,7 @@ int usage(const char* argv0) {
 
 int main(int argc, char** argv) {
   using namespace torquelab;
-  std::string robot_file, can_file, mode = "realtime";
+  std::string robot_file, can_file, mode = "realtime", hub_namespace;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "-h" || arg == "--help") {
@@ -68,6 +70,8 @@ int main(int argc, char** argv) {
       can_file = value;
     else if (arg == "--mode")
       mode = value;
+    else if (arg == "--hub-namespace")
+      hub_namespace = value;
     else {
       std::fprintf(stderr, "torquelab-arm-emulator: unknown argument '%s'\n", arg.c_str());
       return usage(argv[0]);
@@ -105,29 +109,27 @@ int main(int argc, char** argv) {
     if (can.buses.empty()) throw std::invalid_argument(can_file + ": no buses");
     std::vector<std::unique_ptr<can::Hub>> hubs;
     std::string names;
+    // Every bus of the can.yaml is served here as a hub bus, whatever its kind says: the HAL opens
+    // them as hubs with --can-hub (torquelab up --emulate passes it).
+    auto hub_name = [&](const std::string& bus) { return hub_namespace.empty() ? bus : hub_namespace + "." + bus; };
     for (const auto& b : can.buses) {
-      if (b.kind != "hub")
-        std::fprintf(stderr,
-                     "torquelab-arm-emulator: warning: bus %s has kind '%s': the HAL opens it as "
-                     "SocketCAN, not on this hub (set kind: hub)\n",
-                     b.name.c_str(), b.kind.c_str());
       try {
-        hubs.push_back(std::make_unique<can::Hub>(b.name));
+        hubs.push_back(std::make_unique<can::Hub>(hub_name(b.name)));
       } catch (const can::CanPortError& e) {
         std::fprintf(stderr,
                      "torquelab-arm-emulator: bus %s is already served by another hub "
                      "(torquelab-can-hub or another emulator); stop it first (%s)\n",
-                     b.name.c_str(), e.what());
+                     hub_name(b.name).c_str(), e.what());
         return 1;
       }
-      names += (names.empty() ? "" : ",") + b.name;
+      names += (names.empty() ? "" : ",") + hub_name(b.name);
     }
     // The emulator is each hub's local client and services the hubs from its own thread.
     std::vector<can::Hub*> hub_ptrs;
     for (auto& h : hubs) hub_ptrs.push_back(h.get());
     auto open_local = [&](const std::string& bus) -> std::unique_ptr<can::CanPort> {
       for (auto& h : hubs)
-        if (h->bus() == bus) return h->local_port();
+        if (h->bus() == hub_name(bus)) return h->local_port();
       throw std::invalid_argument("no hub for bus " + bus);
     };
     can::emulator::arm::ArmEmulator emu(robot, can, {}, lockstep, open_local);
