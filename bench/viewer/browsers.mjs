@@ -4,7 +4,9 @@
 import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import puppeteer from 'puppeteer-core';
+import { createRequire } from 'node:module';
+// The project's npm packages live in tools/npm (scripts/setup: npm ci there), not at the top.
+const puppeteer = createRequire(new URL('../../tools/npm/package.json', import.meta.url))('puppeteer-core');
 
 const [url, n, secs] = [process.argv[2], Number(process.argv[3] ?? 3), Number(process.argv[4] ?? 30)];
 const profile = mkdtempSync(join(tmpdir(), 'torquelab-viewer-bench-'));

@@ -30,14 +30,14 @@ set_tests_properties(ViewerQueues PROPERTIES TIMEOUT ${queues_timeout} LABELS th
 if(NOT TORQUELAB_SANITIZE STREQUAL "")
   return()
 endif()
-if(TORQUELAB_NODE AND TORQUELAB_CHROMIUM AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/puppeteer-core)
+if(TORQUELAB_NODE AND TORQUELAB_CHROMIUM AND EXISTS ${PROJECT_SOURCE_DIR}/tools/npm/node_modules/puppeteer-core)
   add_test(NAME ViewerBrowser COMMAND test_viewer 7981 --gtest_filter=ViewerLive.*:ViewerReplay.*)
   torquelab_timeout(browser_timeout 240)
   set_tests_properties(ViewerBrowser PROPERTIES TIMEOUT ${browser_timeout})
 else()
   # Not silently absent: a test that fails and says what is missing.
   add_test(NAME ViewerBrowser COMMAND sh -c
-           "echo 'ViewerBrowser needs node, /usr/bin/chromium and node_modules/puppeteer-core: run scripts/setup' >&2; exit 1")
+           "echo 'ViewerBrowser needs node, /usr/bin/chromium and tools/npm/node_modules/puppeteer-core: run scripts/setup' >&2; exit 1")
 endif()
 
 # docs/viewer.md names only flags and files that exist (and every flag the program has).

@@ -17,7 +17,9 @@ import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { inflateSync } from 'node:zlib';
-import puppeteer from 'puppeteer-core';
+import { createRequire } from 'node:module';
+// The project's npm packages live in tools/npm (scripts/setup: npm ci there), not at the top.
+const puppeteer = createRequire(new URL('../../tools/npm/package.json', import.meta.url))('puppeteer-core');
 
 const args = process.argv.slice(2);
 const url = args[0];

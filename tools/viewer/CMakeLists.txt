@@ -1,6 +1,6 @@
 # torquelab-viewer (docs/viewer.md): the arm in 3D in a browser, live over LCM or from a recording.
 # HTTP + WebSocket: Boost.Beast (header-only, in Debian's libboost-dev); arguments: CLI11
-# (libcli11-dev); the page's three.js and urdf-loader come from npm (package.json, `npm ci`).
+# (libcli11-dev); the page's three.js and urdf-loader come from npm (tools/npm/package.json, `npm ci`).
 find_package(CLI11 REQUIRED)
 
 # The fold of messages into what the page draws, and the recording reader (tests link them).
@@ -18,7 +18,7 @@ set_target_properties(torquelab-viewer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PRO
 # P/share/torquelab, where install::shipped_file() finds them relative to the executable.
 install(TARGETS torquelab-viewer RUNTIME DESTINATION bin)
 install(DIRECTORY web DESTINATION share/torquelab/tools/viewer)
-set(node_modules ${PROJECT_SOURCE_DIR}/node_modules)
+set(node_modules ${PROJECT_SOURCE_DIR}/tools/npm/node_modules)  # tools/npm/package.json, scripts/setup: npm ci
 if(EXISTS ${node_modules}/three/build/three.module.js AND EXISTS ${node_modules}/urdf-loader/src/URDFLoader.js)
   install(FILES ${node_modules}/three/build/three.module.js ${node_modules}/three/build/three.core.js
           DESTINATION share/torquelab/node_modules/three/build)

@@ -213,8 +213,14 @@ int main(int argc, char** argv) {
 
   // The page and the npm packages: the installed copy, or the source tree's (scripts/setup: npm ci).
   const fs::path web = install::shipped_file("tools/viewer/web");
-  const fs::path three = install::shipped_file("node_modules/three");
-  const fs::path urdf_loader = install::shipped_file("node_modules/urdf-loader");
+  // Installed: share/torquelab/node_modules; in a build tree: the source tree's tools/npm.
+  auto npm_package = [](const std::string& name) {
+    std::error_code ec;
+    const fs::path installed = install::shipped_file("node_modules/" + name);
+    return fs::is_directory(installed, ec) ? installed : install::shipped_file("tools/npm/node_modules/" + name);
+  };
+  const fs::path three = npm_package("three");
+  const fs::path urdf_loader = npm_package("urdf-loader");
   for (const auto& [p, what] : {std::pair{web / "index.html", "the page"},
                                 std::pair{three / "build/three.module.js", "three.js (npm package three)"},
                                 std::pair{urdf_loader / "src/URDFLoader.js", "urdf-loader (npm package)"}})
