@@ -17,7 +17,8 @@
 //    ttl=1 reaches the LAN (ok, said), ttl>1 crosses routers (warn); no route that covers the
 //    multicast group → fail (LCM's send fails with "Network is unreachable").
 //  - CAN: no kernel SocketCAN, an absent or down interface, a bitrate other than can.yaml's, a
-//    bus-off controller → fail; txqueuelen below kMinTxQueueLen or error-passive → warn.
+//    bus-off controller → fail; a txqueuelen outside 10-32 (a stale command should be dropped, not
+//    queued; the per-cycle burst is at most 5 frames a bus) or error-passive → warn.
 //  - 1 kHz wake-up lateness (clock_nanosleep TIMER_ABSTIME, the HAL's own pacer): max beyond one
 //    period = a cycle missed in the measurement → fail; max beyond half a period or p99 beyond a
 //    tenth → warn.
@@ -106,7 +107,6 @@ Finding judge_lcm_loopback(const std::string& url, bool initialised, bool receiv
 /// socket(PF_CAN, SOCK_RAW, CAN_RAW): 0 = it worked, else its errno (EAFNOSUPPORT: no kernel CAN).
 Finding judge_socketcan(int socket_errno);
 
-constexpr int64_t kMinTxQueueLen = 100;
 struct CanInterface {
   bool present = false;  // /sys/class/net/<name> exists
   int arp_type = 0;      // /sys/class/net/<name>/type: 280 = ARPHRD_CAN
