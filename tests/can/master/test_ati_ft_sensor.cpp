@@ -119,7 +119,7 @@ TEST(AtiFtSensor, ServedByTheBackendOnItsOwnBus) {
   HubAti ati(ft);
   CanBackendConfig c;
   c.rx_wait_us = 1'000'000;
-  c.buses = {{drives, "hub", 1'000'000}, {ft, "hub", 1'000'000}};
+  c.buses = {{drives, "hub", 1'000'000, ""}, {ft, "hub", 1'000'000, ""}};
   CanBackendConfig::Joint j;
   j.name = "j1";
   j.bus = drives;

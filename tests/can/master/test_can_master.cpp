@@ -27,7 +27,7 @@ CanBackendConfig one_joint(const std::string& bus, int64_t rx_wait_us) {
   CanBackendConfig c;
   c.cycle_hz = 1000;
   c.rx_wait_us = rx_wait_us;
-  c.buses.push_back({bus, "hub", 1'000'000});
+  c.buses.push_back({bus, "hub", 1'000'000, ""});
   CanBackendConfig::Joint j;
   j.name = "joint_a1";
   j.bus = bus;
@@ -144,7 +144,7 @@ TEST(CanBackend, ThreeDrivesOnTwoBusesMoveIndependently) {
   HubRunner ha(a), hb(b);
   HubNode n_a2(a, 2), n_a3(a, 3), n_b2(b, 2);
   CanBackendConfig c = one_joint(a, 1'000'000);
-  c.buses.push_back({b, "hub", 1'000'000});
+  c.buses.push_back({b, "hub", 1'000'000, ""});
   c.joints[0].node = 2;
   c.joints.push_back(c.joints[0]);
   c.joints[1].name = "joint_a2";
