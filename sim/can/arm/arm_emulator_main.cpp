@@ -122,7 +122,8 @@ int main(int argc, char** argv) {
                      hub_name(b.name).c_str(), e.what());
         return 1;
       }
-      names += (names.empty() ? "" : ",") + hub_name(b.name);
+      if (!names.empty()) names += ',';
+      names += hub_name(b.name);
     }
     // The emulator is each hub's local client and services the hubs from its own thread.
     std::vector<can::Hub*> hub_ptrs;
