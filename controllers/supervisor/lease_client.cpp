@@ -56,23 +56,27 @@ LeaseClient::Event LeaseClient::on_status(const hal_status_t& s) {
   if (pending_id_ != 0 && !echo_ && s.request_id == pending_id_) echo_ = Echo{bool(s.request_ok), s.request_message};
   const int8_t prev = std::exchange(prev_hal_state_, s.state);
 
-  // While commanding: does the HAL still apply what we send?
+  // While commanding: does the HAL still apply what we send? (While Enabling, commanding stops
+  // but the ENABLE's own echo still decides how the enable ends, and says why.)
+  Event event = Event::kNone;
   if (commanding_) {
     if (s.lease != lease_ || s.lease_holder != requester_) {
-      stop();
+      commanding_ = false;
+      if (state_ != State::kEnabling) state_ = State::kIdle;
       reason_ = "HAL lease lost (holder now '" + s.lease_holder + "'): stopped commanding; enable again";
-      return Event::kLeaseLost;
+      event = Event::kLeaseLost;
     }
     const bool left = s.state == hal_status_t::STATE_ESTOP || s.state == hal_status_t::STATE_FAULT ||
                       (s.state == hal_status_t::STATE_HOLD && prev == hal_status_t::STATE_ENABLED);
-    if (left) {
-      stop();
+    if (event == Event::kNone && left) {
+      commanding_ = false;
+      if (state_ != State::kEnabling) state_ = State::kIdle;
       const char* what = s.state == hal_status_t::STATE_ESTOP   ? "e-stop"
                          : s.state == hal_status_t::STATE_FAULT ? "fault"
                                                                 : "hold";
       reason_ = "HAL in " + std::string(what) + " (" + s.state_reason + "): stopped commanding" +
                 (s.state == hal_status_t::STATE_HOLD ? "; enable again" : "");
-      return Event::kHalLeftEnabled;
+      event = Event::kHalLeftEnabled;
     }
   }
 
@@ -89,14 +93,16 @@ LeaseClient::Event LeaseClient::on_status(const hal_status_t& s) {
       state_ = State::kReadyToEnable;
     }
   } else if (state_ == State::kEnabling && echo_) {
-    if (echo_->ok) {
-      state_ = State::kCommanding;
-    } else {
+    if (!echo_->ok) {
       stop();
       reason_ = "HAL refused enable: " + echo_->message;
+    } else if (!commanding_) {
+      state_ = State::kIdle;  // granted, but the HAL applies our commands no more (reason_ says why)
+    } else {
+      state_ = State::kCommanding;
     }
   }
-  return Event::kNone;
+  return event;
 }
 
 std::string LeaseClient::why_not_commanding() const {

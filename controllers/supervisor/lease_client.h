@@ -15,7 +15,8 @@
 //      │◀──────────────────── │ Enabling │ ─────────────────────────▶ │ Commanding │
 //      │                      └──────────┘                            └────────────┘
 //      │◀──── stop(): disable, e-stop, reset, a rival supervisor, a stale state ──┘
-//      │◀──── the HAL says so (on_status, while Enabling or Commanding):
+//      │◀──── the HAL says so (on_status, while Enabling or Commanding; while Enabling the
+//      │      ENABLE's echo still ends it: "HAL refused enable: …", or Idle with this reason):
 //               - the lease is someone else's now (the HAL restarted, or granted it away);
 //               - the HAL left ENABLED by itself: e-stop, fault, or hold (watchdog, a limit, its
 //                 contact reflex). Hold counts only as a transition from ENABLED: a status sent

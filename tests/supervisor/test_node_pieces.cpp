@@ -130,6 +130,22 @@ TEST(LeaseClient, RefusalsAndSilenceEndTheEnableWithTheReason) {
   }
 }
 
+// Two HALs that missed each other publish on one channel: while the ENABLE is out, a status of
+// the other (no lease) stops commanding at once, and the ENABLE's own refusal says why.
+TEST(LeaseClient, WhileEnablingALostLeaseStopsCommandingAndTheEchoEndsTheEnable) {
+  LeaseClient c = client();
+  const auto a = c.enable(0.0);
+  c.on_status(status(hal_status_t::STATE_HOLD, 42, "torquelab-supervisor", a->request_id));
+  const hal_request_t e = c.confirm_enable(0.1);
+  EXPECT_EQ(c.on_status(status(hal_status_t::STATE_HOLD, 0, "")), LeaseClient::Event::kLeaseLost);
+  EXPECT_FALSE(c.commanding());
+  EXPECT_EQ(c.state(), LeaseClient::State::kEnabling) << "still waiting for the ENABLE's answer";
+  c.on_status(status(hal_status_t::STATE_HOLD, 42, "torquelab-supervisor", e.request_id, false,
+                     "enable refused: another HAL publishes on these channels"));
+  EXPECT_EQ(c.state(), LeaseClient::State::kIdle);
+  EXPECT_EQ(c.reason(), "HAL refused enable: enable refused: another HAL publishes on these channels");
+}
+
 TEST(LeaseClient, ALostLeaseStopsCommanding) {
   LeaseClient c = commanding_client();
   EXPECT_EQ(c.on_status(status(hal_status_t::STATE_ENABLED, 43, "cli:123")), LeaseClient::Event::kLeaseLost);

@@ -288,7 +288,7 @@ TEST(OneOwner, TwoEmulatedStacksOnTwoPortsRunSideBySide) {
             2)
       << out;
   EXPECT_NE(out.find("hub bus 'ARM-7743.can0' already served by pid"), std::string::npos) << out;
-  EXPECT_NE(out.find("torquelab-arm-em"), std::string::npos) << out;  // comm is 15 characters
+  EXPECT_NE(out.find("(torquelab-arm-e)"), std::string::npos) << out;  // its comm: the first 15 characters
   stop(b);
   stop(a);
 }
