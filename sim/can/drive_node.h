@@ -31,7 +31,7 @@
 //               (3) the CiA 402 state machine (canopen::Cia402Slave) steps on 0x6040;
 //               (4) the new torque is set; (5) feedback is sampled and, in operational, the
 //               TPDOs are sent. So a target torque sent after the TPDOs of SYNC k acts from
-//               SYNC k+1 and first shows in the positions of SYNC k+2 (can.md §5).
+//               SYNC k+1 and first shows in the positions of SYNC k+2 (docs/canopen.md §5).
 //   Lockstep    (set_lockstep(true), the arm emulator's lockstep mode): a SYNC runs (2)–(4)
 //               only — latch the RPDOs, step the state machine, set the torque — and the
 //               answer waits for answer_sync(), which the owner calls once it has advanced the

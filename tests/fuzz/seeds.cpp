@@ -2,7 +2,7 @@
 // committed seeds are tests/fuzz/corpus/, made with this program). Seeds are real inputs: the
 // LCM messages the stack sends in the demo tour (iiwa14 at home, its goals, requests and
 // statuses, encoded by the lcm-gen'd types), golden CAN frames of the codec tests (reference/
-// can.md), and the shipped robot.yaml, can.yaml and experiment files, copied.
+// docs/canopen.md), and the shipped robot.yaml, can.yaml and experiment files, copied.
 #include <filesystem>
 #include <fstream>
 #include <iostream>

@@ -88,7 +88,7 @@ class PdoLayout {
 };
 
 /// SDO downloads that (re)map `pdo` of `node` to `layout` with `transmission_type`, in the
-/// order of can.md §4.1: (1) COB-ID with bit 31 set, (2) mapping count 0, (3…) one entry per
+/// order of docs/canopen.md §4.1: (1) COB-ID with bit 31 set, (2) mapping count 0, (3…) one entry per
 /// field, (then) count = number of fields, transmission type, (last) COB-ID with bit 31
 /// clear. `current_cob_id` is the value read from 0x14xx/0x18xx:1 beforehand: only bit 31 is
 /// changed (some devices reject a write that changes bit 30). Send them one at a time, in

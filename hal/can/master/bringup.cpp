@@ -67,7 +67,7 @@ void Bringup::add_optional_read(uint16_t index, uint8_t sub, uint8_t size, std::
 
 void Bringup::add_disable_other_pdos() {
   // CiA 301 §7.5.2.35/§7.5.2.37: bit 31 of the COB-ID = PDO not valid. Read first, change only
-  // bit 31 (some devices refuse a change of bit 30), as for the remap (can.md §4.1).
+  // bit 31 (some devices refuse a change of bit 30), as for the remap (docs/canopen.md §4.1).
   for (int k = 2; k <= 4; ++k) {
     for (const PdoKind kind : {PdoKind::Tpdo, PdoKind::Rpdo}) {
       const PdoId pdo{kind, k};
@@ -214,7 +214,7 @@ void Bringup::build_steps() {
         return check_expected("gear ratio 0x6091", config_.gear_ratio, p.gear_ratio());
       },
       [] { return std::string{}; });
-  // The factor group (CiA 402 §6.3 / can.md §8.6): the master converts raw increments, so the
+  // The factor group (CiA 402 §6.3 / docs/canopen.md §8.6): the master converts raw increments, so the
   // drive must report 0x6064 unscaled. A feed constant 0x6092 ≠ 1 scales 0x6064 into user
   // units (0x6064 = 0x6063 · 0x6092 / (0x608F · 0x6091) on drives that scale): refuse, naming
   // the objects. And compare 0x6064 with 0x6063 (internal value, increments) where it exists.

@@ -187,7 +187,7 @@ double SyncIntervals::percentile_us(double p) const {
 void CanMaster::start_bringup(int64_t now_ns) {
   bringup_error_.clear();
   for (size_t i = 0; i < bringups_.size(); ++i) send_all(config_.drives[i].bus, bringups_[i]->start(now_ns));
-  if (ft_) send_all(config_.ft->bus, ft_->calibration_requests());  // counts, units, matrix (can.md §10)
+  if (ft_) send_all(config_.ft->bus, ft_->calibration_requests());  // counts, units, matrix (docs/canopen.md §10)
   next_cycle_ns_ = now_ns;
 }
 
@@ -276,7 +276,7 @@ namespace {
 // warning for the master's log, not a drive fault (0x8130, heartbeat/life guard, is one: the
 // drive reacts to it with 0x6007). Not 0x8210 (RPDO not processed: too short) nor 0x8250
 // (RPDO timeout): with either the drive no longer takes 0x6071 and keeps applying the last
-// torque, so they latch a fault (can.md §9 step 8; CANopenNode reports both as errors).
+// torque, so they latch a fault (docs/canopen.md §9 step 8; CANopenNode reports both as errors).
 bool communication_warning(uint16_t code) {
   switch (code) {
     case 0x8100:

@@ -88,7 +88,7 @@ TEST(CanBackend, NameAndHold) {
   EXPECT_EQ(rig.backend.ft_sensor(), nullptr);
   ASSERT_EQ(rig.backend.drives().size(), 1u);
   EXPECT_EQ(rig.drive().name(), "joint_a1");
-  // Bring-up ends in Switched on, not Operation enabled (can.md §9 step 6: a drive with
+  // Bring-up ends in Switched on, not Operation enabled (docs/canopen.md §9 step 6: a drive with
   // automatic brake control would open its brake at 0 torque).
   EXPECT_EQ(rig.drive().state(), hal::DriveState::Disabled);
   EXPECT_EQ(rig.node.with([](FakeCstNode& n) { return n.state(); }), canopen::DriveState::SwitchedOn);

@@ -248,7 +248,7 @@ TEST(CanMasterFrames, TpdoSilenceFaultsAfterTheTimeoutNotBefore) {
 }
 
 // EMCY 0x8250 (RPDO timeout) and 0x8210 (RPDO not processed, length): the drive no longer
-// takes 0x6071 and keeps applying the last target torque (CiA 301 §7.2.7.1 codes; can.md §9
+// takes 0x6071 and keeps applying the last target torque (CiA 301 §7.2.7.1 codes; docs/canopen.md §9
 // step 8), so the master latches a fault naming node and code; 0x8220 (RPDO longer than its
 // mapping, leading bytes used) stays a counted warning.
 TEST(CanMasterFrames, Emcy8250And8210LatchAFaultWhile8220IsAWarning) {

@@ -142,7 +142,7 @@ TEST(Cia402Drive, CommandsMapToControlwordTargets) {
   EXPECT_FRAME(d.rpdo_frame(), "205#07000000");
   d.on_tpdo(parse_frame("185#3302000000000000"), 14 * kMs);
   // Switched on → enable operation (transition 4): the staged torque rides with 0x000F, so the
-  // drive that opens its brake on entering Operation enabled applies it at that SYNC (can.md
+  // drive that opens its brake on entering Operation enabled applies it at that SYNC (docs/canopen.md
   // §9 step 6; ros2_canopen and CANopenNode's 402 examples likewise write 0x6071 before or
   // with the enabling controlword).
   EXPECT_FRAME(d.rpdo_frame(), "205#0F009C00");              // 10 N·m joint = 0.1 N·m motor = 156 ‰

@@ -3,7 +3,7 @@
 // a listener on every hub that records every frame (the test's independent view of the bus).
 //
 // Sources of the expected behaviour, in our words:
-//  - CiA 402 §8.3 / can.md §9 step 6: a drive with automatic brake control (Elmo, Nanotec,
+//  - CiA 402 §8.3 / docs/canopen.md §9 step 6: a drive with automatic brake control (Elmo, Nanotec,
 //    Synapticon manuals: the brake opens on entering Operation enabled and closes on leaving it)
 //    must not be enabled at 0 torque by the bring-up; the operator's enable sends 0x000F with
 //    the holding torque in the same RPDO.
@@ -311,7 +311,7 @@ TEST(RealDrives, DrivesAsShippedComeUpAndTheirUnmappedPdosAreDisabled) {
 }
 
 // A drive that scales 0x6064 into user units (feed constant 0x6092 ≠ 1) is refused at
-// bring-up, naming the objects: every angle would be wrong otherwise (can.md §8.6).
+// bring-up, naming the objects: every angle would be wrong otherwise (docs/canopen.md §8.6).
 TEST(RealDrives, DriveScalingPositionsIntoUserUnitsIsRefusedNamingTheObjects) {
   CanBackendConfig c = test_config("feed");
   c.joints[4].emulate.feed_num = 3600;
