@@ -1,7 +1,7 @@
 // Writes the seed corpora of the fuzz targets: `fuzz_seeds DIR` fills DIR/<target>/ (the
 // committed seeds are tests/fuzz/corpus/, made with this program). Seeds are real inputs: the
 // LCM messages the stack sends in the demo tour (iiwa14 at home, its goals, requests and
-// statuses, encoded by the lcm-gen'd types), golden CAN frames of the codec tests (reference/
+// statuses, encoded by the lcm-gen'd types), golden CAN frames of the codec tests (
 // docs/canopen.md), and the shipped robot.yaml, can.yaml and experiment files, copied.
 #include <filesystem>
 #include <fstream>
