@@ -45,12 +45,13 @@ const char* kUsage =
 
 /// The command line, defined once: the parse, --help and the bash completion.
 std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, bool& no_rt, bool& can_hub) {
-  auto app = std::make_unique<CLI::App>("torquelab-hal: the process that owns the robot: drives and F/T sensor behind "
-                                        "LCM, every safety limit, the watchdog",
-                                        "torquelab-hal");
+  auto app = std::make_unique<CLI::App>(
+      "torquelab-hal: the process that owns the robot: drives and F/T sensor behind "
+      "LCM, every safety limit, the watchdog",
+      "torquelab-hal");
   auto value = [&](const char* name, const char* type, const char* help) {
-    app->add_option_function<std::string>(std::string("--") + name, [&v, name](const std::string& x) { v[name] = x; },
-                                          help)
+    app->add_option_function<std::string>(
+           std::string("--") + name, [&v, name](const std::string& x) { v[name] = x; }, help)
         ->type_name(type);
   };
   value("robot", "ROBOT.yaml", "the robot (required)");

@@ -18,11 +18,12 @@
 namespace torquelab {
 
 struct ToolLoad {
-  double mass = 0;                                             // kg
-  Eigen::Vector3d com_sensor = Eigen::Vector3d::Zero();        // m, tool COM in the sensor frame
-  Eigen::Vector3d tip_sensor = Eigen::Vector3d::Zero();        // m, the tip (task point) in the sensor frame
-  Eigen::Isometry3d tip_to_sensor = Eigen::Isometry3d::Identity();  // X_tip_sensor: the sensor frame in tip coordinates (rigid)
-  Eigen::Matrix3d R_tip_sensor = Eigen::Matrix3d::Identity();        // its rotation: sensor axes in tip axes
+  double mass = 0;                                       // kg
+  Eigen::Vector3d com_sensor = Eigen::Vector3d::Zero();  // m, tool COM in the sensor frame
+  Eigen::Vector3d tip_sensor = Eigen::Vector3d::Zero();  // m, the tip (task point) in the sensor frame
+  Eigen::Isometry3d tip_to_sensor =
+      Eigen::Isometry3d::Identity();  // X_tip_sensor: the sensor frame in tip coordinates (rigid)
+  Eigen::Matrix3d R_tip_sensor = Eigen::Matrix3d::Identity();  // its rotation: sensor axes in tip axes
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();           // m/s², base frame
 
   /// From robot.yaml + URDF (tool_frame's link mass and COM, sensor_frame, tip). Call off the

@@ -209,7 +209,7 @@ struct Node::Impl {
   }
 
   // ---- service thread ----
-  std::optional<lcm::LCM> svc;  // publish only: never subscribed, so it has no receive thread
+  std::optional<lcm::LCM> svc;     // publish only: never subscribed, so it has no receive thread
   std::optional<LeaseClient> hal;  // the HAL's lease protocol (made in the constructor)
   RivalOwner rival{1.0};
   std::optional<StaleWatch> stale;
@@ -347,8 +347,8 @@ struct Node::Impl {
 
   Reply enable() {
     if (rival.recent(now()))
-      return {false, "another supervisor publishes on " + channels::supervisor_status(opt.prefix) + " (" +
-                         rival.who() + "): stop it, or run this one on another --prefix or LCM port"};
+      return {false, "another supervisor publishes on " + channels::supervisor_status(opt.prefix) + " (" + rival.who() +
+                         "): stop it, or run this one on another --prefix or LCM port"};
     if (std::optional<hal_request_t> acquire = hal->enable(now())) {
       publish(*acquire);
       await_hal([&] { return hal->state() == LeaseClient::State::kAcquiring; });

@@ -41,7 +41,7 @@ class LeaseClient {
   /// What on_status() or poll() found.
   enum class Event {
     kNone,
-    kLeaseLost,     // commanding stopped: the lease is no longer ours (reason())
+    kLeaseLost,       // commanding stopped: the lease is no longer ours (reason())
     kHalLeftEnabled,  // commanding stopped: the HAL is in e-stop, fault or hold (reason())
   };
   /// The answer to the outstanding request.

@@ -41,8 +41,8 @@ std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, std::v
       "without a torque step, falls back to hold",
       "torquelab-supervisor");
   auto value = [&](const char* name, const char* type, const char* help) {
-    app->add_option_function<std::string>(std::string("--") + name, [&v, name](const std::string& x) { v[name] = x; },
-                                          help)
+    app->add_option_function<std::string>(
+           std::string("--") + name, [&v, name](const std::string& x) { v[name] = x; }, help)
         ->type_name(type);
   };
   value("robot", "ROBOT.yaml", "the robot (required)");

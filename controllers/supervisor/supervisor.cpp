@@ -238,10 +238,10 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
   const Clock::time_point t_start = Clock::now();
   const double cpu_start = thread_cpu_seconds();
   if (!take_input(s, ft, reseed)) return CycleResult::kBadState;  // input and model
-  apply_service_requests();                                        // fallbacks, the mailbox, the snapshot, the reflex
-  if (!run_controllers()) return CycleResult::kBadState;           // controllers and blend (hold fails only on a bad model)
-  safety_shell(reseed);                                            // torque-rate limit, saturation
-  record_statistics(t_start, cpu_start);                           // compute time, overruns
+  apply_service_requests();                                       // fallbacks, the mailbox, the snapshot, the reflex
+  if (!run_controllers()) return CycleResult::kBadState;  // controllers and blend (hold fails only on a bad model)
+  safety_shell(reseed);                                   // torque-rate limit, saturation
+  record_statistics(t_start, cpu_start);                  // compute time, overruns
   return CycleResult::kOk;
 }
 

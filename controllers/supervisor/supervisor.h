@@ -239,7 +239,7 @@ class Supervisor {
   std::atomic<bool> reflex_tripped_{false};
   std::atomic<Mail> mail_{Mail::kIdle};
   Command* mail_cmd_ = nullptr;
-  LatestValue<Message> reason_;           // the newest fallback reason, control → service thread
+  LatestValue<Message> reason_;  // the newest fallback reason, control → service thread
   std::atomic<PendingFallback> pending_fallback_{PendingFallback::kIdle};
   Message pending_reason_;
   std::atomic<Snapshot> snap_{Snapshot::kIdle};

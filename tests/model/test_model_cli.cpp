@@ -17,7 +17,8 @@ struct CliRun {
 };
 
 CliRun run_cli(const std::string& args, const std::string& cwd = ".") {
-  const std::string cmd = "cd '" + cwd + "' && " + std::string(TORQUELAB_BINARY_DIR) + "/bin/torquelab " + args + " 2>&1";
+  const std::string cmd =
+      "cd '" + cwd + "' && " + std::string(TORQUELAB_BINARY_DIR) + "/bin/torquelab " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];

@@ -16,9 +16,9 @@ const std::string kBin = std::string(TORQUELAB_BINARY_DIR) + "/bin/";
 
 // Every subcommand the docs name (docs/ and README list them); `torquelab --help` must list each.
 const std::vector<std::string> kSubcommands = {
-    "model",   "up",        "status",     "list",   "load",   "switch",       "reload",         "param",
-    "goal",    "enable",    "disable",    "estop",  "reset",  "summarize",    "experiment",     "export",
-    "doctor",  "check-plugin", "new-controller", "spy", "completion"};
+    "model",      "up",     "status", "list",         "load",           "switch", "reload",
+    "param",      "goal",   "enable", "disable",      "estop",          "reset",  "summarize",
+    "experiment", "export", "doctor", "check-plugin", "new-controller", "spy",    "completion"};
 
 TEST(CliHelp, EverySubcommandAnswersHelpWithExit0AndItsOptions) {
   std::string top;

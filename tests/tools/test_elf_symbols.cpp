@@ -40,7 +40,7 @@ std::multiset<std::tuple<std::string, std::string, bool>> readelf_symbols(const 
     std::istringstream f(line);
     std::string num, value, size, type, bind, vis, ndx, name;
     if (!(f >> num >> value >> size >> type >> bind >> vis >> ndx) || num == "Num:" || num.back() != ':') continue;
-    f >> name;  // empty for entry 0
+    f >> name;                              // empty for entry 0
     name = name.substr(0, name.find('@'));  // readelf appends the symbol version
     s.insert({name, bind, ndx != "UND"});
   }
@@ -50,8 +50,11 @@ std::multiset<std::tuple<std::string, std::string, bool>> readelf_symbols(const 
 std::multiset<std::tuple<std::string, std::string, bool>> ours(const std::string& file) {
   std::multiset<std::tuple<std::string, std::string, bool>> s;
   for (const ElfSymbol& e : dynamic_symbols(std::filesystem::path(file))) {
-    const char* bind = e.binding == 0 ? "LOCAL" : e.binding == 1 ? "GLOBAL" : e.binding == 2 ? "WEAK"
-                     : e.binding == 10 ? "UNIQUE" : "OTHER";
+    const char* bind = e.binding == 0    ? "LOCAL"
+                       : e.binding == 1  ? "GLOBAL"
+                       : e.binding == 2  ? "WEAK"
+                       : e.binding == 10 ? "UNIQUE"
+                                         : "OTHER";
     s.insert({e.name, bind, e.defined});
   }
   return s;

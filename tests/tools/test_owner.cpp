@@ -239,8 +239,8 @@ TEST(OneOwner, ASecondUpRefusesBeforeStartingAnythingAndSaysWhatToDo) {
   Reaper r{{&up}};
   ASSERT_TRUE(l.wait([&] { return l.hal_count > 2 && l.sup_count > 2; }, 15)) << "the first stack did not come up";
   std::string out;
-  EXPECT_EQ(
-      run(kBin + "/bin/torquelab up --backend sim --robot '" + kRobot + "' --no-rt --lcm-url '" + u + "'", &out), 2)
+  EXPECT_EQ(run(kBin + "/bin/torquelab up --backend sim --robot '" + kRobot + "' --no-rt --lcm-url '" + u + "'", &out),
+            2)
       << out;
   EXPECT_NE(out.find("another stack is running on prefix ARM on " + u), std::string::npos) << out;
   EXPECT_NE(out.find("a HAL on ARM_HAL_STATUS (robot 'iiwa14', backend sim"), std::string::npos) << out;

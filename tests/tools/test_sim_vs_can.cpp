@@ -96,8 +96,7 @@ void read_recording(const fs::path& dir, Run& r) {
     }
     int rc = 0;
     const std::string sum = run_command(
-        kBin + "/bin/torquelab summarize " + e.path().string() + " --robot " + kSrc + "/robots/iiwa14/robot.yaml",
-        &rc);
+        kBin + "/bin/torquelab summarize " + e.path().string() + " --robot " + kSrc + "/robots/iiwa14/robot.yaml", &rc);
     EXPECT_EQ(rc, 0) << sum;
     // Rows after the header: name, start s, dur s, travel m, goal error (mm or --), …, then the force mean.
     std::istringstream in(sum);

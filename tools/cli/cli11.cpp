@@ -66,8 +66,8 @@ std::string bash_completion(const CLI::App& app, const std::string& program) {
   std::string fn = "_" + program;
   std::replace(fn.begin(), fn.end(), '-', '_');
   std::ostringstream s;
-  s << "# bash completion for " << program << " (generated from its command-line definitions: "
-    << program << (app.get_subcommands({}).empty() ? " --bash-completion" : " completion bash") << ")\n";
+  s << "# bash completion for " << program << " (generated from its command-line definitions: " << program
+    << (app.get_subcommands({}).empty() ? " --bash-completion" : " completion bash") << ")\n";
   s << fn << "() {\n"
     << "  local cur=${COMP_WORDS[COMP_CWORD]} prev=${COMP_WORDS[COMP_CWORD-1]}\n"
     << "  case $prev in\n"
@@ -80,7 +80,8 @@ std::string bash_completion(const CLI::App& app, const std::string& program) {
   } else {
     std::vector<std::string> names;
     for (const CLI::App* a : subs) names.push_back(a->get_name());
-    s << "  if [ \"$COMP_CWORD\" -eq 1 ]; then COMPREPLY=($(compgen -W \"" << words(names) << " --help\" -- \"$cur\")); "
+    s << "  if [ \"$COMP_CWORD\" -eq 1 ]; then COMPREPLY=($(compgen -W \"" << words(names)
+      << " --help\" -- \"$cur\")); "
       << "return; fi\n"
       << "  case ${COMP_WORDS[1]} in\n";
     for (const CLI::App* a : subs)

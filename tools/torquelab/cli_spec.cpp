@@ -56,7 +56,11 @@ std::vector<CommandSpec> make_specs() {
         kEmulate},
        false,
        "Ctrl-C stops everything and disables the drives."},
-      {"status", "the supervisor's and the HAL's status", {}, {{"watch", "", "print every status, until Ctrl-C"}, {"json", "", "print JSON"}}, true},
+      {"status",
+       "the supervisor's and the HAL's status",
+       {},
+       {{"watch", "", "print every status, until Ctrl-C"}, {"json", "", "print JSON"}},
+       true},
       {"list", "the loaded controllers and their parameters", {}, {{"json", "", "print JSON"}}, true},
       {"load", "load a controller plugin library", {{"PATH", "", "the plugin's lib<name>.so"}}, {}, true},
       {"switch",
@@ -97,9 +101,7 @@ std::vector<CommandSpec> make_specs() {
       {"summarize",
        "a recording per phase: torque steps, goal errors, contact force, plots",
        {{"LOG", "", "the recording (RUN.lcmlog)"}},
-       {{"robot", "ROBOT.yaml", "the robot it ran (required)"},
-        kPrefix,
-        {"plots", "DIR", "write plots into DIR"}}},
+       {{"robot", "ROBOT.yaml", "the robot it ran (required)"}, kPrefix, {"plots", "DIR", "write plots into DIR"}}},
       {"experiment",
        "run an experiment file: stack up, record, run the steps, summarize",
        {{"FILE", "", "the experiment (FILE.yaml)"}},
@@ -142,7 +144,8 @@ std::vector<CommandSpec> make_specs() {
        {{"RUN.lcmlog", "", "a recording to replay (default: the live stack)"}},
        {}},
       {"completion",
-       "print the bash completion script: torquelab completion bash > ~/.local/share/bash-completion/completions/torquelab",
+       "print the bash completion script: torquelab completion bash > "
+       "~/.local/share/bash-completion/completions/torquelab",
        {{"SHELL", "", "bash"}},
        {}},
   };
@@ -160,10 +163,11 @@ void declare(CLI::App& app, const CommandSpec& c, Options* into) {
   for (const OptionSpec& o : all) {
     const std::string flag = "--" + o.name;
     if (o.value.empty()) {
-      app.add_flag_callback(flag, [into, name = o.name] { into->set_flag(name); }, o.help);
+      app.add_flag_callback(
+          flag, [into, name = o.name] { into->set_flag(name); }, o.help);
     } else {
-      app.add_option_function<std::string>(flag, [into, name = o.name](const std::string& v) { into->set(name, v); },
-                                            o.help)
+      app.add_option_function<std::string>(
+             flag, [into, name = o.name](const std::string& v) { into->set(name, v); }, o.help)
           ->type_name(o.value);
     }
   }

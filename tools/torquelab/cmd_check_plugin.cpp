@@ -88,8 +88,7 @@ int cmd_check_plugin(const Args& args) {
   Model model(robot);
   const int n = model.num_joints();
   VectorN q(n), qd = VectorN::Zero(n), tau_meas = VectorN::Zero(n);
-  for (int i = 0; i < n; ++i)
-    q[i] = i < static_cast<int>(robot.config.home.size()) ? robot.config.home[i] : 0.0;
+  for (int i = 0; i < n; ++i) q[i] = i < static_cast<int>(robot.config.home.size()) ? robot.config.home[i] : 0.0;
   ControllerContext ctx{robot, model};
   ctx.num_joints = n;
   ctx.task_dim = model.task_dim();
@@ -144,16 +143,17 @@ int cmd_check_plugin(const Args& args) {
         lc.controller->update(in, out);
         allocations += guard.count();
       }
-      worst_us = std::max(worst_us, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      worst_us =
+          std::max(worst_us, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
       for (int i = 0; i < n; ++i)
         if (!std::isfinite(out.tau[i]))
-          return fail(file, "update() at rest gave a non-finite torque at joint " + std::to_string(i + 1) + " in cycle " +
-                                std::to_string(k + 1) + " (the supervisor would fall back to hold)");
+          return fail(file, "update() at rest gave a non-finite torque at joint " + std::to_string(i + 1) +
+                                " in cycle " + std::to_string(k + 1) + " (the supervisor would fall back to hold)");
       if (k == 0) first_step = (out.tau - d.g).cwiseAbs().maxCoeff();
     }
   } catch (const std::exception& e) {
-    return fail(file, std::string("start()/update() at rest threw: ") + e.what() +
-                          " (the supervisor would fall back to hold)");
+    return fail(
+        file, std::string("start()/update() at rest threw: ") + e.what() + " (the supervisor would fall back to hold)");
   }
   if (allocations > 0)
     return fail(file, "update() allocated " + std::to_string(allocations) + " times in " + std::to_string(kCycles) +
@@ -186,21 +186,24 @@ int cmd_check_plugin(const Args& args) {
   }
   lc.controller->stop();
   if (!quiet)
-    std::printf("  %d cycles at rest at %s's home pose: 0 allocations, worst cycle %.1f us; first output vs the\n"
-                "  torque holding the arm, max |tau - g(q)| = %.3g N·m (bumpless: ~0)\n"
-                "  damping on the joints, a = dt M^-1 (-dtau/dqd): largest %.3g at joint %d (stable below 1 with a\n"
-                "  cycle of delay; keep it below 0.5)\n"
-                "  no STB_GNU_UNIQUE symbol: a reload unmaps the old code\n",
-                kCycles, robot.config.name.c_str(), worst_us, first_step, worst_a, worst_joint + 1);
+    std::printf(
+        "  %d cycles at rest at %s's home pose: 0 allocations, worst cycle %.1f us; first output vs the\n"
+        "  torque holding the arm, max |tau - g(q)| = %.3g N·m (bumpless: ~0)\n"
+        "  damping on the joints, a = dt M^-1 (-dtau/dqd): largest %.3g at joint %d (stable below 1 with a\n"
+        "  cycle of delay; keep it below 0.5)\n"
+        "  no STB_GNU_UNIQUE symbol: a reload unmaps the old code\n",
+        kCycles, robot.config.name.c_str(), worst_us, first_step, worst_a, worst_joint + 1);
   if (first_step > robot.config.torque_rate_limit * in.dt)
-    std::printf("  warning: the first output is %.3g N·m from the torque holding the arm (more than the %.3g N·m "
-                "per cycle the rate limit passes): start() does not seed from the measured state\n",
-                first_step, robot.config.torque_rate_limit * in.dt);
+    std::printf(
+        "  warning: the first output is %.3g N·m from the torque holding the arm (more than the %.3g N·m "
+        "per cycle the rate limit passes): start() does not seed from the measured state\n",
+        first_step, robot.config.torque_rate_limit * in.dt);
   if (worst_a > 0.5)
-    std::printf("  warning: joint %d is damped with a = %.3g at the default parameters (dt %.3g s, M^-1 %.4g "
-                "1/(kg m^2)): above 0.5 it rings, above 1 a real drive's cycle of delay makes it oscillate at "
-                "the cycle rate; lower the damping this joint sees\n",
-                worst_joint + 1, worst_a, in.dt, d.M_inv(worst_joint, worst_joint));
+    std::printf(
+        "  warning: joint %d is damped with a = %.3g at the default parameters (dt %.3g s, M^-1 %.4g "
+        "1/(kg m^2)): above 0.5 it rings, above 1 a real drive's cycle of delay makes it oscillate at "
+        "the cycle rate; lower the damping this joint sees\n",
+        worst_joint + 1, worst_a, in.dt, d.M_inv(worst_joint, worst_joint));
   std::printf("ok\n");
   return 0;
 }

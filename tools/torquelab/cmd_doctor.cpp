@@ -193,7 +193,7 @@ int cmd_doctor(const Args& args) {
   if (seconds < 0 || seconds > 3600) throw UsageError{"--seconds: " + *opt.get("seconds") + " (expected 0..3600)"};
   std::optional<can::master::CanBackendConfig> can;
   std::string can_file;
-  if (auto f = opt.get("can")) {  // a bad file is bad input, refused before any check runs
+  if (auto f = opt.get("can")) {                 // a bad file is bad input, refused before any check runs
     can_file = install::data_file(*f).string();  // found as every command finds robot files
     std::error_code ec;
     if (!fs::is_regular_file(can_file, ec))

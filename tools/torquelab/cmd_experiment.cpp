@@ -123,7 +123,8 @@ struct Child {
 std::string source_describe() {
   // An installed program: the tree it was configured from (the source tree, if still there, may
   // have moved on since).
-  if (install::prefix()) return std::string("torquelab ") + TORQUELAB_VERSION + ", configured from " + TORQUELAB_CONFIGURED_FROM;
+  if (install::prefix())
+    return std::string("torquelab ") + TORQUELAB_VERSION + ", configured from " + TORQUELAB_CONFIGURED_FROM;
   const std::string cmd =
       std::string("git -C '") + TORQUELAB_SOURCE_DIR + "' describe --always --dirty --tags 2>/dev/null";
   std::unique_ptr<FILE, int (*)(FILE*)> p(::popen(cmd.c_str(), "r"), ::pclose);
@@ -132,7 +133,8 @@ std::string source_describe() {
   while (p && std::fgets(buf, sizeof buf, p.get())) out += buf;
   while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
   // A build tree no longer there: what the build was configured from.
-  if (out.empty()) return std::string("torquelab ") + TORQUELAB_VERSION + ", configured from " + TORQUELAB_CONFIGURED_FROM;
+  if (out.empty())
+    return std::string("torquelab ") + TORQUELAB_VERSION + ", configured from " + TORQUELAB_CONFIGURED_FROM;
   return out;
 }
 

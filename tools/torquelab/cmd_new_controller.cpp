@@ -19,7 +19,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string replace_all(std::string s, const std::string& from, const std::string& to) {
-  for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) s.replace(at, from.size(), to);
+  for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size()))
+    s.replace(at, from.size(), to);
   return s;
 }
 
@@ -56,7 +57,8 @@ int cmd_new_controller(const Args& args) {
   if (!valid_name(name))
     throw UsageError{"new-controller: name '" + name +
                      "': expected a lower-case letter, then lower-case letters, digits and '_' (it becomes "
-                     "lib" + name + ".so and the name `torquelab switch` takes)"};
+                     "lib" +
+                     name + ".so and the name `torquelab switch` takes)"};
   const fs::path dir = pos.size() > 1 ? fs::path(pos[1]) : fs::path(name);
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_empty(dir, ec))
@@ -94,8 +96,9 @@ int cmd_new_controller(const Args& args) {
       name.c_str(), dir.c_str(), files, dir.c_str(), dir.c_str(), prefix_hint.c_str(), dir.c_str(), dir.c_str(),
       fs::absolute(dir).c_str(), name.c_str(), name.c_str());
   if (!install::prefix())
-    std::printf("  (this torquelab runs from its build tree: install it first, `cmake --install build --prefix P`, "
-                "and build against P)\n");
+    std::printf(
+        "  (this torquelab runs from its build tree: install it first, `cmake --install build --prefix P`, "
+        "and build against P)\n");
   return 0;
 }
 

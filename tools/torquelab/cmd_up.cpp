@@ -96,7 +96,8 @@ std::string hub_namespace(const std::string& url_option, const std::string& pref
   const auto colon = rest.rfind(':');
   std::string port;
   if (colon != std::string::npos)
-    for (size_t i = colon + 1; i < rest.size() && std::isdigit(static_cast<unsigned char>(rest[i])); ++i) port += rest[i];
+    for (size_t i = colon + 1; i < rest.size() && std::isdigit(static_cast<unsigned char>(rest[i])); ++i)
+      port += rest[i];
   if (port.empty()) port = scheme == std::string::npos ? "lcm" : url.substr(0, scheme);
   return prefix + "-" + port;
 }
@@ -160,8 +161,8 @@ std::string another_stack(const std::string& url, const std::string& prefix, con
     }
   if (heard.empty()) return "";
   const std::string where = "prefix " + prefix + " on " + (url.empty() ? std::string("the default LCM URL") : url);
-  return std::string(on_lcm ? "another stack is running on " + where : "this stack's emulated buses are taken") +
-         ":" + heard +
+  return std::string(on_lcm ? "another stack is running on " + where : "this stack's emulated buses are taken") + ":" +
+         heard +
          "\nStop it (Ctrl-C in its terminal, or kill the pid named), or start this one on another prefix "
          "(--prefix ARM2) or LCM port (--lcm-url 'udpm://239.255.76.67:7668?ttl=0'): an emulated stack's hub "
          "buses are named after both";

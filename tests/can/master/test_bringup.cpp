@@ -124,9 +124,9 @@ TEST(Bringup, SendsExactlyTheReferenceSequenceAndStopsInSwitchedOn) {
       "205#06000000",          // Shutdown (SOD → ready)
       "205#07000000",          // Switch on (ready → switched on)
       "605#4061600000000000",  // confirm 0x6061 == 10
-                               // and no 205#0F…: bring-up stops in Switched on (docs/canopen.md §9 step 6). A drive with
-                               // automatic brake control (Elmo, Nanotec, Synapticon manuals) opens its brake on
-                               // Operation enabled; entered at 0 torque, a loaded joint would sag.
+      // and no 205#0F…: bring-up stops in Switched on (docs/canopen.md §9 step 6). A drive with
+      // automatic brake control (Elmo, Nanotec, Synapticon manuals) opens its brake on
+      // Operation enabled; entered at 0 torque, a loaded joint would sag.
   };
   EXPECT_EQ(w.sent_text(), expected);
   EXPECT_EQ(node.state(), canopen::DriveState::SwitchedOn);

@@ -8,11 +8,11 @@ using namespace torquelab;
 
 class HeavyDamper : public Controller {
  public:
-  ControllerInfo info() const override { return {"heavy_damper", "1.0", {{"damping", 2, 0, 100, "N*m*s/rad", "b"}}, 0}; }
-  void start(const ControlInput&) override {}
-  void update(const ControlInput& in, ControlOutput& out) override {
-    out.tau = in.model->g - in.params[0] * in.qd();
+  ControllerInfo info() const override {
+    return {"heavy_damper", "1.0", {{"damping", 2, 0, 100, "N*m*s/rad", "b"}}, 0};
   }
+  void start(const ControlInput&) override {}
+  void update(const ControlInput& in, ControlOutput& out) override { out.tau = in.model->g - in.params[0] * in.qd(); }
 };
 
 }  // namespace
