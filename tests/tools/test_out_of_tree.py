@@ -149,7 +149,10 @@ class OutOfTree(unittest.TestCase):
         self.assertIn('"0.1.0"', text)
         with open(src, "w") as f:
             f.write(text.replace('"0.1.0"', '"0.2.0"'))
-        rebuilt = self.run_ok("cmake", "--build", b, "-j2")
+        # Rebuilt beside the running stack as docs/sdk.md advises: niced, one job, so the compiler does
+        # not take the cores the HAL and the supervisor run on (at full priority, on this 2-core host,
+        # a -j2 build starved the HAL past the supervisor's 100 ms stale limit and the arm went to hold).
+        rebuilt = self.run_ok("nice", "-n", "19", "cmake", "--build", b, "-j1")
         self.assertIn(f"controller '{NAME}' version 0.2.0", rebuilt)
         self.tl("reload", NAME)
         p = self.plugin(json.loads(self.tl("list", "--json")), NAME)
