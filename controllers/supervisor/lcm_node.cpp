@@ -392,7 +392,10 @@ struct Node::Impl {
       case supervisor_request_t::LOAD: return core.load(r.path);
       case supervisor_request_t::UNLOAD: return core.unload(r.controller);
       case supervisor_request_t::RELOAD:
-        if (!commanding.load()) return {false, "cannot reload " + r.controller + ": " + hal->why_not_commanding()};
+        // A reload switches (and so moves the arm) only when the controller is in charge; an idle
+        // one just gets its new code.
+        if (!commanding.load() && core.status().active == r.controller)
+          return {false, "cannot reload " + r.controller + ": " + hal->why_not_commanding()};
         return core.reload(r.controller, blend);
       case supervisor_request_t::SWITCH:
         // One rule for whatever would move the arm: refused, with the reason and what to type,

@@ -41,6 +41,8 @@ class Client {
   /// Waits up to the timeout for the next status (supervisor; HAL when `with_hal`).
   std::optional<supervisor_status_t> next_status(double timeout_s);
   const std::optional<hal_status_t>& hal_status() const { return hal_; }
+  /// The newest supervisor status (after request(): the one that carried the reply).
+  const std::optional<supervisor_status_t>& last_status() const { return status_; }
 
  private:
   int wait_reply(int64_t id, const char* what);

@@ -318,6 +318,10 @@ int switch_request(const Options& opt, int8_t kind) {
   Client c(opt);
   const int rc = c.request(r);
   if (rc != 0 || opt.flag("no-wait")) return rc;
+  // Only a blend in progress is waited for: a reload of a controller not in charge loads its new
+  // code and switches nothing; a switch with no blend has taken over already.
+  const auto& s = c.last_status();
+  if (!s || s->blending_to != r.controller) return 0;
   return c.wait_blend(r.controller, r.blend_time < 0 ? 0.2 : r.blend_time);
 }
 
