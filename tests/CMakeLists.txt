@@ -64,7 +64,10 @@ endforeach()
 # install into a temporary prefix, under the install's rule; then a broken link, a missing path, an
 # unknown subcommand and an unknown flag planted in copies must each fail the check.
 find_program(TORQUELAB_DOCS_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
-if(TORQUELAB_DOCS_PYTHON3 AND TARGET torquelab AND TARGET torquelab-hal AND TARGET torquelab-supervisor)
+# (Release builds only: a sanitizer build has no benchmarks for the pages to name, and the check is
+# of the pages, not of the code.)
+if(TORQUELAB_DOCS_PYTHON3 AND TARGET torquelab AND TARGET torquelab-hal AND TARGET torquelab-supervisor
+   AND TORQUELAB_SANITIZE STREQUAL "")
   set(docs_programs --program torquelab=$<TARGET_FILE:torquelab> --program torquelab-hal=$<TARGET_FILE:torquelab-hal>
                     --program torquelab-supervisor=$<TARGET_FILE:torquelab-supervisor>)
   foreach(program torquelab-arm-emulator torquelab-drive-emulator torquelab-can-hub)

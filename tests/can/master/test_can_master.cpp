@@ -15,6 +15,7 @@
 #include "can/port/port_test_support.h"
 #include "hal/can/master/can_backend.h"
 #include "hal/can/port/hub.h"
+#include "support/sanitized.h"
 #include "support/alloc_guard.h"
 
 namespace torquelab::can::master {
@@ -334,8 +335,10 @@ TEST(CanBackend, ReadWaitIsHonouredToWithin50us) {
   const double p25 = over_us[over_us.size() / 4], median = over_us[over_us.size() / 2];
   std::printf("read() with rx_wait_us 500 and the TPDO missing: overshoot p25 %.1f us, median %.1f us, max %.1f us\n",
               p25, median, over_us.back());
-  EXPECT_LT(p25, 50.0);
-  EXPECT_LT(median, 250.0);
+  // An instrumented build's slowdown scales the bound (its ppoll is the same: the check still
+  // tells a µs wait from the 1 ms rounding of the old poll).
+  EXPECT_LT(p25, 50.0 * torquelab::testing::kWallClockFactor);
+  EXPECT_LT(median, 250.0 * torquelab::testing::kWallClockFactor);
 }
 
 // A bus that goes away (its hub exits: on SocketCAN, an interface that disappears): the next
