@@ -263,8 +263,10 @@ TEST(OneOwner, TwoEmulatedStacksOnTwoPortsRunSideBySide) {
   const std::string u1 = url(7743), u2 = url(7744);
   Listener l1(u1), l2(u2);
   auto up = [&](const std::string& u) {
+    // Lockstep: the watchdog (wall time) only has to catch a supervisor that is gone, as the
+    // experiment runner sets it (an instrumented build missed the default 20 ms).
     return spawn({kBin + "/bin/torquelab", "up", "--backend", "can", "--emulate", "--mode", "lockstep", "--robot",
-                  kRobot, "--no-rt", "--lcm-url", u});
+                  kRobot, "--no-rt", "--watchdog-ms", std::to_string(int(1000 * kSlow)), "--lcm-url", u});
   };
   pid_t a = up(u1);
   Reaper r{{&a}};
