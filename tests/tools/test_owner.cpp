@@ -268,11 +268,10 @@ TEST(OneOwner, TwoEmulatedStacksOnTwoPortsRunSideBySide) {
     return spawn({kBin + "/bin/torquelab", "up", "--backend", "can", "--emulate", "--mode", "lockstep", "--robot",
                   kRobot, "--no-rt", "--watchdog-ms", std::to_string(int(1000 * kSlow)), "--lcm-url", u});
   };
-  pid_t a = up(u1);
-  Reaper r{{&a}};
+  pid_t a = up(u1), b = -1;  // both outlive the reaper that holds their addresses
+  Reaper r{{&a, &b}};
   ASSERT_TRUE(l1.wait([&] { return l1.hal_count > 2 && l1.sup_count > 2; }, 30 * kSlow)) << "the first stack";
-  pid_t b = up(u2);
-  r.pids.push_back(&b);
+  b = up(u2);
   ASSERT_TRUE(l2.wait([&] { return l2.hal_count > 2 && l2.sup_count > 2; }, 30 * kSlow)) << "the second stack";
   std::string out;
   for (const std::string& u : {u1, u2}) {

@@ -33,7 +33,9 @@ endif()
 if(TORQUELAB_NODE AND TORQUELAB_CHROMIUM AND EXISTS ${PROJECT_SOURCE_DIR}/tools/npm/node_modules/puppeteer-core)
   add_test(NAME ViewerBrowser COMMAND test_viewer 7981 --gtest_filter=ViewerLive.*:ViewerReplay.*)
   torquelab_timeout(browser_timeout 240)
-  set_tests_properties(ViewerBrowser PROPERTIES TIMEOUT ${browser_timeout})
+  # RUN_SERIAL: headless Chromium renders WebGL in software and takes both cores; a real-time
+  # stack beside it (CI saw OutOfTreeController's supervisor starved 139 ms) would miss its limits.
+  set_tests_properties(ViewerBrowser PROPERTIES TIMEOUT ${browser_timeout} RUN_SERIAL TRUE)
 else()
   # Not silently absent: a test that fails and says what is missing.
   add_test(NAME ViewerBrowser COMMAND sh -c
