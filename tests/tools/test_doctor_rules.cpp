@@ -363,6 +363,19 @@ TEST(DoctorLateness, MoreThanHalfACycleWarns) {
   EXPECT_EQ(judge_wakeup_lateness({10000, 40e-6, 90e-6, 0.7e-3}, 1e-3, true, 10).level, Level::Warn);
 }
 
+// The margin to the drives' TPDO silence limit (issue: a first real-time CAN start beside another
+// stack faulted on "no TPDO1 for 10.6 ms (limit 10.0 ms)" with nothing to say the PC was the cause).
+TEST(DoctorCanMargin, TheWorstLatenessAgainstTheTpdoSilenceLimit) {
+  EXPECT_EQ(judge_can_margin({10000, 40e-6, 90e-6, 3e-3}, 10e-3, false).level, Level::Ok);
+  const Finding warn = judge_can_margin({10000, 40e-6, 90e-6, 6e-3}, 10e-3, true);
+  EXPECT_EQ(warn.level, Level::Warn);
+  EXPECT_TRUE(has(warn.what, "(60 %)")) << warn.what;
+  EXPECT_TRUE(has(warn.advice, "emulated arm")) << warn.advice;
+  const Finding fail = judge_can_margin({10000, 40e-6, 90e-6, 10.6e-3}, 10e-3, true);
+  EXPECT_EQ(fail.level, Level::Fail);
+  EXPECT_TRUE(has(fail.what, "10600 us")) << fail.what;
+}
+
 TEST(DoctorLateness, AHighP99Warns) {
   EXPECT_EQ(judge_wakeup_lateness({10000, 40e-6, 150e-6, 0.3e-3}, 1e-3, true, 10).level, Level::Warn);
 }

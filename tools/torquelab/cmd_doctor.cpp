@@ -156,7 +156,7 @@ CanInterface probe_can_interface(const std::string& name) {
   return c;
 }
 
-Finding measure_lateness(double seconds) {
+Finding measure_lateness(double seconds, Lateness* out) {
   const double period_s = 1e-3;
   std::vector<double> lateness;
   lateness.reserve(static_cast<size_t>(seconds / period_s) + 1);
@@ -175,6 +175,7 @@ Finding measure_lateness(double seconds) {
   t.join();
   munlockall();
   const Lateness l = lateness_stats(lateness);
+  if (out) *out = l;
   return judge_wakeup_lateness(l, period_s, fifo, seconds);
 }
 
@@ -242,7 +243,13 @@ int cmd_doctor(const Args& args) {
   if (seconds > 0) {
     std::printf("  measuring a 1 kHz loop's wake-up lateness for %.0f s …\n", seconds);
     std::fflush(stdout);
-    add(measure_lateness(seconds));
+    Lateness l;
+    add(measure_lateness(seconds, &l));
+    if (can) {
+      bool hubs = !can->buses.empty();
+      for (const auto& b : can->buses) hubs = hubs && b.kind == "hub";
+      add(judge_can_margin(l, can->tpdo_timeout_ms * 1e-3, hubs));
+    }
   } else {
     std::printf("  (1 kHz wake-up lateness not measured: --seconds 0)\n");
   }

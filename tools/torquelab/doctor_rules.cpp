@@ -379,6 +379,22 @@ Lateness lateness_stats(std::vector<double>& v) {
   return l;
 }
 
+Finding judge_can_margin(const Lateness& l, double tpdo_timeout_s, bool emulated) {
+  const std::string check = "CAN silence margin";
+  char what[200];
+  std::snprintf(what, sizeof what, "worst wake-up lateness %s against the drives' TPDO silence limit %s (%.0f %%)",
+                us(l.max).c_str(), us(tpdo_timeout_s).c_str(), 100 * l.max / tpdo_timeout_s);
+  const std::string who = emulated ? "on the emulated arm the emulator is a process of this PC: a stall here faults "
+                                     "a drive that is not there (\"no TPDO1 for … ms\")"
+                                   : "a master this late sees the drives' answers late and faults them";
+  const std::string advice = "free the PC (stop builds and other heavy work), or raise tpdo_timeout_ms in can.yaml "
+                             "only as far as the arm may run on a stale command; " + who;
+  if (l.samples == 0) return warn(check, "no wake-up measured", "run again with --seconds 10");
+  if (l.max >= tpdo_timeout_s) return fail(check, what, advice);
+  if (l.max > tpdo_timeout_s / 2) return warn(check, what, advice);
+  return ok(check, what);
+}
+
 Finding judge_wakeup_lateness(const Lateness& l, double period_s, bool fifo, double seconds) {
   const std::string check = "1 kHz wake-up lateness";
   char head[160];

@@ -130,5 +130,10 @@ struct Lateness {
 Lateness lateness_stats(std::vector<double>& lateness_s);
 /// `fifo`: whether the measuring thread ran at SCHED_FIFO (as the HAL would).
 Finding judge_wakeup_lateness(const Lateness& l, double period_s, bool fifo, double seconds);
+/// With a can.yaml: the margin between the worst wake-up lateness and the drives' TPDO silence
+/// limit (can.yaml tpdo_timeout_ms), beyond which the master faults the drive. `emulated`: the
+/// buses are the emulator's hubs, where the late party is this PC, not a drive. Warn above half
+/// the limit, fail at the limit.
+Finding judge_can_margin(const Lateness& l, double tpdo_timeout_s, bool emulated);
 
 }  // namespace torquelab::cli::doctor

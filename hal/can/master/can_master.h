@@ -81,6 +81,9 @@ struct CanMasterConfig {
     std::string name;  // interface (SocketCAN) or hub bus name
     int64_t bitrate_bps = 1'000'000;
   };
+  // Every bus is a hub of the emulated arm (torquelab-arm-emulator): a late answer there is this
+  // PC's doing, and the fault messages say so.
+  bool emulated = false;
   struct DriveEntry {
     Cia402DriveConfig drive;  // drive.cycle_ns is overwritten with cycle_ns
     int bus = 0;              // index into buses

@@ -18,13 +18,14 @@ std::string advice(int error_number, const std::string& interface) {
   switch (error_number) {
     case EAFNOSUPPORT:
     case EPROTONOSUPPORT:
-      return "this kernel has no SocketCAN support (CONFIG_CAN / can-raw module); on a machine "
-             "without kernel CAN start the userspace hub (torquelab-can-hub --bus " +
-             interface + ") and use the hub port instead";
+      return "this kernel has no SocketCAN support (CONFIG_CAN / can-raw module): the arm cannot be on "
+             "this PC; to run the CAN path here on the emulated arm: torquelab up --backend can --emulate "
+             "(hub buses instead of " +
+             interface + ")";
     case ENODEV:
       return "no such network interface: check `ip link show`, bring up the adapter, or create a "
-             "virtual bus (`ip link add dev vcan0 type vcan && ip link set up vcan0`); without "
-             "kernel CAN use torquelab-can-hub";
+             "virtual bus (`ip link add dev vcan0 type vcan && ip link set up vcan0`); with no arm on "
+             "this PC, run the emulated arm: torquelab up --backend can --emulate";
     case ENETDOWN: return "the interface is down: `ip link set " + interface + " up type can bitrate 1000000`";
     case EACCES:
     case EPERM: return "permission denied opening a raw CAN socket";

@@ -87,9 +87,10 @@ struct Bench {
   int64_t now = 0;
   bool heartbeats = true;
 
-  explicit Bench(bool echo = false) {
+  explicit Bench(bool echo = false, bool emulated = false) {
     CanMasterConfig c;
     c.buses.push_back({"wire", 1'000'000});
+    c.emulated = emulated;
     c.date_sync_at_send = false;  // virtual time only: a loaded host's µs in write() are not the bench's
     CanMasterConfig::DriveEntry e;
     e.drive.name = "j1";
@@ -183,6 +184,24 @@ TEST(CanMasterFrames, FullTxQueueDropsFramesCountsThemAndTheSilenceFaultFires) {
   EXPECT_EQ(b.master->drive(0).state(), hal::DriveState::Fault);  // owed a TPDO1 for > 10 ms
   EXPECT_NE(b.master->drive(0).fault_message().find("no TPDO1 for 11.0 ms (limit 10.0 ms"), std::string::npos)
       << b.master->drive(0).fault_message();
+  EXPECT_EQ(b.master->drive(0).fault_message().find("the PC is loaded"), std::string::npos) << "a real bus";
+}
+
+// On the emulated arm's hub buses a silent drive is this PC's doing (the emulator is one of its
+// processes): the fault says so, and where to measure it.
+TEST(CanMasterFrames, OnTheEmulatedArmTheSilenceFaultNamesTheLoadedPc) {
+  Bench b(false, true);
+  b.bring_up();
+  for (int i = 0; i < 10; ++i) b.cycle();
+  b.port->full = true;
+  for (int i = 0; i < 12; ++i) b.cycle();
+  ASSERT_EQ(b.master->drive(0).state(), hal::DriveState::Fault);
+  const std::string m = b.master->drive(0).fault_message();
+  EXPECT_NE(m.find("no TPDO1 for 11.0 ms (limit 10.0 ms"), std::string::npos) << m;
+  EXPECT_NE(m.find("); the emulated arm missed its deadline: the PC is loaded (torquelab doctor --can measures the "
+                   "margin), not a drive"),
+            std::string::npos)
+      << m;
 }
 
 // A drive that answers SYNC k only after the master's SYNC k+1 went out (its TPDO1 follows the

@@ -26,8 +26,10 @@ TEST(SocketCanPort, OpeningAnAbsentInterfaceThrowsWithAdvice) {
         << what;
     EXPECT_NE(what.find("'" + interface + "'"), std::string::npos) << what;
     EXPECT_NE(what.find(std::strerror(e.error_number())), std::string::npos) << what;
+    // Without kernel CAN the arm cannot be on this PC: the advice is the emulated arm (before, the
+    // bare hub, which alone moves nothing).
     if (e.error_number() == EAFNOSUPPORT) {
-      EXPECT_NE(what.find("torquelab-can-hub --bus " + interface), std::string::npos) << what;
+      EXPECT_NE(what.find("torquelab up --backend can --emulate"), std::string::npos) << what;
     }
     if (e.error_number() == ENODEV) {
       EXPECT_NE(what.find("vcan"), std::string::npos) << what;
