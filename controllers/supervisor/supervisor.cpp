@@ -586,18 +586,54 @@ Reply Supervisor::set_param(const std::string& name, const std::string& key, dou
   }
   char buf[256];
   std::snprintf(buf, sizeof buf, "%s.%s = %g %s", name.c_str(), key.c_str(), value, p.unit.c_str());
+  std::vector<double> values = slot->params;
+  values[index] = value;
+  Reply r{true, buf};
   if (!in_use(slot.get())) {  // only this thread hands slots to the control thread
     slot->params[index] = value;
-    return {true, buf};
+  } else {
+    Command cmd;
+    cmd.kind = Command::kSetParam;
+    cmd.target = slot.get();
+    cmd.param_index = index;
+    cmd.param_value = value;
+    r = post(cmd);
+    if (r.ok) r.message = buf;
   }
-  Command cmd;
-  cmd.kind = Command::kSetParam;
-  cmd.target = slot.get();
-  cmd.param_index = index;
-  cmd.param_value = value;
-  Reply r = post(cmd);
-  if (r.ok) r.message = buf;
+  if (r.ok)
+    if (const std::string w = damping_warning(probe_damping(*slot, values), opt_.period, "at the measured pose");
+        !w.empty())
+      r.message += "; warning: " + w;
   return r;
+}
+
+JointDamping Supervisor::probe_damping(const Slot& slot, const std::vector<double>& params) {
+  // A second instance of the controller, from its library, on a model of this thread's: the one
+  // that may be in charge is never probed. No joint state yet (no cycle run): nothing to measure.
+  if (!slot.loaded.library || cycles_.load() == 0) return {};
+  try {
+    LoadedController probe = loader_->load(slot.loaded.library->source(), context());
+    Message why;
+    if (!take_snapshot(why)) return {};
+    ControlInput in = snap_in_;
+    VectorN tau_meas = snap_tau_meas_;
+    WrenchReading ft = snap_ft_;
+    const VectorN q = snap_data_.q;
+    snap_.store(Snapshot::kIdle);
+    if (!probe_model_) probe_model_ = std::make_unique<Model>(robot_);
+    ModelData d = probe_model_->make_data();
+    probe_model_->compute(q, VectorN::Zero(n_), d);
+    in.model = &d;
+    in.torque_measured = &tau_meas;
+    in.ft = &ft;
+    in.params = params;
+    probe.controller->start(in);
+    const JointDamping r = measure_joint_damping(*probe.controller, *probe_model_, q, in, d);
+    probe.controller->stop();
+    return r;
+  } catch (const std::exception&) {
+    return {};  // advice only: the value is set either way
+  }
 }
 
 bool setpoint_fits(const Setpoint& sp, std::string& why) {

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "controllers/controller.h"
+#include "controllers/damping_probe.h"
 #include "controllers/plugin_loader.h"
 #include "controllers/supervisor/hold.h"
 #include "controllers/supervisor/latest_value.h"
@@ -207,6 +208,7 @@ class Supervisor {
   std::string needs_unmet(const Slot& s) const;
   std::string unavailable_text(const Slot& s) const;
   Reply start_and_switch(const std::shared_ptr<Slot>& slot, double blend_time);
+  JointDamping probe_damping(const Slot& slot, const std::vector<double>& params);
 
   RobotDescription robot_;
   Options opt_;
@@ -215,7 +217,8 @@ class Supervisor {
   VectorN tau_limit_;
   std::unique_ptr<Model> model_;
   std::unique_ptr<PluginLoader> loader_;
-  ToolLoad tool_;  // the tool's weight on the sensor (reflex compensation)
+  std::unique_ptr<Model> probe_model_;  // service thread: probe_damping's
+  ToolLoad tool_;                       // the tool's weight on the sensor (reflex compensation)
 
   // control-thread state
   ModelData data_;

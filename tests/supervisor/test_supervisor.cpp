@@ -140,6 +140,37 @@ TEST(SupervisorParams, OutOfBoundsRefusedWithBoundsAndOldValueKept) {
     }
 }
 
+// `param` answers a gain the loop cannot take with a warning (issue: a textbook rotational damping
+// made joint 7 oscillate at 1 kHz and nothing said so). The expectation, from the model: joint_pd
+// puts damping_scale · D_7 on joint 7 alone, so a = dt · damping_scale · D_7 · M⁻¹_77 at the pose.
+TEST(SupervisorParams, ADampingAJointCannotTakeAtTheMeasuredPoseIsSetWithAWarning) {
+  Rig rig("robots/iiwa14/robot.yaml");
+  auto& sup = rig.sup();
+  rig.start();
+  ASSERT_TRUE(sup.load(kJointPd).ok);
+  Model model(rig.robot());
+  ModelData d = model.make_data();
+  const VectorN home = Eigen::Map<const Eigen::VectorXd>(rig.robot().config.home.data(), rig.n());
+  model.compute(home, VectorN::Zero(rig.n()), d);
+  const double expected = 1e-3 * 3 * rig.robot().config.damping[6] * d.M_inv(6, 6);
+  ASSERT_GT(expected, 0.5) << "the premise: joint 7 is light";
+  const Reply r = sup.set_param("joint_pd", "damping_scale", 3);
+  ASSERT_TRUE(r.ok) << r.message;  // legal within its bounds: a warning, not a refusal
+  expect_contains(r.message, "joint_pd.damping_scale = 3 1; warning: joint 7 is damped with a = ");
+  expect_contains(r.message, "at the measured pose");
+  const size_t at = r.message.find("a = ") + 4;
+  EXPECT_NEAR(std::stod(r.message.substr(at)), expected, 0.01 * expected) << r.message;  // the arm holds near home
+  // The default stays below the bound, and says nothing.
+  const Reply ok = sup.set_param("joint_pd", "damping_scale", 1);
+  ASSERT_TRUE(ok.ok);
+  EXPECT_EQ(ok.message.find("warning"), std::string::npos) << ok.message;
+  for (const auto& p : sup.status().plugins) {
+    if (p.name == "joint_pd") {
+      EXPECT_DOUBLE_EQ(p.params[1].value, 1);
+    }
+  }
+}
+
 // Switching joint_pd → hold → joint_pd while a joint goal is under way: the safety shell
 // bounds every per-cycle torque change by the rate limit (1 N·m per 1 ms cycle), and with
 // the cross-fade the velocity stays smooth: its per-cycle change around a switch is no

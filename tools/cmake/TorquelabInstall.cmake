@@ -35,7 +35,7 @@ install(EXPORT torquelabTargets NAMESPACE torquelab:: DESTINATION lib/cmake/torq
 install(FILES controllers/controller.h controllers/trajectory.h controllers/task_space.h controllers/build_flavour.h
               controllers/so3.h controllers/task_reference.h controllers/workspace.h controllers/pose_goal.h
               controllers/task_params.h controllers/task_guard.h controllers/task_torque.h controllers/rate_shaper.h
-              controllers/friction.h
+              controllers/friction.h controllers/damping_probe.h
               controllers/plugin_loader.h
         DESTINATION include/torquelab/controllers)
 install(FILES controllers/supervisor/supervisor.h controllers/supervisor/hold.h controllers/supervisor/latest_value.h

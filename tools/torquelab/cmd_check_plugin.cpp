@@ -23,6 +23,7 @@
 #include <filesystem>
 #include <string>
 
+#include "controllers/damping_probe.h"
 #include "controllers/plugin_loader.h"
 #include "alloc/alloc_guard.h"
 #include "model/model.h"
@@ -160,30 +161,11 @@ int cmd_check_plugin(const Args& args) {
                           " cycles at rest: the control path must not allocate (size buffers in configure(); "
                           "TORQUELAB_ALLOC_TRACE=1 prints where)");
 
-  // 5: the damping the law puts on each joint, -dtau/dqd (finite differences at rest), against
-  // the discrete-time bound: a joint of inverse inertia M^-1_jj sampled every dt under damping b
-  // is stable for a = b dt M^-1_jj < 2, and with the one cycle of delay a real drive adds for
-  // a < 1; keep a below 0.5 for a response that does not ring (docs/controllers.md).
-  const double eps = 1e-3;  // rad/s
-  VectorN tau0 = out.tau, qd_j = VectorN::Zero(n);
-  double worst_a = 0;
-  int worst_joint = -1;
-  MatrixN B(n, n);
-  for (int j = 0; j < n; ++j) {
-    qd_j.setZero();
-    qd_j[j] = eps;
-    model.compute(q, qd_j, d);
-    lc.controller->update(in, out);
-    B.col(j) = -(out.tau - tau0) / eps;
-    model.compute(q, qd, d);
-    lc.controller->update(in, out);  // back at rest
-  }
-  model.compute(q, qd, d);
-  const MatrixN MinvB = d.M_inv * B;
-  for (int j = 0; j < n; ++j) {
-    const double a = in.dt * MinvB(j, j);
-    if (a > worst_a) worst_a = a, worst_joint = j;
-  }
+  // 5: the damping the law puts on each joint, -dtau/dqd at rest, against the discrete-time
+  // bound (controllers/damping_probe.h).
+  const JointDamping damping = measure_joint_damping(*lc.controller, model, q, in, d);
+  const double worst_a = damping.worst_a;
+  const int worst_joint = damping.joint;
   lc.controller->stop();
   if (!quiet)
     std::printf(
@@ -198,12 +180,8 @@ int cmd_check_plugin(const Args& args) {
         "  warning: the first output is %.3g N·m from the torque holding the arm (more than the %.3g N·m "
         "per cycle the rate limit passes): start() does not seed from the measured state\n",
         first_step, robot.config.torque_rate_limit * in.dt);
-  if (worst_a > 0.5)
-    std::printf(
-        "  warning: joint %d is damped with a = %.3g at the default parameters (dt %.3g s, M^-1 %.4g "
-        "1/(kg m^2)): above 0.5 it rings, above 1 a real drive's cycle of delay makes it oscillate at "
-        "the cycle rate; lower the damping this joint sees\n",
-        worst_joint + 1, worst_a, in.dt, d.M_inv(worst_joint, worst_joint));
+  if (const std::string w = damping_warning(damping, in.dt, "at the default parameters"); !w.empty())
+    std::printf("  warning: %s\n", w.c_str());
   std::printf("ok\n");
   return 0;
 }

@@ -387,8 +387,10 @@ Finding judge_can_margin(const Lateness& l, double tpdo_timeout_s, bool emulated
   const std::string who = emulated ? "on the emulated arm the emulator is a process of this PC: a stall here faults "
                                      "a drive that is not there (\"no TPDO1 for … ms\")"
                                    : "a master this late sees the drives' answers late and faults them";
-  const std::string advice = "free the PC (stop builds and other heavy work), or raise tpdo_timeout_ms in can.yaml "
-                             "only as far as the arm may run on a stale command; " + who;
+  const std::string advice =
+      "free the PC (stop builds and other heavy work), or raise tpdo_timeout_ms in can.yaml "
+      "only as far as the arm may run on a stale command; " +
+      who;
   if (l.samples == 0) return warn(check, "no wake-up measured", "run again with --seconds 10");
   if (l.max >= tpdo_timeout_s) return fail(check, what, advice);
   if (l.max > tpdo_timeout_s / 2) return warn(check, what, advice);

@@ -237,7 +237,8 @@ CanMasterConfig to_master_config(const CanBackendConfig& c) {
     throw std::invalid_argument("CAN backend: " + who + " is on bus '" + name + "', which is not configured");
   };
   for (const auto& b : c.buses) m.buses.push_back({b.name, b.bitrate_bps});
-  m.emulated = !c.buses.empty() && std::all_of(c.buses.begin(), c.buses.end(), [](const auto& b) { return b.kind == "hub"; });
+  m.emulated =
+      !c.buses.empty() && std::all_of(c.buses.begin(), c.buses.end(), [](const auto& b) { return b.kind == "hub"; });
   for (const auto& j : c.joints) {
     CanMasterConfig::DriveEntry e;
     e.bus = bus_index(j.bus, "joint '" + j.name + "'");

@@ -545,8 +545,8 @@ void CanMaster::read(int64_t now_ns) {
         if (owed_ns > config_.tpdo_timeout_ns) {
           char buf[400];
           std::snprintf(buf, sizeof buf,
-                        "node %d (%s) on bus %s: no TPDO1 for %.1f ms (limit %.1f ms, %llu SYNCs unanswered)%s", d.node(),
-                        d.name().c_str(), config_.buses[bus].name.c_str(), owed_ns * 1e-6,
+                        "node %d (%s) on bus %s: no TPDO1 for %.1f ms (limit %.1f ms, %llu SYNCs unanswered)%s",
+                        d.node(), d.name().c_str(), config_.buses[bus].name.c_str(), owed_ns * 1e-6,
                         config_.tpdo_timeout_ns * 1e-6, static_cast<unsigned long long>(b.sent - answered_[i]),
                         config_.emulated ? "; the emulated arm missed its deadline: the PC is loaded (torquelab "
                                            "doctor --can measures the margin), not a drive"
