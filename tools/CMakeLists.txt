@@ -22,7 +22,7 @@ target_include_directories(torquelab_elf PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # uses HDF5's C API, but FindHDF5 is asked for the CXX component: this project enables no C
 # compiler (FindHDF5's C probe needs one), and the CXX libraries bring the C library with them.
 add_library(torquelab_export STATIC torquelab/lcm_log.cpp torquelab/export_tables.cpp torquelab/export_csv.cpp
-            torquelab/export_hdf5.cpp)
+            torquelab/export_hdf5.cpp torquelab/smoothness.cpp)
 target_include_directories(torquelab_export PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(torquelab_export PUBLIC torquelab_lcmtypes nlohmann_json::nlohmann_json)
 find_package(HDF5 COMPONENTS CXX)

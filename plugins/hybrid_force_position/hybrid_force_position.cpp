@@ -62,7 +62,8 @@ class HybridForcePosition : public Controller {
     kForceMass,
     kForceDamping,
     kMotionComp,
-    kLectureLaw
+    kLectureLaw,
+    kDampingCutoff
   };
   ControllerInfo info() const override {
     return {
@@ -85,7 +86,9 @@ class HybridForcePosition : public Controller {
               "share of the measured F_ext added on the motion axes (surface friction; lecture's law: 0)"},
              {"lecture_law", 0, 0, 1, "1",
               "1 = the lecture's exact law: force_mass 1, force_damping 0, motion_ext_comp 0 (chatters on a stiff "
-              "surface)"}}),
+              "surface)"},
+             {"damping_cutoff_hz", 0, 0, 500, "Hz",
+              "first-order low-pass on the tip velocity force_damping acts on (0 = off: the HAL's velocity as is)"}}),
         kNeedFtSensor};
   }
 
@@ -110,6 +113,7 @@ class HybridForcePosition : public Controller {
     raw_external(in, bias_);  // tare: the controller starts in free air
     F_ext_.setZero();
     F_ext_prev_.setZero();
+    twist_f_ = in.model->tip_twist;
   }
 
   bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override {
@@ -153,6 +157,9 @@ class HybridForcePosition : public Controller {
     F_ext_prev_ = F_ext_;
     F_ext_ += a * (F_raw_ - F_ext_);
     const Vector6 F_ext_rate = (F_ext_ - F_ext_prev_) / in.dt;
+    // The tip velocity D_F acts on, low-passed (first order, lag 1/(2π f_c) at low frequency).
+    const double b = k[kDampingCutoff] > 0 ? in.dt / (in.dt + 1.0 / (2 * M_PI * k[kDampingCutoff])) : 1.0;
+    twist_f_ += b * (m.tip_twist - twist_f_);
 
     const TaskGuard guard = TaskGuard::from(in.params);
     goal_.advance(in.t, guard.rate(m.q, m.qd, headroom_));
@@ -194,7 +201,7 @@ class HybridForcePosition : public Controller {
       const double F_d_rate = (T > 0 && u < 1) ? s.ds_du / T * (target_[i] - contact_F_[i]) : 0.0;
       integral_[i] += k[kKI] * (F_d - F_ext_[i]) * in.dt;
       integral_[i] = std::clamp(integral_[i], -50.0, 50.0);
-      const double F_R = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i] - force_damping * m.tip_twist[i];
+      const double F_R = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i] - force_damping * twist_f_[i];
       // ẍ_R = (F_R − F_ext) / m_F: F_C − F_ext is the commanded acceleration on this axis.
       F_C_[i] = F_ext_[i] + (F_R - F_ext_[i]) / force_mass;
       F_Rext_[i] = F_ext_[i];
@@ -229,7 +236,7 @@ class HybridForcePosition : public Controller {
   double approach_t0_ = 0;
   uint8_t mask_ = 0, in_contact_ = 0;
   Vector6 target_ = Vector6::Zero(), F_d_, integral_, bias_, F_raw_, F_ext_, F_ext_prev_, contact_F_, contact_t_;
-  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_;
+  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_, twist_f_;
   VectorT a_, F_;  // m: the task axes
   TaskSpace task_;
   VectorN tau0_;

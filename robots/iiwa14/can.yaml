@@ -24,7 +24,8 @@ rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the
 # tour (0.1 mrad instead of about 1 mrad), but it amplifies the count noise 4x, and the task-space
 # and hybrid laws turn that into torque: on the demo tour over the emulator the supervisor's rate
 # limiter cut 1693 of 19568 cycles with it, 204 with backward_difference (35 on the simulation).
-velocity_estimate: backward_difference
+velocity_estimate: tracking_observer
+velocity_observer_hz: 70
 buses:
   - {name: can0, kind: socketcan, bitrate: 1000000}
   - {name: can1, kind: socketcan, bitrate: 1000000}

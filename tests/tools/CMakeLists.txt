@@ -55,6 +55,9 @@ endif()
 # python3 comes first on PATH (a pyenv one has neither; tools/torquelab/cmd_log.cpp does the same).
 find_program(TORQUELAB_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 
+# The torque-smoothness figures of `torquelab summarize` (tools/torquelab/smoothness.h).
+torquelab_test(test_smoothness test_smoothness.cpp LIBS torquelab_export TIMEOUT 30)
+
 # `torquelab doctor`'s judging rules, one rule per test (tools/torquelab/doctor_rules.h).
 torquelab_test(test_doctor_rules test_doctor_rules.cpp LIBS torquelab_doctor_rules TIMEOUT 30)
 

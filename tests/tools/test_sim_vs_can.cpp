@@ -106,7 +106,8 @@ void read_recording(const fs::path& dir, Run& r) {
         table = true;
         continue;
       }
-      if (!table || line.empty()) continue;
+      if (!table) continue;
+      if (line.empty()) break;  // the phase table ends; the smoothness table follows
       Phase ph;
       size_t name_end = line[0] == '(' ? line.find(')') + 1 : line.find(' ');
       ph.controller = line.substr(0, name_end);

@@ -7,6 +7,10 @@
 // given in it (<P>_SETPOINT), largest per-cycle torque change of the commands (and the
 // largest in the 50 ms after the phase began: the switch), mean contact force along base z
 // while in contact (the F/T reading minus the tool weight, rotated into the base frame).
+// Then, after a blank line, the torque smoothness per phase (torquelab/smoothness.h): p99 of the
+// per-cycle |Δτ| of the commands, the share of cycles above 0.5 N·m, the share the supervisor's
+// rate limiter cut, the largest step during a cross-fade, and the 50 ms after a contact began
+// (left out of the other columns).
 #include <lcm/lcm-cpp.hpp>
 
 #include <cmath>
@@ -23,6 +27,7 @@
 #include "torquelab/joint_command_t.hpp"
 #include "torquelab/joint_state_t.hpp"
 #include "torquelab/setpoint_t.hpp"
+#include "torquelab/smoothness.h"
 #include "torquelab/supervisor_status_t.hpp"
 #include "torquelab/wrench_t.hpp"
 
@@ -70,6 +75,8 @@ int cmd_summarize(const Args& args) {
   std::vector<std::pair<double, std::vector<double>>> commands;
   std::vector<std::pair<double, double>> contact;  // t, fz on the environment (N)
   std::string active;
+  SmoothnessMeter smooth;
+  double rate_step = 0;  // N·m per cycle
   int64_t malformed = 0;
   double now = 0;
   while (const lcm::LogEvent* ev = log.readNextEvent()) {
@@ -80,6 +87,9 @@ int cmd_summarize(const Args& args) {
         continue;
       }
       now = m->utime * 1e-6;
+      // The cycle period from the first two consecutive states: the rate limit's step per cycle.
+      if (rate_step == 0 && time_of_seq.count(m->seq - 1))
+        rate_step = robot.config.torque_rate_limit * (now - time_of_seq[m->seq - 1]);
       time_of_seq[m->seq] = now;
       model.compute_kinematics(Eigen::Map<const Eigen::VectorXd>(m->position.data(), n), VectorN::Zero(n), d);
       samples.push_back({now, d.tip_position, d.tip_rotation * R_tip_sensor, m->torque_applied});
@@ -97,6 +107,7 @@ int cmd_summarize(const Args& args) {
       }
       auto it = time_of_seq.find(m->state_seq);
       commands.push_back({it == time_of_seq.end() ? now : it->second, m->torque});
+      smooth.on_command(m->state_seq, commands.back().first, m->torque);
       if (commands.size() > 1 && !phases.empty()) {
         const auto& a = commands[commands.size() - 2].second;
         double step = 0;
@@ -118,6 +129,7 @@ int cmd_summarize(const Args& args) {
       // Environment on tool = reading − tool weight; the tool pushes on the environment with −that.
       const double fz = -(R * tool.contact_at_sensor(reading, R).head<3>()).z();
       contact.push_back({now, fz});
+      smooth.on_contact_force(now, -fz);
       if (!phases.empty()) {
         Phase& p = phases.back();
         p.force_min = std::min(p.force_min, fz);
@@ -156,6 +168,7 @@ int cmd_summarize(const Args& args) {
       const std::string a = !m->commanding            ? std::string("(not commanding)")
                             : !m->blending_to.empty() ? m->blending_to
                                                       : m->active;
+      smooth.on_status(a, now, !m->blending_to.empty(), m->rate_limited_cycles);
       if (a != active) {
         active = a;
         Phase p;
@@ -183,6 +196,22 @@ int cmd_summarize(const Args& args) {
       std::printf("  %s [%.2f, %.2f]",
                   p.force_n ? std::to_string(p.force_sum / p.force_n).substr(0, 6).c_str() : "  --  ", p.force_min,
                   p.force_max);
+    std::printf("\n");
+  }
+  smooth.set_rate_step(rate_step);
+  std::printf(
+      "\ntorque smoothness: |dtau| = the largest joint's change of commanded torque per cycle; the 50 ms\n"
+      "after a contact began are left out and shown apart (rate limit %.3f N·m per cycle)\n",
+      rate_step);
+  std::printf("%-24s %8s %9s %9s %9s %10s %8s %10s %s\n", "phase (active)", "cycles", "p99 Nm", ">0.5Nm %", "max Nm",
+              "rate-lim %", "sup cut", "blend max", "impact: cycles, max Nm");
+  for (const SmoothnessPhase& p : smooth.phases()) {
+    char blend[16] = "        --";
+    if (p.blend_max >= 0) std::snprintf(blend, sizeof blend, "%10.3f", p.blend_max);
+    std::printf("%-24s %8lld %9.3f %9.2f %9.3f %10.2f %8lld %10s", p.controller.c_str(),
+                static_cast<long long>(p.cycles), p.p99, 100 * p.above_share(), p.max, 100 * p.limited_share(),
+                static_cast<long long>(p.cut), blend);
+    if (p.impact_cycles) std::printf("  %lld, %.3f", static_cast<long long>(p.impact_cycles), p.impact_max);
     std::printf("\n");
   }
 

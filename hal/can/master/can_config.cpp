@@ -98,7 +98,7 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
   only_keys(c, root, "",
             {"cycle_hz", "master_node", "heartbeat_timeout_ms", "drive_heartbeat_ms", "master_heartbeat_ms",
              "drive_watch_master_ms", "tpdo_timeout_ms", "sync_window_us", "rx_wait_us", "fault_reset_hold_ms",
-             "velocity_estimate", "buses", "joints", "ft_sensor"});
+             "velocity_estimate", "velocity_observer_hz", "buses", "joints", "ft_sensor"});
   CanBackendConfig cfg;
   cfg.cycle_hz = get<double>(c, root, "", "cycle_hz", "a rate in Hz");
   check(c, cfg.cycle_hz > 0 && std::isfinite(cfg.cycle_hz), "", "cycle_hz", cfg.cycle_hz, "> 0");
@@ -128,10 +128,18 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
   cfg.fault_reset_hold_ms = get_or<int64_t>(c, root, "", "fault_reset_hold_ms", "milliseconds", 400);
   check(c, cfg.fault_reset_hold_ms >= 1 && cfg.fault_reset_hold_ms <= 10'000, "", "fault_reset_hold_ms",
         cfg.fault_reset_hold_ms, "1..10000 ms");
-  cfg.velocity_estimate = get_or<std::string>(c, root, "", "velocity_estimate", "backward_difference | second_order",
-                                              "backward_difference");
-  check(c, cfg.velocity_estimate == "backward_difference" || cfg.velocity_estimate == "second_order", "",
-        "velocity_estimate", cfg.velocity_estimate, "backward_difference | second_order");
+  cfg.velocity_estimate =
+      get_or<std::string>(c, root, "", "velocity_estimate", "backward_difference | second_order | tracking_observer",
+                          "backward_difference");
+  check(c,
+        cfg.velocity_estimate == "backward_difference" || cfg.velocity_estimate == "second_order" ||
+            cfg.velocity_estimate == "tracking_observer",
+        "", "velocity_estimate", cfg.velocity_estimate, "backward_difference | second_order | tracking_observer");
+  cfg.velocity_observer_hz = get_or<double>(c, root, "", "velocity_observer_hz", "hertz", 100.0);
+  check(c,
+        std::isfinite(cfg.velocity_observer_hz) && cfg.velocity_observer_hz > 0 &&
+            cfg.velocity_observer_hz < cfg.cycle_hz / 2,
+        "", "velocity_observer_hz", cfg.velocity_observer_hz, "> 0 and below half of cycle_hz");
 
   const YAML::Node buses = root["buses"];
   if (!buses || !buses.IsSequence() || buses.size() == 0) c.fail("buses", "must be a non-empty list of buses");
@@ -253,8 +261,10 @@ CanMasterConfig to_master_config(const CanBackendConfig& c) {
       e.identity_revision = j.identity->revision;
       e.identity_serial = j.identity->serial;
     }
-    e.drive.velocity = c.velocity_estimate == "second_order" ? Cia402DriveConfig::Velocity::SecondOrder
-                                                             : Cia402DriveConfig::Velocity::BackwardDifference;
+    e.drive.velocity = c.velocity_estimate == "second_order"        ? Cia402DriveConfig::Velocity::SecondOrder
+                       : c.velocity_estimate == "tracking_observer" ? Cia402DriveConfig::Velocity::TrackingObserver
+                                                                    : Cia402DriveConfig::Velocity::BackwardDifference;
+    e.drive.observer_hz = c.velocity_observer_hz;
     m.drives.push_back(e);
   }
   if (c.ft) {

@@ -16,7 +16,9 @@
 //   fault_reset_hold_ms: 400    # optional: a fault reset holds controlword bit 7 until the
 //                               #   statusword leaves Fault, at most this long (default 400,
 //                               #   as python-canopen); still in Fault, a new edge follows
-//   velocity_estimate: backward_difference  # optional: | second_order (cia402_drive.h, read())
+//   velocity_estimate: backward_difference  # optional: | second_order | tracking_observer
+//                               #   (cia402_drive.h, read())
+//   velocity_observer_hz: 100   # optional: tracking_observer's bandwidth, 0 < f < cycle_hz / 2
 //   buses:
 //     - name: can0              # SocketCAN interface, or the hub's bus name
 //       kind: socketcan         # socketcan | hub
@@ -122,7 +124,8 @@ struct CanBackendConfig {
   uint32_t sync_window_us = 0;
   int64_t rx_wait_us = 0;
   int64_t fault_reset_hold_ms = 400;
-  std::string velocity_estimate = "backward_difference";  // | "second_order"
+  std::string velocity_estimate = "backward_difference";  // | "second_order" | "tracking_observer"
+  double velocity_observer_hz = 100;                      // Hz, tracking_observer's bandwidth
   std::vector<Bus> buses;
   std::vector<Joint> joints;
   std::optional<Ft> ft;

@@ -32,6 +32,10 @@ Cia402Drive::Cia402Drive(Cia402DriveConfig config) : config_(std::move(config)) 
   require(config_.efficiency > 0 && config_.efficiency <= 1, config_, "gearbox efficiency must be in (0, 1]",
           config_.efficiency);
   require(config_.cycle_ns > 0, config_, "cycle period [ns] must be > 0", static_cast<double>(config_.cycle_ns));
+  require(config_.velocity != Cia402DriveConfig::Velocity::TrackingObserver ||
+              (std::isfinite(config_.observer_hz) && config_.observer_hz > 0 &&
+               config_.observer_hz * static_cast<double>(config_.cycle_ns) * 1e-9 < 0.5),
+          config_, "velocity observer bandwidth [Hz] must be > 0 and below half the cycle rate", config_.observer_hz);
   require(config_.fault_reset_hold_ns > 0, config_, "fault reset hold [ns] must be > 0",
           static_cast<double>(config_.fault_reset_hold_ns));
   stepper_ = canopen::ControlwordStepper(reset_hold_cycles());
@@ -119,6 +123,7 @@ void Cia402Drive::set_bus_state(uint16_t last_controlword, uint16_t statusword) 
 
 void Cia402Drive::reattribute(int64_t sync_ns) {
   sample_sync_ns_ = sync_ns;
+  if (observing_ && observed_sync_ns_ > sync_ns) observed_sync_ns_ = sync_ns;
   if (have_previous_) previous_h_ = static_cast<double>(sync_ns - previous_sync_ns_) * 1e-9;
 }
 
@@ -151,7 +156,23 @@ bool Cia402Drive::on_tpdo(const can_frame& f, int64_t sync_ns, bool hold_velocit
     return true;
   }
   const double h2 = previous_h_;
-  if (!have_sample_) {
+  if (config_.velocity == Cia402DriveConfig::Velocity::TrackingObserver) {
+    const double h = static_cast<double>(sync_ns - observed_sync_ns_) * 1e-9;
+    if (!observing_) {
+      observing_ = true;
+      observed_q_ = q;
+      observed_qd_ = 0;
+      observed_sync_ns_ = sync_ns;
+    } else if (!hold_velocity && h > 0) {  // the interval is known: one observer step over it
+      const double p = std::exp(-2 * M_PI * config_.observer_hz * h);
+      const double predicted = observed_q_ + h * observed_qd_;
+      const double e = q - predicted;
+      observed_q_ = predicted + (1 - p * p) * e;
+      observed_qd_ += (1 - p) * (1 - p) / h * e;
+      observed_sync_ns_ = sync_ns;
+    }
+    sample_.velocity = observed_qd_;
+  } else if (!have_sample_) {
     sample_.velocity = 0.0;
   } else if (hold_velocity) {
     // keep the last velocity: the interval is not known yet

@@ -32,6 +32,16 @@
 //                                      no lag under constant acceleration (the velocity a
 //                                      simulated joint reports), twice the backward
 //                                      difference's gain on count noise at the Nyquist rate
+//                  TrackingObserver    a second-order tracking observer (a type-2 loop, as a
+//                                      resolver-to-digital converter's) on the counts: per
+//                                      sample, after an interval h, q̂⁻ = q̂ + h v̂, e = q − q̂⁻,
+//                                      q̂ = q̂⁻ + L1 e, v̂ += L2 e, with both poles of the error
+//                                      dynamics at p = exp(−ω h), ω = 2π·observer_hz (critically
+//                                      damped): L1 = 1 − p², L2 = (1 − p)² / h. q̇ := v̂. Its
+//                                      response to the true velocity is ω²/(s + ω)²: the count
+//                                      noise is cut by (ω/Ω)² above ω, and it lags 2/ω (3.2 ms
+//                                      at 100 Hz) — under constant acceleration a, v̂ is 2a/ω
+//                                      behind, with no error at constant velocity
 //   write_torque(τ_joint) stages t‰ = clamp(round(τ_joint / (N · η) / τ_rated · 1000 + e),
 //                ±min(0x6072, 32767)); sent only while the drive is in Operation enabled and
 //                no fault is latched, else 0. e is the rounding residual of the last cycle
@@ -65,8 +75,9 @@ struct Cia402DriveConfig {
   double efficiency = 1;                 // η of the gearbox, τ_joint = τ_motor · N · η
   int64_t cycle_ns = 1'000'000;          // SYNC period, for q̇
   int64_t position_offset_inc = 0;       // increments at q = 0
-  enum class Velocity : uint8_t { BackwardDifference, SecondOrder };
+  enum class Velocity : uint8_t { BackwardDifference, SecondOrder, TrackingObserver };
   Velocity velocity = Velocity::BackwardDifference;  // how q̇ is derived from the positions (read())
+  double observer_hz = 100;                          // TrackingObserver's ω / 2π, Hz (> 0)
   int64_t fault_reset_hold_ns = 400'000'000;         // longest a fault reset holds bit 7 (ControlwordStepper)
 };
 
@@ -153,6 +164,10 @@ class Cia402Drive final : public hal::Drive {
   double previous_h_ = 0;         // s, the interval before the last
   int64_t sample_sync_ns_ = 0;    // the SYNC the sample answers
   int64_t previous_sync_ns_ = 0;  // the SYNC the sample before answered
+  bool observing_ = false;        // TrackingObserver: q̂, v̂ hold a state
+  double observed_q_ = 0;         // q̂, rad
+  double observed_qd_ = 0;        // v̂, rad/s
+  int64_t observed_sync_ns_ = 0;  // the SYNC of the last sample the observer took
   bool latched_ = false;
   int32_t latched_code_ = 0;
   std::string latched_message_;

@@ -68,7 +68,11 @@ TEST(CanConfig, ErrorsNameTheKeyAndTheValue) {
   e = error_of("cycle_hz: 1000\nbuses: [{name: can0, kind: pcan}]\njoints: []\n");
   EXPECT_NE(e.find("key 'buses[0].kind' = pcan: expected socketcan | hub"), std::string::npos) << e;
   e = error_of(std::string(kBase) + "velocity_estimate: kalman\n");
-  EXPECT_NE(e.find("key 'velocity_estimate' = kalman: expected backward_difference | second_order"), std::string::npos)
+  EXPECT_NE(e.find("key 'velocity_estimate' = kalman: expected backward_difference | second_order | tracking_observer"),
+            std::string::npos)
+      << e;
+  e = error_of(std::string(kBase) + "velocity_estimate: tracking_observer\nvelocity_observer_hz: 600\n");
+  EXPECT_NE(e.find("key 'velocity_observer_hz' = 600: expected > 0 and below half of cycle_hz"), std::string::npos)
       << e;
   e = error_of("cycle_hz: -5\n");
   EXPECT_NE(e.find("key 'cycle_hz' = -5: expected > 0"), std::string::npos) << e;

@@ -2,7 +2,9 @@
 // saturation, command mapping and fault reporting (docs/canopen.md §7, §8).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -72,6 +74,73 @@ TEST(Cia402Drive, AnAnswerReattributedToTheEarlierSyncGivesTheRightVelocity) {
   d.on_tpdo(parse_frame("185#3702B80B00000000"), 3 * kMs);  // SYNC 3's: 3000 inc
   EXPECT_NEAR(d.read().velocity, 1000 * rad_per_inc / 1e-3, 1e-9);
   EXPECT_EQ(d.sample_sync_ns(), 3 * kMs);
+}
+
+// A TPDO1 of node 5 (statusword 0x0237, torque 0) at `inc` encoder increments.
+can_frame tpdo_at(int32_t inc) {
+  const auto u = static_cast<uint32_t>(inc);
+  char text[40];
+  std::snprintf(text, sizeof text, "185#3702%02X%02X%02X%02X0000", u & 0xFF, u >> 8 & 0xFF, u >> 16 & 0xFF,
+                u >> 24 & 0xFF);
+  return parse_frame(text);
+}
+
+Cia402DriveConfig observed(double hz) {
+  Cia402DriveConfig c = example();
+  c.velocity = Cia402DriveConfig::Velocity::TrackingObserver;
+  c.observer_hz = hz;
+  return c;
+}
+
+// The tracking observer's closed forms (cia402_drive.h): with both error poles at p = exp(−ω h),
+// a type-2 loop. At constant velocity it has no error; under constant acceleration a its
+// velocity settles a·h·((1 + p)/(1 − p) − 1/2) behind — the steady state of the error recursion
+// ε ← (I − L C)(A ε + [a h²/2, a h]) — which tends to 2a/ω, the continuous loop's lag, as ω h → 0
+// (at ω h = 0.44, 70 Hz at 1 kHz, it is 9 % less).
+TEST(Cia402Drive, TrackingObserverHasNoErrorAtConstantVelocityAndLagsTwoOverOmegaUnderAcceleration) {
+  const double c = 2 * M_PI / (65536.0 * 100), h = 1e-3, hz = 70, w = 2 * M_PI * hz, p = std::exp(-w * h);
+  {
+    Cia402Drive d(observed(hz));
+    for (int k = 0; k <= 400; ++k) d.on_tpdo(tpdo_at(1000 * k), k * kMs);  // 1000 inc per ms
+    EXPECT_NEAR(d.read().velocity, 1000 * c / h, 1e-9 * 1000 * c / h);
+  }
+  {
+    Cia402Drive d(observed(hz));
+    const double a = 2 * c / (h * h);  // q_k = k² increments: a = 2 inc / h², v(t_k) = a k h
+    const int K = 600;
+    for (int k = 0; k <= K; ++k) d.on_tpdo(tpdo_at(k * k), k * kMs);
+    const double lag = a * K * h - d.read().velocity;
+    EXPECT_NEAR(lag, a * h * ((1 + p) / (1 - p) - 0.5), 1e-6 * a * h);
+    EXPECT_NEAR(lag, 2 * a / w, 0.1 * 2 * a / w);
+  }
+}
+
+// Count noise: a position that flips between two increments every cycle (±c/2 about its mean, at
+// the Nyquist rate) moves the backward difference by ±c/h; the observer's velocity by
+// ±(1 − p)² c / (h (1 + p)²), the loop's gain at z = −1 (from x̂ = (I − L C) A x̂ + L y with
+// y = ±c/2): ((1 − p)/(1 + p))² of the backward difference's, 1/21 at 70 Hz and 1 kHz.
+TEST(Cia402Drive, TrackingObserverCutsCountNoiseAtTheNyquistRateByItsClosedForm) {
+  const double c = 2 * M_PI / (65536.0 * 100), h = 1e-3, hz = 70, p = std::exp(-2 * M_PI * hz * h);
+  Cia402Drive d(observed(hz));
+  double amplitude = 0;
+  for (int k = 0; k <= 2000; ++k) {
+    d.on_tpdo(tpdo_at(k % 2), k * kMs);
+    if (k > 1500) amplitude = std::max(amplitude, std::abs(d.read().velocity));
+  }
+  const double expected = (1 - p) * (1 - p) * c / (h * (1 + p) * (1 + p));
+  EXPECT_NEAR(amplitude, expected, 1e-6 * expected);
+  EXPECT_LT(amplitude, c / h / 20);
+}
+
+TEST(Cia402Drive, TrackingObserverBandwidthOutOfRangeIsRefusedByName) {
+  for (double hz : {0.0, -5.0, 500.0, std::nan("")}) {
+    try {
+      Cia402Drive d(observed(hz));
+      ADD_FAILURE() << hz << " Hz accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("velocity observer bandwidth"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Cia402Drive, WorkedExampleRpdoAndSaturation) {
