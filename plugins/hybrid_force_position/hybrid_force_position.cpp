@@ -25,9 +25,13 @@
 //     of a stiff surface is √k: the Hunt–Crossley table (E = 1e8) is k ≈ 1.8e5 N/m at 10 N, a
 //     425 rad/s mode that a 1 kHz loop with a one-sample F/T lag cannot damp (it chatters and
 //     bounces to > 100 N). m_F = 10 kg puts it at ≈ 135 rad/s.
-//   force_damping D_F = 2000 N·s/m: damps that mode from the encoder velocity (ζ ≈ 0.75)
+//   force_damping D_F = 2000 N·s/m: damps that mode from the tip velocity J q̇ (ζ ≈ 0.75)
 //     instead of from the differentiated F/T reading, which lags; K_F stays as the lecture's
-//     force-rate term (0.004 s).
+//     force-rate term (0.004 s). Both act on filtered signals: Ḟ_ext on F_ext after the
+//     force_cutoff_hz low-pass; q̇ is the HAL's — on CAN the master's 70 Hz tracking observer of
+//     the encoder counts (lag 2/ω ≈ 4.5 ms under acceleration, docs/can.md "Joint velocity"), on
+//     the simulation the plant's exact one. A raw count difference here made the press chatter
+//     (24 % of cycles changing a torque by > 0.5 N·m on the CAN demo tour).
 //   motion_ext_comp c_M = 1: feeds the measured contact wrench forward on the motion axes while
 //     a WRENCH goal is active. The lecture assumes a frictionless surface; the table's friction
 //     (μ = 0.4 ⇒ 4 N at 10 N) otherwise bends the path by ~5 cm (and tilts the tool).
@@ -62,8 +66,7 @@ class HybridForcePosition : public Controller {
     kForceMass,
     kForceDamping,
     kMotionComp,
-    kLectureLaw,
-    kDampingCutoff
+    kLectureLaw
   };
   ControllerInfo info() const override {
     return {
@@ -86,9 +89,7 @@ class HybridForcePosition : public Controller {
               "share of the measured F_ext added on the motion axes (surface friction; lecture's law: 0)"},
              {"lecture_law", 0, 0, 1, "1",
               "1 = the lecture's exact law: force_mass 1, force_damping 0, motion_ext_comp 0 (chatters on a stiff "
-              "surface)"},
-             {"damping_cutoff_hz", 0, 0, 500, "Hz",
-              "first-order low-pass on the tip velocity force_damping acts on (0 = off: the HAL's velocity as is)"}}),
+              "surface)"}}),
         kNeedFtSensor};
   }
 
@@ -113,7 +114,6 @@ class HybridForcePosition : public Controller {
     raw_external(in, bias_);  // tare: the controller starts in free air
     F_ext_.setZero();
     F_ext_prev_.setZero();
-    twist_f_ = in.model->tip_twist;
   }
 
   bool set_goal(const Setpoint& sp, const ControlInput& in, Message& why) override {
@@ -157,9 +157,6 @@ class HybridForcePosition : public Controller {
     F_ext_prev_ = F_ext_;
     F_ext_ += a * (F_raw_ - F_ext_);
     const Vector6 F_ext_rate = (F_ext_ - F_ext_prev_) / in.dt;
-    // The tip velocity D_F acts on, low-passed (first order, lag 1/(2π f_c) at low frequency).
-    const double b = k[kDampingCutoff] > 0 ? in.dt / (in.dt + 1.0 / (2 * M_PI * k[kDampingCutoff])) : 1.0;
-    twist_f_ += b * (m.tip_twist - twist_f_);
 
     const TaskGuard guard = TaskGuard::from(in.params);
     goal_.advance(in.t, guard.rate(m.q, m.qd, headroom_));
@@ -201,7 +198,7 @@ class HybridForcePosition : public Controller {
       const double F_d_rate = (T > 0 && u < 1) ? s.ds_du / T * (target_[i] - contact_F_[i]) : 0.0;
       integral_[i] += k[kKI] * (F_d - F_ext_[i]) * in.dt;
       integral_[i] = std::clamp(integral_[i], -50.0, 50.0);
-      const double F_R = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i] - force_damping * twist_f_[i];
+      const double F_R = F_d + k[kKF] * (F_d_rate - F_ext_rate[i]) + integral_[i] - force_damping * m.tip_twist[i];
       // ẍ_R = (F_R − F_ext) / m_F: F_C − F_ext is the commanded acceleration on this axis.
       F_C_[i] = F_ext_[i] + (F_R - F_ext_[i]) / force_mass;
       F_Rext_[i] = F_ext_[i];
@@ -236,7 +233,7 @@ class HybridForcePosition : public Controller {
   double approach_t0_ = 0;
   uint8_t mask_ = 0, in_contact_ = 0;
   Vector6 target_ = Vector6::Zero(), F_d_, integral_, bias_, F_raw_, F_ext_, F_ext_prev_, contact_F_, contact_t_;
-  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_, twist_f_;
+  Vector6 e_, edot_, K_, D_, F_C_, F_Rext_, F_Mext_;
   VectorT a_, F_;  // m: the task axes
   TaskSpace task_;
   VectorN tau0_;

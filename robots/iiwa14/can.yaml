@@ -19,11 +19,13 @@ master_heartbeat_ms: 10      # the master's own heartbeat
 drive_watch_master_ms: 30    # 0x1016:1: a dead master's last torque acts ≈ 30 ms, then quick stop (0x6007 = 3)
 tpdo_timeout_ms: 10          # a drive owing its TPDO1 longer than this → Fault
 rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the last SYNC
-# q̇ from the encoder counts: backward_difference (the default) or second_order (no half-cycle
-# lag, hal/can/master/cia402_drive.h). second_order follows the simulation closer over the demo
-# tour (0.1 mrad instead of about 1 mrad), but it amplifies the count noise 4x, and the task-space
-# and hybrid laws turn that into torque: on the demo tour over the emulator the supervisor's rate
-# limiter cut 1693 of 19568 cycles with it, 204 with backward_difference (35 on the simulation).
+# q̇ from the encoder counts (hal/can/master/cia402_drive.h, docs/can.md "Joint velocity"):
+# tracking_observer, a critically damped second-order observer at velocity_observer_hz — it cuts
+# the count noise 21x at the Nyquist rate against the backward difference and lags 2/ω ≈ 4.5 ms at
+# 70 Hz. On the demo tour over the emulator (lockstep) the hybrid press went from 24 % of cycles
+# changing a torque by more than 0.5 N·m (backward_difference) to 0 %, p99 from 1.0 to 0.09 N·m.
+# backward_difference (half a cycle of lag) and second_order (none, 4x the count noise) are the
+# raw differences, for comparison.
 velocity_estimate: tracking_observer
 velocity_observer_hz: 70
 buses:

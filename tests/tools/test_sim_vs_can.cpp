@@ -44,6 +44,13 @@ struct Phase {
   bool has_force = false;
 };
 
+// A row of `torquelab summarize`'s torque-smoothness table (tools/torquelab/smoothness.h).
+struct Smooth {
+  std::string controller;
+  long cycles = 0, cut = 0;
+  double p99 = 0, above_pct = 0, max = 0, limited_pct = 0, blend = -1;
+};
+
 struct Goal {
   int64_t applies_at = -1;  // seq of the first state after it (lockstep: the cycle it takes effect)
   setpoint_t sp;
@@ -56,7 +63,9 @@ struct Run {
   std::map<int64_t, wrench_t> wrenches;      // seq → F/T reading published with that state
   std::vector<Goal> goals;
   int64_t last_seq = -1;
-  std::vector<Phase> phases;  // `torquelab summarize`, in order
+  std::vector<Phase> phases;   // `torquelab summarize`, in order
+  std::vector<Smooth> smooth;  // its smoothness table, in order
+  std::string summary;
 };
 
 std::string run_command(const std::string& cmd, int* rc) {
@@ -120,6 +129,24 @@ void read_recording(const fs::path& dir, Run& r) {
         ph.has_force = true;
       }
       r.phases.push_back(ph);
+    }
+    // The smoothness table: name, cycles, p99, > 0.5 %, max, rate-lim %, sup cut, blend max (or --).
+    r.summary = sum;
+    bool smooth = false;
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind("phase (active)", 0) == 0) {
+        smooth = true;
+        continue;
+      }
+      if (!smooth || line.empty()) continue;
+      Smooth sm;
+      size_t name_end = line[0] == '(' ? line.find(')') + 1 : line.find(' ');
+      sm.controller = line.substr(0, name_end);
+      std::istringstream row(line.substr(name_end));
+      std::string blend;
+      row >> sm.cycles >> sm.p99 >> sm.above_pct >> sm.max >> sm.limited_pct >> sm.cut >> blend;
+      if (blend != "--") sm.blend = std::atof(blend.c_str());
+      r.smooth.push_back(sm);
     }
   }
 }
@@ -224,6 +251,9 @@ TEST(LockstepTour, TwoCanRunsGiveBitIdenticalJointStates) {
 //     second_order:        2 c_i / T + j_i T² / 3   (coefficients 3/2, 2, 1/2 on ±c_i/2, and the
 //                                                   three-point rule's error; j_i the largest
 //                                                   |d³q_i/dt³|)
+//     tracking_observer:   c_i ω / e + a_i T ((1 + p)/(1 − p) − 1/2)   (ω = 2π velocity_observer_hz,
+//                                                   p = exp(−ω T): rounding through the loop, and
+//                                                   its lag under acceleration)
 //   — a_i, j_i from the sim's run (finite differences of its exact positions), over the phase at
 //   hand for (a).
 // and the F/T reading by one gauge count of the board's calibration (1/32 N, read at bring-up).
@@ -288,7 +318,14 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
     const auto& j = can.joints[i];
     c[i] = 2 * M_PI / (j.encoder_counts_per_rev * j.gear_ratio);
     rq[i] = j.rated_torque_mNm * j.gear_ratio * j.efficiency * 1e-6;
-    if (can.velocity_estimate == "second_order") {
+    if (can.velocity_estimate == "tracking_observer") {
+      // ±c_i/2 of rounding through the observer (the continuous loop's l1 gain from q to v̂,
+      // ∫|d/dt ω² t e^{−ωt}| dt = 2ω/e), and its lag under the largest acceleration (the
+      // discrete steady state, cia402_drive.h and test_cia402_drive.cpp).
+      const double w = 2 * M_PI * can.velocity_observer_hz, p = std::exp(-w * T);
+      v[i] = c[i] * w / std::exp(1.0) + a_max[i] * T * ((1 + p) / (1 - p) - 0.5);
+      v_pd[i] = c[i] * w / std::exp(1.0) + a_pd[i] * T * ((1 + p) / (1 - p) - 0.5);
+    } else if (can.velocity_estimate == "second_order") {
       v[i] = 2 * c[i] / T + j_max[i] * T * T / 3;
       v_pd[i] = 2 * c[i] / T + j_pd[i] * T * T / 3;
     } else {
@@ -496,6 +533,39 @@ TEST(LockstepTour, HybridPressOverCanMeetsTheSimsBound) {
   EXPECT_LE(can.rms, 0.5);
   EXPECT_LE(sim.max_path, 1e-3);
   EXPECT_LE(can.max_path, 1e-3);
+}
+
+}  // namespace
+}  // namespace torquelab::test
+
+namespace torquelab::test {
+namespace {
+// Issue 21's smoothness targets, on the shipped defaults, sim and CAN (velocity from the encoder
+// counts by can.yaml's tracking observer): in every phase, the 50 ms after a contact began left
+// out (torquelab summarize counts them apart), at most 1 % of the cycles change a joint torque
+// by more than 0.5 N·m, p99 of that change ≤ 0.2 N·m, the rate limiter cuts at most 0.5 % of
+// them, and no cycle of a cross-fade changes a torque by more than 0.15 N·m.
+void expect_smooth(const Run& r, const char* what) {
+  ASSERT_GE(r.smooth.size(), 5u) << what << ": no smoothness table in\n" << r.summary;
+  for (const Smooth& p : r.smooth) {
+    if (p.cycles < 100) continue;  // the short hold / not-commanding edges of the run
+    EXPECT_LE(p.above_pct, 1.0) << what << ": " << p.controller << " (% of cycles above 0.5 N·m)";
+    EXPECT_LE(p.p99, 0.2) << what << ": " << p.controller << " (p99 |Δτ|, N·m)";
+    EXPECT_LE(p.limited_pct, 0.5) << what << ": " << p.controller << " (% of cycles rate-limited)";
+    if (p.blend >= 0) {
+      EXPECT_LE(p.blend, 0.15) << what << ": " << p.controller << " (largest step in its blend)";
+    }
+    std::printf("%s smoothness: %-22s p99 %.3f N·m, above 0.5 N·m %.2f %%, rate-limited %.2f %%, blend max %.3f\n",
+                what, p.controller.c_str(), p.p99, p.above_pct, p.limited_pct, p.blend);
+  }
+}
+
+TEST(LockstepTour, TorqueIsSmoothOnSimAndCan) {
+  const Runs& r = runs();
+  expect_complete(r.sim_a, "sim run");
+  expect_complete(r.can_a, "CAN run");
+  expect_smooth(r.sim_a, "sim");
+  expect_smooth(r.can_a, "can");
 }
 
 }  // namespace
