@@ -27,11 +27,11 @@
 //     bounces to > 100 N). m_F = 10 kg puts it at ≈ 135 rad/s.
 //   force_damping D_F = 2000 N·s/m: damps that mode from the tip velocity J q̇ (ζ ≈ 0.75)
 //     instead of from the differentiated F/T reading, which lags; K_F stays as the lecture's
-//     force-rate term (0.004 s). Both act on filtered signals: Ḟ_ext on F_ext after the
-//     force_cutoff_hz low-pass; q̇ is the HAL's — on CAN the master's 70 Hz tracking observer of
-//     the encoder counts (lag 2/ω ≈ 4.5 ms under acceleration, docs/can.md "Joint velocity"), on
-//     the simulation the plant's exact one. A raw count difference here made the press chatter
-//     (24 % of cycles changing a torque by > 0.5 N·m on the CAN demo tour).
+//     force-rate term (0.004 s). Ḟ_ext is taken on F_ext after the force_cutoff_hz low-pass;
+//     q̇ is the HAL's: the plant's exact one on the simulation; on CAN the master's estimate
+//     from the encoder counts (can.yaml velocity_estimate; docs/can.md "Joint velocity": with
+//     the shipped backward difference the press chatters, with the 40 Hz tracking observer it
+//     does not).
 //   motion_ext_comp c_M = 1: feeds the measured contact wrench forward on the motion axes while
 //     a WRENCH goal is active. The lecture assumes a frictionless surface; the table's friction
 //     (μ = 0.4 ⇒ 4 N at 10 N) otherwise bends the path by ~5 cm (and tilts the tool).

@@ -20,14 +20,16 @@ drive_watch_master_ms: 30    # 0x1016:1: a dead master's last torque acts ≈ 30
 tpdo_timeout_ms: 10          # a drive owing its TPDO1 longer than this → Fault
 rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the last SYNC
 # q̇ from the encoder counts (hal/can/master/cia402_drive.h, docs/can.md "Joint velocity"):
-# tracking_observer, a critically damped second-order observer at velocity_observer_hz — it cuts
-# the count noise 21x at the Nyquist rate against the backward difference and lags 2/ω ≈ 4.5 ms at
-# 70 Hz. On the demo tour over the emulator (lockstep) the hybrid press went from 24 % of cycles
-# changing a torque by more than 0.5 N·m (backward_difference) to 0 %, p99 from 1.0 to 0.09 N·m.
-# backward_difference (half a cycle of lag) and second_order (none, 4x the count noise) are the
-# raw differences, for comparison.
-velocity_estimate: tracking_observer
-velocity_observer_hz: 70
+# backward_difference (half a cycle of lag), second_order (none, 2x the count noise), or
+# tracking_observer (a third-order observer at velocity_observer_hz: no lag at constant
+# acceleration, count noise 1/22 of the backward difference's at 40 Hz). The observer at 40 Hz
+# makes the demo tour over the emulator smooth in lockstep (the hybrid press from 24 % of cycles
+# changing a torque by > 0.5 N·m to 0.5 %, p99 1.0 → 0.11 N·m), but in real time on a loaded
+# 2-core host joint PD then runs the light wrist (joint 5) into its velocity limit (RealtimeCanSmoke:
+# it passes at 160 Hz, where the press is not smooth), so the shipped default stays the backward
+# difference until a model-based estimate (the applied torque through M(q)) exists.
+velocity_estimate: backward_difference
+velocity_observer_hz: 40
 buses:
   - {name: can0, kind: socketcan, bitrate: 1000000}
   - {name: can1, kind: socketcan, bitrate: 1000000}
@@ -38,9 +40,9 @@ joints:
   - {name: iiwa_joint_2, bus: can0, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 32000}
   - {name: iiwa_joint_3, bus: can0, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 17600}
   - {name: iiwa_joint_4, bus: can1, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 17600}
-  - {name: iiwa_joint_5, bus: can1, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 40, max_torque_permille: 27500}
-  - {name: iiwa_joint_6, bus: can1, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000}
-  - {name: iiwa_joint_7, bus: can2, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000}
+  - {name: iiwa_joint_5, bus: can1, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 40, max_torque_permille: 27500, velocity_observer_hz: 160}
+  - {name: iiwa_joint_6, bus: can1, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000, velocity_observer_hz: 160}
+  - {name: iiwa_joint_7, bus: can2, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000, velocity_observer_hz: 160}
 ft_sensor:
   bus: can3
   base_id: 0x68

@@ -172,6 +172,7 @@ TEST(Experiment, Planar3TourRunsInLockstepAndMeetsItsClaims) {
   double ct_error = -1, ns_travel = -1, ns_duration = -1;
   std::istringstream lines(r.out);
   for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("torque smoothness", 0) == 0) break;  // the phase table ended
     double start, dur, travel, err;
     if (std::sscanf(line.c_str(), "computed_torque %lf %lf %lfm %lfmm", &start, &dur, &travel, &err) == 4)
       ct_error = err;

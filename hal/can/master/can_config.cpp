@@ -135,7 +135,7 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
         cfg.velocity_estimate == "backward_difference" || cfg.velocity_estimate == "second_order" ||
             cfg.velocity_estimate == "tracking_observer",
         "", "velocity_estimate", cfg.velocity_estimate, "backward_difference | second_order | tracking_observer");
-  cfg.velocity_observer_hz = get_or<double>(c, root, "", "velocity_observer_hz", "hertz", 100.0);
+  cfg.velocity_observer_hz = get_or<double>(c, root, "", "velocity_observer_hz", "hertz", 40.0);
   check(c,
         std::isfinite(cfg.velocity_observer_hz) && cfg.velocity_observer_hz > 0 &&
             cfg.velocity_observer_hz < cfg.cycle_hz / 2,
@@ -162,7 +162,7 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
     const std::string p = "joints[" + std::to_string(i) + "]";
     only_keys(c, joints[i], p,
               {"name", "bus", "node", "encoder_counts_per_rev", "gear_ratio", "rated_torque_mNm", "max_torque_permille",
-               "efficiency", "position_offset_inc", "identity", "emulate"});
+               "efficiency", "position_offset_inc", "velocity_observer_hz", "identity", "emulate"});
     CanBackendConfig::Joint j;
     j.name = get<std::string>(c, joints[i], p, "name", "the robot.yaml joint name");
     j.bus = get<std::string>(c, joints[i], p, "bus", "one of buses[].name");
@@ -181,6 +181,11 @@ CanBackendConfig load_can_config(const std::filesystem::path& given) {
     j.efficiency = get_or<double>(c, joints[i], p, "efficiency", "a gearbox efficiency", 1.0);
     check(c, j.efficiency > 0 && j.efficiency <= 1, p, "efficiency", j.efficiency, "in (0, 1]");
     j.position_offset_inc = get_or<int64_t>(c, joints[i], p, "position_offset_inc", "increments", 0);
+    j.velocity_observer_hz = get_or<double>(c, joints[i], p, "velocity_observer_hz", "hertz", 0.0);
+    check(c,
+          j.velocity_observer_hz == 0 || (std::isfinite(j.velocity_observer_hz) && j.velocity_observer_hz > 0 &&
+                                          j.velocity_observer_hz < cfg.cycle_hz / 2),
+          p, "velocity_observer_hz", j.velocity_observer_hz, "> 0 and below half of cycle_hz");
     if (const YAML::Node id = joints[i]["identity"]) j.identity = read_identity(c, id, p + ".identity", true);
     if (const YAML::Node em = joints[i]["emulate"]) {
       const std::string q = p + ".emulate";
@@ -264,7 +269,7 @@ CanMasterConfig to_master_config(const CanBackendConfig& c) {
     e.drive.velocity = c.velocity_estimate == "second_order"        ? Cia402DriveConfig::Velocity::SecondOrder
                        : c.velocity_estimate == "tracking_observer" ? Cia402DriveConfig::Velocity::TrackingObserver
                                                                     : Cia402DriveConfig::Velocity::BackwardDifference;
-    e.drive.observer_hz = c.velocity_observer_hz;
+    e.drive.observer_hz = j.velocity_observer_hz > 0 ? j.velocity_observer_hz : c.velocity_observer_hz;
     m.drives.push_back(e);
   }
   if (c.ft) {

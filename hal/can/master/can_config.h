@@ -18,7 +18,7 @@
 //                               #   as python-canopen); still in Fault, a new edge follows
 //   velocity_estimate: backward_difference  # optional: | second_order | tracking_observer
 //                               #   (cia402_drive.h, read())
-//   velocity_observer_hz: 100   # optional: tracking_observer's bandwidth, 0 < f < cycle_hz / 2
+//   velocity_observer_hz: 40    # optional: tracking_observer's bandwidth, 0 < f < cycle_hz / 2
 //   buses:
 //     - name: can0              # SocketCAN interface, or the hub's bus name
 //       kind: socketcan         # socketcan | hub
@@ -33,6 +33,9 @@
 //       max_torque_permille: 3000       # optional, 0x6072 (default 32767 = no extra limit)
 //       efficiency: 1.0         # optional, gearbox η in (0, 1]
 //       position_offset_inc: 0  # optional, increments at q = 0
+//       velocity_observer_hz: 160  # optional: this joint's tracking_observer bandwidth (default:
+//                               #   the top-level one); a joint whose closed loop is fast (a
+//                               #   light wrist under joint PD) needs a wider one
 //       identity:             # optional: the drive this joint expects (0x1018, CiA 301);
 //         vendor: 0x9A        #   bring-up refuses a drive whose value differs (swapped node-ids,
 //         product: 0x30924    #   a replaced drive). vendor and product required when given,
@@ -92,6 +95,7 @@ struct CanBackendConfig {
     uint16_t max_torque_permille = 32767;
     double efficiency = 1;
     int64_t position_offset_inc = 0;
+    double velocity_observer_hz = 0;  // Hz; 0 = the top-level velocity_observer_hz
     struct Identity {
       std::optional<uint32_t> vendor, product, revision, serial;
     };
@@ -125,7 +129,7 @@ struct CanBackendConfig {
   int64_t rx_wait_us = 0;
   int64_t fault_reset_hold_ms = 400;
   std::string velocity_estimate = "backward_difference";  // | "second_order" | "tracking_observer"
-  double velocity_observer_hz = 100;                      // Hz, tracking_observer's bandwidth
+  double velocity_observer_hz = 40;                       // Hz, tracking_observer's bandwidth
   std::vector<Bus> buses;
   std::vector<Joint> joints;
   std::optional<Ft> ft;

@@ -121,9 +121,39 @@ void Cia402Drive::set_bus_state(uint16_t last_controlword, uint16_t statusword) 
   statusword_ = statusword;
 }
 
+void Cia402Drive::observe(double q, int64_t sync_ns) {
+  if (!observing_) {
+    observing_ = true;
+    observer_ = {q, 0, 0, sync_ns};
+    observer_before_ = observer_;
+    observed_last_q_ = q;
+    return;
+  }
+  const double h = static_cast<double>(sync_ns - observer_.sync_ns) * 1e-9;
+  if (h <= 0) return;
+  observer_before_ = observer_;
+  observed_last_q_ = q;
+  const double p = std::exp(-2 * M_PI * config_.observer_hz * h), u = 1 - p;
+  Observer& o = observer_;
+  const double e = q - (o.q + h * o.qd + 0.5 * h * h * o.qdd);  // measured − predicted
+  o.q += h * o.qd + 0.5 * h * h * o.qdd + (1 - p * p * p) * e;
+  o.qd += h * o.qdd + 1.5 * u * u * (1 + p) / h * e;
+  o.qdd += u * u * u / (h * h) * e;
+  o.sync_ns = sync_ns;
+}
+
 void Cia402Drive::reattribute(int64_t sync_ns) {
   sample_sync_ns_ = sync_ns;
-  if (observing_ && observed_sync_ns_ > sync_ns) observed_sync_ns_ = sync_ns;
+  if (config_.velocity == Cia402DriveConfig::Velocity::TrackingObserver) {
+    if (observer_pending_) {  // the held sample, now with its SYNC
+      observer_pending_ = false;
+      observe(pending_q_, sync_ns);
+    } else if (observing_ && observer_.sync_ns > sync_ns) {  // redo the last step at the right time
+      observer_ = observer_before_;
+      observe(observed_last_q_, sync_ns);
+    }
+    sample_.velocity = observer_.qd;
+  }
   if (have_previous_) previous_h_ = static_cast<double>(sync_ns - previous_sync_ns_) * 1e-9;
 }
 
@@ -157,21 +187,17 @@ bool Cia402Drive::on_tpdo(const can_frame& f, int64_t sync_ns, bool hold_velocit
   }
   const double h2 = previous_h_;
   if (config_.velocity == Cia402DriveConfig::Velocity::TrackingObserver) {
-    const double h = static_cast<double>(sync_ns - observed_sync_ns_) * 1e-9;
-    if (!observing_) {
-      observing_ = true;
-      observed_q_ = q;
-      observed_qd_ = 0;
-      observed_sync_ns_ = sync_ns;
-    } else if (!hold_velocity && h > 0) {  // the interval is known: one observer step over it
-      const double p = std::exp(-2 * M_PI * config_.observer_hz * h);
-      const double predicted = observed_q_ + h * observed_qd_;
-      const double e = q - predicted;
-      observed_q_ = predicted + (1 - p * p) * e;
-      observed_qd_ += (1 - p) * (1 - p) / h * e;
-      observed_sync_ns_ = sync_ns;
+    // A held sample (its SYNC not known yet) is observed once reattribute() tells its SYNC, or,
+    // if none did, at the SYNC it came with, before this one.
+    if (observer_pending_) observe(pending_q_, pending_sync_ns_);
+    observer_pending_ = hold_velocity;
+    if (hold_velocity) {
+      pending_q_ = q;
+      pending_sync_ns_ = sync_ns;
+    } else {
+      observe(q, sync_ns);
     }
-    sample_.velocity = observed_qd_;
+    sample_.velocity = observer_.qd;
   } else if (!have_sample_) {
     sample_.velocity = 0.0;
   } else if (hold_velocity) {

@@ -32,16 +32,20 @@
 //                                      no lag under constant acceleration (the velocity a
 //                                      simulated joint reports), twice the backward
 //                                      difference's gain on count noise at the Nyquist rate
-//                  TrackingObserver    a second-order tracking observer (a type-2 loop, as a
-//                                      resolver-to-digital converter's) on the counts: per
-//                                      sample, after an interval h, q̂⁻ = q̂ + h v̂, e = q − q̂⁻,
-//                                      q̂ = q̂⁻ + L1 e, v̂ += L2 e, with both poles of the error
-//                                      dynamics at p = exp(−ω h), ω = 2π·observer_hz (critically
-//                                      damped): L1 = 1 − p², L2 = (1 − p)² / h. q̇ := v̂. Its
-//                                      response to the true velocity is ω²/(s + ω)²: the count
-//                                      noise is cut by (ω/Ω)² above ω, and it lags 2/ω (3.2 ms
-//                                      at 100 Hz) — under constant acceleration a, v̂ is 2a/ω
-//                                      behind, with no error at constant velocity
+//                  TrackingObserver    a third-order tracking observer on the counts (position,
+//                                      velocity, acceleration; a type-3 loop): per sample, after
+//                                      an interval h, predict q̂⁻ = q̂ + h v̂ + h²/2 â, v̂⁻ = v̂ + h â,
+//                                      e = q − q̂⁻, then q̂ = q̂⁻ + L1 e, v̂ = v̂⁻ + L2 e, â += L3 e,
+//                                      with the three poles of the error dynamics at
+//                                      p = exp(−ω h), ω = 2π·observer_hz: L1 = 1 − p³,
+//                                      L2 = 3(1 − p)²(1 + p)/(2h), L3 = (1 − p)³/h². q̇ := v̂.
+//                                      No error at constant acceleration (a second-order
+//                                      observer lags 2a/ω there); ≈ 1° of phase at 5 Hz, 14° at
+//                                      16 Hz for 40 Hz, with up to +26 % gain near ω/2 — still
+//                                      too much lag for a light wrist joint under joint PD in
+//                                      real time (docs/can.md), hence not the iiwa14 default. Count noise at the Nyquist rate:
+//                                      2(1 − p)²(2p + 1)/(1 + p)³ of the backward difference's,
+//                                      1/22 at 40 Hz and 1 kHz
 //   write_torque(τ_joint) stages t‰ = clamp(round(τ_joint / (N · η) / τ_rated · 1000 + e),
 //                ±min(0x6072, 32767)); sent only while the drive is in Operation enabled and
 //                no fault is latched, else 0. e is the rounding residual of the last cycle
@@ -77,7 +81,7 @@ struct Cia402DriveConfig {
   int64_t position_offset_inc = 0;       // increments at q = 0
   enum class Velocity : uint8_t { BackwardDifference, SecondOrder, TrackingObserver };
   Velocity velocity = Velocity::BackwardDifference;  // how q̇ is derived from the positions (read())
-  double observer_hz = 100;                          // TrackingObserver's ω / 2π, Hz (> 0)
+  double observer_hz = 40;                           // TrackingObserver's ω / 2π, Hz (> 0)
   int64_t fault_reset_hold_ns = 400'000'000;         // longest a fault reset holds bit 7 (ControlwordStepper)
 };
 
@@ -164,10 +168,17 @@ class Cia402Drive final : public hal::Drive {
   double previous_h_ = 0;         // s, the interval before the last
   int64_t sample_sync_ns_ = 0;    // the SYNC the sample answers
   int64_t previous_sync_ns_ = 0;  // the SYNC the sample before answered
-  bool observing_ = false;        // TrackingObserver: q̂, v̂ hold a state
-  double observed_q_ = 0;         // q̂, rad
-  double observed_qd_ = 0;        // v̂, rad/s
-  int64_t observed_sync_ns_ = 0;  // the SYNC of the last sample the observer took
+  struct Observer {
+    double q = 0, qd = 0, qdd = 0;  // q̂ rad, v̂ rad/s, â rad/s²
+    int64_t sync_ns = 0;            // the SYNC of the last sample it took
+  };
+  void observe(double q, int64_t sync_ns);  // one TrackingObserver step to the sample at sync_ns
+  bool observing_ = false;                  // TrackingObserver: observer_ holds a state
+  Observer observer_, observer_before_;     // now, and before the last step (reattribute() redoes it)
+  double observed_last_q_ = 0;              // the sample of the last step
+  bool observer_pending_ = false;           // a held sample (hold_velocity) not yet observed
+  double pending_q_ = 0;
+  int64_t pending_sync_ns_ = 0;
   bool latched_ = false;
   int32_t latched_code_ = 0;
   std::string latched_message_;

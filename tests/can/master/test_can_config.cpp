@@ -74,6 +74,12 @@ TEST(CanConfig, ErrorsNameTheKeyAndTheValue) {
   e = error_of(std::string(kBase) + "velocity_estimate: tracking_observer\nvelocity_observer_hz: 600\n");
   EXPECT_NE(e.find("key 'velocity_observer_hz' = 600: expected > 0 and below half of cycle_hz"), std::string::npos)
       << e;
+  e = error_of(std::string(kBase) +
+               "joints: [{name: j1, bus: can0, node: 2, encoder_counts_per_rev: 4096, rated_torque_mNm: 640, "
+               "velocity_observer_hz: -1}]");
+  EXPECT_NE(e.find("key 'joints[0].velocity_observer_hz' = -1: expected > 0 and below half of cycle_hz"),
+            std::string::npos)
+      << e;
   e = error_of("cycle_hz: -5\n");
   EXPECT_NE(e.find("key 'cycle_hz' = -5: expected > 0"), std::string::npos) << e;
   EXPECT_NE(e.find(".yaml: "), std::string::npos) << e;  // names the file

@@ -92,13 +92,11 @@ Cia402DriveConfig observed(double hz) {
   return c;
 }
 
-// The tracking observer's closed forms (cia402_drive.h): with both error poles at p = exp(−ω h),
-// a type-2 loop. At constant velocity it has no error; under constant acceleration a its
-// velocity settles a·h·((1 + p)/(1 − p) − 1/2) behind — the steady state of the error recursion
-// ε ← (I − L C)(A ε + [a h²/2, a h]) — which tends to 2a/ω, the continuous loop's lag, as ω h → 0
-// (at ω h = 0.44, 70 Hz at 1 kHz, it is 9 % less).
-TEST(Cia402Drive, TrackingObserverHasNoErrorAtConstantVelocityAndLagsTwoOverOmegaUnderAcceleration) {
-  const double c = 2 * M_PI / (65536.0 * 100), h = 1e-3, hz = 70, w = 2 * M_PI * hz, p = std::exp(-w * h);
+// The tracking observer's closed forms (cia402_drive.h): three error poles at p = exp(−ω h), a
+// type-3 loop, so neither a constant velocity nor a constant acceleration leaves a velocity
+// error once the start has died out (p^k → 0).
+TEST(Cia402Drive, TrackingObserverHasNoErrorAtConstantVelocityOrAcceleration) {
+  const double c = 2 * M_PI / (65536.0 * 100), h = 1e-3, hz = 40;
   {
     Cia402Drive d(observed(hz));
     for (int k = 0; k <= 400; ++k) d.on_tpdo(tpdo_at(1000 * k), k * kMs);  // 1000 inc per ms
@@ -109,27 +107,44 @@ TEST(Cia402Drive, TrackingObserverHasNoErrorAtConstantVelocityAndLagsTwoOverOmeg
     const double a = 2 * c / (h * h);  // q_k = k² increments: a = 2 inc / h², v(t_k) = a k h
     const int K = 600;
     for (int k = 0; k <= K; ++k) d.on_tpdo(tpdo_at(k * k), k * kMs);
-    const double lag = a * K * h - d.read().velocity;
-    EXPECT_NEAR(lag, a * h * ((1 + p) / (1 - p) - 0.5), 1e-6 * a * h);
-    EXPECT_NEAR(lag, 2 * a / w, 0.1 * 2 * a / w);
+    EXPECT_NEAR(d.read().velocity, a * K * h, 1e-9 * a * K * h);
   }
 }
 
 // Count noise: a position that flips between two increments every cycle (±c/2 about its mean, at
 // the Nyquist rate) moves the backward difference by ±c/h; the observer's velocity by
-// ±(1 − p)² c / (h (1 + p)²), the loop's gain at z = −1 (from x̂ = (I − L C) A x̂ + L y with
-// y = ±c/2): ((1 − p)/(1 + p))² of the backward difference's, 1/21 at 70 Hz and 1 kHz.
+// ±2 (1 − p)² (2p + 1) c / (h (1 + p)³), the loop's gain at z = −1 (x̂ = (I − L C) A x̂ + L y with
+// y = ±c/2 solved at z = −1): 1/22 of the backward difference's at 40 Hz and 1 kHz.
 TEST(Cia402Drive, TrackingObserverCutsCountNoiseAtTheNyquistRateByItsClosedForm) {
-  const double c = 2 * M_PI / (65536.0 * 100), h = 1e-3, hz = 70, p = std::exp(-2 * M_PI * hz * h);
+  const double c = 2 * M_PI / (65536.0 * 100), h = 1e-3, hz = 40, p = std::exp(-2 * M_PI * hz * h);
   Cia402Drive d(observed(hz));
   double amplitude = 0;
   for (int k = 0; k <= 2000; ++k) {
     d.on_tpdo(tpdo_at(k % 2), k * kMs);
     if (k > 1500) amplitude = std::max(amplitude, std::abs(d.read().velocity));
   }
-  const double expected = (1 - p) * (1 - p) * c / (h * (1 + p) * (1 + p));
+  const double expected = 2 * (1 - p) * (1 - p) * (2 * p + 1) * c / (h * (1 + p) * (1 + p) * (1 + p));
   EXPECT_NEAR(amplitude, expected, 1e-6 * expected);
   EXPECT_LT(amplitude, c / h / 20);
+}
+
+// A late answer the master first attributed to the newer SYNC (then reattribute()) gives the
+// velocity of the right intervals, as an observer fed the right times from the start does.
+TEST(Cia402Drive, TrackingObserverRedoesAStepWhenTheSampleIsReattributed) {
+  Cia402Drive ref(observed(40)), d(observed(40));
+  for (int k = 0; k <= 50; ++k) ref.on_tpdo(tpdo_at(1000 * k), k * kMs);
+  for (int k = 0; k <= 50; ++k) {
+    if (k == 20) {
+      d.on_tpdo(tpdo_at(1000 * k), (k + 1) * kMs);  // taken for SYNC 21's answer …
+      d.reattribute(k * kMs);                       // … it was SYNC 20's
+    } else if (k == 30) {
+      d.on_tpdo(tpdo_at(1000 * k), (k + 1) * kMs, /*hold_velocity=*/true);  // SYNC unknown yet
+      d.reattribute(k * kMs);
+    } else {
+      d.on_tpdo(tpdo_at(1000 * k), k * kMs);
+    }
+  }
+  EXPECT_NEAR(d.read().velocity, ref.read().velocity, 1e-12);
 }
 
 TEST(Cia402Drive, TrackingObserverBandwidthOutOfRangeIsRefusedByName) {
