@@ -19,12 +19,17 @@ master_heartbeat_ms: 10      # the master's own heartbeat
 drive_watch_master_ms: 30    # 0x1016:1: a dead master's last torque acts ≈ 30 ms, then quick stop (0x6007 = 3)
 tpdo_timeout_ms: 10          # a drive owing its TPDO1 longer than this → Fault
 rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the last SYNC
-# q̇ from the encoder counts: backward_difference (the default) or second_order (no half-cycle
-# lag, hal/can/master/cia402_drive.h). second_order follows the simulation closer over the demo
-# tour (0.1 mrad instead of about 1 mrad), but it amplifies the count noise 4x, and the task-space
-# and hybrid laws turn that into torque: on the demo tour over the emulator the supervisor's rate
-# limiter cut 1693 of 19568 cycles with it, 204 with backward_difference (35 on the simulation).
+# q̇ from the encoder counts (hal/can/master/cia402_drive.h, docs/can.md "Joint velocity"):
+# backward_difference (half a cycle of lag), second_order (none, 2x the count noise), or
+# tracking_observer (a third-order observer at velocity_observer_hz: no lag at constant
+# acceleration, count noise 1/22 of the backward difference's at 40 Hz). The observer at 40 Hz
+# makes the demo tour over the emulator smooth in lockstep (the hybrid press from 24 % of cycles
+# changing a torque by > 0.5 N·m to 0.5 %, p99 1.0 → 0.11 N·m), but in real time on a loaded
+# 2-core host joint PD then runs the light wrist (joint 5) into its velocity limit (RealtimeCanSmoke:
+# it passes at 160 Hz, where the press is not smooth), so the shipped default stays the backward
+# difference until a model-based estimate (the applied torque through M(q)) exists.
 velocity_estimate: backward_difference
+velocity_observer_hz: 40
 buses:
   - {name: can0, kind: socketcan, bitrate: 1000000}
   - {name: can1, kind: socketcan, bitrate: 1000000}
@@ -35,9 +40,9 @@ joints:
   - {name: iiwa_joint_2, bus: can0, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 32000}
   - {name: iiwa_joint_3, bus: can0, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 17600}
   - {name: iiwa_joint_4, bus: can1, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 100, max_torque_permille: 17600}
-  - {name: iiwa_joint_5, bus: can1, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 40, max_torque_permille: 27500}
-  - {name: iiwa_joint_6, bus: can1, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000}
-  - {name: iiwa_joint_7, bus: can2, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000}
+  - {name: iiwa_joint_5, bus: can1, node: 3, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 40, max_torque_permille: 27500, velocity_observer_hz: 160}
+  - {name: iiwa_joint_6, bus: can1, node: 4, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000, velocity_observer_hz: 160}
+  - {name: iiwa_joint_7, bus: can2, node: 2, encoder_counts_per_rev: 65536, gear_ratio: 100, rated_torque_mNm: 20, max_torque_permille: 20000, velocity_observer_hz: 160}
 ft_sensor:
   bus: can3
   base_id: 0x68
