@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -91,6 +93,36 @@ TEST(Experiment, ShippedExperimentsAreValid) {
 
 // The real stack, realtime: the recording exists, holds the whole run, and its last joint state
 // is the commanded goal (joint PD with gravity compensation settles within the wait).
+// Two experiments started in the same second from one folder, each on its own LCM port (two
+// emulated stacks side by side): before, both named their run NAME-STAMP and wrote each other's
+// plots (and, with one --runs, the same recording). Each now claims its own name.
+TEST(Experiment, TwoStartedInTheSameSecondGetTwoRunsAndTwoPlotFolders) {
+  const fs::path d = scratch("twins");
+  const fs::path f = write(d, "short.yaml", kHead + "steps:\n  - enable\n  - wait: 0.3\n  - disable\n");
+  const std::string common = "experiment " + f.string() + " --mode lockstep --no-rt --runs " + (d / "runs").string() +
+                             " --plots " + (d / "plots").string();
+  const std::string a = kBin + "/bin/torquelab " + common + " --lcm-url 'udpm://239.255.76.67:7745?ttl=0'",
+                    b = kBin + "/bin/torquelab " + common + " --lcm-url 'udpm://239.255.76.67:7746?ttl=0'";
+  const int rc = std::system(
+      ("(" + a + " > " + (d / "a.log").string() + " 2>&1 & " + b + " > " + (d / "b.log").string() + " 2>&1 & wait)")
+          .c_str());
+  ASSERT_EQ(rc, 0);
+  std::vector<std::string> logs, plots;
+  for (const auto& e : fs::directory_iterator(d / "runs"))
+    if (e.path().extension() == ".lcmlog") logs.push_back(e.path().stem().string());
+  for (const auto& e : fs::directory_iterator(d / "plots")) plots.push_back(e.path().filename().string());
+  std::sort(logs.begin(), logs.end());
+  std::sort(plots.begin(), plots.end());
+  ASSERT_EQ(logs.size(), 2u) << "recordings: " << logs.size();
+  EXPECT_NE(logs[0], logs[1]);
+  EXPECT_EQ(plots, logs) << "each run's plots under its own name";
+  for (const char* who : {"a.log", "b.log"}) {
+    std::ifstream in(d / who);
+    const std::string out((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(out.find("experiment done"), std::string::npos) << who << ":\n" << out;
+  }
+}
+
 TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   const fs::path d = scratch("run");
   const std::vector<double> goal = {0.2, 0.6, 0.0, -1.6, 0.0, 0.8, 0.0};

@@ -322,7 +322,18 @@ int cmd_experiment(const Args& args) {
   std::error_code ec;
   fs::create_directories(runs, ec);
   if (ec) throw UsageError{"--runs: cannot create '" + runs + "': " + ec.message()};
-  const std::string base = runs + "/" + x.name + "-" + stamp();
+  // The run's name, claimed by creating its plot folder (mkdir is atomic): two experiments started
+  // in the same second beside each other (two emulated stacks on two ports) get -2, -3, … rather
+  // than writing each other's plots.
+  std::string base;
+  for (int k = 1; base.empty(); ++k) {
+    const std::string name = x.name + "-" + stamp() + (k > 1 ? "-" + std::to_string(k) : "");
+    fs::create_directories(plots, ec);
+    if (ec) throw UsageError{"--plots: cannot create '" + plots + "': " + ec.message()};
+    if (fs::create_directory(plots + "/" + name, ec) && !fs::exists(runs + "/" + name + ".run.json"))
+      base = runs + "/" + name;
+    if (ec) throw UsageError{"--plots: cannot create '" + plots + "/" + name + "': " + ec.message()};
+  }
   const std::string log = base + ".lcmlog";
   write_run_info(base + ".run.json", x, experiment_file, args);
 
