@@ -92,7 +92,9 @@ endif()
 if(TORQUELAB_PYTHON3 AND TORQUELAB_HAL_HAVE_SIM AND TORQUELAB_SANITIZE STREQUAL "")
   add_test(NAME OutOfTreeController COMMAND ${TORQUELAB_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_out_of_tree.py
                                             ${PROJECT_BINARY_DIR} 7993)
-  set_tests_properties(OutOfTreeController PROPERTIES TIMEOUT 600 LABELS threads)
+  # RUN_SERIAL: a real-time stack and a compiler beside it are already the two cores' load; a
+  # third test beside them starved the supervisor past its 100 ms stale limit (CI, twice).
+  set_tests_properties(OutOfTreeController PROPERTIES TIMEOUT 600 LABELS threads RUN_SERIAL TRUE)
 endif()
 
 # `torquelab check-plugin` and its ELF reader, against readelf. The STB_GNU_UNIQUE plugin is built
