@@ -3,8 +3,9 @@
 //  - Simbody (model_engine_simbody.cpp): the URDF built into a Simbody system of its own.
 //    Exact, but Simbody 3.7 allocates inside realize() and the Jacobian/residual calls
 //    (~77 heap allocations per full set on iiwa14), so it is not fit for the control path.
-//  - Recursive (model_engine_recursive.cpp): recursive Newton–Euler on the serial chain in
-//    fixed-capacity Eigen storage; allocation-free. The default; cross-checked against the
+//  - Recursive (model_engine_recursive.cpp): recursive Newton–Euler (c, J̇q̇) and the
+//    composite-rigid-body algorithm (M, g) on the serial chain in fixed-capacity Eigen
+//    storage; allocation-free. The default; cross-checked against the
 //    Simbody engine and against KDL in tests/model.
 // Not thread-safe: one engine per thread.
 #pragma once

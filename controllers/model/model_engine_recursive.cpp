@@ -1,5 +1,6 @@
-// Recursive Newton–Euler on the serial chain, world-frame formulation, in fixed-capacity
-// Eigen storage (allocation-free per cycle). Fixed and locked joints are merged into the
+// The serial chain in world-frame, fixed-capacity Eigen storage (allocation-free per cycle):
+// one velocity pass and recursive Newton–Euler for J̇q̇ and c, the composite-rigid-body
+// algorithm for M and the subtree masses for g. Fixed and locked joints are merged into the
 // moving body they hang on (composite inertia, parallel-axis theorem); massless links are
 // frames on their body. Conventions as RawKinematics/RawDynamics: M q̈ + c + g = τ.
 #include <Eigen/Geometry>
@@ -117,8 +118,9 @@ class RecursiveEngine final : public ModelEngine {
         kin.J[(3 + r) * n_ + i] = w[r];
       }
     }
-    // Velocity-only pass (q̈ = 0, no gravity): gives J̇ q̇ and, backwards, c(q, q̇).
-    forward(qd, nullptr, Vec3::Zero());
+    // Velocity-only pass (q̈ = 0, no gravity): gives J̇ q̇ and, backwards, c(q, q̇); then M and g
+    // from the composite inertias.
+    forward(qd);
     if (tip_.body >= 0) {
       const int b = tip_.body;
       const Vec3 r = p_tip - o_[b];
@@ -132,23 +134,7 @@ class RecursiveEngine final : public ModelEngine {
     }
     if (!dyn) return;
     backward(dyn->c);
-    // g: the arm at rest in a base accelerating upwards by −gravity.
-    forward(nullptr, nullptr, -gravity_);
-    backward(dyn->g);
-    // M column j: torques for q̈ = e_j at rest without gravity.
-    double e[kMaxJoints] = {};
-    double col[kMaxJoints];
-    for (int j = 0; j < n_; ++j) {
-      e[j] = 1;
-      forward(nullptr, e, Vec3::Zero());
-      backward(col);
-      for (int i = 0; i < n_; ++i) dyn->M[i * n_ + j] = col[i];
-      e[j] = 0;
-    }
-    // Symmetrise the round-off.
-    for (int i = 0; i < n_; ++i)
-      for (int j = 0; j < i; ++j)
-        dyn->M[i * n_ + j] = dyn->M[j * n_ + i] = 0.5 * (dyn->M[i * n_ + j] + dyn->M[j * n_ + i]);
+    composite_dynamics(*dyn);
   }
 
   void frame_pose(const double* q, const std::string& frame, double position[3], double rotation[9]) override {
@@ -169,6 +155,35 @@ class RecursiveEngine final : public ModelEngine {
     return tip_.body < 0 ? Vec3(tip_.X.translation()) : Vec3(o_[tip_.body] + R_[tip_.body] * tip_.X.translation());
   }
 
+  // M by the composite-rigid-body algorithm and g from the subtree masses, both in world-frame
+  // spatial algebra at the base origin (Featherstone, RBDA §6.2). Subtree i (bodies i..n−1):
+  // mass m, first moment h = Σ m_k c_k, rotational inertia about the origin Ī = Σ I_k + m_k [c_k]ₓ[c_k]ₓᵀ.
+  // Joint i's motion S_i = (z_i; o_i × z_i); the subtree's force for q̈_i = 1 at rest is
+  // F_i = (Ī z_i + h × v_i; m v_i + z_i × h) with v_i = o_i × z_i, and M_ji = S_jᵀ F_i (j ≤ i).
+  // g_i = z_i · ((h − m o_i) × (−gravity)): the torque that holds the subtree at rest.
+  void composite_dynamics(RawDynamics& dyn) const {
+    double m = 0;
+    Vec3 h = Vec3::Zero();
+    Mat3 I = Mat3::Zero();
+    Vec3 v[kMaxJoints];
+    for (int i = 0; i < n_; ++i) v[i] = o_[i].cross(z_[i]);
+    for (int i = n_ - 1; i >= 0; --i) {
+      const double mi = bodies_[i].mass;
+      const Vec3 c = o_[i] + rc_[i];
+      m += mi;
+      h += mi * c;
+      I += Iw_[i] + mi * skew_sq(c);
+      const Vec3 n = I * z_[i] + h.cross(v[i]);
+      const Vec3 f = m * v[i] + z_[i].cross(h);
+      dyn.g[i] = z_[i].dot((h - m * o_[i]).cross(-gravity_));
+      for (int j = 0; j <= i; ++j) {
+        const double Mji = z_[j].dot(n) + v[j].dot(f);
+        dyn.M[j * n_ + i] = Mji;
+        dyn.M[i * n_ + j] = Mji;
+      }
+    }
+  }
+
   // World pose of every body, joint axes, COMs and world inertias.
   void positions(const double* q) {
     for (int i = 0; i < n_; ++i) {
@@ -184,14 +199,15 @@ class RecursiveEngine final : public ModelEngine {
     }
   }
 
-  // Forward recursion of velocities and accelerations; base origin acceleration a0.
-  void forward(const double* qd, const double* qdd, const Vec3& a0) {
-    Vec3 w = Vec3::Zero(), wd = Vec3::Zero(), a = a0, op = Vec3::Zero();
+  // Forward recursion of velocities and of the accelerations at q̈ = 0 without gravity (the
+  // velocity-product terms: J̇q̇ at the tip, c by backward()).
+  void forward(const double* qd) {
+    Vec3 w = Vec3::Zero(), wd = Vec3::Zero(), a = Vec3::Zero(), op = Vec3::Zero();
     for (int i = 0; i < n_; ++i) {
       const Vec3 r = o_[i] - op;
       a = a + wd.cross(r) + w.cross(w.cross(r));  // origin of body i, a point of the parent
-      const double qdi = qd ? qd[i] : 0.0, qddi = qdd ? qdd[i] : 0.0;
-      wd = wd + z_[i] * qddi + w.cross(z_[i]) * qdi;
+      const double qdi = qd[i];
+      wd = wd + w.cross(z_[i]) * qdi;
       w = w + z_[i] * qdi;
       w_[i] = w;
       wd_[i] = wd;
