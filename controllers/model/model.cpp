@@ -1,6 +1,7 @@
 #include "model/model.h"
 
 #include <cmath>
+#include <limits>
 
 namespace torquelab {
 
@@ -70,8 +71,111 @@ void Model::compute_kinematics(const VectorN& q, const VectorN& qd, ModelData& d
   fill_kinematics(d);
 }
 
-void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d) {
-  const int m = task_dim();
+namespace {
+
+// An R×C block: fixed-size when R and C are known, else bounded-dynamic (no heap).
+template <int R, int C>
+using Mat = Eigen::Matrix<double, R, C, 0, R == Eigen::Dynamic ? kMaxJoints : R, C == Eigen::Dynamic ? kMaxJoints : C>;
+
+// A⁻¹ = L⁻ᵀ L⁻¹ from A's Cholesky factor (lower triangle of `llt`, as Eigen::LLT stores it):
+// L⁻¹ by forward substitution, then one product. Small fixed sizes unroll; Eigen's solve with
+// an identity right-hand side would take the blocked general path.
+template <typename Factor, typename Out>
+void spd_inverse(const Factor& llt, Out& inv) {
+  using Mat = typename Factor::PlainObject;
+  const int k = static_cast<int>(llt.rows());
+  Mat L_inv = Mat::Zero(k, k);
+  for (int j = 0; j < k; ++j) {
+    L_inv(j, j) = 1.0 / llt(j, j);
+    for (int i = j + 1; i < k; ++i) {
+      double s = 0;
+      for (int l = j; l < i; ++l) s += llt(i, l) * L_inv(l, j);
+      L_inv(i, j) = -s / llt(i, i);
+    }
+  }
+  inv.noalias() = L_inv.transpose() * L_inv;
+}
+
+// The task-space set from M, c, g, J, J̇q̇ (model.h's formulas) with N joints and T task
+// axes known at compile time, or Dynamic. One Cholesky factor of M gives M⁻¹; one of
+// Λ⁻¹ = J_t M⁻¹ J_tᵀ gives Λ, from which J̄ᵀ = Λ (J_t M⁻¹), μ, p and Nᵀ follow by products.
+template <int N, int T>
+void task_space(const std::vector<int>& axes, bool singularity_measure, ModelData& d) {
+  const int n = static_cast<int>(d.M.rows()), m = static_cast<int>(axes.size());
+  using MatN = Mat<N, N>;
+  using MatTN = Mat<T, N>;
+  using MatT = Mat<T, T>;
+  using VecT = Eigen::Matrix<double, T, 1, 0, T == Eigen::Dynamic ? 6 : T, 1>;
+  const Eigen::Map<const MatN> M(d.M.data(), n, n);
+  Eigen::Map<MatN> M_inv(d.M_inv.data(), n, n);
+  Eigen::Map<MatTN> J_t(d.J_task.data(), m, n);
+  for (int r = 0; r < m; ++r) J_t.row(r) = d.J.row(axes[r]);
+  VecT jdot_qd(m);
+  for (int r = 0; r < m; ++r) jdot_qd[r] = d.Jdot_qd[axes[r]];
+
+  // M is symmetric positive definite: invert through its Cholesky factor.
+  const Eigen::LLT<MatN> llt_M(M);
+  spd_inverse(llt_M.matrixLLT(), M_inv);
+
+  const MatTN J_Minv = J_t * M_inv;  // (M⁻¹ J_tᵀ)ᵀ
+  MatT mobility(m, m);
+  mobility.noalias() = J_Minv * J_t.transpose();
+  Eigen::LLT<MatT> llt_L(mobility);
+  if (singularity_measure) {
+    // σ(J_t)² are the eigenvalues of J_t J_tᵀ; their round-off (~ε σ_max²) is a relative error
+    // of σ_min of about ε (σ_max/σ_min)², ≤ 1e-9 while σ_min ≥ 1e-3 σ_max. Below that, near a
+    // singularity, σ comes from a Jacobi SVD of R in J_tᵀ = Q R, accurate to ε σ_max.
+    double s_min = 0, s_max = 0;
+    if (m <= n) {
+      const MatT G = J_t * J_t.transpose();
+      const Eigen::SelfAdjointEigenSolver<MatT> eig(G, Eigen::EigenvaluesOnly);
+      s_max = std::sqrt(std::max(0.0, eig.eigenvalues()[m - 1]));
+      s_min = std::sqrt(std::max(0.0, eig.eigenvalues()[0]));
+      if (!(s_min >= 1e-3 * s_max)) {
+        const Eigen::HouseholderQR<Mat<N, T>> qr(J_t.transpose());
+        const MatT R = qr.matrixQR().topRows(m).template triangularView<Eigen::Upper>();
+        const Eigen::JacobiSVD<MatT, Eigen::NoQRPreconditioner> svd(R);
+        s_min = svd.singularValues()[m - 1];
+        s_max = svd.singularValues()[0];
+      }
+    }
+    d.task_min_singular_value = s_min;
+    d.task_singular = !(s_min > 1e-9 * std::max(1.0, s_max));
+  } else {
+    // No measure asked: singular when the Cholesky of Λ⁻¹ fails or a pivot is ~0.
+    d.task_min_singular_value = std::numeric_limits<double>::quiet_NaN();
+    const auto diag = llt_L.matrixLLT().diagonal();
+    d.task_singular =
+        llt_L.info() != Eigen::Success || !(diag.minCoeff() > 1e-9 * std::max(1.0, diag.maxCoeff()) && m <= n);
+  }
+  Eigen::Map<MatT> Lambda(d.task_inertia.data(), m, m);
+  Eigen::Map<Mat<N, T>> Jbar(d.dyn_consistent_inverse.data(), n, m);
+  Eigen::Map<VecT> mu(d.task_coriolis.data(), m), p(d.task_gravity.data(), m);
+  Eigen::Map<MatN> NT(d.nullspace_projector.data(), n, n);
+  if (d.task_singular) {
+    Lambda.setZero();
+    Jbar.setZero();
+    mu.setZero();
+    p.setZero();
+    NT.setIdentity();
+    return;
+  }
+  spd_inverse(llt_L.matrixLLT(), Lambda);
+  const MatTN JbarT = Lambda * J_Minv;  // J̄ᵀ = Λ J_t M⁻¹
+  Jbar = JbarT.transpose();
+  const Eigen::Map<const Mat<N, 1>> c(d.c.data(), n), g(d.g.data(), n);
+  mu.noalias() = JbarT * c;
+  mu.noalias() -= Lambda * jdot_qd;
+  p.noalias() = JbarT * g;
+  NT.setIdentity();
+  NT.noalias() -= J_t.transpose() * JbarT;
+}
+
+}  // namespace
+
+void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d) { compute(q, qd, d, true); }
+
+void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d, bool singularity_measure) {
   d.q = q;
   d.qd = qd;
   engine_->compute(q.data(), qd.data(), kin_, &dyn_);
@@ -79,41 +183,21 @@ void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d) {
   d.M = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(dyn_.M, n_, n_);
   d.c = Eigen::Map<const Eigen::VectorXd>(dyn_.c, n_);
   d.g = Eigen::Map<const Eigen::VectorXd>(dyn_.g, n_);
+  compute_task_space(task_axes_, singularity_measure, d);
+}
 
-  // M is symmetric positive definite: invert through its Cholesky factor.
-  Eigen::LLT<MatrixN> llt_M(d.M);
-  d.M_inv.setIdentity(n_, n_);
-  llt_M.solveInPlace(d.M_inv);
-
-  for (int r = 0; r < m; ++r) d.J_task.row(r) = d.J.row(task_axes_[r]);
-  VectorT jdot_qd_task(m);
-  for (int r = 0; r < m; ++r) jdot_qd_task[r] = d.Jdot_qd[task_axes_[r]];
-
-  Eigen::JacobiSVD<MatrixTN> svd(d.J_task);
-  d.task_min_singular_value = svd.singularValues()[std::min(m, n_) - 1];
-  if (m > n_) d.task_min_singular_value = 0;
-  const double scale = std::max(1.0, svd.singularValues()[0]);
-  d.task_singular = !(d.task_min_singular_value > 1e-9 * scale);
-  if (d.task_singular) {
-    d.task_inertia.setZero(m, m);
-    d.dyn_consistent_inverse.setZero(n_, m);
-    d.task_coriolis.setZero(m);
-    d.task_gravity.setZero(m);
-    d.nullspace_projector.setIdentity(n_, n_);
-    return;
-  }
-  // Λ⁻¹ = J M⁻¹ Jᵀ (mobility matrix), Λ its inverse; J̄ = M⁻¹ Jᵀ Λ.
-  const MatrixNT Minv_Jt = d.M_inv * d.J_task.transpose();
-  const MatrixT mobility = d.J_task * Minv_Jt;
-  Eigen::LLT<MatrixT> llt_L(mobility);
-  d.task_inertia.setIdentity(m, m);
-  llt_L.solveInPlace(d.task_inertia);
-  d.dyn_consistent_inverse.noalias() = Minv_Jt * d.task_inertia;
-  d.task_coriolis.noalias() = d.dyn_consistent_inverse.transpose() * d.c;
-  d.task_coriolis.noalias() -= d.task_inertia * jdot_qd_task;
-  d.task_gravity.noalias() = d.dyn_consistent_inverse.transpose() * d.g;
-  d.nullspace_projector.setIdentity(n_, n_);
-  d.nullspace_projector.noalias() -= d.J_task.transpose() * d.dyn_consistent_inverse.transpose();
+void compute_task_space(const std::vector<int>& task_axes, bool singularity_measure, ModelData& d) {
+  // Fixed-size algebra for the shipped arms' sizes, bounded-dynamic for the rest.
+  const auto n = d.M.rows();
+  const auto m = task_axes.size();
+  if (n == 7 && m == 6)
+    task_space<7, 6>(task_axes, singularity_measure, d);
+  else if (n == 6 && m == 6)
+    task_space<6, 6>(task_axes, singularity_measure, d);
+  else if (n == 7 && m == 3)
+    task_space<7, 3>(task_axes, singularity_measure, d);
+  else
+    task_space<Eigen::Dynamic, Eigen::Dynamic>(task_axes, singularity_measure, d);
 }
 
 Eigen::Isometry3d Model::frame_pose(const VectorN& q, const std::string& frame) {

@@ -15,6 +15,7 @@
 #include <Eigen/Dense>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "model/model_engine.h"
 #include "robots/description/robot.h"
@@ -70,9 +71,13 @@ class Model {
   const std::string& tip_frame() const { return tip_frame_; }
   ModelData make_data() const;
 
-  /// The full per-cycle set. Pre: q, qd have num_joints() entries. Allocation-free with the
-  /// recursive engine.
+  /// The full per-cycle set, the singularity measure σ_min(J_task) included. Pre: q, qd have
+  /// num_joints() entries. Allocation-free with the recursive engine.
   void compute(const VectorN& q, const VectorN& qd, ModelData& d);
+  /// The same set; with `singularity_measure` false the SVD of J_task is skipped:
+  /// task_min_singular_value is then NaN and task_singular comes from the Cholesky factor of
+  /// Λ⁻¹ (fails, or a pivot below 1e-9 of the largest). For callers that never read σ_min.
+  void compute(const VectorN& q, const VectorN& qd, ModelData& d, bool singularity_measure);
   /// Only pose, J, J̇q̇ (no dynamics).
   void compute_kinematics(const VectorN& q, const VectorN& qd, ModelData& d);
   /// Pose of any URDF frame at q.
@@ -88,6 +93,11 @@ class Model {
   RawKinematics kin_{};
   RawDynamics dyn_{};
 };
+
+/// The task-space part of Model::compute from d's M, c, g, J and J̇q̇ (d sized by make_data()):
+/// J_task, M⁻¹, Λ, J̄, μ, p, Nᵀ, and σ_min(J_task) when `singularity_measure`. Exposed so that
+/// benchmarks run other engines' M, c, g, J through the very same algebra. Allocation-free.
+void compute_task_space(const std::vector<int>& task_axes, bool singularity_measure, ModelData& d);
 
 /// Task inertia a Moore–Penrose (A = I) "inverse" would give: (J_t J_tᵀ)⁻¹ (Jᵀ)⁺ M J⁺-style,
 /// i.e. J⁺ᵀ M J⁺ with J⁺ = J_tᵀ (J_t J_tᵀ)⁻¹. Physically wrong for redundant arms (lecture's
