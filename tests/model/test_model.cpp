@@ -500,5 +500,62 @@ TEST_F(ModelTest, SingularConfigurationIsReported) {
   EXPECT_LT(d.task_min_singular_value, 1e-9);
 }
 
+// σ_min(J_task) is taken from the eigenvalues of J Jᵀ away from singularities and from a Jacobi
+// SVD near them: both against a plain SVD of the same J_task, on the way to the stretched pose.
+TEST_F(ModelTest, SingularityMeasureMatchesSvdOfTaskJacobian) {
+  for (const std::string name : {"iiwa14", "iiwa14_6dof", "planar3"}) {
+    const RobotDescription robot = load(name);
+    Model model(robot);
+    ModelData d = model.make_data();
+    std::mt19937 rng(23);
+    VectorN q, qd;
+    int near_singular = 0;
+    for (int k = 0; k < 40; ++k) {
+      random_state(robot.config, rng, q, qd);
+      const double shrink = std::pow(10.0, -(k % 8));  // 1 … 1e-7: toward q = 0
+      const VectorN qs = shrink * q;
+      model.compute(qs, qd, d);
+      const Eigen::MatrixXd Jt = d.J_task;
+      const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Jt);
+      const auto& sv = svd.singularValues();
+      const double expected = Jt.rows() <= Jt.cols() ? sv[sv.size() - 1] : 0.0;
+      if (expected < 1e-3 * sv[0]) ++near_singular;
+      EXPECT_NEAR(d.task_min_singular_value, expected, 1e-8 * expected + 1e-12 * sv[0]) << name << " k=" << k;
+      EXPECT_EQ(d.task_singular, !(expected > 1e-9 * std::max(1.0, sv[0]))) << name << " k=" << k;
+    }
+    if (name != "planar3") {
+      EXPECT_GT(near_singular, 5) << name << ": the Jacobi branch was not exercised";
+    }
+  }
+}
+
+// compute(…, false) skips the measure only: every other quantity is the same, σ_min is NaN, and
+// the stretched pose is still reported singular (from the Cholesky factor of Λ⁻¹).
+TEST_F(ModelTest, ComputeWithoutSingularityMeasureGivesTheSameSet) {
+  const RobotDescription robot = load("iiwa14");
+  Model model(robot);
+  ModelData a = model.make_data(), b = model.make_data();
+  std::mt19937 rng(29);
+  VectorN q, qd;
+  for (int k = 0; k < 20; ++k) {
+    random_state(robot.config, rng, q, qd);
+    model.compute(q, qd, a);
+    model.compute(q, qd, b, false);
+    EXPECT_TRUE(std::isnan(b.task_min_singular_value));
+    EXPECT_EQ(a.task_singular, b.task_singular);
+    EXPECT_EQ(a.M_inv, b.M_inv);
+    EXPECT_EQ(a.task_inertia, b.task_inertia);
+    EXPECT_EQ(a.dyn_consistent_inverse, b.dyn_consistent_inverse);
+    EXPECT_EQ(a.task_coriolis, b.task_coriolis);
+    EXPECT_EQ(a.task_gravity, b.task_gravity);
+    EXPECT_EQ(a.nullspace_projector, b.nullspace_projector);
+  }
+  model.compute(VectorN::Zero(7), VectorN::Zero(7), b, false);
+  EXPECT_TRUE(b.task_singular);
+  AllocationGuard guard;
+  model.compute(q, qd, b, false);
+  EXPECT_EQ(guard.count(), 0u);
+}
+
 }  // namespace
 }  // namespace torquelab::testing
