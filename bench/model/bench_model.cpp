@@ -9,7 +9,8 @@
 // Engine       pose, J, J̇q̇, M, c, g only: the part where the engines differ.
 // TaskAlgebra  M⁻¹, Λ, J̄, μ, p, Nᵀ from a filled ModelData, with and without σ_min: the part
 //              all engines share (compute_task_space).
-// Every benchmark reports allocs_per_call (operator new / malloc counted on this thread).
+// Every benchmark reports allocs_per_call (operator new / malloc counted on this thread) and
+// p50_us, the median of the per-call times (Time is the mean, clock reads included).
 #include <benchmark/benchmark.h>
 
 #include <kdl/chaindynparam.hpp>
@@ -19,6 +20,8 @@
 #include <kdl/tree.hpp>
 #include <kdl_parser/kdl_parser.hpp>
 #include <console_bridge/console.h>
+#include <algorithm>
+#include <chrono>
 #include <random>
 #include <stdexcept>
 
@@ -117,18 +120,27 @@ class KdlFullSet {
   std::vector<int> axes_;
 };
 
-// Runs f(q, qd) over 64 rotating random states; counts the allocations of the timed calls.
+// Runs f(q, qd) over 64 rotating random states; counts the allocations of the timed calls and
+// times each call (steady_clock, the last 65,536 calls) for the per-call median p50_us.
 template <typename F>
 void run(benchmark::State& st, F&& f) {
   const auto s = states();
   for (const auto& [q, qd] : s) f(q, qd);  // warm-up: first-call sizing is not the steady state
+  std::vector<double> us(1 << 16);
   size_t k = 0, allocs = 0, calls = 0;
   for (auto _ : st) {
     const auto& [q, qd] = s[k++ % s.size()];
     const alloc::AllocationGuard guard;
+    const auto t0 = std::chrono::steady_clock::now();
     f(q, qd);
+    const auto t1 = std::chrono::steady_clock::now();
     allocs += guard.count();
-    ++calls;
+    us[calls++ % us.size()] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+  }
+  us.resize(std::min(calls, us.size()));
+  if (!us.empty()) {
+    std::nth_element(us.begin(), us.begin() + us.size() / 2, us.end());
+    st.counters["p50_us"] = us[us.size() / 2];
   }
   st.counters["allocs_per_call"] = calls ? static_cast<double>(allocs) / static_cast<double>(calls) : 0.0;
 }

@@ -1,5 +1,5 @@
 // Second, independent implementation of the rigid-body model: orocos KDL on the same URDF
-// (kdl_parser). Test- and benchmark-only. Same conventions as torquelab::Model:
+// (kdl_parser). Test-only (bench_model has its own KDL set). Same conventions as torquelab::Model:
 // M q̈ + c + g = τ, J rows [v; ω] in the base frame at the tip origin.
 #pragma once
 
@@ -34,9 +34,5 @@ class KdlReference {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
-/// KDL behind torquelab's ModelEngine interface, so torquelab::Model can run its task-space
-/// algebra on KDL's numbers (benchmarks compare engines with everything else equal).
-std::unique_ptr<ModelEngine> make_kdl_engine(const RobotDescription& robot, const std::string& tip_frame);
 
 }  // namespace torquelab::testing
