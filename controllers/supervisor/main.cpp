@@ -55,6 +55,9 @@ std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, std::v
   value("deadline-us", "N", "a cycle's CPU time above this is an overrun, us");
   value("max-overruns", "N", "this many overruns in a row -> hold");
   value("stale-ms", "N", "no joint state for this long -> stale: stop commanding, hold");
+  value("velocity-observer-hz", "HZ",
+        "prototype (issue 21): the controllers' joint velocity from a model-based observer with this bandwidth "
+        "(default 0 = the HAL's; also $TORQUELAB_VELOCITY_OBSERVER_HZ)");
   value("rt-priority", "N",
         "SCHED_FIFO priority of the control thread and its LCM receive thread, 1-79 (the HAL runs at 80); "
         "default: ordinary scheduling. Refused without the privilege: a warning, then ordinary scheduling");
@@ -97,6 +100,8 @@ int main(int argc, char** argv) {
       std::fputs(torquelab::cli11::bash_completion(*app, "torquelab-supervisor").c_str(), stdout);
       return 0;
     }
+    if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_HZ"); env && *env)
+      opt.velocity_observer_hz = number("velocity-observer-hz ($TORQUELAB_VELOCITY_OBSERVER_HZ)", env);
     for (const auto& [name, text] : v) {
       if (name == "robot")
         robot_file = text;
@@ -110,6 +115,8 @@ int main(int argc, char** argv) {
         opt.deadline = number(name, text) * 1e-6;
       else if (name == "max-overruns")
         opt.max_overruns = static_cast<int>(number(name, text));
+      else if (name == "velocity-observer-hz")
+        opt.velocity_observer_hz = number(name, text);
       else if (name == "stale-ms")
         node_opt.stale_timeout = number(name, text) * 1e-3;
       else if (name == "bus-check-ms")
@@ -148,6 +155,9 @@ int main(int argc, char** argv) {
                    "reflex is off\n",
                    robot_file.c_str());
     supervisor::Supervisor core(robot, opt);
+    if (opt.velocity_observer_hz > 0)
+      std::fprintf(stderr, "torquelab-supervisor: joint velocity: model-based observer, %.1f Hz (prototype)\n",
+                   opt.velocity_observer_hz);
     for (const fs::path& dir : plugin_dirs) {
       std::error_code ec;
       if (!fs::is_directory(dir, ec)) {

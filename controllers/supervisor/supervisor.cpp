@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <ctime>
+#include <stdexcept>
 #include <thread>
 
 namespace torquelab::supervisor {
@@ -51,7 +52,15 @@ Supervisor::Supervisor(const RobotDescription& robot, Options options)
   }
   data_ = model_->make_data();
   snap_data_ = data_;
-  for (VectorN* v : {&tau_meas_, &q_, &qd_, &tau_, &tau_prev_, &tau_a_, &tau_b_, &snap_tau_meas_}) v->setZero(n_);
+  for (VectorN* v :
+       {&tau_meas_, &q_, &qd_, &tau_, &tau_prev_, &tau_a_, &tau_b_, &snap_tau_meas_, &accel_, &tau_applied_})
+    v->setZero(n_);
+  if (!(std::isfinite(opt_.velocity_observer_hz) && opt_.velocity_observer_hz >= 0 &&
+        opt_.velocity_observer_hz * opt_.period < 0.5))
+    throw std::invalid_argument("velocity observer bandwidth " + std::to_string(opt_.velocity_observer_hz) +
+                                " Hz: expected 0 (off) or > 0 and below half the cycle rate " +
+                                std::to_string(0.5 / opt_.period) + " Hz");
+  if (opt_.velocity_observer_hz > 0) observer_.configure(n_, opt_.velocity_observer_hz);
   out_a_.tau.setZero(n_);
   out_b_.tau.setZero(n_);
   in_.model = &data_;
@@ -255,10 +264,12 @@ bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bo
     tau_meas_[i] = s.torque_measured ? s.torque_measured[i] : 0.0;
     if (!std::isfinite(q_[i]) || !std::isfinite(qd_[i])) return false;
   }
-  model_->compute(q_, qd_, data_);
   const double t = static_cast<double>(s.utime) * 1e-6;
   double dt = first_cycle_ ? opt_.period : t - static_cast<double>(last_utime_) * 1e-6;
-  if (!(dt > 0) || dt > 100 * opt_.period) dt = opt_.period;
+  const bool gap = !(dt > 0) || dt > 100 * opt_.period;
+  if (gap) dt = opt_.period;
+  if (observer_.configured()) estimate_velocity(s, dt, first_cycle_ || gap || reseed);
+  model_->compute(q_, qd_, data_);
   last_utime_ = s.utime;
   in_.t = t;
   in_.dt = dt;
@@ -279,6 +290,26 @@ bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bo
   }
   first_cycle_ = false;
   return true;
+}
+
+/// The model-based velocity observer (opt_.velocity_observer_hz > 0): the model's acceleration
+/// over the step just ended from the torque the HAL applied over it (this state's torque_applied;
+/// else the previous command), with M, c, g still those of the previous state in data_; the
+/// measured position corrects. Restarts from the measurement on the first cycle, after a gap, and
+/// while the supervisor's command is not applied (reseed: the HAL holds the arm by other means,
+/// the applied torque does not explain its motion). Its q̇ replaces the HAL's in qd_.
+void Supervisor::estimate_velocity(const JointStateView& s, double dt, bool restart) {
+  if (restart || !observer_.started()) {
+    observer_.reset(q_.data(), qd_.data());
+    return;
+  }
+  bool have = s.torque_applied != nullptr;
+  for (int i = 0; have && i < n_; ++i) have = std::isfinite(s.torque_applied[i]);
+  for (int i = 0; i < n_; ++i) tau_applied_[i] = have ? s.torque_applied[i] : tau_prev_[i];
+  accel_.noalias() = data_.M_inv * (tau_applied_ - data_.c - data_.g);
+  observer_.step(dt, accel_.data(), q_.data());
+  const double* v = observer_.velocity();
+  for (int i = 0; i < n_; ++i) qd_[i] = v[i];
 }
 
 /// At the cycle boundary, before any controller runs: a fallback for repeated overruns or one

@@ -32,6 +32,7 @@
 #include "controllers/plugin_loader.h"
 #include "controllers/supervisor/hold.h"
 #include "controllers/supervisor/latest_value.h"
+#include "controllers/supervisor/model_velocity_observer.h"
 #include "controllers/supervisor/stats.h"
 #include "controllers/build_flavour.h"
 #include "model/tool_load.h"
@@ -54,6 +55,10 @@ struct Options {
   int max_overruns = 3;                       // consecutive cycles over the deadline → hold
   double request_timeout = 1.0;               // s, how long a service call waits for the control thread
   std::filesystem::path private_dir;          // plugin copies; "" = /tmp/torquelab-plugins-<pid>
+  // Prototype (issue 21): > 0 = the controllers' q̇ is the model-based observer's estimate
+  // (model_velocity_observer.h: M⁻¹(τ_applied − c − g) predicted, the measured position
+  // corrects, error poles at this bandwidth in Hz); 0 = q̇ as the HAL publishes it.
+  double velocity_observer_hz = 0;
 };
 
 /// One joint state, as plain arrays of num_joints entries.
@@ -187,6 +192,7 @@ class Supervisor {
 
   // control thread: the stages of cycle()
   bool take_input(const JointStateView& s, const WrenchReading* ft, bool reseed);
+  void estimate_velocity(const JointStateView& s, double dt, bool restart);
   void apply_service_requests();
   bool run_controllers();
   void safety_shell(bool reseed);
@@ -223,6 +229,8 @@ class Supervisor {
   // control-thread state
   ModelData data_;
   VectorN tau_meas_, q_, qd_, tau_, tau_prev_, tau_a_, tau_b_;
+  ModelVelocityObserver observer_;  // off unless opt_.velocity_observer_hz > 0
+  VectorN accel_, tau_applied_;     // the observer's model acceleration and the torque behind it
   ControlOutput out_a_, out_b_;
   ControlInput in_;
   WrenchReading no_ft_;

@@ -22,3 +22,4 @@ add_dependencies(test_supervisor ${test_plugins})
 
 # The LCM node's pieces alone: no transport, time as an argument.
 torquelab_test(test_node_pieces test_node_pieces.cpp LIBS torquelab_supervisor_lcm TIMEOUT 60)
+torquelab_test(test_model_velocity_observer test_model_velocity_observer.cpp TIMEOUT 30)
