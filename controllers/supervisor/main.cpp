@@ -102,6 +102,10 @@ int main(int argc, char** argv) {
     }
     if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_HZ"); env && *env)
       opt.velocity_observer_hz = number("velocity-observer-hz ($TORQUELAB_VELOCITY_OBSERVER_HZ)", env);
+    if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_DELAY"); env && *env)
+      opt.velocity_observer_delay = static_cast<int>(number("($TORQUELAB_VELOCITY_OBSERVER_DELAY)", env));
+    if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_VISCOUS"); env && *env)
+      opt.velocity_observer_viscous = number("($TORQUELAB_VELOCITY_OBSERVER_VISCOUS)", env);
     for (const auto& [name, text] : v) {
       if (name == "robot")
         robot_file = text;

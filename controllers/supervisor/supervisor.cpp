@@ -5,6 +5,7 @@
 #include <cmath>
 #include <ctime>
 #include <stdexcept>
+#include <utility>
 #include <thread>
 
 namespace torquelab::supervisor {
@@ -52,14 +53,18 @@ Supervisor::Supervisor(const RobotDescription& robot, Options options)
   }
   data_ = model_->make_data();
   snap_data_ = data_;
-  for (VectorN* v :
-       {&tau_meas_, &q_, &qd_, &tau_, &tau_prev_, &tau_a_, &tau_b_, &snap_tau_meas_, &accel_, &tau_applied_})
+  for (VectorN* v : {&tau_meas_, &q_, &qd_, &tau_, &tau_prev_, &tau_a_, &tau_b_, &snap_tau_meas_, &accel_,
+                     &tau_applied_, &tau_applied_last_})
     v->setZero(n_);
   if (!(std::isfinite(opt_.velocity_observer_hz) && opt_.velocity_observer_hz >= 0 &&
         opt_.velocity_observer_hz * opt_.period < 0.5))
     throw std::invalid_argument("velocity observer bandwidth " + std::to_string(opt_.velocity_observer_hz) +
                                 " Hz: expected 0 (off) or > 0 and below half the cycle rate " +
                                 std::to_string(0.5 / opt_.period) + " Hz");
+  if (opt_.velocity_observer_delay != 0 && opt_.velocity_observer_delay != 1)
+    throw std::invalid_argument("velocity observer delay " + std::to_string(opt_.velocity_observer_delay) +
+                                " cycles: expected 0 or 1");
+  viscous_ = opt_.velocity_observer_viscous >= 0 ? opt_.velocity_observer_viscous : robot_.config.sim.joint_damping;
   if (opt_.velocity_observer_hz > 0) observer_.configure(n_, opt_.velocity_observer_hz);
   out_a_.tau.setZero(n_);
   out_b_.tau.setZero(n_);
@@ -299,13 +304,17 @@ bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bo
 /// while the supervisor's command is not applied (reseed: the HAL holds the arm by other means,
 /// the applied torque does not explain its motion). Its q̇ replaces the HAL's in qd_.
 void Supervisor::estimate_velocity(const JointStateView& s, double dt, bool restart) {
-  if (restart || !observer_.started()) {
-    observer_.reset(q_.data(), qd_.data());
-    return;
-  }
   bool have = s.torque_applied != nullptr;
   for (int i = 0; have && i < n_; ++i) have = std::isfinite(s.torque_applied[i]);
   for (int i = 0; i < n_; ++i) tau_applied_[i] = have ? s.torque_applied[i] : tau_prev_[i];
+  if (restart || !observer_.started()) {
+    observer_.reset(q_.data(), qd_.data());
+    tau_applied_last_ = tau_applied_;
+    return;
+  }
+  if (opt_.velocity_observer_delay == 1)
+    std::swap(tau_applied_, tau_applied_last_);  // acts now: the last state's; this one kept for next
+  for (int i = 0; i < n_; ++i) tau_applied_[i] -= viscous_ * observer_.velocity()[i];
   accel_.noalias() = data_.M_inv * (tau_applied_ - data_.c - data_.g);
   observer_.step(dt, accel_.data(), q_.data());
   const double* v = observer_.velocity();

@@ -59,6 +59,14 @@ struct Options {
   // (model_velocity_observer.h: M⁻¹(τ_applied − c − g) predicted, the measured position
   // corrects, error poles at this bandwidth in Hz); 0 = q̇ as the HAL publishes it.
   double velocity_observer_hz = 0;
+  // Cycles between the torque_applied a state reports and the step it first acts on in the
+  // plant that produced the next position (0 or 1; the CAN path applies a command at the SYNC
+  // after the one whose positions it answered: 1).
+  int velocity_observer_delay = 1;
+  // The joints' viscous friction in the observer's prediction, N·m·s/rad (< 0 = robot.yaml
+  // sim.joint_damping, the plant's). On the iiwa14 model joint 7's M⁻¹ is ~866 1/(kg·m²): 0.5
+  // N·m·s/rad is a 2.3 ms time constant there, far too fast for the disturbance state to learn.
+  double velocity_observer_viscous = -1;
 };
 
 /// One joint state, as plain arrays of num_joints entries.
@@ -231,6 +239,9 @@ class Supervisor {
   VectorN tau_meas_, q_, qd_, tau_, tau_prev_, tau_a_, tau_b_;
   ModelVelocityObserver observer_;  // off unless opt_.velocity_observer_hz > 0
   VectorN accel_, tau_applied_;     // the observer's model acceleration and the torque behind it
+  VectorN tau_applied_last_;
+  double viscous_ =
+      0;  // N·m·s/rad, the observer's friction model        // the previous state's torque_applied (velocity_observer_delay 1)
   ControlOutput out_a_, out_b_;
   ControlInput in_;
   WrenchReading no_ft_;
