@@ -106,6 +106,8 @@ int main(int argc, char** argv) {
       opt.velocity_observer_delay = static_cast<int>(number("($TORQUELAB_VELOCITY_OBSERVER_DELAY)", env));
     if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_VISCOUS"); env && *env)
       opt.velocity_observer_viscous = number("($TORQUELAB_VELOCITY_OBSERVER_VISCOUS)", env);
+    if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_CONTACT"); env && *env)
+      opt.velocity_observer_contact = number("($TORQUELAB_VELOCITY_OBSERVER_CONTACT)", env) != 0;
     for (const auto& [name, text] : v) {
       if (name == "robot")
         robot_file = text;

@@ -273,7 +273,7 @@ bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bo
   double dt = first_cycle_ ? opt_.period : t - static_cast<double>(last_utime_) * 1e-6;
   const bool gap = !(dt > 0) || dt > 100 * opt_.period;
   if (gap) dt = opt_.period;
-  if (observer_.configured()) estimate_velocity(s, dt, first_cycle_ || gap || reseed);
+  if (observer_.configured()) estimate_velocity(s, ft, dt, first_cycle_ || gap || reseed);
   model_->compute(q_, qd_, data_);
   last_utime_ = s.utime;
   in_.t = t;
@@ -303,7 +303,7 @@ bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bo
 /// measured position corrects. Restarts from the measurement on the first cycle, after a gap, and
 /// while the supervisor's command is not applied (reseed: the HAL holds the arm by other means,
 /// the applied torque does not explain its motion). Its q̇ replaces the HAL's in qd_.
-void Supervisor::estimate_velocity(const JointStateView& s, double dt, bool restart) {
+void Supervisor::estimate_velocity(const JointStateView& s, const WrenchReading* ft, double dt, bool restart) {
   bool have = s.torque_applied != nullptr;
   for (int i = 0; have && i < n_; ++i) have = std::isfinite(s.torque_applied[i]);
   for (int i = 0; i < n_; ++i) tau_applied_[i] = have ? s.torque_applied[i] : tau_prev_[i];
@@ -315,6 +315,15 @@ void Supervisor::estimate_velocity(const JointStateView& s, double dt, bool rest
   if (opt_.velocity_observer_delay == 1)
     std::swap(tau_applied_, tau_applied_last_);  // acts now: the last state's; this one kept for next
   for (int i = 0; i < n_; ++i) tau_applied_[i] -= viscous_ * observer_.velocity()[i];
+  if (opt_.velocity_observer_contact && ft && ft->status == WrenchReading::kOk && robot_.config.has_ft_sensor()) {
+    // the environment's wrench on the tool, at the tip, base axes: τ_ext = Jᵀ [f; t]
+    const Eigen::Matrix3d R_s = tool_.sensor_rotation(data_.tip_rotation);
+    const Vector6 c = tool_.contact_at_sensor(ft->wrench, R_s);
+    const Eigen::Vector3d t_tip = c.tail<3>() - tool_.tip_sensor.cross(c.head<3>());
+    Vector6 w;
+    w << R_s * c.head<3>(), R_s * t_tip;
+    tau_applied_.noalias() += data_.J.transpose() * w;
+  }
   accel_.noalias() = data_.M_inv * (tau_applied_ - data_.c - data_.g);
   observer_.step(dt, accel_.data(), q_.data());
   const double* v = observer_.velocity();

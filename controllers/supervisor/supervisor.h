@@ -67,6 +67,9 @@ struct Options {
   // sim.joint_damping, the plant's). On the iiwa14 model joint 7's M⁻¹ is ~866 1/(kg·m²): 0.5
   // N·m·s/rad is a 2.3 ms time constant there, far too fast for the disturbance state to learn.
   double velocity_observer_viscous = -1;
+  // The contact wrench the F/T sensor measures (tool weight removed) through Jᵀ in the
+  // prediction (robots with a sensor; a reading that is not ok is left out).
+  bool velocity_observer_contact = true;
 };
 
 /// One joint state, as plain arrays of num_joints entries.
@@ -200,7 +203,7 @@ class Supervisor {
 
   // control thread: the stages of cycle()
   bool take_input(const JointStateView& s, const WrenchReading* ft, bool reseed);
-  void estimate_velocity(const JointStateView& s, double dt, bool restart);
+  void estimate_velocity(const JointStateView& s, const WrenchReading* ft, double dt, bool restart);
   void apply_service_requests();
   bool run_controllers();
   void safety_shell(bool reseed);
