@@ -7,6 +7,7 @@
 #include <fstream>
 #include <future>
 #include <set>
+#include <stdexcept>
 
 #include "support/alloc_guard.h"
 #include "supervisor/rig.h"
@@ -561,5 +562,35 @@ TEST(SupervisorReflex, SaturatedOrFaultySensorTripsOnlyUnderAControllerThatUsesI
   }
 }
 
+}  // namespace
+}  // namespace torquelab::test
+
+namespace torquelab::test {
+namespace {
+// The model-based velocity observer's options (issue 21 prototype): a bandwidth at or above half
+// the cycle rate, or a delay other than 0 or 1 cycles, is refused naming the value and the range.
+TEST(SupervisorVelocityObserver, OutOfRangeOptionsAreRefusedWithWhatWasExpected) {
+  const RobotDescription robot = load_robot(source_path("robots/planar2/robot.yaml"));
+  auto refused = [&](supervisor::Options opt) -> std::string {
+    try {
+      supervisor::Supervisor sup(robot, opt);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "";
+  };
+  supervisor::Options opt;
+  opt.velocity_observer_hz = 500;  // = half of 1 kHz
+  std::string m = refused(opt);
+  expect_contains(m, "velocity observer bandwidth 500");
+  expect_contains(m, "below half the cycle rate 500");
+  opt.velocity_observer_hz = -1;
+  expect_contains(refused(opt), "velocity observer bandwidth -1");
+  opt.velocity_observer_hz = 20;
+  opt.velocity_observer_delay = 2;
+  expect_contains(refused(opt), "velocity observer delay 2 cycles: expected 0 or 1");
+  opt.velocity_observer_delay = 1;
+  EXPECT_EQ(refused(opt), "") << "20 Hz, delay 1 is accepted";
+}
 }  // namespace
 }  // namespace torquelab::test
