@@ -135,6 +135,8 @@ class Supervisor {
   CycleResult cycle(const JointStateView& state, const WrenchReading* ft, bool reseed);
   /// The command of the last kOk cycle (n entries).
   const VectorN& torque() const { return tau_; }
+  /// The q̇ the controllers saw in the last cycle (the HAL's, or the velocity observer's).
+  const VectorN& velocity_in_use() const { return qd_; }
 
   // ---- service thread ----
   /// Loads a plugin library and configures its controller (not yet active). A controller whose

@@ -594,3 +594,62 @@ TEST(SupervisorVelocityObserver, OutOfRangeOptionsAreRefusedWithWhatWasExpected)
 }
 }  // namespace
 }  // namespace torquelab::test
+
+namespace torquelab::test {
+namespace {
+// The observer through the Supervisor (M⁻¹, c, g, the viscous friction, the torque's timing): the
+// iiwa14 in hold, pushed by a known sinusoidal torque on every joint, on a plant integrated
+// exactly over each 1 ms step (q̈ constant in it) from M, c, g and robot.yaml's joint damping,
+// the state's torque_applied being what acted over the step before it (delay 0). Its position
+// is read through one CAN count (9.6e-7 rad) and the HAL's q̇ is the backward difference. The q̇
+// the controllers saw is compared with the plant's true q̇: at 20 Hz, below a fifth of the
+// backward difference's rms error.
+TEST(SupervisorVelocityObserver, ControllersSeeTheTrueVelocityBetterThanTheBackwardDifference) {
+  const RobotDescription robot = load_robot(source_path("robots/iiwa14/robot.yaml"));
+  supervisor::Options opt;
+  opt.velocity_observer_hz = 20;
+  opt.velocity_observer_delay = 0;
+  supervisor::Supervisor sup(robot, opt);
+  Model plant(robot);
+  ModelData pd = plant.make_data();
+  const int n = robot.config.num_joints();
+  const double h = 1e-3, count = 9.6e-7, b = robot.config.sim.joint_damping;
+  ASSERT_GT(b, 0) << "the test exercises the viscous term";
+  VectorN q = Eigen::Map<const Eigen::VectorXd>(robot.config.home.data(), n), qd = VectorN::Zero(n);
+  plant.compute(q, qd, pd);
+  VectorN tau = pd.g;
+  std::vector<double> meas(n), prev(n), bd(n, 0.0), applied(n), tmeas(n);
+  auto read = [&](int i) { return std::round(q[i] / count) * count; };
+  for (int i = 0; i < n; ++i) meas[i] = prev[i] = read(i);
+  double sq_obs = 0, sq_bd = 0;
+  int counted = 0;
+  for (int64_t k = 0; k < 3000; ++k) {
+    for (int i = 0; i < n; ++i) applied[i] = tmeas[i] = tau[i];
+    const supervisor::JointStateView v{1000 * (k + 1), k, n, meas.data(), bd.data(), tmeas.data(), applied.data()};
+    ASSERT_EQ(sup.cycle(v, nullptr, false), CycleResult::kOk);
+    if (k >= 500)  // after the start (the observer starts from the HAL's q̇)
+      for (int i = 0; i < n; ++i) {
+        sq_obs += std::pow(sup.velocity_in_use()[i] - qd[i], 2);
+        sq_bd += std::pow(bd[i] - qd[i], 2);
+        ++counted;
+      }
+    // what acts over the next step: the command plus the push
+    for (int i = 0; i < n; ++i) tau[i] = sup.torque()[i] + 0.5 * std::sin(2 * M_PI * 1.5 * k * h + i);
+    plant.compute(q, qd, pd);
+    const VectorN qdd = pd.M_inv * (tau - pd.c - pd.g - b * qd);
+    q += h * qd + 0.5 * h * h * qdd;
+    qd += h * qdd;
+    for (int i = 0; i < n; ++i) {
+      prev[i] = meas[i];
+      meas[i] = read(i);
+      bd[i] = (meas[i] - prev[i]) / h;
+    }
+  }
+  const double rms_obs = std::sqrt(sq_obs / counted), rms_bd = std::sqrt(sq_bd / counted);
+  std::printf("rms q̇ error through the supervisor: observer %.3g rad/s, backward difference %.3g rad/s\n", rms_obs,
+              rms_bd);
+  EXPECT_GT(rms_bd, 0.2 * count / h) << "the counts must flicker";
+  EXPECT_LT(rms_obs, rms_bd / 5);
+}
+}  // namespace
+}  // namespace torquelab::test
