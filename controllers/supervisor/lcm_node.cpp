@@ -104,6 +104,7 @@ struct Node::Impl {
   std::string cmd_channel;
   bool commanded_last = false;
   int8_t prev_hal_state = hal_status_t::STATE_DISABLED;  // hal_state of the previous state handled
+  bool heard_backend = false, hal_counts = false;        // the HAL status's backend, once heard (on_hal)
 
   // Control-thread decode failures: counted here, named by the service thread (no strings on
   // the control path).
@@ -309,6 +310,13 @@ struct Node::Impl {
     if (log) std::fprintf(stderr, "torquelab-supervisor: %s\n", note.c_str());
   }
   void on_hal(const hal_status_t& m) {
+    const bool counts = m.backend == "can";  // its q̇: encoder counts differenced over a SYNC interval
+    if (counts != hal_counts || !heard_backend) {
+      heard_backend = true;
+      hal_counts = counts;
+      core.set_hal_velocity_is_count_difference(counts);
+      std::fprintf(stderr, "torquelab-supervisor: joint velocity: %s\n", core.velocity_source_text(counts).c_str());
+    }
     switch (hal->on_status(m)) {
       case LeaseClient::Event::kNone: break;
       case LeaseClient::Event::kLeaseLost: stopped(hal->reason(), false); break;

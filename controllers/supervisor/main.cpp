@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -55,9 +56,13 @@ std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, std::v
   value("deadline-us", "N", "a cycle's CPU time above this is an overrun, us");
   value("max-overruns", "N", "this many overruns in a row -> hold");
   value("stale-ms", "N", "no joint state for this long -> stale: stop commanding, hold");
+  value("velocity-estimate", "SOURCE",
+        "the controllers' joint velocity: auto (the model-based observer when the HAL's is a difference of "
+        "encoder counts, i.e. its backend is can; else the HAL's), hal, or observer (default: robot.yaml "
+        "velocity_estimate.source, else auto; docs/velocity.md)");
   value("velocity-observer-hz", "HZ",
-        "prototype (issue 21): the controllers' joint velocity from a model-based observer with this bandwidth "
-        "(default 0 = the HAL's; also $TORQUELAB_VELOCITY_OBSERVER_HZ)");
+        "the observer's bandwidth, 0 < HZ < half the cycle rate (default: robot.yaml "
+        "velocity_estimate.observer_hz, else 20)");
   value("rt-priority", "N",
         "SCHED_FIFO priority of the control thread and its LCM receive thread, 1-79 (the HAL runs at 80); "
         "default: ordinary scheduling. Refused without the privilege: a warning, then ordinary scheduling");
@@ -84,6 +89,8 @@ int main(int argc, char** argv) {
   std::string robot_file;
   std::vector<fs::path> plugin_dirs;
   supervisor::Options opt;
+  std::optional<VelocityEstimate::Source> source;  // --velocity-estimate, else robot.yaml's
+  std::optional<double> observer_hz;
   supervisor::NodeOptions node_opt;
   double bus_check_ms = 300;
   node_opt.rt_priority = 0;  // measured: SCHED_FIFO raised the latency on this 2-vCPU VM (bench/README)
@@ -100,9 +107,7 @@ int main(int argc, char** argv) {
       std::fputs(torquelab::cli11::bash_completion(*app, "torquelab-supervisor").c_str(), stdout);
       return 0;
     }
-    if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_HZ"); env && *env)
-      opt.velocity_observer_hz = number("velocity-observer-hz ($TORQUELAB_VELOCITY_OBSERVER_HZ)", env);
-    if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_DELAY"); env && *env)
+    if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_DELAY"); env && *env)  // diagnostics
       opt.velocity_observer_delay = static_cast<int>(number("($TORQUELAB_VELOCITY_OBSERVER_DELAY)", env));
     if (const char* env = std::getenv("TORQUELAB_VELOCITY_OBSERVER_VISCOUS"); env && *env)
       opt.velocity_observer_viscous = number("($TORQUELAB_VELOCITY_OBSERVER_VISCOUS)", env);
@@ -122,8 +127,17 @@ int main(int argc, char** argv) {
       else if (name == "max-overruns")
         opt.max_overruns = static_cast<int>(number(name, text));
       else if (name == "velocity-observer-hz")
-        opt.velocity_observer_hz = number(name, text);
-      else if (name == "stale-ms")
+        observer_hz = number(name, text);
+      else if (name == "velocity-estimate") {
+        if (text == "auto")
+          source = VelocityEstimate::Source::kAuto;
+        else if (text == "hal")
+          source = VelocityEstimate::Source::kHal;
+        else if (text == "observer")
+          source = VelocityEstimate::Source::kObserver;
+        else
+          throw std::invalid_argument("--velocity-estimate " + text + ": expected auto, hal or observer");
+      } else if (name == "stale-ms")
         node_opt.stale_timeout = number(name, text) * 1e-3;
       else if (name == "bus-check-ms")
         bus_check_ms = number(name, text);
@@ -160,10 +174,9 @@ int main(int argc, char** argv) {
                    "torquelab-supervisor: warning: %s has an F/T sensor but no ft_limits: the contact-force "
                    "reflex is off\n",
                    robot_file.c_str());
+    opt.velocity_source = source.value_or(robot.config.velocity_estimate.source);
+    opt.velocity_observer_hz = observer_hz.value_or(robot.config.velocity_estimate.observer_hz);
     supervisor::Supervisor core(robot, opt);
-    if (opt.velocity_observer_hz > 0)
-      std::fprintf(stderr, "torquelab-supervisor: joint velocity: model-based observer, %.1f Hz (prototype)\n",
-                   opt.velocity_observer_hz);
     for (const fs::path& dir : plugin_dirs) {
       std::error_code ec;
       if (!fs::is_directory(dir, ec)) {

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <stdexcept>
 #include <utility>
@@ -56,16 +57,21 @@ Supervisor::Supervisor(const RobotDescription& robot, Options options)
   for (VectorN* v : {&tau_meas_, &q_, &qd_, &tau_, &tau_prev_, &tau_a_, &tau_b_, &snap_tau_meas_, &accel_,
                      &tau_applied_, &tau_applied_last_})
     v->setZero(n_);
-  if (!(std::isfinite(opt_.velocity_observer_hz) && opt_.velocity_observer_hz >= 0 &&
+  if (opt_.velocity_source != VelocityEstimate::Source::kHal &&
+      !(std::isfinite(opt_.velocity_observer_hz) && opt_.velocity_observer_hz > 0 &&
         opt_.velocity_observer_hz * opt_.period < 0.5))
     throw std::invalid_argument("velocity observer bandwidth " + std::to_string(opt_.velocity_observer_hz) +
-                                " Hz: expected 0 (off) or > 0 and below half the cycle rate " +
-                                std::to_string(0.5 / opt_.period) + " Hz");
+                                " Hz: expected > 0 and below half the cycle rate " + std::to_string(0.5 / opt_.period) +
+                                " Hz");
   if (opt_.velocity_observer_delay != 0 && opt_.velocity_observer_delay != 1)
     throw std::invalid_argument("velocity observer delay " + std::to_string(opt_.velocity_observer_delay) +
                                 " cycles: expected 0 or 1");
-  viscous_ = opt_.velocity_observer_viscous >= 0 ? opt_.velocity_observer_viscous : robot_.config.sim.joint_damping;
-  if (opt_.velocity_observer_hz > 0) observer_.configure(n_, opt_.velocity_observer_hz);
+  viscous_.setZero(n_);
+  for (int i = 0; i < n_; ++i)
+    viscous_[i] = opt_.velocity_observer_viscous >= 0                           ? opt_.velocity_observer_viscous
+                  : i < static_cast<int>(robot_.config.viscous_friction.size()) ? robot_.config.viscous_friction[i]
+                                                                                : 0.0;
+  if (opt_.velocity_source != VelocityEstimate::Source::kHal) observer_.configure(n_, opt_.velocity_observer_hz);
   out_a_.tau.setZero(n_);
   out_b_.tau.setZero(n_);
   in_.model = &data_;
@@ -273,7 +279,10 @@ bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bo
   double dt = first_cycle_ ? opt_.period : t - static_cast<double>(last_utime_) * 1e-6;
   const bool gap = !(dt > 0) || dt > 100 * opt_.period;
   if (gap) dt = opt_.period;
-  if (observer_.configured()) estimate_velocity(s, ft, dt, first_cycle_ || gap || reseed);
+  const bool observe = observer_.configured() && (opt_.velocity_source == VelocityEstimate::Source::kObserver ||
+                                                  hal_counts_.load(std::memory_order_relaxed));
+  if (observe) estimate_velocity(s, ft, dt, first_cycle_ || gap || reseed || !observer_on_);
+  observer_on_ = observe;
   model_->compute(q_, qd_, data_);
   last_utime_ = s.utime;
   in_.t = t;
@@ -297,7 +306,21 @@ bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bo
   return true;
 }
 
-/// The model-based velocity observer (opt_.velocity_observer_hz > 0): the model's acceleration
+std::string Supervisor::velocity_source_text(bool hal_counts) const {
+  using Source = VelocityEstimate::Source;
+  char hz[32];
+  std::snprintf(hz, sizeof hz, "%g Hz", opt_.velocity_observer_hz);
+  const std::string observer = std::string("the model-based observer at ") + hz;
+  switch (opt_.velocity_source) {
+    case Source::kHal: return "the HAL's (velocity_estimate hal)";
+    case Source::kObserver: return observer + " (velocity_estimate observer)";
+    case Source::kAuto: break;
+  }
+  return hal_counts ? observer + " (auto: the HAL's q̇ is a difference of encoder counts)"
+                    : "the HAL's (auto: its q̇ is the plant's own)";
+}
+
+/// The model-based velocity observer (velocity_source observer, or auto on a count-difference q̇): the model's acceleration
 /// over the step just ended from the torque the HAL applied over it (this state's torque_applied;
 /// else the previous command), with M, c, g still those of the previous state in data_; the
 /// measured position corrects. Restarts from the measurement on the first cycle, after a gap, and
@@ -314,7 +337,7 @@ void Supervisor::estimate_velocity(const JointStateView& s, const WrenchReading*
   }
   if (opt_.velocity_observer_delay == 1)
     std::swap(tau_applied_, tau_applied_last_);  // acts now: the last state's; this one kept for next
-  for (int i = 0; i < n_; ++i) tau_applied_[i] -= viscous_ * observer_.velocity()[i];
+  for (int i = 0; i < n_; ++i) tau_applied_[i] -= viscous_[i] * observer_.velocity()[i];
   if (opt_.velocity_observer_contact && ft && ft->status == WrenchReading::kOk && robot_.config.has_ft_sensor()) {
     // the environment's wrench on the tool, at the tip, base axes: τ_ext = Jᵀ [f; t]
     const Eigen::Matrix3d R_s = tool_.sensor_rotation(data_.tip_rotation);

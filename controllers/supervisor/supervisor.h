@@ -55,17 +55,21 @@ struct Options {
   int max_overruns = 3;                       // consecutive cycles over the deadline → hold
   double request_timeout = 1.0;               // s, how long a service call waits for the control thread
   std::filesystem::path private_dir;          // plugin copies; "" = /tmp/torquelab-plugins-<pid>
-  // Prototype (issue 21): > 0 = the controllers' q̇ is the model-based observer's estimate
-  // (model_velocity_observer.h: M⁻¹(τ_applied − c − g) predicted, the measured position
-  // corrects, error poles at this bandwidth in Hz); 0 = q̇ as the HAL publishes it.
-  double velocity_observer_hz = 0;
+  // The controllers' joint velocity (robot.yaml velocity_estimate, docs/velocity.md). The
+  // supervisor's main() fills both from the robot file; a bare Options passes the HAL's q̇ on.
+  //   kHal: q̇ as the HAL publishes it; kObserver: the model-based observer's estimate
+  //   (model_velocity_observer.h) with error poles at velocity_observer_hz; kAuto: the observer
+  //   once set_hal_velocity_is_count_difference(true) says the HAL's q̇ is a count difference.
+  VelocityEstimate::Source velocity_source = VelocityEstimate::Source::kHal;
+  double velocity_observer_hz = 20;
   // Cycles between the torque_applied a state reports and the step it first acts on in the
   // plant that produced the next position (0 or 1; the CAN path applies a command at the SYNC
   // after the one whose positions it answered: 1).
   int velocity_observer_delay = 1;
   // The joints' viscous friction in the observer's prediction, N·m·s/rad (< 0 = robot.yaml
-  // sim.joint_damping, the plant's). On the iiwa14 model joint 7's M⁻¹ is ~866 1/(kg·m²): 0.5
-  // N·m·s/rad is a 2.3 ms time constant there, far too fast for the disturbance state to learn.
+  // viscous_friction, the controllers' model of it). On the iiwa14 model joint 7's M⁻¹ is ~866
+  // 1/(kg·m²): 0.5 N·m·s/rad is a 2.3 ms time constant there, far too fast for the disturbance
+  // state to learn, so the observer must predict it.
   double velocity_observer_viscous = -1;
   // The contact wrench the F/T sensor measures (tool weight removed) through Jᵀ in the
   // prediction (robots with a sensor; a reading that is not ok is left out).
@@ -137,6 +141,13 @@ class Supervisor {
   const VectorN& torque() const { return tau_; }
   /// The q̇ the controllers saw in the last cycle (the HAL's, or the velocity observer's).
   const VectorN& velocity_in_use() const { return qd_; }
+  /// Any thread: what the HAL's q̇ is (its status's backend: "can" = the difference of encoder
+  /// counts over a SYNC interval). With velocity_source kAuto, true puts the observer in.
+  void set_hal_velocity_is_count_difference(bool yes) { hal_counts_.store(yes, std::memory_order_relaxed); }
+  /// What the controllers' q̇ is with the HAL's q̇ of that kind, in words (for the log).
+  std::string velocity_source_text(bool hal_counts) const;
+  /// Whether the last cycle's q̇ was the observer's.
+  bool velocity_observer_in_use() const { return observer_on_; }
 
   // ---- service thread ----
   /// Loads a plugin library and configures its controller (not yet active). A controller whose
@@ -244,9 +255,10 @@ class Supervisor {
   VectorN tau_meas_, q_, qd_, tau_, tau_prev_, tau_a_, tau_b_;
   ModelVelocityObserver observer_;  // off unless opt_.velocity_observer_hz > 0
   VectorN accel_, tau_applied_;     // the observer's model acceleration and the torque behind it
-  VectorN tau_applied_last_;
-  double viscous_ =
-      0;  // N·m·s/rad, the observer's friction model        // the previous state's torque_applied (velocity_observer_delay 1)
+  VectorN tau_applied_last_;        // the previous state's torque_applied (velocity_observer_delay 1)
+  VectorN viscous_;                 // N·m·s/rad per joint, the observer's friction model
+  std::atomic<bool> hal_counts_{false};
+  bool observer_on_ = false;  // control thread: the observer fed the last cycle
   ControlOutput out_a_, out_b_;
   ControlInput in_;
   WrenchReading no_ft_;

@@ -203,6 +203,21 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
     check("hal_torque", "torque", L.hal_torque, L.torque, "N·m");
     L.enabled = true;
   }
+  if (const YAML::Node v = root["velocity_estimate"]) {
+    const std::string ctx = "velocity_estimate: ";
+    const std::string src = get_or<std::string>(v, "source", "auto", file, ctx);
+    using Source = VelocityEstimate::Source;
+    if (src == "auto")
+      c.velocity_estimate.source = Source::kAuto;
+    else if (src == "hal")
+      c.velocity_estimate.source = Source::kHal;
+    else if (src == "observer")
+      c.velocity_estimate.source = Source::kObserver;
+    else
+      fail(file, "velocity_estimate.source is '" + src + "': expected auto, hal or observer");
+    c.velocity_estimate.observer_hz = get_or<double>(v, "observer_hz", c.velocity_estimate.observer_hz, file, ctx);
+    require_positive(c.velocity_estimate.observer_hz, file, "velocity_estimate.observer_hz");
+  }
   if (const YAML::Node s = root["sim"]) {
     SimConfig& sc = c.sim;
     const std::string ctx = "sim: ";

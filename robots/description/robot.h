@@ -90,6 +90,18 @@ struct FtLimits {
   std::array<double, 3> hal_torque{0, 0, 0};  // N·m
 };
 
+/// The joint velocity the controllers see (robot.yaml `velocity_estimate`, docs/velocity.md). The
+/// supervisor either passes the HAL's q̇ on, or replaces it by a model-based observer's estimate
+/// (controllers/supervisor/model_velocity_observer.h): the prediction M⁻¹(τ_applied − b q̇ + Jᵀw −
+/// c − g), corrected by the measured position with three error poles at `observer_hz`.
+struct VelocityEstimate {
+  enum class Source { kAuto, kHal, kObserver };
+  // kAuto: the observer when the HAL's q̇ is a difference of encoder counts (its status says
+  // backend "can"), the HAL's q̇ otherwise (the sim's is the plant's own).
+  Source source = Source::kAuto;
+  double observer_hz = 20;  // Hz, the error poles; above half the cycle rate is refused
+};
+
 struct RobotConfig {
   std::string name;
   std::filesystem::path config_file;                            // the robot.yaml
@@ -107,6 +119,7 @@ struct RobotConfig {
   std::vector<double> viscous_friction;
   std::vector<int> task_axes{0, 1, 2, 3, 4, 5};  // rows of [v; ω] that form the task space
   FtLimits ft_limits;                            // only with a sensor
+  VelocityEstimate velocity_estimate;
   SimConfig sim;
 
   bool has_ft_sensor() const { return !sensor_frame.empty(); }

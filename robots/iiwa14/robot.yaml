@@ -41,6 +41,12 @@ ft_limits:
   hal_force: [80, 80, 80]        # N
   hal_torque: [10, 10, 10]       # N·m
 
+velocity_estimate:               # the controllers' joint velocity (docs/velocity.md)
+  source: auto                   # auto: a model-based observer when the HAL's q̇ is a difference of
+                                 # encoder counts (backend can), the HAL's q̇ otherwise; hal; observer
+  observer_hz: 20                # Hz, its three error poles; at 1 kHz it passes 1/86 of the count
+                                 # noise power of the backward difference
+
 sim:
   joint_damping: 0.5             # N·m·s/rad, viscous, every joint (URDF <dynamics damping>)
   coulomb_friction: 0.0          # N·m, smooth (tanh) Coulomb friction amplitude; 0 = off

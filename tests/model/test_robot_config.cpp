@@ -113,6 +113,13 @@ TEST_F(RobotConfigTest, BadLimitsAndValues) {
   yaml_ = slurp(robot_yaml("iiwa14"));
   edit_yaml("height: 0.10 ", "height: lots ");
   EXPECT_NE(load_error().find("key 'height' has a value of the wrong type"), std::string::npos);
+  yaml_ = slurp(robot_yaml("iiwa14"));
+  edit_yaml("source: auto ", "source: filtered ");
+  EXPECT_NE(load_error().find("velocity_estimate.source is 'filtered': expected auto, hal or observer"),
+            std::string::npos);
+  yaml_ = slurp(robot_yaml("iiwa14"));
+  edit_yaml("observer_hz: 20 ", "observer_hz: 0 ");
+  EXPECT_NE(load_error().find("velocity_estimate.observer_hz = 0, expected a finite value > 0"), std::string::npos);
 }
 
 // A section or entry of the wrong kind — a scalar or a list where a mapping belongs, a key that
@@ -124,6 +131,8 @@ TEST_F(RobotConfigTest, SectionsOfTheWrongKindAreRefusedNamingThem) {
   const std::pair<std::string, std::string> cases[] = {
       {head + "sim: 5\n", "sim: expected a mapping with 'joint_damping'"},
       {head + "sim:\n  table: [1, 2]\n", "sim.table: expected a mapping"},
+      {std::regex_replace(base, std::regex("\nvelocity_estimate:"), "\nvelocity_estimate: 5\nvelocity_was:"),
+       "velocity_estimate: expected a mapping"},
       {std::regex_replace(base, std::regex("\ngains:"), "\ngains: [1, 2]\ngains_was:"), "gains: expected a mapping"},
       {std::regex_replace(base, std::regex("\njoints:\n"), "\njoints: [5, 6]\njoints_was:\n"),
        "joints[0]: expected a mapping"},

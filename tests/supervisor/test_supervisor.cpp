@@ -580,12 +580,19 @@ TEST(SupervisorVelocityObserver, OutOfRangeOptionsAreRefusedWithWhatWasExpected)
     return "";
   };
   supervisor::Options opt;
+  opt.velocity_source = VelocityEstimate::Source::kObserver;
   opt.velocity_observer_hz = 500;  // = half of 1 kHz
   std::string m = refused(opt);
   expect_contains(m, "velocity observer bandwidth 500");
   expect_contains(m, "below half the cycle rate 500");
   opt.velocity_observer_hz = -1;
   expect_contains(refused(opt), "velocity observer bandwidth -1");
+  opt.velocity_source = VelocityEstimate::Source::kAuto;
+  opt.velocity_observer_hz = 0;
+  expect_contains(refused(opt), "velocity observer bandwidth 0.000000 Hz: expected > 0");
+  opt.velocity_source = VelocityEstimate::Source::kHal;
+  EXPECT_EQ(refused(opt), "") << "the HAL's q̇ needs no bandwidth";
+  opt.velocity_source = VelocityEstimate::Source::kObserver;
   opt.velocity_observer_hz = 20;
   opt.velocity_observer_delay = 2;
   expect_contains(refused(opt), "velocity observer delay 2 cycles: expected 0 or 1");
@@ -599,7 +606,7 @@ namespace torquelab::test {
 namespace {
 // The observer through the Supervisor (M⁻¹, c, g, the viscous friction, the torque's timing): the
 // iiwa14 in hold, pushed by a known sinusoidal torque on every joint, on a plant integrated
-// exactly over each 1 ms step (q̈ constant in it) from M, c, g and robot.yaml's joint damping,
+// exactly over each 1 ms step (q̈ constant in it) from M, c, g and the model's viscous friction,
 // the state's torque_applied being what acted over the step before it (delay 0). Its position
 // is read through one CAN count (9.6e-7 rad) and the HAL's q̇ is the backward difference. The q̇
 // the controllers saw is compared with the plant's true q̇: at 20 Hz, below a fifth of the
@@ -607,14 +614,16 @@ namespace {
 TEST(SupervisorVelocityObserver, ControllersSeeTheTrueVelocityBetterThanTheBackwardDifference) {
   const RobotDescription robot = load_robot(source_path("robots/iiwa14/robot.yaml"));
   supervisor::Options opt;
+  opt.velocity_source = VelocityEstimate::Source::kObserver;
   opt.velocity_observer_hz = 20;
   opt.velocity_observer_delay = 0;
   supervisor::Supervisor sup(robot, opt);
   Model plant(robot);
   ModelData pd = plant.make_data();
   const int n = robot.config.num_joints();
-  const double h = 1e-3, count = 9.6e-7, b = robot.config.sim.joint_damping;
-  ASSERT_GT(b, 0) << "the test exercises the viscous term";
+  const double h = 1e-3, count = 9.6e-7;
+  const VectorN b = Eigen::Map<const Eigen::VectorXd>(robot.config.viscous_friction.data(), n);
+  ASSERT_GT(b.minCoeff(), 0) << "the test exercises the viscous term";
   VectorN q = Eigen::Map<const Eigen::VectorXd>(robot.config.home.data(), n), qd = VectorN::Zero(n);
   plant.compute(q, qd, pd);
   VectorN tau = pd.g;
@@ -636,7 +645,7 @@ TEST(SupervisorVelocityObserver, ControllersSeeTheTrueVelocityBetterThanTheBackw
     // what acts over the next step: the command plus the push
     for (int i = 0; i < n; ++i) tau[i] = sup.torque()[i] + 0.5 * std::sin(2 * M_PI * 1.5 * k * h + i);
     plant.compute(q, qd, pd);
-    const VectorN qdd = pd.M_inv * (tau - pd.c - pd.g - b * qd);
+    const VectorN qdd = pd.M_inv * (tau - pd.c - pd.g - b.cwiseProduct(qd));
     q += h * qd + 0.5 * h * h * qdd;
     qd += h * qdd;
     for (int i = 0; i < n; ++i) {
@@ -650,6 +659,44 @@ TEST(SupervisorVelocityObserver, ControllersSeeTheTrueVelocityBetterThanTheBackw
               rms_bd);
   EXPECT_GT(rms_bd, 0.2 * count / h) << "the counts must flicker";
   EXPECT_LT(rms_obs, rms_bd / 5);
+}
+// velocity_estimate auto (the shipped default): the HAL's q̇ reaches the controllers unchanged
+// until the HAL says its q̇ is a count difference (the supervisor's LCM node calls this on a
+// status with backend "can"); then the observer's, which on a still arm read through flickering
+// counts is far smoother than the backward difference; and the HAL's again when it says not.
+TEST(SupervisorVelocityObserver, AutoUsesTheObserverOnlyWhileTheHalsVelocityIsACountDifference) {
+  const RobotDescription robot = load_robot(source_path("robots/iiwa14/robot.yaml"));
+  supervisor::Options opt;
+  opt.velocity_source = VelocityEstimate::Source::kAuto;
+  supervisor::Supervisor sup(robot, opt);
+  const int n = robot.config.num_joints();
+  std::vector<double> q(robot.config.home), qd(n), tau(n);
+  Model model(robot);
+  ModelData d = model.make_data();
+  model.compute(Eigen::Map<const Eigen::VectorXd>(q.data(), n), VectorN::Zero(n), d);
+  for (int i = 0; i < n; ++i) tau[i] = d.g[i];
+  const double count = 9.6e-7, h = 1e-3;
+  double worst_hal = 0, worst_obs = 0;
+  for (int64_t k = 0; k < 900; ++k) {
+    if (k == 300) sup.set_hal_velocity_is_count_difference(true);
+    if (k == 600) sup.set_hal_velocity_is_count_difference(false);
+    for (int i = 0; i < n; ++i) qd[i] = ((k + i) % 2 ? 1 : -1) * count / h;  // one count back and forth
+    const supervisor::JointStateView v{1000 * (k + 1), k, n, q.data(), qd.data(), tau.data(), tau.data()};
+    ASSERT_EQ(sup.cycle(v, nullptr, false), CycleResult::kOk);
+    const bool observed = k >= 300 && k < 600;
+    ASSERT_EQ(sup.velocity_observer_in_use(), observed) << "cycle " << k;
+    for (int i = 0; i < n; ++i) {
+      if (!observed) {
+        ASSERT_EQ(sup.velocity_in_use()[i], qd[i]) << "cycle " << k << " joint " << i;
+      }
+      if (k >= 400 && k < 600) worst_obs = std::max(worst_obs, std::abs(sup.velocity_in_use()[i]));
+      if (k < 300) worst_hal = std::max(worst_hal, std::abs(sup.velocity_in_use()[i]));
+    }
+  }
+  EXPECT_NEAR(worst_hal, count / h, 1e-12);
+  EXPECT_LT(worst_obs, 0.1 * count / h) << "a still arm: the observer must not pass the count flicker on";
+  EXPECT_NE(sup.velocity_source_text(true).find("the model-based observer at 20 Hz"), std::string::npos);
+  EXPECT_NE(sup.velocity_source_text(false).find("the HAL's"), std::string::npos);
 }
 }  // namespace
 }  // namespace torquelab::test
