@@ -67,6 +67,7 @@ struct Run {
   std::vector<Phase> phases;   // `torquelab summarize`, in order
   std::vector<Smooth> smooth;  // its smoothness table, in order
   std::string summary;
+  std::string stack_log;  // the stack's processes' stderr (NAME.stack.log beside the recording)
 };
 
 std::string run_command(const std::string& cmd, int* rc) {
@@ -82,6 +83,13 @@ std::string run_command(const std::string& cmd, int* rc) {
 /// The recording in `dir`: joint states and the summary's phases.
 void read_recording(const fs::path& dir, Run& r) {
   for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().string().size() > 10 && e.path().string().ends_with(".stack.log")) {
+      std::ifstream in(e.path());
+      std::stringstream ss;
+      ss << in.rdbuf();
+      r.stack_log = ss.str();
+      continue;
+    }
     if (e.path().extension() != ".lcmlog") continue;
     lcm::LogFile log(e.path().string(), "r");
     std::vector<size_t> waiting;  // goals whose first following state is not seen yet
@@ -168,53 +176,19 @@ Run run_demo(const std::string& backend, int port, const fs::path& dir,
 
 struct Runs {
   Run sim_a, sim_b, can_a, can_b;
-  Run can_observer;  // CAN with can.yaml's velocity_estimate: tracking_observer (40 Hz)
 };
 
-// The demo tour on a copy of robots/iiwa14 whose can.yaml estimates q̇ with the tracking observer.
-Run run_demo_with_observer(int port, const fs::path& dir) {
-  const fs::path robot = dir / "robot";
-  fs::create_directories(robot);
-  fs::copy(kSrc + "/robots/iiwa14", robot, fs::copy_options::recursive);
-  auto failed = [](const std::string& why) {
-    Run r;
-    r.rc = -1;
-    r.out = why;
-    return r;
-  };
-  auto edit = [](const fs::path& f, const std::string& from, const std::string& to) {
-    std::ifstream in(f);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    std::string t = ss.str();
-    const size_t at = t.find(from);
-    if (at == std::string::npos) return false;
-    t.replace(at, from.size(), to);
-    std::ofstream(f) << t;
-    return true;
-  };
-  if (!edit(robot / "can.yaml", "\nvelocity_estimate: backward_difference\n",
-            "\nvelocity_estimate: tracking_observer\n") ||
-      !edit(robot / "can.yaml", "\nvelocity_observer_hz: 40\n", "\nvelocity_observer_hz: 40\n"))
-    return failed(
-        "robots/iiwa14/can.yaml: no 'velocity_estimate: backward_difference' / 'velocity_observer_hz: 40' "
-        "line to edit");
-  fs::copy_file(kSrc + "/experiments/demo.yaml", dir / "demo.yaml");
-  if (!edit(dir / "demo.yaml", "robot: robots/iiwa14/robot.yaml", "robot: " + (robot / "robot.yaml").string()))
-    return failed("experiments/demo.yaml: no 'robot: robots/iiwa14/robot.yaml' line");
-  return run_demo("can", port, dir / "run", (dir / "demo.yaml").string());
-}
 const Runs& runs() {
   static const Runs all = [] {
     Runs r;
-    // TORQUELAB_TOUR_RECORDINGS=simA:simB:canA:canB[:canObserver] reuses the recording folders (to work on
+    // TORQUELAB_TOUR_RECORDINGS=simA:simB:canA:canB reuses the recording folders (to work on
     // the checks without four new runs).
     if (const char* reuse = std::getenv("TORQUELAB_TOUR_RECORDINGS")) {
       std::vector<std::string> d;
       std::stringstream ss(reuse);
       for (std::string part; std::getline(ss, part, ':');) d.push_back(part);
-      if (d.size() == 4 || d.size() == 5) {
-        Run* slots[] = {&r.sim_a, &r.sim_b, &r.can_a, &r.can_b, &r.can_observer};
+      if (d.size() == 4) {
+        Run* slots[] = {&r.sim_a, &r.sim_b, &r.can_a, &r.can_b};
         for (size_t i = 0; i < d.size(); ++i) {
           read_recording(d[i], *slots[i]);
           slots[i]->out = "experiment done (recording reused)";
@@ -227,7 +201,6 @@ const Runs& runs() {
     r.sim_b = run_demo("sim", 7892, d / "sim_b");
     r.can_a = run_demo("can", 7893, d / "can_a");
     r.can_b = run_demo("can", 7894, d / "can_b");
-    r.can_observer = run_demo_with_observer(7895, d / "can_observer");
     fs::remove_all(d);
     return r;
   }();
@@ -581,10 +554,11 @@ namespace {
 // Issue 21's smoothness targets: in every phase, the 50 ms after a contact began left out
 // (torquelab summarize counts them apart), at most 1 % of the cycles change a joint torque by
 // more than 0.5 N·m, p99 of that change ≤ 0.2 N·m, the rate limiter cuts at most 0.5 % of them,
-// and no cycle of a cross-fade changes a torque by more than 0.15 N·m. Met by the simulation,
-// and by CAN with can.yaml's tracking observer (40 Hz); not by CAN with the shipped backward
-// difference of the counts (the hybrid press: 24 % of cycles above 0.5 N·m), which this test
-// prints but does not assert — can.yaml says why the default is still the backward difference.
+// and no cycle of a cross-fade changes a torque by more than 0.15 N·m. Met by the simulation
+// (the plant's q̇), and by CAN with the shipped defaults: the HAL's q̇ is the backward difference
+// of the counts (24 % of the press's cycles above 0.5 N·m when the controllers used it), and the
+// supervisor's velocity_estimate auto gives the controllers the model-based observer's instead,
+// which its log must say.
 void expect_smooth(const Run& r, const char* what, bool assert_targets = true) {
   ASSERT_GE(r.smooth.size(), 5u) << what << ": no smoothness table in\n" << r.summary;
   for (const Smooth& p : r.smooth) {
@@ -606,9 +580,13 @@ TEST(LockstepTour, TorqueIsSmoothOnSimAndCan) {
   expect_complete(r.sim_a, "sim run");
   expect_complete(r.can_a, "CAN run");
   expect_smooth(r.sim_a, "sim");
-  expect_complete(r.can_observer, "CAN run, tracking observer");
-  expect_smooth(r.can_observer, "can, tracking observer");
-  expect_smooth(r.can_a, "can, backward difference (shipped; not asserted)", false);
+  expect_smooth(r.can_a, "can (shipped defaults)");
+  EXPECT_NE(r.sim_a.stack_log.find("joint velocity: the HAL's (auto: its q̇ is the plant's own)"), std::string::npos)
+      << r.sim_a.stack_log;
+  EXPECT_NE(r.can_a.stack_log.find("joint velocity: the model-based observer at 20 Hz (auto: the HAL's q̇ is a "
+                                   "difference of encoder counts)"),
+            std::string::npos)
+      << r.can_a.stack_log;
 }
 
 }  // namespace
