@@ -26,8 +26,9 @@ rx_wait_us: 500          # read() waits up to 0.5 ms for the TPDOs answering the
 # makes the demo tour over the emulator smooth in lockstep (the hybrid press from 24 % of cycles
 # changing a torque by > 0.5 N·m to 0.5 %, p99 1.0 → 0.11 N·m), but in real time on a loaded
 # 2-core host joint PD then runs the light wrist (joint 5) into its velocity limit (RealtimeCanSmoke:
-# it passes at 160 Hz, where the press is not smooth), so the shipped default stays the backward
-# difference until a model-based estimate (the applied torque through M(q)) exists.
+# it passes at 160 Hz, where the press is not smooth). So the HAL publishes the backward difference,
+# and the supervisor gives the controllers a model-based observer's q̇ instead (robot.yaml
+# velocity_estimate auto, docs/velocity.md).
 velocity_estimate: backward_difference
 velocity_observer_hz: 40
 buses:

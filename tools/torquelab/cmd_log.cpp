@@ -246,6 +246,18 @@ int cmd_summarize(const Args& args) {
       }
     }
     render(stem + "_torque", "applied joint torque", "N·m");
+    if (commands.size() > 1) {  // the smoothness table's |Δτ| over time: buzz shows as a band
+      std::ofstream f(*dir + "/" + stem + "_dtau.csv");
+      f << "t (s),largest joint |dtau| per command (N·m),0.5 N·m\n";
+      for (size_t k = 1; k < commands.size(); ++k) {
+        const auto &a = commands[k - 1].second, &b = commands[k].second;
+        double step = 0;
+        for (size_t j = 0; j < a.size() && j < b.size(); ++j) step = std::max(step, std::abs(b[j] - a[j]));
+        f << commands[k].first - samples.front().t << "," << step << ",0.5\n";
+      }
+      f.close();
+      render(stem + "_dtau", "commanded torque change per cycle (largest joint)", "N·m");
+    }
     if (!contact.empty()) {
       std::ofstream f(*dir + "/" + stem + "_force.csv");
       f << "t (s),contact force the tool applies along -z (N)\n";
