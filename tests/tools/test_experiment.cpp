@@ -149,12 +149,14 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   joint_state_t last{};
   std::vector<std::vector<double>> applied_after_enable;  // torque_applied of the first enabled states
   int states = 0, commands = 0;
-  double last_commanded_t = -1, first_t = -1;
+  double last_commanded_t = -1, first_t = -1, last_state_t = -1, max_gap_s = 0;
   while (const lcm::LogEvent* ev = log.readNextEvent()) {
     if (ev->channel == channels::joint_state("ARM")) {
       joint_state_t m;
       if (m.decode(ev->data, 0, ev->datalen) != ev->datalen) continue;
       if (first_t < 0) first_t = m.utime * 1e-6;
+      if (last_state_t >= 0) max_gap_s = std::max(max_gap_s, m.utime * 1e-6 - last_state_t);
+      last_state_t = m.utime * 1e-6;
       if (m.hal_state == 1) {  // ENABLED
         last = m, last_commanded_t = m.utime * 1e-6;
         if (applied_after_enable.size() < 60) applied_after_enable.push_back(m.torque_applied);
@@ -164,9 +166,14 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
       ++commands;
     }
   }
-  // Wall-clock throughput: a sanitizer build's HAL does not keep 1 kHz (support/sanitized.h).
-  EXPECT_GT(states, 2000 * torquelab::testing::kThroughputShare)
-      << "the recording should hold the whole run (> 2 s at 1 kHz)";
+  // The recording holds the whole run: more than the 2 s wait in HAL time, with no hole. Before, a fixed 2000 states: a real-time HAL on a loaded host published 1990 in
+  // a run that spanned more than 2 s (CI). Wall-clock throughput: a sanitizer build's HAL does not
+  // keep 1 kHz (support/sanitized.h).
+  const double span_s = last_state_t - first_t;
+  EXPECT_GT(span_s, 2.0) << "the recording should hold the whole run (the 2 s wait and more)";
+  EXPECT_LT(max_gap_s, 0.1) << "a hole in the recording";
+  EXPECT_GT(states, 0.5 * span_s * 1000 * torquelab::testing::kThroughputShare)
+      << "states recorded over " << span_s << " s of HAL time at 1 kHz";
   EXPECT_GT(commands, 1500 * torquelab::testing::kThroughputShare)
       << "commands recorded while enabled (some states go unanswered on a loaded host)";
   ASSERT_EQ(last.num_joints, 7);
