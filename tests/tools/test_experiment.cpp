@@ -17,6 +17,7 @@
 
 #include "lcmtypes/channels.h"
 #include "support/sanitized.h"
+#include "torquelab/joint_command_t.hpp"
 #include "torquelab/joint_state_t.hpp"
 
 namespace torquelab::test {
@@ -149,6 +150,8 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   joint_state_t last{};
   std::vector<std::vector<double>> applied_after_enable;  // torque_applied of the first enabled states
   int states = 0, commands = 0;
+  std::vector<double> prev_command;  // the commanded torque, for the |Δτ| plot's check
+  double largest_step = 0;
   double last_commanded_t = -1, first_t = -1, last_state_t = -1, max_gap_s = 0;
   while (const lcm::LogEvent* ev = log.readNextEvent()) {
     if (ev->channel == channels::joint_state("ARM")) {
@@ -164,6 +167,12 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
       ++states;
     } else if (ev->channel == channels::joint_command("ARM")) {
       ++commands;
+      joint_command_t c;
+      if (c.decode(ev->data, 0, ev->datalen) != ev->datalen) continue;
+      if (!prev_command.empty())
+        for (size_t j = 0; j < c.torque.size() && j < prev_command.size(); ++j)
+          largest_step = std::max(largest_step, std::abs(c.torque[j] - prev_command[j]));
+      prev_command = c.torque;
     }
   }
   // The recording holds the whole run: more than the 2 s wait in HAL time, with no hole. Before, a fixed 2000 states: a real-time HAL on a loaded host published 1990 in
@@ -192,6 +201,25 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   EXPECT_LT(worst, torquelab::testing::kSanitized ? 10.0 : 3.0)
       << "N·m away from the engage torque within 60 ms of enable";
   EXPECT_TRUE(fs::exists(d / "plots")) << "summary plots";
+  // The |Δτ| plot's data: one row per command after the first, its largest value the largest
+  // change between two recorded commands, computed here from the recording.
+  fs::path dtau;
+  for (const auto& e : fs::recursive_directory_iterator(d / "plots"))
+    if (e.path().string().ends_with("_dtau.csv")) dtau = e.path();
+  ASSERT_FALSE(dtau.empty()) << "no NAME_dtau.csv under " << (d / "plots");
+  EXPECT_TRUE(fs::exists(fs::path(dtau).replace_extension(".png"))) << "its plot";
+  std::ifstream in(dtau);
+  std::string line;
+  std::getline(in, line);
+  int rows = 0;
+  double csv_max = 0;
+  while (std::getline(in, line)) {
+    ++rows;
+    const size_t a = line.find(','), b = line.find(',', a + 1);
+    csv_max = std::max(csv_max, std::stod(line.substr(a + 1, b - a - 1)));
+  }
+  EXPECT_EQ(rows, commands - 1);
+  EXPECT_NEAR(csv_max, largest_step, 1e-4 * std::max(1.0, largest_step));  // the CSV has 6 digits
   fs::remove_all(d);
 }
 
