@@ -6,9 +6,13 @@
 // (counted from the commands themselves: a step of exactly the per-cycle bound), and for the
 // press the contact force (F/T minus the tool's weight, by the test's own model) in a ±30 % band
 // around the goal once the force ramp is over. A combination the plugin refuses (the robot lacks
-// what it needs) must be refused with a reason, and is reported as such.
+// what it needs) must be refused with a reason, and is reported as such. And smooth (issue 21): the
+// largest joint's torque change per cycle has p99 ≤ 0.2 N·m and exceeds 0.5 N·m in at most 1 % of
+// the cycles, the 50 ms after the press's contact began left out. On the simulation's exact q̇;
+// the CAN path's figures are LockstepTour's (docs/velocity.md).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -28,6 +32,8 @@ struct Case {
 constexpr double kRateLimitedShareBound = 0.02;  // of the cycles under the plugin
 constexpr double kForceBand = 0.30;              // ± share of the 10 N goal, after the ramp
 constexpr double kImpactPeakBound = 20.0;        // N, first-impact peak of the default approach
+constexpr double kSmoothP99 = 0.2;               // N·m, issue 21's targets for |Δτ| per cycle
+constexpr double kSmoothAboveShare = 0.01;       // of the cycles, |Δτ| > 0.5 N·m
 
 /// Share of consecutive command pairs in [t0, t1] whose largest joint step is the rate limit's
 /// per-cycle bound (the supervisor scales a larger step down to exactly that).
@@ -48,6 +54,39 @@ double rate_limited_share(Stack& stack, double t0, double t1, double step_bound)
     if (worst >= step_bound * (1 - 1e-9)) ++cut;
   }
   return total ? static_cast<double>(cut) / total : 1.0;
+}
+
+/// Issue 21's smoothness figures over [t0, t1] from the commands themselves: per pair of
+/// consecutive commands the largest joint's |Δτ|; its p99 and the share above 0.5 N·m. The 50 ms
+/// after `impact_t` (a contact began; < 0: none) are left out, as `torquelab summarize` does.
+struct Smoothness {
+  double p99 = 0, above = 0;
+  int cycles = 0;
+};
+Smoothness smoothness(Stack& stack, double t0, double t1, double impact_t) {
+  const auto states = stack.states();
+  const auto cmds = stack.commands();
+  std::map<int64_t, double> t_of;
+  for (const auto& s : states) t_of[s.seq] = s.t;
+  std::vector<double> steps;
+  for (size_t i = 1; i < cmds.size(); ++i) {
+    if (cmds[i].state_seq != cmds[i - 1].state_seq + 1) continue;
+    auto it = t_of.find(cmds[i].state_seq);
+    if (it == t_of.end() || it->second < t0 || it->second > t1) continue;
+    if (impact_t >= 0 && it->second >= impact_t && it->second < impact_t + 0.05) continue;
+    double worst = 0;
+    for (size_t j = 0; j < cmds[i].tau.size(); ++j)
+      worst = std::max(worst, std::abs(cmds[i].tau[j] - cmds[i - 1].tau[j]));
+    steps.push_back(worst);
+  }
+  Smoothness r;
+  r.cycles = static_cast<int>(steps.size());
+  if (steps.empty()) return r;
+  std::sort(steps.begin(), steps.end());
+  r.p99 = steps[static_cast<size_t>(std::ceil(0.99 * steps.size())) - 1];
+  r.above =
+      static_cast<double>(std::count_if(steps.begin(), steps.end(), [](double v) { return v > 0.5; })) / steps.size();
+  return r;
 }
 
 struct PressResult {
@@ -131,11 +170,15 @@ TEST_P(Defaults, StableWithShippedParameters) {
   }
   const double t1 = stack.now();
   const double share = rate_limited_share(stack, t0, t1, step_bound);
+  // from 0.2 s after the switch: its 200 ms blend is the supervisor's, not the plugin's
+  const Smoothness sm = smoothness(stack, t0 + 0.2, t1, press.contact_t);
   const auto st = stack.supervisor_status();
   const auto hal = stack.hal_status();
-  std::printf("DEFAULTS %-12s %-22s fallbacks %lld  rate-limited %.2f %% of %.0f cycles (supervisor counter %lld)",
-              c.robot, c.plugin, static_cast<long long>(st.fallbacks), 100 * share, (t1 - t0) * 1e3,
-              static_cast<long long>(st.rate_limited_cycles));
+  std::printf(
+      "DEFAULTS %-12s %-22s fallbacks %lld  rate-limited %.2f %% of %.0f cycles (supervisor counter %lld)  "
+      "|dtau| p99 %.3f N·m, above 0.5 N·m %.2f %% of %d",
+      c.robot, c.plugin, static_cast<long long>(st.fallbacks), 100 * share, (t1 - t0) * 1e3,
+      static_cast<long long>(st.rate_limited_cycles), sm.p99, 100 * sm.above, sm.cycles);
   if (press.contact_t >= 0)
     std::printf("  press: force %.2f..%.2f N after the ramp, first-impact peak %.2f N", press.band_min, press.band_max,
                 press.peak);
@@ -145,6 +188,9 @@ TEST_P(Defaults, StableWithShippedParameters) {
   EXPECT_EQ(st.active, plugin);
   EXPECT_EQ(hal.state, int(hal_status_t::STATE_ENABLED)) << hal.state_reason;
   EXPECT_LT(share, kRateLimitedShareBound);
+  ASSERT_GT(sm.cycles, 1000) << "commands under the plugin";
+  EXPECT_LE(sm.p99, kSmoothP99) << "p99 of the largest joint's |Δτ| per cycle, N·m";
+  EXPECT_LE(sm.above, kSmoothAboveShare) << "share of cycles changing a torque by more than 0.5 N·m";
   if (plugin == "hybrid_force_position") {
     ASSERT_GE(press.contact_t, 0) << "no contact within 2 s of the press";
     EXPECT_GE(press.band_min, 10 * (1 - kForceBand));
