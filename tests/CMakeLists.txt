@@ -15,11 +15,11 @@ function(torquelab_timeout var seconds)
   set(${var} ${t} PARENT_SCOPE)
 endfunction()
 
-# torquelab_test(NAME src... LIBS lib... [TIMEOUT s] [LABELS label...]): one gtest executable,
+# torquelab_test(NAME src... LIBS lib... [TIMEOUT s] [LABELS label...] [RUN_SERIAL]): one gtest executable,
 # registered test by test. Label `threads`: the suite runs several threads or processes at once
 # (scripts/test-sanitizers runs these under ThreadSanitizer).
 function(torquelab_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "RUN_SERIAL" "TIMEOUT" "LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main Threads::Threads)
@@ -33,6 +33,9 @@ function(torquelab_test name)
   set(labels "")
   if(T_LABELS)
     set(labels LABELS "${T_LABELS}")
+  endif()
+  if(T_RUN_SERIAL)
+    list(APPEND labels RUN_SERIAL TRUE)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT ${discovery} PROPERTIES TIMEOUT ${T_TIMEOUT} ${labels})
 endfunction()

@@ -1,5 +1,6 @@
 #include "sim/can/bus_emulator.h"
 
+#include <algorithm>
 #include <poll.h>
 
 #include <cerrno>
@@ -51,6 +52,12 @@ void BusEmulator::feed(const ReceivedFrame& rx) {
   if (frame_stamps_)
     for (EmulatedNode* n : nodes_) n->set_time(rx.monotonic_stamp.count());  // when it was put on the bus
   for (EmulatedNode* n : nodes_) n->on_frame(rx.frame);
+}
+
+int64_t BusEmulator::next_deadline_ns() const {
+  int64_t next = INT64_MAX;
+  for (const EmulatedNode* n : nodes_) next = std::min(next, n->next_deadline_ns());
+  return next;
 }
 
 void BusEmulator::tick(int64_t now_ns) {

@@ -47,6 +47,8 @@ class BusEmulator {
   int pump(int64_t now_ns);
   /// Lets time pass for every node without reading the port (lockstep: bus time moved on).
   void tick(int64_t now_ns);
+  /// The earliest of the nodes' next deadlines (EmulatedNode::next_deadline_ns; INT64_MAX: none).
+  int64_t next_deadline_ns() const;
   /// pump() in two halves, for an owner that interleaves several buses in time order (the
   /// arm emulator in real time): take() reads every queued frame into `out` (appended;
   /// counted as pump() counts them; −1 on a port error), feed() hands one to the nodes (at its

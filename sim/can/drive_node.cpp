@@ -523,6 +523,27 @@ void DriveNode::inject_fault(uint16_t code, bool persists) {
   send_emcy(code, reg);
 }
 
+// The deadlines on_time() checks, each the first instant its test (a strict `>` for the
+// timeouts) is true: the heartbeat producer's next beat, the heartbeat consumer's silence
+// limit, the SYNC consumer's 1.5 cycles, the RPDO event timers.
+int64_t DriveNode::next_deadline_ns() const {
+  if (!powered_) return INT64_MAX;
+  int64_t next = INT64_MAX;
+  if (od_.get(0x1017, 0) > 0) next = std::min(next, next_heartbeat_ns_);
+  const auto entry = static_cast<uint32_t>(od_.get(0x1016, 1));
+  const int64_t timeout_ns = static_cast<int64_t>(entry & 0xFFFF) * 1'000'000;
+  if (consumer_armed_ && timeout_ns > 0) next = std::min(next, consumer_last_ns_ + timeout_ns + 1);
+  const int64_t cycle_ns = od_or(0x1006, 0, 0) * 1000;
+  if (sync_seen_ && !sync_timeout_sent_ && cycle_ns > 0) next = std::min(next, last_sync_ns_ + cycle_ns * 3 / 2 + 1);
+  if (nmt_ == NmtState::Operational)
+    for (int k = 0; k < 4; ++k) {
+      const Pdo& p = rpdo_[k];
+      const int64_t deadline_ns = od_.get(static_cast<uint16_t>(0x1400 + k), 5) * 1'000'000;
+      if (p.valid && p.deadline_armed && deadline_ns > 0) next = std::min(next, p.last_rx_ns + deadline_ns + 1);
+    }
+  return next;
+}
+
 void DriveNode::on_time(int64_t now_ns) {
   now_ns_ = now_ns;
   if (!powered_) return;

@@ -141,6 +141,7 @@ class DriveNode final : public EmulatedNode, private SdoWriteHooks {
   void on_frame(const can_frame& f) override;
   void on_time(int64_t now_ns) override;
   void set_time(int64_t now_ns) override { now_ns_ = now_ns; }
+  int64_t next_deadline_ns() const override;
   /// One SYNC (also called by on_frame for a frame on the 0x1005 COB-ID).
   void on_sync();
 

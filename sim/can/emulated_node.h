@@ -41,6 +41,10 @@ class EmulatedNode {
   /// hands a node what arrived before its timers look (a node woken late must not call a
   /// heartbeat lost that is waiting in its queue).
   virtual void set_time(int64_t now_ns) { (void)now_ns; }
+  /// The earliest time on_time() has something to do (a heartbeat to send, a timeout to
+  /// fire), on on_time()'s clock; INT64_MAX: none. A real-time owner sleeps until then at the
+  /// latest, so a timer fires on its own deadline and not when a frame happens to wake it.
+  virtual int64_t next_deadline_ns() const { return INT64_MAX; }
 };
 
 }  // namespace torquelab::can::emulator

@@ -214,6 +214,19 @@ std::vector<int> ArmEmulator::port_fds() const {
   return fds;
 }
 
+int64_t ArmEmulator::next_deadline_ns() const {
+  int64_t next = INT64_MAX;
+  for (const auto& e : emus_) next = std::min(next, e->next_deadline_ns());
+  return next;
+}
+
+std::chrono::nanoseconds ArmEmulator::wait_before_deadline(int64_t cap_ns) const {
+  if (lockstep_) return std::chrono::nanoseconds(cap_ns);  // bus time: timers run on frames only
+  const int64_t next = next_deadline_ns();
+  if (next == INT64_MAX) return std::chrono::nanoseconds(cap_ns);
+  return std::chrono::nanoseconds(std::clamp<int64_t>(next - monotonic_now().count(), 0, cap_ns));
+}
+
 bool ArmEmulator::run(const std::atomic<bool>& stop, int poll_ms) {
   power_on(monotonic_now().count());
   return serve(stop, poll_ms);
@@ -225,8 +238,10 @@ bool ArmEmulator::serve(const std::atomic<bool>& stop, int poll_ms) {
   while (!stop.load(std::memory_order_relaxed)) {
     for (auto& p : fds) p.revents = 0;
     // Lockstep: nothing happens but on a frame (bus time), so block; wake now and then for `stop`.
-    const int r = ::poll(fds.data(), fds.size(), lockstep_ ? 100 : poll_ms);
-    if (r < 0 && errno != EINTR) {
+    // Real time: at most poll_ms, and no later than the nodes' next deadline.
+    const int r =
+        wait_readable(fds.data(), fds.size(), wait_before_deadline(lockstep_ ? 100'000'000 : poll_ms * 1'000'000LL));
+    if (r < 0) {
       last_error_ = "poll on the CAN ports failed";
       return false;
     }
@@ -253,10 +268,13 @@ bool ArmEmulator::serve_hubs(const std::vector<Hub*>& hubs, const std::atomic<bo
     polled.clear();
     for (int fd : fds) polled.push_back({fd, POLLIN, 0});
     const int64_t before_poll = monotonic_now().count();
-    const int r = ::poll(polled.data(), polled.size(), 100);  // wake now and then for `stop`
+    // Wake now and then for `stop`; in real time also at the nodes' next deadline, so a drive's
+    // timers fire on time when no frame comes (a dead master: the heartbeat consumer's EMCY at
+    // its 0x1016 timeout, not at the next 100 ms wake-up).
+    const int r = wait_readable(polled.data(), polled.size(), wait_before_deadline(100'000'000));
     const int64_t woke = monotonic_now().count();
     if (r > 0) longest_wait_ns_ = std::max(longest_wait_ns_, woke - before_poll);
-    if (r < 0 && errno != EINTR) {
+    if (r < 0) {
       last_error_ = "poll on the hub sockets failed";
       return false;
     }

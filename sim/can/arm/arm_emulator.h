@@ -26,6 +26,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -87,6 +88,9 @@ class ArmEmulator {
   /// serve_hubs: the longest poll that ended with a frame, and the longest turn after a wake-up
   /// (coalescing, relay, nodes, plant step), ns.
   int64_t longest_wait_ns() const { return longest_wait_ns_; }
+  /// The earliest deadline of any node's timers, monotonic ns (INT64_MAX: none): in real time
+  /// serve() and serve_hubs() wake by then at the latest.
+  int64_t next_deadline_ns() const;
   int64_t longest_turn_ns() const { return longest_turn_ns_; }
 
   PlantJoints& joints() { return *joints_; }
@@ -114,6 +118,7 @@ class ArmEmulator {
   int ft_bus_ = -1;
   uint64_t rounds_ = 0;
   int64_t longest_wait_ns_ = 0, longest_turn_ns_ = 0;
+  std::chrono::nanoseconds wait_before_deadline(int64_t cap_ns) const;
   void complete_rounds();
   int pump_in_time_order(int64_t now_ns);
   std::vector<ReceivedFrame> batch_;

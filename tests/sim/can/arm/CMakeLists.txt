@@ -10,3 +10,7 @@ torquelab_test(test_can_faults test_can_faults.cpp
 # holding torque, disable by 0x0007, a brake that takes time to close.
 torquelab_test(test_real_drives test_real_drives.cpp
   LIBS torquelab_arm_emulator torquelab_model TIMEOUT 120)
+# The emulated arm's timers on their own deadlines in real time (a frozen master's heartbeat
+# timeout seen from the bus, in ms): alone, since a loaded host delays the emulator's wake-up.
+torquelab_test(test_emulator_time test_emulator_time.cpp
+  LIBS torquelab_arm_emulator torquelab_model TIMEOUT 60 LABELS realtime RUN_SERIAL)
