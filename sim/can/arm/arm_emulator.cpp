@@ -205,7 +205,34 @@ int ArmEmulator::pump_in_time_order(int64_t now_ns) {
                    [&](size_t a, size_t b) { return batch_[a].monotonic_stamp < batch_[b].monotonic_stamp; });
   for (size_t k : order_) emus_[origin_[k]]->feed(batch_[k]);
   for (auto& e : emus_) e->tick(now_ns);
+  free_run(now_ns);
   return static_cast<int>(batch_.size());
+}
+
+// A real arm moves through time whether or not the master sends SYNCs: under the last target
+// while a drive keeps it, then under its quick-stop reaction (no torque) until its brake holds.
+// The plant steps on SYNCs (each drive's advance); with none for two periods it is moved here,
+// one period per step (the brakes' closing delays count steps), and the next SYNC round only
+// catches up. Once every brake holds nothing can move, and it stops.
+void ArmEmulator::free_run(int64_t now_ns) {
+  uint64_t syncs = 0;
+  for (const auto& e : emus_) syncs += e->stats().syncs;
+  if (syncs != syncs_seen_) {
+    syncs_seen_ = syncs;
+    moved_to_ns_ = now_ns;  // the drives' advance() moved it to this SYNC
+    return;
+  }
+  if (!free_running() || now_ns - moved_to_ns_ < 2 * period_ns_) return;
+  const int64_t steps = std::min<int64_t>((now_ns - moved_to_ns_) / period_ns_, 100);
+  for (int64_t k = 0; k < steps && free_running(); ++k) joints_->free_step(period_ns_ * 1e-9);
+  moved_to_ns_ += steps * period_ns_;
+}
+
+bool ArmEmulator::free_running() const {
+  if (lockstep_ || moved_to_ns_ < 0) return false;
+  for (int i = 0; i < joints_->num_joints(); ++i)
+    if (!joints_->braked(i)) return true;
+  return false;
 }
 
 std::vector<int> ArmEmulator::port_fds() const {
@@ -222,7 +249,8 @@ int64_t ArmEmulator::next_deadline_ns() const {
 
 std::chrono::nanoseconds ArmEmulator::wait_before_deadline(int64_t cap_ns) const {
   if (lockstep_) return std::chrono::nanoseconds(cap_ns);  // bus time: timers run on frames only
-  const int64_t next = next_deadline_ns();
+  int64_t next = next_deadline_ns();
+  if (free_running()) next = std::min(next, moved_to_ns_ + 2 * period_ns_);  // the plant's next move
   if (next == INT64_MAX) return std::chrono::nanoseconds(cap_ns);
   return std::chrono::nanoseconds(std::clamp<int64_t>(next - monotonic_now().count(), 0, cap_ns));
 }

@@ -115,6 +115,12 @@ class ArmEmulator {
   std::string last_error_;
   bool lockstep_ = false;
   int64_t period_ns_ = 1'000'000;
+  // Real time: the plant moves when no SYNC comes (free_run): the SYNC count of every bus at
+  // the last pump, when it last grew, and the time the plant has been moved to since.
+  uint64_t syncs_seen_ = 0;
+  int64_t moved_to_ns_ = -1;  // -1: no SYNC yet (the arm is still; nothing to move)
+  void free_run(int64_t now_ns);
+  bool free_running() const;
   int ft_bus_ = -1;
   uint64_t rounds_ = 0;
   int64_t longest_wait_ns_ = 0, longest_turn_ns_ = 0;

@@ -73,6 +73,8 @@ void PlantJoints::advance_from(int i, double dt_s) {
   advances_[i] = steps_;
 }
 
+void PlantJoints::free_step(double dt_s) { step(dt_s); }
+
 void PlantJoints::step_round() {
   step(0.0);
   for (auto& a : advances_) a = steps_;

@@ -86,6 +86,10 @@ class PlantJoints {
   /// it (the drives latch first, then the owner steps, then the drives answer); every joint
   /// has then seen the step. The brakes follow the rule above.
   void step_round();
+  /// Real time with no SYNC (a dead or frozen master): one step of dt_s under the torques the
+  /// drives apply now (their last target, or none once a drive left Operation enabled), the
+  /// brakes as at a SYNC round. The next SYNC round then only catches up (the time is spent).
+  void free_step(double dt_s);
 
  private:
   class Joint;

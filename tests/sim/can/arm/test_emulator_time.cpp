@@ -177,5 +177,89 @@ TEST(EmulatorTime, AFrozenMasterIsReportedByEveryDriveAtItsHeartbeatTimeout) {
   backend.reset();
 }
 
+// With no SYNC the arm still moves (a real arm does not wait for its master): the same frozen
+// master, joint 2's drive with a holding brake that closes 50 ms after the drive leaves
+// Operation enabled (a drive profile, as some drives' brake closing times are), the others at
+// once. From the freeze joint 2 keeps its last target, the holding torque, for the drives'
+// 30 ms watch of the master, so the arm stays; then the quick stop takes the torque off and the
+// others' brakes hold, so joint 2 alone falls under gravity until its brake closes:
+// Δq₂ = −½ (g₂ / M₂₂) T² with T = 50 ms (M₂₂ of the whole model, the other joints locked; the
+// 0.5 N·m·s/rad of viscous friction changes it by under 1 %). Before, the plant stepped on SYNCs
+// only, and a dead master froze the emulated arm.
+TEST(EmulatorTime, WithNoSyncTheArmMovesUnderTheDrivesTorquesUntilItsBrakesHold) {
+  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  CanBackendConfig cfg =
+      master::load_can_config(std::string(TORQUELAB_SOURCE_DIR) + "/tests/sim/can/arm/data/can.yaml");
+  std::map<std::string, std::string> renamed;
+  for (auto& b : cfg.buses) {
+    renamed[b.name] = test::bus_name("sag-" + b.name);
+    b.name = renamed[b.name];
+  }
+  for (auto& j : cfg.joints) j.bus = renamed.at(j.bus);
+  if (cfg.ft) cfg.ft->bus = renamed.at(cfg.ft->bus);
+  cfg.lockstep = false;
+  cfg.master_heartbeat_ms = 10;
+  cfg.drive_watch_master_ms = 30;
+  constexpr int64_t kEngageMs = 50;  // longer: the tool reaches the table (at about 0.07 rad)
+  cfg.joints[1].emulate.brake_engage_ms = kEngageMs;
+
+  std::vector<std::unique_ptr<Hub>> hubs;
+  for (const auto& b : cfg.buses) {
+    hubs.push_back(std::make_unique<Hub>(b.name));
+    hubs.back()->start();
+  }
+  auto emu = std::make_unique<ArmEmulator>(robot, cfg, sim::PlantOptions{}, /*lockstep=*/false);
+  auto backend = std::make_unique<CanBackend>(cfg);
+  ASSERT_TRUE(test::wait_until([&] {
+    for (auto& h : hubs)
+      if (h->client_count() != 2) return false;
+    return true;
+  }));
+  std::atomic<bool> stop_emu{false};
+  bool served = true;
+  emu->power_on(monotonic_now().count());
+  std::thread server([&] { served = emu->serve(stop_emu, /*poll_ms=*/100); });
+  backend->bring_up(std::chrono::milliseconds(10'000));
+  std::vector<hal::Drive*> drives = backend->drives();
+  Model model(robot);
+  ModelData d = model.make_data();
+  VectorN q(kJoints), qd = VectorN::Zero(kJoints);
+  for (int i = 0; i < kJoints; ++i) q[i] = drives[i]->read().position;
+  model.compute(q, qd, d);
+  for (int i = 0; i < kJoints; ++i) drives[i]->enable();
+  auto next = std::chrono::steady_clock::now();
+  for (int k = 0; k < 300; ++k) {
+    for (int i = 0; i < kJoints; ++i) drives[i]->write_torque(d.g[i]);
+    backend->write();
+    backend->read();
+    next += std::chrono::milliseconds(1);
+    std::this_thread::sleep_until(next);
+  }
+  double q2_frozen = 0;
+  for (int i = 0; i < kJoints; ++i) q[i] = drives[i]->read().position;
+  q2_frozen = q[1];
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));  // watch 30 ms + brake 50 ms, and at rest
+  stop_emu = true;
+  server.join();
+  ASSERT_TRUE(served) << emu->last_error();
+  std::vector<double> qt(kJoints), qdt(kJoints);
+  emu->joints().plant().true_joint_state(qt.data(), qdt.data());
+  model.compute(q, qd, d);
+  const double T = kEngageMs * 1e-3, expected = -0.5 * d.g[1] / d.M(1, 1) * T * T;
+  const double fell = qt[1] - q2_frozen;
+  std::printf("joint 2 after the master froze: moved %.4f rad (closed form %.4f rad), at rest %.2e rad/s\n", fell,
+              expected, std::abs(qdt[1]));
+  EXPECT_GT(std::abs(expected), 0.01) << "the test needs a visible fall";
+  EXPECT_NEAR(fell, expected, 0.05 * std::abs(expected)) << "joint 2 fell for its brake's closing time";
+  EXPECT_LT(std::abs(qdt[1]), 1e-6) << "the brake holds it";
+  for (int i = 0; i < kJoints; ++i) {
+    EXPECT_TRUE(emu->joints().braked(i)) << "joint " << i + 1;
+    if (i != 1) {
+      EXPECT_NEAR(qt[i], q[i], 2e-3) << "joint " << i + 1 << " was braked at once";
+    }
+  }
+  backend.reset();
+}
+
 }  // namespace
 }  // namespace torquelab::can::emulator::arm
