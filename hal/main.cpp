@@ -39,7 +39,7 @@ struct Usage : std::runtime_error {
 
 const char* kUsage =
     "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep] [--rate HZ]\n"
-    "                     [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS] [--status-rate HZ] [--no-rt]\n"
+    "                     [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS] [--status-rate HZ] [--seed N] [--no-rt]\n"
     "                     [--can CAN.yaml] [--can-hub [--hub-namespace NS]] [--bus-check-ms MS]   (--help: every\n"
     "                     option)\n";
 
@@ -72,6 +72,9 @@ std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, bool& 
   value("bus-check-ms", "MS",
         "listen this long before starting for another HAL on the prefix's channels and refuse to start if one is "
         "heard (default 300; 0 = do not listen)");
+  value("seed", "N",
+        "sim: the simulated sensor's noise seed (default: the robot file's sim.seed); the noise is on only where "
+        "the robot file sets sim.ft_noise > 0");
   app->add_flag("--no-rt", no_rt, "do not try SCHED_FIFO / mlockall / timer slack");
   app->add_flag("--can-hub", can_hub,
                 "can: every bus is a userspace hub bus of that name (torquelab-can-hub, torquelab-arm-emulator) "
@@ -94,6 +97,7 @@ struct Cli {
   bool can_hub = false;
   double rate = 1000, watchdog_ms = 20, status_rate = 20, bus_check_ms = 300;
   bool rt = true;
+  long long seed = -1;  // < 0: the robot file's sim.seed
 };
 
 Cli parse(int argc, char** argv) {
@@ -125,6 +129,11 @@ Cli parse(int argc, char** argv) {
   if (v.count("watchdog-ms")) c.watchdog_ms = number("watchdog-ms", v["watchdog-ms"], 1, 10000);
   if (v.count("status-rate")) c.status_rate = number("status-rate", v["status-rate"], 10, 50);
   if (v.count("bus-check-ms")) c.bus_check_ms = number("bus-check-ms", v["bus-check-ms"], 0, 10000);
+  if (v.count("seed")) {
+    const double s = number("seed", v["seed"], 0, 4294967295.0);
+    if (s != std::floor(s)) throw Usage("--seed: '" + v["seed"] + "' is not a whole number");
+    c.seed = static_cast<long long>(s);
+  }
   if (v.count("prefix")) c.prefix = v["prefix"];
   if (c.prefix.empty() || c.prefix.find_first_not_of(
                               "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_") != std::string::npos)
@@ -152,6 +161,7 @@ int main(int argc, char** argv) {
   try {
     cli = parse(argc, argv);
     robot = load_robot(cli.robot);
+    if (cli.seed >= 0) robot.config.sim.seed = static_cast<unsigned>(cli.seed);
     if (robot.config.has_ft_sensor() && !robot.config.ft_limits.enabled)
       std::cerr << "torquelab-hal: warning: " << cli.robot << " has an F/T sensor but no ft_limits: the HAL's "
                 << "contact-force reflex is off\n";

@@ -43,7 +43,7 @@ target_include_directories(torquelab_cli11 SYSTEM PUBLIC ${CLI11_INCLUDE_DIR})
 
 add_executable(torquelab torquelab/main.cpp torquelab/cli_spec.cpp torquelab/cmd_model.cpp torquelab/args.cpp
                torquelab/cmd_stack.cpp torquelab/cmd_up.cpp torquelab/cmd_log.cpp torquelab/cmd_spy.cpp
-               torquelab/cmd_experiment.cpp torquelab/cmd_export.cpp torquelab/cmd_doctor.cpp
+               torquelab/cmd_experiment.cpp torquelab/cmd_sweep.cpp torquelab/cmd_export.cpp torquelab/cmd_doctor.cpp
                torquelab/cmd_check_plugin.cpp torquelab/cmd_new_controller.cpp)
 # The tree's `git describe` when the build was configured: what an installed program records in a
 # run's metadata (a build-tree program asks git at run time).

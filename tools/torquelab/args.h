@@ -22,16 +22,24 @@ class Options {
   void set(const std::string& name, const std::string& value) { values_[name] = value; }
   void set_flag(const std::string& name) { flags_.insert(name); }
   void add_positional(const std::string& value) { positional_.push_back(value); }
+  /// A repeatable option (OptionSpec::repeat): every value given, in order.
+  void add_value(const std::string& name, const std::string& value) { lists_[name].push_back(value); }
 
   std::optional<std::string> get(const std::string& name) const;
   std::string require(const std::string& name) const;
   bool flag(const std::string& name) const { return flags_.count(name) > 0; }
   const std::vector<std::string>& positional() const { return positional_; }
+  /// Every value of a repeatable option, in the order given (empty when absent).
+  std::vector<std::string> all(const std::string& name) const {
+    auto it = lists_.find(name);
+    return it == lists_.end() ? std::vector<std::string>{} : it->second;
+  }
 
  private:
   std::map<std::string, std::string> values_;
   std::set<std::string> flags_;
   std::vector<std::string> positional_;
+  std::map<std::string, std::vector<std::string>> lists_;
 };
 
 /// "1.0,2,-3e-1" → {1, 2, -0.3}. Every entry must be a finite number; with `expected` > 0 the

@@ -51,6 +51,7 @@ std::vector<CommandSpec> make_specs() {
         kPlugins,
         {"rate", "HZ", "cycle rate (default 1000)"},
         kWatchdog,
+        {"seed", "N", "sim: the simulated sensor noise's seed (default: the robot file's sim.seed)"},
         {"can", "CAN.yaml", "can: buses and drives (default: can.yaml beside ROBOT.yaml)"},
         kNoRt,
         kEmulate},
@@ -101,7 +102,10 @@ std::vector<CommandSpec> make_specs() {
       {"summarize",
        "a recording per phase: torque steps, goal errors, contact force, plots",
        {{"LOG", "", "the recording (RUN.lcmlog)"}},
-       {{"robot", "ROBOT.yaml", "the robot it ran (required)"}, kPrefix, {"plots", "DIR", "write plots into DIR"}}},
+       {{"robot", "ROBOT.yaml", "the robot it ran (required)"},
+        kPrefix,
+        {"plots", "DIR", "write plots into DIR"},
+        {"json", "FILE", "also write the figures as JSON into FILE"}}},
       {"experiment",
        "run an experiment file: stack up, record, run the steps, summarize",
        {{"FILE", "", "the experiment (FILE.yaml)"}},
@@ -112,10 +116,43 @@ std::vector<CommandSpec> make_specs() {
         {"check", "", "check the file and list its steps, run nothing"},
         {"runs", "DIR", "where recordings go (default runs)"},
         {"plots", "DIR", "where plots go (default plots)"},
+        {"no-plots", "", "summarize without plots (the figures and RUN.summary.json only)"},
+        {"param", "CONTROLLER.NAME=VALUE",
+         "set a controller parameter for the whole run: before the first step, and in place of the file's own "
+         "param steps for it",
+         true},
+        {"seed", "N", "sim: the simulated sensor noise's seed (default: the robot file's sim.seed)"},
         kPlugins,
         kNoRt,
         kLcmUrl,
-        kPrefix}},
+        kPrefix},
+       false,
+       "Besides the recording (RUN.lcmlog) it writes RUN.run.json (what ran) and RUN.summary.json (the summary's "
+       "figures per phase, and the result: done, or the reason it stopped)."},
+      {"sweep",
+       "a parameter study: the lockstep experiment for every combination of parameter values, in parallel, one "
+       "table of the summaries",
+       {{"FILE", "", "the experiment (FILE.yaml)"}},
+       {{"param", "CONTROLLER.NAME=V1,V2,...",
+         "a parameter and its values (required; repeat it: every combination runs)", true},
+        {"seeds", "N",
+         "run each combination N times, with sim seeds 1..N (the sim's sensor noise; with no noise in the robot "
+         "file the runs are identical: lockstep is deterministic)"},
+        {"jobs", "N", "runs at once (default 1), each on its own LCM port"},
+        {"out", "DIR", "where run-K/ folders, sweep.csv and sweep_goal_error.png go (default sweeps/NAME-STAMP)"},
+        {"port-base", "PORT", "run K talks LCM on port PORT+K-1 (default 7771; udpm, ttl=0: this host only)"},
+        {"plan", "", "write DIR/plan.txt, one `torquelab experiment` command per run, and run nothing"},
+        {"collect", "", "run nothing: make the table from the run-K/ folders a plan already ran"},
+        {"plots", "", "also each run's own plots (DIR/run-K/plots; off by default: a sweep skips them)"},
+        kPlugins},
+       false,
+       "Every run is `torquelab experiment FILE --mode lockstep` with its --param values, --seed, and its own "
+       "--lcm-url port: a pure function of the file, the parameters and the seed. Names are checked first: an "
+       "unknown controller or parameter stops the sweep before any run starts; a value the controller refuses "
+       "(out of its bounds) fails that run, listed in the table with the reason, and the others go on.\n"
+       "  torquelab sweep experiments/demo.yaml --param computed_torque.k_pos=100,150,200,250 --jobs 2\n"
+       "  torquelab sweep FILE --param ... --out DIR --plan; parallel --jobs 8 :::: DIR/plan.txt; "
+       "torquelab sweep FILE --param ... --out DIR --collect"},
       {"export",
        "a recording as tables: one per channel, SI units, with the run's metadata",
        {{"RUN", "", "the recording (RUN.lcmlog)"}},
@@ -165,6 +202,15 @@ void declare(CLI::App& app, const CommandSpec& c, Options* into) {
     if (o.value.empty()) {
       app.add_flag_callback(
           flag, [into, name = o.name] { into->set_flag(name); }, o.help);
+    } else if (o.repeat) {
+      app.add_option_function<std::vector<std::string>>(
+             flag,
+             [into, name = o.name](const std::vector<std::string>& v) {
+               for (const std::string& x : v) into->add_value(name, x);
+             },
+             o.help)
+          ->type_name(o.value)
+          ->allow_extra_args(false);
     } else {
       app.add_option_function<std::string>(
              flag, [into, name = o.name](const std::string& v) { into->set(name, v); }, o.help)
@@ -190,7 +236,8 @@ const CommandSpec& command_spec(const std::string& name) {
 std::string usage_line(const CommandSpec& c) {
   std::string s = "torquelab " + c.name;
   for (const OptionSpec& p : c.positionals) s += " " + p.name;
-  for (const OptionSpec& o : c.options) s += " [--" + o.name + (o.value.empty() ? "" : " " + o.value) + "]";
+  for (const OptionSpec& o : c.options)
+    s += " [--" + o.name + (o.value.empty() ? "" : " " + o.value) + "]" + (o.repeat ? "..." : "");
   if (c.stack) s += " [--prefix ARM] [--lcm-url URL] [--timeout S]";
   return s;
 }

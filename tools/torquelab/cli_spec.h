@@ -13,6 +13,7 @@ struct OptionSpec {
   std::string name;   // without the leading "--"
   std::string value;  // the value's name in the help ("FILE", "sim|can"); "" = a flag
   std::string help;
+  bool repeat = false;  // may be given more than once (Options::all)
 };
 
 struct CommandSpec {

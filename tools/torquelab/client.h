@@ -19,6 +19,10 @@ namespace torquelab::cli {
 /// command line of `enable`, say (cli_spec.cpp).
 inline Options stack_options(const Args& args) { return Options("enable", args); }
 
+/// The newest answer a Client of this process got or gave up on: the reply's message, or what was not
+/// answered ("no reply from ..."). `torquelab experiment` names it as the reason a step was refused.
+std::string last_reply();
+
 class Client {
  public:
   explicit Client(const Options& opt);

@@ -49,6 +49,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -170,6 +171,32 @@ void write_run_info(const std::string& file, const Experiment& x, const std::str
   std::ofstream out(file);
   out << j.dump(2) << "\n";
   if (!out) std::fprintf(stderr, "torquelab experiment: cannot write %s (the run's metadata)\n", file.c_str());
+}
+
+/// The run's result into RUN.summary.json (beside the figures `torquelab summarize --json` wrote
+/// there, if it could): "result" done or stopped, the reason, the --param settings and the seed.
+void write_result(const std::string& file, bool ok, const std::string& reason, const std::vector<std::string>& params,
+                  const std::optional<std::string>& seed) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  {
+    std::ifstream in(file);
+    if (in) {
+      try {
+        j = nlohmann::ordered_json::parse(in);
+      } catch (const nlohmann::json::exception&) {
+        j = nlohmann::ordered_json::object();
+      }
+    }
+  }
+  nlohmann::ordered_json r;
+  r["result"] = ok ? "done" : "stopped";
+  r["reason"] = ok ? "" : reason.empty() ? std::string("stopped early") : reason;
+  r["params"] = params;
+  r["seed"] = seed ? nlohmann::ordered_json(std::stoll(*seed)) : nlohmann::ordered_json();
+  for (auto it = j.begin(); it != j.end(); ++it) r[it.key()] = it.value();
+  std::ofstream out(file);
+  out << r.dump(2) << "\n";
+  if (!out) std::fprintf(stderr, "torquelab experiment: cannot write %s (the run's result)\n", file.c_str());
 }
 
 std::string stamp() {
@@ -300,6 +327,23 @@ int cmd_experiment(const Args& args) {
     // run would depend on the host after all. --watchdog-ms still sets it.
     x.watchdog_ms = kLockstepWatchdogMs;
   }
+  // --param C.N=V: for the whole run (a sweep's point), before the first step and in place of the
+  // file's own param steps for it. The supervisor checks the name and the bounds, as for `torquelab
+  // param`: a refusal stops the run like any refused step.
+  for (const std::string& text : opt.all("param")) {
+    const ParamValues p = parse_param_values(text, "param");
+    if (p.values.size() != 1)
+      throw UsageError{"--param " + p.key() + ": one value per run (a list of values is `torquelab sweep`'s)"};
+    set_param_for_run(x, p.controller, p.name, p.values[0]);
+  }
+  std::optional<std::string> seed;
+  if (auto v = opt.get("seed")) {
+    const double d = parse_number(*v, "seed");
+    if (d < 0 || d > 4294967295.0 || d != std::floor(d))
+      throw UsageError{"--seed: '" + *v + "' (expected a whole number 0..4294967295)"};
+    if (x.backend != "sim") throw UsageError{"--seed: only with backend sim (the seed is the simulated sensor's)"};
+    seed = *v;
+  }
   std::printf("experiment %s: robot %s, backend %s, HAL %s%s, %zu steps\n", x.name.c_str(), x.robot.c_str(),
               x.backend.c_str(), x.mode.c_str(),
               x.watchdog_ms > 0 ? (", watchdog " + format_number(x.watchdog_ms) + " ms").c_str() : "", x.steps.size());
@@ -343,6 +387,7 @@ int cmd_experiment(const Args& args) {
   if (self_ec) throw std::runtime_error("cannot find the torquelab executable (/proc/self/exe)");
   std::vector<std::string> up = {self, "up", "--backend", x.backend, "--robot", x.robot, "--mode", x.mode};
   if (x.watchdog_ms > 0) up.insert(up.end(), {"--watchdog-ms", format_number(x.watchdog_ms)});
+  if (seed) up.insert(up.end(), {"--seed", *seed});
   if (opt.flag("no-rt")) up.push_back("--no-rt");
   if (opt.flag("emulate")) {
     if (x.backend != "can") throw UsageError{"--emulate: only with backend can (the file says " + x.backend + ")"};
@@ -370,9 +415,11 @@ int cmd_experiment(const Args& args) {
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
   int rc = 0;
+  std::string reason;  // why the run stopped early (RUN.summary.json)
   if (!up_ok) {
     std::fprintf(stderr, "torquelab experiment: the stack did not come up; see %s.stack.log\n", base.c_str());
     rc = 1;
+    reason = "the stack did not come up (" + base + ".stack.log)";
   }
   std::unique_ptr<LockstepClock> clock;
   if (rc == 0 && x.mode == "lockstep") {
@@ -380,6 +427,7 @@ int cmd_experiment(const Args& args) {
     if (!clock->hold_here()) {
       std::fprintf(stderr, "torquelab experiment: lockstep: the HAL did not take the gate (RUN_TO)\n");
       rc = 1;
+      reason = "lockstep: the HAL did not take the gate (RUN_TO)";
     } else {
       std::printf("lockstep: the experiment runs on the HAL's clock (from step %lld)\n",
                   static_cast<long long>(clock->position()));
@@ -393,7 +441,10 @@ int cmd_experiment(const Args& args) {
       std::printf("   [%d] wait %s s\n", s.number, format_number(s.seconds).c_str());
       std::fflush(stdout);
       if (clock) {  // HAL time: the plant runs s.seconds and waits there
-        if (!clock->run_to(clock->position() + clock->steps_for(s.seconds))) rc = 1;
+        if (!clock->run_to(clock->position() + clock->steps_for(s.seconds))) {
+          rc = 1;
+          reason = "step " + std::to_string(s.number) + " (wait): the HAL did not reach the step it was sent to";
+        }
       } else {
         const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(s.seconds);
         while (!g_interrupted && std::chrono::steady_clock::now() < until)
@@ -414,17 +465,21 @@ int cmd_experiment(const Args& args) {
         std::fprintf(stderr, "torquelab experiment: step %d (%s) was refused: stopping the experiment\n", s.number,
                      s.shown().c_str());
         rc = 1;
+        reason = (s.number ? "step " + std::to_string(s.number) : std::string("--param")) + " (" + s.shown() +
+                 ") refused: " + last_reply();
       }
     }
     std::fflush(stdout);
     if (g_interrupted) {
       std::fprintf(stderr, "torquelab experiment: interrupted after step %d\n", s.number);
       rc = 1;
+      reason = "interrupted after step " + std::to_string(s.number);
     }
     if (rc == 0 && up_child.exited()) {
       std::fprintf(stderr, "torquelab experiment: the stack stopped during step %d; see %s.stack.log\n", s.number,
                    base.c_str());
       rc = 1;
+      reason = "the stack stopped during step " + std::to_string(s.number) + " (" + base + ".stack.log)";
     }
   }
   if (rc != 0 && up_ok && !up_child.exited()) {  // leave the arm safe: drives off before the stack stops
@@ -437,16 +492,19 @@ int cmd_experiment(const Args& args) {
   if (fs::exists(log, ec)) {
     std::printf("\nrecording %s — per phase:\n", log.c_str());
     std::fflush(stdout);
-    Args sum = {log, "--robot", x.robot, "--plots", plots + "/" + fs::path(base).filename().string()};
+    Args sum = {log, "--robot", x.robot, "--json", base + ".summary.json"};
+    if (!opt.flag("no-plots")) sum.insert(sum.end(), {"--plots", plots + "/" + fs::path(base).filename().string()});
     if (auto v = opt.get("prefix")) sum.insert(sum.end(), {"--prefix", *v});
     try {
       cmd_summarize(sum);
     } catch (const UsageError& e) {
       std::fprintf(stderr, "torquelab experiment: summary: %s\n", e.message.c_str());
+      if (reason.empty()) reason = "summary: " + e.message;
     }
     std::printf("replay it onto a private bus:  lcm-logplayer --lcm-url='udpm://239.255.76.67:7700?ttl=0' %s\n",
                 log.c_str());
   }
+  write_result(base + ".summary.json", rc == 0, reason, opt.all("param"), seed);
   std::printf("%s\n", rc == 0 ? "experiment done" : "experiment stopped early (see above)");
   return rc;
 }

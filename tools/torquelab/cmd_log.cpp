@@ -28,38 +28,14 @@
 #include "torquelab/joint_state_t.hpp"
 #include "torquelab/setpoint_t.hpp"
 #include "torquelab/smoothness.h"
+#include "torquelab/summary.h"
 #include "torquelab/supervisor_status_t.hpp"
 #include "torquelab/wrench_t.hpp"
 
 namespace torquelab::cli {
-namespace {
 
-struct Sample {
-  double t;                  // s, HAL time
-  Eigen::Vector3d tip;       // m, base frame
-  Eigen::Matrix3d R_sensor;  // base ← sensor
-  std::vector<double> tau;   // N·m, HAL applied torque
-};
-
-struct Phase {
-  std::string controller;
-  double t0 = 0, t1 = 0;
-  double max_step = 0, switch_step = 0, travel = 0;
-  double force_sum = 0, force_min = 1e9, force_max = -1e9;
-  int force_n = 0;
-  bool has_goal = false;  // a pose goal was given during this phase
-  Eigen::Vector3d goal = Eigen::Vector3d::Zero(), tip_end = Eigen::Vector3d::Zero();
-  Eigen::Vector3d goal_axes = Eigen::Vector3d::Ones();  // position axes the goal names (1) or leaves free (0)
-};
-
-}  // namespace
-
-int cmd_summarize(const Args& args) {
-  const Options opt("summarize", args);
-  if (opt.positional().size() != 1) throw UsageError{"expected one LOG file"};
-  const std::string file = opt.positional()[0];
-  const std::string prefix = opt.get("prefix").value_or("ARM");
-  const RobotDescription robot = load_robot(opt.require("robot"));
+RunSummary summarize_recording(const std::string& file, const RobotDescription& robot, const std::string& prefix) {
+  using Sample = RunSummary::Sample;
   Model model(robot);
   ModelData d = model.make_data();
   const int n = robot.config.num_joints();
@@ -69,32 +45,34 @@ int cmd_summarize(const Args& args) {
 
   lcm::LogFile log(file, "r");
   if (!log.good()) throw UsageError{"cannot read LCM log '" + file + "'"};
-  std::vector<Sample> samples;
+  RunSummary out;
+  out.file = file;
+  out.robot_name = robot.config.name;
+  out.prefix = prefix;
+  out.has_sensor = sensor;
+  std::vector<Sample>& samples = out.samples;
+  std::vector<PhaseFigures>& phases = out.phases;
   std::map<int64_t, double> time_of_seq;
-  std::vector<Phase> phases;
   std::vector<std::pair<double, std::vector<double>>> commands;
-  std::vector<std::pair<double, double>> contact;  // t, fz on the environment (N)
   std::string active;
   SmoothnessMeter smooth;
-  double rate_step = 0;  // N·m per cycle
-  int64_t malformed = 0;
   double now = 0;
   while (const lcm::LogEvent* ev = log.readNextEvent()) {
     if (ev->channel == channels::joint_state(prefix)) {
       auto m = channels::decode<joint_state_t>(ev->data, ev->datalen);
       if (!m || m->num_joints != n) {
-        ++malformed;
+        ++out.malformed;
         continue;
       }
       now = m->utime * 1e-6;
       // The cycle period from the first two consecutive states: the rate limit's step per cycle.
-      if (rate_step == 0 && time_of_seq.count(m->seq - 1))
-        rate_step = robot.config.torque_rate_limit * (now - time_of_seq[m->seq - 1]);
+      if (out.rate_step == 0 && time_of_seq.count(m->seq - 1))
+        out.rate_step = robot.config.torque_rate_limit * (now - time_of_seq[m->seq - 1]);
       time_of_seq[m->seq] = now;
       model.compute_kinematics(Eigen::Map<const Eigen::VectorXd>(m->position.data(), n), VectorN::Zero(n), d);
       samples.push_back({now, d.tip_position, d.tip_rotation * R_tip_sensor, m->torque_applied});
       if (!phases.empty()) {
-        Phase& p = phases.back();
+        PhaseFigures& p = phases.back();
         if (samples.size() > 1) p.travel += (samples.back().tip - samples[samples.size() - 2].tip).norm();
         p.t1 = now;
         p.tip_end = d.tip_position;
@@ -102,7 +80,7 @@ int cmd_summarize(const Args& args) {
     } else if (ev->channel == channels::joint_command(prefix)) {
       auto m = channels::decode<joint_command_t>(ev->data, ev->datalen);
       if (!m) {
-        ++malformed;
+        ++out.malformed;
         continue;
       }
       auto it = time_of_seq.find(m->state_seq);
@@ -113,14 +91,14 @@ int cmd_summarize(const Args& args) {
         double step = 0;
         for (size_t j = 0; j < a.size() && j < m->torque.size(); ++j)
           step = std::max(step, std::abs(m->torque[j] - a[j]));
-        Phase& p = phases.back();
+        PhaseFigures& p = phases.back();
         p.max_step = std::max(p.max_step, step);
         if (commands.back().first - p.t0 < 0.05) p.switch_step = std::max(p.switch_step, step);
       }
     } else if (ev->channel == channels::ft(prefix) && sensor && !samples.empty()) {
       auto m = channels::decode<wrench_t>(ev->data, ev->datalen);
       if (!m) {
-        ++malformed;
+        ++out.malformed;
         continue;
       }
       const Eigen::Matrix3d& R = samples.back().R_sensor;
@@ -128,10 +106,10 @@ int cmd_summarize(const Args& args) {
       reading << m->force[0], m->force[1], m->force[2], m->torque[0], m->torque[1], m->torque[2];
       // Environment on tool = reading − tool weight; the tool pushes on the environment with −that.
       const double fz = -(R * tool.contact_at_sensor(reading, R).head<3>()).z();
-      contact.push_back({now, fz});
+      out.contact.push_back({now, fz});
       smooth.on_contact_force(now, -fz);
       if (!phases.empty()) {
-        Phase& p = phases.back();
+        PhaseFigures& p = phases.back();
         p.force_min = std::min(p.force_min, fz);
         p.force_max = std::max(p.force_max, fz);
         if (fz < -1.0) {  // pressing on the table (more than 1 N): the in-contact mean
@@ -142,7 +120,7 @@ int cmd_summarize(const Args& args) {
     } else if (ev->channel == channels::setpoint(prefix)) {
       auto m = channels::decode<setpoint_t>(ev->data, ev->datalen);
       if (!m) {
-        ++malformed;
+        ++out.malformed;
         continue;
       }
       const std::vector<int>& axes = robot.config.task_axes;
@@ -152,16 +130,19 @@ int cmd_summarize(const Args& args) {
         phases.back().goal = Eigen::Vector3d(m->values[0], m->values[1], m->values[2]);
       } else if (m->kind == setpoint_t::POSE && axes.size() < 6 && m->num_values == static_cast<int>(axes.size()) &&
                  !phases.empty()) {  // a position-only task space: the values of the declared axes
-        Phase& ph = phases.back();
+        PhaseFigures& ph = phases.back();
         ph.has_goal = true;
         ph.goal_axes.setZero();
         for (size_t i = 0; i < axes.size(); ++i)
           if (axes[i] < 3) ph.goal[axes[i]] = m->values[i], ph.goal_axes[axes[i]] = 1;
+      } else if (m->kind == setpoint_t::WRENCH && (m->force_mask & 4) && m->num_values == 6 && !phases.empty()) {
+        phases.back().has_force_goal = true;  // z force-controlled: the force the tool applies along z
+        phases.back().force_goal = m->values[2];
       }
     } else if (ev->channel == channels::supervisor_status(prefix)) {
       auto m = channels::decode<supervisor_status_t>(ev->data, ev->datalen);
       if (!m) {
-        ++malformed;
+        ++out.malformed;
         continue;
       }
       // A phase begins when the switch to it begins (cross-fade under way).
@@ -171,7 +152,7 @@ int cmd_summarize(const Args& args) {
       smooth.on_status(a, now, !m->blending_to.empty(), m->rate_limited_cycles);
       if (a != active) {
         active = a;
-        Phase p;
+        PhaseFigures p;
         p.controller = a;
         p.t0 = p.t1 = now;
         phases.push_back(p);
@@ -179,33 +160,92 @@ int cmd_summarize(const Args& args) {
     }
   }
   if (samples.empty()) throw UsageError{"no " + channels::joint_state(prefix) + " messages in '" + file + "'"};
+  out.commands = commands.size();
+  smooth.set_rate_step(out.rate_step);
+  out.smoothness = smooth.phases();
+  return out;
+}
 
-  std::printf("%s: %.1f s of %s, %zu states, %zu commands%s\n", file.c_str(), samples.back().t - samples.front().t,
-              robot.config.name.c_str(), samples.size(), commands.size(),
-              malformed ? (", " + std::to_string(malformed) + " malformed messages skipped").c_str() : "");
+nlohmann::ordered_json summary_json(const RunSummary& s) {
+  using J = nlohmann::ordered_json;
+  J j;
+  j["file"] = s.file;
+  j["robot"] = s.robot_name;
+  j["duration_s"] = s.duration();
+  j["states"] = s.samples.size();
+  j["commands"] = s.commands;
+  j["malformed"] = s.malformed;
+  j["rate_step_Nm"] = s.rate_step;
+  J phases = J::array();
+  for (size_t i = 0; i < s.phases.size(); ++i) {
+    const PhaseFigures& p = s.phases[i];
+    J q;
+    q["controller"] = p.controller;
+    q["start_s"] = p.t0 - s.samples.front().t;
+    q["duration_s"] = p.t1 - p.t0;
+    q["travel_m"] = p.travel;
+    q["goal_error_mm"] = p.has_goal ? J(1e3 * p.goal_error()) : J();
+    q["max_dtau_Nm"] = p.max_step;
+    q["switch_dtau_Nm"] = p.switch_step;
+    const bool touched = s.has_sensor && p.force_max >= p.force_min;
+    q["fz_mean_N"] = p.force_n ? J(p.force_mean()) : J();
+    q["fz_min_N"] = touched ? J(p.force_min) : J();
+    q["fz_max_N"] = touched ? J(p.force_max) : J();
+    q["force_error_N"] = p.force_n && p.has_force_goal ? J(p.force_mean() - p.force_goal) : J();
+    // The smoothness meter opens its phases on the same status changes: the same spans, in order.
+    if (i < s.smoothness.size() && s.smoothness[i].controller == p.controller) {
+      const SmoothnessPhase& m = s.smoothness[i];
+      q["cycles"] = m.cycles;
+      q["p99_dtau_Nm"] = m.p99;
+      q["above_share"] = m.above_share();
+      q["max_smooth_dtau_Nm"] = m.max;
+      q["rate_limited_share"] = m.limited_share();
+      q["sup_cut"] = m.cut;
+      q["blend_max_Nm"] = m.blend_max >= 0 ? J(m.blend_max) : J();
+      q["impact_cycles"] = m.impact_cycles;
+      q["impact_max_Nm"] = m.impact_max;
+    }
+    phases.push_back(q);
+  }
+  j["phases"] = phases;
+  return j;
+}
+
+int cmd_summarize(const Args& args) {
+  const Options opt("summarize", args);
+  if (opt.positional().size() != 1) throw UsageError{"expected one LOG file"};
+  const std::string file = opt.positional()[0];
+  const std::string prefix = opt.get("prefix").value_or("ARM");
+  const RobotDescription robot = load_robot(opt.require("robot"));
+  const int n = robot.config.num_joints();
+  const bool sensor = robot.config.has_ft_sensor();
+  const RunSummary sum = summarize_recording(file, robot, prefix);
+  using Sample = RunSummary::Sample;
+  const std::vector<Sample>& samples = sum.samples;
+  const auto& contact = sum.contact;
+
+  std::printf("%s: %.1f s of %s, %zu states, %zu commands%s\n", file.c_str(), sum.duration(), robot.config.name.c_str(),
+              samples.size(), sum.commands,
+              sum.malformed ? (", " + std::to_string(sum.malformed) + " malformed messages skipped").c_str() : "");
   std::printf("%-24s %8s %8s %10s %12s %12s %12s %s\n", "phase (active)", "start s", "dur s", "tip travel",
               "goal error", "max dtau/cyc", "at switch", sensor ? "fz on table: mean in contact [min, max] N" : "");
-  for (const Phase& p : phases) {
+  for (const PhaseFigures& p : sum.phases) {
     char goal_error[32] = "      --";
-    if (p.has_goal)
-      std::snprintf(goal_error, sizeof goal_error, "%8.2fmm",
-                    1e3 * (p.goal - p.tip_end).cwiseProduct(p.goal_axes).norm());
+    if (p.has_goal) std::snprintf(goal_error, sizeof goal_error, "%8.2fmm", 1e3 * p.goal_error());
     std::printf("%-24s %8.2f %8.2f %9.3fm %12s %10.3fNm %10.3fNm", p.controller.c_str(), p.t0 - samples.front().t,
                 p.t1 - p.t0, p.travel, goal_error, p.max_step, p.switch_step);
     if (sensor && p.force_max >= p.force_min)
-      std::printf("  %s [%.2f, %.2f]",
-                  p.force_n ? std::to_string(p.force_sum / p.force_n).substr(0, 6).c_str() : "  --  ", p.force_min,
-                  p.force_max);
+      std::printf("  %s [%.2f, %.2f]", p.force_n ? std::to_string(p.force_mean()).substr(0, 6).c_str() : "  --  ",
+                  p.force_min, p.force_max);
     std::printf("\n");
   }
-  smooth.set_rate_step(rate_step);
   std::printf(
       "\ntorque smoothness: |dtau| = the largest joint's change of commanded torque per cycle; the 50 ms\n"
       "after a contact began are left out and shown apart (rate limit %.3f N·m per cycle)\n",
-      rate_step);
+      sum.rate_step);
   std::printf("%-24s %8s %9s %9s %9s %10s %8s %10s %s\n", "phase (active)", "cycles", "p99 Nm", ">0.5Nm %", "max Nm",
               "rate-lim %", "sup cut", "blend max", "impact: cycles, max Nm");
-  for (const SmoothnessPhase& p : smooth.phases()) {
+  for (const SmoothnessPhase& p : sum.smoothness) {
     char blend[16] = "        --";
     if (p.blend_max >= 0) std::snprintf(blend, sizeof blend, "%10.3f", p.blend_max);
     std::printf("%-24s %8lld %9.3f %9.2f %9.3f %10.2f %8lld %10s", p.controller.c_str(),
@@ -215,6 +255,11 @@ int cmd_summarize(const Args& args) {
     std::printf("\n");
   }
 
+  if (auto json = opt.get("json")) {
+    std::ofstream f(*json);
+    f << summary_json(sum).dump(2) << "\n";
+    if (!f) throw UsageError{"--json: cannot write '" + *json + "'"};
+  }
   if (auto dir = opt.get("plots")) {
     std::filesystem::create_directories(*dir);
     const std::string stem = std::filesystem::path(file).stem().string();

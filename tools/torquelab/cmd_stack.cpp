@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <set>
@@ -138,6 +139,13 @@ void print_status(const supervisor_status_t& s, const std::optional<hal_status_t
   std::printf("\n");
 }
 
+std::mutex g_reply_mutex;
+std::string g_last_reply;
+void note_reply(const std::string& text) {
+  std::lock_guard<std::mutex> lock(g_reply_mutex);
+  g_last_reply = text;
+}
+
 supervisor_request_t make_request(int8_t kind) {
   supervisor_request_t r{};
   r.kind = kind;
@@ -148,6 +156,11 @@ supervisor_request_t make_request(int8_t kind) {
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
+
+std::string last_reply() {
+  std::lock_guard<std::mutex> lock(g_reply_mutex);
+  return g_last_reply;
+}
 
 Client::Client(const Options& opt)
     : prefix_(opt.get("prefix").value_or("ARM")),
@@ -185,6 +198,7 @@ int Client::wait_reply(int64_t id, const char* what) {
     lcm_.handleTimeout(20);
     if (status_ && status_->request_id == id) {
       std::printf("%s\n", status_->request_message.c_str());
+      note_reply(status_->request_message);
       if (!status_->request_ok) std::fprintf(stderr, "torquelab: %s refused\n", what);
       return status_->request_ok ? 0 : 1;
     }
@@ -193,6 +207,7 @@ int Client::wait_reply(int64_t id, const char* what) {
       stderr,
       "torquelab: no reply from torquelab-supervisor on %s within %.1f s (is it running, same --prefix/--lcm-url?)\n",
       channels::supervisor_status(prefix_).c_str(), timeout_);
+  note_reply("no reply from torquelab-supervisor within " + std::to_string(timeout_).substr(0, 4) + " s");
   return 1;
 }
 
@@ -246,6 +261,7 @@ int Client::hal_request(int8_t kind) {
     lcm_.handleTimeout(20);
     if (hal_ && hal_->request_id == r.request_id) {
       std::printf("HAL: %s\n", hal_->request_message.c_str());
+      note_reply("HAL: " + hal_->request_message);
       return hal_->request_ok ? 0 : 1;
     }
   }

@@ -26,6 +26,7 @@ int cmd_reset(const Args& args);
 int cmd_summarize(const Args& args);
 int cmd_spy(const Args& args);
 int cmd_experiment(const Args& args);
+int cmd_sweep(const Args& args);
 int cmd_export(const Args& args);
 int cmd_doctor(const Args& args);
 int cmd_check_plugin(const Args& args);

@@ -174,6 +174,47 @@ Experiment parse_experiment(const std::string& yaml_text, const std::string& fil
   return from_yaml(root, file);
 }
 
+ParamValues parse_param_values(const std::string& text, const std::string& option) {
+  const auto eq = text.find('=');
+  const auto dot = text.find('.');
+  const std::string form = "--" + option + ": '" + text + "' (expected CONTROLLER.NAME=VALUE";
+  const std::string more = option == "param" && text.find(',') == std::string::npos ? ")" : "[,VALUE...])";
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq ||
+      eq + 1 == text.size())
+    throw UsageError{form + more + ", e.g. computed_torque.k_pos=200"};
+  ParamValues p;
+  p.controller = text.substr(0, dot);
+  p.name = text.substr(dot + 1, eq - dot - 1);
+  const std::string list = text.substr(eq + 1);
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    const auto b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
+    const std::string v = b == std::string::npos ? "" : item.substr(b, e - b + 1);
+    char* end = nullptr;
+    const double d = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end || !std::isfinite(d))
+      throw UsageError{"--" + option + " " + p.key() + ": '" + v + "' is not a finite number (in '" + list + "')"};
+    p.values.push_back(d);
+  }
+  if (list.back() == ',') throw UsageError{"--" + option + " " + p.key() + ": trailing comma in '" + list + "'"};
+  return p;
+}
+
+void set_param_for_run(Experiment& x, const std::string& controller, const std::string& name, double value) {
+  const std::string v = format_number(value);
+  for (Step& s : x.steps)
+    if (s.kind == "param" && s.args.size() == 3 && s.args[0] == controller && s.args[1] == name) s.args[2] = v;
+  Step first;
+  first.number = 0;
+  first.kind = "param";
+  first.args = {controller, name, v};
+  // After the --param steps already put first: they run in the order given.
+  auto at = x.steps.begin();
+  while (at != x.steps.end() && at->number == 0) ++at;
+  x.steps.insert(at, first);
+}
+
 Experiment load_experiment(const std::string& given) {
   // experiments/demo.yaml also from outside the tree: the installed share/torquelab, the source tree.
   const std::string file = install::data_file(given).string();

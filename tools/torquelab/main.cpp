@@ -56,6 +56,7 @@ const std::map<std::string, int (*)(const Args&)>& runners() {
       {"reset", cmd_reset},
       {"summarize", cmd_summarize},
       {"experiment", cmd_experiment},
+      {"sweep", cmd_sweep},
       {"export", cmd_export},
       {"doctor", cmd_doctor},
       {"check-plugin", cmd_check_plugin},
