@@ -19,6 +19,14 @@ if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
   add_dependencies(test_experiment torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd)
 endif()
 
+# `torquelab sweep`: argument checks, and a small sweep of the real stack in lockstep, two runs at once
+# (LCM ports 7821..7826).
+if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
+  torquelab_test(test_sweep test_sweep.cpp TIMEOUT 120 LABELS threads)
+  add_dependencies(test_sweep torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd
+                   torquelab_plugin_computed_torque)
+endif()
+
 # The CAN path in real time, smoke (joint goal reached, no fault): alone (RUN_SERIAL), since
 # real time on a shared 2-core host is only fair with nothing else running.
 if(TARGET torquelab-hal AND TARGET torquelab-arm-emulator)

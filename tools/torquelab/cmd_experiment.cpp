@@ -331,7 +331,7 @@ int cmd_experiment(const Args& args) {
   // file's own param steps for it. The supervisor checks the name and the bounds, as for `torquelab
   // param`: a refusal stops the run like any refused step.
   for (const std::string& text : opt.all("param")) {
-    const ParamValues p = parse_param_values(text, "param");
+    const ParamValues p = parse_param_values(text, "param", false);
     if (p.values.size() != 1)
       throw UsageError{"--param " + p.key() + ": one value per run (a list of values is `torquelab sweep`'s)"};
     set_param_for_run(x, p.controller, p.name, p.values[0]);
@@ -404,12 +404,16 @@ int cmd_experiment(const Args& args) {
   Child logger_child{spawn(logger, "")};
 
   // Wait for the stack to answer (a supervisor status and a HAL status).
-  Args probe_args = common;
-  const Options probe_opt = stack_options(probe_args);
-  Client probe(probe_opt);
+  // The probe's LCM closes once the stack answers: LCM runs a receive thread per instance that wakes
+  // for every message on the port, and an idle one beside a lockstep run costs the run its CPU.
   bool up_ok = false;
-  for (int i = 0; i < 100 && !up_ok && !up_child.exited(); ++i)
-    up_ok = probe.next_status(0.1).has_value() && probe.hal_status().has_value();
+  {
+    Args probe_args = common;
+    const Options probe_opt = stack_options(probe_args);
+    Client probe(probe_opt);
+    for (int i = 0; i < 100 && !up_ok && !up_child.exited(); ++i)
+      up_ok = probe.next_status(0.1).has_value() && probe.hal_status().has_value();
+  }
   struct sigaction sa {};
   sa.sa_handler = on_interrupt;
   ::sigaction(SIGINT, &sa, nullptr);

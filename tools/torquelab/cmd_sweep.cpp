@@ -334,7 +334,7 @@ int cmd_sweep(const Args& args) {
 
   std::vector<ParamValues> params;
   for (const std::string& text : opt.all("param")) {
-    ParamValues p = parse_param_values(text, "param");
+    ParamValues p = parse_param_values(text, "param", true);
     for (const ParamValues& q : params)
       if (q.key() == p.key()) throw UsageError{"--param " + p.key() + ": given twice (list its values in one --param)"};
     params.push_back(std::move(p));

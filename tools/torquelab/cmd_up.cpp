@@ -231,6 +231,10 @@ int cmd_up(const Args& args) {
     }
   for (const char* o : {"mode", "rate", "watchdog-ms"})
     if (auto v = opt.get(o)) hal.insert(hal.end(), {std::string("--") + o, *v});
+  if (auto v = opt.get("seed")) {
+    if (backend != "sim") throw UsageError{"--seed: only with --backend sim (the simulated sensor's noise)"};
+    hal.insert(hal.end(), {"--seed", *v});
+  }
   if (opt.flag("no-rt")) hal.push_back("--no-rt");
   if (auto v = opt.get("plugins")) sup.insert(sup.end(), {"--plugins", *v});
   // Lockstep: the plant (and so the joint state) may wait for a client between steps

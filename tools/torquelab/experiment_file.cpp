@@ -174,14 +174,15 @@ Experiment parse_experiment(const std::string& yaml_text, const std::string& fil
   return from_yaml(root, file);
 }
 
-ParamValues parse_param_values(const std::string& text, const std::string& option) {
+ParamValues parse_param_values(const std::string& text, const std::string& option, bool as_list) {
   const auto eq = text.find('=');
   const auto dot = text.find('.');
-  const std::string form = "--" + option + ": '" + text + "' (expected CONTROLLER.NAME=VALUE";
-  const std::string more = option == "param" && text.find(',') == std::string::npos ? ")" : "[,VALUE...])";
   if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 || dot + 1 == eq ||
       eq + 1 == text.size())
-    throw UsageError{form + more + ", e.g. computed_torque.k_pos=200"};
+    throw UsageError{"--" + option + ": '" + text + "' (expected " +
+                     (as_list ? "CONTROLLER.NAME=V1,V2,..., e.g. computed_torque.k_pos=100,200"
+                              : "CONTROLLER.NAME=VALUE, e.g. computed_torque.k_pos=200") +
+                     ")"};
   ParamValues p;
   p.controller = text.substr(0, dot);
   p.name = text.substr(dot + 1, eq - dot - 1);

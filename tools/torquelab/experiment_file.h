@@ -36,15 +36,15 @@ Experiment load_experiment(const std::string& file);
 /// The same for `yaml_text`, the contents of a file named `file` (the messages name it).
 Experiment parse_experiment(const std::string& yaml_text, const std::string& file);
 
-/// `--param CONTROLLER.NAME=V1,V2,...` (`torquelab experiment` takes one value, `torquelab sweep` a
-/// list). Throws UsageError naming `option` and the text when it is not of that form or a value is
+/// `--param CONTROLLER.NAME=V1,V2,...` (`list`: `torquelab sweep`'s) or CONTROLLER.NAME=VALUE
+/// (`torquelab experiment`'s; a list is still parsed, the caller refuses it). Throws UsageError naming `option` and the text when it is not of that form or a value is
 /// not a finite number.
 struct ParamValues {
   std::string controller, name;
   std::vector<double> values;
   std::string key() const { return controller + "." + name; }
 };
-ParamValues parse_param_values(const std::string& text, const std::string& option);
+ParamValues parse_param_values(const std::string& text, const std::string& option, bool list);
 
 /// Sets `controller.name = value` for the whole run: a param step before the first step (number 0),
 /// and the value of every param step of the file for the same parameter replaced by it.
