@@ -24,9 +24,8 @@ T read_at(const std::vector<unsigned char>& b, uint64_t off, const std::string& 
 
 std::vector<ElfSymbol> dynamic_symbols(const std::vector<unsigned char>& b, const std::string& what) {
   if (b.size() < EI_NIDENT || std::memcmp(b.data(), ELFMAG, SELFMAG) != 0)
-    throw ElfError(what +
-                   ": not an ELF file (no \\x7fELF magic): expected a shared library built by "
-                   "torquelab_add_controller");
+    throw ElfError(what + ": not an ELF file (no \\x7fELF magic): expected a shared library built by "
+                          "torquelab_add_controller");
   if (b[EI_CLASS] != ELFCLASS64 || b[EI_DATA] != ELFDATA2LSB)
     throw ElfError(what + ": not a 64-bit little-endian ELF file: expected one for this machine (x86-64)");
   const auto eh = read_at<Elf64_Ehdr>(b, 0, what, "the ELF header");

@@ -12,7 +12,7 @@ namespace torquelab::cli {
 
 struct ElfSymbol {
   std::string name;
-  uint8_t binding = 0;   // STB_LOCAL 0, STB_GLOBAL 1, STB_WEAK 2, STB_GNU_UNIQUE 10
+  uint8_t binding = 0;  // STB_LOCAL 0, STB_GLOBAL 1, STB_WEAK 2, STB_GNU_UNIQUE 10
   bool defined = false;  // st_shndx != SHN_UNDEF
 };
 
