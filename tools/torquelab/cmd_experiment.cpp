@@ -42,6 +42,7 @@
 #include <csignal>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -199,6 +200,18 @@ void write_result(const std::string& file, bool ok, const std::string& reason, c
   if (!out) std::fprintf(stderr, "torquelab experiment: cannot write %s (the run's result)\n", file.c_str());
 }
 
+/// The logger's LCM URL: the stack's, with a 4 MiB socket receive buffer on udpm. The logger is one
+/// more process on the host's cores, and a lockstep plant does not wait for it: with the kernel's
+/// default buffer (208 KiB, some 70 cycles of messages) a logger starved for a moment by a busy host
+/// lost whole stretches of the recording (up to 0.9 s seen on a shared 2-core host). The kernel caps
+/// the size at net.core.rmem_max.
+std::string logger_url(const std::optional<std::string>& given) {
+  const char* env = std::getenv("LCM_DEFAULT_URL");
+  const std::string url = given ? *given : env && *env ? env : "udpm://239.255.76.67:7667?ttl=0";
+  if (url.rfind("udpm://", 0) != 0 || url.find("recv_buf_size=") != std::string::npos) return url;
+  return url + (url.find('?') == std::string::npos ? "?" : "&") + "recv_buf_size=4194304";
+}
+
 std::string stamp() {
   const std::time_t t = std::time(nullptr);
   char buf[32];
@@ -267,7 +280,11 @@ class LockstepClock {
     });
     bool ok = true;
     for (;;) {
-      std::this_thread::sleep_for(kSettle);
+      // The settle pause, cut short once the reply is in: the gate only ever moves after a whole
+      // pause without one, so the step a request takes effect at is the same as with the full pause.
+      const auto settle_end = std::chrono::steady_clock::now() + kSettle;
+      while (!done && std::chrono::steady_clock::now() < settle_end)
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
       if (done || !ok || g_interrupted) break;
       if (have_ && hal_.state == hal_status_t::STATE_DISABLED) {  // time frozen: the HAL re-publishes
         lcm_->handleTimeout(0);
@@ -399,8 +416,7 @@ int cmd_experiment(const Args& args) {
               base.c_str());
   std::fflush(stdout);
   Child up_child{spawn(up, base + ".stack.log")};
-  std::vector<std::string> logger = {"lcm-logger", "-q", log};
-  if (auto v = opt.get("lcm-url")) logger.push_back("--lcm-url=" + *v);
+  std::vector<std::string> logger = {"lcm-logger", "-q", log, "--lcm-url=" + logger_url(opt.get("lcm-url"))};
   Child logger_child{spawn(logger, "")};
 
   // Wait for the stack to answer (a supervisor status and a HAL status).

@@ -161,6 +161,9 @@ RunSummary summarize_recording(const std::string& file, const RobotDescription& 
   }
   if (samples.empty()) throw UsageError{"no " + channels::joint_state(prefix) + " messages in '" + file + "'"};
   out.commands = commands.size();
+  if (!time_of_seq.empty())  // states the HAL published that the recording does not hold
+    out.states_lost =
+        (time_of_seq.rbegin()->first - time_of_seq.begin()->first + 1) - static_cast<int64_t>(time_of_seq.size());
   smooth.set_rate_step(out.rate_step);
   out.smoothness = smooth.phases();
   return out;
@@ -174,6 +177,7 @@ nlohmann::ordered_json summary_json(const RunSummary& s) {
   j["duration_s"] = s.duration();
   j["states"] = s.samples.size();
   j["commands"] = s.commands;
+  j["states_lost"] = s.states_lost;
   j["malformed"] = s.malformed;
   j["rate_step_Nm"] = s.rate_step;
   J phases = J::array();

@@ -215,6 +215,7 @@ void write_table(const std::string& dir, const std::vector<Run>& runs, const std
       row["arm_s"] = number_text(s["duration_s"]);
       arm += s["duration_s"].get<double>();
     }
+    if (s.is_object() && s.contains("states_lost")) row["states_lost"] = number_text(s["states_lost"]);
     if (r.wall_s >= 0) wall += r.wall_s;
     done += ok;
     if (s.is_object() && s.contains("phases"))
@@ -240,7 +241,7 @@ void write_table(const std::string& dir, const std::vector<Run>& runs, const std
   f << "run,result,reason";
   for (const ParamValues& p : params) f << "," << p.key();
   if (seeds) f << ",seed";
-  f << ",wall_s,arm_s";
+  f << ",wall_s,arm_s,states_lost";
   for (const std::string& c : columns) f << "," << c;
   f << "\n";
   for (size_t i = 0; i < runs.size(); ++i) {
@@ -249,7 +250,7 @@ void write_table(const std::string& dir, const std::vector<Run>& runs, const std
     f << r.k << "," << row["result"] << "," << csv_field(row["reason"]);
     for (double v : r.values) f << "," << format_number(v);
     if (seeds) f << "," << r.seed;
-    f << "," << row["wall_s"] << "," << row["arm_s"];
+    f << "," << row["wall_s"] << "," << row["arm_s"] << "," << row["states_lost"];
     for (const std::string& c : columns) f << "," << row[c];
     f << "\n";
   }

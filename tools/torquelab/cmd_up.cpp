@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <future>
 #include <thread>
 
 #include <yaml-cpp/yaml.h>
@@ -147,9 +148,12 @@ bool hubs_listening(const std::vector<std::string>& buses) {
 /// these hub buses? Returns what was heard and what to do, "" if the bus is free.
 std::string another_stack(const std::string& url, const std::string& prefix, const std::vector<std::string>& buses) {
   std::string heard;
+  // Both listen at once (each its own LCM): one 0.3 s window, not two in a row, before every start.
+  auto other_supervisor =
+      std::async(std::launch::async, [&] { return owner::listen_for_supervisor(url, prefix, 0.3); });
   const std::string hal = owner::listen_for_hal(url, prefix, 0.3);
   if (!hal.empty()) heard += "\n  " + hal;
-  const std::string sup = owner::listen_for_supervisor(url, prefix, 0.3);
+  const std::string sup = other_supervisor.get();
   if (!sup.empty()) heard += "\n  " + sup;
   const bool on_lcm = !heard.empty();
   const std::set<std::string> served = hub_buses();

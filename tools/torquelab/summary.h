@@ -44,7 +44,8 @@ struct RunSummary {
   bool has_sensor = false;
   size_t commands = 0;
   int64_t malformed = 0;
-  double rate_step = 0;  // N·m per cycle, the supervisor's torque-rate limit × the period
+  int64_t states_lost = 0;  // joint states missing from the recording (gaps in their seq)
+  double rate_step = 0;     // N·m per cycle, the supervisor's torque-rate limit × the period
   std::vector<PhaseFigures> phases;
   std::vector<SmoothnessPhase> smoothness;
   std::vector<Sample> samples;                     // every joint state
@@ -56,7 +57,7 @@ struct RunSummary {
 /// file cannot be read or holds no joint state.
 RunSummary summarize_recording(const std::string& file, const RobotDescription& robot, const std::string& prefix);
 
-/// The figures as JSON: {"file", "duration_s", "states", "commands", "phases": [{"controller", "start_s",
+/// The figures as JSON: {"file", "duration_s", "states", "commands", "states_lost", "phases": [{"controller", "start_s",
 /// "duration_s", "travel_m", "goal_error_mm" (null without a goal), "max_dtau_Nm", "switch_dtau_Nm",
 /// "fz_mean_N", "fz_min_N", "fz_max_N", "force_error_N" (nulls without contact or force goal),
 /// "p99_dtau_Nm", "above_share", "max_smooth_dtau_Nm", "rate_limited_share", "sup_cut", "blend_max_Nm",
