@@ -19,7 +19,7 @@ endfunction()
 # registered test by test. Label `threads`: the suite runs several threads or processes at once
 # (scripts/test-sanitizers runs these under ThreadSanitizer).
 function(torquelab_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "SERIAL" "TIMEOUT" "LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main Threads::Threads)
@@ -34,7 +34,11 @@ function(torquelab_test name)
   if(T_LABELS)
     set(labels LABELS "${T_LABELS}")
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT ${discovery} PROPERTIES TIMEOUT ${T_TIMEOUT} ${labels})
+  set(serial "")
+  if(T_SERIAL)  # alone: e.g. lockstep runs whose exactness needs the supervisor to answer within 30 ms
+    set(serial RUN_SERIAL TRUE)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT ${discovery} PROPERTIES TIMEOUT ${T_TIMEOUT} ${labels} ${serial})
 endfunction()
 
 # Shared test support: the allocation counter and the KDL second implementation.

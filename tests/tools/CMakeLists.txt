@@ -22,7 +22,9 @@ endif()
 # `torquelab sweep`: argument checks, and a small sweep of the real stack in lockstep, two runs at once
 # (LCM ports 7821..7826).
 if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM)
-  torquelab_test(test_sweep test_sweep.cpp TIMEOUT 120 LABELS threads)
+  # SERIAL: two lockstep stacks at once plus a third run compared bit for bit; beside other tests on
+  # two cores the supervisor can miss the runner's 30 ms settle pause (cmd_experiment.cpp).
+  torquelab_test(test_sweep test_sweep.cpp LIBS torquelab_lcmtypes TIMEOUT 120 LABELS threads SERIAL)
   add_dependencies(test_sweep torquelab torquelab-hal torquelab-supervisor torquelab_plugin_joint_pd
                    torquelab_plugin_computed_torque)
 endif()

@@ -14,6 +14,11 @@
 #include <string>
 #include <vector>
 
+#include <lcm/lcm-cpp.hpp>
+
+#include "lcmtypes/channels.h"
+#include "torquelab/joint_state_t.hpp"
+
 namespace torquelab::test {
 namespace {
 namespace fs = std::filesystem;
@@ -190,15 +195,46 @@ TEST(Sweep, ASmallStudyItsFailedRunAndAPlanLineRunByHand) {
   EXPECT_EQ(planned[0].at("result"), "failed");
   EXPECT_NE(planned[0].at("reason").find("not run"), std::string::npos) << planned[0].at("reason");
   ASSERT_EQ(planned[1].at("result"), "done") << planned[1].at("reason");
-  // Lockstep runs are a pure function of file, parameters and seed: every figure is the sweep's.
-  int compared = 0;
-  for (const auto& [column, value] : rows[1]) {
-    if (column == "wall_s" || column == "reason") continue;
-    ASSERT_TRUE(planned[1].count(column)) << column;
-    EXPECT_EQ(planned[1].at(column), value) << column;
-    compared += column.rfind("p", 0) == 0;
+  // Lockstep runs are a pure function of file, parameters and seed: the two recordings hold the
+  // same joint states, bit for bit, at every state both hold (the logger of a busy host may lose
+  // some: each summary counts them, states_lost), and the end of the run is the same.
+  const auto by_seq = [](const fs::path& run_dir) {
+    std::map<int64_t, std::vector<double>> q;
+    for (const auto& e : fs::directory_iterator(run_dir))
+      if (e.path().extension() == ".lcmlog") {
+        lcm::LogFile log(e.path().string(), "r");
+        while (const lcm::LogEvent* ev = log.readNextEvent()) {
+          joint_state_t m;
+          if (ev->channel == channels::joint_state("ARM") && m.decode(ev->data, 0, ev->datalen) == ev->datalen)
+            q[m.seq] = m.position;
+        }
+      }
+    return q;
+  };
+  const auto a = by_seq(d / "out" / "run-2"), b = by_seq(d / "plan" / "run-2");
+  ASSERT_GT(a.size(), 1000u);
+  ASSERT_GT(b.size(), 1000u);
+  size_t both = 0, differ = 0;
+  for (const auto& [seq, q] : a)
+    if (b.count(seq)) {
+      ++both;
+      differ += b.at(seq) != q;
+    }
+  EXPECT_GT(both, 0.9 * std::max(a.size(), b.size())) << "states in both recordings";
+  EXPECT_EQ(differ, 0u) << "of " << both << " joint states held by both";
+  EXPECT_EQ(planned[1].at("arm_s"), rows[1].at("arm_s"));
+  EXPECT_EQ(planned[1].at(kGoalError), rows[1].at(kGoalError));
+  // With both recordings whole, every figure of the table is the same too.
+  if (rows[1].at("states_lost") == "0" && planned[1].at("states_lost") == "0") {
+    int compared = 0;
+    for (const auto& [column, value] : rows[1]) {
+      if (column == "wall_s" || column == "reason") continue;
+      ASSERT_TRUE(planned[1].count(column)) << column;
+      EXPECT_EQ(planned[1].at(column), value) << column;
+      compared += column.rfind("p", 0) == 0;
+    }
+    EXPECT_GT(compared, 10) << "the phases' figures were compared";
   }
-  EXPECT_GT(compared, 10) << "the phases' figures were compared";
   fs::remove_all(d);
 }
 

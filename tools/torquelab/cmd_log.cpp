@@ -56,6 +56,7 @@ RunSummary summarize_recording(const std::string& file, const RobotDescription& 
   std::vector<std::pair<double, std::vector<double>>> commands;
   std::string active;
   SmoothnessMeter smooth;
+  int64_t prev_cmd_seq = -1;  // the state the previous command answered
   double now = 0;
   while (const lcm::LogEvent* ev = log.readNextEvent()) {
     if (ev->channel == channels::joint_state(prefix)) {
@@ -86,7 +87,12 @@ RunSummary summarize_recording(const std::string& file, const RobotDescription& 
       auto it = time_of_seq.find(m->state_seq);
       commands.push_back({it == time_of_seq.end() ? now : it->second, m->torque});
       smooth.on_command(m->state_seq, commands.back().first, m->torque);
-      if (commands.size() > 1 && !phases.empty()) {
+      // A step between two commands with a hole in the recording between them (states the logger
+      // lost, not states the supervisor left unanswered) is no step the arm saw: not counted.
+      bool lost = it == time_of_seq.end() || prev_cmd_seq < 0 || m->state_seq - prev_cmd_seq > 1000;
+      for (int64_t q = prev_cmd_seq + 1; !lost && q < m->state_seq; ++q) lost = !time_of_seq.count(q);
+      prev_cmd_seq = m->state_seq;
+      if (commands.size() > 1 && !phases.empty() && !lost) {
         const auto& a = commands[commands.size() - 2].second;
         double step = 0;
         for (size_t j = 0; j < a.size() && j < m->torque.size(); ++j)
