@@ -258,5 +258,47 @@ TEST(Sweep, SeedsRepeatEachCombinationWithSeedsOneToN) {
   fs::remove_all(d);
 }
 
+// --seeds reaches the simulated sensor: on a copy of the iiwa14 with F/T noise (sim: ft_noise
+// 0.5 N), seeds 1 and 2 give different contact-force readings and the same motion (computed torque
+// reads no force), and seed 1 run again is seed 1 exactly.
+TEST(Sweep, SeedsChangeTheSensorNoiseAndRepeatIt) {
+  const fs::path d = scratch("noise");
+  fs::create_directories(d / "robot");
+  for (const auto& e : fs::directory_iterator(kSrc + "/robots/iiwa14"))
+    fs::copy(e.path(), d / "robot" / e.path().filename(), fs::copy_options::recursive);
+  {
+    std::ifstream in(d / "robot" / "robot.yaml");
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string yaml = text.str();
+    const auto at = yaml.find("ft_noise: 0.0");
+    ASSERT_NE(at, std::string::npos) << "the iiwa14's sim section names ft_noise";
+    yaml.replace(at, 13, "ft_noise: 0.5");
+    std::ofstream(d / "robot" / "robot.yaml") << yaml;
+  }
+  std::string exp = kShort;
+  const std::string shipped = kSrc + "/robots/iiwa14/robot.yaml";
+  exp.replace(exp.find(shipped), shipped.size(), (d / "robot" / "robot.yaml").string());
+  std::ofstream(d / "noisy.yaml") << exp;
+  const std::string sweep = "sweep " + (d / "noisy.yaml").string() + " --param computed_torque.k_pos=600";
+  const CliRun two = torquelab(sweep + " --seeds 2 --jobs 2 --port-base 7827 --out " + (d / "two").string());
+  ASSERT_EQ(two.rc, 0) << two.out;
+  const CliRun again = torquelab(sweep + " --seeds 1 --port-base 7829 --out " + (d / "again").string());
+  ASSERT_EQ(again.rc, 0) << again.out;
+  const auto rows = read_csv(d / "two" / "sweep.csv"), rerun = read_csv(d / "again" / "sweep.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_EQ(rerun.size(), 1u);
+  EXPECT_EQ(rows[0].at("seed"), "1");
+  EXPECT_EQ(rows[1].at("seed"), "2");
+  const std::string fz = "p4_computed_torque_fz_mean_N";
+  ASSERT_TRUE(rows[0].count(fz) && rows[1].count(fz) && rerun[0].count(fz)) << two.out;
+  EXPECT_NE(rows[0].at(fz), rows[1].at(fz)) << "two seeds, two noise sequences";
+  EXPECT_EQ(rows[0].at(kGoalError), rows[1].at(kGoalError)) << "the noise does not move the arm";
+  if (rows[0].at("states_lost") == "0" && rerun[0].at("states_lost") == "0") {
+    EXPECT_EQ(rerun[0].at(fz), rows[0].at(fz)) << "seed 1 again: the same noise";
+  }
+  fs::remove_all(d);
+}
+
 }  // namespace
 }  // namespace torquelab::test
