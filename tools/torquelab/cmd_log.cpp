@@ -167,6 +167,7 @@ RunSummary summarize_recording(const std::string& file, const RobotDescription& 
   }
   if (samples.empty()) throw UsageError{"no " + channels::joint_state(prefix) + " messages in '" + file + "'"};
   out.commands = commands.size();
+  out.command_torques = std::move(commands);
   if (!time_of_seq.empty())  // states the HAL published that the recording does not hold
     out.states_lost =
         (time_of_seq.rbegin()->first - time_of_seq.begin()->first + 1) - static_cast<int64_t>(time_of_seq.size());
@@ -233,6 +234,7 @@ int cmd_summarize(const Args& args) {
   using Sample = RunSummary::Sample;
   const std::vector<Sample>& samples = sum.samples;
   const auto& contact = sum.contact;
+  const auto& commands = sum.command_torques;
 
   std::printf("%s: %.1f s of %s, %zu states, %zu commands%s\n", file.c_str(), sum.duration(), robot.config.name.c_str(),
               samples.size(), sum.commands,

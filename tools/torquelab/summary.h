@@ -48,8 +48,9 @@ struct RunSummary {
   double rate_step = 0;     // N·m per cycle, the supervisor's torque-rate limit × the period
   std::vector<PhaseFigures> phases;
   std::vector<SmoothnessPhase> smoothness;
-  std::vector<Sample> samples;                     // every joint state
-  std::vector<std::pair<double, double>> contact;  // t, fz (N)
+  std::vector<Sample> samples;                                          // every joint state
+  std::vector<std::pair<double, std::vector<double>>> command_torques;  // every command: t (its state's), τ
+  std::vector<std::pair<double, double>> contact;                       // t, fz (N)
   double duration() const { return samples.empty() ? 0.0 : samples.back().t - samples.front().t; }
 };
 
