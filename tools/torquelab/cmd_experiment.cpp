@@ -42,6 +42,7 @@
 #include <csignal>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -49,6 +50,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -172,6 +174,44 @@ void write_run_info(const std::string& file, const Experiment& x, const std::str
   if (!out) std::fprintf(stderr, "torquelab experiment: cannot write %s (the run's metadata)\n", file.c_str());
 }
 
+/// The run's result into RUN.summary.json (beside the figures `torquelab summarize --json` wrote
+/// there, if it could): "result" done or stopped, the reason, the --param settings and the seed.
+void write_result(const std::string& file, bool ok, const std::string& reason, const std::vector<std::string>& params,
+                  const std::optional<std::string>& seed) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  {
+    std::ifstream in(file);
+    if (in) {
+      try {
+        j = nlohmann::ordered_json::parse(in);
+      } catch (const nlohmann::json::exception&) {
+        j = nlohmann::ordered_json::object();
+      }
+    }
+  }
+  nlohmann::ordered_json r;
+  r["result"] = ok ? "done" : "stopped";
+  r["reason"] = ok ? "" : reason.empty() ? std::string("stopped early") : reason;
+  r["params"] = params;
+  r["seed"] = seed ? nlohmann::ordered_json(std::stoll(*seed)) : nlohmann::ordered_json();
+  for (auto it = j.begin(); it != j.end(); ++it) r[it.key()] = it.value();
+  std::ofstream out(file);
+  out << r.dump(2) << "\n";
+  if (!out) std::fprintf(stderr, "torquelab experiment: cannot write %s (the run's result)\n", file.c_str());
+}
+
+/// The logger's LCM URL: the stack's, with a 4 MiB socket receive buffer on udpm. The logger is one
+/// more process on the host's cores, and a lockstep plant does not wait for it: with the kernel's
+/// default buffer (208 KiB, some 70 cycles of messages) a logger starved for a moment by a busy host
+/// lost whole stretches of the recording (up to 0.9 s seen on a shared 2-core host). The kernel caps
+/// the size at net.core.rmem_max.
+std::string logger_url(const std::optional<std::string>& given) {
+  const char* env = std::getenv("LCM_DEFAULT_URL");
+  const std::string url = given ? *given : env && *env ? env : "udpm://239.255.76.67:7667?ttl=0";
+  if (url.rfind("udpm://", 0) != 0 || url.find("recv_buf_size=") != std::string::npos) return url;
+  return url + (url.find('?') == std::string::npos ? "?" : "&") + "recv_buf_size=4194304";
+}
+
 std::string stamp() {
   const std::time_t t = std::time(nullptr);
   char buf[32];
@@ -240,7 +280,11 @@ class LockstepClock {
     });
     bool ok = true;
     for (;;) {
-      std::this_thread::sleep_for(kSettle);
+      // The settle pause, cut short once the reply is in: the gate only ever moves after a whole
+      // pause without one, so the step a request takes effect at is the same as with the full pause.
+      const auto settle_end = std::chrono::steady_clock::now() + kSettle;
+      while (!done && std::chrono::steady_clock::now() < settle_end)
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
       if (done || !ok || g_interrupted) break;
       if (have_ && hal_.state == hal_status_t::STATE_DISABLED) {  // time frozen: the HAL re-publishes
         lcm_->handleTimeout(0);
@@ -300,6 +344,23 @@ int cmd_experiment(const Args& args) {
     // run would depend on the host after all. --watchdog-ms still sets it.
     x.watchdog_ms = kLockstepWatchdogMs;
   }
+  // --param C.N=V: for the whole run (a sweep's point), before the first step and in place of the
+  // file's own param steps for it. The supervisor checks the name and the bounds, as for `torquelab
+  // param`: a refusal stops the run like any refused step.
+  for (const std::string& text : opt.all("param")) {
+    const ParamValues p = parse_param_values(text, "param", false);
+    if (p.values.size() != 1)
+      throw UsageError{"--param " + p.key() + ": one value per run (a list of values is `torquelab sweep`'s)"};
+    set_param_for_run(x, p.controller, p.name, p.values[0]);
+  }
+  std::optional<std::string> seed;
+  if (auto v = opt.get("seed")) {
+    const double d = parse_number(*v, "seed");
+    if (d < 0 || d > 4294967295.0 || d != std::floor(d))
+      throw UsageError{"--seed: '" + *v + "' (expected a whole number 0..4294967295)"};
+    if (x.backend != "sim") throw UsageError{"--seed: only with backend sim (the seed is the simulated sensor's)"};
+    seed = *v;
+  }
   std::printf("experiment %s: robot %s, backend %s, HAL %s%s, %zu steps\n", x.name.c_str(), x.robot.c_str(),
               x.backend.c_str(), x.mode.c_str(),
               x.watchdog_ms > 0 ? (", watchdog " + format_number(x.watchdog_ms) + " ms").c_str() : "", x.steps.size());
@@ -343,6 +404,7 @@ int cmd_experiment(const Args& args) {
   if (self_ec) throw std::runtime_error("cannot find the torquelab executable (/proc/self/exe)");
   std::vector<std::string> up = {self, "up", "--backend", x.backend, "--robot", x.robot, "--mode", x.mode};
   if (x.watchdog_ms > 0) up.insert(up.end(), {"--watchdog-ms", format_number(x.watchdog_ms)});
+  if (seed) up.insert(up.end(), {"--seed", *seed});
   if (opt.flag("no-rt")) up.push_back("--no-rt");
   if (opt.flag("emulate")) {
     if (x.backend != "can") throw UsageError{"--emulate: only with backend can (the file says " + x.backend + ")"};
@@ -354,25 +416,30 @@ int cmd_experiment(const Args& args) {
               base.c_str());
   std::fflush(stdout);
   Child up_child{spawn(up, base + ".stack.log")};
-  std::vector<std::string> logger = {"lcm-logger", "-q", log};
-  if (auto v = opt.get("lcm-url")) logger.push_back("--lcm-url=" + *v);
+  std::vector<std::string> logger = {"lcm-logger", "-q", log, "--lcm-url=" + logger_url(opt.get("lcm-url"))};
   Child logger_child{spawn(logger, "")};
 
   // Wait for the stack to answer (a supervisor status and a HAL status).
-  Args probe_args = common;
-  const Options probe_opt = stack_options(probe_args);
-  Client probe(probe_opt);
+  // The probe's LCM closes once the stack answers: LCM runs a receive thread per instance that wakes
+  // for every message on the port, and an idle one beside a lockstep run costs the run its CPU.
   bool up_ok = false;
-  for (int i = 0; i < 100 && !up_ok && !up_child.exited(); ++i)
-    up_ok = probe.next_status(0.1).has_value() && probe.hal_status().has_value();
+  {
+    Args probe_args = common;
+    const Options probe_opt = stack_options(probe_args);
+    Client probe(probe_opt);
+    for (int i = 0; i < 100 && !up_ok && !up_child.exited(); ++i)
+      up_ok = probe.next_status(0.1).has_value() && probe.hal_status().has_value();
+  }
   struct sigaction sa {};
   sa.sa_handler = on_interrupt;
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
   int rc = 0;
+  std::string reason;  // why the run stopped early (RUN.summary.json)
   if (!up_ok) {
     std::fprintf(stderr, "torquelab experiment: the stack did not come up; see %s.stack.log\n", base.c_str());
     rc = 1;
+    reason = "the stack did not come up (" + base + ".stack.log)";
   }
   std::unique_ptr<LockstepClock> clock;
   if (rc == 0 && x.mode == "lockstep") {
@@ -380,6 +447,7 @@ int cmd_experiment(const Args& args) {
     if (!clock->hold_here()) {
       std::fprintf(stderr, "torquelab experiment: lockstep: the HAL did not take the gate (RUN_TO)\n");
       rc = 1;
+      reason = "lockstep: the HAL did not take the gate (RUN_TO)";
     } else {
       std::printf("lockstep: the experiment runs on the HAL's clock (from step %lld)\n",
                   static_cast<long long>(clock->position()));
@@ -393,7 +461,10 @@ int cmd_experiment(const Args& args) {
       std::printf("   [%d] wait %s s\n", s.number, format_number(s.seconds).c_str());
       std::fflush(stdout);
       if (clock) {  // HAL time: the plant runs s.seconds and waits there
-        if (!clock->run_to(clock->position() + clock->steps_for(s.seconds))) rc = 1;
+        if (!clock->run_to(clock->position() + clock->steps_for(s.seconds))) {
+          rc = 1;
+          reason = "step " + std::to_string(s.number) + " (wait): the HAL did not reach the step it was sent to";
+        }
       } else {
         const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(s.seconds);
         while (!g_interrupted && std::chrono::steady_clock::now() < until)
@@ -414,17 +485,21 @@ int cmd_experiment(const Args& args) {
         std::fprintf(stderr, "torquelab experiment: step %d (%s) was refused: stopping the experiment\n", s.number,
                      s.shown().c_str());
         rc = 1;
+        reason = (s.number ? "step " + std::to_string(s.number) : std::string("--param")) + " (" + s.shown() +
+                 ") refused: " + last_reply();
       }
     }
     std::fflush(stdout);
     if (g_interrupted) {
       std::fprintf(stderr, "torquelab experiment: interrupted after step %d\n", s.number);
       rc = 1;
+      reason = "interrupted after step " + std::to_string(s.number);
     }
     if (rc == 0 && up_child.exited()) {
       std::fprintf(stderr, "torquelab experiment: the stack stopped during step %d; see %s.stack.log\n", s.number,
                    base.c_str());
       rc = 1;
+      reason = "the stack stopped during step " + std::to_string(s.number) + " (" + base + ".stack.log)";
     }
   }
   if (rc != 0 && up_ok && !up_child.exited()) {  // leave the arm safe: drives off before the stack stops
@@ -437,16 +512,19 @@ int cmd_experiment(const Args& args) {
   if (fs::exists(log, ec)) {
     std::printf("\nrecording %s — per phase:\n", log.c_str());
     std::fflush(stdout);
-    Args sum = {log, "--robot", x.robot, "--plots", plots + "/" + fs::path(base).filename().string()};
+    Args sum = {log, "--robot", x.robot, "--json", base + ".summary.json"};
+    if (!opt.flag("no-plots")) sum.insert(sum.end(), {"--plots", plots + "/" + fs::path(base).filename().string()});
     if (auto v = opt.get("prefix")) sum.insert(sum.end(), {"--prefix", *v});
     try {
       cmd_summarize(sum);
     } catch (const UsageError& e) {
       std::fprintf(stderr, "torquelab experiment: summary: %s\n", e.message.c_str());
+      if (reason.empty()) reason = "summary: " + e.message;
     }
     std::printf("replay it onto a private bus:  lcm-logplayer --lcm-url='udpm://239.255.76.67:7700?ttl=0' %s\n",
                 log.c_str());
   }
+  write_result(base + ".summary.json", rc == 0, reason, opt.all("param"), seed);
   std::printf("%s\n", rc == 0 ? "experiment done" : "experiment stopped early (see above)");
   return rc;
 }
