@@ -212,8 +212,8 @@ int ArmEmulator::pump_in_time_order(int64_t now_ns) {
 // A real arm moves through time whether or not the master sends SYNCs: under the last target
 // while a drive keeps it, then under its quick-stop reaction (no torque) until its brake holds.
 // The plant steps on SYNCs (each drive's advance); with none for two periods it is moved here,
-// one period per step (the brakes' closing delays count steps), and the next SYNC round only
-// catches up. Once every brake holds nothing can move, and it stops.
+// one period per step (the brakes' closing delays count steps), and the next SYNC round steps
+// the rest of its interval (PlantJoints::free_step), so the plant's time stays the SYNCs'. Once every brake holds nothing can move, and it stops.
 void ArmEmulator::free_run(int64_t now_ns) {
   uint64_t syncs = 0;
   for (const auto& e : emus_) syncs += e->stats().syncs;

@@ -69,11 +69,21 @@ void PlantJoints::advance_from(int i, double dt_s) {
   // advances_[i] = the plant step this joint last saw. Not yet seen the latest step: this
   // round has stepped already (a later SYNC of the round, or a joint that missed a SYNC and
   // catches up). Seen it: the first SYNC of a new round.
-  if (advances_[i] >= steps_) step(dt_s);
+  if (advances_[i] >= steps_) {
+    // The first SYNC of a round: the time since the previous round, less what free_step()
+    // already moved the plant through (so the plant's time stays the SYNCs' time).
+    const double rest = dt_s > 0 ? std::max(dt_s - free_s_, 1e-6) : dt_s;
+    free_s_ = 0;
+    step(rest);
+  }
   advances_[i] = steps_;
 }
 
-void PlantJoints::free_step(double dt_s) { step(dt_s); }
+void PlantJoints::free_step(double dt_s) {
+  step(dt_s);
+  free_s_ += dt_s;
+  for (auto& a : advances_) a = steps_;  // the next SYNC starts a new round
+}
 
 void PlantJoints::step_round() {
   step(0.0);

@@ -88,7 +88,7 @@ class PlantJoints {
   void step_round();
   /// Real time with no SYNC (a dead or frozen master): one step of dt_s under the torques the
   /// drives apply now (their last target, or none once a drive left Operation enabled), the
-  /// brakes as at a SYNC round. The next SYNC round then only catches up (the time is spent).
+  /// brakes as at a SYNC round. The next SYNC round steps the rest of its interval only.
   void free_step(double dt_s);
 
  private:
@@ -110,6 +110,7 @@ class PlantJoints {
   std::vector<double> tau_plant_;  // N·m, set by the drives, applied at the next step
   std::vector<double> q_, qd_;     // state after the last step
   uint64_t steps_ = 0;
+  double free_s_ = 0;  // s the plant was moved by free_step() since the last SYNC round
   uint64_t released_steps_ = 0;
 };
 
