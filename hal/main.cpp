@@ -20,6 +20,7 @@
 
 #include "cli/cli11.h"
 #include "hal/can/master/can_backend.h"
+#include "hal/can/port/socketcan_port.h"
 #include "hal/loop.h"
 #include "lcmtypes/owner.h"
 #include "robots/description/robot.h"
@@ -201,14 +202,25 @@ int main(int argc, char** argv) {
       if (cli.can_hub)
         for (auto& b : cfg.buses) b.kind = "hub", b.hub_namespace = cli.hub_namespace;
       // Lockstep (the emulated arm): one SYNC per accepted command, every answer awaited, bus time.
-      // A real arm is paced by its SYNC, always real time: no lockstep on a SocketCAN bus.
+      // A real arm is paced by its SYNC, always real time: no lockstep on a SocketCAN bus, but for
+      // a virtual one (vcan: torquelab-arm-emulator --socketcan on the same kernel), which has no
+      // wire and no drive behind it.
       cfg.lockstep = cli.mode == "lockstep";
-      for (const auto& b : cfg.buses)
-        if (cfg.lockstep && b.kind != "hub")
-          throw Usage("--mode lockstep: bus '" + b.name +
-                      "' is a SocketCAN interface; lockstep is for the emulated "
-                      "arm on hub buses (--can-hub, torquelab-arm-emulator --mode lockstep): a real arm runs in "
-                      "real time, paced by its SYNC");
+      for (const auto& b : cfg.buses) {
+        if (!cfg.lockstep || b.kind == "hub") continue;
+        std::string kind;
+        try {
+          kind = can::link_kind(b.name);
+        } catch (const can::CanPortError& e) {
+          kind = std::string("unknown: ") + e.what();
+        }
+        if (!can::is_virtual_can_kind(kind))
+          throw Usage("--mode lockstep: bus '" + b.name + "' is a SocketCAN interface (link kind " +
+                      (kind.empty() ? std::string("none") : kind) +
+                      "); lockstep is for the emulated arm, on hub buses (--can-hub, torquelab-arm-emulator --mode "
+                      "lockstep) or on virtual vcan interfaces (torquelab-arm-emulator --socketcan --mode lockstep): "
+                      "a real arm runs in real time, paced by its SYNC");
+      }
       // The HAL's own backstop on stale feedback: twice the drives' silence limit.
       max_sample_age = 2e-3 * static_cast<double>(cfg.tpdo_timeout_ms);
       auto can = std::make_unique<cm::CanBackend>(cfg);

@@ -1,6 +1,9 @@
 #include "hal/can/port/socketcan_port.h"
 
 #include <linux/can/raw.h>
+#include <linux/if_link.h>
+#include <linux/netlink.h>
+#include <linux/rtnetlink.h>
 #include <net/if.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
@@ -88,6 +91,59 @@ std::string interface_down_problem(const std::string& interface, unsigned flags)
            interface + " down && ip link set " + interface + " up`";
   return {};
 }
+
+std::string link_kind(const std::string& interface) {
+  const unsigned index = ::if_nametoindex(interface.c_str());
+  if (index == 0) {
+    const int e = errno;
+    throw CanPortError(interface, e,
+                       "interface '" + interface + "': " + std::strerror(e) + " (`ip link show` lists the interfaces)");
+  }
+  const int fd = ::socket(AF_NETLINK, SOCK_RAW | SOCK_CLOEXEC, NETLINK_ROUTE);
+  if (fd < 0) {
+    const int e = errno;
+    throw CanPortError(interface, e, "interface '" + interface + "': socket(AF_NETLINK): " + std::strerror(e));
+  }
+  struct {
+    nlmsghdr header;
+    ifinfomsg info;
+  } request{};
+  request.header.nlmsg_len = sizeof request;
+  request.header.nlmsg_type = RTM_GETLINK;
+  request.header.nlmsg_flags = NLM_F_REQUEST;
+  request.header.nlmsg_seq = 1;
+  request.info.ifi_family = AF_UNSPEC;
+  request.info.ifi_index = static_cast<int>(index);
+  alignas(nlmsghdr) char reply[16384];
+  ssize_t n = ::send(fd, &request, sizeof request, 0);
+  if (n == static_cast<ssize_t>(sizeof request)) n = ::recv(fd, reply, sizeof reply, 0);
+  const int e = errno;
+  ::close(fd);
+  if (n <= 0)
+    throw CanPortError(interface, e, "interface '" + interface + "': RTM_GETLINK over netlink: " + std::strerror(e));
+  int len = static_cast<int>(n);
+  for (auto* h = reinterpret_cast<nlmsghdr*>(reply); NLMSG_OK(h, len); h = NLMSG_NEXT(h, len)) {
+    if (h->nlmsg_type == NLMSG_ERROR) {
+      const int err = -reinterpret_cast<const nlmsgerr*>(NLMSG_DATA(h))->error;
+      throw CanPortError(interface, err, "interface '" + interface + "': RTM_GETLINK: " + std::strerror(err));
+    }
+    if (h->nlmsg_type != RTM_NEWLINK) continue;
+    auto* info = static_cast<ifinfomsg*>(NLMSG_DATA(h));
+    int attrs_len = static_cast<int>(IFLA_PAYLOAD(h));
+    for (auto* a = IFLA_RTA(info); RTA_OK(a, attrs_len); a = RTA_NEXT(a, attrs_len)) {
+      if (a->rta_type != IFLA_LINKINFO) continue;
+      int nested_len = static_cast<int>(RTA_PAYLOAD(a));
+      for (auto* k = static_cast<rtattr*>(RTA_DATA(a)); RTA_OK(k, nested_len); k = RTA_NEXT(k, nested_len))
+        if (k->rta_type == IFLA_INFO_KIND)
+          return std::string(static_cast<const char*>(RTA_DATA(k)),
+                             ::strnlen(static_cast<const char*>(RTA_DATA(k)), RTA_PAYLOAD(k)));
+    }
+    return {};  // a link without IFLA_LINKINFO: no kind
+  }
+  throw CanPortError(interface, EPROTO, "interface '" + interface + "': RTM_GETLINK gave no RTM_NEWLINK reply");
+}
+
+bool is_virtual_can_kind(const std::string& kind) { return kind == "vcan" || kind == "vxcan"; }
 
 SocketCanPort::~SocketCanPort() {
   if (fd_ >= 0) ::close(fd_);

@@ -42,4 +42,16 @@ class SocketCanPort final : public CanPort {
 // fixes it; empty when both are set. The constructor throws CanPortError (ENETDOWN) with it.
 std::string interface_down_problem(const std::string& interface, unsigned flags);
 
+// The link kind of a network interface as `ip -details link show` prints it, read over
+// rtnetlink (RTM_GETLINK, IFLA_LINKINFO / IFLA_INFO_KIND): "vcan" for a virtual CAN bus,
+// "vxcan" for a virtual CAN tunnel, "can" for a controller driven through can-dev (every
+// real adapter: on-chip, USB, PCI), "" for a link without a kind (a plain Ethernet card).
+// Works without kernel CAN support (rtnetlink is always there). Throws CanPortError naming
+// the interface: no such interface (ENODEV), or the netlink request failed.
+std::string link_kind(const std::string& interface);
+
+// True for the kinds with no wire behind them (vcan, vxcan): nothing real moves, so the
+// emulated arm may run on them in lockstep (bus time).
+bool is_virtual_can_kind(const std::string& kind);
+
 }  // namespace torquelab::can

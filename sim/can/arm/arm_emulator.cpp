@@ -232,7 +232,7 @@ bool ArmEmulator::serve(const std::atomic<bool>& stop, int poll_ms) {
     }
     for (size_t b = 0; b < fds.size(); ++b)
       if (fds[b].revents & (POLLHUP | POLLERR)) {
-        last_error_ = "the CAN port " + bus_names_[b] + " hung up (hub gone?)";
+        last_error_ = "the CAN port " + bus_names_[b] + " failed (hub gone, or the interface went down)";
         return false;
       }
     if (pump(monotonic_now().count()) < 0) return false;

@@ -11,11 +11,17 @@
 // --mode lockstep (for torquelab-hal --backend can --mode lockstep): bus time, one plant step
 // per SYNC round, answers after the step (arm_emulator.h); it blocks on the buses and needs
 // no real-time priority.
+// --socketcan: the buses are kernel CAN interfaces named as in the can.yaml (SocketCanPort)
+// instead of hubs it hosts: in a lab, a second adapter cabled to the master's (a bench test of
+// the master over real wires with no arm), or vcan interfaces beside the HAL on one kernel. Still
+// one thread, polling the sockets (ArmEmulator::serve). Its sockets do not receive their own
+// frames (CAN_RAW_RECV_OWN_MSGS off, the kernel default), as the hub's local clients do not.
 #include <sched.h>
 #include <sys/mman.h>
 #include <signal.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
 #include <exception>
 #include <memory>
@@ -26,6 +32,7 @@
 #include "hal/can/master/can_config.h"
 #include "hal/can/port/can_port.h"
 #include "hal/can/port/hub.h"
+#include "hal/can/port/socketcan_port.h"
 #include "robots/description/robot.h"
 
 namespace {
@@ -37,15 +44,35 @@ void on_signal(int) { g_stop.store(true); }
 
 int usage(const char* argv0) {
   std::fprintf(stderr,
-               "usage: %s --robot ROBOT.yaml --can CAN.yaml [--mode realtime|lockstep] [--hub-namespace NS]\n"
+               "usage: %s --robot ROBOT.yaml --can CAN.yaml [--mode realtime|lockstep]\n"
+               "          [--hub-namespace NS | --socketcan]\n"
                "  Emulates the arm of CAN.yaml (every joint's CiA 402 drive and the ATI F/T sensor)\n"
                "  on hubs it hosts for every bus, backed by one Simbody plant of ROBOT.yaml started\n"
                "  at its home pose. --mode lockstep: the answers to SYNC k after exactly one plant\n"
                "  step, every timer on bus time (for a HAL in --mode lockstep). --hub-namespace NS: the\n"
                "  hub buses are NS.<name> (torquelab-hal --can-hub --hub-namespace NS; torquelab up\n"
-               "  --emulate gives every stack its own). SIGINT/SIGTERM stop it.\n",
+               "  --emulate gives every stack its own). --socketcan: the buses are the kernel's CAN\n"
+               "  interfaces named in CAN.yaml (a second adapter cabled to the master's, or vcan\n"
+               "  interfaces: `ip link add dev can0 type vcan && ip link set can0 up`) instead of\n"
+               "  hubs; needs a kernel with SocketCAN. SIGINT/SIGTERM stop it.\n",
                argv0);
   return 2;
+}
+
+void print_counters(torquelab::can::emulator::arm::ArmEmulator& emu, bool ok) {
+  unsigned long long rx = 0, tx = 0, dropped = 0, errors = 0;
+  for (size_t b = 0; b < emu.buses().size(); ++b) {
+    const auto& s = emu.stats(static_cast<int>(b));
+    rx += s.received;
+    tx += s.sent;
+    dropped += s.tx_dropped;
+    errors += s.tx_errors;
+  }
+  std::fprintf(stderr,
+               "torquelab-arm-emulator: %s; %llu plant steps; received %llu, sent %llu, tx dropped %llu, "
+               "tx errors %llu\n",
+               ok ? "stopped" : emu.last_error().c_str(), static_cast<unsigned long long>(emu.joints().steps()), rx, tx,
+               dropped, errors);
 }
 
 }  // namespace
@@ -53,11 +80,16 @@ int usage(const char* argv0) {
 int main(int argc, char** argv) {
   using namespace torquelab;
   std::string robot_file, can_file, mode = "realtime", hub_namespace;
+  bool socketcan = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "-h" || arg == "--help") {
       usage(argv[0]);
       return 0;
+    }
+    if (arg == "--socketcan") {
+      socketcan = true;
+      continue;
     }
     if (i + 1 >= argc) {
       std::fprintf(stderr, "torquelab-arm-emulator: unknown argument or missing value '%s'\n", arg.c_str());
@@ -80,6 +112,10 @@ int main(int argc, char** argv) {
   if (robot_file.empty() || can_file.empty()) return usage(argv[0]);
   if (mode != "realtime" && mode != "lockstep") {
     std::fprintf(stderr, "torquelab-arm-emulator: --mode '%s' (expected realtime or lockstep)\n", mode.c_str());
+    return usage(argv[0]);
+  }
+  if (socketcan && !hub_namespace.empty()) {
+    std::fprintf(stderr, "torquelab-arm-emulator: --hub-namespace names hub buses; --socketcan uses none\n");
     return usage(argv[0]);
   }
   const bool lockstep = mode == "lockstep";
@@ -107,6 +143,35 @@ int main(int argc, char** argv) {
     const RobotDescription robot = load_robot(robot_file);
     const can::master::CanBackendConfig can = can::master::load_can_config(can_file);
     if (can.buses.empty()) throw std::invalid_argument(can_file + ": no buses");
+    if (socketcan) {
+      // The kernel's interfaces: the sockets are opened (and every failure named) before any
+      // node exists; serve() polls them from this thread.
+      std::string names;
+      auto open_socketcan = [&](const std::string& bus) -> std::unique_ptr<can::CanPort> {
+        auto port = std::make_unique<can::SocketCanPort>(bus);
+        names += (names.empty() ? "" : ",") + bus;
+        return port;
+      };
+      std::unique_ptr<can::emulator::arm::ArmEmulator> emu;
+      try {
+        emu = std::make_unique<can::emulator::arm::ArmEmulator>(robot, can, sim::PlantOptions{}, lockstep,
+                                                                open_socketcan);
+      } catch (const can::CanPortError& e) {
+        std::fprintf(stderr, "torquelab-arm-emulator: --socketcan: %s%s\n", e.what(),
+                     e.error_number() == EAFNOSUPPORT || e.error_number() == EPROTONOSUPPORT
+                         ? " (or run the emulator without --socketcan: it then hosts hub buses)"
+                         : "");
+        return 1;
+      }
+      std::fprintf(stderr, "torquelab-arm-emulator: ready: SocketCAN interfaces %s; %zu drives", names.c_str(),
+                   can.joints.size());
+      if (can.ft) std::fprintf(stderr, ", F/T sensor on %s base 0x%02X", can.ft->bus.c_str(), can.ft->base_id);
+      std::fprintf(stderr, ", plant dt %g s, %s\n", emu->plant().dt(), mode.c_str());
+      std::fflush(stderr);
+      const bool ok = emu->run(g_stop);
+      print_counters(*emu, ok);
+      return ok ? 0 : 1;
+    }
     std::vector<std::unique_ptr<can::Hub>> hubs;
     std::string names;
     // Every bus of the can.yaml is served here as a hub bus, whatever its kind says: the HAL opens
@@ -140,19 +205,7 @@ int main(int argc, char** argv) {
     std::fflush(stderr);
     emu.power_on(can::monotonic_now().count());
     const bool ok = emu.serve_hubs(hub_ptrs, g_stop);
-    unsigned long long rx = 0, tx = 0, dropped = 0, errors = 0;
-    for (size_t b = 0; b < emu.buses().size(); ++b) {
-      const auto& s = emu.stats(static_cast<int>(b));
-      rx += s.received;
-      tx += s.sent;
-      dropped += s.tx_dropped;
-      errors += s.tx_errors;
-    }
-    std::fprintf(stderr,
-                 "torquelab-arm-emulator: %s; %llu plant steps; received %llu, sent %llu, tx dropped %llu, "
-                 "tx errors %llu\n",
-                 ok ? "stopped" : emu.last_error().c_str(), static_cast<unsigned long long>(emu.joints().steps()), rx,
-                 tx, dropped, errors);
+    print_counters(emu, ok);
     std::fprintf(stderr, "torquelab-arm-emulator: longest wait for a frame %.1f ms, longest turn %.2f ms\n",
                  emu.longest_wait_ns() * 1e-6, emu.longest_turn_ns() * 1e-6);
     for (const auto& h : hubs)

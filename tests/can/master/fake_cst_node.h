@@ -247,12 +247,14 @@ class FakeCstNode {
   int syncs_ = 0;
 };
 
-/// A FakeCstNode on a hub bus, served by its own thread (heartbeats on wall time).
-class HubNode {
+/// A FakeCstNode on a bus, served by its own thread (heartbeats on wall time). Port: HubPort
+/// (a hub bus, HubNode) or SocketCanPort (a kernel interface such as vcan0, SocketCanNode).
+template <class Port>
+class PortNode {
  public:
-  HubNode(const std::string& bus, int node, FakeCstNode::Joint joint = {})
+  PortNode(const std::string& bus, int node, FakeCstNode::Joint joint = {})
       : port_(bus), node_(node, joint), thread_([this] { run(); }) {}
-  ~HubNode() {
+  ~PortNode() {
     stop_ = true;
     thread_.join();
   }
@@ -307,12 +309,13 @@ class HubNode {
     for (const can_frame& f : outbox_) port_.send(f);
     outbox_.clear();
   }
-  HubPort port_;
+  Port port_;
   FakeCstNode node_;
   std::mutex mutex_;
   std::vector<can_frame> outbox_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
+using HubNode = PortNode<HubPort>;
 
 }  // namespace torquelab::can::test

@@ -11,3 +11,8 @@ add_executable(test_can_socketcan_runtime socketcan_runtime.cpp)
 target_link_libraries(test_can_socketcan_runtime PRIVATE torquelab_can_port)
 add_test(NAME can_port.socketcan_runtime COMMAND test_can_socketcan_runtime)
 set_tests_properties(can_port.socketcan_runtime PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 30)
+
+# SocketCAN on a real kernel's vcan0 (own-frame flag, filters against filter.h, the interface
+# taken down and up under a CanBackend, txqueuelen) and link_kind. scripts/test-socketcan runs it in
+# a VM with Debian's kernel; here, without kernel CAN, its vcan tests are SKIPPED with the reason.
+torquelab_test(test_can_socketcan_vcan test_socketcan_vcan.cpp LIBS torquelab_can_master TIMEOUT 60)
