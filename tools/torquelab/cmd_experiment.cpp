@@ -30,7 +30,9 @@
 // fixed HAL time, and two runs of one file give the same joint states. Goal durations and the
 // recording's timeline (joint_state_t.utime, what `torquelab summarize` uses) are HAL time too.
 // That holds while the supervisor picks a request up within the settle pause (kSettle below:
-// 30 ms, 150 ms in a sanitizer build; it takes well under a millisecond on an idle host). In
+// 30 ms, 150 ms in a sanitizer build; it takes well under a millisecond on an idle host;
+// TORQUELAB_LOCKSTEP_SETTLE_MS sets it for a slower machine, e.g. a VM under plain emulation,
+// where a switch's off-path preparation can outlast 30 ms: scripts/test-socketcan). In
 // lockstep the HAL's command watchdog is 1 s unless --watchdog-ms is given (the plant waits for
 // each answer: a late one is harmless).
 #include <signal.h>
@@ -38,6 +40,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <chrono>
 #include <csignal>
 #include <cmath>
@@ -188,6 +191,15 @@ class LockstepClock {
   /// The settle pause before each gate move while a command waits for its reply (150 ms in a
   /// sanitizer build, whose supervisor takes longer to pick a request up: build_flavour.h).
   static constexpr std::chrono::milliseconds kSettle{static_cast<int>(30 * kBuildSlowdown)};
+  /// kSettle, or TORQUELAB_LOCKSTEP_SETTLE_MS (1..60000) when set.
+  static std::chrono::milliseconds settle() {
+    const char* v = std::getenv("TORQUELAB_LOCKSTEP_SETTLE_MS");
+    if (!v || !*v) return kSettle;
+    const double ms = parse_number(v, "TORQUELAB_LOCKSTEP_SETTLE_MS");
+    if (!(ms >= 1 && ms <= 60000))
+      throw UsageError{"TORQUELAB_LOCKSTEP_SETTLE_MS=" + std::string(v) + ": expected 1 to 60000 (ms)"};
+    return std::chrono::milliseconds(static_cast<int>(ms));
+  }
 
   LockstepClock(const Args& common, double rate_hz) : rate_(rate_hz) {
     const Options o = stack_options(common);
@@ -240,7 +252,7 @@ class LockstepClock {
     });
     bool ok = true;
     for (;;) {
-      std::this_thread::sleep_for(kSettle);
+      std::this_thread::sleep_for(settle_);
       if (done || !ok || g_interrupted) break;
       if (have_ && hal_.state == hal_status_t::STATE_DISABLED) {  // time frozen: the HAL re-publishes
         lcm_->handleTimeout(0);
@@ -267,6 +279,7 @@ class LockstepClock {
     have_ = true;
   }
   double rate_;
+  std::chrono::milliseconds settle_ = settle();
   std::string prefix_;
   std::unique_ptr<lcm::LCM> lcm_;
   hal_status_t hal_{};

@@ -1,5 +1,7 @@
 #include "hal/can/master/can_master.h"
 
+#include <cerrno>
+
 #include <poll.h>
 
 #include <algorithm>
@@ -131,8 +133,19 @@ void CanMaster::send(size_t bus, const can_frame& f) {
   if (st.ok()) return;
   ++stats_.tx_dropped[bus];
   // A full queue is the expected back-pressure; anything else (ENETDOWN, ENODEV…) is named.
-  if (st.result == SendResult::error)
+  if (st.result == SendResult::error) {
     stats_.last_send_error[bus] = "bus " + config_.buses[bus].name + ": " + st.message();
+    interface_gone(bus, st);
+  }
+}
+
+void CanMaster::interface_gone(size_t bus, const SendStatus& st) {
+  // The kernel reports `ip link set canX down` (ENETDOWN) or an unplugged adapter (ENODEV) once
+  // per socket, to its next call: when that is a write, the reads that follow find nothing and
+  // only this write tells. Latch the bus failed as drain() does for a read.
+  if (bus_sync_[bus].failed || (st.error_number != ENETDOWN && st.error_number != ENODEV)) return;
+  bus_sync_[bus].failed = true;
+  bus_fault(bus, "port error: " + st.message() + " (bus gone? the hub or interface must be back before RESET)");
 }
 void CanMaster::send_all(size_t bus, const std::vector<can_frame>& frames) {
   for (const can_frame& f : frames) send(bus, f);
@@ -151,8 +164,10 @@ void CanMaster::sent_sync(size_t bus, int64_t now_ns) {
   const SendStatus st = ports_[bus]->send(sync_frame());
   const bool out = st.ok();
   if (!out) ++stats_.tx_dropped[bus];
-  if (st.result == SendResult::error)
+  if (st.result == SendResult::error) {
     stats_.last_send_error[bus] = "bus " + config_.buses[bus].name + ": " + st.message();
+    interface_gone(bus, st);
+  }
   b.went_out[b.sent % kSyncRing] = out;  // a SYNC the port refused has no echo to wait for
 }
 

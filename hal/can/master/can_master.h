@@ -225,6 +225,8 @@ class CanMaster {
 
  private:
   void send(size_t bus, const can_frame& f);
+  // A write that failed with ENETDOWN / ENODEV: the bus is failed, its drives faulted naming it.
+  void interface_gone(size_t bus, const SendStatus& st);
   void send_all(size_t bus, const std::vector<can_frame>& frames);
   void drain(int64_t now_ns, bool bringing_up);
   void dispatch(size_t bus, const ReceivedFrame& rf, int64_t now_ns, bool bringing_up);

@@ -9,8 +9,10 @@
 #include <linux/can/raw.h>
 #include <net/if.h>
 #include <poll.h>
+#include <spawn.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -75,7 +77,18 @@ can_frame frame(canid_t id, uint8_t len = 1) {
   return f;
 }
 
-int run(const std::string& command) { return std::system((command + " > /dev/null 2>&1").c_str()); }
+// Runs iproute2's `ip` with these words (no shell: a busybox sh would run its own `ip` applet,
+// which lacks txqueuelen); its exit status, or −1.
+int ip(const std::vector<std::string>& words) {
+  std::vector<char*> argv{const_cast<char*>("ip")};
+  for (const auto& w : words) argv.push_back(const_cast<char*>(w.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (::posix_spawnp(&pid, "ip", nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  if (::waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
 
 // Linux: the echo of a frame a socket sent reaches that socket only with CAN_RAW_RECV_OWN_MSGS,
 // and recvmsg flags it MSG_CONFIRM (sent by this socket) and MSG_DONTROUTE (sent on this host);
@@ -171,13 +184,18 @@ TEST(SocketCanVcan, InterfaceDownIsNamedAndResetReopensItAfterUp) {
   const std::string bus = vcan();
   struct BringBackUp {
     std::string bus;
-    ~BringBackUp() { run("ip link set " + bus + " up"); }
+    ~BringBackUp() { ip({"link", "set", bus, "up"}); }
   } guard{bus};
   using master::CanBackend;
   using master::CanBackendConfig;
   CanBackendConfig c;
   c.cycle_hz = 1000;
   c.rx_wait_us = 1000;
+  // Wall-clock limits wide enough for a guest under plain emulation (scripts/test-socketcan):
+  // this test is about the interface, not about timing.
+  c.tpdo_timeout_ms = 1000;
+  c.heartbeat_timeout_ms = 3000;
+  c.drive_watch_master_ms = 3000;
   c.buses.push_back({bus, "socketcan", 1'000'000, ""});
   CanBackendConfig::Joint j;
   j.name = "joint_a1";
@@ -200,9 +218,9 @@ TEST(SocketCanVcan, InterfaceDownIsNamedAndResetReopensItAfterUp) {
   };
   d->enable();
   cycles(20);
-  ASSERT_EQ(d->state(), hal::DriveState::Enabled);
+  ASSERT_EQ(d->state(), hal::DriveState::Enabled) << backend.master().drive(0).fault_message();
 
-  ASSERT_EQ(run("ip link set " + bus + " down"), 0) << "ip link set " << bus << " down (needs root)";
+  ASSERT_EQ(ip({"link", "set", bus, "down"}), 0) << "ip link set " << bus << " down (needs root)";
   cycles(5);
   EXPECT_EQ(d->state(), hal::DriveState::Fault);
   const std::string fault = backend.master().drive(0).fault_message();
@@ -219,7 +237,7 @@ TEST(SocketCanVcan, InterfaceDownIsNamedAndResetReopensItAfterUp) {
   EXPECT_NE(backend.last_reopen_error().find("bus " + bus + " could not be reopened"), std::string::npos)
       << backend.last_reopen_error();
 
-  ASSERT_EQ(run("ip link set " + bus + " up"), 0);
+  ASSERT_EQ(ip({"link", "set", bus, "up"}), 0);
   backend.reset();
   EXPECT_EQ(backend.last_reopen_error(), "");
   cycles(5);
@@ -251,7 +269,7 @@ TEST(SocketCanVcan, TxQueueLenIsTheKernelsAndVcanNeverPushesBack) {
   if (sys >> from_sysfs) {
     EXPECT_EQ(from_sysfs, before);
   }
-  ASSERT_EQ(run("ip link set " + bus + " txqueuelen 3"), 0) << "needs root";
+  ASSERT_EQ(ip({"link", "set", bus, "txqueuelen", "3"}), 0) << "needs root";
   EXPECT_EQ(txqueuelen(), 3);
   SocketCanPort tx(bus), rx(bus);
   int full = 0;
@@ -264,7 +282,7 @@ TEST(SocketCanVcan, TxQueueLenIsTheKernelsAndVcanNeverPushesBack) {
   while (receive_within(rx, r, 100)) ++received;
   EXPECT_GT(received, 0);
   EXPECT_LE(received, kBurst);  // the rest, if any, overflowed rx's receive buffer (dropped at rx)
-  run("ip link set " + bus + " txqueuelen " + std::to_string(before));
+  ip({"link", "set", bus, "txqueuelen", std::to_string(before)});
   EXPECT_EQ(txqueuelen(), before);
 }
 
