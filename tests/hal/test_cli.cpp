@@ -8,6 +8,9 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <optional>
 #include <string>
 #include <thread>
@@ -77,6 +80,22 @@ TEST(HalCli, CanBackendErrorsNameTheBusOrTheOption) {
     // Lockstep on CAN is for the emulated arm (hub buses); on SocketCAN it is refused.
     auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--mode", "lockstep"});
     EXPECT_EQ(rc, 2) << err;
+    EXPECT_NE(err.find("a real arm runs in real time"), std::string::npos) << err;
+  }
+  {
+    // A real interface (here the loopback: a link with no CAN kind) is refused by its link kind;
+    // only a virtual one (vcan, vxcan) would be accepted (scripts/test-socketcan runs that case).
+    std::ifstream in(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/can.yaml");
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string yaml = text.str();
+    for (size_t at; (at = yaml.find("can0")) != std::string::npos;) yaml.replace(at, 4, "lo");
+    const std::string file = ::testing::TempDir() + "/can_on_lo_" + std::to_string(::getpid()) + ".yaml";
+    std::ofstream(file) << yaml;
+    auto [rc, err] = run({"--backend", "can", "--robot", kRobot, "--can", file, "--mode", "lockstep"});
+    std::remove(file.c_str());
+    EXPECT_EQ(rc, 2) << err;
+    EXPECT_NE(err.find("bus 'lo' is a SocketCAN interface (link kind none)"), std::string::npos) << err;
     EXPECT_NE(err.find("a real arm runs in real time"), std::string::npos) << err;
   }
   {
