@@ -1,6 +1,6 @@
 // torquelab-supervisor --robot robots/iiwa14/robot.yaml [--plugins DIR]... [--prefix ARM]
 //                      [--lcm-url URL] [--blend-ms N] [--deadline-us N] [--max-overruns N]
-//                      [--stale-ms N] [--rt-priority N | --no-rt]
+//                      [--stale-ms N] [--request-timeout-ms N] [--rt-priority N | --no-rt]
 // Loads every plugin library (*.so) in the plugin directories (default: the shipped plugins,
 // PREFIX/lib/torquelab/plugins when installed, else the build's plugins/),
 // then runs the control cycle on <P>_JOINT_STATE until SIGINT/SIGTERM.
@@ -24,12 +24,14 @@ std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
 int usage(const char* msg) {
-  std::fprintf(stderr,
-               "torquelab-supervisor: %s\nusage: torquelab-supervisor --robot robots/iiwa14/robot.yaml "
-               "[--plugins DIR]... [--prefix ARM] [--lcm-url URL] [--blend-ms N] [--deadline-us N] "
-               "[--max-overruns N] [--stale-ms N] [--rt-priority N | --no-rt] [--bus-check-ms MS]   (--help: every "
-               "option)\n",
-               msg);
+  std::fprintf(
+      stderr,
+      "torquelab-supervisor: %s\nusage: torquelab-supervisor --robot robots/iiwa14/robot.yaml "
+      "[--plugins DIR]... [--prefix ARM] [--lcm-url URL] [--blend-ms N] [--deadline-us N] "
+      "[--max-overruns N] [--stale-ms N] [--request-timeout-ms N] [--rt-priority N | --no-rt] [--bus-check-ms MS]   "
+      "(--help: every "
+      "option)\n",
+      msg);
   return 2;
 }
 
@@ -55,6 +57,9 @@ std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, std::v
   value("deadline-us", "N", "a cycle's CPU time above this is an overrun, us");
   value("max-overruns", "N", "this many overruns in a row -> hold");
   value("stale-ms", "N", "no joint state for this long -> stale: stop commanding, hold");
+  value("request-timeout-ms", "N",
+        "how long a request waits for the control cycle that applies it before it is refused, ms (default "
+        "1000; a slow machine, e.g. a VM under plain emulation, may need more)");
   value("rt-priority", "N",
         "SCHED_FIFO priority of the control thread and its LCM receive thread, 1-79 (the HAL runs at 80); "
         "default: ordinary scheduling. Refused without the privilege: a warning, then ordinary scheduling");
@@ -110,7 +115,12 @@ int main(int argc, char** argv) {
         opt.deadline = number(name, text) * 1e-6;
       else if (name == "max-overruns")
         opt.max_overruns = static_cast<int>(number(name, text));
-      else if (name == "stale-ms")
+      else if (name == "request-timeout-ms") {
+        const double ms = number(name, text);
+        if (!(ms >= 1 && ms <= 600000))
+          throw std::invalid_argument("--request-timeout-ms: '" + text + "': expected 1 to 600000 (ms)");
+        opt.request_timeout = ms * 1e-3;
+      } else if (name == "stale-ms")
         node_opt.stale_timeout = number(name, text) * 1e-3;
       else if (name == "bus-check-ms")
         bus_check_ms = number(name, text);
