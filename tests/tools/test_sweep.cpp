@@ -3,6 +3,8 @@
 // moves with the parameter as the closed loop says it must, a value the controller refuses fails
 // only its own run; and a line of `--plan` run by hand is the sweep's run (same figures).
 #include <gtest/gtest.h>
+#include <algorithm>
+#include <cmath>
 #include <sys/wait.h>
 
 #include <cstdio>
@@ -224,13 +226,24 @@ TEST(Sweep, ASmallStudyItsFailedRunAndAPlanLineRunByHand) {
   EXPECT_EQ(differ, 0u) << "of " << both << " joint states held by both";
   EXPECT_EQ(planned[1].at("arm_s"), rows[1].at("arm_s"));
   EXPECT_EQ(planned[1].at(kGoalError), rows[1].at(kGoalError));
-  // With both recordings whole, every figure of the table is the same too.
+  // With both recordings whole, every figure of the table agrees too. The phases' edges come from
+  // the supervisor's status, published on its wall clock, so an edge can fall one cycle apart in
+  // two runs with the same joint states: a phase's figures then differ by that cycle's share
+  // (seen: 0.2216 vs 0.2211 % above 0.5 N·m). Numbers agree to 2 % (or 1e-3), text exactly.
   if (rows[1].at("states_lost") == "0" && planned[1].at("states_lost") == "0") {
     int compared = 0;
     for (const auto& [column, value] : rows[1]) {
       if (column == "wall_s" || column == "reason") continue;
       ASSERT_TRUE(planned[1].count(column)) << column;
-      EXPECT_EQ(planned[1].at(column), value) << column;
+      const std::string& other = planned[1].at(column);
+      char* end_a = nullptr;
+      char* end_b = nullptr;
+      const double x = std::strtod(value.c_str(), &end_a), y = std::strtod(other.c_str(), &end_b);
+      if (!value.empty() && *end_a == '\0' && !other.empty() && *end_b == '\0') {
+        EXPECT_NEAR(y, x, std::max(1e-3, 0.02 * std::max(std::abs(x), std::abs(y)))) << column;
+      } else {
+        EXPECT_EQ(other, value) << column;
+      }
       compared += column.rfind("p", 0) == 0;
     }
     EXPECT_GT(compared, 10) << "the phases' figures were compared";
