@@ -1,5 +1,7 @@
 // Test plugin `faulty`: holds the pose it started at (like hold), until its parameter `mode`
 // makes it misbehave: 1 throws from update(), 2 returns NaN, 3 busy-waits `overrun_ms`.
+#include <time.h>
+
 #include <chrono>
 #include <thread>
 #include <cmath>
@@ -24,15 +26,22 @@ class Faulty : public Controller {
     D_ = Eigen::Map<const Eigen::VectorXd>(ctx.robot.config.damping.data(), ctx.num_joints);
   }
   void start(const ControlInput& in) override { q0_ = in.q(); }
+  static double thread_cpu_s() {
+    timespec ts{};
+    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
   void update(const ControlInput& in, ControlOutput& out) override {
     out.tau = in.model->g + K_.cwiseProduct(q0_ - in.q()) - D_.cwiseProduct(in.qd());
     const int mode = static_cast<int>(in.params[kMode]);
     if (mode == 1) throw std::runtime_error("faulty plugin: thrown on purpose");
     if (mode == 2) out.tau[0] = std::nan("");
+    // Mode 3 burns `overrun_ms` of this thread's CPU time, the clock the supervisor's deadline
+    // judges: a busy wait on the wall clock would count for less whenever a loaded host takes the
+    // core away mid-wait (under ctest -j2 three cycles in a row then were not all overruns).
     if (mode == 3) {
-      const auto until =
-          std::chrono::steady_clock::now() + std::chrono::microseconds(static_cast<int>(in.params[kOverrunMs] * 1000));
-      while (std::chrono::steady_clock::now() < until) {
+      const double start = thread_cpu_s();
+      while (thread_cpu_s() - start < in.params[kOverrunMs] * 1e-3) {
       }
     }
     // Mode 4 stands in for a controller thread that is preempted (another process has the
