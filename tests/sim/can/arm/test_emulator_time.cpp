@@ -51,13 +51,14 @@ struct Stamped {
   int64_t ns;  // CLOCK_MONOTONIC at the listener's receive
 };
 
-TEST(EmulatorTime, AFrozenMasterIsReportedByEveryDriveAtItsHeartbeatTimeout) {
-  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+// The test can.yaml on this test's own hub names, in real time, with the shipped timing: the
+// master beats every 10 ms, the drives watch it for 30 ms.
+CanBackendConfig realtime_config(const std::string& tag) {
   CanBackendConfig cfg =
       master::load_can_config(std::string(TORQUELAB_SOURCE_DIR) + "/tests/sim/can/arm/data/can.yaml");
   std::map<std::string, std::string> renamed;
   for (auto& b : cfg.buses) {
-    renamed[b.name] = test::bus_name("owntime-" + b.name);
+    renamed[b.name] = test::bus_name(tag + "-" + b.name);
     b.name = renamed[b.name];
   }
   for (auto& j : cfg.joints) j.bus = renamed.at(j.bus);
@@ -65,6 +66,34 @@ TEST(EmulatorTime, AFrozenMasterIsReportedByEveryDriveAtItsHeartbeatTimeout) {
   cfg.lockstep = false;
   cfg.master_heartbeat_ms = 10;
   cfg.drive_watch_master_ms = 30;
+  return cfg;
+}
+
+// The real master brings the arm up, enables it and holds it at g(q) for 0.3 s at 1 kHz; then
+// it stops cycling (a frozen master). Returns its drives.
+std::vector<hal::Drive*> bring_up_and_hold(CanBackend& backend, const RobotDescription& robot) {
+  backend.bring_up(std::chrono::milliseconds(10'000));
+  std::vector<hal::Drive*> drives = backend.drives();
+  Model model(robot);
+  ModelData d = model.make_data();
+  VectorN q(kJoints), qd = VectorN::Zero(kJoints);
+  for (int i = 0; i < kJoints; ++i) q[i] = drives[i]->read().position;
+  model.compute(q, qd, d);
+  for (int i = 0; i < kJoints; ++i) drives[i]->enable();
+  auto next = std::chrono::steady_clock::now();
+  for (int k = 0; k < 300; ++k) {
+    for (int i = 0; i < kJoints; ++i) drives[i]->write_torque(d.g[i]);
+    backend.write();
+    backend.read();
+    next += std::chrono::milliseconds(1);
+    std::this_thread::sleep_until(next);
+  }
+  return drives;
+}
+
+TEST(EmulatorTime, AFrozenMasterIsReportedByEveryDriveAtItsHeartbeatTimeout) {
+  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  CanBackendConfig cfg = realtime_config("owntime");
 
   std::vector<std::unique_ptr<Hub>> hubs;
   std::vector<std::unique_ptr<HubPort>> spies;
@@ -103,22 +132,7 @@ TEST(EmulatorTime, AFrozenMasterIsReportedByEveryDriveAtItsHeartbeatTimeout) {
   emu->power_on(monotonic_now().count());
   std::thread server([&] { served = emu->serve(stop_emu, /*poll_ms=*/100); });
 
-  backend->bring_up(std::chrono::milliseconds(10'000));
-  std::vector<hal::Drive*> drives = backend->drives();
-  Model model(robot);
-  ModelData d = model.make_data();
-  VectorN q(kJoints), qd = VectorN::Zero(kJoints);
-  for (int i = 0; i < kJoints; ++i) q[i] = drives[i]->read().position;
-  model.compute(q, qd, d);
-  for (int i = 0; i < kJoints; ++i) drives[i]->enable();
-  auto next = std::chrono::steady_clock::now();
-  for (int k = 0; k < 300; ++k) {  // 0.3 s at 1 kHz, holding the arm
-    for (int i = 0; i < kJoints; ++i) drives[i]->write_torque(d.g[i]);
-    backend->write();
-    backend->read();
-    next += std::chrono::milliseconds(1);
-    std::this_thread::sleep_until(next);
-  }
+  bring_up_and_hold(*backend, robot);
   int enabled = 0;
   for (int i = 0; i < kJoints; ++i) enabled += emu->drive(i).drive_state() == canopen::DriveState::OperationEnabled;
   // The master stops here: no more SYNCs, RPDOs or heartbeats.
@@ -188,18 +202,7 @@ TEST(EmulatorTime, AFrozenMasterIsReportedByEveryDriveAtItsHeartbeatTimeout) {
 // only, and a dead master froze the emulated arm.
 TEST(EmulatorTime, WithNoSyncTheArmMovesUnderTheDrivesTorquesUntilItsBrakesHold) {
   const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
-  CanBackendConfig cfg =
-      master::load_can_config(std::string(TORQUELAB_SOURCE_DIR) + "/tests/sim/can/arm/data/can.yaml");
-  std::map<std::string, std::string> renamed;
-  for (auto& b : cfg.buses) {
-    renamed[b.name] = test::bus_name("sag-" + b.name);
-    b.name = renamed[b.name];
-  }
-  for (auto& j : cfg.joints) j.bus = renamed.at(j.bus);
-  if (cfg.ft) cfg.ft->bus = renamed.at(cfg.ft->bus);
-  cfg.lockstep = false;
-  cfg.master_heartbeat_ms = 10;
-  cfg.drive_watch_master_ms = 30;
+  CanBackendConfig cfg = realtime_config("sag");
   constexpr int64_t kEngageMs = 50;  // longer: the tool reaches the table (at about 0.07 rad)
   cfg.joints[1].emulate.brake_engage_ms = kEngageMs;
 
@@ -219,22 +222,10 @@ TEST(EmulatorTime, WithNoSyncTheArmMovesUnderTheDrivesTorquesUntilItsBrakesHold)
   bool served = true;
   emu->power_on(monotonic_now().count());
   std::thread server([&] { served = emu->serve(stop_emu, /*poll_ms=*/100); });
-  backend->bring_up(std::chrono::milliseconds(10'000));
-  std::vector<hal::Drive*> drives = backend->drives();
+  std::vector<hal::Drive*> drives = bring_up_and_hold(*backend, robot);
   Model model(robot);
   ModelData d = model.make_data();
   VectorN q(kJoints), qd = VectorN::Zero(kJoints);
-  for (int i = 0; i < kJoints; ++i) q[i] = drives[i]->read().position;
-  model.compute(q, qd, d);
-  for (int i = 0; i < kJoints; ++i) drives[i]->enable();
-  auto next = std::chrono::steady_clock::now();
-  for (int k = 0; k < 300; ++k) {
-    for (int i = 0; i < kJoints; ++i) drives[i]->write_torque(d.g[i]);
-    backend->write();
-    backend->read();
-    next += std::chrono::milliseconds(1);
-    std::this_thread::sleep_until(next);
-  }
   double q2_frozen = 0;
   for (int i = 0; i < kJoints; ++i) q[i] = drives[i]->read().position;
   q2_frozen = q[1];
