@@ -55,7 +55,10 @@ if(TARGET torquelab-hal AND TORQUELAB_HAL_HAVE_SIM AND TARGET torquelab-arm-emul
   # One ctest for the whole executable (not one per TEST): its four tests share the four runs.
   add_test(NAME LockstepTour COMMAND test_sim_vs_can)
   torquelab_timeout(timeout 600)
-  set_tests_properties(LockstepTour PROPERTIES TIMEOUT ${timeout} RUN_SERIAL TRUE)
+  # Label `tour`: the ASan stage leaves it out (its claims, bit-identity and sim-vs-CAN agreement,
+  # are the release build's; the CAN path runs under ASan in test_can_faults and test_arm_emulator,
+  # the stack's processes in test_experiment and test_sweep), which saves CI about 200 s.
+  set_tests_properties(LockstepTour PROPERTIES TIMEOUT ${timeout} RUN_SERIAL TRUE LABELS tour)
   add_dependencies(test_sim_vs_can torquelab torquelab-hal torquelab-supervisor torquelab-arm-emulator
                    torquelab_plugin_joint_pd torquelab_plugin_computed_torque torquelab_plugin_hybrid_force_position
                    torquelab_plugin_nullspace)

@@ -220,7 +220,7 @@ TEST(StackProcesses, MovingCommandsAreRefusedUntilEnabledAndSwitchesWaitForTheir
   ASSERT_TRUE(l.wait([&] { return l.sup_count > 0; }, 1));
   EXPECT_EQ(cli("goal pose 0.55,0.1,0.4 --quat 0,0,1,0 --duration 1", &out), 0) << out;
   // --no-wait keeps the old behaviour: the next switch meets the blend.
-  ASSERT_EQ(cli("switch joint_pd --blend-ms 500 --no-wait", &out), 0) << out;
+  ASSERT_EQ(cli("switch joint_pd --blend-ms 5000 --no-wait", &out), 0) << out;  // long: a slow host still meets it
   EXPECT_EQ(cli("switch hold --no-wait", &out), 1) << out;
   EXPECT_NE(out.find("a switch to joint_pd is in progress"), std::string::npos) << out;
 
