@@ -255,6 +255,8 @@ class Export(unittest.TestCase):
                    "request_time": "request_utime"}
         checked = 0
         for channel, g in self.h5.items():
+            if channel == "smoothness":
+                continue  # computed from the commands, not a channel (test_smoothness_table_…)
             type_name = g.attrs["type"].split(".")[1]
             fields = {f["name"]: f for f in types[type_name][3]}
             for col in g.attrs["columns"]:
@@ -307,6 +309,69 @@ class Export(unittest.TestCase):
                 expected_t = [(states[m["state_seq"]] - u0) * 1e-6 if m["state_seq"] in states else math.nan
                               for _, m in cmds]
                 np.testing.assert_allclose(df["t"].to_numpy(), expected_t, atol=1e-12)
+
+    def test_smoothness_table_against_the_commands(self):
+        """The `smoothness` table's per-phase figures, recomputed here from the decoded commands
+        inside each row's [t, t_end]: steps between commands answering consecutive states, p99 by
+        nearest rank, and the torque's RMS above 100 Hz by numpy's FFT (Welch: 256-command runs,
+        hop 128, least-squares line removed, periodic Hann, one-sided power above 100 Hz)."""
+        u0, now, cmds = None, None, []  # (t, state_seq, torque), t = HAL time of the answered state
+        states = {}
+        for _, _, ch, d in self.events:
+            if ch == "ARM_JOINT_STATE":
+                m = joint_state(d)
+                u0 = m["utime"] if u0 is None else u0
+                now = (m["utime"] - u0) * 1e-6
+                states[m["seq"]] = now
+            elif ch == "ARM_JOINT_COMMAND" and now is not None:
+                m = joint_command(d)
+                cmds.append((states.get(m["state_seq"], now), m["state_seq"], np.array(m["torque"])))
+
+        def figures(t0, t1):
+            inside = [k for k, c in enumerate(cmds) if t0 - 1e-9 <= c[0] <= t1 + 1e-9]
+            steps = [np.max(np.abs(cmds[k][2] - cmds[k - 1][2])) for k in inside
+                     if k > 0 and cmds[k][1] == cmds[k - 1][1] + 1]
+            p99 = sorted(steps)[math.ceil(0.99 * len(steps)) - 1] if steps else 0.0
+            runs, run = [], []
+            for k in inside:
+                if run and cmds[k][1] != cmds[run[-1]][1] + 1:
+                    runs.append(run)
+                    run = []
+                run.append(k)
+            runs.append(run)
+            n, power, segs = 256, 0.0, 0
+            w = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(n) / n)
+            for run in runs:
+                for s0 in range(0, len(run) - n + 1, n // 2):
+                    seg = run[s0:s0 + n]
+                    x = np.array([cmds[k][2] for k in seg])  # n × joints
+                    fs = (n - 1) / (cmds[seg[-1]][0] - cmds[seg[0]][0])
+                    idx = np.arange(n)
+                    slope, offset = np.polyfit(idx, x, 1)  # per joint
+                    resid = x - (slope[None, :] * idx[:, None] + offset[None, :])
+                    X = np.fft.rfft(resid * w[:, None], axis=0)
+                    f = np.fft.rfftfreq(n, 1 / fs)
+                    weight = np.where(np.arange(len(f)) == n // 2, 1.0, 2.0) * (f > 100.0)
+                    power = power + (weight[:, None] * np.abs(X) ** 2).sum(axis=0) / (n * n * np.mean(w * w))
+                    segs += 1
+            hf = math.sqrt(np.max(power) / segs) if segs else math.nan
+            return len(steps), p99, hf
+
+        for fmt, df in self.tables("smoothness"):
+            with self.subTest(fmt=fmt):
+                self.assertLessEqual({"joint_pd", "computed_torque"}, set(df["controller"]))
+                checked = 0
+                for _, row in df.iterrows():
+                    if row["cycles"] < 300 or row["impact_cycles"] > 0:
+                        continue
+                    cycles, p99, hf = figures(float(row["t"]), float(row["t_end"]))
+                    self.assertLessEqual(abs(cycles - int(row["cycles"])), 2, row["controller"])
+                    self.assertAlmostEqual(float(row["p99_dtau"]), p99, delta=0.05 * p99 + 1e-12, msg=row["controller"])
+                    self.assertAlmostEqual(float(row["hf_rms"]), hf, delta=0.02 * hf + 1e-9, msg=row["controller"])
+                    checked += 1
+                self.assertGreaterEqual(checked, 2)
+        with open(os.path.join(self.csv_dir, "metadata.json")) as f:
+            self.assertEqual(json.load(f)["smoothness"]["prefix"], "ARM")
 
     def test_setpoints_and_active_controller(self):
         sps = self.on("_SETPOINT", setpoint)

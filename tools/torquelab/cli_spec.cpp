@@ -157,7 +157,9 @@ std::vector<CommandSpec> make_specs() {
        "a recording as tables: one per channel, SI units, with the run's metadata",
        {{"RUN", "", "the recording (RUN.lcmlog)"}},
        {{"format", "csv|hdf5", "csv: DIR/RUN/<CHANNEL>.csv + metadata.json; hdf5: DIR/RUN.h5 (required)"},
-        {"out", "DIR", "the folder (default: the recording's)"}}},
+        {"out", "DIR", "the folder (default: the recording's)"},
+        {"robot", "ROBOT.yaml",
+         "for the smoothness table (default: the run's metadata, else the shipped robot the recording names)"}}},
       {"doctor",
        "is this PC ready for the arm: real-time permissions, kernel, CPU governor, LCM route, CAN buses, "
        "1 kHz wake-up lateness (exit 1 on a fail)",

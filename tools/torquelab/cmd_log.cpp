@@ -9,8 +9,8 @@
 // while in contact (the F/T reading minus the tool weight, rotated into the base frame).
 // Then, after a blank line, the torque smoothness per phase (torquelab/smoothness.h): p99 of the
 // per-cycle |Δτ| of the commands, the share of cycles above 0.5 N·m, the share the supervisor's
-// rate limiter cut, the largest step during a cross-fade, and the 50 ms after a contact began
-// (left out of the other columns).
+// rate limiter cut, the largest step during a cross-fade, the torque's RMS above 100 Hz, and the
+// 50 ms after a contact began (left out of the other columns).
 #include <lcm/lcm-cpp.hpp>
 
 #include <cmath>
@@ -215,6 +215,7 @@ nlohmann::ordered_json summary_json(const RunSummary& s) {
       q["blend_max_Nm"] = m.blend_max >= 0 ? J(m.blend_max) : J();
       q["impact_cycles"] = m.impact_cycles;
       q["impact_max_Nm"] = m.impact_max;
+      q["hf_rms_Nm"] = m.hf_rms >= 0 ? J(m.hf_rms) : J();
     }
     phases.push_back(q);
   }
@@ -253,16 +254,18 @@ int cmd_summarize(const Args& args) {
   }
   std::printf(
       "\ntorque smoothness: |dtau| = the largest joint's change of commanded torque per cycle; the 50 ms\n"
-      "after a contact began are left out and shown apart (rate limit %.3f N·m per cycle)\n",
+      "after a contact began are left out and shown apart (rate limit %.3f N·m per cycle); >100Hz: the\n"
+      "RMS of the torque above 100 Hz, of the joint with the most (-- : shorter than 256 cycles)\n",
       sum.rate_step);
-  std::printf("%-24s %8s %9s %9s %9s %10s %8s %10s %s\n", "phase (active)", "cycles", "p99 Nm", ">0.5Nm %", "max Nm",
-              "rate-lim %", "sup cut", "blend max", "impact: cycles, max Nm");
+  std::printf("%-24s %8s %9s %9s %9s %10s %8s %10s %9s %s\n", "phase (active)", "cycles", "p99 Nm", ">0.5Nm %",
+              "max Nm", "rate-lim %", "sup cut", "blend max", ">100Hz Nm", "impact: cycles, max Nm");
   for (const SmoothnessPhase& p : sum.smoothness) {
-    char blend[16] = "        --";
+    char blend[16] = "        --", hf[16] = "       --";
     if (p.blend_max >= 0) std::snprintf(blend, sizeof blend, "%10.3f", p.blend_max);
-    std::printf("%-24s %8lld %9.3f %9.2f %9.3f %10.2f %8lld %10s", p.controller.c_str(),
+    if (p.hf_rms >= 0) std::snprintf(hf, sizeof hf, "%9.4f", p.hf_rms);
+    std::printf("%-24s %8lld %9.3f %9.2f %9.3f %10.2f %8lld %10s %9s", p.controller.c_str(),
                 static_cast<long long>(p.cycles), p.p99, 100 * p.above_share(), p.max, 100 * p.limited_share(),
-                static_cast<long long>(p.cut), blend);
+                static_cast<long long>(p.cut), blend, hf);
     if (p.impact_cycles) std::printf("  %lld, %.3f", static_cast<long long>(p.impact_cycles), p.impact_max);
     std::printf("\n");
   }

@@ -16,6 +16,12 @@
 //             through `contact_force`, 1 N, after it was below half of it): counted apart,
 //             left out of p99, above and limited — the impact of a stiff tool on a stiff
 //             surface is a step by nature
+//   hf_rms    the torque's RMS above `hf_cutoff` (100 Hz), N·m, of the joint with the most:
+//             Welch's method over the phase's runs of consecutive commands (impact windows cut a
+//             run), segments of 256 commands with half overlap, each with its least-squares line
+//             removed and a Hann window, the one-sided spectrum summed over the bins above the
+//             cutoff (Parseval: A·cos at 200 Hz gives A/√2; τ alternating ±a every cycle gives a).
+//             The sample rate is the run's own (HAL time); < 0 when no run held 256 commands.
 // Pure bookkeeping: no I/O, times are the caller's (HAL time, s).
 #pragma once
 
@@ -36,14 +42,20 @@ struct SmoothnessPhase {
   double p99 = 0, max = 0;    // N·m, impact window excluded
   double impact_max = 0;      // N·m, in the impact windows
   double blend_max = -1;      // N·m; < 0: no cross-fade seen in this phase
+  double t1 = 0;              // the last command's time
+  double hf_rms = -1;         // N·m; < 0: too short (no 256 consecutive commands)
+  int64_t hf_segments = 0;    // Welch segments behind hf_rms
   double above_share() const { return cycles ? static_cast<double>(above) / cycles : 0.0; }
   double limited_share() const { return cycles ? static_cast<double>(limited) / cycles : 0.0; }
 };
 
 class SmoothnessMeter {
  public:
-  explicit SmoothnessMeter(double threshold = 0.5, double impact_window = 0.05, double contact_force = 1.0)
-      : threshold_(threshold), impact_window_(impact_window), contact_force_(contact_force) {}
+  static constexpr int kSegment = 256;  // commands per Welch segment (0.256 s at 1 kHz)
+
+  explicit SmoothnessMeter(double threshold = 0.5, double impact_window = 0.05, double contact_force = 1.0,
+                           double hf_cutoff = 100.0)
+      : threshold_(threshold), impact_window_(impact_window), contact_force_(contact_force), hf_cutoff_(hf_cutoff) {}
 
   /// A supervisor status: `phase` the controller in charge (or being blended in), `blending`
   /// whether a cross-fade runs, `rate_limited_cycles` the supervisor's counter.
@@ -64,8 +76,14 @@ class SmoothnessMeter {
     SmoothnessPhase p;
     std::vector<double> steps;
     int64_t limited_at_start = -1, limited_last = -1;
+    std::vector<double> hf_power;  // per joint: the sum of the segments' power above the cutoff, (N·m)²
   };
-  double threshold_, impact_window_, contact_force_, rate_step_ = 0;
+  /// Appends a command to the current run; every kSegment/2 commands once it holds kSegment,
+  /// adds that segment's power above the cutoff to the phase.
+  void run_push(Open& o, double t, const std::vector<double>& tau);
+  double threshold_, impact_window_, contact_force_, hf_cutoff_, rate_step_ = 0;
+  std::vector<std::vector<double>> run_;  // consecutive commands of the open phase, outside impacts
+  std::vector<double> run_t_;
   std::vector<Open> phases_;
   std::vector<double> prev_tau_;
   int64_t prev_seq_ = -1;

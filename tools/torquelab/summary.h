@@ -62,7 +62,7 @@ RunSummary summarize_recording(const std::string& file, const RobotDescription& 
 /// "duration_s", "travel_m", "goal_error_mm" (null without a goal), "max_dtau_Nm", "switch_dtau_Nm",
 /// "fz_mean_N", "fz_min_N", "fz_max_N", "force_error_N" (nulls without contact or force goal),
 /// "p99_dtau_Nm", "above_share", "max_smooth_dtau_Nm", "rate_limited_share", "sup_cut", "blend_max_Nm",
-/// "impact_cycles", "impact_max_Nm"}]}. Phases and smoothness phases are the same spans, in order.
+/// "impact_cycles", "impact_max_Nm", "hf_rms_Nm"}]}. Phases and smoothness phases are the same spans, in order.
 nlohmann::ordered_json summary_json(const RunSummary& s);
 
 }  // namespace torquelab::cli
