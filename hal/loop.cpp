@@ -75,6 +75,7 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
       robot_name_(robot.config.name),
       opt_(with_identity(std::move(options))),
       period_ns_(static_cast<int64_t>(std::llround(1e9 / opt_.rate))),
+      command_wait_ns_(static_cast<int64_t>(std::llround(opt_.command_wait * 1e9 / opt_.rate))),
       rt_warnings_(opt_.realtime_setup ? setup_realtime().warnings : std::vector<std::string>{}),
       model_(std::make_unique<ArmModel>(robot)),  // engage from g(q) on every backend; hold by torque in sim
       core_(safety_config(robot, opt_, backend.hold_by_torque()), model_.get()),
@@ -86,6 +87,9 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
   if (static_cast<int>(drives_.size()) != n_)
     throw std::invalid_argument("backend '" + backend.name() + "' has " + std::to_string(drives_.size()) +
                                 " drives, robot '" + robot_name_ + "' has " + std::to_string(n_) + " joints");
+  if (!(opt_.command_wait >= 0 && opt_.command_wait <= 0.9))
+    throw std::invalid_argument("command wait " + std::to_string(opt_.command_wait) +
+                                " of the period: expected 0..0.9 (the write must leave the bus time to answer)");
   samples_.resize(n_);
   drive_states_.resize(n_, DriveState::Disabled);
   tau_.assign(n_, 0.0);
@@ -412,9 +416,22 @@ void HalLoop::run(const std::atomic<bool>& stop) {
       part(RunTiming::Read, t);
       supervise(w.wake_ns);
       publish_state(w.wake_ns);
+      answered_ = false;
       part(RunTiming::Publish, t);
       lcm_.drain();
       part(RunTiming::Drain, t);
+      if (command_wait_ns_ > 0) {
+        // The write goes out at a fixed phase of the period, whenever the answer came: CAN sends
+        // SYNC with it and the drives sample on SYNC, so a write that followed the answer's
+        // arrival would sample the arm at uneven times (a velocity error of q̇ × jitter / T).
+        const int64_t write_at = w.wake_ns + command_wait_ns_;
+        if (core_.state() == HalState::Enabled) {
+          lcm_.wait_until(write_at, [&] { return answered_ || stop.load() || core_.state() != HalState::Enabled; });
+          ++(answered_ ? timing_.answers_in_cycle : timing_.answers_late);
+        }
+        lcm_.wait_until(write_at, [&] { return stop.load(); });
+        part(RunTiming::Wait, t);
+      }
       decide(true);
       part(RunTiming::Write, t);
       maybe_publish_status(monotonic_ns(), false);

@@ -66,6 +66,12 @@ struct LoopOptions {
   bool realtime_setup = false;     // try SCHED_FIFO / mlockall / timer slack (warn on failure)
   int64_t max_steps = -1;          // stop after this many plant steps; -1 = until stop
   double max_sample_age = 0;       // s, SafetyConfig::max_sample_age (0 = off)
+  // Real time: the write (CAN: RPDOs and SYNC; sim: the plant step) goes out this share of the
+  // period after the wake, so the command answering the state just published (awaited until
+  // then while enabled) acts one cycle after its state, as in lockstep; a later one acts at the
+  // next cycle's write (two cycles). A fixed phase keeps SYNC, when the drives sample, regular.
+  // 0: write at once, the newest answer being the previous state's.
+  double command_wait = 0.5;
   owner::Identity identity;        // in <P>_HAL_STATUS; instance 0 = draw one (owner::make_identity)
 };
 
@@ -78,7 +84,9 @@ struct RunTiming {
   // Real time: the slowest of each part of a cycle over the run (ns) — where a late cycle's
   // time went: backend read (CAN: drain + the TPDO wait), state publish, LCM drain (commands,
   // requests), backend write, status.
-  enum Part { Read, Publish, Drain, Write, Status, kParts };
+  enum Part { Read, Publish, Drain, Write, Status, Wait, kParts };
+  int64_t answers_in_cycle = 0;  // cycles whose state was answered before the write (enabled)
+  int64_t answers_late = 0;      // enabled cycles written without it (the wait ran out)
   std::array<int64_t, kParts> slowest_ns{};
 };
 
@@ -121,6 +129,7 @@ class HalLoop : private HalLcm::Sink {
   std::string robot_name_;
   LoopOptions opt_;
   int64_t period_ns_;
+  int64_t command_wait_ns_;  // LoopOptions::command_wait × period
   // Before lcm_: LCM starts its receive thread at the first subscribe, and that thread must
   // inherit SCHED_FIFO (or every command waits behind ordinary processes on its way in).
   std::vector<std::string> rt_warnings_;
@@ -139,7 +148,7 @@ class HalLoop : private HalLcm::Sink {
   bool mode_applied_ = false;
   int64_t steps_ = 0;
   int64_t start_ns_ = 0;
-  bool answered_ = false;  // lockstep: the current state has an accepted answer
+  bool answered_ = false;  // the current state has an accepted answer
   int64_t run_to_ = -1;    // lockstep gate (RUN_TO), −1 = none
   bool paused_ = false;    // lockstep: waiting at the gate
   bool gate_open() const { return run_to_ < 0 || steps_ < run_to_; }

@@ -1,7 +1,7 @@
 // torquelab-hal: the process that owns the robot (docs/architecture.md §2).
 //   torquelab-hal --backend sim --robot robots/iiwa14/robot.yaml [--mode realtime|lockstep]
 //                 [--rate HZ] [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS]
-//                 [--status-rate HZ] [--no-rt]
+//                 [--status-rate HZ] [--command-wait SHARE] [--no-rt]
 //   torquelab-hal --backend can --robot robots/iiwa14/robot.yaml [--can CAN.yaml] [--can-hub] …
 // Exit: 0 after SIGINT/SIGTERM (drives disabled), 2 bad usage / bad robot config /
 // backend not available / another HAL heard on the prefix's channels, 1 runtime failure (e.g. LCM could not start).
@@ -40,7 +40,8 @@ struct Usage : std::runtime_error {
 
 const char* kUsage =
     "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep] [--rate HZ]\n"
-    "                     [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS] [--status-rate HZ] [--seed N] [--no-rt]\n"
+    "                     [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS] [--status-rate HZ] [--command-wait SHARE]\n"
+    "                     [--seed N] [--no-rt]\n"
     "                     [--can CAN.yaml] [--can-hub [--hub-namespace NS]] [--bus-check-ms MS]   (--help: every\n"
     "                     option)\n";
 
@@ -66,6 +67,10 @@ std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, bool& 
   value("lcm-url", "URL", "LCM URL (default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)");
   value("watchdog-ms", "MS", "no valid command for this long while enabled -> hold (default 20)");
   value("status-rate", "HZ", "<P>_HAL_STATUS rate, Hz (default 20, 10..50)");
+  value("command-wait", "SHARE",
+        "realtime, enabled: wait this share of the period for the command answering the state just published "
+        "before writing, so it acts one cycle after its state as in lockstep (default 0.5, 0..0.9; 0: write at "
+        "once, answers act two cycles after their state)");
   value("can", "CAN.yaml", "can: the bus and drive configuration (default: can.yaml next to ROBOT.yaml)");
   value("hub-namespace", "NS",
         "can, with --can-hub: the hub buses are NS.<name> (torquelab-arm-emulator --hub-namespace NS), so "
@@ -96,7 +101,7 @@ double number(const std::string& opt, const std::string& text, double lo, double
 struct Cli {
   std::string backend = "sim", robot, mode = "realtime", prefix = "ARM", lcm_url, can_file, hub_namespace;
   bool can_hub = false;
-  double rate = 1000, watchdog_ms = 20, status_rate = 20, bus_check_ms = 300;
+  double rate = 1000, watchdog_ms = 20, status_rate = 20, bus_check_ms = 300, command_wait = 0.5;
   bool rt = true;
   long long seed = -1;  // < 0: the robot file's sim.seed
 };
@@ -129,6 +134,7 @@ Cli parse(int argc, char** argv) {
   if (v.count("rate")) c.rate = number("rate", v["rate"], 1, 10000);
   if (v.count("watchdog-ms")) c.watchdog_ms = number("watchdog-ms", v["watchdog-ms"], 1, 10000);
   if (v.count("status-rate")) c.status_rate = number("status-rate", v["status-rate"], 10, 50);
+  if (v.count("command-wait")) c.command_wait = number("command-wait", v["command-wait"], 0, 0.9);
   if (v.count("bus-check-ms")) c.bus_check_ms = number("bus-check-ms", v["bus-check-ms"], 0, 10000);
   if (v.count("seed")) {
     const double s = number("seed", v["seed"], 0, 4294967295.0);
@@ -278,6 +284,7 @@ int main(int argc, char** argv) {
     opt.rate = cli.rate;
     opt.watchdog_timeout = cli.watchdog_ms * 1e-3;
     opt.status_rate = cli.status_rate;
+    opt.command_wait = cli.command_wait;
     opt.realtime_setup = cli.rt && opt.mode == hal::TimingMode::Realtime;
     opt.max_sample_age = max_sample_age;
     hal::HalLoop loop(*backend, robot, lcm, opt);
@@ -305,9 +312,17 @@ int main(int argc, char** argv) {
     if (opt.mode == hal::TimingMode::Realtime)
       std::fprintf(stderr,
                    "torquelab-hal: slowest parts of a cycle: read %.2f ms, publish %.2f ms, LCM drain %.2f ms, "
-                   "write %.2f ms, status %.2f ms\n",
-                   t.slowest_ns[0] * 1e-6, t.slowest_ns[1] * 1e-6, t.slowest_ns[2] * 1e-6, t.slowest_ns[3] * 1e-6,
-                   t.slowest_ns[4] * 1e-6);
+                   "command wait %.2f ms, write %.2f ms, status %.2f ms\n",
+                   t.slowest_ns[0] * 1e-6, t.slowest_ns[1] * 1e-6, t.slowest_ns[2] * 1e-6, t.slowest_ns[5] * 1e-6,
+                   t.slowest_ns[3] * 1e-6, t.slowest_ns[4] * 1e-6);
+    if (opt.mode == hal::TimingMode::Realtime && t.answers_in_cycle + t.answers_late > 0)
+      std::fprintf(stderr,
+                   "torquelab-hal: commands answering their state before the write: %lld of %lld enabled cycles "
+                   "(%.2f %%; the others acted a cycle later)\n",
+                   static_cast<long long>(t.answers_in_cycle),
+                   static_cast<long long>(t.answers_in_cycle + t.answers_late),
+                   100.0 * static_cast<double>(t.answers_in_cycle) /
+                       static_cast<double>(t.answers_in_cycle + t.answers_late));
     if (backend->name() == "can") {
       const hal::LinkStats l = backend->link_stats();
       const double all = static_cast<double>(l.on_time + l.late + l.missing);
