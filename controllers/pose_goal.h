@@ -43,17 +43,28 @@ class PoseGoal {
   }
   /// The reference runs on its own clock, which advances at a rate r ∈ [0, 1] times the state's
   /// time (1: the goal's own timing; the plugins slow it near a joint limit: TaskGuard). r follows
-  /// `target` at a bounded slew — down within 0.15 s, up over 0.5 s — so slowing cannot set up a
-  /// limit cycle with the joint velocity it reacts to. The sampled twist is r ẋ_d and the
-  /// acceleration r² ẍ_d + ṙ ẋ_d (chain rule), so the reference stays consistent.
+  /// `target` through a critically damped second-order filter (kRateOmega, 30 rad/s: 95 % of a
+  /// step in 0.16 s) with ṙ bounded — down at most 1/0.15 s, up 1/0.5 s — so slowing cannot set
+  /// up a limit cycle with the joint velocity it reacts to. The sampled twist is r ẋ_d and the
+  /// acceleration r² ẍ_d + ṙ ẋ_d (chain rule), so the reference stays consistent; ṙ is
+  /// continuous, so that acceleration does not step when slowing begins (a first-order slew made
+  /// ṙ jump to its bound at once: a step of ṙ ẋ_d in the task acceleration, and with a target
+  /// computed from a measured q̇, which is noisy on a real arm, it flipped between its bounds
+  /// every cycle: a torque chattering at the rate limit).
+  static constexpr double kRateOmega = 30;  // rad/s
+  double rate() const { return rate_; }
+  double rate_dot() const { return rate_dot_; }
   void advance(double t, double target) {
     const double dt = t - last_t_;
     local_t_ = local_time(t);
     last_t_ = t;
     if (!(dt > 0)) return;
-    const double r = std::clamp(std::clamp(target, 0.0, 1.0), rate_ - dt / 0.15, rate_ + dt / 0.5);
-    rate_dot_ = (r - rate_) / dt;
-    rate_ = r;
+    const double w = kRateOmega, goal = std::clamp(target, 0.0, 1.0);
+    // Semi-implicit Euler of r̈ = ω²(goal − r) − 2ω ṙ, exact enough at ω dt = 0.03.
+    rate_dot_ = std::clamp(rate_dot_ + dt * (w * w * (goal - rate_) - 2 * w * rate_dot_), -1 / 0.15, 1 / 0.5);
+    rate_ += dt * rate_dot_;
+    if (rate_ >= 1) rate_ = 1, rate_dot_ = std::min(rate_dot_, 0.0);
+    if (rate_ <= 0) rate_ = 0, rate_dot_ = std::max(rate_dot_, 0.0);
   }
   /// Six axes: POSE [x y z qw qx qy qz] or POSE_RPY [x y z roll pitch yaw]; position-only: POSE
   /// with the declared axes' values. Starts from the current reference. Refuses a wrong value

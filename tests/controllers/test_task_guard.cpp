@@ -7,6 +7,7 @@
 
 #include <random>
 
+#include "controllers/pose_goal.h"
 #include "controllers/rate_shaper.h"
 #include "controllers/task_guard.h"
 #include "controllers/task_reference.h"
@@ -92,6 +93,50 @@ TEST(TaskGuardRate, FallsToZeroAtTheLimitsAndOnlyTowardThem) {
   EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.04, 0), Eigen::Vector2d(-0.1, 0), h), 1.0) << "moving away";
   g.slow_down_at = 1;
   EXPECT_DOUBLE_EQ(g.rate(Eigen::Vector2d(upper - 0.04, 0), Eigen::Vector2d(5, 0), h), 1.0) << "off";
+}
+
+// The reference clock's rate (PoseGoal::advance) follows its target through a critically damped
+// filter: against the closed form r(t) = g + Δ(1 + ωt)e^{−ωt} for a step of the target from 1 to
+// g, ṙ is continuous (its change per cycle at most ω²Δ·dt, where the first-order slew it replaces
+// jumped to −1/0.15 s⁻¹ at once: a step of ṙ·ẋ_d in the task acceleration), and a target that
+// flips ±0.02 every cycle (one computed from a noisy q̇) moves ṙ by a few 0.01 s⁻¹, not between
+// its bounds.
+TEST(PoseGoalRate, FollowsItsTargetSmoothlyAndFiltersANoisyOne) {
+  PoseGoal goal;
+  const double dt = 1e-3, w = PoseGoal::kRateOmega;
+  goal.hold(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity(), 0);
+  const double g = 0.5, delta = 1 - g;
+  double prev_dot = 0, largest_change = 0, worst_error = 0;
+  for (int k = 1; k <= 400; ++k) {
+    goal.advance(k * dt, g);
+    const double t = k * dt;
+    worst_error = std::max(worst_error, std::abs(goal.rate() - (g + delta * (1 + w * t) * std::exp(-w * t))));
+    largest_change = std::max(largest_change, std::abs(goal.rate_dot() - prev_dot));
+    prev_dot = goal.rate_dot();
+  }
+  EXPECT_LT(worst_error, 0.02 * delta) << "the filter's discretisation (ω dt = 0.03)";
+  EXPECT_LE(largest_change, w * w * delta * dt * (1 + 1e-9));
+  EXPECT_NEAR(goal.rate(), g, 1e-3);
+  // Down at most 1/0.15 s⁻¹: a step to 0 is ṙ-bounded, and within 1 % of 0 after 0.3 s.
+  PoseGoal stop;
+  stop.hold(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity(), 0);
+  double fastest = 0;
+  for (int k = 1; k <= 300; ++k) {
+    stop.advance(k * dt, 0.0);
+    fastest = std::min(fastest, stop.rate_dot());
+  }
+  EXPECT_GE(fastest, -1 / 0.15 - 1e-12);
+  EXPECT_LT(stop.rate(), 0.01);
+
+  PoseGoal noisy;
+  noisy.hold(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity(), 0);
+  for (int k = 1; k <= 500; ++k) noisy.advance(k * dt, 0.8);  // settle near 0.8
+  double lo = 1e9, hi = -1e9;
+  for (int k = 501; k <= 1000; ++k) {
+    noisy.advance(k * dt, 0.8 + (k % 2 ? 0.02 : -0.02));
+    lo = std::min(lo, noisy.rate_dot()), hi = std::max(hi, noisy.rate_dot());
+  }
+  EXPECT_LT(hi - lo, 0.05) << "ṙ swings by " << hi - lo << " s⁻¹";
 }
 
 }  // namespace
