@@ -2,11 +2,18 @@
 // side drops and counts malformed buffers, and rejections/requests show in the status.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdio>
+#include <functional>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <optional>
+#include <thread>
 
 #include "fake_backend.h"
+#include "support/sanitized.h"
 #include "hal/loop.h"
 #include "lcmtypes/channels.h"
 #include "robots/description/robot.h"
@@ -159,6 +166,124 @@ TEST_F(LoopFixture, EstopThroughLcmHoldsUntilReset) {
   EXPECT_FALSE(request(hal_request_t::ENABLE, "sup", lease).request_ok);
   EXPECT_EQ(request(hal_request_t::RESET, "button").state, int(hal_status_t::STATE_DISABLED));
   EXPECT_TRUE(request(hal_request_t::ENABLE, "sup", lease).request_ok);
+}
+
+// Real time, the loop paced by the clock: a client answers every state at once with a torque
+// that names the state (joint 1: 1e-3 × (seq mod 200)), and each recorded state's torque_applied
+// says which answer the write before it carried. Waiting for the answer (command_wait 0.5, the
+// default) it is the previous state's: the command acts one cycle after its state, as in
+// lockstep. Writing at once (command_wait 0) it is the one before that: two cycles — what the
+// real-time HAL did before. Most, not all, cycles: a loaded host delays some answers.
+struct LagCount {
+  int one = 0, two = 0, other = 0;
+};
+
+LagCount lags_with(double command_wait, const std::string& url) {
+  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  fakes::FakeBackend backend{{"j1", "j2", "j3", "j4", "j5", "j6", "j7"}, /*hold_by_torque=*/false};
+  lcm::LCM hal_lcm(url), client(url);
+  EXPECT_TRUE(hal_lcm.good() && client.good());
+  LoopOptions o;
+  o.prefix = "W";
+  o.watchdog_timeout = 0.5;  // generous: this test is about which answer a write carries
+  o.command_wait = command_wait;
+  HalLoop loop(backend, robot, hal_lcm, o);
+  std::atomic<bool> stop{false};
+  std::thread hal([&] { loop.run(stop); });
+
+  struct Ctx {
+    lcm::LCM* lcm;
+    int64_t lease = 0;
+    bool enabled = false;
+    std::map<int64_t, std::pair<double, int>> applied;  // seq → torque_applied[0], hal_state
+  } c;
+  c.lcm = &client;
+  client.subscribeFunction(
+      channels::hal_status("W"),
+      +[](const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, Ctx* x) {
+        if (m->lease) x->lease = m->lease;
+        x->enabled = m->state == hal_status_t::STATE_ENABLED;
+      },
+      &c);
+  client.subscribeFunction(
+      channels::joint_state("W"),
+      +[](const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, Ctx* x) {
+        x->applied[m->seq] = {m->torque_applied[0], m->hal_state};
+        if (!x->enabled || !x->lease) return;
+        joint_command_t cmd{};
+        cmd.state_seq = m->seq;
+        cmd.lease = x->lease;
+        cmd.num_joints = 7;
+        cmd.torque.assign(7, 0.0);
+        cmd.torque[0] = 1e-3 * static_cast<double>(m->seq % 200);
+        x->lcm->publish(channels::joint_command("W"), &cmd);
+      },
+      &c);
+  auto request = [&](int8_t kind) {
+    hal_request_t r{};
+    r.request_id = kind + 1;
+    r.kind = kind;
+    r.requester = "lag-test";
+    r.lease = c.lease;
+    client.publish(channels::hal_request("W"), &r);
+  };
+  auto pump = [&](double seconds, const std::function<bool()>& until) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < end && !until()) client.handleTimeout(5);
+  };
+  request(hal_request_t::ACQUIRE);
+  pump(2, [&] { return c.lease != 0; });
+  request(hal_request_t::ENABLE);
+  pump(2, [&] { return c.enabled; });
+  EXPECT_TRUE(c.enabled) << "the HAL did not enable";
+  pump(1.0, [] { return false; });  // 1000 answered cycles
+  stop = true;
+  hal.join();
+
+  LagCount n;
+  for (const auto& [seq, a] : c.applied) {
+    if (a.second != hal_status_t::STATE_ENABLED || !c.applied.count(seq - 3)) continue;
+    if (c.applied.at(seq - 3).second != hal_status_t::STATE_ENABLED) continue;  // answered since 3 states
+    const auto named = [&](int64_t s) { return 1e-3 * static_cast<double>(s % 200); };
+    if (std::abs(a.first - named(seq - 1)) < 1e-9) {
+      ++n.one;
+    } else if (std::abs(a.first - named(seq - 2)) < 1e-9) {
+      ++n.two;
+    } else {
+      ++n.other;
+    }
+  }
+  return n;
+}
+
+TEST(HalLoopRealtime, WaitingForTheAnswerMakesACommandActOneCycleAfterItsState) {
+  const LagCount wait = lags_with(0.5, "udpm://239.255.76.67:7933?ttl=0");
+  const int all = wait.one + wait.two + wait.other;
+  ASSERT_GT(all, 500) << "too few enabled cycles";
+  std::printf("command_wait 0.5: one cycle %d, two %d, other %d\n", wait.one, wait.two, wait.other);
+  // An instrumented build answers slower: half its cycles (kThroughputShare) still must.
+  const double share = 0.8 * torquelab::testing::kThroughputShare;
+  EXPECT_GT(wait.one, share * all) << "one cycle " << wait.one << ", two " << wait.two << ", other " << wait.other;
+  const LagCount at_once = lags_with(0.0, "udpm://239.255.76.67:7934?ttl=0");
+  const int all0 = at_once.one + at_once.two + at_once.other;
+  ASSERT_GT(all0, 500);
+  std::printf("command_wait 0: one cycle %d, two %d, other %d\n", at_once.one, at_once.two, at_once.other);
+  EXPECT_GT(at_once.two, share * all0) << "one cycle " << at_once.one << ", two " << at_once.two << ", other "
+                                     << at_once.other;
+}
+
+TEST(HalLoopRealtime, ACommandWaitOutsideItsRangeIsRefused) {
+  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  fakes::FakeBackend backend{{"j1", "j2", "j3", "j4", "j5", "j6", "j7"}};
+  lcm::LCM lcm("memq://");
+  LoopOptions o;
+  o.command_wait = 0.95;
+  try {
+    HalLoop loop(backend, robot, lcm, o);
+    FAIL() << "command_wait 0.95 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("expected 0..0.9"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
