@@ -6,8 +6,10 @@
 # Serial, the suite takes ~20-35 s.
 # (torquelab_test() spelled out here only to add RUN_SERIAL.)
 add_executable(test_task_space test_task_space.cpp test_switching.cpp test_nullspace.cpp test_hybrid.cpp
-  test_defaults.cpp test_reflex.cpp test_planar.cpp test_singular.cpp test_task_guard.cpp)
-target_include_directories(test_task_space PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
+  test_defaults.cpp test_reflex.cpp test_planar.cpp test_singular.cpp test_task_guard.cpp
+  ${PROJECT_SOURCE_DIR}/tools/torquelab/smoothness.cpp)  # test_defaults reports summarize's spectrum figure
+target_include_directories(test_task_space PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests
+                                                   ${PROJECT_SOURCE_DIR}/tools)
 target_link_libraries(test_task_space PRIVATE torquelab_model torquelab_lcmtypes torquelab_alloc_guard
   torquelab_controller torquelab_sim GTest::gtest GTest::gtest_main Threads::Threads)
 target_compile_definitions(test_task_space PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -23,5 +25,6 @@ target_compile_definitions(torquelab_plugin_nullspace_moore_penrose PRIVATE TORQ
 target_include_directories(torquelab_plugin_nullspace_moore_penrose PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(test_task_space PRIVATE
   TORQUELAB_MOORE_PENROSE_PLUGIN="$<TARGET_FILE:torquelab_plugin_nullspace_moore_penrose>")
-add_dependencies(test_task_space torquelab_plugin_nullspace_moore_penrose torquelab-hal torquelab-supervisor torquelab_plugin_computed_torque
+add_dependencies(test_task_space torquelab_plugin_nullspace_moore_penrose torquelab-hal torquelab-supervisor torquelab
+  torquelab-arm-emulator torquelab_plugin_computed_torque
   torquelab_plugin_nullspace torquelab_plugin_hybrid_force_position torquelab_plugin_joint_pd)

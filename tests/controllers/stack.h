@@ -57,8 +57,10 @@ class Stack {
   /// `record` = false: listen to the status channels only, not to the 1 kHz streams (a
   /// benchmark that should not add an observer to the path it measures).
   /// `sup_extra`: more torquelab-supervisor arguments (e.g. {"--no-rt"}).
+  /// `emulated_can`: the HAL on the CAN backend over the emulated arm (robot's can.yaml), the
+  /// three started by `torquelab up --backend can --emulate` as one process (its log: up.log).
   Stack(const std::string& robot, int port, const std::string& hal_mode = "lockstep", bool record = true,
-        const std::vector<std::string>& sup_extra = {})
+        const std::vector<std::string>& sup_extra = {}, bool emulated_can = false)
       : url_("udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"), lcm_(url_) {
     if (!lcm_.good()) throw std::runtime_error("LCM init failed on " + url_);
     const std::string src = TORQUELAB_SOURCE_DIR, bin = TORQUELAB_BINARY_DIR;
@@ -91,6 +93,14 @@ class Stack {
       sup_args.insert(sup_args.end(), {"--stale-ms", "500", "--max-overruns", "50"});
     }
     sup_args.insert(sup_args.end(), sup_extra.begin(), sup_extra.end());
+    if (emulated_can) {
+      if (!sup_extra.empty()) throw std::invalid_argument("Stack: supervisor arguments with emulated_can");
+      hal_ = spawn({bin + "/bin/torquelab", "up", "--backend", "can", "--emulate", "--mode", hal_mode, "--robot",
+                    robot_yaml, "--plugins", bin + "/plugins", "--lcm-url", url_, "--watchdog-ms", "250"},
+                   log_dir_ / "up.log");
+      wait_for([&] { return last_sup_.has_value() && last_hal_.has_value(); }, 30.0, "HAL and supervisor status");
+      return;
+    }
     hal_ = spawn(hal_args, log_dir_ / "hal.log");
     sup_ = spawn(sup_args, log_dir_ / "supervisor.log");
     wait_for([&] { return last_sup_.has_value() && last_hal_.has_value(); }, 20.0, "HAL and supervisor status");
@@ -173,7 +183,7 @@ class Stack {
   }
   std::string logs() const {
     std::string out;
-    for (const char* f : {"hal.log", "supervisor.log"}) {
+    for (const char* f : {"hal.log", "supervisor.log", "up.log"}) {
       std::FILE* p = std::fopen((log_dir_ / f).c_str(), "r");
       if (!p) continue;
       char buf[4096];

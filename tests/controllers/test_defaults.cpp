@@ -18,6 +18,7 @@
 
 #include "controllers/trajectory.h"
 #include "controllers/task_space_rig.h"
+#include "torquelab/smoothness.h"
 
 namespace torquelab::testing {
 namespace {
@@ -27,6 +28,7 @@ struct Case {
   const char* plugin;
   int port;
   const char* refused;  // non-null: the switch must be refused with a message containing this
+  bool can = false;     // on the CAN backend over the emulated arm (lockstep), not the simulation
 };
 
 constexpr double kRateLimitedShareBound = 0.02;  // of the cycles under the plugin
@@ -62,6 +64,7 @@ double rate_limited_share(Stack& stack, double t0, double t1, double step_bound)
 struct Smoothness {
   double p99 = 0, above = 0;
   int cycles = 0;
+  double hf_rms = -1;  // N·m, the torque's RMS above 100 Hz (torquelab summarize's meter), < 0: too short
 };
 Smoothness smoothness(Stack& stack, double t0, double t1, double impact_t) {
   const auto states = stack.states();
@@ -69,17 +72,21 @@ Smoothness smoothness(Stack& stack, double t0, double t1, double impact_t) {
   std::map<int64_t, double> t_of;
   for (const auto& s : states) t_of[s.seq] = s.t;
   std::vector<double> steps;
+  cli::SmoothnessMeter meter;  // for the spectrum only; the steps are counted here
+  meter.on_status("phase", t0, false, 0);
   for (size_t i = 1; i < cmds.size(); ++i) {
     if (cmds[i].state_seq != cmds[i - 1].state_seq + 1) continue;
     auto it = t_of.find(cmds[i].state_seq);
     if (it == t_of.end() || it->second < t0 || it->second > t1) continue;
     if (impact_t >= 0 && it->second >= impact_t && it->second < impact_t + 0.05) continue;
+    meter.on_command(cmds[i].state_seq, it->second, cmds[i].tau);
     double worst = 0;
     for (size_t j = 0; j < cmds[i].tau.size(); ++j)
       worst = std::max(worst, std::abs(cmds[i].tau[j] - cmds[i - 1].tau[j]));
     steps.push_back(worst);
   }
   Smoothness r;
+  r.hf_rms = meter.phases().at(0).hf_rms;
   r.cycles = static_cast<int>(steps.size());
   if (steps.empty()) return r;
   std::sort(steps.begin(), steps.end());
@@ -114,7 +121,7 @@ class Defaults : public ::testing::TestWithParam<Case> {};
 TEST_P(Defaults, StableWithShippedParameters) {
   const Case c = GetParam();
   const std::string robot = c.robot;
-  Stack stack(robot_path(robot), c.port);
+  Stack stack(robot_path(robot), c.port, "lockstep", true, {}, c.can);
   ASSERT_TRUE(enable_settled(stack, 0.5)) << stack.logs();
   const RobotDescription desc = robot_description(robot);
   const double step_bound = desc.config.torque_rate_limit * 1e-3;
@@ -175,10 +182,10 @@ TEST_P(Defaults, StableWithShippedParameters) {
   const auto st = stack.supervisor_status();
   const auto hal = stack.hal_status();
   std::printf(
-      "DEFAULTS %-12s %-22s fallbacks %lld  rate-limited %.2f %% of %.0f cycles (supervisor counter %lld)  "
-      "|dtau| p99 %.3f N·m, above 0.5 N·m %.2f %% of %d",
-      c.robot, c.plugin, static_cast<long long>(st.fallbacks), 100 * share, (t1 - t0) * 1e3,
-      static_cast<long long>(st.rate_limited_cycles), sm.p99, 100 * sm.above, sm.cycles);
+      "DEFAULTS %-12s %-22s %-3s fallbacks %lld  rate-limited %.2f %% of %.0f cycles (supervisor counter %lld)  "
+      "|dtau| p99 %.3f N·m, above 0.5 N·m %.2f %% of %d, >100 Hz %.4f N·m",
+      c.robot, c.plugin, c.can ? "can" : "sim", static_cast<long long>(st.fallbacks), 100 * share, (t1 - t0) * 1e3,
+      static_cast<long long>(st.rate_limited_cycles), sm.p99, 100 * sm.above, sm.cycles, sm.hf_rms);
   if (press.contact_t >= 0)
     std::printf("  press: force %.2f..%.2f N after the ramp, first-impact peak %.2f N", press.band_min, press.band_max,
                 press.peak);
@@ -211,9 +218,15 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"planar2", "hybrid_force_position", 7961, "needs a wrist F/T sensor"},
         Case{"planar3", "joint_pd", 7966, nullptr}, Case{"planar3", "computed_torque", 7967, nullptr},
         Case{"planar3", "nullspace", 7968, nullptr},
-        Case{"planar3", "hybrid_force_position", 7969, "needs a wrist F/T sensor"}),
+        Case{"planar3", "hybrid_force_position", 7969, "needs a wrist F/T sensor"},
+        // The robot with a can.yaml, on the CAN backend over the emulated arm (lockstep): encoder
+        // counts, the drives' torque resolution, the F/T board's counts, the supervisor's observer.
+        Case{"iiwa14", "joint_pd", 7935, nullptr, true}, Case{"iiwa14", "computed_torque", 7936, nullptr, true},
+        Case{"iiwa14", "nullspace", 7937, nullptr, true},
+        Case{"iiwa14", "hybrid_force_position", 7938, nullptr, true}),
     [](const auto& info) {
       std::string s = std::string(info.param.robot) + "_" + info.param.plugin;
+      if (info.param.can) s += "_can";
       for (char& ch : s)
         if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
       return s;
