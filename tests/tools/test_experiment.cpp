@@ -81,6 +81,16 @@ TEST(Experiment, BadFilesAreRefusedWholeNamingTheStepAndWhatWasExpected) {
   const CliRun r = torquelab("experiment " + wrong_backend.string() + " --check");
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.out.find("'hardware' (expected sim or can)"), std::string::npos) << r.out;
+  // --emulate on a sim file: refused before anything is created (before, the run's plot folder
+  // was made, then the command failed).
+  const fs::path sim = write(d, "sim.yaml", kHead + "steps:\n  - enable\n");
+  const CliRun e = torquelab("experiment " + sim.string() + " --emulate --runs " + (d / "runs").string() +
+                             " --plots " + (d / "plots").string());
+  EXPECT_EQ(e.rc, 2) << e.out;
+  EXPECT_NE(e.out.find("--emulate: only with backend can (the file says sim): add --backend can"), std::string::npos)
+      << e.out;
+  EXPECT_FALSE(fs::exists(d / "plots")) << "a plot folder was created";
+  EXPECT_FALSE(fs::exists(d / "runs")) << "a run folder was created";
   fs::remove_all(d);
 }
 

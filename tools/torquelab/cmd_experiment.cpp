@@ -377,6 +377,9 @@ int cmd_experiment(const Args& args) {
   std::printf("experiment %s: robot %s, backend %s, HAL %s%s, %zu steps\n", x.name.c_str(), x.robot.c_str(),
               x.backend.c_str(), x.mode.c_str(),
               x.watchdog_ms > 0 ? (", watchdog " + format_number(x.watchdog_ms) + " ms").c_str() : "", x.steps.size());
+  // Before anything is created or started (a run folder, a plot folder, the stack).
+  if (opt.flag("emulate") && x.backend != "can")
+    throw UsageError{"--emulate: only with backend can (the file says " + x.backend + "): add --backend can"};
   if (opt.flag("check")) {
     for (const Step& s : x.steps) {
       const std::string line = s.kind == "say"    ? "say: " + s.text
@@ -419,10 +422,7 @@ int cmd_experiment(const Args& args) {
   if (x.watchdog_ms > 0) up.insert(up.end(), {"--watchdog-ms", format_number(x.watchdog_ms)});
   if (seed) up.insert(up.end(), {"--seed", *seed});
   if (opt.flag("no-rt")) up.push_back("--no-rt");
-  if (opt.flag("emulate")) {
-    if (x.backend != "can") throw UsageError{"--emulate: only with backend can (the file says " + x.backend + ")"};
-    up.push_back("--emulate");
-  }
+  if (opt.flag("emulate")) up.push_back("--emulate");
   if (auto v = opt.get("plugins")) up.insert(up.end(), {"--plugins", *v});
   up.insert(up.end(), common.begin(), common.end());
   std::printf("stack log %s.stack.log, recording %s, its metadata %s.run.json\n", base.c_str(), log.c_str(),
