@@ -26,23 +26,55 @@ std::string num(double v) {
   return os.str();
 }
 
-/// Smooth Coulomb friction τ_i = −F_c · tanh(q̇_i / v_f) on every actuated joint.
+/// Smooth Coulomb friction with a Stribeck rise at low speed on every actuated joint:
+/// τ_i = −(F_c + F_s·exp(−(q̇_i/v_s)²)) · tanh(q̇_i / v_f).
 class TanhFriction : public SimTK::Force::Custom::Implementation {
  public:
-  TanhFriction(std::vector<SimTK::MobilizedBody::Pin> joints, double amplitude, double velocity)
-      : joints_(std::move(joints)), amplitude_(amplitude), velocity_(velocity) {}
+  TanhFriction(std::vector<SimTK::MobilizedBody::Pin> joints, double amplitude, double velocity, double stribeck,
+               double stribeck_velocity)
+      : joints_(std::move(joints)),
+        amplitude_(amplitude),
+        velocity_(velocity),
+        stribeck_(stribeck),
+        stribeck_velocity_(stribeck_velocity) {}
   void calcForce(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>&, SimTK::Vector_<SimTK::Vec3>&,
                  SimTK::Vector& mobility_forces) const override {
     for (const auto& j : joints_) {
       if (j.isLocked(s)) continue;
-      j.applyOneMobilityForce(s, 0, -amplitude_ * std::tanh(j.getOneU(s, 0) / velocity_), mobility_forces);
+      const double v = j.getOneU(s, 0), x = v / stribeck_velocity_;
+      const double level = amplitude_ + stribeck_ * std::exp(-x * x);
+      j.applyOneMobilityForce(s, 0, -level * std::tanh(v / velocity_), mobility_forces);
     }
   }
   SimTK::Real calcPotentialEnergy(const SimTK::State&) const override { return 0; }
 
  private:
   std::vector<SimTK::MobilizedBody::Pin> joints_;
-  double amplitude_, velocity_;
+  double amplitude_, velocity_, stribeck_, stribeck_velocity_;
+};
+
+/// Motor torque ripple: the torque the drive makes is the commanded one times
+/// (1 + a·sin(P·q_i)), P periods per joint revolution; this force adds a·τ_i·sin(P·q_i), evaluated
+/// at every integrator stage (q changes within a step).
+class TorqueRipple : public SimTK::Force::Custom::Implementation {
+ public:
+  TorqueRipple(std::vector<SimTK::MobilizedBody::Pin> joints, const SimTK::Vector* tau, double share, double periods)
+      : joints_(std::move(joints)), tau_(tau), share_(share), periods_(periods) {}
+  void calcForce(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>&, SimTK::Vector_<SimTK::Vec3>&,
+                 SimTK::Vector& mobility_forces) const override {
+    for (size_t i = 0; i < joints_.size(); ++i) {
+      const auto& j = joints_[i];
+      if (j.isLocked(s)) continue;
+      j.applyOneMobilityForce(s, 0, share_ * (*tau_)[static_cast<int>(i)] * std::sin(periods_ * j.getOneQ(s, 0)),
+                              mobility_forces);
+    }
+  }
+  SimTK::Real calcPotentialEnergy(const SimTK::State&) const override { return 0; }
+
+ private:
+  std::vector<SimTK::MobilizedBody::Pin> joints_;
+  const SimTK::Vector* tau_;
+  double share_, periods_;
 };
 
 }  // namespace
@@ -75,6 +107,13 @@ struct Plant::Impl {
   std::mt19937_64 rng;
   std::normal_distribution<double> normal{0.0, 1.0};
   std::array<double, 6> noise{};  // this step's sample
+  double drift_sigma = 0;         // N/√s (torques 0.1 × this): the bias's random walk
+  std::array<double, 6> drift{};  // its value now
+  double drift_t = 0;             // the time it was last advanced to
+
+  double torque_resolution = 0;  // N·m, commands rounded to it
+  int command_delay = 0;         // steps
+  SimTK::Vector pending;         // command_delay 1: the torque set last, acting from the next step
 
   double encoder_resolution = 0;
   SimTK::Vector tau;  // applied, preallocated
@@ -93,12 +132,19 @@ void Plant::Impl::initialize(SimTK::State s) {
   // The first stepTo after initialize() returns StartOfContinuousInterval without advancing;
   // without this call the first control interval would silently be 2·dt.
   integ->stepTo(0.0);
+  drift_t = 0;
   draw_noise();
 }
 
 void Plant::Impl::draw_noise() {
-  if (noise_sigma <= 0) return;
-  for (int i = 0; i < 6; ++i) noise[i] = normal(rng) * noise_sigma * (i < 3 ? 1.0 : 0.1);
+  if (noise_sigma > 0)
+    for (int i = 0; i < 6; ++i) noise[i] = normal(rng) * noise_sigma * (i < 3 ? 1.0 : 0.1);
+  const double t = integ->getTime();
+  if (drift_sigma > 0 && t > drift_t) {  // an increment for the time since the last: Var = σ²·t
+    const double root_dt = std::sqrt(t - drift_t);
+    for (int i = 0; i < 6; ++i) drift[i] += normal(rng) * drift_sigma * root_dt * (i < 3 ? 1.0 : 0.1);
+  }
+  drift_t = t;
 }
 
 std::array<double, 6> Plant::Impl::physical_wrench() const {
@@ -178,8 +224,23 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_
                                        sc.stop_dissipation, lim.position_min, lim.position_max);
     }
   }
-  if (options.friction && sc.coulomb_friction > 0)
-    SimTK::Force::Custom(m.arm.forces, new TanhFriction(m.arm.joints, sc.coulomb_friction, sc.friction_velocity));
+  if (options.friction && (sc.coulomb_friction > 0 || sc.stribeck_friction > 0)) {
+    // The law's steepest slope is at rest: (F_c + F_s) / v_f.
+    for (int i = 0; i < m.n && sc.stribeck_friction > 0; ++i)
+      if (h * (sc.coulomb_friction + sc.stribeck_friction) / sc.friction_velocity * inv_inertia[i] > kMaxDecayStep)
+        config_error(robot, "sim.coulomb_friction + sim.stribeck_friction = " +
+                                num(sc.coulomb_friction + sc.stribeck_friction) + " N·m with sim.friction_velocity " +
+                                num(sc.friction_velocity) + " rad/s is numerically unstable on joint '" +
+                                robot.config.joints[i].name + "' at dt = " + num(h) + " s");
+    SimTK::Force::Custom(m.arm.forces, new TanhFriction(m.arm.joints, sc.coulomb_friction, sc.friction_velocity,
+                                                        sc.stribeck_friction, sc.stribeck_velocity));
+  }
+  if (options.actuator_effects && sc.torque_ripple > 0)
+    SimTK::Force::Custom(m.arm.forces, new TorqueRipple(m.arm.joints, &m.tau, sc.torque_ripple, sc.ripple_periods));
+  if (options.actuator_effects) {
+    m.torque_resolution = sc.torque_resolution;
+    m.command_delay = sc.command_delay;
+  }
 
   const simbody::FrameOnBody& tip = m.arm.frame(robot.config.tip_frame);
   m.tip_body = tip.body;
@@ -229,6 +290,7 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_
     if (options.sensor_noise) {
       m.bias = sc.ft_bias;
       m.noise_sigma = sc.ft_noise;
+      m.drift_sigma = sc.ft_bias_drift;
     }
     m.rng.seed(sc.seed);
   }
@@ -241,6 +303,8 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_
       throw std::logic_error("sim: joint " + std::to_string(i) + " is not mobility " + std::to_string(i));
   m.tau.resize(m.n);
   m.tau = 0;
+  m.pending.resize(m.n);
+  m.pending = 0;
   m.brakes.assign(m.n, false);
   const std::vector<double>& home = robot.config.home;
   for (int i = 0; i < m.n; ++i) m.arm.joints[i].setOneQ(s, 0, static_cast<int>(home.size()) == m.n ? home[i] : 0.0);
@@ -269,6 +333,8 @@ void Plant::reset(const double* q, const double* qd) {
   Impl& m = *impl_;
   SimTK::State s = m.integ->getState();
   m.tau = 0;
+  m.pending = 0;
+  m.drift.fill(0.0);
   m.discrete.setAllMobilityForces(s, m.tau);
   for (int i = 0; i < m.n; ++i) {
     const auto& j = m.arm.joints[i];
@@ -288,7 +354,16 @@ void Plant::set_torque(const double* tau) {
     if (!std::isfinite(tau[i]))
       throw std::invalid_argument("sim: non-finite torque " + num(tau[i]) + " for joint '" +
                                   m.robot.config.joints[i].name + "'");
-    m.tau[i] = tau[i];
+  }
+  for (int i = 0; i < m.n; ++i) {
+    const double r = m.torque_resolution;
+    const double made = r > 0 ? std::round(tau[i] / r) * r : tau[i];  // the drive's torque step
+    if (m.command_delay == 1) {
+      m.tau[i] = m.pending[i];  // last call's torque acts now; this one from the next step
+      m.pending[i] = made;
+    } else {
+      m.tau[i] = made;
+    }
   }
   // A discrete-variable change: invalidates Dynamics, so the next step recomputes forces.
   m.discrete.setAllMobilityForces(m.integ->updAdvancedState(), m.tau);
@@ -379,8 +454,8 @@ WrenchReading Plant::ft() const {
   if (!m.has_sensor) return r;
   const std::array<double, 6> w = m.physical_wrench();
   for (int i = 0; i < 3; ++i) {
-    r.force[i] = w[i] + m.bias[i] - m.tare_offset[i] + m.noise[i];
-    r.torque[i] = w[3 + i] + m.bias[3 + i] - m.tare_offset[3 + i] + m.noise[3 + i];
+    r.force[i] = w[i] + m.bias[i] + m.drift[i] - m.tare_offset[i] + m.noise[i];
+    r.torque[i] = w[3 + i] + m.bias[3 + i] + m.drift[3 + i] - m.tare_offset[3 + i] + m.noise[3 + i];
   }
   return r;
 }
@@ -389,7 +464,7 @@ void Plant::tare() {
   Impl& m = *impl_;
   if (!m.has_sensor) return;
   const std::array<double, 6> w = m.physical_wrench();
-  for (int i = 0; i < 6; ++i) m.tare_offset[i] = w[i] + m.bias[i];
+  for (int i = 0; i < 6; ++i) m.tare_offset[i] = w[i] + m.bias[i] + m.drift[i];
 }
 
 double Plant::kinetic_energy() const {

@@ -6,7 +6,12 @@
 //
 // Plant forces (all from robot.yaml `sim:` unless switched off in PlantOptions):
 //   τ_damping  = −sim.joint_damping · q̇                     every actuated joint
-//   τ_friction = −sim.coulomb_friction · tanh(q̇ / sim.friction_velocity)   smooth Coulomb
+//   τ_friction = −(sim.coulomb_friction + sim.stribeck_friction · exp(−(q̇/sim.stribeck_velocity)²))
+//                · tanh(q̇ / sim.friction_velocity)       smooth Coulomb with a Stribeck rise at rest
+//   τ_ripple   = sim.torque_ripple · τ · sin(sim.ripple_periods · q)   motor torque ripple
+// The torque set is rounded to sim.torque_resolution (the drive's step) and, with
+// sim.command_delay = 1, acts one step later (set_torque's previous call acts now). The F/T
+// reading adds a bias random walk of sim.ft_bias_drift N/√s (torques 0.1 ×) to its white noise.
 //   τ_stop     = Simbody MobilityLinearStop at the hard limits (stop_stiffness, stop_dissipation)
 //                with the stiffness capped per joint at 1/(dt²·(M⁻¹)_ii) (home pose), so the
 //                stop's natural frequency stays below 1/dt — explicit fixed steps blow up
@@ -48,8 +53,9 @@ struct PlantOptions {
   bool friction = true;  // sim.coulomb_friction (if > 0)
   bool joint_stops = true;
   bool table = true;                 // sim.table.enabled && this
-  bool sensor_noise = true;          // sim.ft_noise / ft_bias (if non-zero)
+  bool sensor_noise = true;          // sim.ft_noise / ft_bias / ft_bias_drift (if non-zero)
   bool encoder_quantisation = true;  // sim.encoder_resolution (if > 0)
+  bool actuator_effects = true;      // sim.torque_resolution, torque_ripple, command_delay (if set)
 };
 
 /// One F/T reading: the wrench the tool exerts on the flange, in the sensor frame, at its
@@ -99,7 +105,7 @@ class Plant {
   void joint_state(double* q, double* qd) const;
   /// Exact (unquantised) joint state, for tests.
   void true_joint_state(double* q, double* qd) const;
-  /// Torque last set (what the plant receives), N·m.
+  /// Torque acting now (after the rounding and the delay; the ripple not included), N·m.
   void applied_torque(double* tau) const;
   /// F/T reading at the current time with the torque currently set, with noise/bias when
   /// configured. The noise sample changes once per step (repeated reads agree). Zero when

@@ -5,6 +5,7 @@
 #include <urdf_parser/urdf_parser.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -230,6 +231,37 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
     sc.ft_noise = get_or<double>(s, "ft_noise", sc.ft_noise, file, ctx);
     sc.encoder_resolution = get_or<double>(s, "encoder_resolution", sc.encoder_resolution, file, ctx);
     sc.seed = get_or<unsigned>(s, "seed", sc.seed, file, ctx);
+    sc.ft_bias_drift = get_or<double>(s, "ft_bias_drift", sc.ft_bias_drift, file, ctx);
+    sc.torque_resolution = get_or<double>(s, "torque_resolution", sc.torque_resolution, file, ctx);
+    sc.torque_ripple = get_or<double>(s, "torque_ripple", sc.torque_ripple, file, ctx);
+    sc.ripple_periods = get_or<double>(s, "ripple_periods", sc.ripple_periods, file, ctx);
+    sc.stribeck_friction = get_or<double>(s, "stribeck_friction", sc.stribeck_friction, file, ctx);
+    sc.stribeck_velocity = get_or<double>(s, "stribeck_velocity", sc.stribeck_velocity, file, ctx);
+    sc.command_delay = get_or<int>(s, "command_delay", sc.command_delay, file, ctx);
+    // A misspelt key would silently leave an effect off: every key must be one of these.
+    static const char* const kSimKeys[] = {"joint_damping", "coulomb_friction", "friction_velocity", "stop_stiffness",
+                                           "stop_dissipation", "tip_radius", "table", "ft_noise", "ft_bias",
+                                           "encoder_resolution", "seed", "ft_bias_drift", "torque_resolution",
+                                           "torque_ripple", "ripple_periods", "stribeck_friction",
+                                           "stribeck_velocity", "command_delay"};
+    for (const auto& kv : s) {
+      const std::string key = kv.first.as<std::string>();
+      if (std::find_if(std::begin(kSimKeys), std::end(kSimKeys), [&](const char* k) { return key == k; }) ==
+          std::end(kSimKeys)) {
+        std::string expected;
+        for (const char* k : kSimKeys) expected += std::string(expected.empty() ? "" : ", ") + k;
+        fail(file, "sim: unknown key '" + key + "' (expected one of " + expected + ")");
+      }
+    }
+    if (sc.ft_bias_drift < 0 || sc.torque_resolution < 0 || sc.stribeck_friction < 0)
+      fail(file, "sim: ft_bias_drift, torque_resolution, stribeck_friction must be >= 0");
+    if (!(sc.torque_ripple >= 0 && sc.torque_ripple < 0.5))
+      fail(file, "sim: torque_ripple " + std::to_string(sc.torque_ripple) + ": expected a share in [0, 0.5)");
+    if (sc.torque_ripple > 0 && !(sc.ripple_periods > 0))
+      fail(file, "sim: torque_ripple needs ripple_periods > 0 (periods per joint revolution)");
+    require_positive(sc.stribeck_velocity, file, "sim: stribeck_velocity");
+    if (sc.command_delay != 0 && sc.command_delay != 1)
+      fail(file, "sim: command_delay " + std::to_string(sc.command_delay) + ": expected 0 or 1 (steps)");
     if (s["ft_bias"]) {
       const auto b = get_vector(s, "ft_bias", 6, file, ctx);
       std::copy(b.begin(), b.end(), sc.ft_bias.begin());

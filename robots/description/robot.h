@@ -75,6 +75,14 @@ struct SimConfig {
   double ft_noise = 0;  // N (torques: 0.1 × this, N·m)
   std::array<double, 6> ft_bias{0, 0, 0, 0, 0, 0};
   double encoder_resolution = 0;  // rad per count, 0 = exact
+  // A real sensor chain and actuator (all 0 = off; docs/simulation.md):
+  double ft_bias_drift = 0;       // N/√s: the F/T bias's random walk (torques 0.1 × this, N·m/√s)
+  double torque_resolution = 0;   // N·m: the drive's torque step; every command is rounded to it
+  double torque_ripple = 0;       // share of the commanded torque, at ripple_periods per joint revolution
+  double ripple_periods = 0;      // ripple periods per revolution of the joint (motor pole pairs × gear)
+  double stribeck_friction = 0;   // N·m: static friction above coulomb_friction, gone by stribeck_velocity
+  double stribeck_velocity = 0.1; // rad/s
+  int command_delay = 0;          // steps: 1 = a torque acts one step after it is set
   unsigned seed = 1;
 };
 

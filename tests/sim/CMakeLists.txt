@@ -2,6 +2,7 @@
 # physical laws) and the SimBackend drive/sensor behaviour. Plain C++/Eigen TUs: the plant
 # header carries no Simbody.
 torquelab_test(test_sim_plant test_plant.cpp LIBS torquelab_sim torquelab_model)
+torquelab_test(test_sim_plant_realism test_plant_realism.cpp LIBS torquelab_sim torquelab_model)
 torquelab_test(test_sim_contact test_contact_sensor.cpp LIBS torquelab_sim torquelab_model)
 torquelab_test(test_sim_backend test_sim_backend.cpp LIBS torquelab_sim torquelab_model)
 

@@ -1,0 +1,191 @@
+// The plant's sensor and actuator effects (robot.yaml sim: torque_resolution, command_delay,
+// torque_ripple, stribeck_friction, ft_bias_drift) against closed forms: the drive's rounding,
+// a one-step shift of the torque sequence (bit for bit), the ripple's (1 ± a) at its peaks, the
+// Stribeck law's deceleration ratio at two speeds, a random walk's increments (variance σ²·dt,
+// uncorrelated), and an unknown sim key refused by name.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <vector>
+
+#include "sim_test_util.h"
+
+namespace torquelab::sim {
+namespace {
+
+using test::robot;
+
+TEST(PlantRealism, TorqueIsRoundedToTheDrivesResolution) {
+  RobotDescription r = robot("planar2");
+  r.config.sim.torque_resolution = 0.1;
+  Plant plant(r, test::conservative_options());
+  const std::array<double, 2> tau{1.234, -0.049};
+  plant.set_torque(tau.data());
+  double applied[2];
+  plant.applied_torque(applied);
+  EXPECT_DOUBLE_EQ(applied[0], 1.2);
+  EXPECT_DOUBLE_EQ(applied[1], -0.0);
+  PlantOptions off = test::conservative_options();
+  off.actuator_effects = false;  // the ideal switch
+  Plant ideal(r, off);
+  ideal.set_torque(tau.data());
+  ideal.applied_torque(applied);
+  EXPECT_EQ(applied[0], 1.234);
+}
+
+// Delay 1: the plant fed τ_0, τ_1, … moves exactly as an undelayed one fed 0, τ_0, τ_1, …
+TEST(PlantRealism, ACommandDelayOfOneStepShiftsTheTorqueSequenceBitForBit) {
+  RobotDescription r = robot("planar2");
+  RobotDescription delayed_robot = r;
+  delayed_robot.config.sim.command_delay = 1;
+  Plant delayed(delayed_robot), reference(r);
+  std::array<double, 2> prev{0, 0};
+  for (int k = 0; k < 500; ++k) {
+    const std::array<double, 2> tau{5 * std::sin(0.02 * k), -3 * std::cos(0.03 * k)};
+    delayed.set_torque(tau.data());
+    reference.set_torque(prev.data());
+    prev = tau;
+    double a[2], b[2];
+    delayed.applied_torque(a);
+    reference.applied_torque(b);
+    ASSERT_EQ(a[0], b[0]) << "step " << k;
+    delayed.step();
+    reference.step();
+    double qa[2], qda[2], qb[2], qdb[2];
+    delayed.true_joint_state(qa, qda);
+    reference.true_joint_state(qb, qdb);
+    for (int i = 0; i < 2; ++i) {
+      ASSERT_EQ(qa[i], qb[i]) << "step " << k << " joint " << i;
+      ASSERT_EQ(qda[i], qdb[i]) << "step " << k << " joint " << i;
+    }
+  }
+}
+
+// The ripple multiplies the torque by 1 + a·sin(P q): from rest at a peak and at a trough of the
+// sine, one short step under the same torque gives velocities in the ratio (1 + a)/(1 − a)
+// (iiwa joint 1, the others braked: its inertia about the vertical axis does not depend on q1).
+TEST(PlantRealism, TorqueRippleScalesTheTorqueByOnePlusASinPq) {
+  RobotDescription r = robot("iiwa14");
+  const double a = 0.05, P = 50;
+  r.config.sim.torque_ripple = a;
+  r.config.sim.ripple_periods = P;
+  auto first_step_velocity = [&](double q1) {
+    Plant plant(r, test::conservative_options(1e-5));
+    bool brakes[7] = {false, true, true, true, true, true, true};
+    const std::array<double, 7> q{q1, 0.5, 0, -1.0, 0, 0.5, 0}, zero{};
+    plant.reset(q.data(), zero.data());
+    plant.set_brakes(brakes);
+    const std::array<double, 7> tau{10, 0, 0, 0, 0, 0, 0};
+    plant.set_torque(tau.data());
+    plant.step();
+    double qs[7], qds[7];
+    plant.true_joint_state(qs, qds);
+    return qds[0];
+  };
+  const double pi = std::acos(-1.0);
+  const double peak = first_step_velocity(pi / (2 * P)), trough = first_step_velocity(3 * pi / (2 * P));
+  const double none = first_step_velocity(0.0);  // sin 0 = 0: the plain torque
+  EXPECT_NEAR(peak / trough, (1 + a) / (1 - a), 1e-6);
+  EXPECT_NEAR(peak / none, 1 + a, 1e-6);
+}
+
+// The Stribeck law, I q̈ = −(F_c + F_s e^{−(q̇/v_s)²}) tanh(q̇/v_f): the deceleration at
+// q̇ = v_s against that at 5 v_s (where the Stribeck term is gone) is a closed-form ratio.
+TEST(PlantRealism, StribeckFrictionRisesAtLowSpeedAsItsLaw) {
+  RobotDescription r = robot("iiwa14");
+  const double Fc = 0.3, Fs = 0.4, vs = 0.1, vf = 0.05;
+  r.config.sim.coulomb_friction = Fc;
+  r.config.sim.stribeck_friction = Fs;
+  r.config.sim.stribeck_velocity = vs;
+  r.config.sim.friction_velocity = vf;
+  auto deceleration = [&](double v0) {
+    PlantOptions o = test::conservative_options(1e-5);
+    o.friction = true;
+    Plant plant(r, o);
+    bool brakes[7] = {false, true, true, true, true, true, true};
+    const std::array<double, 7> q{0, 0.5, 0, -1.0, 0, 0.5, 0}, qd{v0, 0, 0, 0, 0, 0, 0};
+    plant.reset(q.data(), qd.data());
+    plant.set_brakes(brakes);
+    plant.step();
+    double qs[7], qds[7];
+    plant.true_joint_state(qs, qds);
+    return (v0 - qds[0]) / 1e-5;
+  };
+  auto law = [&](double v) { return (Fc + Fs * std::exp(-(v / vs) * (v / vs))) * std::tanh(v / vf); };
+  const double slow = deceleration(vs), fast = deceleration(5 * vs);
+  EXPECT_NEAR(slow / fast, law(vs) / law(5 * vs), 1e-3 * law(vs) / law(5 * vs));
+  EXPECT_GT(slow / fast, 1.3) << "the Stribeck rise is there";
+}
+
+// The bias drift is a random walk: per step of dt its increments have variance σ²·dt (torques
+// (0.1 σ)²·dt) and no correlation from one step to the next. The arm is braked, so the physical
+// wrench is constant and every change of the reading is the drift's. A tare zeroes it as it is.
+TEST(PlantRealism, FtBiasDriftIsARandomWalkOfItsDensity) {
+  RobotDescription r = robot("iiwa14");
+  const double sigma = 0.2, dt = 1e-3;
+  r.config.sim.ft_bias_drift = sigma;
+  r.config.sim.ft_noise = 0;
+  PlantOptions o;
+  o.table = false;
+  Plant plant(r, o);
+  bool brakes[7];
+  std::fill(brakes, brakes + 7, true);
+  plant.set_brakes(brakes);
+  const int n = 20000;
+  std::vector<double> fx(n + 1), tz(n + 1);
+  for (int k = 0; k <= n; ++k) {
+    const WrenchReading w = plant.ft();
+    fx[k] = w.force[0];
+    tz[k] = w.torque[2];
+    plant.step();
+  }
+  auto stats = [&](const std::vector<double>& x, double& var, double& rho) {
+    std::vector<double> d(n);
+    for (int k = 0; k < n; ++k) d[k] = x[k + 1] - x[k];
+    double mean = 0;
+    for (double v : d) mean += v / n;
+    double s2 = 0, s11 = 0;
+    for (int k = 0; k < n; ++k) s2 += (d[k] - mean) * (d[k] - mean);
+    for (int k = 1; k < n; ++k) s11 += (d[k] - mean) * (d[k - 1] - mean);
+    var = s2 / (n - 1);
+    rho = s11 / s2;
+  };
+  double var_f, rho_f, var_t, rho_t;
+  stats(fx, var_f, rho_f);
+  stats(tz, var_t, rho_t);
+  // 20000 increments: the sample variance's relative scatter is √(2/n) = 1 %; 5 % is 5 σ.
+  EXPECT_NEAR(var_f, sigma * sigma * dt, 0.05 * sigma * sigma * dt);
+  EXPECT_NEAR(var_t, 0.01 * sigma * sigma * dt, 0.05 * 0.01 * sigma * sigma * dt);
+  EXPECT_LT(std::abs(rho_f), 0.04);
+  EXPECT_LT(std::abs(rho_t), 0.04);
+  EXPECT_GT(std::abs(fx.back() - fx.front()), 0.0) << "the bias moved";
+  plant.tare();
+  EXPECT_NEAR(plant.ft().force[0], 0.0, 1e-9);
+}
+
+TEST(PlantRealism, AnUnknownSimKeyIsRefusedByName) {
+  const std::string src = std::string(TORQUELAB_SOURCE_DIR) + "/robots/planar2/robot.yaml";
+  std::ifstream in(src);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t at = text.find("\nsim:\n");
+  ASSERT_NE(at, std::string::npos) << "planar2's robot.yaml has no sim: section";
+  text.insert(at + 6, "  torque_ripel: 0.01\n");
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "torquelab_sim_key_test";
+  std::filesystem::create_directories(dir);
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(src).parent_path()))
+    std::filesystem::copy(e.path(), dir / e.path().filename(), std::filesystem::copy_options::overwrite_existing);
+  std::ofstream(dir / "robot.yaml") << text;
+  try {
+    load_robot(dir / "robot.yaml");
+    FAIL() << "a misspelt sim key was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown key 'torque_ripel'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("torque_ripple"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace torquelab::sim
