@@ -47,6 +47,8 @@ velocity_estimate:               # the controllers' joint velocity (docs/velocit
   observer_hz: 20                # Hz, its three error poles; at 1 kHz it passes 1/86 of the count
                                  # noise power of the backward difference
 
+# The simulated arm; every key, and the effects left off here (torque_resolution,
+# command_delay, torque_ripple, stribeck_friction, ft_bias_drift): docs/simulation.md.
 sim:
   joint_damping: 0.5             # N·m·s/rad, viscous, every joint (URDF <dynamics damping>)
   coulomb_friction: 0.0          # N·m, smooth (tanh) Coulomb friction amplitude; 0 = off

@@ -30,6 +30,8 @@ ft_limits:
   hal_force: [80, 80, 80]        # N
   hal_torque: [10, 10, 10]       # N·m
 
+# The simulated arm; every key, and the effects left off here (torque_resolution,
+# command_delay, torque_ripple, stribeck_friction, ft_bias_drift): docs/simulation.md.
 sim:
   joint_damping: 0.5
   coulomb_friction: 0.0

@@ -14,6 +14,8 @@ home: [0.3, 0.6]
 gains:
   stiffness: [100, 50]
   damping: [20, 10]
+# The simulated arm; every key, and the effects left off here (torque_resolution,
+# command_delay, torque_ripple, stribeck_friction, ft_bias_drift): docs/simulation.md.
 sim:
   joint_damping: 0.0
   coulomb_friction: 0.0

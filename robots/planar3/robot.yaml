@@ -16,6 +16,8 @@ home: [0.3, 1.0, 1.0]
 gains:
   stiffness: [100, 60, 30]
   damping: [20, 12, 4]
+# The simulated arm; every key, and the effects left off here (torque_resolution,
+# command_delay, torque_ripple, stribeck_friction, ft_bias_drift): docs/simulation.md.
 sim:
   joint_damping: 0.0
   coulomb_friction: 0.0
