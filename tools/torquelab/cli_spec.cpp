@@ -11,7 +11,7 @@ namespace {
 const std::vector<OptionSpec> kStack = {
     {"prefix", "ARM", "channel prefix of the arm (default ARM)"},
     {"lcm-url", "URL", "LCM URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)"},
-    {"timeout", "S", "seconds to wait for the stack's answer (default 5)"},
+    {"timeout", "S", "seconds to wait for the stack's answer (default 5; 25 in a sanitizer build)"},
 };
 
 const OptionSpec kBackend{"backend", "sim|can", "sim: the Simbody arm; can: CANopen drives over SocketCAN"};

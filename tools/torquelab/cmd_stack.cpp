@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "controllers/build_flavour.h"
 #include "lcmtypes/channels.h"
 #include "torquelab/names.h"
 #include "torquelab/client.h"
@@ -164,7 +165,9 @@ std::string last_reply() {
 
 Client::Client(const Options& opt)
     : prefix_(opt.get("prefix").value_or("ARM")),
-      timeout_(opt.get("timeout") ? parse_number(*opt.get("timeout"), "timeout") : 5.0),
+      // A sanitizer build's supervisor starts and answers several times slower (loading four
+      // instrumented plugins beside other instrumented stacks took over 5 s in CI's TSan stage).
+      timeout_(opt.get("timeout") ? parse_number(*opt.get("timeout"), "timeout") : 5.0 * kBuildSlowdown),
       lcm_(opt.get("lcm-url").value_or("")) {
   if (!lcm_.good())
     throw std::runtime_error("cannot initialise LCM at '" + opt.get("lcm-url").value_or("default") + "'");
