@@ -94,6 +94,14 @@ struct Node::Impl {
 
   // ---- control thread ----
   std::optional<lcm::LCM> ctl;
+  // Set once the control thread has subscribed (LCM's UDP socket joins the group at the first
+  // subscribe): the service thread publishes no status before, because a client takes the first
+  // status as "the supervisor is up" and sends its request at once. Before this, a request sent
+  // in that window was never received and the client waited out its timeout (seen in CI's TSan
+  // stage, where the control thread started late: a sweep run's --param got no reply in 25 s).
+  std::mutex listening_mu;
+  std::condition_variable listening_cv;
+  bool listening = false;
   joint_state_t state_msg;
   wrench_t ft_msg;
   WrenchReading ft;
@@ -165,6 +173,11 @@ struct Node::Impl {
     ctl->subscribe(channels::setpoint(opt.prefix), &Impl::on_setpoint_raw, this)->setQueueCapacity(1000);
     ctl->subscribe(channels::hal_status(opt.prefix), &Impl::on_hal_raw, this)->setQueueCapacity(1000);
     ctl->subscribe(channels::supervisor_status(opt.prefix), &Impl::on_supervisor_raw, this);
+    {
+      std::lock_guard<std::mutex> l(listening_mu);
+      listening = true;
+    }
+    listening_cv.notify_all();
     while (!stop.load()) {
       // Block until one message is handled (never spin on a readable descriptor: at SCHED_FIFO
       // that would starve the ordinary threads of this core), then drain to the newest state.
@@ -520,6 +533,10 @@ void Node::run(const std::atomic<bool>& stop) {
   make_lcm(impl_->ctl, impl_->opt.lcm_url);
   make_lcm(impl_->svc, impl_->opt.lcm_url);
   std::thread control([&] { impl_->control_loop(stop); });
+  {
+    std::unique_lock<std::mutex> l(impl_->listening_mu);
+    impl_->listening_cv.wait(l, [&] { return impl_->listening; });
+  }
   impl_->service_loop(stop);
   control.join();
 }
