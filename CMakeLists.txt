@@ -44,10 +44,14 @@ elseif(TORQUELAB_SANITIZE STREQUAL "thread")
 elseif(NOT TORQUELAB_SANITIZE STREQUAL "")
   message(FATAL_ERROR "TORQUELAB_SANITIZE='${TORQUELAB_SANITIZE}': expected address, thread or empty")
 endif()
-# Fuzzing (tests/fuzz, scripts/test-fuzz, bench/fuzz): libFuzzer needs clang. Every target gets
-# coverage instrumentation on top of ASan + UBSan (TORQUELAB_FUZZ implies TORQUELAB_SANITIZE=address),
-# and the fuzz targets link libFuzzer's main. The same build folder then also runs the test suite
-# under ASan + UBSan (scripts/test-sanitizers address): one instrumented build serves both stages.
+# Fuzzing (tests/fuzz, scripts/test-fuzz, bench/fuzz): libFuzzer needs clang. TORQUELAB_FUZZ implies
+# TORQUELAB_SANITIZE=address (ASan + UBSan everywhere); the libraries holding the code the fuzz
+# targets exercise (decoders, frame codecs, file loaders: TORQUELAB_FUZZ_COVERED, below) also get
+# libFuzzer's coverage instrumentation, and the fuzz targets link libFuzzer's main. Coverage on
+# every target cost about a quarter more compile time (clang-14: model.cpp 79 s -> 104 s) and
+# guided no target: the model, the plugins, the simulator and the tests are not what is fuzzed.
+# The same build folder then also runs the test suite under ASan + UBSan
+# (scripts/test-sanitizers address): one instrumented build serves both stages.
 option(TORQUELAB_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
 if(TORQUELAB_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -57,13 +61,16 @@ if(TORQUELAB_FUZZ)
     message(FATAL_ERROR "TORQUELAB_FUZZ brings ASan + UBSan: use TORQUELAB_SANITIZE=address or leave it empty")
   endif()
   set(TORQUELAB_SANITIZE address CACHE STRING "" FORCE)
-  set(TORQUELAB_SANITIZER_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+  set(TORQUELAB_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
       -fno-sanitize-recover=undefined)
 endif()
 if(TORQUELAB_SANITIZER_FLAGS)
   message(STATUS "torquelab: sanitizers ${TORQUELAB_SANITIZER_FLAGS}")
   add_compile_options(${TORQUELAB_SANITIZER_FLAGS})
   add_link_options(${TORQUELAB_SANITIZER_FLAGS})
+endif()
+if(TORQUELAB_FUZZ)
+  add_link_options(-fsanitize=fuzzer-no-link)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/tools/cmake)
@@ -96,5 +103,15 @@ endif()
 add_subdirectory(tests)
 include(TorquelabInstall)
 if(TORQUELAB_FUZZ)
+  # What tests/fuzz/*.cpp feed: LCM decode and checks (HAL, supervisor messages, goals), the
+  # CANopen/CiA 402/ATI codecs, the CAN hub protocol, robot.yaml, can.yaml and experiment files.
+  set(TORQUELAB_FUZZ_COVERED torquelab_lcmtypes torquelab_robot torquelab_hal torquelab_supervisor_core
+      torquelab_supervisor_lcm torquelab_canopen torquelab_can_port torquelab_can_master torquelab_experiment_file)
+  foreach(t IN LISTS TORQUELAB_FUZZ_COVERED)
+    get_target_property(kind ${t} TYPE)
+    if(NOT kind STREQUAL "INTERFACE_LIBRARY")
+      target_compile_options(${t} PRIVATE -fsanitize=fuzzer-no-link)
+    endif()
+  endforeach()
   add_subdirectory(tests/fuzz)
 endif()

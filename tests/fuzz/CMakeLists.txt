@@ -1,7 +1,8 @@
 # libFuzzer targets (configure with clang: -DCMAKE_CXX_COMPILER=clang++-14 -DTORQUELAB_FUZZ=ON;
-# scripts/test-fuzz does it). The whole project is then compiled with
-# -fsanitize=fuzzer-no-link,address,undefined (top-level CMakeLists.txt), so the targets reuse the
-# project's own libraries with coverage; each target links libFuzzer's main. Seed corpora:
+# scripts/test-fuzz does it). The whole project is then compiled with -fsanitize=address,undefined,
+# and the libraries the targets exercise (TORQUELAB_FUZZ_COVERED, top-level CMakeLists.txt) and the
+# targets themselves also with -fsanitize=fuzzer-no-link (coverage for libFuzzer's guidance); each
+# target links libFuzzer's main. Seed corpora:
 # corpus/<target>/ (written by fuzz_seeds, see seeds.cpp). `fuzz_targets` builds them all.
 set(fuzz_targets)
 function(torquelab_fuzz name)
@@ -9,6 +10,7 @@ function(torquelab_fuzz name)
   add_executable(${name} ${F_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE ${F_LIBS})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer-no-link)  # the LCM decode inlined here
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   target_compile_definitions(${name} PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")

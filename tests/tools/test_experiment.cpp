@@ -159,7 +159,7 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   ASSERT_TRUE(log.good());
   joint_state_t last{};
   std::vector<std::vector<double>> applied_after_enable;  // torque_applied of the first enabled states
-  int states = 0, commands = 0;
+  int states = 0, enabled_states = 0, commands = 0;
   std::vector<double> prev_command;  // the commanded torque, for the |Δτ| plot's check
   double largest_step = 0;
   double last_commanded_t = -1, first_t = -1, last_state_t = -1, max_gap_s = 0;
@@ -172,6 +172,7 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
       last_state_t = m.utime * 1e-6;
       if (m.hal_state == 1) {  // ENABLED
         last = m, last_commanded_t = m.utime * 1e-6;
+        ++enabled_states;
         if (applied_after_enable.size() < 60) applied_after_enable.push_back(m.torque_applied);
       }
       ++states;
@@ -193,8 +194,13 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   EXPECT_LT(max_gap_s, 0.1) << "a hole in the recording";
   EXPECT_GT(states, 0.5 * span_s * 1000 * torquelab::testing::kThroughputShare)
       << "states recorded over " << span_s << " s of HAL time at 1 kHz";
-  EXPECT_GT(commands, 1500 * torquelab::testing::kThroughputShare)
-      << "commands recorded while enabled (some states go unanswered on a loaded host)";
+  // The commands are in the recording, through the enabled part of the run. Counted against the
+  // enabled states recorded, not against a wall-clock rate: a fixed 1500 (half of 3 s at 1 kHz) was
+  // missed on loaded CI hosts (1451 in release, 739 of 750 under ASan), where the supervisor,
+  // draining to the newest state, answers only some of them.
+  EXPECT_GT(enabled_states, 1500 * torquelab::testing::kThroughputShare) << "enabled states over 3 s at 1 kHz";
+  EXPECT_GT(commands, 0.25 * enabled_states)
+      << "commands recorded, of " << enabled_states << " enabled states (some go unanswered on a loaded host)";
   ASSERT_EQ(last.num_joints, 7);
   EXPECT_GT(last_commanded_t - first_t, 2.0) << "enabled through the goal and the 2 s wait";
   for (int i = 0; i < 7; ++i) EXPECT_NEAR(last.position[i], goal[i], 0.01) << "joint " << i + 1;
