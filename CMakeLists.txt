@@ -64,6 +64,11 @@ if(TORQUELAB_FUZZ)
   set(TORQUELAB_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
       -fno-sanitize-recover=undefined)
 endif()
+if(TORQUELAB_SANITIZE STREQUAL "address" AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  # UBSan stays off in functions defined in system headers (Eigen's templates were half the
+  # compile time); the reasons are in the file.
+  list(APPEND TORQUELAB_SANITIZER_FLAGS -fsanitize-ignorelist=${PROJECT_SOURCE_DIR}/tests/sanitizers/ubsan_ignore.txt)
+endif()
 if(TORQUELAB_SANITIZER_FLAGS)
   message(STATUS "torquelab: sanitizers ${TORQUELAB_SANITIZER_FLAGS}")
   add_compile_options(${TORQUELAB_SANITIZER_FLAGS})

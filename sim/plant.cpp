@@ -162,15 +162,61 @@ std::array<double, 6> Plant::Impl::physical_wrench() const {
   return {f_S[0], f_S[1], f_S[2], m_S[0], m_S[1], m_S[2]};
 }
 
+namespace {
+
+/// The plant's bodies made to differ from the model every controller uses (robot.yaml sim:
+/// payload, inertia_error): before realizeTopology. The F/T sensor reads a payload outboard of it,
+/// as it would a real one (the weld's reaction carries every mass beyond the sensor).
+void apply_model_error(const RobotDescription& robot, const SimConfig& sc, simbody::Arm& arm) {
+  if (sc.inertia_error > 0) {
+    int k = 0;  // bodies with mass, base to tip (build order)
+    for (int b = 1; b < arm.matter.getNumBodies(); ++b) {
+      SimTK::MobilizedBody& mb = arm.matter.updMobilizedBody(SimTK::MobilizedBodyIndex(b));
+      const SimTK::MassProperties mp = mb.getDefaultMassProperties();
+      const double f = (++k % 2 == 1) ? 1 + sc.inertia_error : 1 - sc.inertia_error;
+      // About the body origin: I_o = I_com + m·shift, both × f with the centre of mass kept.
+      mb.setDefaultMassProperties(SimTK::MassProperties(mp.getMass() * f, mp.getMassCenter(), mp.getInertia() * f));
+    }
+  }
+  if (sc.payload > 0) {
+    const simbody::FrameOnBody& tip = arm.frame(robot.config.tip_frame);
+    if (tip.body == SimTK::GroundIndex)
+      config_error(robot, "sim.payload: tip_frame '" + robot.config.tip_frame + "' is fixed to the base");
+    SimTK::MobilizedBody& mb = arm.matter.updMobilizedBody(tip.body);
+    const SimTK::MassProperties mp = mb.getDefaultMassProperties();
+    const SimTK::Vec3 p = tip.X_BF.p();
+    const double mass = mp.getMass() + sc.payload;
+    const SimTK::Vec3 com = (mp.getMass() * mp.getMassCenter() + sc.payload * p) / mass;
+    mb.setDefaultMassProperties(
+        SimTK::MassProperties(mass, com, mp.getInertia() + SimTK::Inertia::pointMassAt(p, sc.payload)));
+  }
+}
+
+SimConfig plant_config(const SimConfig& yaml, const PlantOptions& options) {
+  SimConfig sc = yaml;
+  if (!options.model_error) {
+    sc.payload = 0;
+    sc.inertia_error = 0;
+    sc.friction_scale = 1;
+  }
+  sc.joint_damping *= sc.friction_scale;
+  sc.coulomb_friction *= sc.friction_scale;
+  sc.stribeck_friction *= sc.friction_scale;
+  return sc;
+}
+
+}  // namespace
+
 Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.robot = robot;
   m.options = options;
-  const SimConfig& sc = robot.config.sim;
+  const SimConfig sc = plant_config(robot.config.sim, options);
   if (!(options.dt > 0) || !std::isfinite(options.dt))
     config_error(robot, "plant time step dt = " + num(options.dt) + " s, expected > 0");
 
   simbody::build_arm(robot, m.arm);
+  apply_model_error(robot, sc, m.arm);
   m.n = static_cast<int>(m.arm.joints.size());
 
   // Explicit fixed-step stability needs the joint-local force laws to be slow compared with
@@ -179,6 +225,7 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_
   const std::vector<double> inv_inertia = [&] {
     simbody::Arm probe;
     simbody::build_arm(robot, probe);
+    apply_model_error(robot, sc, probe);
     probe.system.realizeTopology();
     SimTK::State s = probe.system.getDefaultState();
     const std::vector<double>& home = robot.config.home;

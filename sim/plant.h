@@ -27,6 +27,9 @@
 // RobotConfigError naming the value and the largest stable one otherwise. The same bound
 // applies to a controller's damping gains at a 1 ms zero-order hold.
 //
+// Model errors (robot.yaml sim: payload, inertia_error, friction_scale; PlantOptions::model_error):
+// the plant's bodies and friction made to differ from the description every model is built from.
+//
 // Fixed-step lock-step integration (RK3 by default): step() advances exactly dt with the
 // torque last set. Time is k·dt after k steps (no accumulated rounding).
 // Not thread-safe (one plant per thread; Simbody systems must not be shared).
@@ -56,6 +59,7 @@ struct PlantOptions {
   bool sensor_noise = true;          // sim.ft_noise / ft_bias / ft_bias_drift (if non-zero)
   bool encoder_quantisation = true;  // sim.encoder_resolution (if > 0)
   bool actuator_effects = true;      // sim.torque_resolution, torque_ripple, command_delay (if set)
+  bool model_error = true;           // sim.payload, inertia_error, friction_scale (if set)
 };
 
 /// One F/T reading: the wrench the tool exerts on the flange, in the sensor frame, at its

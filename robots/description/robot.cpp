@@ -238,12 +238,16 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
     sc.stribeck_friction = get_or<double>(s, "stribeck_friction", sc.stribeck_friction, file, ctx);
     sc.stribeck_velocity = get_or<double>(s, "stribeck_velocity", sc.stribeck_velocity, file, ctx);
     sc.command_delay = get_or<int>(s, "command_delay", sc.command_delay, file, ctx);
+    sc.payload = get_or<double>(s, "payload", sc.payload, file, ctx);
+    sc.inertia_error = get_or<double>(s, "inertia_error", sc.inertia_error, file, ctx);
+    sc.friction_scale = get_or<double>(s, "friction_scale", sc.friction_scale, file, ctx);
     // A misspelt key would silently leave an effect off: every key must be one of these.
     static const char* const kSimKeys[] = {"joint_damping", "coulomb_friction", "friction_velocity", "stop_stiffness",
                                            "stop_dissipation", "tip_radius", "table", "ft_noise", "ft_bias",
                                            "encoder_resolution", "seed", "ft_bias_drift", "torque_resolution",
                                            "torque_ripple", "ripple_periods", "stribeck_friction",
-                                           "stribeck_velocity", "command_delay"};
+                                           "stribeck_velocity", "command_delay", "payload", "inertia_error",
+                                           "friction_scale"};
     for (const auto& kv : s) {
       const std::string key = kv.first.as<std::string>();
       if (std::find_if(std::begin(kSimKeys), std::end(kSimKeys), [&](const char* k) { return key == k; }) ==
@@ -260,6 +264,12 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
     if (sc.torque_ripple > 0 && !(sc.ripple_periods > 0))
       fail(file, "sim: torque_ripple needs ripple_periods > 0 (periods per joint revolution)");
     require_positive(sc.stribeck_velocity, file, "sim: stribeck_velocity");
+    if (!(sc.payload >= 0 && sc.payload <= 100))
+      fail(file, "sim: payload " + std::to_string(sc.payload) + ": expected a mass in [0, 100] kg");
+    if (!(sc.inertia_error >= 0 && sc.inertia_error < 0.5))
+      fail(file, "sim: inertia_error " + std::to_string(sc.inertia_error) + ": expected a share in [0, 0.5)");
+    if (!(sc.friction_scale >= 0 && sc.friction_scale <= 10))
+      fail(file, "sim: friction_scale " + std::to_string(sc.friction_scale) + ": expected a factor in [0, 10]");
     if (sc.command_delay != 0 && sc.command_delay != 1)
       fail(file, "sim: command_delay " + std::to_string(sc.command_delay) + ": expected 0 or 1 (steps)");
     if (s["ft_bias"]) {

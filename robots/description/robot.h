@@ -83,6 +83,11 @@ struct SimConfig {
   double stribeck_friction = 0;   // N·m: static friction above coulomb_friction, gone by stribeck_velocity
   double stribeck_velocity = 0.1; // rad/s
   int command_delay = 0;          // steps: 1 = a torque acts one step after it is set
+  // A plant that differs from the controllers' model (robustness studies; all off by default):
+  double payload = 0;         // kg: a point mass at tip_frame's origin that no model knows of
+  double inertia_error = 0;   // share: link k's mass and inertia (base to tip, k = 1, 2, ...) × (1 + e) for
+                              // odd k, × (1 − e) for even k, its centre of mass kept
+  double friction_scale = 1;  // the plant's joint_damping, coulomb and stribeck friction × this
   unsigned seed = 1;
 };
 

@@ -2,7 +2,10 @@
 // torque_ripple, stribeck_friction, ft_bias_drift) against closed forms: the drive's rounding,
 // a one-step shift of the torque sequence (bit for bit), the ripple's (1 ± a) at its peaks, the
 // Stribeck law's deceleration ratio at two speeds, a random walk's increments (variance σ²·dt,
-// uncorrelated), and an unknown sim key refused by name.
+// uncorrelated), and an unknown sim key refused by name. The model errors (payload, inertia_error,
+// friction_scale): the plant then obeys the dynamics of a second model, built from a description
+// perturbed the same way (link masses and inertias), or g + Jᵀ m g for the payload, and the F/T
+// sensor reads the payload's weight.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -163,6 +166,123 @@ TEST(PlantRealism, FtBiasDriftIsARandomWalkOfItsDensity) {
   EXPECT_GT(std::abs(fx.back() - fx.front()), 0.0) << "the bias moved";
   plant.tare();
   EXPECT_NEAR(plant.ft().force[0], 0.0, 1e-9);
+}
+
+/// The plant's joint velocity after one step of dt from rest at q under τ.
+VectorN first_step_velocity(const RobotDescription& r, const VectorN& q, const VectorN& tau, double dt) {
+  Plant plant(r, test::conservative_options(dt));
+  const VectorN zero = VectorN::Zero(q.size());
+  plant.reset(q.data(), zero.data());
+  plant.set_torque(tau.data());
+  plant.step();
+  return test::true_qd(plant);
+}
+
+const VectorN kPose = (VectorN(7) << 0.3, 0.7, -0.4, -1.2, 0.5, 0.9, 0.2).finished();
+
+// inertia_error e: link k (the links with mass, base to tip) has mass and inertia × (1 + e) for odd
+// k and × (1 − e) for even k. The second algorithm: the recursive model of a description whose
+// links are changed so. Under that model's g(q) the plant stays at rest (q̈ = 0); under the shipped
+// model's it does not; and τ = g + M a gives q̈ = a with that model's M.
+TEST(PlantRealism, InertiaErrorMakesThePlantObeyTheModelOfScaledLinks) {
+  RobotDescription nominal = robot("iiwa14");
+  RobotDescription plant_robot = nominal;
+  plant_robot.config.sim.inertia_error = 0.1;
+  RobotDescription scaled = nominal;
+  int k = 0;
+  for (const JointSpec& j : scaled.joints) {
+    LinkSpec* l = nullptr;
+    for (LinkSpec& c : scaled.links)
+      if (c.name == j.child) l = &c;
+    ASSERT_NE(l, nullptr) << j.child;
+    if (!(l->has_inertial && l->mass > 0)) continue;
+    const double f = (++k % 2 == 1) ? 1.1 : 0.9;
+    l->mass *= f;
+    for (double& v : l->inertia) v *= f;
+  }
+  ASSERT_GE(k, 7);
+  Model truth(scaled), shipped(nominal);
+  ModelData dt_ = truth.make_data(), dn = shipped.make_data();
+  const VectorN zero = VectorN::Zero(7);
+  truth.compute(kPose, zero, dt_);
+  shipped.compute(kPose, zero, dn);
+  ASSERT_GT((dt_.g - dn.g).norm(), 0.3) << "N·m: the error changes gravity (the ±10 % partly cancel)";
+  const double dt = 1e-4;
+  const VectorN v_true = first_step_velocity(plant_robot, kPose, dt_.g, dt);
+  const VectorN v_shipped = first_step_velocity(plant_robot, kPose, dn.g, dt);
+  EXPECT_LT(v_true.cwiseAbs().maxCoeff() / dt, 1e-3) << "rad/s²: the scaled links' gravity holds the plant";
+  EXPECT_GT(v_shipped.cwiseAbs().maxCoeff() / dt, 0.1) << "rad/s²: the shipped model's does not";
+  const VectorN a = (VectorN(7) << 1, -0.5, 0.8, 0.3, -1, 0.6, 2).finished();
+  const VectorN acc_true = first_step_velocity(plant_robot, kPose, dt_.g + dt_.M * a, dt) / dt;
+  const VectorN acc_shipped = first_step_velocity(plant_robot, kPose, dt_.g + dn.M * a, dt) / dt;
+  EXPECT_LT((acc_true - a).norm() / a.norm(), 1e-3) << acc_true.transpose();
+  EXPECT_GT((acc_shipped - a).norm() / a.norm(), 0.01) << "the shipped M does not give the asked q̈";
+  PlantOptions off = test::conservative_options(dt);
+  off.model_error = false;  // the plant is the shipped model again
+  Plant ideal(plant_robot, off);
+  ideal.reset(kPose.data(), zero.data());
+  ideal.set_torque(dn.g.data());
+  ideal.step();
+  EXPECT_LT(test::true_qd(ideal).cwiseAbs().maxCoeff() / dt, 1e-3);
+}
+
+// payload m at the tip frame: the plant is held by g(q) + J_vᵀ (0, 0, m·9.81) (the point mass's
+// weight through the tip's linear Jacobian), and the F/T sensor reads m·g more, in the base frame
+// (0, 0, −m·9.81), as a payload nobody modelled would.
+TEST(PlantRealism, APayloadAddsItsWeightThroughTheTipJacobianAndToTheFtReading) {
+  RobotDescription nominal = robot("iiwa14");
+  RobotDescription loaded = nominal;
+  const double m = 1.0;
+  loaded.config.sim.payload = m;
+  Model model(nominal);
+  ModelData d = model.make_data();
+  const VectorN zero = VectorN::Zero(7);
+  model.compute(kPose, zero, d);
+  const Eigen::Vector3d weight(-m * nominal.config.gravity[0], -m * nominal.config.gravity[1],
+                               -m * nominal.config.gravity[2]);  // the torque that holds it: (0, 0, m g)
+  const VectorN hold = d.g + d.J.topRows<3>().transpose() * weight;
+  const double dt = 1e-4;
+  EXPECT_LT(first_step_velocity(loaded, kPose, hold, dt).cwiseAbs().maxCoeff() / dt, 1e-3);
+  EXPECT_GT(first_step_velocity(loaded, kPose, d.g, dt).cwiseAbs().maxCoeff() / dt, 0.1);
+  auto reading = [&](const RobotDescription& r, const VectorN& tau) {  // at rest under its holding torque
+    Plant plant(r, test::conservative_options(dt));
+    plant.reset(kPose.data(), zero.data());
+    plant.set_torque(tau.data());
+    const WrenchReading w = plant.ft();
+    const auto R = plant.sensor_rotation();
+    Eigen::Vector3d f_base;
+    for (int i = 0; i < 3; ++i) f_base[i] = R[3 * i] * w.force[0] + R[3 * i + 1] * w.force[1] + R[3 * i + 2] * w.force[2];
+    return f_base;
+  };
+  const Eigen::Vector3d df = reading(loaded, hold) - reading(nominal, d.g);
+  EXPECT_NEAR(df.x(), 0.0, 1e-3);
+  EXPECT_NEAR(df.y(), 0.0, 1e-3);
+  EXPECT_NEAR(df.z(), -m * 9.81, 1e-3) << "N: the payload's weight on the sensor";
+}
+
+// friction_scale s multiplies the plant's viscous damping: from the same speed, one step's
+// deceleration is s times the shipped plant's (joint 1 alone, the others braked, no gravity on it).
+TEST(PlantRealism, FrictionScaleMultipliesThePlantsDamping) {
+  auto decel = [](double scale) {
+    RobotDescription r = robot("iiwa14");
+    r.config.sim.friction_scale = scale;
+    PlantOptions o = test::conservative_options(1e-5);
+    o.damping = true;
+    Plant plant(r, o);
+    bool brakes[7] = {false, true, true, true, true, true, true};
+    const std::array<double, 7> q{0, 0.5, 0, -1.0, 0, 0.5, 0}, zero{};
+    std::array<double, 7> qd{};
+    plant.reset(q.data(), zero.data());
+    plant.set_brakes(brakes);
+    qd[0] = 1.0;
+    plant.reset(q.data(), qd.data());
+    plant.set_torque(zero.data());
+    plant.step();
+    return 1.0 - test::true_qd(plant)[0];
+  };
+  const double one = decel(1.0), two = decel(2.0);
+  ASSERT_GT(one, 0);
+  EXPECT_NEAR(two / one, 2.0, 1e-3);
 }
 
 TEST(PlantRealism, AnUnknownSimKeyIsRefusedByName) {
