@@ -28,3 +28,18 @@ target_compile_definitions(test_task_space PRIVATE
 add_dependencies(test_task_space torquelab_plugin_nullspace_moore_penrose torquelab-hal torquelab-supervisor torquelab
   torquelab-arm-emulator torquelab_plugin_computed_torque
   torquelab_plugin_nullspace torquelab_plugin_hybrid_force_position torquelab_plugin_joint_pd)
+
+# The robustness matrix (test_robustness.cpp): the same goal set on a realistic plant and on one
+# that differs from the model, every plugin on every robot. Label `matrix`: the ASan stage leaves
+# it out (24 more runs of the code test_defaults already runs there under the sanitizers).
+add_executable(test_robustness test_robustness.cpp ${PROJECT_SOURCE_DIR}/tools/torquelab/smoothness.cpp)
+target_include_directories(test_robustness PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests
+                                                   ${PROJECT_SOURCE_DIR}/tools)
+target_link_libraries(test_robustness PRIVATE torquelab_model torquelab_lcmtypes torquelab_controller torquelab_sim
+  GTest::gtest GTest::gtest_main Threads::Threads)
+target_compile_definitions(test_robustness PRIVATE TORQUELAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                   TORQUELAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+gtest_discover_tests(test_robustness DISCOVERY_TIMEOUT ${discovery} PROPERTIES TIMEOUT ${timeout} RUN_SERIAL TRUE
+                     LABELS matrix)
+add_dependencies(test_robustness torquelab-hal torquelab-supervisor torquelab torquelab_plugin_computed_torque
+  torquelab_plugin_nullspace torquelab_plugin_hybrid_force_position torquelab_plugin_joint_pd)

@@ -143,7 +143,9 @@ class ContactForce {
       : desc_(robot_description(robot)),
         model_(desc_),
         g_(desc_.config.gravity[0], desc_.config.gravity[1], desc_.config.gravity[2]) {
-    mass_ = desc_.find_link(desc_.config.tool_frame)->mass;
+    // The tool, and a sim payload (robot.yaml sim.payload, at the tip beyond the sensor) the
+    // controllers do not know of but the test does: it is the plant's truth.
+    mass_ = desc_.find_link(desc_.config.tool_frame)->mass + desc_.config.sim.payload;
   }
   double tool_mass() const { return mass_; }
   Eigen::Vector3d operator()(const std::vector<double>& q, const WrenchSample& w) {
