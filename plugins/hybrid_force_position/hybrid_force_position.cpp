@@ -35,7 +35,11 @@
 //   motion_ext_comp c_M = 1: feeds the measured contact wrench forward on the motion axes while
 //     a WRENCH goal is active. The lecture assumes a frictionless surface; the table's friction
 //     (μ = 0.4 ⇒ 4 N at 10 N) otherwise bends the path by ~5 cm (and tilts the tool).
-//   force_cutoff_hz = 100 Hz low-pass on F_ext; k_i = 0 (not needed: the test measures ≈ 0.02 N RMS error).
+//   force_cutoff_hz = 30 Hz low-pass on F_ext: a real sensor's noise (0.1 N white, a few counts)
+//     passed 100 Hz into the law's torque, p99 |Δτ| 0.33 N·m per cycle on the realistic plant; at
+//     30 Hz 0.12 (ideal plant: 0.020 either way; the impact's peak 12.2 N instead of 10.6 N).
+//     Measured with `torquelab experiment` + `summarize` on the iiwa14 press, F/T noise alone.
+//   k_i = 0 (not needed: the test measures ≈ 0.02 N RMS error; an unmodelled payload needs it).
 #include "controllers/friction.h"
 #include "controllers/pose_goal.h"
 #include "controllers/task_guard.h"
@@ -74,7 +78,7 @@ class HybridForcePosition : public Controller {
         with_task_gains(
             {{"k_f", 0.004, 0, 0.1, "s", "K_F, force-rate gain"},
              {"k_i", 0, 0, 200, "1/s", "integral gain on the force error (0 = off)"},
-             {"force_cutoff_hz", 100, 0, 500, "Hz", "first-order low-pass on F_ext (0 = off)"},
+             {"force_cutoff_hz", 30, 0, 500, "Hz", "first-order low-pass on F_ext (0 = off)"},
              {"approach_speed", 0.02, 0.001, 0.1, "m/s", "approach speed along the force axes"},
              {"contact_threshold", 1.0, 0.1, 50, "N", "|F_ext| on a force axis that means contact"},
              {"force_ramp", 0.5, 0, 5, "s", "time to ramp F_Rd from contact to the goal"},

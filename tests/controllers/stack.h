@@ -7,7 +7,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -195,18 +195,28 @@ class Stack {
   }
 
  private:
+  // The child gets SIGKILL when the test process dies (PR_SET_PDEATHSIG): a test that crashes
+  // leaves no HAL or supervisor behind. Before, one from a crashed run kept 70 % of a core busy
+  // for the next 40 minutes, through a whole CI build.
   static pid_t spawn(const std::vector<std::string>& argv, const std::filesystem::path& log) {
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
-    pid_t pid = -1;
-    if (posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ) != 0)
-      throw std::runtime_error("cannot start " + argv[0]);
-    posix_spawn_file_actions_destroy(&fa);
+    const pid_t parent = ::getpid();
+    const pid_t pid = ::fork();
+    if (pid < 0) throw std::runtime_error("cannot start " + argv[0]);
+    if (pid == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+      if (::getppid() != parent) ::_exit(127);  // the parent died before prctl
+      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (fd >= 0) {
+        ::dup2(fd, 1);
+        ::dup2(fd, 2);
+        ::close(fd);
+      }
+      ::execv(args[0], args.data());
+      ::_exit(127);
+    }
     return pid;
   }
 

@@ -301,6 +301,45 @@ TEST(HalSim, LockstepRunsAreBitIdentical) {
   for (size_t k = 1; k < a.size(); ++k) EXPECT_EQ(a[k].seq, a[k - 1].seq + 1);
 }
 
+// With every sensor and actuator effect on (encoder counts, the drive's torque step, a one-step
+// delay, ripple, Coulomb and Stribeck friction, F/T noise and drift) and a wrong model (±10 %
+// links, twice the friction), a seeded lockstep run is still a pure function of its inputs:
+// two runs agree bit for bit. And the effects act: the run differs from the ideal plant's.
+TEST(HalSim, RealisticLockstepRunsAreBitIdenticalToo) {
+  RobotDescription robot = load_robot(kRobot);
+  SimConfig& sc = robot.config.sim;
+  sc.encoder_resolution = 9.587379924285257e-07;
+  sc.torque_resolution = 0.01;
+  sc.command_delay = 1;
+  sc.torque_ripple = 0.01;
+  sc.ripple_periods = 500;
+  sc.coulomb_friction = 0.15;
+  sc.friction_velocity = 0.2;
+  sc.stribeck_friction = 0.05;
+  sc.ft_noise = 0.1;
+  sc.ft_bias_drift = 0.01;
+  sc.inertia_error = 0.1;  // (no payload: under this test's g(q) of the shipped model it sinks onto the table)
+  sc.friction_scale = 2.0;
+  sc.seed = 7;
+  const int64_t steps = 600;
+  const auto a = lockstep_run(robot, 7625, steps);
+  const auto b = lockstep_run(robot, 7626, steps);
+  const auto ideal = lockstep_run(load_robot(kRobot), 7627, steps);
+  ASSERT_EQ(a.size(), static_cast<size_t>(steps));
+  ASSERT_EQ(b.size(), a.size());
+  ASSERT_EQ(ideal.size(), a.size());
+  double apart = 0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(a[k].seq, b[k].seq);
+    EXPECT_TRUE(same_bits(a[k].position, b[k].position)) << "seq " << a[k].seq;
+    EXPECT_TRUE(same_bits(a[k].velocity, b[k].velocity)) << "seq " << a[k].seq;
+    EXPECT_TRUE(same_bits(a[k].torque_applied, b[k].torque_applied)) << "seq " << a[k].seq;
+    for (size_t i = 0; i < a[k].position.size(); ++i)
+      apart = std::max(apart, std::abs(a[k].position[i] - ideal[k].position[i]));
+  }
+  EXPECT_GT(apart, 1e-3) << "rad: the realistic plant must move differently from the ideal one";
+}
+
 // robot.yaml of the iiwa with joint 1's torque limit lowered to 5 N·m (URDF by absolute path).
 RobotDescription low_torque_iiwa() {
   std::ifstream in(kRobot);
