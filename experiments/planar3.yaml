@@ -9,6 +9,11 @@ backend: sim
 hal:
   mode: realtime
   watchdog_ms: 60
+  # The ideal plant: the theory's claims hold as stated (tip goal within 1 mm, the tip still while
+  # the posture moves). On the realistic one (the robot file's, delete this line) the joints'
+  # Coulomb friction, which no plugin compensates, leaves 3.9 mm at the last tip goal and drags the
+  # tip by up to 3 cm while the posture moves (docs/controllers.md, "Known gaps").
+  plant: ideal
 steps:
   - say: "1. enable, joint PD to the start pose"
   - enable

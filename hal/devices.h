@@ -87,6 +87,10 @@ class Backend {
   /// Whether hold is done by the HAL as damping + gravity compensation torques (sim) or by
   /// the drives' own quick stop (hardware).
   virtual bool hold_by_torque() const = 0;
+  /// What JointSample::velocity is (hal_status_t.velocity_source): "plant" (a simulation's exact
+  /// joint rate), or how it is made from encoder counts: "backward_difference", "second_order",
+  /// "tracking_observer" (docs/velocity.md).
+  virtual std::string velocity_source() const = 0;
   /// Feedback timing (see LinkStats). Off the real-time path (status rate).
   virtual LinkStats link_stats() const { return {}; }
   /// The HAL accepted a RESET: recover what can be recovered (CAN: re-run the bring-up of a

@@ -102,6 +102,7 @@ HalLoop::HalLoop(Backend& backend, const RobotDescription& robot, lcm::LCM& lcm,
   status_.host = opt_.identity.host;
   status_.pid = opt_.identity.pid;
   status_.backend = backend.name();
+  status_.velocity_source = backend.velocity_source();
   status_.robot = robot_name_;
   status_.num_joints = n_;
   status_.drive_state.assign(n_, 0);

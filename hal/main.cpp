@@ -41,7 +41,7 @@ struct Usage : std::runtime_error {
 const char* kUsage =
     "usage: torquelab-hal --robot ROBOT.yaml [--backend sim|can] [--mode realtime|lockstep] [--rate HZ]\n"
     "                     [--prefix ARM] [--lcm-url URL] [--watchdog-ms MS] [--status-rate HZ] [--command-wait SHARE]\n"
-    "                     [--seed N] [--no-rt]\n"
+    "                     [--plant realistic|ideal] [--seed N] [--no-rt]\n"
     "                     [--can CAN.yaml] [--can-hub [--hub-namespace NS]] [--bus-check-ms MS]   (--help: every\n"
     "                     option)\n";
 
@@ -78,6 +78,10 @@ std::unique_ptr<CLI::App> make_app(std::map<std::string, std::string>& v, bool& 
   value("bus-check-ms", "MS",
         "listen this long before starting for another HAL on the prefix's channels and refuse to start if one is "
         "heard (default 300; 0 = do not listen)");
+  value("plant", "realistic|ideal",
+        "sim: realistic simulates every effect the robot file's sim section configures (encoder counts, F/T "
+        "noise, friction, the drive's rounding and delay, ...); ideal switches them all off, for closed-form "
+        "checks (default: the robot file's sim.plant, realistic if absent)");
   value("seed", "N",
         "sim: the simulated sensor's noise seed (default: the robot file's sim.seed); the noise is on only where "
         "the robot file sets sim.ft_noise > 0");
@@ -104,6 +108,7 @@ struct Cli {
   double rate = 1000, watchdog_ms = 20, status_rate = 20, bus_check_ms = 300, command_wait = 0.5;
   bool rt = true;
   long long seed = -1;  // < 0: the robot file's sim.seed
+  std::string plant;    // "" : the robot file's sim.plant
 };
 
 Cli parse(int argc, char** argv) {
@@ -141,6 +146,11 @@ Cli parse(int argc, char** argv) {
     if (s != std::floor(s)) throw Usage("--seed: '" + v["seed"] + "' is not a whole number");
     c.seed = static_cast<long long>(s);
   }
+  if (v.count("plant")) {
+    c.plant = v["plant"];
+    if (c.plant != "realistic" && c.plant != "ideal")
+      throw Usage("--plant: '" + c.plant + "' is not a plant (expected realistic or ideal)");
+  }
   if (v.count("prefix")) c.prefix = v["prefix"];
   if (c.prefix.empty() || c.prefix.find_first_not_of(
                               "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_") != std::string::npos)
@@ -156,6 +166,9 @@ Cli parse(int argc, char** argv) {
       throw Usage("--hub-namespace: '" + c.hub_namespace + "' must be 1-40 letters, digits, '_' or '-'");
   }
   if (c.backend != "can" && (v.count("can") || c.can_hub)) throw Usage("--can / --can-hub: only with --backend can");
+  if (c.backend == "can" && !c.plant.empty())
+    throw Usage("--plant: only with --backend sim (on the CAN backend the arm is what it is; an emulated one takes "
+                "torquelab-arm-emulator --plant)");
   return c;
 }
 
@@ -169,6 +182,7 @@ int main(int argc, char** argv) {
     cli = parse(argc, argv);
     robot = load_robot(cli.robot);
     if (cli.seed >= 0) robot.config.sim.seed = static_cast<unsigned>(cli.seed);
+    if (!cli.plant.empty()) robot.config.sim.ideal = cli.plant == "ideal";
     if (robot.config.has_ft_sensor() && !robot.config.ft_limits.enabled)
       std::cerr << "torquelab-hal: warning: " << cli.robot << " has an F/T sensor but no ft_limits: the HAL's "
                 << "contact-force reflex is off\n";
@@ -300,7 +314,9 @@ int main(int argc, char** argv) {
       }
     }
     std::cerr << "torquelab-hal: robot '" << robot.config.name << "' (" << robot.config.num_joints()
-              << " joints), backend " << backend->name() << ", " << cli.mode << " " << cli.rate << " Hz, prefix "
+              << " joints), backend " << backend->name()
+              << (backend->name() == "sim" ? (robot.config.sim.ideal ? " (ideal plant)" : " (realistic plant)") : "")
+              << ", joint velocity " << backend->velocity_source() << ", " << cli.mode << " " << cli.rate << " Hz, prefix "
               << cli.prefix << ", drives disabled; waiting for " << cli.prefix << "_HAL_REQUEST\n";
     loop.run(g_stop);
     const auto& t = loop.timing();

@@ -82,6 +82,7 @@ class TorqueRipple : public SimTK::Force::Custom::Implementation {
 struct Plant::Impl {
   RobotDescription robot;
   PlantOptions options;
+  bool ideal = false;
   int n = 0;
 
   simbody::Arm arm;
@@ -114,6 +115,7 @@ struct Plant::Impl {
   double torque_resolution = 0;  // N·m, commands rounded to it
   int command_delay = 0;         // steps
   SimTK::Vector pending;         // command_delay 1: the torque set last, acting from the next step
+  std::vector<bool> just_released;  // the joint's brake opened since the last set_torque
 
   double encoder_resolution = 0;
   SimTK::Vector tau;  // applied, preallocated
@@ -193,7 +195,11 @@ void apply_model_error(const RobotDescription& robot, const SimConfig& sc, simbo
 }
 
 SimConfig plant_config(const SimConfig& yaml, const PlantOptions& options) {
-  SimConfig sc = yaml;
+  SimConfig sc = options.ideal || yaml.ideal ? ideal_sim(yaml) : yaml;
+  if (!options.drive_command) {
+    sc.torque_resolution = 0;
+    sc.command_delay = 0;
+  }
   if (!options.model_error) {
     sc.payload = 0;
     sc.inertia_error = 0;
@@ -212,6 +218,7 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_
   m.robot = robot;
   m.options = options;
   const SimConfig sc = plant_config(robot.config.sim, options);
+  m.ideal = sc.ideal;
   if (!(options.dt > 0) || !std::isfinite(options.dt))
     config_error(robot, "plant time step dt = " + num(options.dt) + " s, expected > 0");
 
@@ -352,6 +359,7 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_
   m.tau = 0;
   m.pending.resize(m.n);
   m.pending = 0;
+  m.just_released.assign(m.n, false);
   m.brakes.assign(m.n, false);
   const std::vector<double>& home = robot.config.home;
   for (int i = 0; i < m.n; ++i) m.arm.joints[i].setOneQ(s, 0, static_cast<int>(home.size()) == m.n ? home[i] : 0.0);
@@ -374,6 +382,8 @@ double Plant::dt() const { return impl_->options.dt; }
 double Plant::stop_stiffness(int joint) const { return impl_->stop_stiffness.at(joint); }
 double Plant::time() const { return impl_->integ->getState().getTime(); }
 bool Plant::has_ft_sensor() const { return impl_->has_sensor; }
+bool Plant::ideal() const { return impl_->ideal; }
+double Plant::encoder_resolution() const { return impl_->encoder_resolution; }
 const std::string& Plant::sensor_frame() const { return impl_->robot.config.sensor_frame; }
 
 void Plant::reset(const double* q, const double* qd) {
@@ -406,8 +416,12 @@ void Plant::set_torque(const double* tau) {
     const double r = m.torque_resolution;
     const double made = r > 0 ? std::round(tau[i] / r) * r : tau[i];  // the drive's torque step
     if (m.command_delay == 1) {
-      m.tau[i] = m.pending[i];  // last call's torque acts now; this one from the next step
+      // Last call's torque acts now, this one from the next step; but a brake that opens
+      // pre-loads the first command (a drive releases its brake with the torque on, so the
+      // arm does not fall for the delay's step).
+      m.tau[i] = m.just_released[i] ? made : m.pending[i];
       m.pending[i] = made;
+      m.just_released[i] = false;
     } else {
       m.tau[i] = made;
     }
@@ -428,7 +442,10 @@ void Plant::set_brakes(const bool* engaged) {
     m.brakes[i] = engaged[i];
     const auto& j = m.arm.joints[i];
     if (engaged[i] && !j.isLocked(s)) j.lock(s, SimTK::Motion::Position);
-    if (!engaged[i] && j.isLocked(s)) j.unlock(s);
+    if (!engaged[i] && j.isLocked(s)) {
+      j.unlock(s);
+      m.just_released[i] = true;
+    }
   }
   const long k = m.step_count;
   const double t = s.getTime();

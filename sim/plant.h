@@ -10,7 +10,8 @@
 //                · tanh(q̇ / sim.friction_velocity)       smooth Coulomb with a Stribeck rise at rest
 //   τ_ripple   = sim.torque_ripple · τ · sin(sim.ripple_periods · q)   motor torque ripple
 // The torque set is rounded to sim.torque_resolution (the drive's step) and, with
-// sim.command_delay = 1, acts one step later (set_torque's previous call acts now). The F/T
+// sim.command_delay = 1, acts one step later (set_torque's previous call acts now; the first
+// call after a brake opened acts at once: a drive releases its brake with the torque on). The F/T
 // reading adds a bias random walk of sim.ft_bias_drift N/√s (torques 0.1 ×) to its white noise.
 //   τ_stop     = Simbody MobilityLinearStop at the hard limits (stop_stiffness, stop_dissipation)
 //                with the stiffness capped per joint at 1/(dt²·(M⁻¹)_ii) (home pose), so the
@@ -60,6 +61,13 @@ struct PlantOptions {
   bool encoder_quantisation = true;  // sim.encoder_resolution (if > 0)
   bool actuator_effects = true;      // sim.torque_resolution, torque_ripple, command_delay (if set)
   bool model_error = true;           // sim.payload, inertia_error, friction_scale (if set)
+  // sim.torque_resolution and command_delay: what a drive does to the command. Off on the CAN
+  // path's emulated arm, whose drives and bus round and delay the command themselves.
+  bool drive_command = true;
+  // Every effect above but damping, joint_stops and table off, as robot.yaml `sim: plant: ideal`
+  // (either one makes the plant ideal): the rigid bodies, the viscous joint_damping, the stops and
+  // the table. For the closed-form tests.
+  bool ideal = false;
 };
 
 /// One F/T reading: the wrench the tool exerts on the flange, in the sensor frame, at its
@@ -85,6 +93,10 @@ class Plant {
   double stop_stiffness(int joint) const;  // N·m/rad, as used (after the cap)
   double time() const;                     // s since construction / last reset
   bool has_ft_sensor() const;
+  /// Whether the plant is ideal (PlantOptions::ideal or robot.yaml sim.plant: ideal).
+  bool ideal() const;
+  /// rad per count of the simulated encoder as used (0: q exact).
+  double encoder_resolution() const;
   const std::string& sensor_frame() const;  // "" when the robot has none
 
   /// Puts the arm at (q, q̇) at time t = 0, torques zero, brakes kept as they are

@@ -110,6 +110,17 @@ hal::ForceTorqueSensor* SimBackend::ft_sensor() { return sensor_.get(); }
 void SimBackend::read() {
   step_pending();
   plant_.joint_state(q_.data(), qd_.data());
+  if (plant_.encoder_resolution() > 0) {
+    const double t = plant_.time(), h = plant_.dt();
+    if (t == t_prev_) {  // no step since the last sample: the same difference
+      for (size_t i = 0; i < q_.size(); ++i) qd_[i] = drives_[i]->read().velocity;
+    } else {
+      if (t_prev_ >= 0 && std::abs(t - t_prev_ - h) < 1e-6 * h)
+        for (size_t i = 0; i < q_.size(); ++i) qd_[i] = (q_[i] - q_prev_[i]) / h;
+      q_prev_ = q_;
+      t_prev_ = t;
+    }
+  }
   for (size_t i = 0; i < drives_.size(); ++i) drives_[i]->sample(q_[i], qd_[i]);
   if (sensor_) sensor_->sample();
 }

@@ -13,6 +13,10 @@
 //   torque is zero — like a real arm whose brakes hold it while the drives are off.
 //   JointSample::torque = the torque the plant received in the last write().
 //
+// Joint velocity: the plant's exact q̇ on an exact encoder; with sim.encoder_resolution the
+// difference of the quantised positions over the step (what a drive that reports counts gives,
+// and the CAN backend's backward_difference), the plant's own q̇ on the first sample after a
+// reset or a jump in time.
 // Cycle (hal/devices.h): write() latches the staged torques (what the drives would apply);
 // the next read() first advances the plant by one dt under them, then samples. The step is
 // done at the start of the next cycle, before the state goes out, not at the end of this
@@ -54,6 +58,11 @@ class SimBackend : public hal::Backend {
   void read() override;
   void write() override;
   bool hold_by_torque() const override { return true; }
+  /// "plant" on an exact encoder; with sim.encoder_resolution, "backward_difference": q̇ is the
+  /// difference of the counts over the step, as a drive's is.
+  std::string velocity_source() const override {
+    return plant_.encoder_resolution() > 0 ? "backward_difference" : "plant";
+  }
 
   /// The plant, for tools and tests (reset to a pose, energies, contact force).
   /// The non-const accessor first completes a step latched by write().
@@ -71,6 +80,8 @@ class SimBackend : public hal::Backend {
   std::vector<std::unique_ptr<SimDrive>> drives_;
   std::unique_ptr<SimFtSensor> sensor_;
   std::vector<double> q_, qd_, tau_;
+  std::vector<double> q_prev_;  // the counts' position at the last sample (backward difference)
+  double t_prev_ = -1;          // the plant time of that sample, < 0: none
   std::unique_ptr<bool[]> brakes_;
   std::string last_error_;
   bool pending_ = false;  // write() latched torques; read() steps the plant under them

@@ -323,7 +323,9 @@ struct Node::Impl {
     if (log) std::fprintf(stderr, "torquelab-supervisor: %s\n", note.c_str());
   }
   void on_hal(const hal_status_t& m) {
-    const bool counts = m.backend == "can";  // its q̇: encoder counts differenced over a SYNC interval
+    // Its q̇ is made from encoder counts unless it is a plant's own (hal_status_t.velocity_source;
+    // a HAL that does not say: the CAN backend's is).
+    const bool counts = m.velocity_source.empty() ? m.backend == "can" : m.velocity_source != "plant";
     if (counts != hal_counts || !heard_backend) {
       heard_backend = true;
       hal_counts = counts;

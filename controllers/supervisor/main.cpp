@@ -186,6 +186,7 @@ int main(int argc, char** argv) {
                    robot_file.c_str());
     opt.velocity_source = source.value_or(robot.config.velocity_estimate.source);
     opt.velocity_observer_hz = observer_hz.value_or(robot.config.velocity_estimate.observer_hz);
+    opt.velocity_observer_contact_deadband = robot.config.velocity_estimate.contact_deadband;
     supervisor::Supervisor core(robot, opt);
     for (const fs::path& dir : plugin_dirs) {
       std::error_code ec;

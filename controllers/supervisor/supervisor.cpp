@@ -316,7 +316,7 @@ std::string Supervisor::velocity_source_text(bool hal_counts) const {
     case Source::kObserver: return observer + " (velocity_estimate observer)";
     case Source::kAuto: break;
   }
-  return hal_counts ? observer + " (auto: the HAL's q̇ is a difference of encoder counts)"
+  return hal_counts ? observer + " (auto: the HAL's q̇ is made from encoder counts)"
                     : "the HAL's (auto: its q̇ is the plant's own)";
 }
 
@@ -341,7 +341,11 @@ void Supervisor::estimate_velocity(const JointStateView& s, const WrenchReading*
   if (opt_.velocity_observer_contact && ft && ft->status == WrenchReading::kOk && robot_.config.has_ft_sensor()) {
     // the environment's wrench on the tool, at the tip, base axes: τ_ext = Jᵀ [f; t]
     const Eigen::Matrix3d R_s = tool_.sensor_rotation(data_.tip_rotation);
-    const Vector6 c = tool_.contact_at_sensor(ft->wrench, R_s);
+    Vector6 c = tool_.contact_at_sensor(ft->wrench, R_s);
+    const double f0 = opt_.velocity_observer_contact_deadband;
+    const double fn = c.head<3>().norm(), tn = c.tail<3>().norm();
+    c.head<3>() *= fn > f0 ? 1 - f0 / fn : 0.0;  // soft threshold: continuous, 0 below f0
+    c.tail<3>() *= tn > 0.1 * f0 ? 1 - 0.1 * f0 / tn : 0.0;
     const Eigen::Vector3d t_tip = c.tail<3>() - tool_.tip_sensor.cross(c.head<3>());
     Vector6 w;
     w << R_s * c.head<3>(), R_s * t_tip;

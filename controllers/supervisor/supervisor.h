@@ -74,6 +74,11 @@ struct Options {
   // The contact wrench the F/T sensor measures (tool weight removed) through Jᵀ in the
   // prediction (robots with a sensor; a reading that is not ok is left out).
   bool velocity_observer_contact = true;
+  // N (torque axes 0.1 × this, N·m): that wrench is soft-thresholded first, f · max(0, 1 − f0/|f|)
+  // (robot.yaml velocity_estimate.contact_deadband): in free space the sensor's noise is no
+  // contact. Without it 0.1 N of white F/T noise made the null-space phase of the demo rough
+  // (p99 |Δτ| 0.18 N·m on joint 1, 0.003 without the noise).
+  double velocity_observer_contact_deadband = 1.0;
 };
 
 /// One joint state, as plain arrays of num_joints entries.

@@ -218,10 +218,19 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
       fail(file, "velocity_estimate.source is '" + src + "': expected auto, hal or observer");
     c.velocity_estimate.observer_hz = get_or<double>(v, "observer_hz", c.velocity_estimate.observer_hz, file, ctx);
     require_positive(c.velocity_estimate.observer_hz, file, "velocity_estimate.observer_hz");
+    c.velocity_estimate.contact_deadband =
+        get_or<double>(v, "contact_deadband", c.velocity_estimate.contact_deadband, file, ctx);
+    if (!(c.velocity_estimate.contact_deadband >= 0 && c.velocity_estimate.contact_deadband <= 100))
+      fail(file, "velocity_estimate.contact_deadband = " + std::to_string(c.velocity_estimate.contact_deadband) +
+                     ": expected 0..100 N");
   }
-  if (const YAML::Node s = root["sim"]) {
+  if (const YAML::Node s = root["sim"]) {  // (ideal_sim below lists what `plant: ideal` removes)
     SimConfig& sc = c.sim;
     const std::string ctx = "sim: ";
+    const std::string plant = get_or<std::string>(s, "plant", "realistic", file, ctx);
+    if (plant != "realistic" && plant != "ideal")
+      fail(file, "sim.plant is '" + plant + "': expected realistic or ideal");
+    sc.ideal = plant == "ideal";
     sc.joint_damping = get_or<double>(s, "joint_damping", sc.joint_damping, file, ctx);
     sc.coulomb_friction = get_or<double>(s, "coulomb_friction", sc.coulomb_friction, file, ctx);
     sc.friction_velocity = get_or<double>(s, "friction_velocity", sc.friction_velocity, file, ctx);
@@ -242,7 +251,7 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
     sc.inertia_error = get_or<double>(s, "inertia_error", sc.inertia_error, file, ctx);
     sc.friction_scale = get_or<double>(s, "friction_scale", sc.friction_scale, file, ctx);
     // A misspelt key would silently leave an effect off: every key must be one of these.
-    static const char* const kSimKeys[] = {"joint_damping", "coulomb_friction", "friction_velocity", "stop_stiffness",
+    static const char* const kSimKeys[] = {"plant", "joint_damping", "coulomb_friction", "friction_velocity", "stop_stiffness",
                                            "stop_dissipation", "tip_radius", "table", "ft_noise", "ft_bias",
                                            "encoder_resolution", "seed", "ft_bias_drift", "torque_resolution",
                                            "torque_ripple", "ripple_periods", "stribeck_friction",
@@ -419,6 +428,19 @@ RobotDescription load_robot(const std::filesystem::path& robot_yaml) {
       fail(robot_yaml, "tool_frame '" + c.tool_frame + "' needs an <inertial> (the sensor carries its weight)");
   }
   return d;
+}
+
+SimConfig ideal_sim(SimConfig sc) {
+  sc.ideal = true;
+  sc.coulomb_friction = sc.stribeck_friction = 0;
+  sc.ft_noise = sc.ft_bias_drift = 0;
+  sc.ft_bias = {0, 0, 0, 0, 0, 0};
+  sc.encoder_resolution = 0;
+  sc.torque_resolution = sc.torque_ripple = 0;
+  sc.command_delay = 0;
+  sc.payload = sc.inertia_error = 0;
+  sc.friction_scale = 1;
+  return sc;
 }
 
 }  // namespace torquelab

@@ -65,6 +65,11 @@ struct TableConfig {
 };
 
 struct SimConfig {
+  // `plant: ideal` (or torquelab-hal --plant ideal) switches off every effect a real sensor chain,
+  // drive and gear add (friction beyond joint_damping, quantisation, noise, ripple, the command
+  // delay, model errors): the rigid bodies, joint_damping, the stops and the table stay. For the
+  // closed-form tests. `realistic` (the default) simulates what the file configures.
+  bool ideal = false;
   double joint_damping = 0.5;       // N·m·s/rad
   double coulomb_friction = 0;      // N·m
   double friction_velocity = 0.05;  // rad/s
@@ -91,6 +96,11 @@ struct SimConfig {
   unsigned seed = 1;
 };
 
+/// `sc` with every effect of a real sensor chain, drive and gear off (what `sim: plant: ideal`
+/// simulates): no Coulomb or Stribeck friction, F/T noise, bias or drift, encoder or torque
+/// quantisation, ripple, command delay or model error; joint_damping, the stops and the table kept.
+SimConfig ideal_sim(SimConfig sc);
+
 /// Contact-force reflex (robot.yaml `ft_limits`): per-axis bounds on the contact wrench at the
 /// sensor (sensor frame, tool weight removed: model/tool_load.h). Above `force`/`torque` the
 /// supervisor hands control to `hold` within the cycle; above `hal_force`/`hal_torque` (each ≥
@@ -109,10 +119,15 @@ struct FtLimits {
 /// c − g), corrected by the measured position with three error poles at `observer_hz`.
 struct VelocityEstimate {
   enum class Source { kAuto, kHal, kObserver };
-  // kAuto: the observer when the HAL's q̇ is a difference of encoder counts (its status says
-  // backend "can"), the HAL's q̇ otherwise (the sim's is the plant's own).
+  // kAuto: the observer when the HAL's q̇ is made from encoder counts (its status's
+  // velocity_source is not "plant": the CAN backend, and the sim with sim.encoder_resolution),
+  // the HAL's q̇ otherwise (an ideal sim's is the plant's own).
   Source source = Source::kAuto;
   double observer_hz = 20;  // Hz, the error poles; above half the cycle rate is refused
+  // N (torque axes 0.1 × this, N·m): the contact wrench enters the observer's prediction shrunk
+  // by this much (soft threshold: |f| ≤ it counts as no contact), so that the F/T sensor's
+  // noise in free space does not reach every controller's damping through q̇.
+  double contact_deadband = 1.0;
 };
 
 struct RobotConfig {

@@ -46,13 +46,24 @@ velocity_estimate:               # the controllers' joint velocity (docs/velocit
                                  # encoder counts (backend can), the HAL's q̇ otherwise; hal; observer
   observer_hz: 20                # Hz, its three error poles; at 1 kHz it passes 1/86 of the count
                                  # noise power of the backward difference
+  contact_deadband: 1.0          # N (N·m × 0.1): the F/T contact wrench in the observer's prediction,
+                                 # soft-thresholded by this: in free space the sensor's noise is no contact
 
-# The simulated arm; every key, and the effects left off here (torque_resolution,
-# command_delay, torque_ripple, stribeck_friction, ft_bias_drift): docs/simulation.md.
+# The simulated arm (torquelab-hal --backend sim, and the emulated arm behind --backend can):
+# every key, and where each value comes from: docs/simulation.md. `plant: ideal` (or
+# `--plant ideal`) switches off every effect of a real sensor chain and drive below, leaving the
+# rigid bodies, joint_damping, the stops and the table: for the closed-form tests.
 sim:
+  plant: realistic
   joint_damping: 0.5             # N·m·s/rad, viscous, every joint (URDF <dynamics damping>)
-  coulomb_friction: 0.0          # N·m, smooth (tanh) Coulomb friction amplitude; 0 = off
-  friction_velocity: 0.05        # rad/s, tanh transition velocity
+  # Joint friction beyond the viscous part: assumed (no identification of this arm here), at the
+  # level a joint-torque loop leaves on a torque-controlled arm (a few tenths of the 0.3–1.3 N·m
+  # identified on a Franka Panda's joints, Gaz et al., RA-L 2019), and small enough that the 1 ms
+  # fixed step stays stable on the light wrist at twice the friction.
+  coulomb_friction: 0.15         # N·m, smooth (tanh) Coulomb friction amplitude
+  friction_velocity: 0.2         # rad/s, tanh transition velocity
+  stribeck_friction: 0.05        # N·m above the Coulomb level at rest
+  stribeck_velocity: 0.1         # rad/s
   stop_stiffness: 20000.0        # N·m/rad, joint stops at the hard limits
   stop_dissipation: 1.0          # s/rad
   tip_radius: 0.01               # m, contact sphere at tip_frame
@@ -64,7 +75,16 @@ sim:
     static_friction: 0.5
     dynamic_friction: 0.4
     transition_velocity: 0.01    # m/s; >= 0.01 so friction does not chatter at 1 ms steps
-  ft_noise: 0.0                  # N (and N·m × 0.1), std dev of Gaussian sensor noise; 0 = off
+  # The drives (can.yaml beside this file states their resolution):
+  encoder_resolution: 9.587379924285257e-07  # rad: 2π / (65536 counts per motor turn × gear 100)
+  torque_resolution: 0.01        # N·m: 0x6071 is in ‰ of the rated torque, 10 N·m at the joint
+                                 # (joints 1–4; the wrist's are finer: the coarsest is used)
+  command_delay: 1               # steps: a CiA 402 drive applies the target written after SYNC k at SYNC k+1
+  torque_ripple: 0.01            # share of the torque: assumed, 1 % (a permanent-magnet motor
+  ripple_periods: 500            # with 5 pole pairs behind the 100:1 gear)
+  # The wrist F/T sensor: assumed, 3 counts of the ATI board's 1/32 N as the emulated board
+  # reports it (take the real sensor's resolution from its calibration sheet), and a slow drift.
+  ft_noise: 0.1                  # N (and N·m × 0.1), std dev of white sensor noise
   ft_bias: [0, 0, 0, 0, 0, 0]    # N, N·m; constant sensor bias until tare
-  encoder_resolution: 0.0        # rad per count; 0 = exact
-  seed: 1
+  ft_bias_drift: 0.01            # N/√s, the bias's random walk
+  seed: 1                        # the noise's seed (torquelab-hal --seed)

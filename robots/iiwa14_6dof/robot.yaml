@@ -30,17 +30,26 @@ ft_limits:
   hal_force: [80, 80, 80]        # N
   hal_torque: [10, 10, 10]       # N·m
 
-# The simulated arm; every key, and the effects left off here (torque_resolution,
-# command_delay, torque_ripple, stribeck_friction, ft_bias_drift): docs/simulation.md.
+# The simulated arm: the iiwa14's, each value's source in ../iiwa14/robot.yaml and
+# docs/simulation.md (`plant: ideal` or `--plant ideal` switches the sensor, drive and friction
+# effects off).
 sim:
+  plant: realistic
   joint_damping: 0.5
-  coulomb_friction: 0.0
-  friction_velocity: 0.05
+  coulomb_friction: 0.15
+  friction_velocity: 0.2
+  stribeck_friction: 0.05
+  stribeck_velocity: 0.1
   stop_stiffness: 20000.0
   stop_dissipation: 1.0
   tip_radius: 0.01
   table: {enabled: true, height: 0.10, stiffness: 1.0e8, dissipation: 1.0, static_friction: 0.5, dynamic_friction: 0.4, transition_velocity: 0.01}
-  ft_noise: 0.0
+  encoder_resolution: 9.587379924285257e-07
+  torque_resolution: 0.01
+  command_delay: 1
+  torque_ripple: 0.01
+  ripple_periods: 500
+  ft_noise: 0.1
   ft_bias: [0, 0, 0, 0, 0, 0]
-  encoder_resolution: 0.0
+  ft_bias_drift: 0.01
   seed: 1

@@ -24,6 +24,7 @@ struct Case {
   int port;
   const char* refused;  // non-null: the switch must be refused with a message containing this
   bool can = false;     // on the CAN backend over the emulated arm (lockstep), not the simulation
+  const char* plant = "ideal";  // the simulated arm: ideal, or realistic (torquelab-hal --plant)
 };
 
 constexpr double kRateLimitedShareBound = 0.02;  // of the cycles under the plugin
@@ -133,7 +134,7 @@ struct CaseResult {
 /// move (nullspace) or a 10 N press on the table (hybrid_force_position). Fatal gtest failures
 /// where the stack does not do what is asked (check HasFatalFailure()).
 inline void run_case(const Case& c, const std::string& robot, CaseResult& out) {
-  Stack stack(robot_path(robot), c.port, "lockstep", true, {}, c.can);
+  Stack stack(robot_path(robot), c.port, "lockstep", true, {}, c.can, c.plant);
   ASSERT_TRUE(enable_settled(stack, 0.5)) << stack.logs();
   const RobotDescription desc = robot_description(robot);
   const double step_bound = desc.config.torque_rate_limit * 1e-3;

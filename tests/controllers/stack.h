@@ -59,8 +59,11 @@ class Stack {
   /// `sup_extra`: more torquelab-supervisor arguments (e.g. {"--no-rt"}).
   /// `emulated_can`: the HAL on the CAN backend over the emulated arm (robot's can.yaml), the
   /// three started by `torquelab up --backend can --emulate` as one process (its log: up.log).
+  /// `plant`: the simulated arm, `ideal` (the closed-form claims) or `realistic` (the robot file's
+  /// sensor, drive and friction effects: torquelab-hal --plant).
   Stack(const std::string& robot, int port, const std::string& hal_mode = "lockstep", bool record = true,
-        const std::vector<std::string>& sup_extra = {}, bool emulated_can = false)
+        const std::vector<std::string>& sup_extra = {}, bool emulated_can = false,
+        const std::string& plant = "ideal")
       : url_("udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"), lcm_(url_) {
     if (!lcm_.good()) throw std::runtime_error("LCM init failed on " + url_);
     const std::string src = TORQUELAB_SOURCE_DIR, bin = TORQUELAB_BINARY_DIR;
@@ -85,7 +88,8 @@ class Stack {
     // process trips them (seen: one watchdog trip in the switching run, one stale-state
     // fallback). Widened here so a trip means a real stall; tests/hal covers the bounds.
     std::vector<std::string> hal_args = {
-        bin + "/bin/torquelab-hal", "--backend", "sim", "--robot", robot_yaml, "--mode", hal_mode, "--lcm-url", url_};
+        bin + "/bin/torquelab-hal", "--backend", "sim", "--robot", robot_yaml, "--mode", hal_mode, "--lcm-url", url_,
+        "--plant", plant};
     std::vector<std::string> sup_args = {
         bin + "/bin/torquelab-supervisor", "--robot", robot_yaml, "--plugins", bin + "/plugins", "--lcm-url", url_};
     if (hal_mode == "lockstep") {
@@ -96,7 +100,7 @@ class Stack {
     if (emulated_can) {
       if (!sup_extra.empty()) throw std::invalid_argument("Stack: supervisor arguments with emulated_can");
       hal_ = spawn({bin + "/bin/torquelab", "up", "--backend", "can", "--emulate", "--mode", hal_mode, "--robot",
-                    robot_yaml, "--plugins", bin + "/plugins", "--lcm-url", url_, "--watchdog-ms", "250"},
+                    robot_yaml, "--plugins", bin + "/plugins", "--lcm-url", url_, "--watchdog-ms", "250", "--plant", plant},
                    log_dir_ / "up.log");
       wait_for([&] { return last_sup_.has_value() && last_hal_.has_value(); }, 30.0, "HAL and supervisor status");
       return;

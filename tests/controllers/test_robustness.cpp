@@ -1,8 +1,8 @@
 // Robustness matrix (issue 21, item 4): every shipped plugin on every shipped robot it supports,
 // with its shipped parameters, through the real HAL (lockstep) and supervisor, on the standard
 // goal set of test_defaults.cpp, under two plants besides the ideal one test_defaults runs:
-//   realistic    the robot's own robot.yaml plus the sensor and actuator effects of a real arm
-//                (kRealistic below: each value and where it comes from);
+//   realistic    the robot's own robot.yaml as shipped (its sim section's sensor, drive and
+//                friction effects, `plant: realistic`);
 //   wrong model  realistic, and the plant differs from the model every controller uses: an
 //                unmodelled 1 kg payload at the tip, link masses and inertias alternately +10 %
 //                and -10 % (base to tip), friction twice what robot.yaml says.
@@ -22,29 +22,9 @@ namespace torquelab::testing {
 namespace {
 namespace fs = std::filesystem;
 
-// Values of a real arm's sensor chain and drives (the shipped iiwa14's can.yaml where it states
-// them; the rest assumed, and said so):
-//   encoder_resolution  2π / (65536 counts × 100:1 gear) = 9.59e-7 rad: can.yaml's motor encoder
-//   torque_resolution   0.01 N·m: can.yaml's 0x6071 in ‰ of the 10 N·m joint-side rated torque
-//   command_delay       1 step: a CiA 402 drive applies the RPDO written after SYNC k at SYNC k+1
-//   torque_ripple       1 % at 500 periods per joint turn: assumed (5 pole pairs × 100:1)
-//   coulomb_friction    0.15 N·m, stribeck 0.05 N·m over 0.1 rad/s, transition 0.2 rad/s:
-//                       assumed, and as much as the plant's 1 ms fixed step keeps stable on
-//                       the iiwa's light wrist at twice the friction
-//   ft_noise            0.1 N white (3 counts of the F/T board's 1/32 N), bias drift 0.01 N/√s: assumed
-const std::vector<std::pair<std::string, std::string>> kRealistic = {
-    {"encoder_resolution", "9.587379924285257e-07"},
-    {"torque_resolution", "0.01"},
-    {"command_delay", "1"},
-    {"torque_ripple", "0.01"},
-    {"ripple_periods", "500"},
-    {"coulomb_friction", "0.15"},
-    {"friction_velocity", "0.2"},
-    {"stribeck_friction", "0.05"},
-    {"stribeck_velocity", "0.1"},
-    {"ft_noise", "0.1"},
-    {"ft_bias_drift", "0.01"},
-};
+// The realistic plant is the shipped robot.yaml's (`sim: plant: realistic`): encoder counts and
+// the drive's torque step from can.yaml, a one-step command delay, assumed ripple, friction and
+// F/T noise, each value's source beside it there and in docs/simulation.md. The wrong model adds:
 const std::vector<std::pair<std::string, std::string>> kWrongModel = {
     {"payload", "1.0"}, {"inertia_error", "0.1"}, {"friction_scale", "2.0"}};
 
@@ -113,13 +93,16 @@ TEST_P(Robustness, NoFallbackNoTripOnARealisticPlantAndOnAWrongModel) {
   const MatrixCase m = GetParam();
   const Case& c = m.c;
   const std::string plugin = c.plugin;
-  auto keys = kRealistic;
-  if (m.plant == PlantKind::kWrongModel) keys.insert(keys.end(), kWrongModel.begin(), kWrongModel.end());
-  const std::string tag = std::string(c.plugin) + (m.plant == PlantKind::kWrongModel ? "_wrong" : "_real");
-  const std::string robot = robot_with(c.robot, keys, tag);
+  Case realistic = c;
+  realistic.plant = "realistic";
   CaseResult r;
-  run_case(c, robot, r);
-  fs::remove_all(fs::path(robot).parent_path().parent_path().parent_path());
+  if (m.plant == PlantKind::kWrongModel) {
+    const std::string robot = robot_with(c.robot, kWrongModel, std::string(c.plugin) + "_wrong");
+    run_case(realistic, robot, r);
+    fs::remove_all(fs::path(robot).parent_path().parent_path().parent_path());
+  } else {
+    run_case(realistic, c.robot, r);
+  }
   if (HasFatalFailure()) return;
   const char* plant = m.plant == PlantKind::kWrongModel ? "wrong-model" : "realistic";
   const bool joint = plugin == "joint_pd";

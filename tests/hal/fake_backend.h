@@ -48,6 +48,7 @@ class FakeBackend : public Backend {
     for (auto& d : own_) d.applied = d.staged;
   }
   bool hold_by_torque() const override { return hold_by_torque_; }
+  std::string velocity_source() const override { return "plant"; }
 
   std::vector<FakeDrive> own_;
   int reads = 0, writes = 0;

@@ -25,6 +25,13 @@ using namespace torquelab::hal;
 namespace {
 
 const std::string kRobot = std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml";
+/// robot.yaml's robot with its sensor, drive and friction effects off (`sim: plant: ideal`'s plant).
+RobotDescription ideal(RobotDescription r) {
+  r.config.sim = ideal_sim(r.config.sim);
+  return r;
+}
+RobotDescription ideal_robot() { return ideal(load_robot(kRobot)); }
+
 std::string url(int port) { return "udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"; }
 
 /// torquelab-hal in a thread: sim backend + loop on its own LCM instance.
@@ -135,7 +142,7 @@ struct Gravity {
 };
 
 TEST(HalSim, GravityCompensationCommandsHoldTheArmStill) {
-  const RobotDescription robot = load_robot(kRobot);
+  const RobotDescription robot = ideal_robot();
   SimHal hal(robot, 7710, TimingMode::Lockstep, 1.0);
   hal.start();
   Client client(7710);
@@ -174,7 +181,7 @@ TEST(HalSim, WatchdogHoldsWithin20msPlusOneCycleAndVelocityDecays) {
   // first, twice). The watchdog rule itself runs under the sanitizers on virtual time
   // (Fixture.WatchdogHoldsAfterTheTimeoutAndNeedsEnable).
   if (torquelab::testing::kSanitized) GTEST_SKIP() << "real-time timing claim: judged in the release build";
-  const RobotDescription robot = load_robot(kRobot);
+  const RobotDescription robot = ideal_robot();
   SimHal hal(robot, 7711, TimingMode::Realtime);
   hal.start();
   Client client(7711);
@@ -279,7 +286,7 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
 }
 
 TEST(HalSim, LockstepRunsAreBitIdentical) {
-  const RobotDescription robot = load_robot(kRobot);
+  const RobotDescription robot = ideal_robot();
   const int64_t steps = 800;
   const auto a = lockstep_run(robot, 7712, steps);
   const auto b = lockstep_run(robot, 7713, steps);
@@ -324,7 +331,7 @@ TEST(HalSim, RealisticLockstepRunsAreBitIdenticalToo) {
   const int64_t steps = 600;
   const auto a = lockstep_run(robot, 7625, steps);
   const auto b = lockstep_run(robot, 7626, steps);
-  const auto ideal = lockstep_run(load_robot(kRobot), 7627, steps);
+  const auto ideal = lockstep_run(ideal_robot(), 7627, steps);
   ASSERT_EQ(a.size(), static_cast<size_t>(steps));
   ASSERT_EQ(b.size(), a.size());
   ASSERT_EQ(ideal.size(), a.size());
@@ -349,7 +356,7 @@ RobotDescription low_torque_iiwa() {
   y.replace(y.find("torque: 320}"), 12, "torque: 5}");
   const std::string path = ::testing::TempDir() + "/iiwa14_low_torque.yaml";
   std::ofstream(path) << y;
-  return load_robot(path);
+  return ideal(load_robot(path));
 }
 
 TEST(HalSim, TorqueIsSaturatedAndStepsAreRateLimitedInThePublishedStream) {
@@ -397,7 +404,7 @@ TEST(HalSim, TorqueIsSaturatedAndStepsAreRateLimitedInThePublishedStream) {
 }
 
 TEST(HalSim, SoftLimitSendsTheHalToHoldNamingTheJoint) {
-  const RobotDescription robot = load_robot(kRobot);
+  const RobotDescription robot = ideal_robot();
   SimHal hal(robot, 7715, TimingMode::Lockstep, 2.0);
   std::vector<double> q0 = robot.config.home, qd0(7, 0.0);
   q0[6] = 2.95;  // joint 7: hard limit 3.0543, soft limit 3.0043
@@ -432,7 +439,7 @@ TEST(HalSim, SoftLimitSendsTheHalToHoldNamingTheJoint) {
 // robot.yaml's ft_limits.hal_*. The first state whose wrench is over a limit is already
 // published in HOLD (the HAL judges before it publishes), every state before it ENABLED.
 TEST(HalSim, ContactReflexHoldsInTheCycleTheWrenchPassesTheHalLimit) {
-  const RobotDescription robot = load_robot(kRobot);
+  const RobotDescription robot = ideal_robot();
   const FtLimits& L = robot.config.ft_limits;
   ASSERT_TRUE(L.enabled);
   SimHal hal(robot, 7716, TimingMode::Lockstep, 2.0);

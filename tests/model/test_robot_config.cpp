@@ -120,6 +120,9 @@ TEST_F(RobotConfigTest, BadLimitsAndValues) {
   yaml_ = slurp(robot_yaml("iiwa14"));
   edit_yaml("observer_hz: 20 ", "observer_hz: 0 ");
   EXPECT_NE(load_error().find("velocity_estimate.observer_hz = 0, expected a finite value > 0"), std::string::npos);
+  yaml_ = slurp(robot_yaml("iiwa14"));
+  edit_yaml("plant: realistic", "plant: perfect");
+  EXPECT_NE(load_error().find("sim.plant is 'perfect': expected realistic or ideal"), std::string::npos);
 }
 
 // A section or entry of the wrong kind — a scalar or a list where a mapping belongs, a key that
@@ -129,7 +132,7 @@ TEST_F(RobotConfigTest, SectionsOfTheWrongKindAreRefusedNamingThem) {
   const std::string base = yaml_;
   const std::string head = base.substr(0, base.find("\nsim:") + 1);  // sim: is the last section
   const std::pair<std::string, std::string> cases[] = {
-      {head + "sim: 5\n", "sim: expected a mapping with 'joint_damping'"},
+      {head + "sim: 5\n", "sim: expected a mapping with 'plant'"},
       {head + "sim:\n  table: [1, 2]\n", "sim.table: expected a mapping"},
       {std::regex_replace(base, std::regex("\nvelocity_estimate:"), "\nvelocity_estimate: 5\nvelocity_was:"),
        "velocity_estimate: expected a mapping"},

@@ -9,8 +9,17 @@
 
 namespace torquelab::sim::test {
 
-inline RobotDescription robot(const std::string& name) {
+/// The shipped robot as its file says: a realistic plant (sensor, drive and friction effects).
+inline RobotDescription realistic_robot(const std::string& name) {
   return load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/" + name + "/robot.yaml");
+}
+/// The shipped robot with its real-arm effects off (`sim: plant: ideal`'s plant) but not the
+/// switch itself, so that a test can turn on the one effect it checks.
+inline RobotDescription robot(const std::string& name) {
+  RobotDescription r = realistic_robot(name);
+  r.config.sim = ideal_sim(r.config.sim);
+  r.config.sim.ideal = false;
+  return r;
 }
 
 /// Plant with every dissipative or contact element off.

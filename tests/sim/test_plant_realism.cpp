@@ -66,6 +66,99 @@ TEST(PlantRealism, ACommandDelayOfOneStepShiftsTheTorqueSequenceBitForBit) {
   }
 }
 
+// The shipped robots are realistic (robot.yaml sim.plant: realistic, with effects configured),
+// and `ideal` — PlantOptions::ideal or sim.plant: ideal — leaves none of them: such a plant moves
+// and senses bit for bit as one built from the same file with every effect's value set to its
+// off value by hand here.
+TEST(PlantRealism, IdealSwitchesEveryRealEffectOff) {
+  const RobotDescription shipped = test::realistic_robot("iiwa14");
+  const SimConfig& sc = shipped.config.sim;
+  EXPECT_FALSE(sc.ideal);
+  EXPECT_GT(sc.encoder_resolution, 0);
+  EXPECT_GT(sc.torque_resolution, 0);
+  EXPECT_EQ(sc.command_delay, 1);
+  EXPECT_GT(sc.torque_ripple, 0);
+  EXPECT_GT(sc.coulomb_friction, 0);
+  EXPECT_GT(sc.stribeck_friction, 0);
+  EXPECT_GT(sc.ft_noise, 0);
+  EXPECT_GT(sc.ft_bias_drift, 0);
+  EXPECT_FALSE(Plant(shipped).ideal());
+
+  RobotDescription by_hand = shipped;
+  SimConfig& h = by_hand.config.sim;
+  h.encoder_resolution = h.torque_resolution = h.torque_ripple = 0;
+  h.command_delay = 0;
+  h.coulomb_friction = h.stribeck_friction = 0;
+  h.ft_noise = h.ft_bias_drift = 0;
+  h.payload = h.inertia_error = 0;
+  h.friction_scale = 1;
+  RobotDescription switched = shipped;
+  switched.config.sim.ideal = true;  // what `plant: ideal` in the file sets
+  PlantOptions ideal_option;
+  ideal_option.ideal = true;
+  Plant a(by_hand), b(switched), c(shipped, ideal_option);
+  EXPECT_TRUE(b.ideal());
+  EXPECT_TRUE(c.ideal());
+  EXPECT_EQ(b.encoder_resolution(), 0);
+  for (int k = 0; k < 300; ++k) {
+    std::array<double, 7> tau{};
+    for (int i = 0; i < 7; ++i) tau[i] = 3 * std::sin(0.01 * k + i);
+    for (Plant* p : {&a, &b, &c}) {
+      p->set_torque(tau.data());
+      p->step();
+    }
+    double qa[7], qda[7], qb[7], qdb[7], qc[7], qdc[7];
+    a.joint_state(qa, qda);
+    b.joint_state(qb, qdb);
+    c.joint_state(qc, qdc);
+    const WrenchReading wa = a.ft(), wb = b.ft(), wc = c.ft();
+    for (int i = 0; i < 7; ++i) {
+      ASSERT_EQ(qa[i], qb[i]) << "step " << k;
+      ASSERT_EQ(qa[i], qc[i]) << "step " << k;
+      ASSERT_EQ(qda[i], qdb[i]) << "step " << k;
+      ASSERT_EQ(qda[i], qdc[i]) << "step " << k;
+    }
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_EQ(wa.force[i], wb.force[i]) << "step " << k;
+      ASSERT_EQ(wa.force[i], wc.force[i]) << "step " << k;
+    }
+  }
+}
+
+// A delayed drive still releases its brake with the torque on: from braked, the first command
+// after the release acts at once (else the arm would fall for the delay's step, and the F/T
+// sensor read the tool's weight vanish). Under a constant command the delayed plant then moves
+// bit for bit as the undelayed one.
+TEST(PlantRealism, ADelayedDriveReleasesItsBrakeWithTheFirstCommandActing) {
+  RobotDescription r = robot("planar2");
+  RobotDescription delayed_robot = r;
+  delayed_robot.config.sim.command_delay = 1;
+  Plant delayed(delayed_robot), reference(r);
+  const bool on[2] = {true, true}, off[2] = {false, false};
+  const std::array<double, 2> tau{4.0, -1.5};
+  for (Plant* p : {&delayed, &reference}) {
+    p->set_brakes(on);  // as the sim backend's drives come up: braked, no torque ever set
+    p->step();
+  }
+  for (int k = 0; k < 50; ++k) {
+    for (Plant* p : {&delayed, &reference}) {
+      p->set_brakes(off);
+      p->set_torque(tau.data());
+    }
+    double a[2], b[2];
+    delayed.applied_torque(a);
+    reference.applied_torque(b);
+    ASSERT_EQ(a[0], b[0]) << "step " << k;
+    ASSERT_EQ(a[1], b[1]) << "step " << k;
+    delayed.step();
+    reference.step();
+    double qa[2], qda[2], qb[2], qdb[2];
+    delayed.true_joint_state(qa, qda);
+    reference.true_joint_state(qb, qdb);
+    for (int i = 0; i < 2; ++i) ASSERT_EQ(qda[i], qdb[i]) << "step " << k << " joint " << i;
+  }
+}
+
 // The ripple multiplies the torque by 1 + a·sin(P q): from rest at a peak and at a trough of the
 // sine, one short step under the same torque gives velocities in the ratio (1 + a)/(1 − a)
 // (iiwa joint 1, the others braked: its inertia about the vertical axis does not depend on q1).

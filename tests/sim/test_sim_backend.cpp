@@ -38,6 +38,46 @@ TEST(SimBackend, DescribesItself) {
   EXPECT_EQ(iiwa.drives().size(), 7u);
 }
 
+// The shipped iiwa14 simulates its encoders (robot.yaml sim.encoder_resolution): its drives
+// publish positions on the count grid and, as a drive that reports counts does, the difference of
+// two consecutive counts over the step for q̇, and the backend says so (hal_status_t.velocity_source).
+// The ideal plant publishes its own exact q̇.
+TEST(SimBackend, AnEncoderOfCountsGivesTheBackwardDifferenceOfTheCounts) {
+  RobotDescription r = test::realistic_robot("iiwa14");
+  const double res = r.config.sim.encoder_resolution;
+  ASSERT_GT(res, 0) << "the shipped iiwa14 simulates its encoders";
+  SimBackend b(r);
+  EXPECT_EQ(b.velocity_source(), "backward_difference");
+  auto drives = b.drives();
+  for (auto* d : drives) d->enable();
+  std::vector<double> prev(7);
+  int moving = 0;
+  for (int k = 0; k < 200; ++k) {
+    b.read();
+    for (size_t i = 0; i < 7; ++i) {
+      const hal::JointSample s = drives[i]->read();
+      const double counts = s.position / res;
+      EXPECT_NEAR(counts, std::round(counts), 1e-6) << "joint " << i << " step " << k;
+      if (k > 0) {
+        EXPECT_EQ(s.velocity, (s.position - prev[i]) / 1e-3) << "joint " << i << " step " << k;
+        moving += s.velocity != 0;
+      }
+      prev[i] = s.position;
+      drives[i]->write_torque(0.0);  // no torque: the arm falls, the counts change
+    }
+    b.write();
+  }
+  EXPECT_GT(moving, 100) << "the arm fell: the differences must not all be zero";
+
+  SimBackend ideal(test::robot("iiwa14"));
+  EXPECT_EQ(ideal.velocity_source(), "plant");
+  for (auto* d : ideal.drives()) d->enable();
+  cycle(ideal, std::vector<double>(7, 0.0), 50);
+  double q[7], qd[7];
+  ideal.plant().true_joint_state(q, qd);
+  for (size_t i = 0; i < 7; ++i) EXPECT_EQ(ideal.drives()[i]->read().velocity, qd[i]) << "joint " << i;
+}
+
 TEST(SimBackend, DrivesStartDisabledAndBrakesHoldTheArm) {
   SimBackend b(robot("iiwa14"));
   for (auto* d : b.drives()) EXPECT_EQ(d->state(), DriveState::Disabled);

@@ -117,7 +117,7 @@ def supervisor_status_head(b):  # lcmtypes/supervisor_status_t.lcm, the fields b
 def hal_status_head(b):  # lcmtypes/hal_status_t.lcm, up to the drive arrays
     w = Wire(b)
     m = {"instance": w.i64(), "host": w.string(), "pid": w.i32(), "utime": w.i64(), "backend": w.string(),
-         "robot": w.string(), "state": w.i8(), "state_reason": w.string(), "lease": w.i64(),
+         "velocity_source": w.string(), "robot": w.string(), "state": w.i8(), "state_reason": w.string(), "lease": w.i64(),
          "lease_holder": w.string()}
     n = w.i32()
     m["drive_state"] = w.i8s(n)
@@ -406,6 +406,8 @@ class Export(unittest.TestCase):
 
     def test_metadata(self):
         hal = self.on("_HAL_STATUS", hal_status_head)
+        # The shipped (realistic) sim differences encoder counts, as a drive does, and says so.
+        self.assertEqual({m["velocity_source"] for _, m in hal}, {"backward_difference"})
         git = subprocess.run(["git", "-C", SRC, "describe", "--always", "--dirty", "--tags"], capture_output=True,
                              text=True).stdout.strip()
         with open(os.path.join(self.csv_dir, "metadata.json")) as f:

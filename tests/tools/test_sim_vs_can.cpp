@@ -160,35 +160,37 @@ void read_recording(const fs::path& dir, Run& r) {
   }
 }
 
-Run run_demo(const std::string& backend, int port, const fs::path& dir,
+Run run_demo(const std::string& backend, int port, const fs::path& dir, const std::string& plant,
              const std::string& file = "experiments/demo.yaml") {
   Run r;
   r.out =
       run_command("cd " + kSrc + " && " + kBin + "/bin/torquelab experiment " + file +
                       " --mode lockstep --no-rt --watchdog-ms 1000 "
                       "--backend " +
-                      backend + (backend == "can" ? " --emulate" : "") + " --runs " + dir.string() + " --plots " +
+ backend + (backend == "can" ? " --emulate" : "") + " --plant " + plant + " --runs " + dir.string() + " --plots " +
                       (dir / "plots").string() + " --lcm-url 'udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0'",
                   &r.rc);
   read_recording(dir, r);
   return r;
 }
 
+// sim_a, sim_b, can_a, can_b: the shipped (realistic) plant; sim_ideal, can_ideal: --plant ideal,
+// for the comparison of what the bus alone changes.
 struct Runs {
-  Run sim_a, sim_b, can_a, can_b;
+  Run sim_a, sim_b, can_a, can_b, sim_ideal, can_ideal;
 };
 
 const Runs& runs() {
   static const Runs all = [] {
     Runs r;
-    // TORQUELAB_TOUR_RECORDINGS=simA:simB:canA:canB reuses the recording folders (to work on
-    // the checks without four new runs).
+    // TORQUELAB_TOUR_RECORDINGS=simA:simB:canA:canB:simIdeal:canIdeal reuses the recording
+    // folders (to work on the checks without six new runs).
     if (const char* reuse = std::getenv("TORQUELAB_TOUR_RECORDINGS")) {
       std::vector<std::string> d;
       std::stringstream ss(reuse);
       for (std::string part; std::getline(ss, part, ':');) d.push_back(part);
-      if (d.size() == 4) {
-        Run* slots[] = {&r.sim_a, &r.sim_b, &r.can_a, &r.can_b};
+      if (d.size() == 6) {
+        Run* slots[] = {&r.sim_a, &r.sim_b, &r.can_a, &r.can_b, &r.sim_ideal, &r.can_ideal};
         for (size_t i = 0; i < d.size(); ++i) {
           read_recording(d[i], *slots[i]);
           slots[i]->out = "experiment done (recording reused)";
@@ -197,10 +199,12 @@ const Runs& runs() {
       }
     }
     const fs::path d = fs::temp_directory_path() / ("torquelab_tour_" + std::to_string(::getpid()));
-    r.sim_a = run_demo("sim", 7891, d / "sim_a");
-    r.sim_b = run_demo("sim", 7892, d / "sim_b");
-    r.can_a = run_demo("can", 7893, d / "can_a");
-    r.can_b = run_demo("can", 7894, d / "can_b");
+    r.sim_a = run_demo("sim", 7891, d / "sim_a", "realistic");
+    r.sim_b = run_demo("sim", 7892, d / "sim_b", "realistic");
+    r.can_a = run_demo("can", 7893, d / "can_a", "realistic");
+    r.can_b = run_demo("can", 7894, d / "can_b", "realistic");
+    r.sim_ideal = run_demo("sim", 7895, d / "sim_ideal", "ideal");
+    r.can_ideal = run_demo("can", 7896, d / "can_ideal", "ideal");
     fs::remove_all(d);
     return r;
   }();
@@ -288,8 +292,8 @@ TEST(LockstepTour, TwoCanRunsGiveBitIdenticalJointStates) {
 // (b)'s bound, the mean contact force by one F/T count.
 TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   const Runs& r = runs();
-  expect_complete(r.sim_a, "sim run");
-  expect_complete(r.can_a, "CAN run");
+  expect_complete(r.sim_ideal, "sim run");
+  expect_complete(r.can_ideal, "CAN run");
   const RobotDescription robot = load_robot(kSrc + "/robots/iiwa14/robot.yaml");
   const auto can = can::master::load_can_config(kSrc + "/robots/iiwa14/can.yaml");
   const int n = robot.config.num_joints();
@@ -297,19 +301,19 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   // The largest joint accelerations of the reference (sim) run: second differences of its exact
   // positions over consecutive states; over the whole run, and over the joint PD phase (a).
   std::vector<double> a_max(n, 0.0), a_pd(n, 0.0), j_max(n, 0.0), j_pd(n, 0.0);
-  const double t_first = static_cast<double>(r.sim_a.enabled.begin()->second.utime) * 1e-6;
+  const double t_first = static_cast<double>(r.sim_ideal.enabled.begin()->second.utime) * 1e-6;
   const Phase* pd = nullptr;
-  for (const Phase& p : r.sim_a.phases)
+  for (const Phase& p : r.sim_ideal.phases)
     if (p.controller == "joint_pd") pd = &p;
   ASSERT_NE(pd, nullptr) << "no joint_pd phase in the summary";
-  for (auto it = r.sim_a.enabled.begin(); it != r.sim_a.enabled.end(); ++it) {
+  for (auto it = r.sim_ideal.enabled.begin(); it != r.sim_ideal.enabled.end(); ++it) {
     auto b = std::next(it);
-    if (b == r.sim_a.enabled.end()) break;
+    if (b == r.sim_ideal.enabled.end()) break;
     auto c2 = std::next(b);
-    if (c2 == r.sim_a.enabled.end()) break;
+    if (c2 == r.sim_ideal.enabled.end()) break;
     if (b->first != it->first + 1 || c2->first != b->first + 1) continue;
     auto c3 = std::next(c2);
-    const bool four = c3 != r.sim_a.enabled.end() && c3->first == c2->first + 1;
+    const bool four = c3 != r.sim_ideal.enabled.end() && c3->first == c2->first + 1;
     const double tb = static_cast<double>(b->second.utime) * 1e-6 - t_first;
     const bool in_pd = tb >= pd->start && tb < pd->start + pd->duration;
     for (int i = 0; i < n; ++i) {
@@ -344,9 +348,9 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
       v_pd[i] = c[i] / T + a_pd[i] * T / 2;
     }
   }
-  ASSERT_EQ(r.sim_a.phases.size(), r.can_a.phases.size());
-  for (size_t k = 0; k < r.sim_a.phases.size(); ++k) {
-    const Phase &a = r.sim_a.phases[k], &b = r.can_a.phases[k];
+  ASSERT_EQ(r.sim_ideal.phases.size(), r.can_ideal.phases.size());
+  for (size_t k = 0; k < r.sim_ideal.phases.size(); ++k) {
+    const Phase &a = r.sim_ideal.phases[k], &b = r.can_ideal.phases[k];
     EXPECT_EQ(a.controller, b.controller) << "phase " << k;
     EXPECT_NEAR(a.start, b.start, 0.0011) << a.controller;
     EXPECT_NEAR(a.duration, b.duration, 0.0011) << a.controller;
@@ -358,12 +362,12 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
       // sensor's force resolution is 1/32 N (robots/iiwa14/can.yaml counts_per_force).
       double diff[3] = {0, 0, 0};
       int common = 0, in_phase = 0;
-      for (const auto& [seq, ws] : r.sim_a.wrenches) {
+      for (const auto& [seq, ws] : r.sim_ideal.wrenches) {
         const double t = ws.utime * 1e-6;
         if (t < a.start || t >= a.start + a.duration) continue;
         ++in_phase;
-        auto wc = r.can_a.wrenches.find(seq);
-        if (wc == r.can_a.wrenches.end()) continue;
+        auto wc = r.can_ideal.wrenches.find(seq);
+        if (wc == r.can_ideal.wrenches.end()) continue;
         ++common;
         for (int k = 0; k < 3; ++k) diff[k] += wc->second.force[k] - ws.force[k];
       }
@@ -378,13 +382,13 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
     }
   }
   auto phase_of = [&](double t) -> const Phase* {
-    for (const Phase& p : r.sim_a.phases)
+    for (const Phase& p : r.sim_ideal.phases)
       if (t >= p.start && t < p.start + p.duration) return &p;
     return nullptr;
   };
   const double D_N = 2.0;  // computed_torque / hybrid_force_position null_damping default
   double T_N = 0;
-  for (const Phase& p : r.sim_a.phases)
+  for (const Phase& p : r.sim_ideal.phases)
     if (p.controller == "computed_torque" || p.controller == "hybrid_force_position") T_N += p.duration;
 
   Model model(robot);
@@ -396,9 +400,9 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   int worst_joint = 0;
   double worst_t = 0;
   const double t0 = t_first;
-  for (const auto& [seq, s] : r.sim_a.enabled) {
-    auto it = r.can_a.enabled.find(seq);
-    if (it == r.can_a.enabled.end()) continue;
+  for (const auto& [seq, s] : r.sim_ideal.enabled) {
+    auto it = r.can_ideal.enabled.find(seq);
+    if (it == r.can_ideal.enabled.end()) continue;
     const joint_state_t& t = it->second;
     const double time = static_cast<double>(s.utime) * 1e-6 - t0;
     const Phase* ph = phase_of(time);
@@ -442,8 +446,8 @@ TEST(LockstepTour, SimAndCanDifferOnlyByWhatCanQuantises) {
   }
   // Goal errors (the tip at a phase's end against its pose goal): by (b)'s largest bound, plus
   // the summary's print resolution (0.01 mm).
-  for (size_t k = 0; k < r.sim_a.phases.size(); ++k) {
-    const Phase &a = r.sim_a.phases[k], &b = r.can_a.phases[k];
+  for (size_t k = 0; k < r.sim_ideal.phases.size(); ++k) {
+    const Phase &a = r.sim_ideal.phases[k], &b = r.can_ideal.phases[k];
     if (a.goal_error_mm >= 0 && b.goal_error_mm >= 0) {
       EXPECT_LE(std::abs(a.goal_error_mm - b.goal_error_mm), 1e3 * max_b_tip + 0.01) << a.controller << " goal error";
     }
@@ -529,21 +533,32 @@ Press hybrid_press(const Run& r) {
   return out;
 }
 
+// On the ideal plant, the sim's bound (tests/controllers/test_hybrid.cpp) over CAN as on sim. On
+// the realistic plant (the shipped robot.yaml) the joints' Coulomb friction, which the hybrid law
+// does not compensate, and the F/T noise cost accuracy; the tolerance stated for it here (and in
+// docs/controllers.md) is what was measured with a margin: force RMS 0.60 N, path 2.1 mm on sim
+// and 4.2 mm on CAN (2026-12-21).
 TEST(LockstepTour, HybridPressOverCanMeetsTheSimsBound) {
   const Runs& r = runs();
-  expect_complete(r.sim_a, "sim run");
-  expect_complete(r.can_a, "CAN run");
-  const Press sim = hybrid_press(r.sim_a), can = hybrid_press(r.can_a);
-  std::printf(
-      "hybrid press, sliding: force RMS error sim %.3f N, can %.3f N; path error max sim %.3f mm, can %.3f mm "
-      "(%d / %d samples)\n",
-      sim.rms, can.rms, sim.max_path * 1e3, can.max_path * 1e3, sim.samples, can.samples);
-  EXPECT_GT(sim.samples, 3000);
-  EXPECT_GT(can.samples, 3000);
-  EXPECT_LE(sim.rms, 0.5);
-  EXPECT_LE(can.rms, 0.5);
-  EXPECT_LE(sim.max_path, 1e-3);
-  EXPECT_LE(can.max_path, 1e-3);
+  struct Row {
+    const torquelab::test::Run* run;
+    const char* what;
+    double rms_bound, path_bound;
+  };
+  const Row rows[] = {{&r.sim_ideal, "ideal sim", 0.5, 1e-3},
+                      {&r.can_ideal, "ideal CAN", 0.5, 1e-3},
+                      {&r.sim_a, "realistic sim", 0.75, 3e-3},
+                      {&r.can_a, "realistic CAN", 0.75, 6e-3}};
+  for (const Row& row : rows) {
+    expect_complete(*row.run, row.what);
+    const Press p = hybrid_press(*row.run);
+    std::printf("hybrid press, sliding, %s: force RMS error %.3f N (bound %.2f), path error max %.3f mm (bound %.1f), "
+                "%d samples\n",
+                row.what, p.rms, row.rms_bound, p.max_path * 1e3, row.path_bound * 1e3, p.samples);
+    EXPECT_GT(p.samples, 3000) << row.what;
+    EXPECT_LE(p.rms, row.rms_bound) << row.what;
+    EXPECT_LE(p.max_path, row.path_bound) << row.what;
+  }
 }
 
 }  // namespace
@@ -554,11 +569,12 @@ namespace {
 // Issue 21's smoothness targets: in every phase, the 50 ms after a contact began left out
 // (torquelab summarize counts them apart), at most 1 % of the cycles change a joint torque by
 // more than 0.5 N·m, p99 of that change ≤ 0.2 N·m, the rate limiter cuts at most 0.5 % of them,
-// and no cycle of a cross-fade changes a torque by more than 0.15 N·m. Met by the simulation
-// (the plant's q̇), and by CAN with the shipped defaults: the HAL's q̇ is the backward difference
-// of the counts (24 % of the press's cycles above 0.5 N·m when the controllers used it), and the
-// supervisor's velocity_estimate auto gives the controllers the model-based observer's instead,
-// which its log must say.
+// and no cycle of a cross-fade changes a torque by more than 0.15 N·m. Met on the realistic plant
+// (the shipped robot.yaml's: encoder counts, F/T noise and drift, friction, ripple, the drive's
+// step and delay) by the simulation and by CAN with the shipped defaults: the HAL's q̇ is the
+// backward difference of the counts (24 % of the press's cycles above 0.5 N·m when the
+// controllers used it), and the supervisor's velocity_estimate auto gives the controllers the
+// model-based observer's instead, which its log must say. The ideal sim meets them too.
 void expect_smooth(const Run& r, const char* what, bool assert_targets = true) {
   ASSERT_GE(r.smooth.size(), 5u) << what << ": no smoothness table in\n" << r.summary;
   for (const Smooth& p : r.smooth) {
@@ -581,12 +597,18 @@ TEST(LockstepTour, TorqueIsSmoothOnSimAndCan) {
   expect_complete(r.can_a, "CAN run");
   expect_smooth(r.sim_a, "sim");
   expect_smooth(r.can_a, "can (shipped defaults)");
-  EXPECT_NE(r.sim_a.stack_log.find("joint velocity: the HAL's (auto: its q̇ is the plant's own)"), std::string::npos)
-      << r.sim_a.stack_log;
-  EXPECT_NE(r.can_a.stack_log.find("joint velocity: the model-based observer at 20 Hz (auto: the HAL's q̇ is a "
-                                   "difference of encoder counts)"),
+  expect_smooth(r.sim_ideal, "ideal sim");
+  // Both publish a difference of encoder counts (the realistic sim as the CAN drives do), and the
+  // supervisor's auto gives the controllers its observer's q̇ instead; on the ideal sim, the plant's.
+  for (const auto* run : {&r.sim_a, &r.can_a}) {
+    EXPECT_NE(run->stack_log.find("joint velocity: the model-based observer at 20 Hz (auto: the HAL's q̇ is made "
+                                  "from encoder counts)"),
+              std::string::npos)
+        << run->stack_log;
+  }
+  EXPECT_NE(r.sim_ideal.stack_log.find("joint velocity: the HAL's (auto: its q̇ is the plant's own)"),
             std::string::npos)
-      << r.can_a.stack_log;
+      << r.sim_ideal.stack_log;
 }
 
 }  // namespace

@@ -271,9 +271,9 @@ TEST(Sweep, SeedsRepeatEachCombinationWithSeedsOneToN) {
   fs::remove_all(d);
 }
 
-// --seeds reaches the simulated sensor: on a copy of the iiwa14 with F/T noise (sim: ft_noise
-// 0.5 N), seeds 1 and 2 give different contact-force readings and the same motion (computed torque
-// reads no force), and seed 1 run again is seed 1 exactly.
+// --seeds reaches the simulated sensor: on a copy of the iiwa14 with more F/T noise (sim: ft_noise
+// 0.5 N, shipped 0.1), seeds 1 and 2 give different contact-force readings and nearly the same
+// motion, and seed 1 run again is seed 1 exactly.
 TEST(Sweep, SeedsChangeTheSensorNoiseAndRepeatIt) {
   const fs::path d = scratch("noise");
   fs::create_directories(d / "robot");
@@ -284,7 +284,7 @@ TEST(Sweep, SeedsChangeTheSensorNoiseAndRepeatIt) {
     std::stringstream text;
     text << in.rdbuf();
     std::string yaml = text.str();
-    const auto at = yaml.find("ft_noise: 0.0");
+    const auto at = yaml.find("ft_noise: 0.1 ");
     ASSERT_NE(at, std::string::npos) << "the iiwa14's sim section names ft_noise";
     yaml.replace(at, 13, "ft_noise: 0.5");
     std::ofstream(d / "robot" / "robot.yaml") << yaml;
@@ -306,7 +306,10 @@ TEST(Sweep, SeedsChangeTheSensorNoiseAndRepeatIt) {
   const std::string fz = "p4_computed_torque_fz_mean_N";
   ASSERT_TRUE(rows[0].count(fz) && rows[1].count(fz) && rerun[0].count(fz)) << two.out;
   EXPECT_NE(rows[0].at(fz), rows[1].at(fz)) << "two seeds, two noise sequences";
-  EXPECT_EQ(rows[0].at(kGoalError), rows[1].at(kGoalError)) << "the noise does not move the arm";
+  // Computed torque reads no force, but the supervisor's velocity observer takes the contact
+  // wrench into its prediction: the noise moves the arm by a trace, no more.
+  EXPECT_NEAR(std::stod(rows[0].at(kGoalError)), std::stod(rows[1].at(kGoalError)), 0.05)
+      << "mm: the noise barely moves the arm";
   if (rows[0].at("states_lost") == "0" && rerun[0].at("states_lost") == "0") {
     EXPECT_EQ(rerun[0].at(fz), rows[0].at(fz)) << "seed 1 again: the same noise";
   }

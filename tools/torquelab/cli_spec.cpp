@@ -19,6 +19,10 @@ const OptionSpec kMode{"mode", "realtime|lockstep",
                        "realtime (clock-paced, default) or lockstep (the plant steps once per command: sim, or "
                        "the CAN emulator)"};
 const OptionSpec kEmulate{"emulate", "", "can: start torquelab-arm-emulator on userspace hub buses (no arm needed)"};
+const OptionSpec kPlant{"plant", "realistic|ideal",
+                        "the simulated arm (sim, or can with --emulate): realistic simulates the sensor, drive and "
+                        "friction effects of the robot file's sim section, ideal none (default: the robot file's "
+                        "sim.plant; experiment: the file's hal.plant)"};
 const OptionSpec kNoRt{"no-rt", "", "do not ask for SCHED_FIFO / mlockall"};
 const OptionSpec kPlugins{"plugins", "DIR", "the supervisor's plugin folder (default: the shipped plugins)"};
 const OptionSpec kWatchdog{"watchdog-ms", "MS", "the HAL's watchdog: no command for this long while enabled -> hold"};
@@ -52,6 +56,7 @@ std::vector<CommandSpec> make_specs() {
         {"rate", "HZ", "cycle rate (default 1000)"},
         kWatchdog,
         {"seed", "N", "sim: the simulated sensor noise's seed (default: the robot file's sim.seed)"},
+        kPlant,
         {"can", "CAN.yaml", "can: buses and drives (default: can.yaml beside ROBOT.yaml)"},
         kNoRt,
         kEmulate},
@@ -122,6 +127,7 @@ std::vector<CommandSpec> make_specs() {
          "param steps for it",
          true},
         {"seed", "N", "sim: the simulated sensor noise's seed (default: the robot file's sim.seed)"},
+        kPlant,
         kPlugins,
         kNoRt,
         kLcmUrl,

@@ -161,6 +161,7 @@ void write_run_info(const std::string& file, const Experiment& x, const std::str
   j["backend"] = x.backend;
   j["mode"] = x.mode;
   j["watchdog_ms"] = x.watchdog_ms;
+  j["plant"] = x.plant.empty() ? "the robot file's" : x.plant;
   j["git_describe"] = source_describe();
   std::string cl = "torquelab experiment";
   for (const auto& a : args) cl += " " + a;
@@ -366,6 +367,10 @@ int cmd_experiment(const Args& args) {
       throw UsageError{"--param " + p.key() + ": one value per run (a list of values is `torquelab sweep`'s)"};
     set_param_for_run(x, p.controller, p.name, p.values[0]);
   }
+  if (auto p = opt.get("plant")) {
+    if (*p != "realistic" && *p != "ideal") throw UsageError{"--plant: '" + *p + "' (expected realistic or ideal)"};
+    x.plant = *p;
+  }
   std::optional<std::string> seed;
   if (auto v = opt.get("seed")) {
     const double d = parse_number(*v, "seed");
@@ -380,6 +385,9 @@ int cmd_experiment(const Args& args) {
   // Before anything is created or started (a run folder, a plot folder, the stack).
   if (opt.flag("emulate") && x.backend != "can")
     throw UsageError{"--emulate: only with backend can (the file says " + x.backend + "): add --backend can"};
+  if (!x.plant.empty() && x.backend == "can" && !opt.flag("emulate"))
+    throw UsageError{"plant " + x.plant + ": only on the simulation (backend sim, or can with --emulate); the real arm "
+                     "is what it is"};
   if (opt.flag("check")) {
     for (const Step& s : x.steps) {
       const std::string line = s.kind == "say"    ? "say: " + s.text
@@ -421,6 +429,7 @@ int cmd_experiment(const Args& args) {
   std::vector<std::string> up = {self, "up", "--backend", x.backend, "--robot", x.robot, "--mode", x.mode};
   if (x.watchdog_ms > 0) up.insert(up.end(), {"--watchdog-ms", format_number(x.watchdog_ms)});
   if (seed) up.insert(up.end(), {"--seed", *seed});
+  if (!x.plant.empty()) up.insert(up.end(), {"--plant", x.plant});
   if (opt.flag("no-rt")) up.push_back("--no-rt");
   if (opt.flag("emulate")) up.push_back("--emulate");
   if (auto v = opt.get("plugins")) up.insert(up.end(), {"--plugins", *v});

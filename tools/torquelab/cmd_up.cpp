@@ -235,6 +235,15 @@ int cmd_up(const Args& args) {
     }
   for (const char* o : {"mode", "rate", "watchdog-ms"})
     if (auto v = opt.get(o)) hal.insert(hal.end(), {std::string("--") + o, *v});
+  if (auto v = opt.get("plant")) {
+    if (*v != "realistic" && *v != "ideal") throw UsageError{"--plant: '" + *v + "' (expected realistic or ideal)"};
+    if (backend == "sim")
+      hal.insert(hal.end(), {"--plant", *v});
+    else if (!emulator.empty())
+      emulator.insert(emulator.end(), {"--plant", *v});
+    else
+      throw UsageError{"--plant: only with --backend sim or --emulate (the real arm is what it is)"};
+  }
   if (auto v = opt.get("seed")) {
     if (backend != "sim") throw UsageError{"--seed: only with --backend sim (the simulated sensor's noise)"};
     hal.insert(hal.end(), {"--seed", *v});

@@ -146,8 +146,13 @@ Experiment from_yaml(const YAML::Node& root, const std::string& file) {
   x.backend = scalar(root["backend"], file + ": backend");
   if (x.backend != "sim" && x.backend != "can") bad(file + ": backend", "'" + x.backend + "' (expected sim or can)");
   if (const YAML::Node h = root["hal"]) {
-    if (!h.IsMap()) bad(file + ": hal", "expected {mode: realtime|lockstep, watchdog_ms: N}");
-    only_keys(h, file + ": hal", {"mode", "watchdog_ms"});
+    if (!h.IsMap()) bad(file + ": hal", "expected {mode: realtime|lockstep, watchdog_ms: N, plant: realistic|ideal}");
+    only_keys(h, file + ": hal", {"mode", "watchdog_ms", "plant"});
+    if (h["plant"]) {
+      x.plant = scalar(h["plant"], file + ": hal.plant");
+      if (x.plant != "realistic" && x.plant != "ideal")
+        bad(file + ": hal.plant", "'" + x.plant + "' (expected realistic or ideal)");
+    }
     if (h["mode"]) x.mode = scalar(h["mode"], file + ": hal.mode");
     if (x.mode != "realtime" && x.mode != "lockstep")
       bad(file + ": hal.mode", "'" + x.mode + "' (expected realtime or lockstep)");

@@ -28,6 +28,7 @@ struct Step {
 struct Experiment {
   std::string name, robot, backend, mode = "realtime";
   double watchdog_ms = 0;  // 0 = the HAL's default
+  std::string plant;       // hal.plant: "realistic" | "ideal" | "" (the robot file's sim.plant)
   std::vector<Step> steps;
 };
 

@@ -20,7 +20,8 @@ std::unique_ptr<CanPort> open_can_port(const CanBackendConfig::Bus& bus) {
 CanBackend::CanBackend(const CanBackendConfig& config, PortFactory ports, Clock clock)
     : clock_(clock ? std::move(clock) : Clock([] { return monotonic_now().count(); })),
       ports_(ports),
-      buses_(config.buses) {
+      buses_(config.buses),
+      velocity_source_(config.velocity_estimate) {
   CanMasterConfig mc = to_master_config(config);
   const auto errors = check_master_config(mc);  // before opening anything
   if (!errors.empty()) {

@@ -49,6 +49,7 @@ class CanBackend final : public hal::Backend {
   void read() override { master_->read(now()); }
   void write() override { master_->write(now()); }
   bool hold_by_torque() const override { return false; }
+  std::string velocity_source() const override { return velocity_source_; }  // can.yaml velocity_estimate
   hal::LinkStats link_stats() const override;
   /// HAL RESET: CanMaster::reset, then — when a drive rebooted — its bring-up runs to its end
   /// here, in cycles of its own (SYNC, RPDOs of the others, heartbeats: paced by the cycle in
@@ -70,6 +71,7 @@ class CanBackend final : public hal::Backend {
   Clock clock_;
   PortFactory ports_;
   std::vector<CanBackendConfig::Bus> buses_;
+  std::string velocity_source_;
   std::string reopen_error_;
   std::unique_ptr<CanMaster> master_;
   std::vector<hal::Drive*> drives_;

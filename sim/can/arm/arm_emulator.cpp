@@ -111,6 +111,11 @@ ArmEmulator::ArmEmulator(const RobotDescription& robot, const master::CanBackend
   }
 
   options.dt = 1.0 / can.cycle_hz;
+  // The drives round the command to their torque step, apply it at the next SYNC and count the
+  // encoder, and the F/T board counts its gauges: the plant adds only what is physical (friction,
+  // ripple, the sensor's noise and drift), so sim and CAN differ by the bus alone.
+  options.encoder_quantisation = false;
+  options.drive_command = false;
   period_ns_ = std::llround(1e9 / can.cycle_hz);
   ft_bus_ = ft_bus;
   joints_ = std::make_unique<PlantJoints>(robot, options, std::move(units));

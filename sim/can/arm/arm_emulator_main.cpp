@@ -45,7 +45,7 @@ void on_signal(int) { g_stop.store(true); }
 int usage(const char* argv0) {
   std::fprintf(stderr,
                "usage: %s --robot ROBOT.yaml --can CAN.yaml [--mode realtime|lockstep]\n"
-               "          [--hub-namespace NS | --socketcan]\n"
+               "          [--plant realistic|ideal] [--hub-namespace NS | --socketcan]\n"
                "  Emulates the arm of CAN.yaml (every joint's CiA 402 drive and the ATI F/T sensor)\n"
                "  on hubs it hosts for every bus, backed by one Simbody plant of ROBOT.yaml started\n"
                "  at its home pose. --mode lockstep: the answers to SYNC k after exactly one plant\n"
@@ -54,7 +54,9 @@ int usage(const char* argv0) {
                "  --emulate gives every stack its own). --socketcan: the buses are the kernel's CAN\n"
                "  interfaces named in CAN.yaml (a second adapter cabled to the master's, or vcan\n"
                "  interfaces: `ip link add dev can0 type vcan && ip link set can0 up`) instead of\n"
-               "  hubs; needs a kernel with SocketCAN. SIGINT/SIGTERM stop it.\n",
+               "  hubs; needs a kernel with SocketCAN. --plant ideal: no friction, ripple or sensor\n"
+               "  noise (default: ROBOT.yaml's sim.plant, realistic if absent; the bus rounds and\n"
+               "  delays either way). SIGINT/SIGTERM stop it.\n",
                argv0);
   return 2;
 }
@@ -79,7 +81,7 @@ void print_counters(torquelab::can::emulator::arm::ArmEmulator& emu, bool ok) {
 
 int main(int argc, char** argv) {
   using namespace torquelab;
-  std::string robot_file, can_file, mode = "realtime", hub_namespace;
+  std::string robot_file, can_file, mode = "realtime", hub_namespace, plant;
   bool socketcan = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -104,6 +106,8 @@ int main(int argc, char** argv) {
       mode = value;
     else if (arg == "--hub-namespace")
       hub_namespace = value;
+    else if (arg == "--plant")
+      plant = value;
     else {
       std::fprintf(stderr, "torquelab-arm-emulator: unknown argument '%s'\n", arg.c_str());
       return usage(argv[0]);
@@ -112,6 +116,10 @@ int main(int argc, char** argv) {
   if (robot_file.empty() || can_file.empty()) return usage(argv[0]);
   if (mode != "realtime" && mode != "lockstep") {
     std::fprintf(stderr, "torquelab-arm-emulator: --mode '%s' (expected realtime or lockstep)\n", mode.c_str());
+    return usage(argv[0]);
+  }
+  if (!plant.empty() && plant != "realistic" && plant != "ideal") {
+    std::fprintf(stderr, "torquelab-arm-emulator: --plant '%s' (expected realistic or ideal)\n", plant.c_str());
     return usage(argv[0]);
   }
   if (socketcan && !hub_namespace.empty()) {
@@ -140,7 +148,8 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
 
   try {
-    const RobotDescription robot = load_robot(robot_file);
+    RobotDescription robot = load_robot(robot_file);
+    if (!plant.empty()) robot.config.sim.ideal = plant == "ideal";
     const can::master::CanBackendConfig can = can::master::load_can_config(can_file);
     if (can.buses.empty()) throw std::invalid_argument(can_file + ": no buses");
     if (socketcan) {
@@ -166,7 +175,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "torquelab-arm-emulator: ready: SocketCAN interfaces %s; %zu drives", names.c_str(),
                    can.joints.size());
       if (can.ft) std::fprintf(stderr, ", F/T sensor on %s base 0x%02X", can.ft->bus.c_str(), can.ft->base_id);
-      std::fprintf(stderr, ", plant dt %g s, %s\n", emu->plant().dt(), mode.c_str());
+      std::fprintf(stderr, ", plant dt %g s (%s), %s\n", emu->plant().dt(),
+                   emu->plant().ideal() ? "ideal" : "realistic", mode.c_str());
       std::fflush(stderr);
       const bool ok = emu->run(g_stop);
       print_counters(*emu, ok);
@@ -201,7 +211,8 @@ int main(int argc, char** argv) {
     can::emulator::arm::ArmEmulator emu(robot, can, {}, lockstep, open_local);
     std::fprintf(stderr, "torquelab-arm-emulator: ready: buses %s; %zu drives", names.c_str(), can.joints.size());
     if (can.ft) std::fprintf(stderr, ", F/T sensor on %s base 0x%02X", can.ft->bus.c_str(), can.ft->base_id);
-    std::fprintf(stderr, ", plant dt %g s, %s\n", emu.plant().dt(), mode.c_str());
+    std::fprintf(stderr, ", plant dt %g s (%s), %s\n", emu.plant().dt(), emu.plant().ideal() ? "ideal" : "realistic",
+                 mode.c_str());
     std::fflush(stderr);
     emu.power_on(can::monotonic_now().count());
     const bool ok = emu.serve_hubs(hub_ptrs, g_stop);

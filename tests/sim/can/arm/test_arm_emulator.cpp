@@ -34,7 +34,12 @@ using master::CanBackendConfig;
 
 constexpr int kJoints = 7;
 
-RobotDescription iiwa() { return load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml"); }
+/// The iiwa14 with its friction, ripple and sensor noise off (`sim: plant: ideal`).
+RobotDescription iiwa() {
+  RobotDescription r = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  r.config.sim = ideal_sim(r.config.sim);
+  return r;
+}
 
 CanBackendConfig test_config(const std::string& tag) {
   CanBackendConfig c = master::load_can_config(std::string(TORQUELAB_SOURCE_DIR) + "/tests/sim/can/arm/data/can.yaml");
