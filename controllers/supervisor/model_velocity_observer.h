@@ -65,6 +65,16 @@ class ModelVelocityObserver {
       d_[i] += L3 * e;
     }
   }
+  /// The prediction alone over h seconds: a state whose position is not a new measurement (the
+  /// drive's answer came late and the HAL published its previous sample again).
+  void predict(double h, const double* accel) {
+    if (!started_ || !(h > 0)) return;
+    for (int i = 0; i < n_; ++i) {
+      const double a = (accel ? accel[i] : 0.0) + d_[i];
+      q_[i] += h * qd_[i] + 0.5 * h * h * a;
+      qd_[i] += h * a;
+    }
+  }
   const double* position() const { return q_.data(); }
   const double* velocity() const { return qd_.data(); }
   const double* disturbance() const { return d_.data(); }  // rad/s², unmodelled acceleration

@@ -55,7 +55,7 @@ Supervisor::Supervisor(const RobotDescription& robot, Options options)
   data_ = model_->make_data();
   snap_data_ = data_;
   for (VectorN* v : {&tau_meas_, &q_, &qd_, &tau_, &tau_prev_, &tau_a_, &tau_b_, &snap_tau_meas_, &accel_,
-                     &tau_applied_, &tau_applied_last_})
+                     &tau_applied_, &tau_applied_last_, &q_meas_last_})
     v->setZero(n_);
   if (opt_.velocity_source != VelocityEstimate::Source::kHal &&
       !(std::isfinite(opt_.velocity_observer_hz) && opt_.velocity_observer_hz > 0 &&
@@ -333,8 +333,21 @@ void Supervisor::estimate_velocity(const JointStateView& s, const WrenchReading*
   if (restart || !observer_.started()) {
     observer_.reset(q_.data(), qd_.data());
     tau_applied_last_ = tau_applied_;
+    q_meas_last_ = q_;
     return;
   }
+  // A stale sample: every position bit for bit the last one while the estimate says some joint
+  // moved more than kStaleSampleMotion since. On the CAN path a drive's answer that comes late is
+  // used a cycle late, and the HAL publishes the previous sample again; corrected with it, the
+  // observer read a stop (0.16 rad/s on the iiwa's joint 2 to nothing over 3 ms), and the
+  // computed-torque command jumped by 0.95 N·m in real time. Such a state only predicts.
+  bool stale = true;
+  double moved = 0;
+  for (int i = 0; i < n_; ++i) {
+    stale = stale && q_[i] == q_meas_last_[i];
+    moved = std::max(moved, std::abs(observer_.velocity()[i]) * dt);
+  }
+  stale = stale && moved > kStaleSampleMotion;
   if (opt_.velocity_observer_delay == 1)
     std::swap(tau_applied_, tau_applied_last_);  // acts now: the last state's; this one kept for next
   for (int i = 0; i < n_; ++i) tau_applied_[i] -= viscous_[i] * observer_.velocity()[i];
@@ -352,7 +365,13 @@ void Supervisor::estimate_velocity(const JointStateView& s, const WrenchReading*
     tau_applied_.noalias() += data_.J.transpose() * w;
   }
   accel_.noalias() = data_.M_inv * (tau_applied_ - data_.c - data_.g);
-  observer_.step(dt, accel_.data(), q_.data());
+  if (stale) {
+    observer_.predict(dt, accel_.data());
+    stale_samples_.fetch_add(1, std::memory_order_relaxed);
+  } else {
+    observer_.step(dt, accel_.data(), q_.data());
+    q_meas_last_ = q_;
+  }
   const double* v = observer_.velocity();
   for (int i = 0; i < n_; ++i) qd_[i] = v[i];
 }

@@ -153,6 +153,10 @@ class Supervisor {
   std::string velocity_source_text(bool hal_counts) const;
   /// Whether the last cycle's q̇ was the observer's.
   bool velocity_observer_in_use() const { return observer_on_; }
+  /// States the observer only predicted through: their position was the last sample again.
+  int64_t stale_samples() const { return stale_samples_.load(std::memory_order_relaxed); }
+  /// rad: a joint the estimate moves more than this over a step must show a new count.
+  static constexpr double kStaleSampleMotion = 1e-5;
 
   // ---- service thread ----
   /// Loads a plugin library and configures its controller (not yet active). A controller whose
@@ -260,6 +264,8 @@ class Supervisor {
   VectorN tau_meas_, q_, qd_, tau_, tau_prev_, tau_a_, tau_b_;
   ModelVelocityObserver observer_;  // off unless opt_.velocity_observer_hz > 0
   VectorN accel_, tau_applied_;     // the observer's model acceleration and the torque behind it
+  VectorN q_meas_last_;             // the last position the observer was corrected with
+  std::atomic<int64_t> stale_samples_{0};  // states whose position was the last one again (predicted only)
   VectorN tau_applied_last_;        // the previous state's torque_applied (velocity_observer_delay 1)
   VectorN viscous_;                 // N·m·s/rad per joint, the observer's friction model
   std::atomic<bool> hal_counts_{false};

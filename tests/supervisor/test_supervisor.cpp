@@ -660,6 +660,54 @@ TEST(SupervisorVelocityObserver, ControllersSeeTheTrueVelocityBetterThanTheBackw
   EXPECT_GT(rms_bd, 0.2 * count / h) << "the counts must flicker";
   EXPECT_LT(rms_obs, rms_bd / 5);
 }
+// A late drive answer: on the CAN path the HAL then publishes the previous sample again, the
+// position unchanged while the arm moves. On the same rig, states 1500 and 1501 carry state
+// 1499's positions (their time and torque are new): the observer must predict through them, not
+// read a stop. Its q̇ error over the next 100 states stays within twice its worst of the 500
+// before; correcting with the stale positions made it 500 times that (0.027 rad/s).
+TEST(SupervisorVelocityObserver, AStaleSampleIsPredictedThroughNotReadAsAStop) {
+  const RobotDescription robot = load_robot(source_path("robots/iiwa14/robot.yaml"));
+  supervisor::Options opt;
+  opt.velocity_source = VelocityEstimate::Source::kObserver;
+  opt.velocity_observer_hz = 20;
+  opt.velocity_observer_delay = 0;
+  supervisor::Supervisor sup(robot, opt);
+  Model plant(robot);
+  ModelData pd = plant.make_data();
+  const int n = robot.config.num_joints();
+  const double h = 1e-3, count = 9.6e-7;
+  const VectorN b = Eigen::Map<const Eigen::VectorXd>(robot.config.viscous_friction.data(), n);
+  VectorN q = Eigen::Map<const Eigen::VectorXd>(robot.config.home.data(), n), qd = VectorN::Zero(n);
+  plant.compute(q, qd, pd);
+  VectorN tau = pd.g;
+  std::vector<double> meas(n), held(n), bd(n, 0.0), applied(n), tmeas(n);
+  auto read = [&](int i) { return std::round(q[i] / count) * count; };
+  for (int i = 0; i < n; ++i) meas[i] = read(i);
+  double err_before = 0, err_after = 0;
+  for (int64_t k = 0; k < 1600; ++k) {
+    for (int i = 0; i < n; ++i) applied[i] = tmeas[i] = tau[i];
+    if (k == 1499) held = meas;
+    const bool stale = k == 1500 || k == 1501;
+    const supervisor::JointStateView v{1000 * (k + 1), k, n, stale ? held.data() : meas.data(), bd.data(),
+                                       tmeas.data(), applied.data()};
+    ASSERT_EQ(sup.cycle(v, nullptr, false), CycleResult::kOk);
+    double err = 0;
+    for (int i = 0; i < n; ++i) err = std::max(err, std::abs(sup.velocity_in_use()[i] - qd[i]));
+    if (k >= 1000 && k < 1500) err_before = std::max(err_before, err);
+    if (k >= 1500) err_after = std::max(err_after, err);
+    for (int i = 0; i < n; ++i) tau[i] = sup.torque()[i] + 0.5 * std::sin(2 * M_PI * 1.5 * k * h + i);
+    plant.compute(q, qd, pd);
+    const VectorN qdd = pd.M_inv * (tau - pd.c - pd.g - b.cwiseProduct(qd));
+    q += h * qd + 0.5 * h * h * qdd;
+    qd += h * qdd;
+    for (int i = 0; i < n; ++i) meas[i] = read(i);
+  }
+  std::printf("stale samples: q̇ error worst before %.3g rad/s, after %.3g rad/s; predicted through %lld\n",
+              err_before, err_after, static_cast<long long>(sup.stale_samples()));
+  EXPECT_EQ(sup.stale_samples(), 2);
+  EXPECT_LE(err_after, 2 * err_before);
+}
+
 // velocity_estimate auto (the shipped default): the HAL's q̇ reaches the controllers unchanged
 // until the HAL says its q̇ is a count difference (the supervisor's LCM node calls this on a
 // status with backend "can"); then the observer's, which on a still arm read through flickering
