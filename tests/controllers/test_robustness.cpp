@@ -104,7 +104,7 @@ TEST_P(Robustness, NoFallbackNoTripOnARealisticPlantAndOnAWrongModel) {
     run_case(realistic, c.robot, r);
   }
   if (HasFatalFailure()) return;
-  const char* plant = m.plant == PlantKind::kWrongModel ? "wrong-model" : "realistic";
+  const char* plant = m.plant == PlantKind::kWrongModel ? "wrong-model" : c.can ? "real-CAN" : "realistic";
   const bool joint = plugin == "joint_pd";
   const bool in_charge = r.fallbacks == 0 && r.active == plugin && r.hal_state == int(hal_status_t::STATE_ENABLED) &&
                          r.goal_refused.empty();
@@ -187,12 +187,19 @@ std::vector<MatrixCase> matrix() {
         }
       out.push_back(m);
     }
+  // The realistic plant over the CAN path too (the iiwa14, the robot with a can.yaml): the
+  // emulated arm's plant adds the physical effects, its drives and bus the counts, the torque step
+  // and the delay, lockstep. Ports 7640..7643.
+  int can_port = 7640;
+  for (const auto& [robot, plugin] : supported)
+    if (std::string(robot) == "iiwa14") out.push_back(MatrixCase{Case{robot, plugin, can_port++, nullptr, true}, PlantKind::kRealistic});
   return out;
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryPluginEveryRobot, Robustness, ::testing::ValuesIn(matrix()), [](const auto& info) {
   std::string s = std::string(info.param.c.robot) + "_" + info.param.c.plugin +
-                  (info.param.plant == PlantKind::kWrongModel ? "_wrong_model" : "_realistic");
+                  (info.param.plant == PlantKind::kWrongModel ? "_wrong_model" : "_realistic") +
+                  (info.param.c.can ? "_can" : "");
   for (char& ch : s)
     if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
   return s;
