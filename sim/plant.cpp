@@ -118,6 +118,10 @@ struct Plant::Impl {
   std::vector<bool> just_released;  // the joint's brake opened since the last set_torque
 
   double encoder_resolution = 0;
+  double torque_noise_sigma = 0;        // N·m: the joint torque sensors' white noise
+  std::mt19937_64 torque_rng;           // its own stream (the F/T noise's stays as it was)
+  std::normal_distribution<double> torque_normal{0.0, 1.0};  // its own (a distribution caches a draw)
+  std::vector<double> torque_noise;     // this step's sample per joint
   SimTK::Vector tau;  // applied, preallocated
   std::vector<bool> brakes;
   std::vector<double> stop_stiffness;  // N·m/rad per joint, as used
@@ -139,6 +143,8 @@ void Plant::Impl::initialize(SimTK::State s) {
 }
 
 void Plant::Impl::draw_noise() {
+  for (size_t i = 0; i < torque_noise.size() && torque_noise_sigma > 0; ++i)
+    torque_noise[i] = torque_normal(torque_rng) * torque_noise_sigma;
   if (noise_sigma > 0)
     for (int i = 0; i < 6; ++i) noise[i] = normal(rng) * noise_sigma * (i < 3 ? 1.0 : 0.1);
   const double t = integ->getTime();
@@ -349,6 +355,9 @@ Plant::Plant(const RobotDescription& robot, const PlantOptions& options) : impl_
     m.rng.seed(sc.seed);
   }
   if (options.encoder_quantisation) m.encoder_resolution = sc.encoder_resolution;
+  if (options.sensor_noise) m.torque_noise_sigma = sc.joint_torque_noise;
+  m.torque_rng.seed(sc.seed + 0x9E3779B97F4A7C15ull);
+  m.torque_noise.assign(m.arm.joints.size(), 0.0);
 
   m.arm.system.realizeTopology();
   SimTK::State s = m.arm.system.getDefaultState();
@@ -401,6 +410,8 @@ void Plant::reset(const double* q, const double* qd) {
     if (m.brakes[i]) j.lock(s, SimTK::Motion::Position);
   }
   m.rng.seed(m.robot.config.sim.seed);  // a reset run repeats the noise sequence too
+  m.torque_rng.seed(m.robot.config.sim.seed + 0x9E3779B97F4A7C15ull);
+  m.torque_normal.reset();
   m.normal.reset();
   m.initialize(s);
 }
@@ -510,6 +521,11 @@ void Plant::true_joint_state(double* q, double* qd) const {
 
 void Plant::applied_torque(double* tau) const {
   for (int i = 0; i < impl_->n; ++i) tau[i] = impl_->tau[i];
+}
+
+void Plant::measured_torque(double* tau) const {
+  const Impl& m = *impl_;
+  for (int i = 0; i < m.n; ++i) tau[i] = m.tau[i] + (m.torque_noise_sigma > 0 ? m.torque_noise[i] : 0.0);
 }
 
 WrenchReading Plant::ft() const {

@@ -57,7 +57,7 @@ struct PlantOptions {
   bool friction = true;  // sim.coulomb_friction (if > 0)
   bool joint_stops = true;
   bool table = true;                 // sim.table.enabled && this
-  bool sensor_noise = true;          // sim.ft_noise / ft_bias / ft_bias_drift (if non-zero)
+  bool sensor_noise = true;          // sim.ft_noise / ft_bias / ft_bias_drift, joint_torque_noise (if non-zero)
   bool encoder_quantisation = true;  // sim.encoder_resolution (if > 0)
   bool actuator_effects = true;      // sim.torque_resolution, torque_ripple, command_delay (if set)
   bool model_error = true;           // sim.payload, inertia_error, friction_scale (if set)
@@ -123,6 +123,9 @@ class Plant {
   void true_joint_state(double* q, double* qd) const;
   /// Torque acting now (after the rounding and the delay; the ripple not included), N·m.
   void applied_torque(double* tau) const;
+  /// What the joint torque sensors read: applied_torque plus sim.joint_torque_noise's white noise
+  /// (a new sample per step, its own seeded stream), N·m.
+  void measured_torque(double* tau) const;
   /// F/T reading at the current time with the torque currently set, with noise/bias when
   /// configured. The noise sample changes once per step (repeated reads agree). Zero when
   /// the robot has no sensor.

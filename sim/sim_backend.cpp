@@ -51,7 +51,9 @@ class SimDrive : public hal::Drive {
     applied_ = tau;
     return tau;
   }
-  void sample(double q, double qd) { sample_ = {q, qd, applied_}; }
+  /// `measured`: the joint torque sensor's reading of the torque acting (Plant::measured_torque);
+  /// a braked joint's motor is off.
+  void sample(double q, double qd, double measured) { sample_ = {q, qd, braked_ ? applied_ : measured}; }
 
  private:
   JointLimits limits_;
@@ -92,6 +94,7 @@ SimBackend::SimBackend(const RobotDescription& robot, const SimBackendOptions& o
   q_.assign(n, 0);
   qd_.assign(n, 0);
   tau_.assign(n, 0);
+  tau_meas_.assign(n, 0);
   brakes_ = std::make_unique<bool[]>(n);
   for (int i = 0; i < n; ++i) brakes_[i] = true;
   plant_.set_brakes(brakes_.get());  // drives come up disabled: brakes on
@@ -123,7 +126,8 @@ void SimBackend::read() {
       t_prev_ = t;
     }
   }
-  for (size_t i = 0; i < drives_.size(); ++i) drives_[i]->sample(q_[i], qd_[i]);
+  plant_.measured_torque(tau_meas_.data());
+  for (size_t i = 0; i < drives_.size(); ++i) drives_[i]->sample(q_[i], qd_[i], tau_meas_[i]);
   if (sensor_) sensor_->sample();
 }
 

@@ -11,7 +11,8 @@
 //   first torque after a brake release is pre-loaded, not ramped from zero); in any
 //   other state the joint's brake is engaged (the joint is locked where it is) and the
 //   torque is zero — like a real arm whose brakes hold it while the drives are off.
-//   JointSample::torque = the torque the plant received in the last write().
+//   JointSample::torque = what the joint torque sensor reads: the torque acting on the joint now
+//   (Plant::measured_torque: after the drive's rounding and delay, with sim.joint_torque_noise).
 //
 // Joint velocity: the plant's exact q̇ on an exact encoder; with sim.encoder_resolution the
 // difference of the quantised positions over the time between the two samples (what a drive that
@@ -85,7 +86,7 @@ class SimBackend : public hal::Backend {
   SimBackendOptions options_;
   std::vector<std::unique_ptr<SimDrive>> drives_;
   std::unique_ptr<SimFtSensor> sensor_;
-  std::vector<double> q_, qd_, tau_;
+  std::vector<double> q_, qd_, tau_, tau_meas_;
   std::vector<double> q_prev_;  // the counts' position at the last sample (backward difference)
   double t_prev_ = -1;          // the plant time of that sample, < 0: none
   int64_t last_step_ns_ = -1;   // wall_clock: the monotonic time of the last step, < 0: none

@@ -239,6 +239,7 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
     sc.tip_radius = get_or<double>(s, "tip_radius", sc.tip_radius, file, ctx);
     sc.ft_noise = get_or<double>(s, "ft_noise", sc.ft_noise, file, ctx);
     sc.encoder_resolution = get_or<double>(s, "encoder_resolution", sc.encoder_resolution, file, ctx);
+    sc.joint_torque_noise = get_or<double>(s, "joint_torque_noise", sc.joint_torque_noise, file, ctx);
     sc.seed = get_or<unsigned>(s, "seed", sc.seed, file, ctx);
     sc.ft_bias_drift = get_or<double>(s, "ft_bias_drift", sc.ft_bias_drift, file, ctx);
     sc.torque_resolution = get_or<double>(s, "torque_resolution", sc.torque_resolution, file, ctx);
@@ -253,7 +254,7 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
     // A misspelt key would silently leave an effect off: every key must be one of these.
     static const char* const kSimKeys[] = {"plant", "joint_damping", "coulomb_friction", "friction_velocity", "stop_stiffness",
                                            "stop_dissipation", "tip_radius", "table", "ft_noise", "ft_bias",
-                                           "encoder_resolution", "seed", "ft_bias_drift", "torque_resolution",
+                                           "encoder_resolution", "joint_torque_noise", "seed", "ft_bias_drift", "torque_resolution",
                                            "torque_ripple", "ripple_periods", "stribeck_friction",
                                            "stribeck_velocity", "command_delay", "payload", "inertia_error",
                                            "friction_scale"};
@@ -266,8 +267,8 @@ RobotConfig parse_yaml(const std::filesystem::path& given) {
         fail(file, "sim: unknown key '" + key + "' (expected one of " + expected + ")");
       }
     }
-    if (sc.ft_bias_drift < 0 || sc.torque_resolution < 0 || sc.stribeck_friction < 0)
-      fail(file, "sim: ft_bias_drift, torque_resolution, stribeck_friction must be >= 0");
+    if (sc.ft_bias_drift < 0 || sc.torque_resolution < 0 || sc.stribeck_friction < 0 || sc.joint_torque_noise < 0)
+      fail(file, "sim: ft_bias_drift, torque_resolution, stribeck_friction, joint_torque_noise must be >= 0");
     if (!(sc.torque_ripple >= 0 && sc.torque_ripple < 0.5))
       fail(file, "sim: torque_ripple " + std::to_string(sc.torque_ripple) + ": expected a share in [0, 0.5)");
     if (sc.torque_ripple > 0 && !(sc.ripple_periods > 0))
@@ -435,7 +436,7 @@ SimConfig ideal_sim(SimConfig sc) {
   sc.coulomb_friction = sc.stribeck_friction = 0;
   sc.ft_noise = sc.ft_bias_drift = 0;
   sc.ft_bias = {0, 0, 0, 0, 0, 0};
-  sc.encoder_resolution = 0;
+  sc.encoder_resolution = sc.joint_torque_noise = 0;
   sc.torque_resolution = sc.torque_ripple = 0;
   sc.command_delay = 0;
   sc.payload = sc.inertia_error = 0;

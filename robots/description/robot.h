@@ -80,6 +80,7 @@ struct SimConfig {
   double ft_noise = 0;  // N (torques: 0.1 × this, N·m)
   std::array<double, 6> ft_bias{0, 0, 0, 0, 0, 0};
   double encoder_resolution = 0;  // rad per count, 0 = exact
+  double joint_torque_noise = 0;  // N·m, std dev of the joint torque sensors' white noise (0 = exact)
   // A real sensor chain and actuator (all 0 = off; docs/simulation.md):
   double ft_bias_drift = 0;       // N/√s: the F/T bias's random walk (torques 0.1 × this, N·m/√s)
   double torque_resolution = 0;   // N·m: the drive's torque step; every command is rounded to it

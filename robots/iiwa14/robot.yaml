@@ -87,4 +87,6 @@ sim:
   ft_noise: 0.1                  # N (and N·m × 0.1), std dev of white sensor noise
   ft_bias: [0, 0, 0, 0, 0, 0]    # N, N·m; constant sensor bias until tare
   ft_bias_drift: 0.01            # N/√s, the bias's random walk
+  # The joint torque sensors (the iiwa has one in every joint): assumed, white, no data sheet here.
+  joint_torque_noise: 0.05       # N·m, std dev; what joint_state_t.torque_measured reads
   seed: 1                        # the noise's seed (torquelab-hal --seed)

@@ -52,4 +52,5 @@ sim:
   ft_noise: 0.1
   ft_bias: [0, 0, 0, 0, 0, 0]
   ft_bias_drift: 0.01
+  joint_torque_noise: 0.05
   seed: 1

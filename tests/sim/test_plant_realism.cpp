@@ -125,6 +125,49 @@ TEST(PlantRealism, IdealSwitchesEveryRealEffectOff) {
   }
 }
 
+// The joint torque sensors read the torque acting plus white noise of sim.joint_torque_noise:
+// over 4000 steps the reading's error has that standard deviation (within 5 %), no mean (4σ/√N)
+// and no correlation from one step to the next; the F/T sensor's noise is its own stream, the
+// same with the torque noise on or off.
+TEST(PlantRealism, JointTorqueNoiseIsWhiteOfItsDeviation) {
+  RobotDescription r = robot("iiwa14");
+  const double sigma = 0.05;
+  r.config.sim.ft_noise = 0.1;
+  RobotDescription noisy = r;
+  noisy.config.sim.joint_torque_noise = sigma;
+  Plant a(noisy), b(r);
+  const bool braked[7] = {true, true, true, true, true, true, true};  // the arm still: the sensors alone
+  a.set_brakes(braked);
+  b.set_brakes(braked);
+  const int N = 4000;
+  std::vector<double> e;
+  double sum = 0;
+  for (int k = 0; k < N; ++k) {
+    std::array<double, 7> tau{};
+    for (int i = 0; i < 7; ++i) tau[i] = std::sin(0.01 * k + i);
+    for (Plant* p : {&a, &b}) {
+      p->set_torque(tau.data());
+      p->step();
+    }
+    double applied[7], measured[7], exact[7];
+    a.applied_torque(applied);
+    a.measured_torque(measured);
+    b.measured_torque(exact);
+    ASSERT_EQ(exact[3], applied[3]) << "no noise configured: the reading is the torque acting";
+    e.push_back(measured[3] - applied[3]);
+    sum += e.back();
+    ASSERT_EQ(a.ft().force[2], b.ft().force[2]) << "step " << k << ": the F/T noise must not change";
+  }
+  const double mean = sum / N;
+  double var = 0, lag = 0;
+  for (int k = 0; k < N; ++k) var += (e[k] - mean) * (e[k] - mean);
+  for (int k = 1; k < N; ++k) lag += (e[k] - mean) * (e[k - 1] - mean);
+  const double sd = std::sqrt(var / (N - 1));
+  EXPECT_NEAR(sd, sigma, 0.05 * sigma);
+  EXPECT_LT(std::abs(mean), 4 * sigma / std::sqrt(N));
+  EXPECT_LT(std::abs(lag / var), 0.1) << "lag-1 correlation";
+}
+
 // A delayed drive still releases its brake with the torque on: from braked, the first command
 // after the release acts at once (else the arm would fall for the delay's step, and the F/T
 // sensor read the tool's weight vanish). Under a constant command the delayed plant then moves
