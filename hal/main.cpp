@@ -273,7 +273,6 @@ int main(int argc, char** argv) {
     try {
       sim::SimBackendOptions so;
       so.plant.dt = 1.0 / cli.rate;  // one plant step per HAL cycle
-      so.wall_clock = cli.mode == "realtime";  // real time: the plant moves for the time that passed
       backend = std::make_unique<sim::SimBackend>(robot, so);
     } catch (const std::exception& e) {
       std::cerr << "torquelab-hal: sim backend: " << e.what() << "\n";

@@ -1,7 +1,6 @@
 #include "sim/sim_backend.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <exception>
 
@@ -119,9 +118,8 @@ void SimBackend::read() {
     if (t == t_prev_) {  // no step since the last sample: the same difference
       for (size_t i = 0; i < q_.size(); ++i) qd_[i] = drives_[i]->read().velocity;
     } else {
-      const double interval = t - t_prev_;  // one step: dt, or the wall time of one in real time
-      if (t_prev_ >= 0 && interval > 0.01 * h && interval <= kMaxWallStep)
-        for (size_t i = 0; i < q_.size(); ++i) qd_[i] = (q_[i] - q_prev_[i]) / interval;
+      if (t_prev_ >= 0 && std::abs(t - t_prev_ - h) < 1e-6 * h)
+        for (size_t i = 0; i < q_.size(); ++i) qd_[i] = (q_[i] - q_prev_[i]) / h;
       q_prev_ = q_;
       t_prev_ = t;
     }
@@ -143,16 +141,7 @@ void SimBackend::step_pending() {
   try {
     plant_.set_brakes(brakes_.get());
     plant_.set_torque(tau_.data());
-    if (options_.wall_clock) {
-      const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                              std::chrono::steady_clock::now().time_since_epoch())
-                              .count();
-      const double h = last_step_ns_ < 0 ? plant_.dt() : 1e-9 * static_cast<double>(now - last_step_ns_);
-      last_step_ns_ = now;
-      plant_.step_for(std::min(h, kMaxWallStep));
-    } else {
-      plant_.step();
-    }
+    plant_.step();
   } catch (const std::exception& e) {  // a simulation failure is a drive fault, reported
     last_error_ = e.what();
     for (auto& d : drives_) d->fault(kFaultPlant);

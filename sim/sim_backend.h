@@ -15,9 +15,9 @@
 //   (Plant::measured_torque: after the drive's rounding and delay, with sim.joint_torque_noise).
 //
 // Joint velocity: the plant's exact q̇ on an exact encoder; with sim.encoder_resolution the
-// difference of the quantised positions over the time between the two samples (what a drive that
-// reports counts gives, and the CAN backend's backward_difference), the plant's own q̇ on the
-// first sample after a reset or a jump in time.
+// difference of the quantised positions over the step (what a drive that reports counts gives,
+// and the CAN backend's backward_difference), the plant's own q̇ on the first sample after a
+// reset or a jump in time.
 // Cycle (hal/devices.h): write() latches the staged torques (what the drives would apply);
 // the next read() first advances the plant by one dt under them, then samples. The step is
 // done at the start of the next cycle, before the state goes out, not at the end of this
@@ -40,11 +40,6 @@ namespace torquelab::sim {
 struct SimBackendOptions {
   PlantOptions plant;
   bool drive_limits = true;  // firmware-like torque saturation and rate limit in the drives
-  // Real time (torquelab-hal --mode realtime): each step advances the plant by the wall time since
-  // the last one (Plant::step_for; at most kMaxWallStep), as a real arm moves for the time that
-  // really passed: a late HAL cycle leaves the last torque on longer, and the state's time (the
-  // HAL clock) and the plant's agree. false: exactly plant.dt per step (lockstep, tests).
-  bool wall_clock = false;
 };
 
 class SimDrive;
@@ -54,7 +49,6 @@ class SimBackend : public hal::Backend {
  public:
   static constexpr int32_t kFaultNonFiniteTorque = 0xFF01;  // manufacturer-specific (CiA 402)
   static constexpr int32_t kFaultPlant = 0xFF02;            // the simulation failed
-  static constexpr double kMaxWallStep = 1.0;               // s: a longer stall (a stopped process) advances this much
 
   explicit SimBackend(const RobotDescription& robot, const SimBackendOptions& options = {});
   ~SimBackend() override;
@@ -89,7 +83,6 @@ class SimBackend : public hal::Backend {
   std::vector<double> q_, qd_, tau_, tau_meas_;
   std::vector<double> q_prev_;  // the counts' position at the last sample (backward difference)
   double t_prev_ = -1;          // the plant time of that sample, < 0: none
-  int64_t last_step_ns_ = -1;   // wall_clock: the monotonic time of the last step, < 0: none
   std::unique_ptr<bool[]> brakes_;
   std::string last_error_;
   bool pending_ = false;  // write() latched torques; read() steps the plant under them

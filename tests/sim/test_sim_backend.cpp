@@ -2,9 +2,7 @@
 // only through the hal::Backend interface the HAL loop uses.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
-#include <thread>
 
 #include "sim/sim_backend.h"
 #include "sim_test_util.h"
@@ -61,7 +59,7 @@ TEST(SimBackend, AnEncoderOfCountsGivesTheBackwardDifferenceOfTheCounts) {
       const double counts = s.position / res;
       EXPECT_NEAR(counts, std::round(counts), 1e-6) << "joint " << i << " step " << k;
       if (k > 0) {
-        EXPECT_NEAR(s.velocity, (s.position - prev[i]) / 1e-3, 1e-9) << "joint " << i << " step " << k;
+        EXPECT_EQ(s.velocity, (s.position - prev[i]) / 1e-3) << "joint " << i << " step " << k;
         moving += s.velocity != 0;
       }
       prev[i] = s.position;
@@ -78,45 +76,6 @@ TEST(SimBackend, AnEncoderOfCountsGivesTheBackwardDifferenceOfTheCounts) {
   double q[7], qd[7];
   ideal.plant().true_joint_state(q, qd);
   for (size_t i = 0; i < 7; ++i) EXPECT_EQ(ideal.drives()[i]->read().velocity, qd[i]) << "joint " << i;
-}
-
-// In real time (wall_clock, torquelab-hal --mode realtime) a step advances the plant by the wall
-// time since the last one, as a real arm moves for the time that really passed: with 3 ms between
-// cycles, the plant's time grows by at least that per step and by no more than the time the test
-// saw pass. And q̇ is the difference of the counts over that real interval.
-TEST(SimBackend, InRealTimeThePlantMovesForTheTimeThatPassed) {
-  SimBackendOptions o;
-  o.wall_clock = true;
-  SimBackend b(test::realistic_robot("planar2"), o);
-  const Plant& plant = static_cast<const SimBackend&>(b).plant();  // const: reading it steps nothing
-  ASSERT_GT(plant.encoder_resolution(), 0);
-  auto drives = b.drives();
-  for (auto* d : drives) d->enable();
-  auto cycle_once = [&] {
-    b.read();
-    for (auto* d : drives) d->write_torque(0.0);  // unpowered: the arm falls
-    b.write();
-  };
-  cycle_once();
-  const auto start = std::chrono::steady_clock::now();  // before the first step: the later ones count from it
-  cycle_once();                                         // the first step: one dt
-  const double t_first = plant.time();
-  EXPECT_DOUBLE_EQ(t_first, plant.dt());
-  double t_prev = t_first, q_prev = drives[0]->read().position;
-  const int steps = 5;
-  for (int k = 0; k < steps; ++k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(3));
-    cycle_once();
-    const double t = plant.time();
-    EXPECT_GE(t - t_prev, 3e-3) << "step " << k;
-    const hal::JointSample s = drives[0]->read();
-    EXPECT_NEAR(s.velocity, (s.position - q_prev) / (t - t_prev), 1e-9) << "step " << k;
-    t_prev = t;
-    q_prev = s.position;
-  }
-  const double span = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_LE(plant.time() - t_first, span);
-  EXPECT_GT(std::abs(drives[0]->read().velocity), 0) << "the arm fell";
 }
 
 TEST(SimBackend, DrivesStartDisabledAndBrakesHoldTheArm) {
