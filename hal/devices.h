@@ -91,6 +91,11 @@ class Backend {
   /// joint rate), or how it is made from encoder counts: "backward_difference", "second_order",
   /// "tracking_observer" (docs/velocity.md).
   virtual std::string velocity_source() const = 0;
+  /// The arm's own clock at this cycle's samples, ns since its start, for joint_state_t.utime in
+  /// real time; < 0: the samples were taken at the cycle's wake-up (CAN: the drives sample on the
+  /// SYNC the cycle sends). A simulation returns its plant's time: it steps one period per cycle
+  /// however late the cycle ran, so the wall clock would misdate its states.
+  virtual int64_t sample_time_ns() const { return -1; }
   /// Feedback timing (see LinkStats). Off the real-time path (status rate).
   virtual LinkStats link_stats() const { return {}; }
   /// The HAL accepted a RESET: recover what can be recovered (CAN: re-run the bring-up of a

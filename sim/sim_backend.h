@@ -18,6 +18,9 @@
 // difference of the quantised positions over the step (what a drive that reports counts gives,
 // and the CAN backend's backward_difference), the plant's own q̇ on the first sample after a
 // reset or a jump in time.
+// Time: a state is stamped with the plant's time in real time as in lockstep (sample_time_ns):
+// the plant steps one dt per cycle, so a HAL cycle that woke late still carries a sample dt
+// after the last, and an estimate that divides by the states' time divides by what passed.
 // Cycle (hal/devices.h): write() latches the staged torques (what the drives would apply);
 // the next read() first advances the plant by one dt under them, then samples. The step is
 // done at the start of the next cycle, before the state goes out, not at the end of this
@@ -26,6 +29,7 @@
 // Not thread-safe: call from the HAL loop's thread.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -64,6 +68,8 @@ class SimBackend : public hal::Backend {
   std::string velocity_source() const override {
     return plant_.encoder_resolution() > 0 ? "backward_difference" : "plant";
   }
+  /// The plant's time: the states' clock in real time too (Backend::sample_time_ns).
+  int64_t sample_time_ns() const override { return std::llround(plant_.time() * 1e9); }
 
   /// The plant, for tools and tests (reset to a pose, energies, contact force).
   /// The non-const accessor first completes a step latched by write().

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "hal/loop.h"
+#include "hal/timing.h"
 #include "lcmtypes/channels.h"
 #include "model/model.h"
 #include "sim/sim_backend.h"
@@ -283,6 +284,86 @@ std::vector<joint_state_t> lockstep_run(const RobotDescription& robot, int port,
 
 bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+// Real time: the sim steps its plant one period per cycle however late the cycle woke, so a
+// state's time must be the plant's, or whatever divides by it (the supervisor's velocity observer,
+// a recording's differences) is off by the lateness. The arm falls freely under zero torque while
+// every third cycle is run 3 ms late; the positions' finite difference over the states' time must
+// be the trapezoid of the plant's exact q̇, as it is in lockstep.
+TEST(HalSim, RealTimeStatesCarryThePlantsTimeThroughLateCycles) {
+  const RobotDescription robot = ideal_robot();
+  sim::SimBackend backend(robot);
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  LoopOptions o;
+  o.prefix = "SIM";
+  o.mode = TimingMode::Realtime;
+  o.watchdog_timeout = 1.0;
+  HalLoop loop(backend, robot, lcm, o);
+  struct Listener {
+    lcm::LCM* lcm = nullptr;
+    std::vector<joint_state_t> states;  // enabled states
+    std::optional<hal_status_t> status;
+    int64_t lease = 0;
+    static void on_state(const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, Listener* l) {
+      if (m->hal_state != hal_status_t::STATE_ENABLED || !l->lease) return;
+      l->states.push_back(*m);
+      joint_command_t c{};  // no torque: the arm falls, braked by nothing but the joints' damping
+      c.state_seq = m->seq;
+      c.lease = l->lease;
+      c.num_joints = m->num_joints;
+      c.torque.assign(m->num_joints, 0.0);
+      l->lcm->publish(channels::joint_command("SIM"), &c);
+    }
+    static void on_status(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, Listener* l) {
+      l->status = *m;
+    }
+  } listener;
+  listener.lcm = &lcm;
+  lcm.subscribeFunction(channels::joint_state("SIM"), &Listener::on_state, &listener);
+  lcm.subscribeFunction(channels::hal_status("SIM"), &Listener::on_status, &listener);
+  auto request = [&](int8_t kind) {
+    hal_request_t r{};
+    r.request_id = kind + 1;
+    r.kind = kind;
+    r.requester = "test";
+    r.lease = listener.lease;
+    lcm.publish(channels::hal_request("SIM"), &r);
+    loop.run_one_cycle();
+    lcm.handleTimeout(0);
+    ASSERT_TRUE(listener.status && listener.status->request_id == r.request_id) << "no answer to " << int(kind);
+    ASSERT_TRUE(listener.status->request_ok) << listener.status->request_message;
+  };
+  request(hal_request_t::ACQUIRE);
+  listener.lease = listener.status->lease;
+  request(hal_request_t::ENABLE);
+  std::vector<int64_t> wall_ns;  // when each enabled state went out
+  for (int k = 0; k < 90; ++k) {
+    if (k % 3 == 2) std::this_thread::sleep_for(std::chrono::milliseconds(3));
+    const size_t before = listener.states.size();
+    loop.run_one_cycle();
+    lcm.handleTimeout(0);
+    if (listener.states.size() > before) wall_ns.push_back(monotonic_ns());
+  }
+  ASSERT_GE(listener.states.size(), 60u) << "enabled states: the HAL is " << listener.status->state_reason;
+  int late = 0;
+  double worst = 0, fastest = 0;
+  for (size_t k = 1; k < listener.states.size(); ++k) {
+    const joint_state_t &a = listener.states[k - 1], &b = listener.states[k];
+    if (b.seq != a.seq + 1) continue;
+    ASSERT_EQ(b.utime - a.utime, 1000) << "state " << b.seq << ": the plant stepped 1 ms";
+    if (k < wall_ns.size() && wall_ns[k] - wall_ns[k - 1] > 2'500'000) ++late;
+    const double dt = (b.utime - a.utime) * 1e-6;
+    for (int i = 0; i < b.num_joints; ++i) {
+      const double fd = (b.position[i] - a.position[i]) / dt, trapezoid = 0.5 * (a.velocity[i] + b.velocity[i]);
+      worst = std::max(worst, std::abs(fd - trapezoid));
+      fastest = std::max(fastest, std::abs(trapezoid));
+    }
+  }
+  EXPECT_GE(late, 20) << "cycles that ran 3 ms late";
+  ASSERT_GT(fastest, 0.02) << "rad/s: the arm should be falling";
+  EXPECT_LT(worst, 0.01 * fastest) << "rad/s: Δq/Δt against the plant's q̇, fastest joint " << fastest;
 }
 
 TEST(HalSim, LockstepRunsAreBitIdentical) {
