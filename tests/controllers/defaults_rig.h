@@ -25,6 +25,7 @@ struct Case {
   const char* refused;  // non-null: the switch must be refused with a message containing this
   bool can = false;     // on the CAN backend over the emulated arm (lockstep), not the simulation
   const char* plant = "ideal";  // the simulated arm: ideal, or realistic (torquelab-hal --plant)
+  const char* mode = "lockstep";  // the HAL's timing: lockstep, or realtime (bench/smoothness only)
 };
 
 constexpr double kRateLimitedShareBound = 0.02;  // of the cycles under the plugin
@@ -34,8 +35,9 @@ constexpr double kSmoothP99 = 0.2;               // N·m, issue 21's targets for
 constexpr double kSmoothAboveShare = 0.01;       // of the cycles, |Δτ| > 0.5 N·m
 
 /// Share of consecutive command pairs in [t0, t1] whose largest joint step is the rate limit's
-/// per-cycle bound (the supervisor scales a larger step down to exactly that).
-inline double rate_limited_share(Stack& stack, double t0, double t1, double step_bound) {
+/// per-cycle bound (the supervisor scales a larger step down to exactly that). The 50 ms after
+/// `impact_t` (a contact began; < 0: none) are left out, as issue 21's targets leave them out.
+inline double rate_limited_share(Stack& stack, double t0, double t1, double step_bound, double impact_t = -1) {
   const auto states = stack.states();
   const auto cmds = stack.commands();
   std::map<int64_t, double> t_of;
@@ -45,6 +47,7 @@ inline double rate_limited_share(Stack& stack, double t0, double t1, double step
     if (cmds[i].state_seq != cmds[i - 1].state_seq + 1) continue;
     auto it = t_of.find(cmds[i].state_seq);
     if (it == t_of.end() || it->second < t0 || it->second > t1) continue;
+    if (impact_t >= 0 && it->second >= impact_t && it->second < impact_t + 0.05) continue;
     double worst = 0;
     for (size_t j = 0; j < cmds[i].tau.size(); ++j)
       worst = std::max(worst, std::abs(cmds[i].tau[j] - cmds[i - 1].tau[j]));
@@ -92,6 +95,22 @@ inline Smoothness smoothness(Stack& stack, double t0, double t1, double impact_t
   return r;
 }
 
+/// The largest joint's largest |Δτ| between consecutive commands whose states lie in [t0, t1].
+inline double largest_step(Stack& stack, double t0, double t1) {
+  const auto states = stack.states();
+  const auto cmds = stack.commands();
+  std::map<int64_t, double> t_of;
+  for (const auto& s : states) t_of[s.seq] = s.t;
+  double worst = 0;
+  for (size_t i = 1; i < cmds.size(); ++i) {
+    if (cmds[i].state_seq != cmds[i - 1].state_seq + 1) continue;
+    auto it = t_of.find(cmds[i].state_seq);
+    if (it == t_of.end() || it->second < t0 || it->second > t1) continue;
+    for (size_t j = 0; j < cmds[i].tau.size(); ++j) worst = std::max(worst, std::abs(cmds[i].tau[j] - cmds[i - 1].tau[j]));
+  }
+  return worst;
+}
+
 struct PressResult {
   double band_min = 1e9, band_max = -1e9, peak = 0, contact_t = -1;
 };
@@ -118,7 +137,9 @@ struct CaseResult {
   std::string message;   // the switch's reply
   double t0 = 0, t1 = 0;
   double rate_limited = 0;  // share of cycles under the plugin
+  double rate_limited_after_impact = 0;  // the same without the 50 ms after a contact began
   Smoothness smooth;
+  double blend_max = 0;  // N·m, the largest joint's largest |Δτ| per cycle in the switch's 200 ms blend
   PressResult press;  // contact_t < 0: no press (or no contact)
   double press_mean = 0;  // N, mean normal force after the ramp
   double tracking = 0;  // joint_pd: rad, largest joint error at the end; else mm, tip position error at the end
@@ -134,7 +155,7 @@ struct CaseResult {
 /// move (nullspace) or a 10 N press on the table (hybrid_force_position). Fatal gtest failures
 /// where the stack does not do what is asked (check HasFatalFailure()).
 inline void run_case(const Case& c, const std::string& robot, CaseResult& out) {
-  Stack stack(robot_path(robot), c.port, "lockstep", true, {}, c.can, c.plant);
+  Stack stack(robot_path(robot), c.port, c.mode, true, {}, c.can, c.plant);
   ASSERT_TRUE(enable_settled(stack, 0.5)) << stack.logs();
   const RobotDescription desc = robot_description(robot);
   const double step_bound = desc.config.torque_rate_limit * 1e-3;
@@ -230,8 +251,10 @@ inline void run_case(const Case& c, const std::string& robot, CaseResult& out) {
   out.t0 = t0;
   out.t1 = stack.now();
   out.rate_limited = rate_limited_share(stack, t0, out.t1, step_bound);
+  out.rate_limited_after_impact = rate_limited_share(stack, t0, out.t1, step_bound, press.contact_t);
   // from 0.2 s after the switch: its 200 ms blend is the supervisor's, not the plugin's
   out.smooth = smoothness(stack, t0 + 0.2, out.t1, press.contact_t);
+  out.blend_max = largest_step(stack, t0 - 0.01, t0 + 0.2);
   out.press = press;
   out.press_mean = press_mean;
   out.tracking = tracking;

@@ -99,9 +99,10 @@ class Stack {
     sup_args.insert(sup_args.end(), sup_extra.begin(), sup_extra.end());
     if (emulated_can) {
       if (!sup_extra.empty()) throw std::invalid_argument("Stack: supervisor arguments with emulated_can");
-      hal_ = spawn({bin + "/bin/torquelab", "up", "--backend", "can", "--emulate", "--mode", hal_mode, "--robot",
-                    robot_yaml, "--plugins", bin + "/plugins", "--lcm-url", url_, "--watchdog-ms", "250", "--plant", plant},
-                   log_dir_ / "up.log");
+      std::vector<std::string> up = {bin + "/bin/torquelab", "up", "--backend", "can", "--emulate", "--mode", hal_mode, "--robot",
+                    robot_yaml, "--plugins", bin + "/plugins", "--lcm-url", url_, "--plant", plant};
+      if (hal_mode == "lockstep") up.insert(up.end(), {"--watchdog-ms", "250"});
+      hal_ = spawn(up, log_dir_ / "up.log");
       wait_for([&] { return last_sup_.has_value() && last_hal_.has_value(); }, 30.0, "HAL and supervisor status");
       return;
     }
