@@ -39,7 +39,11 @@
 //     passed 100 Hz into the law's torque, p99 |Δτ| 0.33 N·m per cycle on the realistic plant; at
 //     30 Hz 0.12 (ideal plant: 0.020 either way; the impact's peak 12.2 N instead of 10.6 N).
 //     Measured with `torquelab experiment` + `summarize` on the iiwa14 press, F/T noise alone.
-//   k_i = 0 (not needed: the test measures ≈ 0.02 N RMS error; an unmodelled payload needs it).
+//   k_i = 10 /s: the integral of the force error, from contact on (clamped to ±50 N), takes out
+//     what the model does not know: with k_i = 0 an unmodelled 1 kg payload's weight rested on the
+//     table on top of the goal (23.5 N for 10 N, tests/controllers/test_robustness.cpp); with 10 /s
+//     (a 0.1 s time constant, far below the 135 rad/s contact mode) the press holds 10.4–10.7 N
+//     there, and on the ideal and realistic plants the force and the impact's peak are unchanged.
 #include "controllers/friction.h"
 #include "controllers/pose_goal.h"
 #include "controllers/task_guard.h"
@@ -77,7 +81,7 @@ class HybridForcePosition : public Controller {
         "hybrid_force_position", "1.0",
         with_task_gains(
             {{"k_f", 0.004, 0, 0.1, "s", "K_F, force-rate gain"},
-             {"k_i", 0, 0, 200, "1/s", "integral gain on the force error (0 = off)"},
+             {"k_i", 10, 0, 200, "1/s", "integral gain on the force error (0 = off)"},
              {"force_cutoff_hz", 30, 0, 500, "Hz", "first-order low-pass on F_ext (0 = off)"},
              {"approach_speed", 0.02, 0.001, 0.1, "m/s", "approach speed along the force axes"},
              {"contact_threshold", 1.0, 0.1, 50, "N", "|F_ext| on a force axis that means contact"},

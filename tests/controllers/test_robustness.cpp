@@ -164,11 +164,8 @@ std::vector<MatrixCase> matrix() {
     Expect expect;
     const char* why;
   };
-  const char* no_integral = "k_i = 0 by default: the payload's unmodelled weight (9.8 N) rests on the table on top of the goal";
   const char* light = "a 1 kg payload doubles this textbook arm's weight: hold sags it to the edge of its reach";
   const std::vector<Break> breaks = {
-      {"iiwa14", "hybrid_force_position", PlantKind::kWrongModel, Expect::kPressOff, no_integral},
-      {"iiwa14_6dof", "hybrid_force_position", PlantKind::kWrongModel, Expect::kPressOff, no_integral},
       {"planar2", "computed_torque", PlantKind::kWrongModel, Expect::kStops, light},
       {"planar3", "computed_torque", PlantKind::kWrongModel, Expect::kStops,
        "a 1 kg payload doubles this textbook arm's weight: the pose step overshoots to a HAL limit"},
