@@ -91,11 +91,19 @@ class Backend {
   /// joint rate), or how it is made from encoder counts: "backward_difference", "second_order",
   /// "tracking_observer" (docs/velocity.md).
   virtual std::string velocity_source() const = 0;
-  /// The arm's own clock at this cycle's samples, ns since its start, for joint_state_t.utime in
-  /// real time; < 0: the samples were taken at the cycle's wake-up (CAN: the drives sample on the
-  /// SYNC the cycle sends). A simulation returns its plant's time: it steps one period per cycle
-  /// however late the cycle ran, so the wall clock would misdate its states.
-  virtual int64_t sample_time_ns() const { return -1; }
+  /// When this cycle's samples were taken, for joint_state_t.utime in real time (in lockstep the
+  /// state's time is steps × period). The velocity observer divides by the states' time, so it
+  /// must be the samples' interval, not the HAL's wake-ups':
+  ///   Wake       the cycle's wake-up (the default);
+  ///   Monotonic  CLOCK_MONOTONIC ns (CAN: when the SYNC the samples answer went out: a drive
+  ///              samples on SYNC, and a late write moves the SYNC, not the wake-up);
+  ///   Own        ns on the backend's own clock since its start (the sim's plant time: it steps
+  ///              one period per cycle however late the cycle woke).
+  struct SampleTime {
+    enum class Clock : int8_t { Wake, Monotonic, Own } clock = Clock::Wake;
+    int64_t ns = 0;
+  };
+  virtual SampleTime sample_time() const { return {}; }
   /// Feedback timing (see LinkStats). Off the real-time path (status rate).
   virtual LinkStats link_stats() const { return {}; }
   /// The HAL accepted a RESET: recover what can be recovered (CAN: re-run the bring-up of a

@@ -128,13 +128,16 @@ void HalLoop::sample() {
 }
 
 void HalLoop::publish_state(int64_t now_ns) {
-  // Lockstep: plant steps × period. Real time: when the samples were taken, on the arm's clock
-  // (the sim's plant time, which one late cycle does not advance by more than a period), else the
-  // wake-up. A state's time is what a velocity estimate divides by.
-  const int64_t sample_ns = backend_.sample_time_ns();
-  const int64_t utime = opt_.mode == TimingMode::Lockstep ? steps_ * period_ns_ / 1000
-                        : sample_ns >= 0                  ? sample_ns / 1000
-                                                          : (now_ns - start_ns_) / 1000;
+  // Lockstep: plant steps × period. Real time: when the samples were taken (Backend::sample_time:
+  // the sim's plant time, the SYNC the drives answered), else the wake-up.
+  int64_t utime = (now_ns - start_ns_) / 1000;
+  if (opt_.mode == TimingMode::Lockstep) {
+    utime = steps_ * period_ns_ / 1000;
+  } else {
+    const Backend::SampleTime st = backend_.sample_time();
+    if (st.clock == Backend::SampleTime::Clock::Own) utime = st.ns / 1000;
+    if (st.clock == Backend::SampleTime::Clock::Monotonic) utime = (st.ns - start_ns_) / 1000;
+  }
   state_msg_.utime = utime;
   state_msg_.seq = steps_;
   for (int i = 0; i < n_; ++i) {

@@ -18,7 +18,7 @@
 // difference of the quantised positions over the step (what a drive that reports counts gives,
 // and the CAN backend's backward_difference), the plant's own q̇ on the first sample after a
 // reset or a jump in time.
-// Time: a state is stamped with the plant's time in real time as in lockstep (sample_time_ns):
+// Time: a state is stamped with the plant's time in real time as in lockstep (sample_time):
 // the plant steps one dt per cycle, so a HAL cycle that woke late still carries a sample dt
 // after the last, and an estimate that divides by the states' time divides by what passed.
 // Cycle (hal/devices.h): write() latches the staged torques (what the drives would apply);
@@ -68,8 +68,10 @@ class SimBackend : public hal::Backend {
   std::string velocity_source() const override {
     return plant_.encoder_resolution() > 0 ? "backward_difference" : "plant";
   }
-  /// The plant's time: the states' clock in real time too (Backend::sample_time_ns).
-  int64_t sample_time_ns() const override { return std::llround(plant_.time() * 1e9); }
+  /// The plant's time: the states' clock in real time too (Backend::sample_time).
+  SampleTime sample_time() const override {
+    return {SampleTime::Clock::Own, std::llround(plant_.time() * 1e9)};
+  }
 
   /// The plant, for tools and tests (reset to a pose, energies, contact force).
   /// The non-const accessor first completes a step latched by write().

@@ -18,7 +18,8 @@ std::unique_ptr<CanPort> open_can_port(const CanBackendConfig::Bus& bus) {
 }
 
 CanBackend::CanBackend(const CanBackendConfig& config, PortFactory ports, Clock clock)
-    : clock_(clock ? std::move(clock) : Clock([] { return monotonic_now().count(); })),
+    : monotonic_clock_(!clock),
+      clock_(clock ? std::move(clock) : Clock([] { return monotonic_now().count(); })),
       ports_(ports),
       buses_(config.buses),
       velocity_source_(config.velocity_estimate) {
@@ -53,6 +54,7 @@ hal::LinkStats CanBackend::link_stats() const {
 
 void CanBackend::reset() {
   reopen_error_.clear();
+  sync_sent_ns_ = -1;  // the SYNCs of a re-run bring-up are its own: the next state takes its wake-up
   for (size_t b = 0; b < buses_.size(); ++b) {
     if (!master_->bus_failed(b)) continue;
     try {

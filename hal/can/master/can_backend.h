@@ -46,8 +46,21 @@ class CanBackend final : public hal::Backend {
   std::string name() const override { return "can"; }
   std::vector<hal::Drive*> drives() override { return drives_; }
   hal::ForceTorqueSensor* ft_sensor() override { return master_->ft(); }
-  void read() override { master_->read(now()); }
-  void write() override { master_->write(now()); }
+  void read() override {
+    sync_answered_ns_ = sync_sent_ns_;  // read() collects the answers to the last SYNC
+    master_->read(now());
+  }
+  void write() override {
+    const int64_t t = now();
+    master_->write(t);
+    sync_sent_ns_ = t;
+  }
+  /// The SYNC this cycle's samples answer (the drives sample on it), on CLOCK_MONOTONIC; the
+  /// wake-up before the first SYNC, in lockstep (bus time) and with a clock of a test's own.
+  SampleTime sample_time() const override {
+    if (sync_answered_ns_ < 0 || lockstep() || !monotonic_clock_) return {};
+    return {SampleTime::Clock::Monotonic, sync_answered_ns_};
+  }
   bool hold_by_torque() const override { return false; }
   std::string velocity_source() const override { return velocity_source_; }  // can.yaml velocity_estimate
   hal::LinkStats link_stats() const override;
@@ -68,7 +81,9 @@ class CanBackend final : public hal::Backend {
  private:
   int64_t now() const { return lockstep() ? master_->bus_time_ns() : clock_(); }
 
+  bool monotonic_clock_ = false;  // clock_ is CLOCK_MONOTONIC (no clock was given); before clock_
   Clock clock_;
+  int64_t sync_sent_ns_ = -1, sync_answered_ns_ = -1;  // clock_ ns of the last SYNC / the one read() answered
   PortFactory ports_;
   std::vector<CanBackendConfig::Bus> buses_;
   std::string velocity_source_;

@@ -341,6 +341,36 @@ TEST(CanBackend, ReadWaitIsHonouredToWithin50us) {
   EXPECT_LT(median, 250.0 * torquelab::testing::kWallClockFactor);
 }
 
+// A state's time in real time is when the drives sampled: on the SYNC the samples answer, the one
+// the last write() sent, not the HAL's wake-up (a late write moves the SYNC, and the velocity
+// observer divides by the states' time). Before any SYNC, and with a clock of the caller's own,
+// the HAL's wake-up stands.
+TEST(CanBackend, TheSamplesAreDatedByTheSyncTheyAnswer) {
+  const std::string bus = test::bus_name("stamp");
+  HubRunner runner(bus);
+  HubNode node(bus, 5);
+  CanBackend backend(one_joint(bus, 0));
+  ASSERT_TRUE(test::wait_until([&] { return runner.hub.client_count() == 2; }));
+  backend.bring_up(std::chrono::milliseconds(5000));
+  backend.read();
+  EXPECT_EQ(backend.sample_time().clock, hal::Backend::SampleTime::Clock::Wake) << "no SYNC sent by the backend yet";
+  for (int i = 0; i < 5; ++i) {
+    const int64_t before = monotonic_now().count();
+    backend.write();
+    const int64_t after = monotonic_now().count();
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));  // a read well after the SYNC
+    backend.read();
+    const auto st = backend.sample_time();
+    ASSERT_EQ(st.clock, hal::Backend::SampleTime::Clock::Monotonic);
+    EXPECT_GE(st.ns, before) << "cycle " << i;
+    EXPECT_LE(st.ns, after) << "cycle " << i << ": dated after its SYNC went out";
+  }
+  CanBackend own_clock(one_joint(bus, 0), open_can_port, [] { return int64_t{42}; });
+  own_clock.write();
+  own_clock.read();
+  EXPECT_EQ(own_clock.sample_time().clock, hal::Backend::SampleTime::Clock::Wake);
+}
+
 // A bus that goes away (its hub exits: on SocketCAN, an interface that disappears): the next
 // read fails on that port, and every drive on it faults naming the bus and the error — the
 // HAL then holds; nothing is sent on the dead port any more, and the backend keeps running.
