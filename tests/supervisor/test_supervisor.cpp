@@ -608,56 +608,76 @@ namespace {
 // iiwa14 in hold, pushed by a known sinusoidal torque on every joint, on a plant integrated
 // exactly over each 1 ms step (q̈ constant in it) from M, c, g and the model's viscous friction,
 // the state's torque_applied being what acted over the step before it (delay 0). Its position
-// is read through one CAN count (9.6e-7 rad) and the HAL's q̇ is the backward difference. The q̇
-// the controllers saw is compared with the plant's true q̇: at 20 Hz, below a fifth of the
-// backward difference's rms error.
-TEST(SupervisorVelocityObserver, ControllersSeeTheTrueVelocityBetterThanTheBackwardDifference) {
-  const RobotDescription robot = load_robot(source_path("robots/iiwa14/robot.yaml"));
-  supervisor::Options opt;
-  opt.velocity_source = VelocityEstimate::Source::kObserver;
-  opt.velocity_observer_hz = 20;
-  opt.velocity_observer_delay = 0;
-  supervisor::Supervisor sup(robot, opt);
-  Model plant(robot);
+// is read through one CAN count (9.6e-7 rad).
+struct ObserverRig {
+  RobotDescription robot = load_robot(source_path("robots/iiwa14/robot.yaml"));
+  supervisor::Options opt = [] {
+    supervisor::Options o;
+    o.velocity_source = VelocityEstimate::Source::kObserver;
+    o.velocity_observer_hz = 20;
+    o.velocity_observer_delay = 0;
+    return o;
+  }();
+  supervisor::Supervisor sup{robot, opt};
+  Model plant{robot};
   ModelData pd = plant.make_data();
   const int n = robot.config.num_joints();
   const double h = 1e-3, count = 9.6e-7;
   const VectorN b = Eigen::Map<const Eigen::VectorXd>(robot.config.viscous_friction.data(), n);
-  ASSERT_GT(b.minCoeff(), 0) << "the test exercises the viscous term";
   VectorN q = Eigen::Map<const Eigen::VectorXd>(robot.config.home.data(), n), qd = VectorN::Zero(n);
-  plant.compute(q, qd, pd);
-  VectorN tau = pd.g;
-  std::vector<double> meas(n), prev(n), bd(n, 0.0), applied(n), tmeas(n);
-  auto read = [&](int i) { return std::round(q[i] / count) * count; };
-  for (int i = 0; i < n; ++i) meas[i] = prev[i] = read(i);
-  double sq_obs = 0, sq_bd = 0;
-  int counted = 0;
-  for (int64_t k = 0; k < 3000; ++k) {
+  VectorN tau;  // what acts over the next step
+  std::vector<double> applied = std::vector<double>(n), tmeas = std::vector<double>(n);
+  ObserverRig() {
+    plant.compute(q, qd, pd);
+    tau = pd.g;
+  }
+  double read(int i) const { return std::round(q[i] / count) * count; }
+  /// State k (positions `meas`, HAL q̇ `hal_qd`) through the supervisor.
+  CycleResult cycle(int64_t k, const std::vector<double>& meas, const std::vector<double>& hal_qd) {
     for (int i = 0; i < n; ++i) applied[i] = tmeas[i] = tau[i];
-    const supervisor::JointStateView v{1000 * (k + 1), k, n, meas.data(), bd.data(), tmeas.data(), applied.data()};
-    ASSERT_EQ(sup.cycle(v, nullptr, false), CycleResult::kOk);
-    if (k >= 500)  // after the start (the observer starts from the HAL's q̇)
-      for (int i = 0; i < n; ++i) {
-        sq_obs += std::pow(sup.velocity_in_use()[i] - qd[i], 2);
-        sq_bd += std::pow(bd[i] - qd[i], 2);
-        ++counted;
-      }
-    // what acts over the next step: the command plus the push
+    const supervisor::JointStateView v{1000 * (k + 1), k, n, meas.data(), hal_qd.data(), tmeas.data(),
+                                       applied.data()};
+    return sup.cycle(v, nullptr, false);
+  }
+  /// The command plus the push acts over the next step of state k.
+  void step(int64_t k) {
     for (int i = 0; i < n; ++i) tau[i] = sup.torque()[i] + 0.5 * std::sin(2 * M_PI * 1.5 * k * h + i);
     plant.compute(q, qd, pd);
     const VectorN qdd = pd.M_inv * (tau - pd.c - pd.g - b.cwiseProduct(qd));
     q += h * qd + 0.5 * h * h * qdd;
     qd += h * qdd;
+  }
+};
+
+// The q̇ the controllers saw against the plant's true q̇, the HAL's q̇ being the backward
+// difference: at 20 Hz, below a fifth of the backward difference's rms error.
+TEST(SupervisorVelocityObserver, ControllersSeeTheTrueVelocityBetterThanTheBackwardDifference) {
+  ObserverRig r;
+  const int n = r.n;
+  ASSERT_GT(r.b.minCoeff(), 0) << "the test exercises the viscous term";
+  std::vector<double> meas(n), prev(n), bd(n, 0.0);
+  for (int i = 0; i < n; ++i) meas[i] = prev[i] = r.read(i);
+  double sq_obs = 0, sq_bd = 0;
+  int counted = 0;
+  for (int64_t k = 0; k < 3000; ++k) {
+    ASSERT_EQ(r.cycle(k, meas, bd), CycleResult::kOk);
+    if (k >= 500)  // after the start (the observer starts from the HAL's q̇)
+      for (int i = 0; i < n; ++i) {
+        sq_obs += std::pow(r.sup.velocity_in_use()[i] - r.qd[i], 2);
+        sq_bd += std::pow(bd[i] - r.qd[i], 2);
+        ++counted;
+      }
+    r.step(k);
     for (int i = 0; i < n; ++i) {
       prev[i] = meas[i];
-      meas[i] = read(i);
-      bd[i] = (meas[i] - prev[i]) / h;
+      meas[i] = r.read(i);
+      bd[i] = (meas[i] - prev[i]) / r.h;
     }
   }
   const double rms_obs = std::sqrt(sq_obs / counted), rms_bd = std::sqrt(sq_bd / counted);
   std::printf("rms q̇ error through the supervisor: observer %.3g rad/s, backward difference %.3g rad/s\n", rms_obs,
               rms_bd);
-  EXPECT_GT(rms_bd, 0.2 * count / h) << "the counts must flicker";
+  EXPECT_GT(rms_bd, 0.2 * r.count / r.h) << "the counts must flicker";
   EXPECT_LT(rms_obs, rms_bd / 5);
 }
 // A late drive answer: on the CAN path the HAL then publishes the previous sample again, the
@@ -666,45 +686,25 @@ TEST(SupervisorVelocityObserver, ControllersSeeTheTrueVelocityBetterThanTheBackw
 // read a stop. Its q̇ error over the next 100 states stays within twice its worst of the 500
 // before; correcting with the stale positions made it 500 times that (0.027 rad/s).
 TEST(SupervisorVelocityObserver, AStaleSampleIsPredictedThroughNotReadAsAStop) {
-  const RobotDescription robot = load_robot(source_path("robots/iiwa14/robot.yaml"));
-  supervisor::Options opt;
-  opt.velocity_source = VelocityEstimate::Source::kObserver;
-  opt.velocity_observer_hz = 20;
-  opt.velocity_observer_delay = 0;
-  supervisor::Supervisor sup(robot, opt);
-  Model plant(robot);
-  ModelData pd = plant.make_data();
-  const int n = robot.config.num_joints();
-  const double h = 1e-3, count = 9.6e-7;
-  const VectorN b = Eigen::Map<const Eigen::VectorXd>(robot.config.viscous_friction.data(), n);
-  VectorN q = Eigen::Map<const Eigen::VectorXd>(robot.config.home.data(), n), qd = VectorN::Zero(n);
-  plant.compute(q, qd, pd);
-  VectorN tau = pd.g;
-  std::vector<double> meas(n), held(n), bd(n, 0.0), applied(n), tmeas(n);
-  auto read = [&](int i) { return std::round(q[i] / count) * count; };
-  for (int i = 0; i < n; ++i) meas[i] = read(i);
+  ObserverRig r;
+  const int n = r.n;
+  std::vector<double> meas(n), held(n), bd(n, 0.0);
+  for (int i = 0; i < n; ++i) meas[i] = r.read(i);
   double err_before = 0, err_after = 0;
   for (int64_t k = 0; k < 1600; ++k) {
-    for (int i = 0; i < n; ++i) applied[i] = tmeas[i] = tau[i];
     if (k == 1499) held = meas;
     const bool stale = k == 1500 || k == 1501;
-    const supervisor::JointStateView v{1000 * (k + 1), k, n, stale ? held.data() : meas.data(), bd.data(),
-                                       tmeas.data(), applied.data()};
-    ASSERT_EQ(sup.cycle(v, nullptr, false), CycleResult::kOk);
+    ASSERT_EQ(r.cycle(k, stale ? held : meas, bd), CycleResult::kOk);
     double err = 0;
-    for (int i = 0; i < n; ++i) err = std::max(err, std::abs(sup.velocity_in_use()[i] - qd[i]));
+    for (int i = 0; i < n; ++i) err = std::max(err, std::abs(r.sup.velocity_in_use()[i] - r.qd[i]));
     if (k >= 1000 && k < 1500) err_before = std::max(err_before, err);
     if (k >= 1500) err_after = std::max(err_after, err);
-    for (int i = 0; i < n; ++i) tau[i] = sup.torque()[i] + 0.5 * std::sin(2 * M_PI * 1.5 * k * h + i);
-    plant.compute(q, qd, pd);
-    const VectorN qdd = pd.M_inv * (tau - pd.c - pd.g - b.cwiseProduct(qd));
-    q += h * qd + 0.5 * h * h * qdd;
-    qd += h * qdd;
-    for (int i = 0; i < n; ++i) meas[i] = read(i);
+    r.step(k);
+    for (int i = 0; i < n; ++i) meas[i] = r.read(i);
   }
   std::printf("stale samples: q̇ error worst before %.3g rad/s, after %.3g rad/s; predicted through %lld\n",
-              err_before, err_after, static_cast<long long>(sup.stale_samples()));
-  EXPECT_EQ(sup.stale_samples(), 2);
+              err_before, err_after, static_cast<long long>(r.sup.stale_samples()));
+  EXPECT_EQ(r.sup.stale_samples(), 2);
   EXPECT_LE(err_after, 2 * err_before);
 }
 
