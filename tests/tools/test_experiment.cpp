@@ -162,16 +162,22 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
   int states = 0, enabled_states = 0, commands = 0;
   std::vector<double> prev_command;  // the commanded torque, for the |Δτ| plot's check
   double largest_step = 0;
-  double last_commanded_t = -1, first_t = -1, last_state_t = -1, max_gap_s = 0;
+  // The runner's `wait: 2` is wall time; the states' time is the simulated arm's, which a HAL that
+  // skips cycles on a loaded host (its states then carry the plant's time, 1 ms per cycle) puts
+  // behind the wall clock. So the run's span is judged on the logger's wall-clock timestamps, and
+  // holes in the recording on the states' time.
+  double last_commanded_t = -1, first_t = -1, last_state_t = -1, last_hal_t = -1, max_gap_s = 0;
   while (const lcm::LogEvent* ev = log.readNextEvent()) {
     if (ev->channel == channels::joint_state("ARM")) {
       joint_state_t m;
       if (m.decode(ev->data, 0, ev->datalen) != ev->datalen) continue;
-      if (first_t < 0) first_t = m.utime * 1e-6;
-      if (last_state_t >= 0) max_gap_s = std::max(max_gap_s, m.utime * 1e-6 - last_state_t);
-      last_state_t = m.utime * 1e-6;
+      const double wall_t = static_cast<double>(ev->timestamp) * 1e-6;
+      if (first_t < 0) first_t = wall_t;
+      if (last_hal_t >= 0) max_gap_s = std::max(max_gap_s, m.utime * 1e-6 - last_hal_t);
+      last_hal_t = m.utime * 1e-6;
+      last_state_t = wall_t;
       if (m.hal_state == 1) {  // ENABLED
-        last = m, last_commanded_t = m.utime * 1e-6;
+        last = m, last_commanded_t = wall_t;
         ++enabled_states;
         if (applied_after_enable.size() < 60) applied_after_enable.push_back(m.torque_applied);
       }
@@ -186,14 +192,14 @@ TEST(Experiment, RunsTheStackRecordsItAndReachesTheGoal) {
       prev_command = c.torque;
     }
   }
-  // The recording holds the whole run: more than the 2 s wait in HAL time, with no hole. Before, a fixed 2000 states: a real-time HAL on a loaded host published 1990 in
+  // The recording holds the whole run: more than the 2 s wait, with no hole. Before, a fixed 2000 states: a real-time HAL on a loaded host published 1990 in
   // a run that spanned more than 2 s (CI). Wall-clock throughput: a sanitizer build's HAL does not
   // keep 1 kHz (support/sanitized.h).
   const double span_s = last_state_t - first_t;
   EXPECT_GT(span_s, 2.0) << "the recording should hold the whole run (the 2 s wait and more)";
   EXPECT_LT(max_gap_s, 0.1) << "a hole in the recording";
   EXPECT_GT(states, 0.5 * span_s * 1000 * torquelab::testing::kThroughputShare)
-      << "states recorded over " << span_s << " s of HAL time at 1 kHz";
+      << "states recorded over " << span_s << " s at 1 kHz";
   // The commands are in the recording, through the enabled part of the run. Counted against the
   // enabled states recorded, not against a wall-clock rate: a fixed 1500 (half of 3 s at 1 kHz) was
   // missed on loaded CI hosts (1451 in release, 739 of 750 under ASan), where the supervisor,
