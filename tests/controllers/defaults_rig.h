@@ -95,22 +95,6 @@ inline Smoothness smoothness(Stack& stack, double t0, double t1, double impact_t
   return r;
 }
 
-/// The largest joint's largest |Δτ| between consecutive commands whose states lie in [t0, t1].
-inline double largest_step(Stack& stack, double t0, double t1) {
-  const auto states = stack.states();
-  const auto cmds = stack.commands();
-  std::map<int64_t, double> t_of;
-  for (const auto& s : states) t_of[s.seq] = s.t;
-  double worst = 0;
-  for (size_t i = 1; i < cmds.size(); ++i) {
-    if (cmds[i].state_seq != cmds[i - 1].state_seq + 1) continue;
-    auto it = t_of.find(cmds[i].state_seq);
-    if (it == t_of.end() || it->second < t0 || it->second > t1) continue;
-    for (size_t j = 0; j < cmds[i].tau.size(); ++j) worst = std::max(worst, std::abs(cmds[i].tau[j] - cmds[i - 1].tau[j]));
-  }
-  return worst;
-}
-
 struct PressResult {
   double band_min = 1e9, band_max = -1e9, peak = 0, contact_t = -1;
 };
@@ -254,7 +238,7 @@ inline void run_case(const Case& c, const std::string& robot, CaseResult& out) {
   out.rate_limited_after_impact = rate_limited_share(stack, t0, out.t1, step_bound, press.contact_t);
   // from 0.2 s after the switch: its 200 ms blend is the supervisor's, not the plugin's
   out.smooth = smoothness(stack, t0 + 0.2, out.t1, press.contact_t);
-  out.blend_max = largest_step(stack, t0 - 0.01, t0 + 0.2);
+  out.blend_max = max_command_step(stack, t0 - 0.01, t0 + 0.2);
   out.press = press;
   out.press_mean = press_mean;
   out.tracking = tracking;
