@@ -155,7 +155,7 @@ void HalLoop::publish_state(int64_t now_ns) {
   }
   ft_msg_.status = static_cast<int8_t>(wrench_.status);
   core_.on_state_published(steps_);
-  publish_ns_[steps_ & 255] = monotonic_ns();  // latency starts as the state leaves, not at the wake
+  publish_ns_[steps_ & 255] = this->now_ns();  // latency starts as the state leaves, not at the wake
   // Wrench first: the joint state is what starts a supervisor cycle, so the same cycle's F/T
   // reading is already queued when it arrives (not the previous cycle's).
   lcm_.publish(ft_msg_);
@@ -204,10 +204,11 @@ void HalLoop::decide(bool write) {
   backend_.write();
   applied_ = tau_;
   ++steps_;
+  if (coop_) virtual_ns_ += period_ns_;
 }
 
 void HalLoop::on_command(const joint_command_t& m) {
-  const int64_t now = monotonic_ns();
+  const int64_t now = now_ns();
   if (m.state_seq >= 0 && m.state_seq <= steps_ && steps_ - m.state_seq < 256)
     latency_win_.add(static_cast<double>(now - publish_ns_[m.state_seq & 255]) * 1e-3);
   CommandView v{m.state_seq, m.lease, m.num_joints, std::span<const double>(m.torque)};
@@ -228,11 +229,11 @@ void HalLoop::on_request(const hal_request_t& m) {
                        : !request_ok_ ? "RUN_TO refused: steps " + std::to_string(m.steps) + " (expected >= -1)"
                                       : "running to step " + std::to_string(run_to_);
     if (!request_ok_) last_error_ = request_message_;
-    maybe_publish_status(monotonic_ns(), true);
+    maybe_publish_status(now_ns(), true);
     return;
   }
   RequestView v{m.request_id, m.kind, m.requester, m.lease};
-  RequestResult r = core_.on_request(v, safety_time(monotonic_ns()));
+  RequestResult r = core_.on_request(v, safety_time(now_ns()));
   if (r.ok && m.kind == hal_request_t::TARE) {
     if (ft_) {
       ft_->tare();
@@ -246,20 +247,20 @@ void HalLoop::on_request(const hal_request_t& m) {
   request_id_ = m.request_id;
   request_ok_ = r.ok;
   request_message_ = r.message;
-  maybe_publish_status(monotonic_ns(), true);
+  maybe_publish_status(now_ns(), true);
 }
 
 void HalLoop::on_malformed(const std::string& what) { last_error_ = what; }
 
 void HalLoop::on_other_hal(const hal_status_t& m) {
   const bool first = core_.counters().other_owner_heard == 0;
-  core_.on_other_owner(owner::describe(m), safety_time(monotonic_ns()));
+  core_.on_other_owner(owner::describe(m), safety_time(now_ns()));
   if (first)
     std::fprintf(stderr,
                  "torquelab-hal: another HAL publishes on %s (%s): holding, ENABLE refused while it is heard; "
                  "stop one of them, or run them on different --prefix or LCM ports\n",
                  channels::hal_status(opt_.prefix).c_str(), core_.other_owner().c_str());
-  maybe_publish_status(monotonic_ns(), true);
+  maybe_publish_status(now_ns(), true);
 }
 
 void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
@@ -326,14 +327,14 @@ void HalLoop::maybe_publish_status(int64_t now_ns, bool force) {
 }
 
 void HalLoop::run_one_cycle() {
-  if (start_ns_ == 0) start_ns_ = monotonic_ns();
+  if (start_ns_ == 0) start_ns_ = now_ns();
   sample();
-  const int64_t t = monotonic_ns();
+  const int64_t t = now_ns();
   supervise(t);
   publish_state(t);
   lcm_.drain();
   decide(true);
-  maybe_publish_status(monotonic_ns(), false);
+  maybe_publish_status(now_ns(), false);
 }
 
 double HalLoop::safety_time(int64_t now_ns) const {
@@ -344,22 +345,38 @@ double HalLoop::safety_time(int64_t now_ns) const {
 void HalLoop::wait_at_gate(const std::atomic<bool>& stop) {
   if (gate_open()) return;
   paused_ = true;
-  pause_start_ns_ = monotonic_ns();
-  maybe_publish_status(monotonic_ns(), true);
+  pause_start_ns_ = now_ns();
+  maybe_publish_status(now_ns(), true);
   // Requests still count here (disable, estop); a state change ends the wait, so the step the
   // safety core asks for (hold) is not blocked behind the gate.
   const HalState at = core_.state();
   while (!stop.load() && !gate_open() && core_.state() == at) {
-    lcm_.wait_until(monotonic_ns() + 50'000'000, [&] { return stop.load() || gate_open() || core_.state() != at; });
-    maybe_publish_status(monotonic_ns(), false);  // the status keeps its rate while the plant waits
+    lcm_.wait_until(now_ns() + 50'000'000, [&] { return stop.load() || gate_open() || core_.state() != at; });
+    maybe_publish_status(now_ns(), false);  // the status keeps its rate while the plant waits
   }
-  paused_ns_ += monotonic_ns() - pause_start_ns_;
+  paused_ns_ += now_ns() - pause_start_ns_;
   paused_ = false;
 }
 
-void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
+int64_t HalLoop::now_ns() const { return coop_ ? virtual_ns_ : monotonic_ns(); }
+
+template <typename Done>
+void HalLoop::wait(int64_t deadline_ns, Done done) {
+  if (!coop_) {
+    lcm_.wait_until(deadline_ns, done);
+    return;
+  }
+  for (;;) {
+    lcm_.drain();
+    if (done()) return;
+    if (!coop_->run_others()) break;  // nothing else can happen: the deadline comes at once
+  }
+  virtual_ns_ = std::max(virtual_ns_, deadline_ns);
+}
+
+HalLoop::Lockstep HalLoop::lockstep_publish(const std::atomic<bool>& stop) {
   sample();
-  const int64_t t_pub = monotonic_ns();
+  const int64_t t_pub = now_ns();
   supervise(t_pub);  // limits and faults show in the state published now
   publish_state(t_pub);
   answered_ = false;
@@ -369,29 +386,79 @@ void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
   lcm_.drain();  // a command answering this seq may already be queued (re-published state)
   if (enabled_at_publish && core_.state() == HalState::Enabled) {
     auto done = [&] { return answered_ || core_.state() != HalState::Enabled || stop.load(); };
-    if (!done()) lcm_.wait_until(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);
-    if (stop.load()) return;
-    supervise(monotonic_ns());          // no answer in time: the watchdog trips → a HOLD step
-    if (answered_) wait_at_gate(stop);  // answered: no watchdog while the gate holds the plant
-    if (stop.load()) return;
-    decide(gate_open() || core_.state() != HalState::Enabled);
-  } else {
-    lcm_.wait_until(t_pub + period_ns_, [&] { return stop.load() || core_.state() == HalState::Enabled; });
-    supervise(monotonic_ns());
-    // DISABLED: time frozen, the state is re-published next round. HOLD/ESTOP/FAULT: one step
-    // under hold. Became ENABLED during the wait: nothing moves before the answer to the
-    // re-published state.
-    if (core_.state() == HalState::Disabled) {
-      decide(false);
-    } else if (core_.state() != HalState::Enabled) {
-      decide(gate_open());
-    }
+    if (!done()) wait(t_pub + static_cast<int64_t>(opt_.watchdog_timeout * 1e9), done);
+    if (stop.load()) return Lockstep::Stopped;
+    supervise(now_ns());  // no answer in time: the watchdog trips → a HOLD step
+    // Answered: the gate may hold the plant here (no watchdog while it does).
+    return answered_ ? Lockstep::AnsweredAtGate : Lockstep::Enabled;
   }
-  maybe_publish_status(monotonic_ns(), false);
+  wait(t_pub + period_ns_, [&] { return stop.load() || core_.state() == HalState::Enabled; });
+  supervise(now_ns());
+  return Lockstep::NotEnabled;
+}
+
+void HalLoop::lockstep_step(Lockstep k) {
+  switch (k) {
+    case Lockstep::Stopped: return;
+    case Lockstep::AnsweredAtGate:
+    case Lockstep::Enabled: decide(gate_open() || core_.state() != HalState::Enabled); break;
+    case Lockstep::NotEnabled:
+      // DISABLED: time frozen, the state is re-published next round. HOLD/ESTOP/FAULT: one step
+      // under hold. Became ENABLED during the wait: nothing moves before the answer to the
+      // re-published state.
+      if (core_.state() == HalState::Disabled) {
+        decide(false);
+      } else if (core_.state() != HalState::Enabled) {
+        decide(gate_open());
+      }
+      break;
+  }
+  maybe_publish_status(now_ns(), false);
+}
+
+void HalLoop::cycle_lockstep(const std::atomic<bool>& stop) {
+  const Lockstep k = lockstep_publish(stop);
+  if (k == Lockstep::Stopped) return;
+  if (k == Lockstep::AnsweredAtGate) {
+    wait_at_gate(stop);
+    if (stop.load()) return;
+  }
+  lockstep_step(k);
+}
+
+void HalLoop::set_cooperative(Cooperative& others) {
+  if (opt_.mode != TimingMode::Lockstep)
+    throw std::logic_error("HalLoop::set_cooperative: lockstep only (real time is paced by the clock)");
+  coop_ = &others;
+  virtual_ns_ = 1'000'000'000;  // not 0: clients take a zero time for "never"
+  start_ns_ = virtual_ns_;
+  next_status_ns_ = start_ns_;
+}
+
+bool HalLoop::step_cooperative() {
+  if (pending_ != Lockstep::Stopped) {
+    // wait_at_gate's end: the gate opened, or the state changed (a request handled meanwhile).
+    if (!gate_open() && core_.state() == pending_state_) return false;
+    paused_ = false;
+    const Lockstep k = pending_;
+    pending_ = Lockstep::Stopped;
+    lockstep_step(k);
+    return true;
+  }
+  const Lockstep k = lockstep_publish(never_stop_);
+  if (k == Lockstep::AnsweredAtGate && !gate_open()) {
+    pending_ = k;
+    pending_state_ = core_.state();
+    paused_ = true;
+    maybe_publish_status(now_ns(), true);
+    return true;
+  }
+  lockstep_step(k);
+  return true;
 }
 
 void HalLoop::run(const std::atomic<bool>& stop) {
-  start_ns_ = monotonic_ns();
+  start_ns_ = now_ns();
   next_status_ns_ = start_ns_;
   auto more = [&] { return !stop.load() && (opt_.max_steps < 0 || steps_ < opt_.max_steps); };
   if (opt_.mode == TimingMode::Lockstep) {
@@ -417,11 +484,11 @@ void HalLoop::run(const std::atomic<bool>& stop) {
       if (w.overrun) ++timing_.overruns;
       timing_.skipped_slots = pacer.skipped_slots();
       auto part = [&](RunTiming::Part p, int64_t& t) {
-        const int64_t now = monotonic_ns();
+        const int64_t now = now_ns();
         timing_.slowest_ns[p] = std::max(timing_.slowest_ns[p], now - t);
         t = now;
       };
-      int64_t t = monotonic_ns();
+      int64_t t = now_ns();
       sample();
       part(RunTiming::Read, t);
       supervise(w.wake_ns);
@@ -444,12 +511,12 @@ void HalLoop::run(const std::atomic<bool>& stop) {
       }
       decide(true);
       part(RunTiming::Write, t);
-      maybe_publish_status(monotonic_ns(), false);
+      maybe_publish_status(now_ns(), false);
       part(RunTiming::Status, t);
     }
   }
   shutdown();
-  maybe_publish_status(monotonic_ns(), true);
+  maybe_publish_status(now_ns(), true);
 }
 
 void HalLoop::shutdown() {

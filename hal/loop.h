@@ -57,6 +57,17 @@ namespace torquelab::hal {
 
 enum class TimingMode { Realtime, Lockstep };
 
+/// One thread for the HAL and its clients (`torquelab experiment --in-process`: the HAL, the
+/// supervisor and the runner on one memq:// LCM instance): what the lockstep loop does where it
+/// would block on its socket. See HalLoop::set_cooperative.
+class Cooperative {
+ public:
+  virtual ~Cooperative() = default;
+  /// Lets the rest of the process act once (the supervisor's cycle, its service work) on what the
+  /// shared LCM instance has delivered; false when it had nothing to do.
+  virtual bool run_others() = 0;
+};
+
 struct LoopOptions {
   std::string prefix = "ARM";
   TimingMode mode = TimingMode::Realtime;
@@ -103,10 +114,28 @@ class HalLoop : private HalLcm::Sink {
   /// Drives off, zero torque written.
   void shutdown();
 
+  /// Lockstep only (throws std::logic_error otherwise), before the first cycle: the loop never
+  /// blocks. Its waits drain the LCM instance and call `others.run_others()` until what they wait
+  /// for has happened or nothing more can happen; then the wait's deadline is reached at once.
+  /// The loop's clock (safety core, status rate, joint_state_t.utime as before) is simulated:
+  /// a period per plant step, plus the deadlines of waits that ran out (the watchdog while no
+  /// answer can come, the real-time pace while disabled). The run is then a function of what the
+  /// clients send, not of the host.
+  void set_cooperative(Cooperative& others);
+  /// Cooperative: one lockstep cycle (state published, answer awaited, plant stepped), or its
+  /// second half once the gate (RUN_TO) opens. False while the plant waits at the gate.
+  bool step_cooperative();
+  /// Publishes <P>_HAL_STATUS now (a client waits for one while the cooperative clock stands).
+  void publish_status_now() { maybe_publish_status(now_ns(), true); }
+  /// The loop's clock, ns: monotonic; cooperative: simulated (set_cooperative).
+  int64_t now_ns() const;
+
   const SafetyCore& core() const { return core_; }
   const RunTiming& timing() const { return timing_; }
   const std::vector<std::string>& realtime_warnings() const { return rt_warnings_; }
   int64_t steps() const { return steps_; }
+  /// Lockstep: the plant waits at the gate (RUN_TO) with the current state answered.
+  bool paused() const { return paused_; }
   const hal_status_t& last_status() const { return status_; }
 
  private:
@@ -122,6 +151,13 @@ class HalLoop : private HalLcm::Sink {
   void apply_mode(DriveMode mode);
   void maybe_publish_status(int64_t now_ns, bool force);
   void cycle_lockstep(const std::atomic<bool>& stop);
+  // A lockstep cycle in two halves, the gate between them: publish the state and wait for its
+  // answer; then step (or not) as the state and the gate say.
+  enum class Lockstep { Stopped, AnsweredAtGate, Enabled, NotEnabled };
+  Lockstep lockstep_publish(const std::atomic<bool>& stop);
+  void lockstep_step(Lockstep k);
+  template <typename Done>
+  void wait(int64_t deadline_ns, Done done);
 
   Backend& backend_;
   std::vector<Drive*> drives_;
@@ -170,6 +206,12 @@ class HalLoop : private HalLcm::Sink {
   Window period_win_, jitter_win_, latency_win_;
   int64_t last_wake_ns_ = 0;
   RunTiming timing_;
+
+  Cooperative* coop_ = nullptr;  // set_cooperative
+  int64_t virtual_ns_ = 0;       // the cooperative clock
+  Lockstep pending_ = Lockstep::Stopped;  // cooperative: the cycle's second half waits at the gate
+  HalState pending_state_ = HalState::Disabled;
+  const std::atomic<bool> never_stop_{false};
 };
 
 }  // namespace torquelab::hal

@@ -44,7 +44,8 @@ target_include_directories(torquelab_cli11 SYSTEM PUBLIC ${CLI11_INCLUDE_DIR})
 add_executable(torquelab torquelab/main.cpp torquelab/cli_spec.cpp torquelab/cmd_model.cpp torquelab/args.cpp
                torquelab/cmd_stack.cpp torquelab/cmd_up.cpp torquelab/cmd_log.cpp torquelab/cmd_spy.cpp
                torquelab/cmd_experiment.cpp torquelab/cmd_sweep.cpp torquelab/cmd_export.cpp torquelab/cmd_doctor.cpp
-               torquelab/cmd_check_plugin.cpp torquelab/cmd_new_controller.cpp)
+               torquelab/cmd_check_plugin.cpp torquelab/cmd_new_controller.cpp torquelab/in_process.cpp
+               torquelab/in_process_stack.cpp)
 # The tree's `git describe` when the build was configured: what an installed program records in a
 # run's metadata (a build-tree program asks git at run time).
 execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} describe --always --dirty --tags
@@ -60,7 +61,9 @@ set_target_properties(torquelab PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BI
 target_link_libraries(torquelab PRIVATE torquelab_experiment_file torquelab_model torquelab_lcmtypes
                       nlohmann_json::nlohmann_json yaml-cpp torquelab_export torquelab_doctor_rules
                       torquelab_hal torquelab_can_master torquelab_elf torquelab_supervisor_core torquelab_cli11
-                      torquelab_alloc_guard)
+                      torquelab_alloc_guard
+                      # `torquelab experiment --in-process`: the HAL's sim backend and the supervisor's node
+                      torquelab_sim torquelab_supervisor_lcm)
 
 # Bash completion of the three programs a person types, generated from their CLI11 definitions
 # (torquelab completion bash, torquelab-hal --bash-completion, torquelab-supervisor

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <functional>
 #include <lcm/lcm-cpp.hpp>
 #include <mutex>
 #include <optional>
@@ -41,7 +42,6 @@ int64_t wall_us() {
   return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 void make_lcm(std::optional<lcm::LCM>& l, const std::string& url) {
   l.emplace(url);
@@ -92,8 +92,14 @@ struct Node::Impl {
     to_service(Inbound::SupervisorStatus, rb);
   }
 
+  // The process's clock (ns): steady; cooperative (Node::attach), the HAL's simulated time. The
+  // latency measurement stays on the steady clock (it measures this host's compute).
+  std::function<int64_t()> clock_ns = [] { return Clock::now().time_since_epoch().count(); };
+  std::function<bool()> pump;  // cooperative: lets the HAL answer while a request waits for it
+
   // ---- control thread ----
-  std::optional<lcm::LCM> ctl;
+  std::optional<lcm::LCM> ctl_own;
+  lcm::LCM* ctl = nullptr;
   // Set once the control thread has subscribed (LCM's UDP socket joins the group at the first
   // subscribe): the service thread publishes no status before, because a client takes the first
   // status as "the supervisor is up" and sends its request at once. Before this, a request sent
@@ -107,6 +113,7 @@ struct Node::Impl {
   WrenchReading ft;
   bool have_state = false, have_ft = false;
   Clock::time_point state_received;
+  int64_t state_received_ns = 0;  // clock_ns()
   joint_command_t cmd_msg;
   std::vector<uint8_t> cmd_buf;
   std::string cmd_channel;
@@ -136,6 +143,7 @@ struct Node::Impl {
     std::swap(state_msg, state_scratch);  // vectors swap their buffers: no allocation
     have_state = true;
     state_received = Clock::now();
+    state_received_ns = clock_ns();
   }
   void on_ft(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (ft_scratch.decode(rb->data, 0, rb->data_size) != static_cast<int>(rb->data_size)) {
@@ -147,7 +155,7 @@ struct Node::Impl {
     have_ft = true;
   }
 
-  void control_loop(const std::atomic<bool>& stop) {
+  void control_setup() {
     const int n = core.num_joints();
     cmd_msg.num_joints = n;
     cmd_msg.torque.assign(n, 0.0);
@@ -178,15 +186,27 @@ struct Node::Impl {
       listening = true;
     }
     listening_cv.notify_all();
+  }
+
+  void control_loop(const std::atomic<bool>& stop) {
+    control_setup();
     while (!stop.load()) {
       // Block until one message is handled (never spin on a readable descriptor: at SCHED_FIFO
       // that would starve the ordinary threads of this core), then drain to the newest state.
       if (ctl->handleTimeout(50) <= 0) continue;
       while (ctl->handleTimeout(0) > 0) {
       }
-      if (!have_state) continue;
+      control_once();
+    }
+  }
+
+  /// One control cycle on the newest state, if one came since the last; false if none did.
+  bool control_once() {
+    const int n = core.num_joints();
+    {
+      if (!have_state) return false;
       have_state = false;
-      last_state_ns.store(state_received.time_since_epoch().count());
+      last_state_ns.store(state_received_ns);
       const WrenchReading* ftp = nullptr;
       if (have_ft) {
         ft = wrench_reading(ft_msg);
@@ -208,7 +228,7 @@ struct Node::Impl {
         bad_content_joints.store(v.num_joints);
         bad_content.fetch_add(1);
       }
-      if (r != CycleResult::kOk || !commanding_now) continue;
+      if (r != CycleResult::kOk || !commanding_now) return true;
       const VectorN& tau = core.torque();
       cmd_msg.utime = wall_us();
       cmd_msg.state_seq = state_msg.seq;
@@ -220,10 +240,12 @@ struct Node::Impl {
       published.fetch_add(1, std::memory_order_relaxed);
       latency_us.push(std::chrono::duration<double, std::micro>(Clock::now() - state_received).count());
     }
+    return true;
   }
 
   // ---- service thread ----
-  std::optional<lcm::LCM> svc;     // publish only: never subscribed, so it has no receive thread
+  std::optional<lcm::LCM> svc_own;  // publish only: never subscribed, so it has no receive thread
+  lcm::LCM* svc = nullptr;
   std::optional<LeaseClient> hal;  // the HAL's lease protocol (made in the constructor)
   RivalOwner rival{1.0};
   std::optional<StaleWatch> stale;
@@ -234,16 +256,16 @@ struct Node::Impl {
   std::string reply_msg;
   int64_t reply_utime = -1;
   std::string note;  // node-side reason (stale state, lease lost), shown as fallback reason
-  const Clock::time_point epoch = Clock::now();
-  double now() const { return since(epoch); }  // s, the pieces' clock
+  int64_t epoch_ns = 0;  // clock_ns() at the start
+  double now() const { return static_cast<double>(clock_ns() - epoch_ns) * 1e-9; }  // s, the pieces' clock
 
   /// Decodes and dispatches what the control thread handed over; waits up to `timeout_ms` for
   /// something to arrive. A malformed message is reported and dropped.
-  void serve_inbox(int timeout_ms) {
+  bool serve_inbox(int timeout_ms) {
     std::deque<Raw> got;
     {
       std::unique_lock<std::mutex> l(inbox_mu);
-      if (inbox.empty()) inbox_cv.wait_for(l, std::chrono::milliseconds(timeout_ms));
+      if (inbox.empty() && timeout_ms > 0) inbox_cv.wait_for(l, std::chrono::milliseconds(timeout_ms));
       got.swap(inbox);
     }
     for (const Raw& r : got) {
@@ -284,6 +306,7 @@ struct Node::Impl {
         }
       }
     }
+    return !got.empty();
   }
   int64_t malformed_count = 0;
   std::string last_error;
@@ -362,6 +385,13 @@ struct Node::Impl {
   template <typename Waiting>
   void await_hal(Waiting waiting) {
     while (waiting() && !hal->echo() && !hal->expired(now())) {
+      if (pump) {  // cooperative: the HAL answers in the drain; nothing left to drain, no answer will come
+        const bool moved = pump();
+        const bool served = serve_inbox(0);
+        hal->poll(now());
+        if (!moved && !served) break;
+        continue;
+      }
       serve_inbox(10);
       hal->poll(now());
     }
@@ -478,7 +508,7 @@ struct Node::Impl {
   void check_stale() {
     const int64_t ns = last_state_ns.load();
     if (ns == 0) return;
-    const double age = std::chrono::duration<double>(Clock::now().time_since_epoch() - Clock::duration(ns)).count();
+    const double age = static_cast<double>(clock_ns() - ns) * 1e-9;
     if (stale->check(age) != StaleWatch::Change::kBecameStale) return;
     const bool was = hal->stop();
     char buf[160];
@@ -487,13 +517,16 @@ struct Node::Impl {
     stopped(buf, true);
   }
 
-  void service_loop(const std::atomic<bool>& stop) {
-    const double status_period = 1.0 / opt.status_rate;
-    Clock::time_point last_status = Clock::now();
-    while (!stop.load()) {
-      serve_inbox(5);
-      collect_control_errors();
-      check_stale();
+  int64_t last_status_ns = 0;
+  bool servicing = false;  // attached: inside service_once (Node::poll)
+  /// One round of the service work, waiting up to `timeout_ms` for the inbox; false when there
+  /// was nothing to do.
+  bool service_once(int timeout_ms) {
+    bool did = serve_inbox(timeout_ms);
+    collect_control_errors();
+    check_stale();
+    did = did || !requests.empty() || !setpoints.empty();
+    {
       while (!requests.empty()) {
         const supervisor_request_t r = requests.front();
         requests.pop_front();
@@ -509,11 +542,22 @@ struct Node::Impl {
         else
           reply(sp.request_id, to_setpoint(sp, g, why) ? core.set_goal(g) : Reply{false, why});
       }
-      if (since(last_status) >= status_period) {
-        last_status = Clock::now();
+      if (clock_ns() - last_status_ns >= static_cast<int64_t>(1e9 / opt.status_rate)) {
+        last_status_ns = clock_ns();
         publish_status();
+        did = true;
       }
     }
+    return did;
+  }
+
+  void service_loop(const std::atomic<bool>& stop) {
+    last_status_ns = clock_ns();
+    while (!stop.load()) service_once(5);
+    release();
+  }
+
+  void release() {
     if (hal->lease() != 0 && hal->lease_is_ours()) {  // let another supervisor take over
       hal->stop();
       commanding.store(false);
@@ -532,8 +576,11 @@ Node::Node(Supervisor& core, NodeOptions options) : impl_(new Impl(core, std::mo
 Node::~Node() { delete impl_; }
 
 void Node::run(const std::atomic<bool>& stop) {
-  make_lcm(impl_->ctl, impl_->opt.lcm_url);
-  make_lcm(impl_->svc, impl_->opt.lcm_url);
+  make_lcm(impl_->ctl_own, impl_->opt.lcm_url);
+  make_lcm(impl_->svc_own, impl_->opt.lcm_url);
+  impl_->ctl = &*impl_->ctl_own;
+  impl_->svc = &*impl_->svc_own;
+  impl_->epoch_ns = impl_->clock_ns();
   std::thread control([&] { impl_->control_loop(stop); });
   {
     std::unique_lock<std::mutex> l(impl_->listening_mu);
@@ -542,5 +589,29 @@ void Node::run(const std::atomic<bool>& stop) {
   impl_->service_loop(stop);
   control.join();
 }
+
+void Node::attach(lcm::LCM& bus, std::function<int64_t()> clock_ns, std::function<bool()> pump) {
+  impl_->ctl = impl_->svc = &bus;
+  impl_->clock_ns = std::move(clock_ns);
+  impl_->pump = std::move(pump);
+  impl_->epoch_ns = impl_->clock_ns();
+  impl_->last_status_ns = impl_->epoch_ns;
+  impl_->control_setup();
+}
+
+bool Node::poll() {
+  const bool cycled = impl_->control_once();
+  // A service call under way (a switch waiting for its cycle, which this poll may be running):
+  // the control cycle only. The service work is not re-entered.
+  if (impl_->servicing) return cycled;
+  impl_->servicing = true;
+  const bool served = impl_->service_once(0);
+  impl_->servicing = false;
+  return cycled || served;
+}
+
+void Node::publish_status() { impl_->publish_status(); }
+
+void Node::detach() { impl_->release(); }
 
 }  // namespace torquelab::supervisor

@@ -13,7 +13,13 @@
 #pragma once
 
 #include <atomic>
+#include <cstdint>
+#include <functional>
 #include <string>
+
+namespace lcm {
+class LCM;
+}
 
 #include "controllers/supervisor/supervisor.h"
 
@@ -36,6 +42,20 @@ class Node {
   /// Runs until `stop` becomes true (control thread inside, service loop in the caller).
   /// Throws std::runtime_error when LCM cannot be initialised at the URL.
   void run(const std::atomic<bool>& stop);
+
+  /// In place of run(): one thread for the whole process (`torquelab experiment --in-process`,
+  /// beside a cooperative HalLoop on the same memq:// instance). The node subscribes on `bus`
+  /// and publishes there; `clock_ns` is the process's clock (the HAL's simulated time: the status
+  /// rate, stale detection and request timeouts run on it); `pump` drains `bus` and says whether
+  /// anything was delivered, so the HAL answers while a request waits for it.
+  void attach(lcm::LCM& bus, std::function<int64_t()> clock_ns, std::function<bool()> pump);
+  /// Attached: one control cycle on the newest state (if one came) and one round of service
+  /// work (requests, set-points, statuses due). False when there was nothing to do.
+  bool poll();
+  /// Attached: <P>_SUPERVISOR_STATUS now.
+  void publish_status();
+  /// Attached, at the end: hands the HAL's lease back (as run() does when it stops).
+  void detach();
 
  private:
   struct Impl;

@@ -478,7 +478,10 @@ Reply Supervisor::post(Command& cmd) {
         return {false, "no control cycle ran within " + std::to_string(opt_.request_timeout) +
                            " s (is the joint state arriving?)"};
     }
-    std::this_thread::sleep_for(std::chrono::microseconds(100));
+    if (wait_hook_)
+      wait_hook_();
+    else
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
   mail_.store(Mail::kIdle);
   return {cmd.ok, cmd.message.text, cmd.cycle, cmd.utime};
@@ -495,7 +498,10 @@ bool Supervisor::take_snapshot(Message& why) {
         return false;
       }
     }
-    std::this_thread::sleep_for(std::chrono::microseconds(100));
+    if (wait_hook_)
+      wait_hook_();
+    else
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
   return true;
 }

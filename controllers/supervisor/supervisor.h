@@ -22,6 +22,7 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -159,6 +160,10 @@ class Supervisor {
   static constexpr double kStaleSampleMotion = 1e-5;
 
   // ---- service thread ----
+  /// What a service call does while it waits for the control cycle to take its request (by
+  /// default: sleep 100 µs). One thread for the whole process (`torquelab experiment
+  /// --in-process`): the hook runs the cycle, stepping the HAL for a state if need be.
+  void set_wait_hook(std::function<void()> hook) { wait_hook_ = std::move(hook); }
   /// Loads a plugin library and configures its controller (not yet active). A controller whose
   /// configure() refuses this robot is refused with its reason and stays listed as unavailable
   /// (status, switch and a later load answer with that reason; reload tries again).
@@ -288,6 +293,7 @@ class Supervisor {
   std::atomic<double> max_step_{0};
   std::atomic<bool> reflex_tripped_{false};
   std::atomic<Mail> mail_{Mail::kIdle};
+  std::function<void()> wait_hook_;  // set_wait_hook
   Command* mail_cmd_ = nullptr;
   LatestValue<Message> reason_;  // the newest fallback reason, control → service thread
   std::atomic<PendingFallback> pending_fallback_{PendingFallback::kIdle};

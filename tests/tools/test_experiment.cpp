@@ -91,6 +91,14 @@ TEST(Experiment, BadFilesAreRefusedWholeNamingTheStepAndWhatWasExpected) {
       << e.out;
   EXPECT_FALSE(fs::exists(d / "plots")) << "a plot folder was created";
   EXPECT_FALSE(fs::exists(d / "runs")) << "a run folder was created";
+  // --in-process is lockstep on the sim only: a real-time file is refused the same way.
+  const CliRun ip = torquelab("experiment " + sim.string() + " --in-process --runs " + (d / "runs").string() +
+                              " --plots " + (d / "plots").string());
+  EXPECT_EQ(ip.rc, 2) << ip.out;
+  EXPECT_NE(ip.out.find("--in-process: lockstep on the sim only (this run: realtime on sim); add --mode lockstep"),
+            std::string::npos)
+      << ip.out;
+  EXPECT_FALSE(fs::exists(d / "runs")) << "a run folder was created";
   fs::remove_all(d);
 }
 

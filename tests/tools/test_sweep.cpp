@@ -114,6 +114,7 @@ TEST(Sweep, BadArgumentsAreRefusedBeforeAnyRunNamingWhatIsWrong) {
       {"--param computed_torque.k_pos=100 --seeds 0", "--seeds: '0' (expected a whole number 1..10000)"},
       {"", "at least one --param CONTROLLER.NAME=V1,V2,..."},
       {"--param computed_torque.k_pos=1 --param computed_torque.k_pos=2", "given twice"},
+      {"--param computed_torque.k_pos=1 --port-base 7900", "--port-base: only with --processes"},
   };
   for (const Case& c : cases) {
     const fs::path out = d / "out";
@@ -129,13 +130,14 @@ TEST(Sweep, BadArgumentsAreRefusedBeforeAnyRunNamingWhatIsWrong) {
 const std::string kGoalError = "p4_computed_torque_goal_error_mm";  // the computed-torque phase's
 
 // One study (the sweep runs once; ctest runs each TEST in a process of its own): k_pos 30 and 600
-// (1/s^2) and 3000, which is outside computed_torque's bounds [0, 2500]. Two at a time, each on its
-// own port (7821.., a range no other test uses). Then its --plan, and one line of it run by hand.
+// (1/s^2) and 3000, which is outside computed_torque's bounds [0, 2500]. Two at a time, each in one
+// process (the default). Then its --plan on the stack's processes (--processes, ports 7824.., a range
+// no other test uses), and one line of it run by hand: the same run on the other path.
 TEST(Sweep, ASmallStudyItsFailedRunAndAPlanLineRunByHand) {
   const fs::path d = scratch("study");
   const std::string file = short_file(d).string();
   const std::string common = "sweep " + file + " --param computed_torque.k_pos=30,600,3000 --out ";
-  const CliRun result = torquelab(common + (d / "out").string() + " --jobs 2 --port-base 7821");
+  const CliRun result = torquelab(common + (d / "out").string() + " --jobs 2");
   const auto rows = read_csv(d / "out" / "sweep.csv");
   {
     SCOPED_TRACE("one row per run; the error falls with the stiffness");
@@ -170,8 +172,10 @@ TEST(Sweep, ASmallStudyItsFailedRunAndAPlanLineRunByHand) {
         << result.out;
     EXPECT_EQ(rows[2].count(kGoalError) ? rows[2].at(kGoalError) : "", "") << "no figures of a run that did not run";
   }
-  SCOPED_TRACE("--plan: one `torquelab experiment` per run; line 2 run by hand is the sweep's run 2");
-  const std::string sweep = common + (d / "plan").string() + " --port-base 7824";
+  EXPECT_NE(result.out.find("each in one process (--in-process)"), std::string::npos) << result.out;
+  SCOPED_TRACE("--plan --processes: one `torquelab experiment` per run on the stack's processes; line 2 run by hand "
+               "is the sweep's run 2, which ran in one process");
+  const std::string sweep = common + (d / "plan").string() + " --processes --port-base 7824";
   const CliRun plan = torquelab(sweep + " --plan");
   ASSERT_EQ(plan.rc, 0) << plan.out;
   EXPECT_FALSE(fs::exists(d / "plan" / "run-1")) << "--plan runs nothing";
@@ -185,6 +189,7 @@ TEST(Sweep, ASmallStudyItsFailedRunAndAPlanLineRunByHand) {
     EXPECT_NE(lines[k].find("--lcm-url 'udpm://239.255.76.67:" + std::to_string(7824 + k) + "?ttl=0'"),
               std::string::npos)
         << lines[k];
+    EXPECT_EQ(lines[k].find("--in-process"), std::string::npos) << lines[k];
   }
   EXPECT_NE(lines[1].find("--param computed_torque.k_pos=600"), std::string::npos) << lines[1];
   // As a Slurm array task would: sed -n 2p plan.txt | bash. Then the table of what ran.
@@ -197,9 +202,10 @@ TEST(Sweep, ASmallStudyItsFailedRunAndAPlanLineRunByHand) {
   EXPECT_EQ(planned[0].at("result"), "failed");
   EXPECT_NE(planned[0].at("reason").find("not run"), std::string::npos) << planned[0].at("reason");
   ASSERT_EQ(planned[1].at("result"), "done") << planned[1].at("reason");
-  // Lockstep runs are a pure function of file, parameters and seed: the two recordings hold the
-  // same joint states, bit for bit, at every state both hold (the logger of a busy host may lose
-  // some: each summary counts them, states_lost), and the end of the run is the same.
+  // Lockstep runs are a pure function of file, parameters and seed, in one process or on the
+  // stack's processes: the two recordings hold the same joint states, bit for bit, at every state
+  // both hold (the logger of a busy host may lose some: each summary counts them, states_lost), and
+  // the end of the run is the same.
   const auto by_seq = [](const fs::path& run_dir) {
     std::map<int64_t, std::vector<double>> q;
     for (const auto& e : fs::directory_iterator(run_dir))
@@ -255,7 +261,7 @@ TEST(Sweep, SeedsRepeatEachCombinationWithSeedsOneToN) {
   const fs::path d = scratch("seeds");
   const CliRun plan = torquelab("sweep " + short_file(d).string() +
                                 " --param computed_torque.k_pos=100,200 --param joint_pd.stiffness_scale=1 --seeds 3 "
-                                "--port-base 7830 --plan --out " +
+                                "--plan --out " +
                                 (d / "out").string());
   ASSERT_EQ(plan.rc, 0) << plan.out;
   std::ifstream in(d / "out" / "plan.txt");
@@ -267,6 +273,8 @@ TEST(Sweep, SeedsRepeatEachCombinationWithSeedsOneToN) {
     EXPECT_NE(lines[k].find("--param computed_torque.k_pos=" + std::string(k < 3 ? "100" : "200")), std::string::npos)
         << lines[k];
     EXPECT_NE(lines[k].find("--param joint_pd.stiffness_scale=1"), std::string::npos) << lines[k];
+    EXPECT_NE(lines[k].find("--in-process"), std::string::npos) << lines[k];
+    EXPECT_EQ(lines[k].find("--lcm-url"), std::string::npos) << "no port in one process: " << lines[k];
   }
   fs::remove_all(d);
 }
@@ -294,9 +302,9 @@ TEST(Sweep, SeedsChangeTheSensorNoiseAndRepeatIt) {
   exp.replace(exp.find(shipped), shipped.size(), (d / "robot" / "robot.yaml").string());
   std::ofstream(d / "noisy.yaml") << exp;
   const std::string sweep = "sweep " + (d / "noisy.yaml").string() + " --param computed_torque.k_pos=600";
-  const CliRun two = torquelab(sweep + " --seeds 2 --jobs 2 --port-base 7827 --out " + (d / "two").string());
+  const CliRun two = torquelab(sweep + " --seeds 2 --jobs 2 --out " + (d / "two").string());
   ASSERT_EQ(two.rc, 0) << two.out;
-  const CliRun again = torquelab(sweep + " --seeds 1 --port-base 7829 --out " + (d / "again").string());
+  const CliRun again = torquelab(sweep + " --seeds 1 --out " + (d / "again").string());
   ASSERT_EQ(again.rc, 0) << again.out;
   const auto rows = read_csv(d / "two" / "sweep.csv"), rerun = read_csv(d / "again" / "sweep.csv");
   ASSERT_EQ(rows.size(), 2u);

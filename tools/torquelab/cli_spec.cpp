@@ -127,6 +127,9 @@ std::vector<CommandSpec> make_specs() {
          "param steps for it",
          true},
         {"seed", "N", "sim: the simulated sensor noise's seed (default: the robot file's sim.seed)"},
+        {"in-process", "",
+         "lockstep on the sim only: the HAL, the supervisor and the runner in this one process on one thread "
+         "(memq://, the recording written here): the same run, several times faster; nothing on the network"},
         kPlant,
         kPlugins,
         kNoRt,
@@ -146,14 +149,19 @@ std::vector<CommandSpec> make_specs() {
          "file the runs are identical: lockstep is deterministic)"},
         {"jobs", "N", "runs at once (default 1), each on its own LCM port"},
         {"out", "DIR", "where run-K/ folders, sweep.csv and sweep_goal_error.png go (default sweeps/NAME-STAMP)"},
-        {"port-base", "PORT", "run K talks LCM on port PORT+K-1 (default 7771; udpm, ttl=0: this host only)"},
+        {"port-base", "PORT",
+         "with --processes: run K talks LCM on port PORT+K-1 (default 7771; udpm, ttl=0: this host only)"},
         {"plan", "", "write DIR/plan.txt, one `torquelab experiment` command per run, and run nothing"},
         {"collect", "", "run nothing: make the table from the run-K/ folders a plan already ran"},
         {"plots", "", "also each run's own plots (DIR/run-K/plots; off by default: a sweep skips them)"},
+        {"processes", "",
+         "run each experiment on the stack's own processes (HAL, supervisor, lcm-logger, each run on its LCM port) "
+         "instead of in one process (`torquelab experiment --in-process`, the default)"},
         kPlugins},
        false,
-       "Every run is `torquelab experiment FILE --mode lockstep` with its --param values, --seed, and its own "
-       "--lcm-url port: a pure function of the file, the parameters and the seed. Names are checked first: an "
+       "Every run is `torquelab experiment FILE --mode lockstep --in-process` with its --param values and --seed "
+       "(--processes: on the stack's processes, with its own --lcm-url port): a pure function of the file, the "
+       "parameters and the seed. Names are checked first: an "
        "unknown controller or parameter stops the sweep before any run starts; a value the controller refuses "
        "(out of its bounds) fails that run, listed in the table with the reason, and the others go on.\n"
        "  torquelab sweep experiments/demo.yaml --param computed_torque.k_pos=100,150,200,250 --jobs 2\n"

@@ -3,7 +3,9 @@
 #pragma once
 
 #include <lcm/lcm-cpp.hpp>
+#include <memory>
 #include <optional>
+#include <vector>
 #include <string>
 
 #include "torquelab/args.h"
@@ -25,7 +27,12 @@ std::string last_reply();
 
 class Client {
  public:
+  /// In a process that runs the stack itself (in_process.h), the client is on that stack's
+  /// LCM instance, whatever --lcm-url says.
   explicit Client(const Options& opt);
+  ~Client();
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
   const std::string& prefix() const { return prefix_; }
 
   /// Publishes `r` (request_id and utime filled in) and waits for the supervisor's reply.
@@ -56,7 +63,9 @@ class Client {
 
   std::string prefix_;
   double timeout_;
-  lcm::LCM lcm_;
+  std::unique_ptr<lcm::LCM> own_;  // its own instance, unless in process
+  lcm::LCM* lcm_;
+  std::vector<lcm::Subscription*> subs_;
   std::optional<supervisor_status_t> status_;
   std::optional<hal_status_t> hal_;
   int64_t status_count_ = 0;

@@ -67,6 +67,8 @@
 #include "torquelab/client.h"
 #include "torquelab/commands.h"
 #include "torquelab/experiment_file.h"
+#include "torquelab/in_process.h"
+#include "torquelab/in_process_stack.h"
 
 namespace torquelab::cli {
 namespace {
@@ -227,7 +229,22 @@ std::string stamp() {
 constexpr double kLockstepWatchdogMs = 1000;
 
 /// The lockstep runner's hold on the HAL's clock: the gate (RUN_TO) and the HAL's position.
-class LockstepClock {
+class RunClock {
+ public:
+  virtual ~RunClock() = default;
+  virtual int64_t position() const = 0;
+  int64_t steps_for(double seconds) const { return std::llround(seconds * 1000.0); }  // the HAL's 1 kHz
+  /// Holds the plant where it is now.
+  virtual bool hold_here() = 0;
+  /// Moves the gate to `steps` and waits until the plant is there (or time is frozen: disabled).
+  virtual bool run_to(int64_t steps) = 0;
+  /// Runs `command` (a CLI step), moving the gate on one step at a time whenever the stack has
+  /// nothing else to do, until the command returns. Returns its exit code.
+  virtual int run_command(const std::function<int()>& command, bool needs_cycles) = 0;
+};
+
+/// The clock of the stack's own processes: RUN_TO over LCM, a settle pause before each gate move.
+class LockstepClock : public RunClock {
  public:
   /// The settle pause before each gate move while a command waits for its reply (150 ms in a
   /// sanitizer build, whose supervisor takes longer to pick a request up: build_flavour.h).
@@ -242,24 +259,21 @@ class LockstepClock {
     return std::chrono::milliseconds(static_cast<int>(ms));
   }
 
-  LockstepClock(const Args& common, double rate_hz) : rate_(rate_hz) {
+  explicit LockstepClock(const Args& common) {
     const Options o = stack_options(common);
     prefix_ = o.get("prefix").value_or("ARM");
     lcm_ = std::make_unique<lcm::LCM>(o.get("lcm-url").value_or(""));
     if (!lcm_->good()) throw std::runtime_error("lockstep: cannot initialise LCM");
     lcm_->subscribe(channels::hal_status(prefix_), &LockstepClock::on_hal, this);
   }
-  int64_t position() const { return position_; }
-  double seconds(int64_t steps) const { return static_cast<double>(steps) / rate_; }
-  int64_t steps_for(double seconds) const { return std::llround(seconds * rate_); }
+  int64_t position() const override { return position_; }
 
   /// Holds the plant where it is now (the HAL's steps in its next status).
-  bool hold_here() {
+  bool hold_here() override {
     if (!fresh_status(2.0)) return false;
     return run_to(hal_.cycles);
   }
-  /// Moves the gate to `steps` and waits until the plant is there (or time is frozen: disabled).
-  bool run_to(int64_t steps) {
+  bool run_to(int64_t steps) override {
     hal_request_t r{};
     r.request_id = ++id_ ^ (static_cast<int64_t>(::getpid()) << 32);
     r.kind = hal_request_t::RUN_TO;
@@ -281,9 +295,7 @@ class LockstepClock {
                  static_cast<long long>(steps), static_cast<long long>(have_ ? hal_.cycles : -1));
     return false;
   }
-  /// Runs `command` (a CLI step) while moving the gate on one step at a time, each after a
-  /// settle pause, until the command returns. Returns its exit code.
-  int run_command(const std::function<int()>& command, bool needs_cycles) {
+  int run_command(const std::function<int()>& command, bool needs_cycles) override {
     if (!needs_cycles) return command();
     std::atomic<bool> done{false};
     int rc = 1;
@@ -323,7 +335,6 @@ class LockstepClock {
     hal_ = *m;
     have_ = true;
   }
-  double rate_;
   std::chrono::milliseconds settle_ = settle();
   std::string prefix_;
   std::unique_ptr<lcm::LCM> lcm_;
@@ -331,6 +342,31 @@ class LockstepClock {
   bool have_ = false;
   int64_t position_ = 0;
   int64_t id_ = 0;
+};
+
+/// The clock of the in-process stack (in_process_stack.h): the same gate, moved the moment the
+/// stack has nothing left to do (where the processes' runner waits out a settle pause).
+class InProcessClock : public RunClock {
+ public:
+  explicit InProcessClock(InProcessStack& stack) : stack_(stack) {}
+  int64_t position() const override { return stack_.gate(); }
+  bool hold_here() override { return run_to(stack_.plant_steps()); }
+  bool run_to(int64_t steps) override {
+    if (stack_.run_to(steps, [] { return g_interrupted != 0; })) return true;
+    std::fprintf(stderr, "torquelab experiment: lockstep: the HAL did not reach step %lld (at %lld)\n",
+                 static_cast<long long>(steps), static_cast<long long>(stack_.plant_steps()));
+    return false;
+  }
+  int run_command(const std::function<int()>& command, bool needs_cycles) override {
+    stack_.set_gate_movable(needs_cycles);
+    const int rc = command();
+    stack_.set_gate_movable(false);
+    stack_.settle();
+    return rc;
+  }
+
+ private:
+  InProcessStack& stack_;
 };
 
 }  // namespace
@@ -385,6 +421,10 @@ int cmd_experiment(const Args& args) {
   // Before anything is created or started (a run folder, a plot folder, the stack).
   if (opt.flag("emulate") && x.backend != "can")
     throw UsageError{"--emulate: only with backend can (the file says " + x.backend + "): add --backend can"};
+  const bool in_process_run = opt.flag("in-process");
+  if (in_process_run && (x.mode != "lockstep" || x.backend != "sim"))
+    throw UsageError{"--in-process: lockstep on the sim only (this run: " + x.mode + " on " + x.backend +
+                     "); add --mode lockstep --backend sim, or leave --in-process out"};
   if (!x.plant.empty() && x.backend == "can" && !opt.flag("emulate"))
     throw UsageError{"plant " + x.plant + ": only on the simulation (backend sim, or can with --emulate); the real arm "
                      "is what it is"};
@@ -434,12 +474,36 @@ int cmd_experiment(const Args& args) {
   if (opt.flag("emulate")) up.push_back("--emulate");
   if (auto v = opt.get("plugins")) up.insert(up.end(), {"--plugins", *v});
   up.insert(up.end(), common.begin(), common.end());
-  std::printf("stack log %s.stack.log, recording %s, its metadata %s.run.json\n", base.c_str(), log.c_str(),
-              base.c_str());
-  std::fflush(stdout);
-  Child up_child{spawn(up, base + ".stack.log")};
-  std::vector<std::string> logger = {"lcm-logger", "-q", log, "--lcm-url=" + logger_url(opt.get("lcm-url"))};
-  Child logger_child{spawn(logger, "")};
+  Child up_child, logger_child;
+  std::unique_ptr<InProcessStack> stack;
+  struct Unset {
+    ~Unset() { set_in_process(nullptr); }
+  } unset;
+  if (in_process_run) {
+    std::printf("in one process (HAL, supervisor, runner; memq://), recording %s, its metadata %s.run.json\n",
+                log.c_str(), base.c_str());
+    std::fflush(stdout);
+    InProcessOptions io;
+    io.robot_file = install::data_file(x.robot).string();
+    io.plant = x.plant;
+    if (seed) io.seed = static_cast<unsigned>(std::stoul(*seed));
+    io.watchdog_ms = x.watchdog_ms > 0 ? x.watchdog_ms : 20;
+    io.plugins_dir = opt.get("plugins").value_or("");
+    io.prefix = opt.get("prefix").value_or("ARM");
+    io.log_file = log;
+    try {
+      stack = std::make_unique<InProcessStack>(io);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(std::string("--in-process: ") + e.what());
+    }
+    set_in_process(stack.get());
+  } else {
+    std::printf("stack log %s.stack.log, recording %s, its metadata %s.run.json\n", base.c_str(), log.c_str(),
+                base.c_str());
+    std::fflush(stdout);
+    up_child.pid = spawn(up, base + ".stack.log");
+    logger_child.pid = spawn({"lcm-logger", "-q", log, "--lcm-url=" + logger_url(opt.get("lcm-url"))}, "");
+  }
 
   // Wait for the stack to answer (a supervisor status and a HAL status).
   // The probe's LCM closes once the stack answers: LCM runs a receive thread per instance that wakes
@@ -463,9 +527,12 @@ int cmd_experiment(const Args& args) {
     rc = 1;
     reason = "the stack did not come up (" + base + ".stack.log)";
   }
-  std::unique_ptr<LockstepClock> clock;
+  std::unique_ptr<RunClock> clock;
   if (rc == 0 && x.mode == "lockstep") {
-    clock = std::make_unique<LockstepClock>(common, 1000.0);  // the HAL's rate: `up` passes no --rate (1 kHz)
+    if (stack)
+      clock = std::make_unique<InProcessClock>(*stack);
+    else
+      clock = std::make_unique<LockstepClock>(common);
     if (!clock->hold_here()) {
       std::fprintf(stderr, "torquelab experiment: lockstep: the HAL did not take the gate (RUN_TO)\n");
       rc = 1;
@@ -528,9 +595,14 @@ int cmd_experiment(const Args& args) {
     Args a = common;
     cmd_disable(a);
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  logger_child.stop();
-  up_child.stop();
+  if (stack) {
+    set_in_process(nullptr);
+    stack.reset();  // the lease back, drives off, the recording closed
+  } else {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    logger_child.stop();
+    up_child.stop();
+  }
   if (fs::exists(log, ec)) {
     std::printf("\nrecording %s — per phase:\n", log.c_str());
     std::fflush(stdout);

@@ -18,6 +18,7 @@
 #include "lcmtypes/channels.h"
 #include "torquelab/names.h"
 #include "torquelab/client.h"
+#include "torquelab/in_process.h"
 #include "torquelab/commands.h"
 
 namespace torquelab::cli {
@@ -168,11 +169,17 @@ Client::Client(const Options& opt)
       // A sanitizer build's supervisor starts and answers several times slower (loading four
       // instrumented plugins beside other instrumented stacks took over 5 s in CI's TSan stage).
       timeout_(opt.get("timeout") ? parse_number(*opt.get("timeout"), "timeout") : 5.0 * kBuildSlowdown),
-      lcm_(opt.get("lcm-url").value_or("")) {
-  if (!lcm_.good())
+      own_(in_process() ? nullptr : std::make_unique<lcm::LCM>(opt.get("lcm-url").value_or(""))),
+      lcm_(own_ ? own_.get() : &in_process()->bus()) {
+  if (!lcm_->good())
     throw std::runtime_error("cannot initialise LCM at '" + opt.get("lcm-url").value_or("default") + "'");
-  lcm_.subscribe(channels::supervisor_status(prefix_), &Client::on_status, this);
-  lcm_.subscribe(channels::hal_status(prefix_), &Client::on_hal, this);
+  subs_.push_back(lcm_->subscribe(channels::supervisor_status(prefix_), &Client::on_status, this));
+  subs_.push_back(lcm_->subscribe(channels::hal_status(prefix_), &Client::on_hal, this));
+}
+
+Client::~Client() {
+  if (!own_)  // the shared instance outlives this client: its handlers must go with it
+    for (lcm::Subscription* s : subs_) lcm_->unsubscribe(s);
 }
 
 void Client::on_status(const lcm::ReceiveBuffer*, const std::string&, const supervisor_status_t* m) {
@@ -190,7 +197,7 @@ std::optional<supervisor_status_t> Client::next_status(double timeout_s) {
   const int64_t seen = status_count_;
   const auto t0 = Clock::now();
   while (status_count_ == seen && std::chrono::duration<double>(Clock::now() - t0).count() < timeout_s)
-    lcm_.handleTimeout(20);
+    wait_bus(*lcm_, 20);
   if (status_count_ == seen) return std::nullopt;
   return status_;
 }
@@ -198,7 +205,7 @@ std::optional<supervisor_status_t> Client::next_status(double timeout_s) {
 int Client::wait_reply(int64_t id, const char* what) {
   const auto t0 = Clock::now();
   while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_) {
-    lcm_.handleTimeout(20);
+    wait_bus(*lcm_, 20);
     if (status_ && status_->request_id == id) {
       std::printf("%s\n", status_->request_message.c_str());
       note_reply(status_->request_message);
@@ -217,7 +224,7 @@ int Client::wait_reply(int64_t id, const char* what) {
 void Client::send(supervisor_request_t r) {
   r.utime = wall_us();
   if (!r.request_id) r.request_id = new_id();
-  lcm_.publish(channels::supervisor_request(prefix_), &r);
+  lcm_->publish(channels::supervisor_request(prefix_), &r);
 }
 
 int Client::request(supervisor_request_t r) {
@@ -248,7 +255,7 @@ int Client::request(setpoint_t sp) {
   sp.utime = wall_us();
   sp.request_id = new_id();
   sp.num_values = static_cast<int32_t>(sp.values.size());
-  lcm_.publish(channels::setpoint(prefix_), &sp);
+  lcm_->publish(channels::setpoint(prefix_), &sp);
   return wait_reply(sp.request_id, "goal");
 }
 
@@ -258,10 +265,10 @@ int Client::hal_request(int8_t kind) {
   r.request_id = new_id();
   r.kind = kind;
   r.requester = "cli:" + std::to_string(::getpid());
-  lcm_.publish(channels::hal_request(prefix_), &r);
+  lcm_->publish(channels::hal_request(prefix_), &r);
   const auto t0 = Clock::now();
   while (std::chrono::duration<double>(Clock::now() - t0).count() < timeout_) {
-    lcm_.handleTimeout(20);
+    wait_bus(*lcm_, 20);
     if (hal_ && hal_->request_id == r.request_id) {
       std::printf("HAL: %s\n", hal_->request_message.c_str());
       note_reply("HAL: " + hal_->request_message);

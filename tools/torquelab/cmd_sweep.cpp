@@ -3,10 +3,12 @@
 // cartesian product, the first --param varying slowest; with --seeds N each combination N times,
 // seeds 1..N innermost) is one run K = 1..R of
 //
-//   torquelab experiment FILE --mode lockstep --backend sim --no-rt --lcm-url udpm://239.255.76.67:P?ttl=0
+//   torquelab experiment FILE --mode lockstep --backend sim --no-rt --in-process
 //                        --runs DIR/run-K --plots DIR/run-K/plots --no-plots --param C.N=V ... [--seed S]
 //
-// with P = --port-base + K − 1: its own LCM port, so runs side by side never hear each other
+// in one process each (with --processes: on the stack's own processes, --lcm-url
+// udpm://239.255.76.67:P?ttl=0 with P = --port-base + K − 1 in place of --in-process: its own LCM
+// port, so runs side by side never hear each other
 // (udpm with ttl=0: the traffic stays on this host). Lockstep makes a run a pure function of its
 // file, its parameters and its seed. Up to --jobs run at once; each finished run prints one line
 // (K/R, parameters, wall time, result). Then DIR/sweep.csv: one row per run — its result (done, or
@@ -344,6 +346,11 @@ int cmd_sweep(const Args& args) {
   const unsigned seeds = opt.get("seeds") ? whole("seeds", *opt.get("seeds"), 1, 10000) : 0;
   const unsigned jobs = opt.get("jobs") ? whole("jobs", *opt.get("jobs"), 1, 64) : 1;
   const unsigned port_base = opt.get("port-base") ? whole("port-base", *opt.get("port-base"), 1024, 65535) : 7771;
+  // Each run in one process (torquelab experiment --in-process) unless --processes: no network, several
+  // times faster; --processes runs the stack's own processes, each run on its own LCM port.
+  const bool processes = opt.flag("processes");
+  if (opt.get("port-base") && !processes)
+    throw UsageError{"--port-base: only with --processes (a run in one process uses no LCM port)"};
   if (opt.flag("plan") && opt.flag("collect")) throw UsageError{"--plan and --collect: one of them"};
 
   // The names, against what the supervisor would load (before anything starts).
@@ -404,9 +411,14 @@ int cmd_sweep(const Args& args) {
       r.values = values;
       r.seed = static_cast<int>(s);
       r.dir = out + "/run-" + std::to_string(r.k);
-      const std::string url = "udpm://239.255.76.67:" + std::to_string(port_base + r.k - 1) + "?ttl=0";
-      r.argv = {self,        "experiment", experiment_file, "--mode", "lockstep", "--backend",     "sim", "--no-rt",
-                "--lcm-url", url,          "--runs",        r.dir,    "--plots",  r.dir + "/plots"};
+      r.argv = {self, "experiment", experiment_file, "--mode", "lockstep", "--backend", "sim", "--no-rt"};
+      if (processes) {
+        const std::string url = "udpm://239.255.76.67:" + std::to_string(port_base + r.k - 1) + "?ttl=0";
+        r.argv.insert(r.argv.end(), {"--lcm-url", url});
+      } else {
+        r.argv.push_back("--in-process");
+      }
+      r.argv.insert(r.argv.end(), {"--runs", r.dir, "--plots", r.dir + "/plots"});
       if (!opt.flag("plots")) r.argv.push_back("--no-plots");
       for (size_t i = 0; i < params.size(); ++i)
         r.argv.insert(r.argv.end(), {"--param", params[i].key() + "=" + format_number(values[i])});
@@ -415,9 +427,12 @@ int cmd_sweep(const Args& args) {
       runs.push_back(std::move(r));
     }
   }
-  std::printf("sweep %s: %zu runs (%zu combinations%s), %u at a time, LCM ports %u..%zu, into %s\n", x.name.c_str(),
-              runs.size(), combos, seeds ? (" x " + std::to_string(seeds) + " seeds").c_str() : "", jobs, port_base,
-              port_base + runs.size() - 1, out.c_str());
+  const std::string where = processes ? "on the stack's processes, LCM ports " + std::to_string(port_base) + ".." +
+                                            std::to_string(port_base + runs.size() - 1)
+                                      : std::string("each in one process (--in-process)");
+  std::printf("sweep %s: %zu runs (%zu combinations%s), %u at a time, %s, into %s\n", x.name.c_str(), runs.size(),
+              combos, seeds ? (" x " + std::to_string(seeds) + " seeds").c_str() : "", jobs, where.c_str(),
+              out.c_str());
 
   if (opt.flag("plan")) {
     const std::string plan = out + "/plan.txt";
