@@ -437,7 +437,9 @@ void HalLoop::set_cooperative(Cooperative& others) {
 
 bool HalLoop::step_cooperative() {
   if (pending_ != Lockstep::Stopped) {
-    // wait_at_gate's end: the gate opened, or the state changed (a request handled meanwhile).
+    // wait_at_gate's end: the gate opened, or the state changed (a request handled meanwhile:
+    // requests still count at the gate).
+    lcm_.drain();
     if (!gate_open() && core_.state() == pending_state_) return false;
     paused_ = false;
     const Lockstep k = pending_;

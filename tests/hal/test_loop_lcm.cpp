@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -284,6 +285,139 @@ TEST(HalLoopRealtime, ACommandWaitOutsideItsRangeIsRefused) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("expected 0..0.9"), std::string::npos) << e.what();
   }
+}
+
+// The cooperative lockstep loop (`torquelab experiment --in-process`): nothing blocks, and the
+// loop's clock is simulated. A client in the same thread answers every state it is handed (while
+// `answering`); the loop's waits hand it the state through Cooperative::run_others.
+struct CoopClient : Cooperative {
+  explicit CoopClient(lcm::LCM& l) : lcm(l) {
+    lcm.subscribeFunction(channels::joint_state("C"), &CoopClient::on_state, this);
+    lcm.subscribeFunction(channels::hal_status("C"), &CoopClient::on_status, this);
+  }
+  static void on_state(const lcm::ReceiveBuffer*, const std::string&, const joint_state_t* m, CoopClient* c) {
+    c->state = *m;
+    c->fresh = true;
+  }
+  static void on_status(const lcm::ReceiveBuffer*, const std::string&, const hal_status_t* m, CoopClient* c) {
+    c->status = *m;
+  }
+  bool run_others() override {
+    ++calls;
+    if (!fresh || !answering || lease == 0) return false;
+    fresh = false;
+    joint_command_t cmd{};
+    cmd.state_seq = state->seq;
+    cmd.lease = lease;
+    cmd.num_joints = 7;
+    cmd.torque.assign(7, 0.5);
+    lcm.publish(channels::joint_command("C"), &cmd);
+    return true;
+  }
+  void request(int8_t kind, int64_t steps = 0) {
+    hal_request_t r{};
+    r.request_id = ++id;
+    r.kind = kind;
+    r.requester = "coop";
+    r.lease = lease;
+    r.steps = steps;
+    lcm.publish(channels::hal_request("C"), &r);
+  }
+  lcm::LCM& lcm;
+  std::optional<joint_state_t> state;
+  std::optional<hal_status_t> status;
+  bool fresh = false, answering = true;
+  int64_t lease = 0, id = 0;
+  int calls = 0;
+};
+
+TEST(HalLoopCooperative, StepsOnTheSimulatedClockAndTripsTheWatchdogAtItsDeadlineWithoutWaitingForIt) {
+  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  fakes::FakeBackend backend{{"j1", "j2", "j3", "j4", "j5", "j6", "j7"}, /*hold_by_torque=*/false};
+  lcm::LCM lcm("memq://");
+  LoopOptions o;
+  o.prefix = "C";
+  o.mode = TimingMode::Lockstep;
+  o.watchdog_timeout = 5.0;  // s of the simulated clock
+  HalLoop loop(backend, robot, lcm, o);
+  CoopClient client(lcm);
+  loop.set_cooperative(client);
+  const int64_t t0 = loop.now_ns();
+  const auto wall0 = std::chrono::steady_clock::now();
+
+  // Disabled: time frozen, the state re-published at the real-time pace (a period of the clock per
+  // cycle); the plant does not step.
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(loop.step_cooperative());
+  EXPECT_EQ(loop.steps(), 0);
+  EXPECT_EQ(loop.now_ns() - t0, 3'000'000) << "three periods of 1 ms";
+  client.request(hal_request_t::ACQUIRE);
+  ASSERT_TRUE(loop.step_cooperative());
+  ASSERT_TRUE(client.status && client.status->request_ok) << "acquire answered in the cycle's drain";
+  client.lease = client.status->lease;
+  client.request(hal_request_t::ENABLE);
+  ASSERT_TRUE(loop.step_cooperative());
+  ASSERT_EQ(loop.core().state(), HalState::Enabled);
+
+  // Enabled, answered at once: one plant step and one period per cycle, the answer applied.
+  const int64_t t_enabled = loop.now_ns(), steps_enabled = loop.steps();
+  for (int i = 0; i < 100; ++i) ASSERT_TRUE(loop.step_cooperative());
+  EXPECT_EQ(loop.steps() - steps_enabled, 100);
+  EXPECT_EQ(loop.now_ns() - t_enabled, 100'000'000);
+  EXPECT_EQ(client.state->utime, client.state->seq * 1000) << "utime is steps x period, as in lockstep";
+  EXPECT_DOUBLE_EQ(backend.own_[0].applied, 0.5);
+  EXPECT_EQ(loop.core().counters().watchdog_trips, 0);
+
+  // The client stops answering: nothing else can happen, so the wait ends at its deadline at once:
+  // the watchdog trips 5 s of simulated time after the state went out, and the plant steps on under
+  // hold.
+  client.answering = false;
+  const int64_t t_silent = loop.now_ns();
+  ASSERT_TRUE(loop.step_cooperative());
+  EXPECT_EQ(loop.core().state(), HalState::Hold);
+  EXPECT_EQ(loop.core().counters().watchdog_trips, 1);
+  EXPECT_EQ(loop.now_ns() - t_silent, 5'000'000'000 + 1'000'000) << "the watchdog's deadline, then one hold step";
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(),
+            2.5 * torquelab::testing::kWallClockFactor)
+      << "the simulated 5 s were not waited out on the wall clock";
+}
+
+TEST(HalLoopCooperative, AtTheGateTheCycleStopsUntilRunToMovesIt) {
+  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  fakes::FakeBackend backend{{"j1", "j2", "j3", "j4", "j5", "j6", "j7"}, /*hold_by_torque=*/false};
+  lcm::LCM lcm("memq://");
+  LoopOptions o;
+  o.prefix = "C";
+  o.mode = TimingMode::Lockstep;
+  HalLoop loop(backend, robot, lcm, o);
+  CoopClient client(lcm);
+  loop.set_cooperative(client);
+  client.request(hal_request_t::ACQUIRE);
+  loop.step_cooperative();
+  client.lease = client.status->lease;
+  client.request(hal_request_t::ENABLE);
+  client.request(hal_request_t::RUN_TO, 10);
+  int cycles = 0;
+  while (loop.step_cooperative() && cycles < 1000) ++cycles;
+  EXPECT_EQ(loop.steps(), 10) << "stopped at the gate after " << cycles << " cycles";
+  EXPECT_TRUE(loop.paused());
+  EXPECT_EQ(client.state->seq, 10) << "state 10 published and answered, its step waits";
+  const int64_t t = loop.now_ns();
+  EXPECT_FALSE(loop.step_cooperative()) << "still at the gate";
+  EXPECT_EQ(loop.now_ns(), t) << "the clock stands at the gate";
+  client.request(hal_request_t::RUN_TO, 12);
+  lcm.handleTimeout(0);
+  while (loop.step_cooperative() && cycles < 2000) ++cycles;
+  EXPECT_EQ(loop.steps(), 12);
+  EXPECT_TRUE(loop.paused());
+}
+
+TEST(HalLoopCooperative, OnlyInLockstep) {
+  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+  fakes::FakeBackend backend{{"j1", "j2", "j3", "j4", "j5", "j6", "j7"}, /*hold_by_torque=*/false};
+  lcm::LCM lcm("memq://");
+  HalLoop loop(backend, robot, lcm, LoopOptions{});
+  CoopClient client(lcm);
+  EXPECT_THROW(loop.set_cooperative(client), std::logic_error);
 }
 
 }  // namespace

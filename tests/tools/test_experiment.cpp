@@ -98,6 +98,10 @@ TEST(Experiment, BadFilesAreRefusedWholeNamingTheStepAndWhatWasExpected) {
   EXPECT_NE(ip.out.find("--in-process: lockstep on the sim only (this run: realtime on sim); add --mode lockstep"),
             std::string::npos)
       << ip.out;
+  const fs::path lockstep = write(d, "lockstep.yaml", kHead + "hal: {mode: lockstep}\nsteps:\n  - enable\n");
+  const CliRun url = torquelab("experiment " + lockstep.string() + " --in-process --lcm-url udpm://239.255.76.67:7999?ttl=0");
+  EXPECT_EQ(url.rc, 2) << url.out;
+  EXPECT_NE(url.out.find("--lcm-url: not with --in-process"), std::string::npos) << url.out;
   EXPECT_FALSE(fs::exists(d / "runs")) << "a run folder was created";
   fs::remove_all(d);
 }

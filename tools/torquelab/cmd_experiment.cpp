@@ -425,6 +425,9 @@ int cmd_experiment(const Args& args) {
   if (in_process_run && (x.mode != "lockstep" || x.backend != "sim"))
     throw UsageError{"--in-process: lockstep on the sim only (this run: " + x.mode + " on " + x.backend +
                      "); add --mode lockstep --backend sim, or leave --in-process out"};
+  if (in_process_run && opt.get("lcm-url"))
+    throw UsageError{"--lcm-url: not with --in-process (its stack talks memq:// inside this process; nothing goes on "
+                     "the network, and lcm-spy sees the run in its recording)"};
   if (!x.plant.empty() && x.backend == "can" && !opt.flag("emulate"))
     throw UsageError{"plant " + x.plant + ": only on the simulation (backend sim, or can with --emulate); the real arm "
                      "is what it is"};
@@ -542,6 +545,8 @@ int cmd_experiment(const Args& args) {
                   static_cast<long long>(clock->position()));
     }
   }
+  const int64_t steps_start = clock ? clock->position() : 0;
+  const auto wall_start = std::chrono::steady_clock::now();
   for (size_t i = 0; rc == 0 && i < x.steps.size(); ++i) {
     const Step& s = x.steps[i];
     if (s.kind == "say") {
@@ -590,6 +595,12 @@ int cmd_experiment(const Args& args) {
       rc = 1;
       reason = "the stack stopped during step " + std::to_string(s.number) + " (" + base + ".stack.log)";
     }
+  }
+  if (clock) {  // the rate of the steps themselves (start-up, stop and the summary not counted)
+    const double arm = static_cast<double>(clock->position() - steps_start) * 1e-3;
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    std::printf("lockstep: %.2f s of arm time in %.2f s of wall time (%.1fx real time)%s\n", arm, wall,
+                wall > 0 ? arm / wall : 0.0, stack ? ", in one process" : "");
   }
   if (rc != 0 && up_ok && !up_child.exited()) {  // leave the arm safe: drives off before the stack stops
     Args a = common;
