@@ -78,7 +78,9 @@ void HalLcm::wait_until(int64_t deadline_ns, Stop stop) {
     if (stop()) return;
     const int64_t left = deadline_ns - monotonic_ns();
     if (left <= 0) return;
-    wait_fd(left);
+    // Readable: the message that woke the loop is handled at once (no second poll before it:
+    // the command's latency ends in its handler); the drain above takes any others.
+    if (wait_fd(left)) lcm_.handle();
   }
 }
 

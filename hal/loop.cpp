@@ -497,7 +497,9 @@ void HalLoop::run(const std::atomic<bool>& stop) {
       publish_state(w.wake_ns);
       answered_ = false;
       part(RunTiming::Publish, t);
-      lcm_.drain();
+      // Waiting for the answer below drains first anyway: no second poll while the answer is on
+      // its way (this thread still holds its core then, and the receivers queue on the other).
+      if (command_wait_ns_ == 0 || core_.state() != HalState::Enabled) lcm_.drain();
       part(RunTiming::Drain, t);
       if (command_wait_ns_ > 0) {
         // The write goes out at a fixed phase of the period, whenever the answer came: CAN sends

@@ -1,9 +1,12 @@
 // State-to-command latency measured at the HAL (realtime, 1 kHz, SCHED_FIFO when permitted)
-// with the real torquelab-supervisor running joint_pd, for D seconds, with a switch to hold and
-// back and a hot reload in the middle; then, in the same run, after the stack has stopped, a
-// raw LCM ping-pong of the same protocol (wrench + joint state out, joint command back, same
-// sizes, same thread priorities) for the same number of cycles.
-//   build/bench/supervisor/bench_latency [seconds=60] [--sup-rt PRIORITY (default 0 = ordinary)]
+// with the real torquelab-supervisor running joint_pd, against a raw LCM ping-pong of the same
+// protocol (wrench + joint state out, joint command back, same sizes, same thread priorities,
+// same number of sockets on the group), side by side: D seconds of each, in B alternating blocks
+// (stack D/B s, then the ping-pong for as many cycles with the stack stopped, and again), so a
+// drift of the host's speed over the run reaches both alike. A switch to hold and back falls in
+// the second block, a hot reload in the fourth.
+//   build/bench/supervisor/bench_latency [seconds=60] [--blocks B (default 6)]
+//                                        [--sup-rt PRIORITY (default 0 = ordinary)]
 #include <pthread.h>
 #include <sched.h>
 
@@ -26,10 +29,6 @@ double percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
 }
 
-struct RawStats {
-  double p50, p99, max;
-};
-
 void set_fifo(int priority) {
   if (priority <= 0) return;
   sched_param sp{};
@@ -45,7 +44,7 @@ void set_fifo(int priority) {
 // LCM's receive threads inherit it (as in torquelab-hal and torquelab-supervisor). A third
 // LCM instance listens on the group, as the benchmark's own status listener does during the
 // stack run: every socket on the group costs the sender a delivery, so both runs have three.
-RawStats raw_pingpong(int64_t n, int ping_priority, int pong_priority) {
+std::vector<double> raw_pingpong(int64_t n, int ping_priority, int pong_priority) {
   const std::string url = "udpm://239.255.76.67:7899?ttl=0";
   std::atomic<bool> stop{false}, pong_ready{false};
   lcm::LCM observer(url);
@@ -108,95 +107,113 @@ RawStats raw_pingpong(int64_t n, int ping_priority, int pong_priority) {
   stop = true;
   pong.join();
   observe.join();
-  return {percentile(rtt, 0.5), percentile(rtt, 0.99), *std::max_element(rtt.begin(), rtt.end())};
+  return rtt;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   double seconds = 60.0;
+  int blocks = 6;
   int sup_priority = 0;  // torquelab-supervisor's default (ordinary); the HAL runs at SCHED_FIFO 80
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--sup-rt" && i + 1 < argc)
       sup_priority = std::atoi(argv[++i]);
-    else
-      seconds = std::atof(argv[i]);
+    else if (a == "--blocks" && i + 1 < argc)
+      blocks = std::max(1, std::atoi(argv[++i]));
+    else if (a.empty() || a[0] == '-' || std::atof(a.c_str()) <= 0) {
+      std::fprintf(stderr, "usage: bench_latency [seconds > 0] [--blocks B] [--sup-rt PRIORITY]; got '%s'\n",
+                   a.c_str());
+      return 2;
+    } else {
+      seconds = std::atof(a.c_str());
+    }
   }
   std::vector<std::string> sup_extra = sup_priority > 0
                                            ? std::vector<std::string>{"--rt-priority", std::to_string(sup_priority)}
                                            : std::vector<std::string>{"--no-rt"};
-  std::printf("supervisor control thread: %s; HAL: SCHED_FIFO 80 (when permitted)\n",
-              sup_priority > 0 ? ("SCHED_FIFO " + std::to_string(sup_priority)).c_str() : "ordinary scheduling");
-  double stack_p50 = 0;
-  int64_t cycles = 0;
-  {
-    Stack stack("robots/iiwa14/robot.yaml", 7898, "realtime", /*record=*/false, sup_extra);
-    if (!stack.enable().ok || !stack.switch_to("joint_pd").ok) {
-      std::fprintf(stderr, "stack did not come up:\n%s", stack.logs().c_str());
-      return 1;
-    }
-    std::vector<double> p50, p99, sup_p50, sup_compute_p50;
-    double worst = 0;
-    int64_t last_cycles = -1;
-    const double t_start = now_s();
-    const hal_status_t h0 = stack.hal_status();
-    bool switched = false, reloaded = false;
-    int64_t overruns_at_switch = 0, overruns_after_switch = 0, overruns_at_reload = 0, overruns_after_reload = 0;
-    while (now_s() - t_start < seconds) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(25));
-      const hal_status_t h = stack.hal_status();
-      if (h.cycles != last_cycles && h.cmd_latency_p50_us > 0) {
-        p50.push_back(h.cmd_latency_p50_us);
-        p99.push_back(h.cmd_latency_p99_us);
-        worst = std::max(worst, h.cmd_latency_max_us);
-        last_cycles = h.cycles;
-        const supervisor_status_t ss = stack.supervisor_status();
-        sup_p50.push_back(ss.latency_p50_us);
-        sup_compute_p50.push_back(ss.compute_p50_us);
+  std::printf("supervisor control thread: %s; HAL: SCHED_FIFO 80 (when permitted); %d blocks of %.0f s of each\n",
+              sup_priority > 0 ? ("SCHED_FIFO " + std::to_string(sup_priority)).c_str() : "ordinary scheduling", blocks,
+              seconds / blocks);
+  std::vector<double> p50, p99, sup_p50, sup_compute_p50, raw_all;
+  double worst = 0;
+  int64_t cycles_all = 0, overruns_all = 0, trips_all = 0;
+  int64_t overruns_after_switch = -1, overruns_after_reload = -1;
+  const double block_s = seconds / blocks;
+  for (int b = 0; b < blocks; ++b) {
+    int64_t cycles = 0;
+    std::vector<double> block_p50;
+    {
+      Stack stack("robots/iiwa14/robot.yaml", 7898, "realtime", /*record=*/false, sup_extra);
+      if (!stack.enable().ok || !stack.switch_to("joint_pd").ok) {
+        std::fprintf(stderr, "stack did not come up:\n%s", stack.logs().c_str());
+        return 1;
       }
-      const double t = now_s() - t_start;
-      if (!switched && t > seconds / 3) {
-        overruns_at_switch = h.overruns;
-        stack.switch_to("hold", 0.1);
-        stack.switch_to("joint_pd", 0.1);
-        std::this_thread::sleep_for(std::chrono::milliseconds(500));
-        overruns_after_switch = stack.hal_status().overruns;
-        switched = true;
+      int64_t last_cycles = -1;
+      const double t_start = now_s();
+      const hal_status_t h0 = stack.hal_status();
+      bool acted = false;
+      while (now_s() - t_start < block_s) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(25));
+        const hal_status_t h = stack.hal_status();
+        if (h.cycles != last_cycles && h.cmd_latency_p50_us > 0) {
+          block_p50.push_back(h.cmd_latency_p50_us);
+          p99.push_back(h.cmd_latency_p99_us);
+          worst = std::max(worst, h.cmd_latency_max_us);
+          last_cycles = h.cycles;
+          const supervisor_status_t ss = stack.supervisor_status();
+          sup_p50.push_back(ss.latency_p50_us);
+          sup_compute_p50.push_back(ss.compute_p50_us);
+        }
+        if (!acted && now_s() - t_start > block_s / 2 && (b == 1 || b == 3)) {
+          const int64_t before = h.overruns;
+          if (b == 1) {
+            stack.switch_to("hold", 0.1);
+            stack.switch_to("joint_pd", 0.1);
+          } else {
+            stack.request(supervisor_request_t::RELOAD, "joint_pd", 0.1);
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(500));
+          (b == 1 ? overruns_after_switch : overruns_after_reload) = stack.hal_status().overruns - before;
+          acted = true;
+        }
       }
-      if (!reloaded && t > 2 * seconds / 3) {
-        overruns_at_reload = h.overruns;
-        stack.request(supervisor_request_t::RELOAD, "joint_pd", 0.1);
-        std::this_thread::sleep_for(std::chrono::milliseconds(500));
-        overruns_after_reload = stack.hal_status().overruns;
-        reloaded = true;
-      }
-    }
-    const hal_status_t h1 = stack.hal_status();
-    cycles = h1.cycles - h0.cycles;
-    stack_p50 = percentile(p50, 0.5);
-    std::printf("stack: %.0f s realtime 1 kHz, %lld HAL cycles, state %d (%s), watchdog trips %lld\n", seconds,
-                (long long)cycles, h1.state, h1.state_reason.c_str(), (long long)h1.watchdog_trips);
-    std::printf(
-        "  state->command latency at the HAL: p50 %.1f us (median of %zu status windows), p99 %.1f us "
-        "(median window; worst window %.1f), max %.1f us\n",
-        percentile(p50, 0.5), p50.size(), percentile(p99, 0.5), percentile(p99, 1.0), worst);
-    std::printf(
-        "  inside the supervisor: state received -> command published p50 %.1f us, of which the cycle "
-        "computes p50 %.1f us; so the two LCM hops take p50 ~%.1f us\n",
-        percentile(sup_p50, 0.5), percentile(sup_compute_p50, 0.5), percentile(p50, 0.5) - percentile(sup_p50, 0.5));
-    const double per_window = 0.5 * static_cast<double>(h1.overruns - h0.overruns) / seconds;
-    std::printf(
-        "  HAL overruns: %lld in the run (%.2f per 0.5 s on average); %lld in the 0.5 s after a switch (hold "
-        "and back), %lld in the 0.5 s after a reload\n",
-        (long long)(h1.overruns - h0.overruns), per_window, (long long)(overruns_after_switch - overruns_at_switch),
-        (long long)(overruns_after_reload - overruns_at_reload));
-  }  // the stack stops: the ping-pong runs on the same, otherwise idle machine
-  const RawStats raw = raw_pingpong(std::min<int64_t>(cycles, 60000), 80, sup_priority);
+      const hal_status_t h1 = stack.hal_status();
+      cycles = h1.cycles - h0.cycles;
+      cycles_all += cycles;
+      overruns_all += h1.overruns - h0.overruns;
+      trips_all += h1.watchdog_trips;
+      if (h1.state != hal_status_t::STATE_ENABLED)
+        std::printf("block %d: the HAL ended in state %d (%s)\n", b + 1, h1.state, h1.state_reason.c_str());
+    }  // the stack stops: the ping-pong runs on the same, otherwise idle machine
+    const std::vector<double> raw = raw_pingpong(std::min<int64_t>(cycles, 60000), 80, sup_priority);
+    raw_all.insert(raw_all.end(), raw.begin(), raw.end());
+    p50.insert(p50.end(), block_p50.begin(), block_p50.end());
+    std::printf("block %d: stack p50 %.1f us, raw p50 %.1f us, ratio %.2f\n", b + 1, percentile(block_p50, 0.5),
+                percentile(raw, 0.5), percentile(block_p50, 0.5) / percentile(raw, 0.5));
+    std::fflush(stdout);
+  }
+  const double stack_p50 = percentile(p50, 0.5), raw_p50 = percentile(raw_all, 0.5);
+  std::printf("stack: %.0f s realtime 1 kHz in %d blocks, %lld HAL cycles, watchdog trips %lld\n", seconds, blocks,
+              (long long)cycles_all, (long long)trips_all);
+  std::printf(
+      "  state->command latency at the HAL: p50 %.1f us (median of %zu status windows), p99 %.1f us "
+      "(median window; worst window %.1f), max %.1f us\n",
+      stack_p50, p50.size(), percentile(p99, 0.5), percentile(p99, 1.0), worst);
+  std::printf(
+      "  inside the supervisor: state received -> command published p50 %.1f us, of which the cycle "
+      "computes p50 %.1f us\n",
+      percentile(sup_p50, 0.5), percentile(sup_compute_p50, 0.5));
+  std::printf(
+      "  HAL overruns: %lld in the run (%.2f per 0.5 s on average); %lld in the 0.5 s after a switch (hold "
+      "and back), %lld in the 0.5 s after a reload\n",
+      (long long)overruns_all, 0.5 * static_cast<double>(overruns_all) / seconds, (long long)overruns_after_switch,
+      (long long)overruns_after_reload);
   std::printf(
       "raw LCM ping-pong (wrench+state -> command, same sizes, priorities and listeners, 1 kHz): p50 %.1f us, "
       "p99 %.1f us, max %.1f us\n",
-      raw.p50, raw.p99, raw.max);
-  std::printf("ratio p50 stack/raw: %.2f\n", stack_p50 / raw.p50);
+      raw_p50, percentile(raw_all, 0.99), raw_all.empty() ? 0.0 : *std::max_element(raw_all.begin(), raw_all.end()));
+  std::printf("ratio p50 stack/raw: %.2f\n", stack_p50 / raw_p50);
   return 0;
 }

@@ -5,6 +5,7 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cerrno>
@@ -192,11 +193,13 @@ struct Node::Impl {
     control_setup();
     while (!stop.load()) {
       // Block until one message is handled (never spin on a readable descriptor: at SCHED_FIFO
-      // that would starve the ordinary threads of this core), then drain to the newest state.
-      if (ctl->handleTimeout(50) <= 0) continue;
+      // that would starve the ordinary threads of this core); a state starts the cycle at once.
+      if (!have_state && (ctl->handleTimeout(50) <= 0 || !have_state)) continue;
+      control_once();
+      // Then drain, off the state-to-command path: a state already queued behind this one (a
+      // backlog) replaces it, so the next cycle starts from the newest.
       while (ctl->handleTimeout(0) > 0) {
       }
-      control_once();
     }
   }
 
@@ -553,7 +556,15 @@ struct Node::Impl {
 
   void service_loop(const std::atomic<bool>& stop) {
     last_status_ns = clock_ns();
-    while (!stop.load()) service_once(5);
+    // The inbox wakes this thread when a message comes; otherwise it needs to wake for the next
+    // status and the stale check only, not every few milliseconds: each wake-up is a context
+    // switch on the cores the control cycle runs on. At most 20 ms late for the stale check (its
+    // timeout is 100 ms; the HAL's own watchdog, 20 ms, is what keeps the arm safe).
+    const int64_t period_ns = static_cast<int64_t>(1e9 / opt.status_rate);
+    while (!stop.load()) {
+      const int64_t to_status_ms = (last_status_ns + period_ns - clock_ns()) / 1'000'000;
+      service_once(static_cast<int>(std::clamp<int64_t>(to_status_ms, 1, 20)));
+    }
     release();
   }
 

@@ -456,7 +456,9 @@ void Supervisor::safety_shell(bool reseed) {
 void Supervisor::record_statistics(Clock::time_point t_start, double cpu_start) {
   const double compute = seconds_since(t_start);  // wall: the statistics show what the cycle took
   compute_us_.push(compute * 1e6);
-  if (thread_cpu_seconds() - cpu_start > opt_.deadline) {  // CPU: the deadline judges the controller
+  // CPU: the deadline judges the controller. CPU time never exceeds wall time, so it is read (a
+  // system call) only when the wall time is over the deadline.
+  if (compute > opt_.deadline && thread_cpu_seconds() - cpu_start > opt_.deadline) {
     overruns_.fetch_add(1, std::memory_order_relaxed);
     ++consecutive_overruns_;
   } else {

@@ -35,6 +35,11 @@
 // where a switch's off-path preparation can outlast 30 ms: scripts/test-socketcan). In
 // lockstep the HAL's command watchdog is 1 s unless --watchdog-ms is given (the plant waits for
 // each answer: a late one is harmless).
+//
+// --in-process (lockstep on the sim): no processes. The HAL, the supervisor and this runner are
+// built here on one memq:// LCM instance and one thread (in_process_stack.h), the recording is
+// written here, and the gate moves the moment nothing else can happen instead of after a settle
+// pause: the same joint states as on the processes, several times faster, on any host.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
