@@ -206,43 +206,41 @@ struct Node::Impl {
   /// One control cycle on the newest state, if one came since the last; false if none did.
   bool control_once() {
     const int n = core.num_joints();
-    {
-      if (!have_state) return false;
-      have_state = false;
-      last_state_ns.store(state_received_ns);
-      const WrenchReading* ftp = nullptr;
-      if (have_ft) {
-        ft = wrench_reading(ft_msg);
-        ftp = &ft;
-      }
-      // A disabled HAL applies nothing (brakes hold the arm): the first command after enable must
-      // start from gravity compensation, not ramp up from zero at the rate limit while the arm sags.
-      // torque_applied is what the step *into* this state applied, under the previous state: the
-      // first state published as ENABLED still carries the disabled step's zeros, while the HAL
-      // engages its drives from g(q). Seeding from those zeros would ramp the arm down from 0.
-      const bool applied_meaningful =
-          state_msg.hal_state != hal_status_t::STATE_DISABLED && prev_hal_state != hal_status_t::STATE_DISABLED;
-      prev_hal_state = state_msg.hal_state;
-      const JointStateView v = state_view(state_msg, applied_meaningful);
-      const bool commanding_now = commanding.load();
-      const CycleResult r = core.cycle(v, ftp, !commanded_last);
-      commanded_last = false;
-      if (r == CycleResult::kBadState) {
-        bad_content_joints.store(v.num_joints);
-        bad_content.fetch_add(1);
-      }
-      if (r != CycleResult::kOk || !commanding_now) return true;
-      const VectorN& tau = core.torque();
-      cmd_msg.utime = wall_us();
-      cmd_msg.state_seq = state_msg.seq;
-      cmd_msg.lease = lease.load();
-      for (int i = 0; i < n; ++i) cmd_msg.torque[i] = tau[i];
-      cmd_msg.encode(cmd_buf.data(), 0, static_cast<int>(cmd_buf.size()));
-      ctl->publish(cmd_channel, cmd_buf.data(), static_cast<unsigned>(cmd_buf.size()));
-      commanded_last = true;
-      published.fetch_add(1, std::memory_order_relaxed);
-      latency_us.push(std::chrono::duration<double, std::micro>(Clock::now() - state_received).count());
+    if (!have_state) return false;
+    have_state = false;
+    last_state_ns.store(state_received_ns);
+    const WrenchReading* ftp = nullptr;
+    if (have_ft) {
+      ft = wrench_reading(ft_msg);
+      ftp = &ft;
     }
+    // A disabled HAL applies nothing (brakes hold the arm): the first command after enable must
+    // start from gravity compensation, not ramp up from zero at the rate limit while the arm sags.
+    // torque_applied is what the step *into* this state applied, under the previous state: the
+    // first state published as ENABLED still carries the disabled step's zeros, while the HAL
+    // engages its drives from g(q). Seeding from those zeros would ramp the arm down from 0.
+    const bool applied_meaningful =
+        state_msg.hal_state != hal_status_t::STATE_DISABLED && prev_hal_state != hal_status_t::STATE_DISABLED;
+    prev_hal_state = state_msg.hal_state;
+    const JointStateView v = state_view(state_msg, applied_meaningful);
+    const bool commanding_now = commanding.load();
+    const CycleResult r = core.cycle(v, ftp, !commanded_last);
+    commanded_last = false;
+    if (r == CycleResult::kBadState) {
+      bad_content_joints.store(v.num_joints);
+      bad_content.fetch_add(1);
+    }
+    if (r != CycleResult::kOk || !commanding_now) return true;
+    const VectorN& tau = core.torque();
+    cmd_msg.utime = wall_us();
+    cmd_msg.state_seq = state_msg.seq;
+    cmd_msg.lease = lease.load();
+    for (int i = 0; i < n; ++i) cmd_msg.torque[i] = tau[i];
+    cmd_msg.encode(cmd_buf.data(), 0, static_cast<int>(cmd_buf.size()));
+    ctl->publish(cmd_channel, cmd_buf.data(), static_cast<unsigned>(cmd_buf.size()));
+    commanded_last = true;
+    published.fetch_add(1, std::memory_order_relaxed);
+    latency_us.push(std::chrono::duration<double, std::micro>(Clock::now() - state_received).count());
     return true;
   }
 

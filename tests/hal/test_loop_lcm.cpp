@@ -331,17 +331,30 @@ struct CoopClient : Cooperative {
   int calls = 0;
 };
 
-TEST(HalLoopCooperative, StepsOnTheSimulatedClockAndTripsTheWatchdogAtItsDeadlineWithoutWaitingForIt) {
-  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
+// A lockstep loop on the fake backend, cooperative with a CoopClient on one memq:// instance.
+struct CoopRig {
+  explicit CoopRig(double watchdog_s = 0.02) : loop(backend, robot, lcm, options(watchdog_s)) {
+    loop.set_cooperative(client);
+  }
+  static LoopOptions options(double watchdog_s) {
+    LoopOptions o;
+    o.prefix = "C";
+    o.mode = TimingMode::Lockstep;
+    o.watchdog_timeout = watchdog_s;
+    return o;
+  }
+  RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
   fakes::FakeBackend backend{{"j1", "j2", "j3", "j4", "j5", "j6", "j7"}, /*hold_by_torque=*/false};
-  lcm::LCM lcm("memq://");
-  LoopOptions o;
-  o.prefix = "C";
-  o.mode = TimingMode::Lockstep;
-  o.watchdog_timeout = 5.0;  // s of the simulated clock
-  HalLoop loop(backend, robot, lcm, o);
-  CoopClient client(lcm);
-  loop.set_cooperative(client);
+  lcm::LCM lcm{"memq://"};
+  CoopClient client{lcm};
+  HalLoop loop;
+};
+
+TEST(HalLoopCooperative, StepsOnTheSimulatedClockAndTripsTheWatchdogAtItsDeadlineWithoutWaitingForIt) {
+  CoopRig rig(5.0);  // s of the simulated clock
+  HalLoop& loop = rig.loop;
+  CoopClient& client = rig.client;
+  fakes::FakeBackend& backend = rig.backend;
   const int64_t t0 = loop.now_ns();
   const auto wall0 = std::chrono::steady_clock::now();
 
@@ -382,15 +395,9 @@ TEST(HalLoopCooperative, StepsOnTheSimulatedClockAndTripsTheWatchdogAtItsDeadlin
 }
 
 TEST(HalLoopCooperative, AtTheGateTheCycleStopsUntilRunToMovesIt) {
-  const RobotDescription robot = load_robot(std::string(TORQUELAB_SOURCE_DIR) + "/robots/iiwa14/robot.yaml");
-  fakes::FakeBackend backend{{"j1", "j2", "j3", "j4", "j5", "j6", "j7"}, /*hold_by_torque=*/false};
-  lcm::LCM lcm("memq://");
-  LoopOptions o;
-  o.prefix = "C";
-  o.mode = TimingMode::Lockstep;
-  HalLoop loop(backend, robot, lcm, o);
-  CoopClient client(lcm);
-  loop.set_cooperative(client);
+  CoopRig rig;
+  HalLoop& loop = rig.loop;
+  CoopClient& client = rig.client;
   client.request(hal_request_t::ACQUIRE);
   loop.step_cooperative();
   client.lease = client.status->lease;
@@ -405,7 +412,6 @@ TEST(HalLoopCooperative, AtTheGateTheCycleStopsUntilRunToMovesIt) {
   EXPECT_FALSE(loop.step_cooperative()) << "still at the gate";
   EXPECT_EQ(loop.now_ns(), t) << "the clock stands at the gate";
   client.request(hal_request_t::RUN_TO, 12);
-  lcm.handleTimeout(0);
   while (loop.step_cooperative() && cycles < 2000) ++cycles;
   EXPECT_EQ(loop.steps(), 12);
   EXPECT_TRUE(loop.paused());
