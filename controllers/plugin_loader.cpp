@@ -1,3 +1,4 @@
+#include <algorithm>
 #include "controllers/plugin_loader.h"
 
 #include <dlfcn.h>
@@ -96,6 +97,15 @@ LoadedController PluginLoader::load(const fs::path& file, const ControllerContex
     throw PluginLoadError(who + "configure() of '" + out.info.name + "' threw a non-standard exception");
   }
   return out;
+}
+
+std::vector<std::filesystem::path> plugin_libraries(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> files;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (e.is_regular_file(ec) && e.path().extension() == ".so") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
 }
 
 }  // namespace torquelab

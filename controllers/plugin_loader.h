@@ -12,6 +12,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "controllers/controller.h"
 
@@ -87,5 +88,9 @@ class PluginLoader {
 /// Checks a declared info(): name [a-z0-9_]+, unique parameter names, min ≤ default ≤ max,
 /// all finite. Returns "" or what is wrong.
 std::string validate_info(const ControllerInfo& info);
+
+/// The plugin libraries in `dir` (its regular *.so files) in name order, the order the supervisor
+/// loads them in; empty when `dir` cannot be read.
+std::vector<std::filesystem::path> plugin_libraries(const std::filesystem::path& dir);
 
 }  // namespace torquelab

@@ -184,9 +184,9 @@ int main(int argc, char** argv) {
                    "torquelab-supervisor: warning: %s has an F/T sensor but no ft_limits: the contact-force "
                    "reflex is off\n",
                    robot_file.c_str());
-    opt.velocity_source = source.value_or(robot.config.velocity_estimate.source);
-    opt.velocity_observer_hz = observer_hz.value_or(robot.config.velocity_estimate.observer_hz);
-    opt.velocity_observer_contact_deadband = robot.config.velocity_estimate.contact_deadband;
+    opt = supervisor::with_robot_velocity_estimate(opt, robot);
+    if (source) opt.velocity_source = *source;
+    if (observer_hz) opt.velocity_observer_hz = *observer_hz;
     supervisor::Supervisor core(robot, opt);
     for (const fs::path& dir : plugin_dirs) {
       std::error_code ec;
@@ -194,10 +194,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "torquelab-supervisor: plugin directory '%s' does not exist\n", dir.c_str());
         continue;
       }
-      std::set<fs::path> files;
-      for (const auto& e : fs::directory_iterator(dir))
-        if (e.is_regular_file() && e.path().extension() == ".so") files.insert(e.path());
-      for (const fs::path& f : files) {
+      for (const fs::path& f : plugin_libraries(dir)) {
         const supervisor::Reply r = core.load(f);
         std::fprintf(stderr, "torquelab-supervisor: %s\n", r.message.c_str());
       }

@@ -82,6 +82,15 @@ struct Options {
   double velocity_observer_contact_deadband = 1.0;
 };
 
+/// `o` with the robot file's velocity estimate (velocity_estimate: source, observer_hz,
+/// contact_deadband): what torquelab-supervisor runs unless its command line says otherwise.
+inline Options with_robot_velocity_estimate(Options o, const RobotDescription& robot) {
+  o.velocity_source = robot.config.velocity_estimate.source;
+  o.velocity_observer_hz = robot.config.velocity_estimate.observer_hz;
+  o.velocity_observer_contact_deadband = robot.config.velocity_estimate.contact_deadband;
+  return o;
+}
+
 /// One joint state, as plain arrays of num_joints entries.
 struct JointStateView {
   int64_t utime = 0;  // µs, HAL clock

@@ -25,6 +25,10 @@ inline Options stack_options(const Args& args) { return Options("enable", args);
 /// answered ("no reply from ..."). `torquelab experiment` names it as the reason a step was refused.
 std::string last_reply();
 
+/// The lockstep runner's gate move (hal_request_t RUN_TO to `steps`), its `n`-th request: the id is
+/// n with this process's pid above, the requester "experiment:PID".
+hal_request_t run_to_request(int64_t steps, int64_t n);
+
 class Client {
  public:
   /// In a process that runs the stack itself (in_process.h), the client is on that stack's

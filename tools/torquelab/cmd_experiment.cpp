@@ -279,11 +279,7 @@ class LockstepClock : public RunClock {
     return run_to(hal_.cycles);
   }
   bool run_to(int64_t steps) override {
-    hal_request_t r{};
-    r.request_id = ++id_ ^ (static_cast<int64_t>(::getpid()) << 32);
-    r.kind = hal_request_t::RUN_TO;
-    r.requester = "experiment:" + std::to_string(::getpid());
-    r.steps = steps;
+    const hal_request_t r = run_to_request(steps, ++id_);
     lcm_->publish(channels::hal_request(prefix_), &r);
     position_ = steps;
     const auto t0 = std::chrono::steady_clock::now();

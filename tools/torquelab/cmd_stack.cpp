@@ -159,6 +159,16 @@ supervisor_request_t make_request(int8_t kind) {
 
 // ---------------------------------------------------------------------------------------
 
+hal_request_t run_to_request(int64_t steps, int64_t n) {
+  hal_request_t r{};
+  r.utime = wall_us();
+  r.request_id = n ^ (static_cast<int64_t>(::getpid()) << 32);
+  r.kind = hal_request_t::RUN_TO;
+  r.requester = "experiment:" + std::to_string(::getpid());
+  r.steps = steps;
+  return r;
+}
+
 std::string last_reply() {
   std::lock_guard<std::mutex> lock(g_reply_mutex);
   return g_last_reply;

@@ -73,10 +73,7 @@ std::map<std::string, std::vector<ParamSpec>> declared_params(const RobotDescrip
   PluginLoader loader(tmp);
   std::error_code ec;
   if (!fs::is_directory(plugin_dir, ec)) throw UsageError{"--plugins: '" + plugin_dir.string() + "' is no folder"};
-  std::set<fs::path> files;
-  for (const auto& e : fs::directory_iterator(plugin_dir, ec))
-    if (e.is_regular_file() && e.path().extension() == ".so") files.insert(e.path());
-  for (const fs::path& f : files) {
+  for (const fs::path& f : plugin_libraries(plugin_dir)) {
     try {
       LoadedController lc = loader.load(f, ctx);
       out[lc.info.name] = lc.info.params;

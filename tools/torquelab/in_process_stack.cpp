@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <set>
 #include <stdexcept>
 #include <vector>
 
@@ -16,6 +15,7 @@
 #include "robots/description/install_paths.h"
 #include "robots/description/robot.h"
 #include "sim/sim_backend.h"
+#include "torquelab/client.h"
 #include "torquelab/hal_request_t.hpp"
 
 namespace torquelab::cli {
@@ -42,11 +42,8 @@ hal::LoopOptions loop_options(const InProcessOptions& o) {
 }
 
 supervisor::Options supervisor_options(const RobotDescription& robot) {
-  supervisor::Options s;  // as torquelab-supervisor's main() with no options: the robot file's estimate
-  s.velocity_source = robot.config.velocity_estimate.source;
-  s.velocity_observer_hz = robot.config.velocity_estimate.observer_hz;
-  s.velocity_observer_contact_deadband = robot.config.velocity_estimate.contact_deadband;
-  return s;
+  // As torquelab-supervisor's main() with no options.
+  return supervisor::with_robot_velocity_estimate({}, robot);
 }
 
 supervisor::NodeOptions node_options(const InProcessOptions& o) {
@@ -79,10 +76,7 @@ struct InProcessStack::Impl : hal::Cooperative {
     std::error_code ec;
     if (!std::filesystem::is_directory(dir, ec))
       throw std::runtime_error("in-process stack: plugin directory '" + dir.string() + "' does not exist");
-    std::set<std::filesystem::path> files;  // in name order, as torquelab-supervisor loads them
-    for (const auto& e : std::filesystem::directory_iterator(dir))
-      if (e.is_regular_file() && e.path().extension() == ".so") files.insert(e.path());
-    for (const auto& f : files)
+    for (const auto& f : plugin_libraries(dir))
       std::fprintf(stderr, "torquelab experiment (in process): %s\n", core.load(f).message.c_str());
     node.attach(
         bus, [this] { return hal.now_ns(); }, [this] { return drain() > 0; });
@@ -115,12 +109,7 @@ struct InProcessStack::Impl : hal::Cooperative {
   }
 
   void move_gate(int64_t steps) {
-    hal_request_t r{};
-    r.utime = wall_us();
-    r.request_id = ++request_id ^ (static_cast<int64_t>(::getpid()) << 32);
-    r.kind = hal_request_t::RUN_TO;
-    r.requester = "experiment:" + std::to_string(::getpid());
-    r.steps = steps;
+    const hal_request_t r = run_to_request(steps, ++request_id);
     bus.publish(channels::hal_request(opt.prefix), &r);
     gate = steps;
     drain();
