@@ -59,6 +59,12 @@ enum Need : uint32_t {
   kNeedNone = 0,
   kNeedFtSensor = 1u << 0,   // the robot has a wrist F/T sensor (robot.yaml sensor_frame)
   kNeedRedundant = 1u << 1,  // n > m: more joints than task axes
+  // Not a requirement but a promise: the controller reads no task-space quantity of the model
+  // (J_task, Λ, J̄, μ, p, Nᵀ, σ_min), only q, q̇, the pose, J, J̇q̇, M, M⁻¹, c and g. While only
+  // such controllers run, the supervisor computes the joint-space part alone (Model::
+  // compute_joint_space) and the task-space members are not valid. A controller without it
+  // (every one built before it existed) always gets the full set.
+  kJointSpaceModelOnly = 1u << 16,
 };
 
 /// One declared parameter. Values are in `unit`; bounds inclusive.

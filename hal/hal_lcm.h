@@ -73,14 +73,22 @@ class HalLcm {
 
 template <typename Stop>
 void HalLcm::wait_until(int64_t deadline_ns, Stop stop) {
+  // What is queued at the call shows on the descriptor (LCM keeps it readable while its queue
+  // is not empty), so the first system call is the wait itself: no drain between the state's
+  // publish and the wait for its answer.
   for (;;) {
-    drain();
     if (stop()) return;
     const int64_t left = deadline_ns - monotonic_ns();
-    if (left <= 0) return;
+    if (left <= 0) {
+      drain();  // what came in the last instant, as a wait that had drained at its deadline
+      return;
+    }
     // Readable: the message that woke the loop is handled at once (no second poll before it:
-    // the command's latency ends in its handler); the drain above takes any others.
-    if (wait_fd(left)) lcm_.handle();
+    // the command's latency ends in its handler), then any others behind it.
+    if (wait_fd(left)) {
+      lcm_.handle();
+      drain();
+    }
   }
 }
 

@@ -5,16 +5,18 @@
 // (stack D/B s, then the ping-pong for as many cycles with the stack stopped, and again), so a
 // drift of the host's speed over the run reaches both alike. A switch to hold and back falls in
 // the second block, a hot reload in the fourth.
-//   build/bench/supervisor/bench_latency [seconds=60] [--blocks B (default 6)]
+//   build/bench/supervisor/bench_latency [seconds=60] [--blocks B (default 12)]
 //                                        [--sup-rt PRIORITY (default 0 = ordinary)]
 #include <pthread.h>
 #include <sched.h>
+#include <sys/prctl.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <vector>
 
 #include "controllers/stack.h"
+#include "hal/timing.h"
 
 using namespace torquelab;
 using namespace torquelab::testing;
@@ -92,15 +94,20 @@ std::vector<double> raw_pingpong(int64_t n, int ping_priority, int pong_priority
         +[](const lcm::ReceiveBuffer*, const std::string&, const joint_command_t* m, int64_t* s) { *s = m->state_seq; },
         &answered);
     rtt.reserve(n);
+    // Paced as the HAL paces its cycles: hal::Pacer's absolute deadlines, timer slack 1 ns. (It
+    // slept in 50 µs steps until 2026-12-21: eleven wake-ups per cycle that kept this core out
+    // of its idle state, which the HAL's loop does not do.)
+    prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
+    hal::Pacer pacer(1'000'000);
+    pacer.start();
     for (int64_t k = 0; k < n; ++k) {
+      pacer.wait();
       st.seq = ft.seq = k;
       const double t0 = now_s();
       a.publish("PING_FT", &ft);  // wrench first, then the state: the HAL's order
       a.publish("PING_STATE", &st);
       while (answered != k && now_s() - t0 < 0.1) a.handleTimeout(100);
       rtt.push_back((now_s() - t0) * 1e6);
-      // pace at 1 kHz like the HAL
-      while (now_s() - t0 < 1e-3) std::this_thread::sleep_for(std::chrono::microseconds(50));
     }
   });
   ping.join();
@@ -114,7 +121,7 @@ std::vector<double> raw_pingpong(int64_t n, int ping_priority, int pong_priority
 
 int main(int argc, char** argv) {
   double seconds = 60.0;
-  int blocks = 6;
+  int blocks = 12;
   int sup_priority = 0;  // torquelab-supervisor's default (ordinary); the HAL runs at SCHED_FIFO 80
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];

@@ -96,6 +96,17 @@ void spd_inverse(const Factor& llt, Out& inv) {
   inv.noalias() = L_inv.transpose() * L_inv;
 }
 
+// M⁻¹ through M's Cholesky factor, as task_space computes it (the same bits).
+template <int N>
+void joint_inverse(ModelData& d) {
+  const int n = static_cast<int>(d.M.rows());
+  using MatN = Mat<N, N>;
+  const Eigen::Map<const MatN> M(d.M.data(), n, n);
+  Eigen::Map<MatN> M_inv(d.M_inv.data(), n, n);
+  const Eigen::LLT<MatN> llt_M(M);
+  spd_inverse(llt_M.matrixLLT(), M_inv);
+}
+
 // The task-space set from M, c, g, J, J̇q̇ (model.h's formulas) with N joints and T task
 // axes known at compile time, or Dynamic. One Cholesky factor of M gives M⁻¹; one of
 // Λ⁻¹ = J_t M⁻¹ J_tᵀ gives Λ, from which J̄ᵀ = Λ (J_t M⁻¹), μ, p and Nᵀ follow by products.
@@ -184,6 +195,26 @@ void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d, bool sing
   d.c = Eigen::Map<const Eigen::VectorXd>(dyn_.c, n_);
   d.g = Eigen::Map<const Eigen::VectorXd>(dyn_.g, n_);
   compute_task_space(task_axes_, singularity_measure, d);
+}
+
+void Model::compute_joint_space(const VectorN& q, const VectorN& qd, ModelData& d) {
+  d.q = q;
+  d.qd = qd;
+  engine_->compute(q.data(), qd.data(), kin_, &dyn_);
+  fill_kinematics(d);
+  d.M = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(dyn_.M, n_, n_);
+  d.c = Eigen::Map<const Eigen::VectorXd>(dyn_.c, n_);
+  d.g = Eigen::Map<const Eigen::VectorXd>(dyn_.g, n_);
+  // The sizes compute_task_space dispatches on, so that M⁻¹ is computed by the same code.
+  const auto m = task_axes_.size();
+  if (n_ == 7 && (m == 6 || m == 3))
+    joint_inverse<7>(d);
+  else if (n_ == 6 && m == 6)
+    joint_inverse<6>(d);
+  else
+    joint_inverse<Eigen::Dynamic>(d);
+  d.task_min_singular_value = std::numeric_limits<double>::quiet_NaN();
+  d.task_singular = true;
 }
 
 void compute_task_space(const std::vector<int>& task_axes, bool singularity_measure, ModelData& d) {

@@ -55,6 +55,8 @@ struct ModelData {
   void resize(int n, int m);
 };
 
+void compute_task_space(const std::vector<int>& task_axes, bool singularity_measure, ModelData& d);
+
 class Model {
  public:
   /// Builds the model of `robot` with the task point at `tip_frame` ("" = the config's tip).
@@ -78,6 +80,14 @@ class Model {
   /// task_min_singular_value is then NaN and task_singular comes from the Cholesky factor of
   /// Λ⁻¹ (fails, or a pivot below 1e-9 of the largest). For callers that never read σ_min.
   void compute(const VectorN& q, const VectorN& qd, ModelData& d, bool singularity_measure);
+  /// The joint-space part alone: pose, J, J̇q̇, M, M⁻¹, c, g. The task-space members are not
+  /// computed: task_singular is set and task_min_singular_value is NaN, the rest keep what they
+  /// held. For controllers that read no task-space quantity (kJointSpaceModelOnly); the
+  /// supervisor skips Λ, J̄, μ, p, Nᵀ and σ_min while only such controllers run.
+  void compute_joint_space(const VectorN& q, const VectorN& qd, ModelData& d);
+  /// After compute_joint_space: the task-space part from d's M, c, g, J, J̇q̇, so that d holds
+  /// exactly what compute(q, qd, d) would have given.
+  void complete_task_space(ModelData& d) const { compute_task_space(task_axes_, true, d); }
   /// Only pose, J, J̇q̇ (no dynamics).
   void compute_kinematics(const VectorN& q, const VectorN& qd, ModelData& d);
   /// Pose of any URDF frame at q.

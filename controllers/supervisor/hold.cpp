@@ -7,7 +7,8 @@ ControllerInfo HoldController::info() const {
       "hold",
       "builtin-1",
       {{"stiffness_scale", 0.5, 0, 1, "1", "multiplies robot.yaml gains.stiffness about the pose where hold took over"},
-       {"damping_scale", 1, 0.1, 3, "1", "multiplies robot.yaml gains.damping"}}};
+       {"damping_scale", 1, 0.1, 3, "1", "multiplies robot.yaml gains.damping"}},
+      kJointSpaceModelOnly};  // reads g only
 }
 
 void HoldController::configure(const ControllerContext& ctx) {

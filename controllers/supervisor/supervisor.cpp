@@ -242,8 +242,20 @@ void Supervisor::apply_command() {
   mail_.store(Mail::kDone, std::memory_order_release);
 }
 
+bool Supervisor::task_space_needed() const {
+  auto joint_only = [](const Slot* s) { return s && (s->loaded.info.needs & kJointSpaceModelOnly); };
+  return opt_.full_model_every_cycle || !joint_only(active_) || (incoming_ && !joint_only(incoming_));
+}
+
+void Supervisor::ensure_task_space() {
+  if (task_space_current_) return;
+  model_->complete_task_space(data_);
+  task_space_current_ = true;
+}
+
 void Supervisor::serve_snapshot() {
   if (snap_.load(std::memory_order_acquire) != Snapshot::kRequested) return;
+  ensure_task_space();  // the snapshot may start any controller
   snap_data_ = data_;
   snap_tau_meas_ = tau_meas_;
   snap_ft_ = *in_.ft;
@@ -259,6 +271,7 @@ CycleResult Supervisor::cycle(const JointStateView& s, const WrenchReading* ft, 
   const double cpu_start = thread_cpu_seconds();
   if (!take_input(s, ft, reseed)) return CycleResult::kBadState;  // input and model
   apply_service_requests();                                       // fallbacks, the mailbox, the snapshot, the reflex
+  if (task_space_needed()) ensure_task_space();                   // a switch just now, to a task-space controller
   if (!run_controllers()) return CycleResult::kBadState;  // controllers and blend (hold fails only on a bad model)
   safety_shell(reseed);                                   // torque-rate limit, saturation
   record_statistics(t_start, cpu_start);                  // compute time, overruns
@@ -283,7 +296,11 @@ bool Supervisor::take_input(const JointStateView& s, const WrenchReading* ft, bo
                                                   hal_counts_.load(std::memory_order_relaxed));
   if (observe) estimate_velocity(s, ft, dt, first_cycle_ || gap || reseed || !observer_on_);
   observer_on_ = observe;
-  model_->compute(q_, qd_, data_);
+  task_space_current_ = task_space_needed();
+  if (task_space_current_)
+    model_->compute(q_, qd_, data_);
+  else
+    model_->compute_joint_space(q_, qd_, data_);
   last_utime_ = s.utime;
   in_.t = t;
   in_.dt = dt;
@@ -449,6 +466,7 @@ void Supervisor::safety_shell(bool reseed) {
     }
   }
   tau_prev_ = tau_;
+  if (!task_space_current_) joint_space_only_cycles_.fetch_add(1, std::memory_order_relaxed);
   cycles_.fetch_add(1, std::memory_order_relaxed);
 }
 

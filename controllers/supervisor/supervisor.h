@@ -80,6 +80,9 @@ struct Options {
   // contact. Without it 0.1 N of white F/T noise made the null-space phase of the demo rough
   // (p99 |Δτ| 0.18 N·m on joint 1, 0.003 without the noise).
   double velocity_observer_contact_deadband = 1.0;
+  // The model's task-space part (Λ, J̄, μ, p, Nᵀ, σ_min) every cycle, even while only
+  // controllers declaring kJointSpaceModelOnly run (joint_pd, hold), which skip it by default.
+  bool full_model_every_cycle = false;
 };
 
 /// `o` with the robot file's velocity estimate (velocity_estimate: source, observer_hz,
@@ -202,6 +205,9 @@ class Supervisor {
   const Options& options() const { return opt_; }
   /// Joint state received yet (at least one cycle ran).
   bool running() const { return cycles_.load() > 0; }
+  /// Cycles that computed the model's joint-space part alone (every controller running declared
+  /// kJointSpaceModelOnly, Options::full_model_every_cycle off).
+  int64_t joint_space_only_cycles() const { return joint_space_only_cycles_.load(std::memory_order_relaxed); }
 
  private:
   struct Slot {
@@ -291,6 +297,11 @@ class Supervisor {
   bool first_cycle_ = true;
   Slot* active_ = nullptr;
   Slot* incoming_ = nullptr;
+  // data_'s task-space part is this cycle's (else only its joint-space part is: every
+  // controller running declared kJointSpaceModelOnly).
+  bool task_space_current_ = false;
+  bool task_space_needed() const;
+  void ensure_task_space();
   double blend_time_ = 0, blend_elapsed_ = 0;
   int consecutive_overruns_ = 0;
   Message fault_;
@@ -298,6 +309,7 @@ class Supervisor {
   // shared (atomics + mailbox)
   std::atomic<Slot*> active_pub_{nullptr}, incoming_pub_{nullptr};
   std::atomic<double> blend_progress_{0};
+  std::atomic<int64_t> joint_space_only_cycles_{0};
   std::atomic<int64_t> cycles_{0}, overruns_{0}, fallbacks_{0}, fallback_cycle_{-1}, rate_limited_{0};
   std::atomic<double> max_step_{0};
   std::atomic<bool> reflex_tripped_{false};

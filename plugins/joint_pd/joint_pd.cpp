@@ -14,7 +14,8 @@ class JointPd : public Controller {
     return {"joint_pd",
             "1.0",
             {{"stiffness_scale", 1, 0, 3, "1", "multiplies robot.yaml gains.stiffness (K)"},
-             {"damping_scale", 1, 0, 3, "1", "multiplies robot.yaml gains.damping (D)"}}};
+             {"damping_scale", 1, 0, 3, "1", "multiplies robot.yaml gains.damping (D)"}},
+            kJointSpaceModelOnly};  // reads g only
   }
   void configure(const ControllerContext& ctx) override {
     K_ = Eigen::Map<const Eigen::VectorXd>(ctx.robot.config.stiffness.data(), ctx.num_joints);

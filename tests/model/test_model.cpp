@@ -557,5 +557,46 @@ TEST_F(ModelTest, ComputeWithoutSingularityMeasureGivesTheSameSet) {
   EXPECT_EQ(guard.count(), 0u);
 }
 
+// compute_joint_space is the joint-space part of compute, the same bits; complete_task_space
+// then gives exactly compute's set. Each robot's task size picks its own fixed-size algebra
+// (7×6, 6×6, 7×3, dynamic), so each is checked; no allocation on the cycle's path.
+TEST_F(ModelTest, JointSpacePartThenTaskSpaceIsTheFullSet) {
+  for (const std::string name : {"iiwa14", "iiwa14_6dof", "planar2", "planar3"}) {
+    const RobotDescription robot = load(name);
+    Model model(robot);
+    ModelData full = model.make_data(), part = model.make_data();
+    std::mt19937 rng(37);
+    VectorN q, qd;
+    for (int k = 0; k < 20; ++k) {
+      random_state(robot.config, rng, q, qd);
+      model.compute(q, qd, full);
+      model.compute_joint_space(q, qd, part);
+      EXPECT_EQ(part.tip_position, full.tip_position) << name;
+      EXPECT_EQ(part.tip_rotation, full.tip_rotation) << name;
+      EXPECT_EQ(part.J, full.J) << name;
+      EXPECT_EQ(part.Jdot_qd, full.Jdot_qd) << name;
+      EXPECT_EQ(part.M, full.M) << name;
+      EXPECT_EQ(part.M_inv, full.M_inv) << name << " k=" << k;
+      EXPECT_EQ(part.c, full.c) << name;
+      EXPECT_EQ(part.g, full.g) << name;
+      EXPECT_TRUE(part.task_singular) << name << ": the task-space part is marked not valid";
+      EXPECT_TRUE(std::isnan(part.task_min_singular_value)) << name;
+      model.complete_task_space(part);
+      EXPECT_EQ(part.task_singular, full.task_singular) << name;
+      EXPECT_EQ(part.task_min_singular_value, full.task_min_singular_value) << name;
+      EXPECT_EQ(part.J_task, full.J_task) << name;
+      EXPECT_EQ(part.task_inertia, full.task_inertia) << name << " k=" << k;
+      EXPECT_EQ(part.dyn_consistent_inverse, full.dyn_consistent_inverse) << name;
+      EXPECT_EQ(part.task_coriolis, full.task_coriolis) << name;
+      EXPECT_EQ(part.task_gravity, full.task_gravity) << name;
+      EXPECT_EQ(part.nullspace_projector, full.nullspace_projector) << name;
+    }
+    AllocationGuard guard;
+    model.compute_joint_space(q, qd, part);
+    model.complete_task_space(part);
+    EXPECT_EQ(guard.count(), 0u) << name;
+  }
+}
+
 }  // namespace
 }  // namespace torquelab::testing

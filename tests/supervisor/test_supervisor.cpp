@@ -562,6 +562,85 @@ TEST(SupervisorReflex, SaturatedOrFaultySensorTripsOnlyUnderAControllerThatUsesI
   }
 }
 
+// One thread drives the supervisor and its plant: a service call cycles it through the wait
+// hook while it waits, so two supervisors given the same calls see the same states at the same
+// cycles, and their torques can be compared bit for bit.
+class OneThread {
+ public:
+  OneThread(const std::string& robot_yaml, supervisor::Options opt)
+      : robot_(load_robot(source_path(robot_yaml))), sup_(robot_, opt), plant_(robot_) {
+    n_ = robot_.config.num_joints();
+    pd_ = plant_.make_data();
+    q_ = Eigen::Map<const Eigen::VectorXd>(robot_.config.home.data(), n_);
+    qd_.setZero(n_);
+    plant_.compute(q_, qd_, pd_);
+    tau_ = pd_.g;
+    sup_.set_wait_hook([this] { step(); });
+  }
+  supervisor::Supervisor& sup() { return sup_; }
+  const std::vector<VectorN>& torques() const { return taus_; }
+  void steps(int k) {
+    for (int i = 0; i < k; ++i) step();
+  }
+  void step() {
+    const supervisor::JointStateView v{utime_, seq_, n_, q_.data(), qd_.data(), tau_.data(), tau_.data()};
+    if (sup_.cycle(v, nullptr, false) == CycleResult::kOk) tau_ = sup_.torque();
+    taus_.push_back(tau_);
+    plant_.compute(q_, qd_, pd_);  // M q̈ = τ − c − g − b q̇, semi-implicit Euler
+    qd_ += 1e-3 * (pd_.M_inv * (tau_ - pd_.c - pd_.g - robot_.config.sim.joint_damping * qd_));
+    q_ += 1e-3 * qd_;
+    utime_ += 1000;
+    ++seq_;
+  }
+
+ private:
+  RobotDescription robot_;
+  supervisor::Supervisor sup_;
+  Model plant_;
+  ModelData pd_;
+  int n_ = 0;
+  VectorN q_, qd_, tau_;
+  int64_t utime_ = 1'000'000, seq_ = 0;
+  std::vector<VectorN> taus_;
+};
+
+// joint_pd and hold declare that they read only the joint-space model, so the supervisor skips
+// the task-space part while only they run. A run through every kind of switch (joint-space to
+// task-space and back, blends, hold, null-space) must give the same torques, bit for bit, as
+// the same run with the full set computed every cycle; and the skip must have happened.
+TEST(SupervisorModel, SkippingTheTaskSpaceForJointSpaceControllersChangesNoTorque) {
+  supervisor::Options full_opt;
+  full_opt.full_model_every_cycle = true;
+  OneThread lean("robots/iiwa14/robot.yaml", {}), full("robots/iiwa14/robot.yaml", full_opt);
+  for (OneThread* r : {&lean, &full}) {
+    for (const char* p : {"joint_pd", "computed_torque", "nullspace"})
+      ASSERT_TRUE(r->sup().load(binary_path(std::string("plugins/lib") + p + ".so")).ok) << p;
+    r->steps(20);
+    // name, blend time: joint → task (blended), task → joint, hold, task → null-space (at once),
+    // null-space → joint (blended)
+    for (const auto& [name, blend] : std::vector<std::pair<std::string, double>>{{"joint_pd", 0.05},
+                                                                                 {"computed_torque", 0.05},
+                                                                                 {"joint_pd", 0.05},
+                                                                                 {"hold", 0.05},
+                                                                                 {"computed_torque", 0},
+                                                                                 {"nullspace", 0},
+                                                                                 {"joint_pd", 0.05}}) {
+      const Reply rep = r->sup().switch_to(name, blend);
+      ASSERT_TRUE(rep.ok) << name << ": " << rep.message;
+      r->steps(150);
+    }
+  }
+  ASSERT_EQ(lean.torques().size(), full.torques().size());
+  for (size_t k = 0; k < lean.torques().size(); ++k)
+    ASSERT_EQ(lean.torques()[k], full.torques()[k]) << "cycle " << k;
+  EXPECT_EQ(full.sup().joint_space_only_cycles(), 0);
+  // Joint-space only: hold's first 20 cycles, joint_pd's 150, joint_pd's 150 less its 50-cycle
+  // blend out of computed_torque, hold's 150, joint_pd's 150 less the blend out of nullspace:
+  // 520, and up to two cycles inside each of the four switch calls that lead there.
+  EXPECT_GE(lean.sup().joint_space_only_cycles(), 520);
+  EXPECT_LE(lean.sup().joint_space_only_cycles(), 528);
+}
+
 }  // namespace
 }  // namespace torquelab::test
 

@@ -39,7 +39,9 @@ std::string needs_text(uint32_t needs) {
   std::string s;
   if (needs & kNeedFtSensor) s += "a wrist F/T sensor";
   if (needs & kNeedRedundant) s += std::string(s.empty() ? "" : ", ") + "a redundant arm (n > m)";
-  return s.empty() ? "nothing of the robot" : s;
+  if (s.empty()) s = "nothing of the robot";
+  if (needs & kJointSpaceModelOnly) s += " (reads the joint-space model only)";
+  return s;
 }
 
 int fail(const std::string& file, const std::string& what) {
