@@ -2,9 +2,10 @@
 // with the real torquelab-supervisor running joint_pd, against a raw LCM ping-pong of the same
 // protocol (wrench + joint state out, joint command back, same sizes, same thread priorities,
 // same number of sockets on the group), side by side: D seconds of each, in B alternating blocks
-// (stack D/B s, then the ping-pong for as many cycles with the stack stopped, and again), so a
-// drift of the host's speed over the run reaches both alike. A switch to hold and back falls in
-// the second block, a hot reload in the fourth.
+// (stack D/B s, then the ping-pong for as many cycles with the stack stopped, twice: its pinger
+// paced as the HAL paces, and paced in 50 µs sleep steps as this benchmark did before
+// 2026-12-21), so a drift of the host's speed over the run reaches all alike. A switch to hold
+// and back falls in the second block, a hot reload in the fourth.
 //   build/bench/supervisor/bench_latency [seconds=60] [--blocks B (default 12)]
 //                                        [--sup-rt PRIORITY (default 0 = ordinary)]
 #include <pthread.h>
@@ -46,7 +47,13 @@ void set_fifo(int priority) {
 // LCM's receive threads inherit it (as in torquelab-hal and torquelab-supervisor). A third
 // LCM instance listens on the group, as the benchmark's own status listener does during the
 // stack run: every socket on the group costs the sender a delivery, so both runs have three.
-std::vector<double> raw_pingpong(int64_t n, int ping_priority, int pong_priority) {
+// How the pinger waits out the rest of each 1 ms period.
+enum class Pacing {
+  kHal,    // hal::Pacer's absolute deadline, as the HAL's loop (the fair twin of the stack)
+  kSteps,  // 50 µs sleeps until the period is over (this benchmark's pacing before 2026-12-21)
+};
+
+std::vector<double> raw_pingpong(int64_t n, int ping_priority, int pong_priority, Pacing pacing) {
   const std::string url = "udpm://239.255.76.67:7899?ttl=0";
   std::atomic<bool> stop{false}, pong_ready{false};
   lcm::LCM observer(url);
@@ -94,14 +101,19 @@ std::vector<double> raw_pingpong(int64_t n, int ping_priority, int pong_priority
         +[](const lcm::ReceiveBuffer*, const std::string&, const joint_command_t* m, int64_t* s) { *s = m->state_seq; },
         &answered);
     rtt.reserve(n);
-    // Paced as the HAL paces its cycles: hal::Pacer's absolute deadlines, timer slack 1 ns. (It
-    // slept in 50 µs steps until 2026-12-21: eleven wake-ups per cycle that kept this core out
-    // of its idle state, which the HAL's loop does not do.)
+    // kHal: paced as the HAL paces its cycles, hal::Pacer's absolute deadlines, timer slack
+    // 1 ns. kSteps: eleven wake-ups per period, which keep this core out of its idle state (the
+    // HAL's loop sleeps through the period once).
     prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
     hal::Pacer pacer(1'000'000);
     pacer.start();
+    double last = now_s();
     for (int64_t k = 0; k < n; ++k) {
-      pacer.wait();
+      if (pacing == Pacing::kHal)
+        pacer.wait();
+      else
+        while (now_s() - last < 1e-3) std::this_thread::sleep_for(std::chrono::microseconds(50));
+      last = now_s();
       st.seq = ft.seq = k;
       const double t0 = now_s();
       a.publish("PING_FT", &ft);  // wrench first, then the state: the HAL's order
@@ -143,7 +155,7 @@ int main(int argc, char** argv) {
   std::printf("supervisor control thread: %s; HAL: SCHED_FIFO 80 (when permitted); %d blocks of %.0f s of each\n",
               sup_priority > 0 ? ("SCHED_FIFO " + std::to_string(sup_priority)).c_str() : "ordinary scheduling", blocks,
               seconds / blocks);
-  std::vector<double> p50, p99, sup_p50, sup_compute_p50, raw_all;
+  std::vector<double> p50, p99, sup_p50, sup_compute_p50, raw_all[2], raw_windows[2];
   double worst = 0;
   int64_t cycles_all = 0, overruns_all = 0, trips_all = 0;
   int64_t overruns_after_switch = -1, overruns_after_reload = -1;
@@ -194,14 +206,29 @@ int main(int argc, char** argv) {
       if (h1.state != hal_status_t::STATE_ENABLED)
         std::printf("block %d: the HAL ended in state %d (%s)\n", b + 1, h1.state, h1.state_reason.c_str());
     }  // the stack stops: the ping-pong runs on the same, otherwise idle machine
-    const std::vector<double> raw = raw_pingpong(std::min<int64_t>(cycles, 60000), 80, sup_priority);
-    raw_all.insert(raw_all.end(), raw.begin(), raw.end());
+    // Both raw pacings after each stack block, their order alternating from block to block. The
+    // stack's figure is the median of the HAL status windows' p50; each raw run is cut into
+    // windows of as many cycles, so both sides are the same statistic.
+    const int64_t n_raw = std::min<int64_t>(cycles, 60000);
+    const size_t window = std::max<size_t>(1, static_cast<size_t>(cycles) / std::max<size_t>(1, block_p50.size()));
+    double block_raw[2] = {0, 0};
+    for (int j = 0; j < 2; ++j) {
+      const int which = (b % 2 == 0) ? j : 1 - j;
+      const std::vector<double> raw =
+          raw_pingpong(n_raw, 80, sup_priority, which == 0 ? Pacing::kHal : Pacing::kSteps);
+      for (size_t at = 0; at + window <= raw.size(); at += window)
+        raw_windows[which].push_back(
+            percentile(std::vector<double>(raw.begin() + static_cast<long>(at), raw.begin() + static_cast<long>(at + window)), 0.5));
+      raw_all[which].insert(raw_all[which].end(), raw.begin(), raw.end());
+      block_raw[which] = percentile(raw, 0.5);
+    }
     p50.insert(p50.end(), block_p50.begin(), block_p50.end());
-    std::printf("block %d: stack p50 %.1f us, raw p50 %.1f us, ratio %.2f\n", b + 1, percentile(block_p50, 0.5),
-                percentile(raw, 0.5), percentile(block_p50, 0.5) / percentile(raw, 0.5));
+    const double sp = percentile(block_p50, 0.5);
+    std::printf("block %d: stack p50 %.1f us; raw, paced as the HAL: p50 %.1f us, ratio %.2f; raw, 50 us steps: %.1f us, ratio %.2f\n",
+                b + 1, sp, block_raw[0], sp / block_raw[0], block_raw[1], sp / block_raw[1]);
     std::fflush(stdout);
   }
-  const double stack_p50 = percentile(p50, 0.5), raw_p50 = percentile(raw_all, 0.5);
+  const double stack_p50 = percentile(p50, 0.5);
   std::printf("stack: %.0f s realtime 1 kHz in %d blocks, %lld HAL cycles, watchdog trips %lld\n", seconds, blocks,
               (long long)cycles_all, (long long)trips_all);
   std::printf(
@@ -217,10 +244,18 @@ int main(int argc, char** argv) {
       "and back), %lld in the 0.5 s after a reload\n",
       (long long)overruns_all, 0.5 * static_cast<double>(overruns_all) / seconds, (long long)overruns_after_switch,
       (long long)overruns_after_reload);
-  std::printf(
-      "raw LCM ping-pong (wrench+state -> command, same sizes, priorities and listeners, 1 kHz): p50 %.1f us, "
-      "p99 %.1f us, max %.1f us\n",
-      raw_p50, percentile(raw_all, 0.99), raw_all.empty() ? 0.0 : *std::max_element(raw_all.begin(), raw_all.end()));
-  std::printf("ratio p50 stack/raw: %.2f\n", stack_p50 / raw_p50);
+  const char* pacing_name[2] = {"paced as the HAL (hal::Pacer)", "paced in 50 us sleep steps"};
+  double raw_p50[2];
+  for (int w = 0; w < 2; ++w) {
+    const std::vector<double>& all = raw_all[w];
+    raw_p50[w] = percentile(raw_windows[w], 0.5);
+    std::printf(
+        "raw LCM ping-pong, %s (wrench+state -> command, same sizes, priorities and listeners, 1 kHz): p50 %.1f us "
+        "(median of %zu windows; of all cycles %.1f), p99 %.1f us, max %.1f us\n",
+        pacing_name[w], raw_p50[w], raw_windows[w].size(), percentile(all, 0.5), percentile(all, 0.99),
+        all.empty() ? 0.0 : *std::max_element(all.begin(), all.end()));
+  }
+  std::printf("ratio p50 stack/raw: %.2f (raw paced as the HAL); %.2f (raw in 50 us steps)\n", stack_p50 / raw_p50[0],
+              stack_p50 / raw_p50[1]);
   return 0;
 }
