@@ -186,7 +186,7 @@ void task_space(const std::vector<int>& axes, bool singularity_measure, ModelDat
 
 void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d) { compute(q, qd, d, true); }
 
-void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d, bool singularity_measure) {
+void Model::compute_dynamics(const VectorN& q, const VectorN& qd, ModelData& d) {
   d.q = q;
   d.qd = qd;
   engine_->compute(q.data(), qd.data(), kin_, &dyn_);
@@ -194,17 +194,15 @@ void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d, bool sing
   d.M = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(dyn_.M, n_, n_);
   d.c = Eigen::Map<const Eigen::VectorXd>(dyn_.c, n_);
   d.g = Eigen::Map<const Eigen::VectorXd>(dyn_.g, n_);
+}
+
+void Model::compute(const VectorN& q, const VectorN& qd, ModelData& d, bool singularity_measure) {
+  compute_dynamics(q, qd, d);
   compute_task_space(task_axes_, singularity_measure, d);
 }
 
 void Model::compute_joint_space(const VectorN& q, const VectorN& qd, ModelData& d) {
-  d.q = q;
-  d.qd = qd;
-  engine_->compute(q.data(), qd.data(), kin_, &dyn_);
-  fill_kinematics(d);
-  d.M = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(dyn_.M, n_, n_);
-  d.c = Eigen::Map<const Eigen::VectorXd>(dyn_.c, n_);
-  d.g = Eigen::Map<const Eigen::VectorXd>(dyn_.g, n_);
+  compute_dynamics(q, qd, d);
   // The sizes compute_task_space dispatches on, so that M⁻¹ is computed by the same code.
   const auto m = task_axes_.size();
   if (n_ == 7 && (m == 6 || m == 3))

@@ -95,6 +95,7 @@ class Model {
 
  private:
   void fill_kinematics(ModelData& d);
+  void compute_dynamics(const VectorN& q, const VectorN& qd, ModelData& d);  // pose, J, J̇q̇, M, c, g
   RobotDescription robot_;
   std::string tip_frame_;
   std::vector<int> task_axes_;
