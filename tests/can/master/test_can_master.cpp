@@ -300,11 +300,12 @@ TEST(CanBackend, SilentTpdosAreCountedThenFaultAfterTheTimeout) {
 // with a timespec (as hal_lcm.cpp waits on LCM), not poll() in whole ms, which turned
 // `rx_wait_us: 500` into 1 ms (measured 1092–1108 µs with one TPDO missing, issue 25 item 10).
 // With the timer slack at 1 ns (the kernel's default 50 µs slack would add up to 50 µs), no
-// wait ends early, the quarter of the 40 waits that the host served best overshoot by less
-// than 50 µs, and the median by less than 250 µs: poll()'s rounding put every one of them
-// 500 µs late or more. (The median is looser than 50 µs because this test shares two cores
-// with parallel builds; measured quiet, docs/real-drives.md.)
-TEST(CanBackend, ReadWaitIsHonouredToWithin50us) {
+// wait ends early, and the quarter of the 40 waits that the host served best overshoot by less
+// than 250 µs, the median by less than 400 µs: poll()'s rounding put every one of them 500 µs
+// late or more. The bounds tell the two apart with room for a loaded host's wake-ups (in CI,
+// beside the other tests, p25 66 µs; it failed a p25 bound of 50 µs there once). How close to
+// the microsecond it is, measured quiet and loaded: docs/real-drives.md.
+TEST(CanBackend, ReadWaitIsHonouredInMicrosecondsNotWholeMilliseconds) {
   ASSERT_EQ(::prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL), 0);
   const std::string bus = test::bus_name("wait");
   HubRunner runner(bus);
@@ -337,8 +338,8 @@ TEST(CanBackend, ReadWaitIsHonouredToWithin50us) {
               p25, median, over_us.back());
   // An instrumented build's slowdown scales the bound (its ppoll is the same: the check still
   // tells a µs wait from the 1 ms rounding of the old poll).
-  EXPECT_LT(p25, 50.0 * torquelab::testing::kWallClockFactor);
-  EXPECT_LT(median, 250.0 * torquelab::testing::kWallClockFactor);
+  EXPECT_LT(p25, 250.0 * torquelab::testing::kWallClockFactor);
+  EXPECT_LT(median, 400.0 * torquelab::testing::kWallClockFactor);
 }
 
 // A state's time in real time is when the drives sampled: on the SYNC the samples answer, the one
