@@ -21,6 +21,16 @@ inline std::string test_plugin(const std::string& name) {
   return binary_path("tests/supervisor/plugins/lib" + name + ".so");
 }
 
+/// One step of the test plant, M q̈ = τ − c − g − b q̇ with the model's own M, c, g, by
+/// semi-implicit Euler.
+inline void step_plant(Model& plant, ModelData& pd, double damping, const VectorN& tau, VectorN& q, VectorN& qd,
+                       double dt = 1e-3) {
+  plant.compute(q, qd, pd);
+  const VectorN qdd = pd.M_inv * (tau - pd.c - pd.g - damping * qd);
+  qd += dt * qdd;
+  q += dt * qd;
+}
+
 struct CycleLog {
   int64_t cycle = 0;
   double t = 0;
@@ -95,7 +105,7 @@ class Rig {
       e.qd = qd_;
       log_.push_back(e);
       logged_.store(static_cast<int64_t>(log_.size()));
-      // Plant: M q̈ = τ − c − g − b q̇, semi-implicit Euler.
+      // The plant (step_plant).
       if (frozen_) {
         qd_.setZero();
         utime += 1000;
@@ -103,10 +113,7 @@ class Rig {
         if (pace_us_ > 0) std::this_thread::sleep_for(std::chrono::microseconds(static_cast<int>(pace_us_)));
         continue;
       }
-      plant_.compute(q_, qd_, pd_);
-      const VectorN qdd = pd_.M_inv * (tau_ - pd_.c - pd_.g - b * qd_);
-      qd_ += dt * qdd;
-      q_ += dt * qd_;
+      step_plant(plant_, pd_, b, tau_, q_, qd_, dt);
       tau_meas_ = tau_;
       utime += 1000;
       ++seq;

@@ -586,9 +586,7 @@ class OneThread {
     const supervisor::JointStateView v{utime_, seq_, n_, q_.data(), qd_.data(), tau_.data(), tau_.data()};
     if (sup_.cycle(v, nullptr, false) == CycleResult::kOk) tau_ = sup_.torque();
     taus_.push_back(tau_);
-    plant_.compute(q_, qd_, pd_);  // M q̈ = τ − c − g − b q̇, semi-implicit Euler
-    qd_ += 1e-3 * (pd_.M_inv * (tau_ - pd_.c - pd_.g - robot_.config.sim.joint_damping * qd_));
-    q_ += 1e-3 * qd_;
+    step_plant(plant_, pd_, robot_.config.sim.joint_damping, tau_, q_, qd_);
     utime_ += 1000;
     ++seq_;
   }
